@@ -1,0 +1,65 @@
+//! The `rotorlab` binary: argument parsing, progress and reports. No physics lives here.
+
+mod report;
+mod run;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// rotorlab: design, fly and compare robust flight controllers for quadrotors.
+///
+/// Exit codes: 0 flown, 1 a flight diverged (its partial log is still written), 2 bad input.
+#[derive(Parser)]
+#[command(name = "rotorlab", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Fly one scenario: print its metrics table, write timeseries.csv, metrics.json and
+    /// scenario.toml into the output folder.
+    Run(run::RunArgs),
+    /// Print the embedded default scenario (the paper's helix under BSC) as TOML, to start your own.
+    Scenario,
+}
+
+/// A user error (bad file, bad flag): exit 2.
+#[derive(Debug)]
+pub struct BadInput(pub String);
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for BadInput {}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS };
+        }
+    };
+    let result = match cli.command {
+        Command::Run(a) => run::run(a),
+        Command::Scenario => {
+            print!("{}", rotorlab::scenario::PAPER_HELIX_TOML);
+            Ok(ExitCode::SUCCESS)
+        }
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<BadInput>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(3)
+            }
+        }
+    }
+}

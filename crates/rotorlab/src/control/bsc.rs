@@ -1,0 +1,434 @@
+//! Conventional backstepping (BSC), spec section 2: integrator backstepping with Lyapunov redesign
+//! for the matched disturbance, written in tracking form for all four subsystems. The switching
+//! function is pluggable: sgn (the paper's BSC), sat (boundary layer), or fuzzy (FBSC).
+//!
+//! Derivatives: phi1', phi2' and their y twins are exact total time derivatives along the
+//! closed loop of the design model, by second-order forward-mode AD (`Jet`). The angular
+//! accelerations phi'', theta'' that enter phi2' (through u_s'' and sin/cos terms) depend on the
+//! torques being computed; since the laws are affine in them, they are solved for exactly from
+//! three evaluations (the design model gives theta'' = u3x, phi'' = u3y).
+//!
+//! Switching terms are held while differentiating (spec section 2), and more: the predicted
+//! accelerations inside the derivatives, and the thrust the lateral chains divide by, are those of
+//! the equivalent (switching-free) closed loop. With sgn the switching part of u_z flips every
+//! sample; fed into u_s' and u_s'' it kicked phi2, phi2y by several rad/s per sample and coupled
+//! the altitude's chattering into roll and pitch (measured: a 0.5 rad roll swing in the first
+//! second on the design model, and divergence of the rigid body). Its average, which is what moves
+//! the vehicle, is the equivalent control. With Delta = 0 both readings coincide and the derivatives
+//! are exact (tested against finite differences).
+
+use super::jet::Jet;
+use super::switching::Switching;
+use super::Controller;
+use crate::plant::{Command, VehicleState};
+use crate::trajectory::Reference;
+use crate::vehicle::{BCoeffs, VehicleParams};
+use serde::{Deserialize, Serialize};
+
+/// Table 3 gains (as best read; spec section 2), per subsystem.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BscGains {
+    // altitude, eqs (27)-(30)
+    pub delta_z: f64,
+    pub alpha6: f64,
+    pub k_z: f64,
+    // yaw, eqs (31)-(36)
+    pub delta_psi: f64,
+    pub alpha7: f64,
+    pub k_psi: f64,
+    // x-theta, eqs (37)-(59)
+    pub delta_3: f64,
+    pub alpha5: f64,
+    pub k5: f64,
+    pub k6: f64,
+    pub k7: f64,
+    pub beta1: f64,
+    pub beta2: f64,
+    // y-phi, eqs (60)-(79)
+    pub delta_4: f64,
+    pub alpha1: f64,
+    pub k1: f64,
+    pub k2: f64,
+    pub k3: f64,
+    pub beta3: f64,
+    pub beta4: f64,
+}
+
+impl Default for BscGains {
+    fn default() -> Self {
+        Self {
+            delta_z: 3.6,
+            alpha6: 14.6,
+            k_z: 1.0,
+            delta_psi: 34.6,
+            alpha7: 13.5,
+            k_psi: 65.4,
+            delta_3: 25.0,
+            alpha5: 0.245,
+            k5: 0.154,
+            k6: 0.245,
+            k7: 1.4,
+            beta1: 0.5,
+            beta2: 0.7,
+            delta_4: 34.6,
+            alpha1: 1.45,
+            k1: 0.5,
+            k2: 0.7,
+            k3: 1.67,
+            beta3: 0.8,
+            beta4: 0.5,
+        }
+    }
+}
+
+impl BscGains {
+    /// Every gain finite; the Delta bounds >= 0; the rest positive (the Lyapunov argument needs it).
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let g = self;
+        let all = [
+            ("delta_z", g.delta_z, true),
+            ("alpha6", g.alpha6, false),
+            ("k_z", g.k_z, false),
+            ("delta_psi", g.delta_psi, true),
+            ("alpha7", g.alpha7, false),
+            ("k_psi", g.k_psi, false),
+            ("delta_3", g.delta_3, true),
+            ("alpha5", g.alpha5, false),
+            ("k5", g.k5, false),
+            ("k6", g.k6, false),
+            ("k7", g.k7, false),
+            ("beta1", g.beta1, false),
+            ("beta2", g.beta2, false),
+            ("delta_4", g.delta_4, true),
+            ("alpha1", g.alpha1, false),
+            ("k1", g.k1, false),
+            ("k2", g.k2, false),
+            ("k3", g.k3, false),
+            ("beta3", g.beta3, false),
+            ("beta4", g.beta4, false),
+        ];
+        for (name, v, may_be_zero) in all {
+            if !v.is_finite() {
+                return Err((name, format!("{v} must be a finite number")));
+            }
+            if v < 0.0 || (!may_be_zero && v == 0.0) {
+                let want = if may_be_zero { ">= 0" } else { "> 0" };
+                return Err((name, format!("{v} must be {want}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Switching gains per channel (z, phi, theta, psi).
+    pub fn deltas(&self) -> [f64; 4] {
+        [self.delta_z, self.delta_4, self.delta_3, self.delta_psi]
+    }
+}
+
+/// Guards against the singularities of the laws (documented in docs/conventions.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BscLimits {
+    /// Smallest |cos| used as a divisor (cos theta, cos phi, cos phi cos theta): 0.17 is 80 deg.
+    pub min_cos: f64,
+    /// Thrust range of the command, as multiples of the nominal weight m g.
+    pub min_thrust_weights: f64,
+    pub max_thrust_weights: f64,
+}
+
+impl Default for BscLimits {
+    fn default() -> Self {
+        Self { min_cos: 0.17, min_thrust_weights: 0.05, max_thrust_weights: 4.0 }
+    }
+}
+
+impl BscLimits {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if !(self.min_cos > 0.0 && self.min_cos < 1.0) {
+            return Err(("min_cos", format!("{} must lie in (0, 1)", self.min_cos)));
+        }
+        if !(self.min_thrust_weights > 0.0 && self.min_thrust_weights < self.max_thrust_weights && self.max_thrust_weights.is_finite()) {
+            return Err((
+                "min_thrust_weights",
+                format!("need 0 < min_thrust_weights ({}) < max_thrust_weights ({})", self.min_thrust_weights, self.max_thrust_weights),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What the controller computed at the last sample: the virtual inputs and their derivatives, for
+/// tests and logs.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct BscInternals {
+    /// Sliding variables (s_z, z3y, z3, s_psi).
+    pub surfaces: [f64; 4],
+    pub phi1: f64,
+    pub dphi1: f64,
+    pub phi2: f64,
+    pub dphi2: f64,
+    pub phi1y: f64,
+    pub dphi1y: f64,
+    pub phi2y: f64,
+    pub dphi2y: f64,
+    /// Angular accelerations (phi'', theta'') the design model predicts for this command.
+    pub predicted_angular_accel: [f64; 2],
+}
+
+/// Backstepping controller with a pluggable switching function.
+pub struct Backstepping {
+    name: String,
+    pub nominal: VehicleParams,
+    b: BCoeffs,
+    pub gains: BscGains,
+    pub limits: BscLimits,
+    switching: Box<dyn Switching>,
+    pub last: BscInternals,
+}
+
+/// Outputs of the x-theta and y-phi chains for given (phi'', theta''), switching terms excluded.
+struct Lateral {
+    u3x: f64,
+    u3y: f64,
+    internals: BscInternals,
+}
+
+fn wrap_pi(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    a - tau * ((a + std::f64::consts::PI) / tau).floor()
+}
+
+impl Backstepping {
+    pub fn new(name: impl Into<String>, nominal: VehicleParams, gains: BscGains, limits: BscLimits, switching: Box<dyn Switching>) -> Self {
+        Self { name: name.into(), b: nominal.b_coeffs(), nominal, gains, limits, switching, last: BscInternals::default() }
+    }
+
+    /// Thrust as a jet: u_s = m (g + u_z) / (cos phi cos theta), eq (30), with u_z's jet.
+    fn thrust_jet(&self, uz: Jet, phi: Jet, theta: Jet) -> Jet {
+        let m = self.nominal.mass_kg;
+        let c = (phi.cos() * theta.cos()).guard_away_from_zero(self.limits.min_cos);
+        let us = (m * (uz + self.nominal.gravity_mps2)) / c;
+        us.guard_away_from_zero(self.limits.min_thrust_weights * self.nominal.weight_n())
+    }
+
+    /// The x-theta (37)-(59) and y-phi (60)-(79) chains for assumed angular accelerations.
+    #[allow(clippy::too_many_arguments)]
+    fn lateral(&self, s: &VehicleState, r: &Reference, uz: Jet, ddphi: f64, ddtheta: f64) -> Lateral {
+        let g = &self.gains;
+        let m = self.nominal.mass_kg;
+        let mc = self.limits.min_cos;
+        let phi = Jet::new(s.euler_rad[0], s.euler_rate_radps[0], ddphi);
+        let theta = Jet::new(s.euler_rad[1], s.euler_rate_radps[1], ddtheta);
+        let us = self.thrust_jet(uz, phi, theta);
+        let (sth, cth) = (theta.sin(), theta.cos());
+        let (sph, cph) = (phi.sin(), phi.cos());
+
+        // ---- x-theta ----
+        // Design-model accelerations x'' = -(u_s/m) sin theta, y'' = (u_s/m) cos theta sin phi, as jets.
+        let ax = -(us * sth) * (1.0 / m);
+        let ay = (us * cth * sph) * (1.0 / m);
+        let xd = |k: usize, i: usize| r.pos[k][i];
+        let e5 = Jet::new(s.position_m[0] - xd(0, 0), s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0));
+        let e6 = Jet::new(s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0), ax.d1 - xd(3, 0));
+        let xdd = Jet::new(xd(2, 0), xd(3, 0), xd(4, 0));
+        let (d1, d2) = (1.0 + g.alpha5 * g.k5, g.alpha5 + g.k5);
+        // eq (46): virtual input for sin(theta)
+        let phi1 = -(Jet::constant(m) / us) * (xdd - d1 * e5 - d2 * e6);
+        let q1 = sth - phi1;
+        // eq (50)/(53): desired theta', with the beta1/beta2 cross-term factor
+        let phi2 = (phi1.derivative() + (g.beta1 / g.beta2) * (us * (1.0 / m)) * (e6 + g.alpha5 * e5) - g.k6 * q1)
+            / cth.guard_away_from_zero(mc);
+        let z3 = s.euler_rate_radps[1] - phi2.v;
+        // eq (54)/(59), without its switching term -Delta_3 sw(z3)
+        let u3x = phi2.d1 - g.beta2 * q1.v * cth.v - g.k7 * z3;
+
+        // ---- y-phi ----
+        let e9 = Jet::new(s.position_m[1] - xd(0, 1), s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1));
+        let e10 = Jet::new(s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1), ay.d1 - xd(3, 1));
+        let ydd = Jet::new(xd(2, 1), xd(3, 1), xd(4, 1));
+        let (b1, b2) = (g.k1 * g.alpha1 + 1.0, g.k1 + g.alpha1);
+        // eq (66)/(67): virtual input for sin(phi)
+        let phi1y = (Jet::constant(m) / (us * cth.guard_away_from_zero(mc))) * (ydd - b1 * e9 - b2 * e10);
+        let q1y = sph - phi1y;
+        // eq (69)
+        let phi2y = (phi1y.derivative() - (g.beta3 / g.beta4) * (us * cth * (1.0 / m)) * (e10 + g.alpha1 * e9) - g.k2 * q1y)
+            / cph.guard_away_from_zero(mc);
+        let z3y = s.euler_rate_radps[0] - phi2y.v;
+        // eq (73), without its switching term -Delta_4 sw(z3y)
+        let u3y = phi2y.d1 - g.beta4 * q1y.v * cph.v - g.k3 * z3y;
+
+        let internals = BscInternals {
+            surfaces: [0.0, z3y, z3, 0.0],
+            phi1: phi1.v,
+            dphi1: phi1.d1,
+            phi2: phi2.v,
+            dphi2: phi2.d1,
+            phi1y: phi1y.v,
+            dphi1y: phi1y.d1,
+            phi2y: phi2y.v,
+            dphi2y: phi2y.d1,
+            predicted_angular_accel: [ddphi, ddtheta],
+        };
+        Lateral { u3x, u3y, internals }
+    }
+}
+
+impl Controller for Backstepping {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn surfaces(&self) -> [f64; 4] {
+        self.last.surfaces
+    }
+
+    fn update(&mut self, _t: f64, dt_s: f64, s: &VehicleState, r: &Reference) -> Command {
+        let g = self.gains;
+        let b = self.b;
+        let [dphi, dtheta, dpsi] = s.euler_rate_radps;
+
+        // ---- altitude, eqs (27)-(30) ----
+        let e_z = s.position_m[2] - r.pos[0][2];
+        let de_z = s.velocity_mps[2] - r.pos[1][2];
+        let s_z = de_z + g.alpha6 * e_z;
+        let sw_z = self.switching.value(0, s_z, dt_s);
+        let (c1, c2) = (1.0 + g.alpha6 * g.k_z, g.alpha6 + g.k_z);
+        // Equivalent (switching-free) u_z and its derivatives: along that closed loop z'' = u_z,eq,
+        // so e_z'' = u_z,eq - z_d'' and e_z''' = u_z,eq' - z_d'''.
+        let uz_v = r.pos[2][2] - c1 * e_z - c2 * de_z;
+        let dde_z = uz_v - r.pos[2][2];
+        let uz_d1 = r.pos[3][2] - c1 * de_z - c2 * dde_z;
+        let ddde_z = uz_d1 - r.pos[3][2];
+        let uz_d2 = r.pos[4][2] - c1 * dde_z - c2 * ddde_z;
+        let uz_eq = Jet::new(uz_v, uz_d1, uz_d2);
+        // eq (30): the applied u_z carries the switching term
+        let uz = Jet::new(uz_v - g.delta_z * sw_z, 0.0, 0.0);
+
+        // ---- yaw, eqs (31)-(36) ----
+        let e_psi = wrap_pi(s.euler_rad[2] - r.yaw[0]);
+        let de_psi = dpsi - r.yaw[1];
+        let s_psi = de_psi + g.alpha7 * e_psi;
+        let sw_psi = self.switching.value(3, s_psi, dt_s);
+        let u_psi = r.yaw[2] - (1.0 + g.alpha7 * g.k_psi) * e_psi - (g.alpha7 + g.k_psi) * de_psi - g.delta_psi * sw_psi;
+        let tau_psi = (u_psi - b.b1 * dphi * dtheta) / b.b2;
+
+        // ---- x-theta and y-phi ----
+        // The laws are affine in (phi'', theta''); the design model closes the loop with
+        // phi'' = u3y, theta'' = u3x (switching-free). Solve the 2x2 system (I - J) a = f0.
+        let f0 = self.lateral(s, r, uz_eq, 0.0, 0.0);
+        let fp = self.lateral(s, r, uz_eq, 1.0, 0.0);
+        let ft = self.lateral(s, r, uz_eq, 0.0, 1.0);
+        let (j11, j12) = (fp.u3y - f0.u3y, ft.u3y - f0.u3y);
+        let (j21, j22) = (fp.u3x - f0.u3x, ft.u3x - f0.u3x);
+        let (a11, a12, a21, a22) = (1.0 - j11, -j12, -j21, 1.0 - j22);
+        let det = a11 * a22 - a12 * a21;
+        let (ddphi, ddtheta) = if det.abs() > 1e-6 && det.is_finite() {
+            ((a22 * f0.u3y - a12 * f0.u3x) / det, (a11 * f0.u3x - a21 * f0.u3y) / det)
+        } else {
+            (f0.u3y, f0.u3x)
+        };
+        let sol = self.lateral(s, r, uz_eq, ddphi, ddtheta);
+        let sw_phi = self.switching.value(1, sol.internals.surfaces[1], dt_s);
+        let sw_theta = self.switching.value(2, sol.internals.surfaces[2], dt_s);
+        let u3x = sol.u3x - g.delta_3 * sw_theta;
+        let u3y = sol.u3y - g.delta_4 * sw_phi;
+        let tau_theta = (u3x - b.b3 * dphi * dpsi) / b.b4; // (1/B4)[...], the printed 0.5 B4 |.| is a typo
+        let tau_phi = (u3y - b.b5 * dtheta * dpsi) / b.b6; // eq (70)
+
+        // ---- thrust, eq (30) ----
+        let phi = Jet::new(s.euler_rad[0], dphi, ddphi);
+        let theta = Jet::new(s.euler_rad[1], dtheta, ddtheta);
+        let w = self.nominal.weight_n();
+        let thrust = self.thrust_jet(uz, phi, theta).v.clamp(self.limits.min_thrust_weights * w, self.limits.max_thrust_weights * w);
+
+        let mut internals = sol.internals;
+        internals.surfaces[0] = s_z;
+        internals.surfaces[3] = s_psi;
+        self.last = internals;
+        Command { thrust_n: thrust, tau_phi_n: tau_phi, tau_theta_n: tau_theta, tau_psi_nm: tau_psi }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::switching::{Sat, Sgn};
+    use crate::disturbance::Disturbance;
+    use crate::plant::{PaperModel, Plant};
+    use crate::sim::integrator::SolverConfig;
+    use crate::trajectory::{Trajectory, TrajectoryConfig};
+
+    #[test]
+    fn wrap_pi_wraps() {
+        assert!((wrap_pi(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12 || (wrap_pi(3.0 * std::f64::consts::PI) + std::f64::consts::PI).abs() < 1e-12);
+        assert!((wrap_pi(0.1) - 0.1).abs() < 1e-15);
+        assert!((wrap_pi(-0.1 - std::f64::consts::TAU) + 0.1).abs() < 1e-12);
+    }
+
+    /// phi1', phi2', phi1y', phi2y' against central differences along a closed-loop flight at a
+    /// 0.1 ms control period. The jets hold the switching terms constant (spec section 2), so the
+    /// check flies with Delta = 0, where that is exact.
+    #[test]
+    fn virtual_input_derivatives_match_finite_differences() {
+        let p = VehicleParams::default();
+        let traj = TrajectoryConfig::default();
+        let gains = BscGains { delta_z: 0.0, delta_psi: 0.0, delta_3: 0.0, delta_4: 0.0, ..BscGains::default() };
+        let mut c = Backstepping::new("bsc_sat", p, gains, BscLimits::default(), Box::new(Sat { boundary: [1.0; 4] }));
+        let start = VehicleState::at_rest([0.9, 0.1, 0.05]);
+        let mut plant = PaperModel::new(p, start, SolverConfig::Rk4 { step_s: 1e-4 });
+        let dt = 1e-4;
+        let none = Disturbance::none();
+        let mut log: Vec<BscInternals> = Vec::new();
+        for k in 0..30_000 {
+            let t = k as f64 * dt;
+            let cmd = c.update(t, dt, &plant.state(), &traj.reference(t));
+            log.push(c.last);
+            plant.advance(t, t + dt, &cmd, &none).unwrap();
+        }
+        let mut worst = [0.0f64; 4];
+        let mut scale = [0.0f64; 4];
+        for k in (100..log.len() - 1).step_by(97) {
+            let (a, b, m) = (&log[k - 1], &log[k + 1], &log[k]);
+            let fd = |f: fn(&BscInternals) -> f64| (f(b) - f(a)) / (2.0 * dt);
+            let pairs = [
+                (fd(|i| i.phi1), m.dphi1),
+                (fd(|i| i.phi2), m.dphi2),
+                (fd(|i| i.phi1y), m.dphi1y),
+                (fd(|i| i.phi2y), m.dphi2y),
+            ];
+            for (j, (f, an)) in pairs.iter().enumerate() {
+                worst[j] = worst[j].max((f - an).abs());
+                scale[j] = scale[j].max(an.abs());
+            }
+        }
+        for j in 0..4 {
+            // Relative to the signal's size. The residual is the zero-order hold's O(dt): measured 6.1e-4
+            // at dt = 1e-4 and 3.1e-4 at dt = 5e-5 (worst of the four), so the jets are exact.
+            assert!(worst[j] <= 2e-3 * scale[j].max(1e-3), "derivative {j}: worst {} vs scale {}", worst[j], scale[j]);
+        }
+    }
+
+    #[test]
+    fn hover_command_at_the_reference() {
+        let p = VehicleParams::default();
+        let mut c = Backstepping::new("bsc", p, BscGains::default(), BscLimits::default(), Box::new(Sgn));
+        let r = TrajectoryConfig::Hover { position_m: [0.0, 0.0, 1.0], yaw_rad: 0.0 }.reference(0.0);
+        let cmd = c.update(0.0, 1e-3, &VehicleState::at_rest([0.0, 0.0, 1.0]), &r);
+        assert!((cmd.thrust_n - p.weight_n()).abs() < 1e-12);
+        assert_eq!([cmd.tau_phi_n, cmd.tau_theta_n, cmd.tau_psi_nm], [0.0; 3]);
+    }
+
+    #[test]
+    fn guards_keep_commands_finite_at_singular_attitudes() {
+        let p = VehicleParams::default();
+        let mut c = Backstepping::new("bsc", p, BscGains::default(), BscLimits::default(), Box::new(Sgn));
+        let r = TrajectoryConfig::default().reference(3.0);
+        for euler in [[std::f64::consts::FRAC_PI_2, 0.0, 0.0], [0.0, std::f64::consts::FRAC_PI_2, 0.0], [3.0, -1.6, 2.0]] {
+            let s = VehicleState { euler_rad: euler, euler_rate_radps: [5.0, -4.0, 1.0], ..VehicleState::at_rest([0.0; 3]) };
+            let cmd = c.update(3.0, 1e-3, &s, &r);
+            assert!(cmd.as_array().iter().all(|v| v.is_finite()), "{euler:?} -> {cmd:?}");
+            assert!(cmd.thrust_n <= 4.0 * p.weight_n() + 1e-9 && cmd.thrust_n > 0.0);
+        }
+    }
+}

@@ -1,0 +1,152 @@
+//! Disturbances acting on the plant. For now the paper's additive channel disturbance delta(t)
+//! (spec section 1: altitude and the three attitude channels), generalised to any channel,
+//! amplitude, frequency, phase and time window.
+
+use serde::{Deserialize, Serialize};
+
+/// A channel of the additive disturbance, as an acceleration: z'' (m/s^2) or an angular
+/// acceleration phi'', theta'', psi'' (rad/s^2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Channel {
+    Z,
+    Phi,
+    Theta,
+    Psi,
+}
+
+impl Channel {
+    fn index(self) -> usize {
+        match self {
+            Channel::Z => 0,
+            Channel::Phi => 1,
+            Channel::Theta => 2,
+            Channel::Psi => 3,
+        }
+    }
+}
+
+/// delta(t) = amplitude sin(frequency t + phase) on each listed channel, for start <= t < end.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SineDisturbance {
+    #[serde(default = "all_channels")]
+    pub channels: Vec<Channel>,
+    /// Amplitude in the channel's acceleration unit (the paper's 1.5).
+    pub amplitude: f64,
+    /// Angular frequency, rad/s (the paper's 1.0).
+    #[serde(default = "one")]
+    pub frequency_radps: f64,
+    #[serde(default)]
+    pub phase_rad: f64,
+    #[serde(default)]
+    pub start_s: f64,
+    /// End of the window, s; absent means the whole flight.
+    #[serde(default)]
+    pub end_s: Option<f64>,
+}
+
+fn all_channels() -> Vec<Channel> {
+    vec![Channel::Z, Channel::Phi, Channel::Theta, Channel::Psi]
+}
+fn one() -> f64 {
+    1.0
+}
+
+impl SineDisturbance {
+    /// The paper's disturbance: 1.5 sin(t) on z, phi, theta and psi for the whole flight.
+    pub fn paper() -> Self {
+        Self { channels: all_channels(), amplitude: 1.5, frequency_radps: 1.0, phase_rad: 0.0, start_s: 0.0, end_s: None }
+    }
+
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        for (field, v) in [
+            ("amplitude", self.amplitude),
+            ("frequency_radps", self.frequency_radps),
+            ("phase_rad", self.phase_rad),
+            ("start_s", self.start_s),
+        ] {
+            if !v.is_finite() {
+                return Err((field, format!("{v} must be a finite number")));
+            }
+        }
+        if let Some(e) = self.end_s {
+            if !(e.is_finite() && e >= self.start_s) {
+                return Err(("end_s", format!("{e} must be finite and not before start_s")));
+            }
+        }
+        if self.channels.is_empty() {
+            return Err(("channels", "list at least one of z, phi, theta, psi".into()));
+        }
+        Ok(())
+    }
+}
+
+/// Everything that disturbs the plant, composed.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disturbance {
+    #[serde(default)]
+    pub sine: Vec<SineDisturbance>,
+}
+
+impl Disturbance {
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    pub fn paper() -> Self {
+        Self { sine: vec![SineDisturbance::paper()] }
+    }
+
+    pub fn is_none(&self) -> bool {
+        self.sine.is_empty()
+    }
+
+    /// Additive accelerations on (z, phi, theta, psi) at time t.
+    #[inline]
+    pub fn channel_accel(&self, t: f64) -> [f64; 4] {
+        let mut d = [0.0; 4];
+        for s in &self.sine {
+            if t < s.start_s || s.end_s.is_some_and(|e| t >= e) {
+                continue;
+            }
+            let v = s.amplitude * (s.frequency_radps * t + s.phase_rad).sin();
+            for c in &s.channels {
+                d[c.index()] += v;
+            }
+        }
+        d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_sine_on_all_four_channels() {
+        let d = Disturbance::paper();
+        let a = d.channel_accel(1.0);
+        for v in a {
+            assert!((v - 1.5 * 1.0f64.sin()).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn window_and_channels() {
+        let d = Disturbance {
+            sine: vec![SineDisturbance {
+                channels: vec![Channel::Theta],
+                amplitude: 2.0,
+                frequency_radps: 0.0,
+                phase_rad: std::f64::consts::FRAC_PI_2,
+                start_s: 5.0,
+                end_s: Some(6.0),
+            }],
+        };
+        assert_eq!(d.channel_accel(4.9), [0.0; 4]);
+        assert_eq!(d.channel_accel(5.5), [0.0, 0.0, 2.0, 0.0]);
+        assert_eq!(d.channel_accel(6.0), [0.0; 4]);
+    }
+}

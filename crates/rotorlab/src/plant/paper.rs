@@ -1,0 +1,114 @@
+//! The paper's design model, spec section 1 (eqs 3-8 corrected, 27, 31, 38, 61).
+
+use super::{Command, Plant, VehicleState};
+use crate::disturbance::Disturbance;
+use crate::sim::integrator::{Solver, SolverConfig, SolverFailure, SolverStats};
+use crate::vehicle::VehicleParams;
+
+/// State layout: (x, y, z, phi, theta, psi, x', y', z', phi', theta', psi').
+pub const N: usize = 12;
+
+/// The design model with the additive channel disturbance delta(t) on z, phi, theta, psi.
+#[derive(Debug, Clone)]
+pub struct PaperModel {
+    pub params: VehicleParams,
+    x: [f64; N],
+    t: f64,
+    solver: Solver,
+}
+
+impl PaperModel {
+    pub fn new(params: VehicleParams, initial: VehicleState, solver: SolverConfig) -> Self {
+        let mut x = [0.0; N];
+        x[0..3].copy_from_slice(&initial.position_m);
+        x[3..6].copy_from_slice(&initial.euler_rad);
+        x[6..9].copy_from_slice(&initial.velocity_mps);
+        x[9..12].copy_from_slice(&initial.euler_rate_radps);
+        Self { params, x, t: 0.0, solver: Solver::new(solver) }
+    }
+
+    /// The time derivative of the state for a held command; `delta` = (z, phi, theta, psi) channels.
+    #[inline]
+    pub fn derivative(p: &VehicleParams, x: &[f64; N], cmd: &Command, delta: [f64; 4], dx: &mut [f64; N]) {
+        let b = p.b_coeffs();
+        let (phi, theta) = (x[3], x[4]);
+        let (dphi, dtheta, dpsi) = (x[9], x[10], x[11]);
+        let a = cmd.thrust_n / p.mass_kg;
+        dx[..6].copy_from_slice(&x[6..]);
+        dx[6] = -a * theta.sin(); // x''
+        dx[7] = a * theta.cos() * phi.sin(); // y''
+        dx[8] = a * theta.cos() * phi.cos() - p.gravity_mps2 + delta[0]; // z'', eq (27)
+        dx[9] = dtheta * dpsi * b.b5 + b.b6 * cmd.tau_phi_n + delta[1]; // phi'', eq (61)
+        dx[10] = dphi * dpsi * b.b3 + b.b4 * cmd.tau_theta_n + delta[2]; // theta'', eq (38) corrected
+        dx[11] = dphi * dtheta * b.b1 + b.b2 * cmd.tau_psi_nm + delta[3]; // psi'', eq (31)
+    }
+}
+
+impl Plant for PaperModel {
+    fn name(&self) -> &'static str {
+        "paper"
+    }
+
+    fn state(&self) -> VehicleState {
+        let x = &self.x;
+        VehicleState {
+            position_m: [x[0], x[1], x[2]],
+            euler_rad: [x[3], x[4], x[5]],
+            velocity_mps: [x[6], x[7], x[8]],
+            euler_rate_radps: [x[9], x[10], x[11]],
+        }
+    }
+
+    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, disturbance: &Disturbance) -> Result<(), SolverFailure> {
+        let p = self.params;
+        let mut f = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
+            PaperModel::derivative(&p, x, cmd, disturbance.channel_accel(t), dx)
+        };
+        self.solver.advance(&mut f, &mut |_| {}, t0, t1, &mut self.x)?;
+        self.t = t1;
+        Ok(())
+    }
+
+    fn solver_stats(&self) -> SolverStats {
+        self.solver.stats
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fly(plant: &mut PaperModel, cmd: Command, seconds: f64, dt: f64) {
+        let none = Disturbance::none();
+        let n = (seconds / dt).round() as usize;
+        for k in 0..n {
+            plant.advance(k as f64 * dt, (k + 1) as f64 * dt, &cmd, &none).unwrap();
+        }
+    }
+
+    #[test]
+    fn hover_stays_put() {
+        let p = VehicleParams::default();
+        let mut m = PaperModel::new(p, VehicleState::at_rest([0.3, -0.2, 1.0]), SolverConfig::default());
+        fly(&mut m, Command::hover(p.weight_n()), 10.0, 1e-3);
+        let s = m.state();
+        for (a, b) in s.position_m.iter().zip([0.3, -0.2, 1.0]) {
+            assert!((a - b).abs() < 1e-9, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn free_fall_and_climb_match_closed_forms() {
+        let p = VehicleParams::default();
+        for thrust in [0.0, 1.3 * p.weight_n()] {
+            let mut m = PaperModel::new(p, VehicleState::at_rest([0.0; 3]), SolverConfig::default());
+            let cmd = Command { thrust_n: thrust, ..Command::default() };
+            fly(&mut m, cmd, 3.0, 1e-2);
+            let a = thrust / p.mass_kg - p.gravity_mps2;
+            let z = 0.5 * a * 9.0;
+            let s = m.state();
+            assert!((s.position_m[2] - z).abs() < 1e-9, "{} vs {z}", s.position_m[2]);
+            assert!((s.velocity_mps[2] - 3.0 * a).abs() < 1e-9);
+        }
+    }
+}

@@ -1,0 +1,393 @@
+//! A rigid body with four rotors: unit-quaternion attitude, body rates, full 3x3 inertia, Euler's
+//! equation with the rotors' gyroscopic and reaction torques, first-order motor lag, speed limits,
+//! thrust k_f w^2 and drag torque k_m w^2, linear body drag. Body frame FLU (x forward, y left,
+//! z up), world frame z up. The paper's Euler angles are read off the attitude (conventions.md):
+//! with the Z-X-Y sequence R = Rz(psi) Rx(a) Ry(b), phi = -a and theta = -b.
+
+use super::rotor::{Mixer, RotorParams, SPIN};
+use super::{Command, Plant, VehicleState};
+use crate::disturbance::Disturbance;
+use crate::sim::integrator::{Solver, SolverConfig, SolverFailure, SolverStats};
+use crate::vehicle::{ParamError, VehicleParams};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// State layout: position (3), velocity (3), quaternion w, x, y, z (4), body rates (3), rotor speeds (4).
+pub const N: usize = 17;
+
+/// The true vehicle: what the controller's nominal model leaves out lives here.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RigidBodyParams {
+    /// Products of inertia Ixy, Ixz, Iyz, kg m^2 (the tensor is [[Ixx,-Ixy,-Ixz],...]); zero by default.
+    pub products_of_inertia: [f64; 3],
+    /// Linear drag coefficients along body x, y, z, N s/m: F = -R D R^T v_air.
+    pub drag_coeffs_nspm: [f64; 3],
+    pub rotor: RotorParams,
+}
+
+impl Default for RigidBodyParams {
+    fn default() -> Self {
+        Self { products_of_inertia: [0.0; 3], drag_coeffs_nspm: [0.1, 0.1, 0.15], rotor: RotorParams::default() }
+    }
+}
+
+impl RigidBodyParams {
+    pub fn validate(&self, v: &VehicleParams) -> Result<(), ParamError> {
+        self.rotor.validate()?;
+        for (i, d) in self.drag_coeffs_nspm.iter().enumerate() {
+            if !(d.is_finite() && *d >= 0.0) {
+                let field = ["drag_coeffs_nspm[0]", "drag_coeffs_nspm[1]", "drag_coeffs_nspm[2]"][i];
+                return Err(ParamError { field, value: *d, reason: "must be a finite number >= 0" });
+            }
+        }
+        let j = inertia_tensor(v, &self.products_of_inertia);
+        let eig = j.symmetric_eigenvalues();
+        if self.products_of_inertia.iter().any(|p| !p.is_finite()) || eig.iter().any(|e| *e <= 0.0) {
+            return Err(ParamError {
+                field: "products_of_inertia",
+                value: eig.min(),
+                reason: "the inertia tensor must be positive definite",
+            });
+        }
+        Ok(())
+    }
+}
+
+fn inertia_tensor(v: &VehicleParams, p: &[f64; 3]) -> Matrix3<f64> {
+    let [ixy, ixz, iyz] = *p;
+    Matrix3::new(v.ixx, -ixy, -ixz, -ixy, v.iyy, -iyz, -ixz, -iyz, v.izz)
+}
+
+/// Rotation of the paper's angles: R = Rz(psi) Rx(-phi) Ry(-theta).
+pub fn attitude_from_paper_euler(euler: [f64; 3]) -> UnitQuaternion<f64> {
+    let [phi, theta, psi] = euler;
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi)
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -phi)
+        * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -theta)
+}
+
+/// Paper Euler angles and rates from attitude and body rates (Z-X-Y kinematics, signs flipped).
+pub fn paper_euler(q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> ([f64; 3], [f64; 3]) {
+    let r = q.to_rotation_matrix();
+    let r = r.matrix();
+    let a = r[(2, 1)].clamp(-1.0, 1.0).asin(); // Rx angle
+    let b = (-r[(2, 0)]).atan2(r[(2, 2)]); // Ry angle
+    let psi = (-r[(0, 1)]).atan2(r[(1, 1)]);
+    // omega_b = (cb a' - sb ca psi', b' + sa psi', sb a' + cb ca psi')
+    let (sa, ca) = a.sin_cos();
+    let (sb, cb) = b.sin_cos();
+    let da = cb * w.x + sb * w.z;
+    let dpsi = (-sb * w.x + cb * w.z) / ca;
+    let db = w.y - sa * dpsi;
+    ([-a, -b, psi], [-da, -db, dpsi])
+}
+
+/// Body rates from paper Euler angles and rates (inverse of `paper_euler`).
+pub fn body_rates_from_paper(euler: [f64; 3], rates: [f64; 3]) -> Vector3<f64> {
+    let (a, b) = (-euler[0], -euler[1]);
+    let (da, db, dpsi) = (-rates[0], -rates[1], rates[2]);
+    let (sa, ca) = a.sin_cos();
+    let (sb, cb) = b.sin_cos();
+    Vector3::new(cb * da - sb * ca * dpsi, db + sa * dpsi, sb * da + cb * ca * dpsi)
+}
+
+/// The rigid-body plant.
+#[derive(Debug, Clone)]
+pub struct RigidBody {
+    pub vehicle: VehicleParams,
+    pub params: RigidBodyParams,
+    pub mixer: Mixer,
+    inertia: Matrix3<f64>,
+    inertia_inv: Matrix3<f64>,
+    x: [f64; N],
+    solver: Solver,
+}
+
+impl RigidBody {
+    /// Starts at `initial` with every rotor spinning at hover speed.
+    pub fn new(vehicle: VehicleParams, params: RigidBodyParams, initial: VehicleState, solver: SolverConfig) -> Self {
+        let inertia = inertia_tensor(&vehicle, &params.products_of_inertia);
+        // Positive definite by validation; fall back to the diagonal inverse otherwise.
+        let inertia_inv = inertia.try_inverse().unwrap_or_else(|| {
+            Matrix3::from_diagonal(&Vector3::new(1.0 / vehicle.ixx, 1.0 / vehicle.iyy, 1.0 / vehicle.izz))
+        });
+        let mixer = Mixer::new(&params.rotor);
+        let q = attitude_from_paper_euler(initial.euler_rad);
+        let w = body_rates_from_paper(initial.euler_rad, initial.euler_rate_radps);
+        let w_hover = mixer.speed_for_force(vehicle.weight_n() / 4.0);
+        let mut x = [0.0; N];
+        x[0..3].copy_from_slice(&initial.position_m);
+        x[3..6].copy_from_slice(&initial.velocity_mps);
+        x[6..10].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        x[10..13].copy_from_slice(w.as_slice());
+        x[13..17].fill(w_hover.clamp(params.rotor.min_speed_radps, params.rotor.max_speed_radps));
+        Self { vehicle, params, mixer, inertia, inertia_inv, x, solver: Solver::new(solver) }
+    }
+
+    /// Sets the rotor speeds directly (tests: a torque-free body has them at zero).
+    pub fn set_rotor_speeds(&mut self, w: [f64; 4]) {
+        self.x[13..17].copy_from_slice(&w);
+    }
+
+    /// Sets body rates, rad/s (tests).
+    pub fn set_body_rates(&mut self, w: [f64; 3]) {
+        self.x[10..13].copy_from_slice(&w);
+    }
+
+    pub fn attitude(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_quaternion(Quaternion::new(self.x[6], self.x[7], self.x[8], self.x[9]))
+    }
+
+    pub fn body_rates(&self) -> Vector3<f64> {
+        Vector3::new(self.x[10], self.x[11], self.x[12])
+    }
+
+    pub fn inertia(&self) -> Matrix3<f64> {
+        self.inertia
+    }
+
+    /// Rotational kinetic energy, J (rotors excluded).
+    pub fn rotational_energy(&self) -> f64 {
+        let w = self.body_rates();
+        0.5 * w.dot(&(self.inertia * w))
+    }
+
+    /// Angular momentum of the airframe in the world frame, N m s (rotors excluded).
+    pub fn angular_momentum_world(&self) -> Vector3<f64> {
+        self.attitude() * (self.inertia * self.body_rates())
+    }
+
+    /// State derivative for held rotor speed commands `w_cmd` and channel disturbance `delta`.
+    #[inline]
+    fn derivative(&self, x: &[f64; N], w_cmd: &[f64; 4], delta: [f64; 4], wind: Vector3<f64>, dx: &mut [f64; N]) {
+        let v = Vector3::new(x[3], x[4], x[5]);
+        let q = UnitQuaternion::new_unchecked(Quaternion::new(x[6], x[7], x[8], x[9]));
+        let w = Vector3::new(x[10], x[11], x[12]);
+        let rp = &self.params.rotor;
+        let mut speeds = [0.0; 4];
+        let mut dspeeds = [0.0; 4];
+        let mut forces = [0.0; 4];
+        for i in 0..4 {
+            speeds[i] = x[13 + i];
+            dspeeds[i] = (w_cmd[i] - speeds[i]) / rp.motor_time_constant_s; // motor lag
+            forces[i] = self.mixer.kf * speeds[i] * speeds[i]; // T = k_f w^2
+        }
+        let thrust: f64 = forces.iter().sum();
+        let l = self.vehicle.arm_m;
+        // Moments of the rotor forces and the rotors' drag torques (-s_i k_m w_i^2 about z_b).
+        let drag_yaw: f64 = (0..4).map(|i| -SPIN[i] * self.mixer.km * speeds[i] * speeds[i]).sum();
+        let tau = Vector3::new(l * (forces[1] - forces[3]), l * (forces[2] - forces[0]), drag_yaw);
+        // Rotor angular momentum along z_b and its rate (reaction torque of spinning the rotors up).
+        let h_rotor: f64 = (0..4).map(|i| SPIN[i] * speeds[i]).sum::<f64>() * rp.rotor_inertia_kgm2;
+        let dh_rotor: f64 = (0..4).map(|i| SPIN[i] * dspeeds[i]).sum::<f64>() * rp.rotor_inertia_kgm2;
+        let h = self.inertia * w + Vector3::new(0.0, 0.0, h_rotor);
+        // Euler's equation for airframe + rotors: J w' = tau - w x (J w + h_r) - h_r'.
+        // The paper's channel disturbances act as angular accelerations (signs: conventions.md).
+        let dw = self.inertia_inv * (tau - w.cross(&h) - Vector3::new(0.0, 0.0, dh_rotor))
+            + Vector3::new(-delta[1], -delta[2], delta[3]);
+        // Translation: thrust along z_b, linear drag on the air-relative velocity, gravity.
+        let v_air_body = q.inverse_transform_vector(&(v - wind));
+        let d = &self.params.drag_coeffs_nspm;
+        let drag_body = Vector3::new(-d[0] * v_air_body.x, -d[1] * v_air_body.y, -d[2] * v_air_body.z);
+        let f_world = q.transform_vector(&(Vector3::new(0.0, 0.0, thrust) + drag_body));
+        let acc = f_world / self.vehicle.mass_kg + Vector3::new(0.0, 0.0, -self.vehicle.gravity_mps2 + delta[0]);
+        // q' = q (0, w) / 2
+        let dq = q.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
+        dx[0..3].copy_from_slice(v.as_slice());
+        dx[3..6].copy_from_slice(acc.as_slice());
+        dx[6] = dq.w;
+        dx[7] = dq.i;
+        dx[8] = dq.j;
+        dx[9] = dq.k;
+        dx[10..13].copy_from_slice(dw.as_slice());
+        dx[13..17].copy_from_slice(&dspeeds);
+    }
+
+    /// Integrates with the rotor speed commands held (used directly by torque-free tests).
+    pub fn advance_with_speed_commands(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        w_cmd: [f64; 4],
+        disturbance: &Disturbance,
+    ) -> Result<(), SolverFailure> {
+        let mut x = self.x;
+        let mut solver = self.solver.clone();
+        let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
+        let wind = Vector3::zeros();
+        let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| self.derivative(s, &w_cmd, disturbance.channel_accel(t), wind, ds);
+        let mut post = |s: &mut [f64; N]| {
+            let n = (s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9]).sqrt();
+            for v in &mut s[6..10] {
+                *v /= n;
+            }
+            for v in &mut s[13..17] {
+                *v = v.clamp(wmin, wmax);
+            }
+        };
+        let r = solver.advance(&mut f, &mut post, t0, t1, &mut x);
+        self.x = x;
+        self.solver = solver;
+        r
+    }
+}
+
+impl Plant for RigidBody {
+    fn name(&self) -> &'static str {
+        "rigid_body"
+    }
+
+    fn state(&self) -> VehicleState {
+        let (euler, rates) = paper_euler(&self.attitude(), &self.body_rates());
+        VehicleState {
+            position_m: [self.x[0], self.x[1], self.x[2]],
+            velocity_mps: [self.x[3], self.x[4], self.x[5]],
+            euler_rad: euler,
+            euler_rate_radps: rates,
+        }
+    }
+
+    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, disturbance: &Disturbance) -> Result<(), SolverFailure> {
+        let forces = self.mixer.allocate(cmd);
+        let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
+        let w_cmd = forces.map(|f| self.mixer.speed_for_force(f).clamp(wmin, wmax));
+        self.advance_with_speed_commands(t0, t1, w_cmd, disturbance)
+    }
+
+    fn rotor_speeds_radps(&self) -> Option<[f64; 4]> {
+        Some([self.x[13], self.x[14], self.x[15], self.x[16]])
+    }
+
+    /// The wrench of the rotors at their present speeds (k_f w^2 per rotor through the mixer):
+    /// with motor lag and saturation it differs from the command.
+    fn delivered(&self) -> Option<Command> {
+        let f = [13, 14, 15, 16].map(|i| self.mixer.kf * self.x[i] * self.x[i]);
+        Some(self.mixer.forces_to_command(&f))
+    }
+
+    fn solver_stats(&self) -> SolverStats {
+        self.solver.stats
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::PaperModel;
+
+    fn none() -> Disturbance {
+        Disturbance::none()
+    }
+
+    #[test]
+    fn euler_round_trip() {
+        for e in [[0.1, -0.2, 0.3], [-0.5, 0.4, -2.0], [0.0, 0.0, 3.0]] {
+            let r = [0.3, -0.7, 0.2];
+            let q = attitude_from_paper_euler(e);
+            let w = body_rates_from_paper(e, r);
+            let (e2, r2) = paper_euler(&q, &w);
+            for i in 0..3 {
+                assert!((e[i] - e2[i]).abs() < 1e-12, "{e:?} {e2:?}");
+                assert!((r[i] - r2[i]).abs() < 1e-12, "{r:?} {r2:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn thrust_direction_matches_paper_convention() {
+        let (phi, theta) = (0.3, -0.2);
+        let q = attitude_from_paper_euler([phi, theta, 0.0]);
+        let d = q.transform_vector(&Vector3::z());
+        let want = Vector3::new(-theta.sin(), theta.cos() * phi.sin(), theta.cos() * phi.cos());
+        assert!((d - want).norm() < 1e-14, "{d} vs {want}");
+    }
+
+    #[test]
+    fn hover_stays_put() {
+        let v = VehicleParams::default();
+        let p0 = [1.0, 2.0, 3.0];
+        let mut rb = RigidBody::new(v, RigidBodyParams::default(), VehicleState::at_rest(p0), SolverConfig::default());
+        let cmd = Command::hover(v.weight_n());
+        for k in 0..10_000 {
+            rb.advance(k as f64 * 1e-3, (k + 1) as f64 * 1e-3, &cmd, &none()).unwrap();
+        }
+        let s = rb.state();
+        for i in 0..3 {
+            assert!((s.position_m[i] - p0[i]).abs() < 1e-9, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn translational_acceleration_matches_paper_model() {
+        // Same attitude and thrust, no drag, rotors at the speeds that deliver the command.
+        let v = VehicleParams::default();
+        let params = RigidBodyParams { drag_coeffs_nspm: [0.0; 3], ..RigidBodyParams::default() };
+        for (phi, theta) in [(0.2, -0.1), (-0.3, 0.25), (0.0, 0.4)] {
+            let st = VehicleState { euler_rad: [phi, theta, 0.0], ..VehicleState::at_rest([0.0; 3]) };
+            let rb = RigidBody::new(v, params, st, SolverConfig::default());
+            let cmd = Command { thrust_n: 9.0, ..Command::default() };
+            let w = rb.mixer.allocate(&cmd).map(|f| rb.mixer.speed_for_force(f));
+            let mut x = rb.x;
+            x[13..17].copy_from_slice(&w);
+            let mut dx = [0.0; N];
+            rb.derivative(&x, &w, [0.0; 4], Vector3::zeros(), &mut dx);
+            let mut xp = [0.0; crate::plant::paper::N];
+            xp[3] = phi;
+            xp[4] = theta;
+            let mut dxp = [0.0; crate::plant::paper::N];
+            PaperModel::derivative(&v, &xp, &cmd, [0.0; 4], &mut dxp);
+            for i in 0..3 {
+                assert!((dx[3 + i] - dxp[6 + i]).abs() < 1e-12, "axis {i}: {} vs {}", dx[3 + i], dxp[6 + i]);
+            }
+        }
+    }
+
+    #[test]
+    fn torques_match_paper_model_signs() {
+        // A small tau_phi / tau_theta / tau_psi gives the paper model's angular accelerations at rest.
+        let v = VehicleParams::default();
+        let rb = RigidBody::new(v, RigidBodyParams::default(), VehicleState::at_rest([0.0; 3]), SolverConfig::default());
+        let cmd = Command { thrust_n: 8.0, tau_phi_n: 0.3, tau_theta_n: -0.2, tau_psi_nm: 0.01 };
+        let w = rb.mixer.allocate(&cmd).map(|f| rb.mixer.speed_for_force(f));
+        let mut x = rb.x;
+        x[13..17].copy_from_slice(&w);
+        let mut dx = [0.0; N];
+        rb.derivative(&x, &w, [0.0; 4], Vector3::zeros(), &mut dx);
+        let mut dxp = [0.0; crate::plant::paper::N];
+        PaperModel::derivative(&v, &[0.0; 12], &cmd, [0.0; 4], &mut dxp);
+        // Paper rates: phi' = -w_x, theta' = -w_y, psi' = w_z at level attitude.
+        assert!((-dx[10] - dxp[9]).abs() < 1e-9, "{} {}", -dx[10], dxp[9]);
+        assert!((-dx[11] - dxp[10]).abs() < 1e-9);
+        assert!((dx[12] - dxp[11]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn torque_free_tumble_conserves_energy_and_momentum() {
+        // Intermediate-axis (Dzhanibekov) tumble, then the same with a full, non-diagonal tensor.
+        let v = VehicleParams::new(1.0, 0.2, 9.8, 0.01, 0.02, 0.028).unwrap();
+        for products in [[0.0; 3], [0.001, -0.0005, 0.0008]] {
+            let params = RigidBodyParams { products_of_inertia: products, ..RigidBodyParams::default() };
+            params.validate(&v).unwrap();
+            let mut rb = RigidBody::new(v, params, VehicleState::at_rest([0.0; 3]), SolverConfig::Rk4 { step_s: 2.5e-4 });
+            rb.set_rotor_speeds([0.0; 4]);
+            rb.set_body_rates([0.05, 3.0, 0.05]);
+            let e0 = rb.rotational_energy();
+            let l0 = rb.angular_momentum_world();
+            let mut min_wy = f64::INFINITY;
+            // Free fall too: gravity does not couple into rotation.
+            for k in 0..1000 {
+                rb.advance_with_speed_commands(k as f64 * 0.01, (k + 1) as f64 * 0.01, [0.0; 4], &none()).unwrap();
+                min_wy = min_wy.min(rb.body_rates().y);
+            }
+            let e1 = rb.rotational_energy();
+            let l1 = rb.angular_momentum_world();
+            assert!(((e1 - e0) / e0).abs() < 1e-9, "energy drift {}", (e1 - e0) / e0);
+            assert!((l1 - l0).norm() / l0.norm() < 1e-9, "momentum drift {}", (l1 - l0).norm() / l0.norm());
+            if products == [0.0; 3] {
+                // It did tumble: the spin about the intermediate axis reverses.
+                assert!(min_wy < -2.0, "min w_y {min_wy}");
+            }
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! Rotors and the mixer. Plus configuration (docs/conventions.md): rotor 1 on +x_b (front), 2 on
+//! +y_b (left), 3 on -x_b, 4 on -y_b; rotors 1 and 3 spin counter-clockwise seen from above
+//! (angular velocity +z_b), 2 and 4 clockwise.
+
+use super::Command;
+use crate::vehicle::{ParamError, RotorAero};
+use serde::{Deserialize, Serialize};
+
+/// Spin sign s_i: +1 for angular velocity along +z_b. A rotor's drag torque on the body is
+/// -s_i k_m w_i^2 about z_b.
+pub const SPIN: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
+
+/// Motor and propeller parameters of the rigid body.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RotorParams {
+    /// Aerodynamic coefficients from which k_f and k_m follow (eqs 9-14).
+    pub aero: RotorAero,
+    /// First-order motor lag time constant, s.
+    pub motor_time_constant_s: f64,
+    /// Rotor speed limits, rad/s.
+    pub min_speed_radps: f64,
+    pub max_speed_radps: f64,
+    /// Rotor + motor-bell inertia about its axis, kg m^2 (gyroscopic and reaction torques).
+    pub rotor_inertia_kgm2: f64,
+}
+
+impl Default for RotorParams {
+    fn default() -> Self {
+        Self {
+            aero: RotorAero::default(),
+            motor_time_constant_s: 0.02,
+            min_speed_radps: 0.0,
+            max_speed_radps: 1000.0,
+            rotor_inertia_kgm2: 3.0e-5,
+        }
+    }
+}
+
+impl RotorParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.aero.validate()?;
+        let check = |field, value: f64, ok: bool, reason| {
+            if value.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(ParamError { field, value, reason })
+            }
+        };
+        check("motor_time_constant_s", self.motor_time_constant_s, self.motor_time_constant_s > 0.0, "must be positive")?;
+        check("min_speed_radps", self.min_speed_radps, self.min_speed_radps >= 0.0, "must be >= 0")?;
+        check(
+            "max_speed_radps",
+            self.max_speed_radps,
+            self.max_speed_radps > self.min_speed_radps,
+            "must exceed min_speed_radps",
+        )?;
+        check("rotor_inertia_kgm2", self.rotor_inertia_kgm2, self.rotor_inertia_kgm2 >= 0.0, "must be >= 0")
+    }
+}
+
+/// Maps the paper's inputs to rotor forces and back, for a plus configuration with arm l:
+///
+///   u_s = F1 + F2 + F3 + F4,  tau_phi = F4 - F2,  tau_theta = F1 - F3,
+///   tau_psi = c (-F1 + F2 - F3 + F4),  c = k_m / k_f.
+///
+/// With these signs, l tau_phi and l tau_theta are the torques of eqs (7)-(8) in the paper's angle
+/// convention (conventions.md derives them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mixer {
+    pub kf: f64,
+    pub km: f64,
+    pub min_force_n: f64,
+    pub max_force_n: f64,
+}
+
+impl Mixer {
+    pub fn new(p: &RotorParams) -> Self {
+        let kf = p.aero.thrust_constant();
+        let km = p.aero.torque_constant();
+        Self { kf, km, min_force_n: kf * p.min_speed_radps.powi(2), max_force_n: kf * p.max_speed_radps.powi(2) }
+    }
+
+    /// c = k_m / k_f, m.
+    pub fn torque_ratio_m(&self) -> f64 {
+        self.km / self.kf
+    }
+
+    /// Exact inverse of `forces_to_command`, without limits.
+    pub fn command_to_forces(&self, c: &Command) -> [f64; 4] {
+        let y = c.tau_psi_nm / (4.0 * self.torque_ratio_m());
+        let u = c.thrust_n / 4.0;
+        [u + c.tau_theta_n / 2.0 - y, u - c.tau_phi_n / 2.0 + y, u - c.tau_theta_n / 2.0 - y, u + c.tau_phi_n / 2.0 + y]
+    }
+
+    pub fn forces_to_command(&self, f: &[f64; 4]) -> Command {
+        Command {
+            thrust_n: f.iter().sum(),
+            tau_phi_n: f[3] - f[1],
+            tau_theta_n: f[0] - f[2],
+            tau_psi_nm: self.torque_ratio_m() * (-f[0] + f[1] - f[2] + f[3]),
+        }
+    }
+
+    /// Rotor forces within [min, max] for a command. Priority when the command is infeasible:
+    /// yaw yields first (it is clipped to the range the other three leave), then each force is
+    /// clipped, so thrust and tilt are kept as far as the rotors allow.
+    pub fn allocate(&self, c: &Command) -> [f64; 4] {
+        let no_yaw = self.command_to_forces(&Command { tau_psi_nm: 0.0, ..*c });
+        // Yaw adds -y to rotors 1, 3 and +y to rotors 2, 4, with y = tau_psi / (4c).
+        let mut lo = f64::NEG_INFINITY;
+        let mut hi = f64::INFINITY;
+        for (i, f) in no_yaw.iter().enumerate() {
+            let s = -SPIN[i]; // +1 for rotors 2 and 4
+            let (a, b) = ((self.min_force_n - f) * s, (self.max_force_n - f) * s);
+            lo = lo.max(a.min(b));
+            hi = hi.min(a.max(b));
+        }
+        let y_wanted = c.tau_psi_nm / (4.0 * self.torque_ratio_m());
+        let y = if lo <= hi { y_wanted.clamp(lo, hi) } else { 0.0 };
+        let mut f = no_yaw;
+        for (i, fi) in f.iter_mut().enumerate() {
+            *fi = (*fi - SPIN[i] * y).clamp(self.min_force_n, self.max_force_n);
+        }
+        f
+    }
+
+    /// Rotor speed that gives force f, rad/s.
+    pub fn speed_for_force(&self, f: f64) -> f64 {
+        (f.max(0.0) / self.kf).sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn mixer_round_trips(u in 0.0..40.0f64, a in -5.0..5.0f64, b in -5.0..5.0f64, c in -0.3..0.3f64) {
+            let m = Mixer::new(&RotorParams::default());
+            let cmd = Command { thrust_n: u, tau_phi_n: a, tau_theta_n: b, tau_psi_nm: c };
+            let back = m.forces_to_command(&m.command_to_forces(&cmd));
+            prop_assert!((back.thrust_n - u).abs() < 1e-12);
+            prop_assert!((back.tau_phi_n - a).abs() < 1e-12);
+            prop_assert!((back.tau_theta_n - b).abs() < 1e-12);
+            prop_assert!((back.tau_psi_nm - c).abs() < 1e-12);
+        }
+
+        #[test]
+        fn allocation_respects_limits(u in -10.0..80.0f64, a in -30.0..30.0f64, b in -30.0..30.0f64, c in -3.0..3.0f64) {
+            let m = Mixer::new(&RotorParams::default());
+            let f = m.allocate(&Command { thrust_n: u, tau_phi_n: a, tau_theta_n: b, tau_psi_nm: c });
+            for fi in f {
+                prop_assert!(fi >= m.min_force_n && fi <= m.max_force_n);
+            }
+        }
+    }
+
+    #[test]
+    fn feasible_commands_allocate_exactly_and_yaw_yields_first() {
+        let m = Mixer::new(&RotorParams::default());
+        let cmd = Command { thrust_n: 8.0, tau_phi_n: 0.5, tau_theta_n: -0.3, tau_psi_nm: 0.02 };
+        let f = m.allocate(&cmd);
+        let back = m.forces_to_command(&f);
+        assert!((back.tau_psi_nm - 0.02).abs() < 1e-12 && (back.tau_phi_n - 0.5).abs() < 1e-12);
+        // A yaw demand far beyond what hover thrust allows keeps thrust and tilt, clips yaw.
+        let big = Command { thrust_n: 8.0, tau_phi_n: 0.5, tau_theta_n: -0.3, tau_psi_nm: 2.0 };
+        let back = m.forces_to_command(&m.allocate(&big));
+        assert!((back.thrust_n - 8.0).abs() < 1e-9);
+        assert!((back.tau_phi_n - 0.5).abs() < 1e-9 && (back.tau_theta_n + 0.3).abs() < 1e-9);
+        assert!(back.tau_psi_nm > 0.0 && back.tau_psi_nm < 2.0);
+    }
+}

@@ -1,0 +1,348 @@
+//! Fixed-step RK4 and adaptive Dormand-Prince 5(4) on fixed-size arrays, allocation-free.
+//!
+//! The command is held constant over one call (`advance` from t0 to t1): the sampled control loop
+//! calls it once per control period. Dormand-Prince carries its step size across calls, as ode45
+//! does across the output points of one integration.
+
+use serde::{Deserialize, Serialize};
+
+/// Which integrator, with its settings. Scenario key `[solver]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "method", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SolverConfig {
+    /// Classical fixed-step Runge-Kutta 4; the interval is cut into ceil(dt / step_s) equal steps.
+    Rk4 { step_s: f64 },
+    /// Dormand-Prince 5(4) with ode45's error control (mixed error per component
+    /// `atol + rtol max(|y|, |y_new|)`, RMS norm as in Hairer-Norsett-Wanner).
+    Dopri5 {
+        #[serde(default = "default_rtol")]
+        rtol: f64,
+        #[serde(default = "default_atol")]
+        atol: f64,
+        /// Largest step, s (0 means unbounded).
+        #[serde(default)]
+        max_step_s: f64,
+    },
+}
+
+fn default_rtol() -> f64 {
+    1e-6
+}
+fn default_atol() -> f64 {
+    1e-9
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        SolverConfig::Rk4 { step_s: 1e-3 }
+    }
+}
+
+impl SolverConfig {
+    /// Checks the settings; the error names the field.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        match *self {
+            SolverConfig::Rk4 { step_s } => {
+                if !(step_s.is_finite() && step_s > 0.0) {
+                    return Err(("step_s", format!("{step_s} must be a positive number of seconds")));
+                }
+            }
+            SolverConfig::Dopri5 { rtol, atol, max_step_s } => {
+                if !(rtol.is_finite() && rtol > 0.0 && rtol < 1.0) {
+                    return Err(("rtol", format!("{rtol} must lie in (0, 1)")));
+                }
+                if !(atol.is_finite() && atol > 0.0) {
+                    return Err(("atol", format!("{atol} must be positive")));
+                }
+                if !(max_step_s.is_finite() && max_step_s >= 0.0) {
+                    return Err(("max_step_s", format!("{max_step_s} must be >= 0")));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Counters for what the integrator did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct SolverStats {
+    pub steps: u64,
+    pub rejected: u64,
+    pub evaluations: u64,
+}
+
+/// An integrator with its carried state (the Dormand-Prince step size).
+#[derive(Debug, Clone)]
+pub struct Solver {
+    pub config: SolverConfig,
+    /// Step size proposed by the last accepted Dormand-Prince step, s.
+    h_next: Option<f64>,
+    pub stats: SolverStats,
+}
+
+/// The reason an integration could not finish.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SolverFailure {
+    /// The adaptive step fell below the floating-point resolution of t.
+    StepTooSmall { t: f64 },
+    /// A non-finite state or derivative.
+    NonFinite { t: f64 },
+}
+
+#[inline]
+fn axpy<const N: usize>(out: &mut [f64; N], x: &[f64; N], terms: &[(f64, &[f64; N])]) {
+    for i in 0..N {
+        let mut acc = x[i];
+        for (c, k) in terms {
+            acc += c * k[i];
+        }
+        out[i] = acc;
+    }
+}
+
+impl Solver {
+    pub fn new(config: SolverConfig) -> Self {
+        Self { config, h_next: None, stats: SolverStats::default() }
+    }
+
+    /// Integrates x' = f(t, x) from t0 to t1 in place. `post` is applied after every accepted step
+    /// (the rigid body renormalises its quaternion there).
+    pub fn advance<const N: usize>(
+        &mut self,
+        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]),
+        post: &mut impl FnMut(&mut [f64; N]),
+        t0: f64,
+        t1: f64,
+        x: &mut [f64; N],
+    ) -> Result<(), SolverFailure> {
+        match self.config {
+            SolverConfig::Rk4 { step_s } => {
+                let n = ((t1 - t0) / step_s - 1e-9).ceil().max(1.0) as u64;
+                let h = (t1 - t0) / n as f64;
+                for i in 0..n {
+                    let t = t0 + i as f64 * h;
+                    rk4_step(f, t, h, x);
+                    post(x);
+                    self.stats.steps += 1;
+                    self.stats.evaluations += 4;
+                    if x.iter().any(|v| !v.is_finite()) {
+                        return Err(SolverFailure::NonFinite { t: t + h });
+                    }
+                }
+                Ok(())
+            }
+            SolverConfig::Dopri5 { rtol, atol, max_step_s } => self.dopri5(f, post, t0, t1, x, rtol, atol, max_step_s),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn dopri5<const N: usize>(
+        &mut self,
+        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]),
+        post: &mut impl FnMut(&mut [f64; N]),
+        t0: f64,
+        t1: f64,
+        x: &mut [f64; N],
+        rtol: f64,
+        atol: f64,
+        max_step_s: f64,
+    ) -> Result<(), SolverFailure> {
+        // Dormand & Prince (1980) coefficients, as in Hairer-Norsett-Wanner's DOPRI5.
+        const C2: f64 = 1.0 / 5.0;
+        const C3: f64 = 3.0 / 10.0;
+        const C4: f64 = 4.0 / 5.0;
+        const C5: f64 = 8.0 / 9.0;
+        const A21: f64 = 1.0 / 5.0;
+        const A31: f64 = 3.0 / 40.0;
+        const A32: f64 = 9.0 / 40.0;
+        const A41: f64 = 44.0 / 45.0;
+        const A42: f64 = -56.0 / 15.0;
+        const A43: f64 = 32.0 / 9.0;
+        const A51: f64 = 19372.0 / 6561.0;
+        const A52: f64 = -25360.0 / 2187.0;
+        const A53: f64 = 64448.0 / 6561.0;
+        const A54: f64 = -212.0 / 729.0;
+        const A61: f64 = 9017.0 / 3168.0;
+        const A62: f64 = -355.0 / 33.0;
+        const A63: f64 = 46732.0 / 5247.0;
+        const A64: f64 = 49.0 / 176.0;
+        const A65: f64 = -5103.0 / 18656.0;
+        const A71: f64 = 35.0 / 384.0;
+        const A73: f64 = 500.0 / 1113.0;
+        const A74: f64 = 125.0 / 192.0;
+        const A75: f64 = -2187.0 / 6784.0;
+        const A76: f64 = 11.0 / 84.0;
+        // Error coefficients: 5th-order minus 4th-order weights.
+        const E1: f64 = 71.0 / 57600.0;
+        const E3: f64 = -71.0 / 16695.0;
+        const E4: f64 = 71.0 / 1920.0;
+        const E5: f64 = -17253.0 / 339200.0;
+        const E6: f64 = 22.0 / 525.0;
+        const E7: f64 = -1.0 / 40.0;
+
+        let span = t1 - t0;
+        if span <= 0.0 {
+            return Ok(());
+        }
+        let hmax = if max_step_s > 0.0 { max_step_s } else { f64::INFINITY };
+        let mut h = self.h_next.unwrap_or((span / 10.0).min(1e-3)).min(hmax);
+        let mut t = t0;
+        let mut k1 = [0.0; N];
+        let mut k2 = [0.0; N];
+        let mut k3 = [0.0; N];
+        let mut k4 = [0.0; N];
+        let mut k5 = [0.0; N];
+        let mut k6 = [0.0; N];
+        let mut k7 = [0.0; N];
+        let mut y = [0.0; N];
+        let mut ynew = [0.0; N];
+        f(t, x, &mut k1);
+        self.stats.evaluations += 1;
+        loop {
+            let remaining = t1 - t;
+            if remaining <= 1e-14 * t1.abs().max(1.0) {
+                break;
+            }
+            // Take the last step exactly onto t1, keep the proposed h for the next call.
+            let last = h >= remaining;
+            let hs = if last { remaining } else { h };
+            if hs <= 1e-14 * t.abs().max(1.0) {
+                return Err(SolverFailure::StepTooSmall { t });
+            }
+            axpy(&mut y, x, &[(hs * A21, &k1)]);
+            f(t + C2 * hs, &y, &mut k2);
+            axpy(&mut y, x, &[(hs * A31, &k1), (hs * A32, &k2)]);
+            f(t + C3 * hs, &y, &mut k3);
+            axpy(&mut y, x, &[(hs * A41, &k1), (hs * A42, &k2), (hs * A43, &k3)]);
+            f(t + C4 * hs, &y, &mut k4);
+            axpy(&mut y, x, &[(hs * A51, &k1), (hs * A52, &k2), (hs * A53, &k3), (hs * A54, &k4)]);
+            f(t + C5 * hs, &y, &mut k5);
+            axpy(&mut y, x, &[(hs * A61, &k1), (hs * A62, &k2), (hs * A63, &k3), (hs * A64, &k4), (hs * A65, &k5)]);
+            f(t + hs, &y, &mut k6);
+            axpy(&mut ynew, x, &[(hs * A71, &k1), (hs * A73, &k3), (hs * A74, &k4), (hs * A75, &k5), (hs * A76, &k6)]);
+            f(t + hs, &ynew, &mut k7);
+            self.stats.evaluations += 6;
+            let mut err2 = 0.0;
+            for i in 0..N {
+                let e = hs * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+                let sc = atol + rtol * x[i].abs().max(ynew[i].abs());
+                err2 += (e / sc) * (e / sc);
+            }
+            let err = (err2 / N as f64).sqrt();
+            if !err.is_finite() {
+                // Shrink hard on a non-finite trial; give up only when h underflows.
+                h = hs * 0.1;
+                self.stats.rejected += 1;
+                if h < 1e-14 * t.abs().max(1.0) {
+                    return Err(SolverFailure::NonFinite { t });
+                }
+                continue;
+            }
+            // Step-size controller: safety 0.9, factor bounded to [0.2, 5] (ode45 uses similar bounds).
+            let fac = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+            if err <= 1.0 {
+                t = if last { t1 } else { t + hs };
+                *x = ynew;
+                post(x);
+                // FSAL: k7 is f(t_new, x_new) unless post() changed x.
+                k1 = k7;
+                self.stats.steps += 1;
+                let proposed = (hs * fac).min(hmax);
+                // A truncated last step says little about the natural step: keep the larger.
+                h = if last { proposed.max(h.min(hmax)) } else { proposed };
+                if last {
+                    break;
+                }
+            } else {
+                self.stats.rejected += 1;
+                h = hs * fac.min(1.0);
+            }
+        }
+        self.h_next = Some(h);
+        Ok(())
+    }
+}
+
+/// One classical RK4 step of size h.
+#[inline]
+pub fn rk4_step<const N: usize>(f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]), t: f64, h: f64, x: &mut [f64; N]) {
+    let mut k1 = [0.0; N];
+    let mut k2 = [0.0; N];
+    let mut k3 = [0.0; N];
+    let mut k4 = [0.0; N];
+    let mut y = [0.0; N];
+    f(t, x, &mut k1);
+    axpy(&mut y, x, &[(0.5 * h, &k1)]);
+    f(t + 0.5 * h, &y, &mut k2);
+    axpy(&mut y, x, &[(0.5 * h, &k2)]);
+    f(t + 0.5 * h, &y, &mut k3);
+    axpy(&mut y, x, &[(h, &k3)]);
+    f(t + h, &y, &mut k4);
+    for i in 0..N {
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Oracle: y' = -y + sin(t), y(0) = 1 has y = 1.5 e^-t + (sin t - cos t)/2.
+    fn exact(t: f64) -> f64 {
+        1.5 * (-t).exp() + 0.5 * (t.sin() - t.cos())
+    }
+    fn rhs(t: f64, x: &[f64; 1], dx: &mut [f64; 1]) {
+        dx[0] = -x[0] + t.sin();
+    }
+
+    fn rk4_error(h: f64) -> f64 {
+        let mut s = Solver::new(SolverConfig::Rk4 { step_s: h });
+        let mut x = [1.0];
+        s.advance(&mut rhs, &mut |_| {}, 0.0, 5.0, &mut x).unwrap();
+        (x[0] - exact(5.0)).abs()
+    }
+
+    #[test]
+    fn rk4_is_fourth_order() {
+        let e1 = rk4_error(0.1);
+        let e2 = rk4_error(0.05);
+        let ratio = e1 / e2;
+        assert!((14.0..18.0).contains(&ratio), "error ratio {ratio}, expected ~16");
+    }
+
+    #[test]
+    fn dopri5_meets_tolerance_across_many_sample_intervals() {
+        for &rtol in &[1e-4, 1e-6, 1e-8] {
+            let mut s = Solver::new(SolverConfig::Dopri5 { rtol, atol: rtol * 1e-3, max_step_s: 0.0 });
+            let mut x = [1.0];
+            let mut worst: f64 = 0.0;
+            // Sampled like the control loop: 0.1 s intervals, step size carried across.
+            for k in 0..100 {
+                let (t0, t1) = (k as f64 * 0.1, (k + 1) as f64 * 0.1);
+                s.advance(&mut rhs, &mut |_| {}, t0, t1, &mut x).unwrap();
+                worst = worst.max((x[0] - exact(t1)).abs());
+            }
+            assert!(worst < 20.0 * rtol, "rtol {rtol}: global error {worst}");
+            assert!(s.stats.steps >= 100);
+        }
+    }
+
+    #[test]
+    fn dopri5_ends_exactly_on_the_interval_end() {
+        // Linear growth x' = 1: any endpoint mistake shows as an error in x.
+        let mut s = Solver::new(SolverConfig::Dopri5 { rtol: 1e-6, atol: 1e-9, max_step_s: 0.0 });
+        let mut x = [0.0];
+        let mut t = 0.0;
+        for _ in 0..1000 {
+            s.advance(&mut |_t, _x: &[f64; 1], dx: &mut [f64; 1]| dx[0] = 1.0, &mut |_| {}, t, t + 0.0137, &mut x).unwrap();
+            t += 0.0137;
+        }
+        assert!((x[0] - t).abs() < 1e-12, "{} vs {}", x[0], t);
+    }
+
+    #[test]
+    fn validation_names_fields() {
+        assert_eq!(SolverConfig::Rk4 { step_s: 0.0 }.validate().unwrap_err().0, "step_s");
+        assert_eq!(SolverConfig::Dopri5 { rtol: -1.0, atol: 1e-9, max_step_s: 0.0 }.validate().unwrap_err().0, "rtol");
+    }
+}

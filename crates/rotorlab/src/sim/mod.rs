@@ -1,0 +1,154 @@
+//! The sampled control loop: zero-order hold at a fixed control period, the plant integrated
+//! between samples, every sample logged, divergence detected and typed.
+
+pub mod integrator;
+pub mod log;
+
+pub use integrator::{Solver, SolverConfig, SolverStats};
+pub use log::{FlightLog, Sample};
+
+use crate::control::Controller;
+use crate::disturbance::Disturbance;
+use crate::plant::Plant;
+use crate::trajectory::Trajectory;
+use serde::{Deserialize, Serialize};
+
+/// Bounds past which a flight is declared diverged.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DivergenceLimits {
+    /// Largest |phi| or |theta|, rad (default 80 deg: past it the laws' cos guards engage).
+    pub max_tilt_rad: f64,
+    /// Largest distance from the reference, m.
+    pub max_position_error_m: f64,
+}
+
+impl Default for DivergenceLimits {
+    fn default() -> Self {
+        Self { max_tilt_rad: 80f64.to_radians(), max_position_error_m: 50.0 }
+    }
+}
+
+/// Why a flight ended early.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "reason", rename_all = "snake_case")]
+pub enum Divergence {
+    /// A NaN or infinity in the state or the command.
+    NonFinite,
+    /// Tilt past the bound.
+    Attitude { tilt_rad: f64 },
+    /// Position error past the bound.
+    Position { error_m: f64 },
+    /// The integrator could not proceed.
+    Solver,
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Divergence::NonFinite => write!(f, "non-finite state or command"),
+            Divergence::Attitude { tilt_rad } => write!(f, "tilt {:.1} deg past the bound", tilt_rad.to_degrees()),
+            Divergence::Position { error_m } => write!(f, "position error {error_m:.2} m past the bound"),
+            Divergence::Solver => write!(f, "integrator failure"),
+        }
+    }
+}
+
+/// How a flight ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum Outcome {
+    Completed,
+    Diverged {
+        t_s: f64,
+        #[serde(flatten)]
+        why: Divergence,
+    },
+}
+
+impl Outcome {
+    pub fn diverged(&self) -> bool {
+        matches!(self, Outcome::Diverged { .. })
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Outcome::Completed => write!(f, "flew"),
+            Outcome::Diverged { t_s, why } => write!(f, "diverged at t = {t_s:.3} s ({why})"),
+        }
+    }
+}
+
+/// Timing of the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopConfig {
+    pub duration_s: f64,
+    pub control_period_s: f64,
+    pub limits: DivergenceLimits,
+}
+
+/// A finished (or ended) flight.
+#[derive(Debug, Clone)]
+pub struct Flight {
+    pub log: FlightLog,
+    pub outcome: Outcome,
+    pub solver: SolverStats,
+}
+
+/// Flies `controller` on `plant` along `trajectory`. Sample k is at t = k T; the command computed
+/// there is held over [k T, (k+1) T). The last sample is at the end time (its command unapplied).
+pub fn fly(
+    plant: &mut dyn Plant,
+    controller: &mut dyn Controller,
+    trajectory: &dyn Trajectory,
+    disturbance: &Disturbance,
+    cfg: &LoopConfig,
+) -> Flight {
+    let dt = cfg.control_period_s;
+    let n = (cfg.duration_s / dt).round() as usize;
+    let mut log = FlightLog::with_capacity(plant.name(), controller.name(), dt, n + 1);
+    let mut outcome = Outcome::Completed;
+    for k in 0..=n {
+        let t = k as f64 * dt;
+        let state = plant.state();
+        let reference = trajectory.reference(t);
+        let cmd = controller.update(t, dt, &state, &reference);
+        log.push(Sample {
+            t,
+            state,
+            reference,
+            command: cmd,
+            delivered: plant.delivered(),
+            rotor_speeds_radps: plant.rotor_speeds_radps(),
+            surfaces: controller.surfaces(),
+        });
+        let why = if !state.is_finite() || !cmd.as_array().iter().all(|v| v.is_finite()) {
+            Some(Divergence::NonFinite)
+        } else {
+            let tilt = state.euler_rad[0].abs().max(state.euler_rad[1].abs());
+            let err = (0..3).map(|i| (state.position_m[i] - reference.pos[0][i]).powi(2)).sum::<f64>().sqrt();
+            if tilt > cfg.limits.max_tilt_rad {
+                Some(Divergence::Attitude { tilt_rad: tilt })
+            } else if err > cfg.limits.max_position_error_m {
+                Some(Divergence::Position { error_m: err })
+            } else {
+                None
+            }
+        };
+        if let Some(why) = why {
+            outcome = Outcome::Diverged { t_s: t, why };
+            break;
+        }
+        if k == n {
+            break;
+        }
+        if plant.advance(t, t + dt, &cmd, disturbance).is_err() {
+            // Log what the plant reached; the solver's last state may be non-finite.
+            outcome = Outcome::Diverged { t_s: t + dt, why: Divergence::Solver };
+            break;
+        }
+    }
+    Flight { log, outcome, solver: plant.solver_stats() }
+}
