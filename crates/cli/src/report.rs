@@ -25,7 +25,11 @@ pub fn metrics_table(m: &Metrics) -> String {
     let _ = writeln!(s, "|---|---|---|---|---|");
     for i in INPUTS {
         let x = &m.inputs[i];
-        let _ = writeln!(s, "| {i} | {:.4e} | {:.4e} | {:.4e} | {:.4} |", x.energy, x.total_variation, x.total_variation_per_s, x.high_freq_power_share);
+        let _ = writeln!(
+            s,
+            "| {i} | {:.4e} | {:.4e} | {:.4e} | {:.4} |",
+            x.energy, x.total_variation, x.total_variation_per_s, x.high_freq_power_share
+        );
     }
     if let Some(e) = m.rotor_energy_j {
         let _ = writeln!(s, "\nrotor mechanical energy: {e:.1} J");

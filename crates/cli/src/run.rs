@@ -27,7 +27,8 @@ pub fn load_scenario(path: Option<&PathBuf>) -> Result<Scenario> {
     match path {
         None => Ok(Scenario::paper_default()),
         Some(p) => {
-            let src = std::fs::read_to_string(p).map_err(|e| BadInput(format!("cannot read scenario `{}`: {e}", p.display())))?;
+            let src = std::fs::read_to_string(p)
+                .map_err(|e| BadInput(format!("cannot read scenario `{}`: {e}", p.display())))?;
             Scenario::from_toml_str(&src).map_err(|e| BadInput(format!("{}: {e}", p.display())).into())
         }
     }
@@ -55,7 +56,11 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             r.flight.outcome
         );
         println!("{}", report::metrics_table(&r.metrics));
-        println!("flown in {:.3} s; wrote {}/timeseries.csv, metrics.json, scenario.toml", wall.as_secs_f64(), out.display());
+        println!(
+            "flown in {:.3} s; wrote {}/timeseries.csv, metrics.json, scenario.toml",
+            wall.as_secs_f64(),
+            out.display()
+        );
     }
     Ok(if r.flight.outcome.diverged() { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }

@@ -56,7 +56,14 @@ fn one() -> f64 {
 impl SineDisturbance {
     /// The paper's disturbance: 1.5 sin(t) on z, phi, theta and psi for the whole flight.
     pub fn paper() -> Self {
-        Self { channels: all_channels(), amplitude: 1.5, frequency_radps: 1.0, phase_rad: 0.0, start_s: 0.0, end_s: None }
+        Self {
+            channels: all_channels(),
+            amplitude: 1.5,
+            frequency_radps: 1.0,
+            phase_rad: 0.0,
+            start_s: 0.0,
+            end_s: None,
+        }
     }
 
     pub fn validate(&self) -> Result<(), (&'static str, String)> {

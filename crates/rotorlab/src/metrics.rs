@@ -173,11 +173,20 @@ pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
     for (c, name) in CHANNELS.iter().enumerate() {
         let e: Vec<f64> = s
             .iter()
-            .map(|x| if c < 3 { x.state.position_m[c] - x.reference.pos[0][c] } else { wrap_pi(x.state.euler_rad[2] - x.reference.yaw[0]) })
+            .map(|x| {
+                if c < 3 {
+                    x.state.position_m[c] - x.reference.pos[0][c]
+                } else {
+                    wrap_pi(x.state.euler_rad[2] - x.reference.yaw[0])
+                }
+            })
             .collect();
         tracking.insert(
             name.to_string(),
-            ChannelMetrics { whole: error_stats(&t, &e, f64::NEG_INFINITY), after_settle: error_stats(&t, &e, cfg.settle_time_s) },
+            ChannelMetrics {
+                whole: error_stats(&t, &e, f64::NEG_INFINITY),
+                after_settle: error_stats(&t, &e, cfg.settle_time_s),
+            },
         );
     }
     let duration = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
@@ -204,13 +213,22 @@ pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
     }
     let rotor_energy_j = match (cfg.rotor_torque_constant, log.has_rotors()) {
         (Some(km), true) => {
-            let p: Vec<f64> =
-                s.iter().map(|x| x.rotor_speeds_radps.map(|w| w.iter().map(|w| km * w.powi(3)).sum()).unwrap_or(0.0)).collect();
+            let p: Vec<f64> = s
+                .iter()
+                .map(|x| x.rotor_speeds_radps.map(|w| w.iter().map(|w| km * w.powi(3)).sum()).unwrap_or(0.0))
+                .collect();
             Some((0..p.len().saturating_sub(1)).map(|k| 0.5 * (t[k + 1] - t[k]) * (p[k] + p[k + 1])).sum())
         }
         _ => None,
     };
-    Metrics { duration_s: duration, settle_time_s: cfg.settle_time_s, hf_cutoff_hz: cfg.hf_cutoff_hz, tracking, inputs, rotor_energy_j }
+    Metrics {
+        duration_s: duration,
+        settle_time_s: cfg.settle_time_s,
+        hf_cutoff_hz: cfg.hf_cutoff_hz,
+        tracking,
+        inputs,
+        rotor_energy_j,
+    }
 }
 
 #[cfg(test)]
@@ -248,10 +266,12 @@ mod tests {
         }
         // Equal-amplitude tones at 1 Hz and 50 Hz: half the power above 5 Hz.
         let dt = 1e-3;
-        let u: Vec<f64> = (0..8192).map(|k| {
-            let t = k as f64 * dt;
-            (2.0 * std::f64::consts::PI * 1.0 * t).sin() + (2.0 * std::f64::consts::PI * 50.0 * t).sin()
-        }).collect();
+        let u: Vec<f64> = (0..8192)
+            .map(|k| {
+                let t = k as f64 * dt;
+                (2.0 * std::f64::consts::PI * 1.0 * t).sin() + (2.0 * std::f64::consts::PI * 50.0 * t).sin()
+            })
+            .collect();
         let share = high_freq_power_share(&u, dt, 5.0);
         assert!((share - 0.5).abs() < 0.02, "{share}");
         assert_eq!(high_freq_power_share(&[3.0; 100], dt, 5.0), 0.0);

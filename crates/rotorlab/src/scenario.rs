@@ -103,7 +103,12 @@ pub struct InitialState {
 
 impl From<InitialState> for VehicleState {
     fn from(i: InitialState) -> Self {
-        VehicleState { position_m: i.position_m, velocity_mps: i.velocity_mps, euler_rad: i.euler_rad, euler_rate_radps: i.euler_rate_radps }
+        VehicleState {
+            position_m: i.position_m,
+            velocity_mps: i.velocity_mps,
+            euler_rad: i.euler_rad,
+            euler_rate_radps: i.euler_rate_radps,
+        }
     }
 }
 
@@ -173,6 +178,20 @@ pub struct Scenario {
     pub output: OutputConfig,
 }
 
+/// The table header in force at 1-based `line`.
+fn table_at(src: &str, line: usize) -> String {
+    let mut current = String::new();
+    for raw in src.lines().take(line) {
+        let l = raw.trim();
+        if let Some(h) = l.strip_prefix("[[").and_then(|l| l.split("]]").next()) {
+            current = h.trim().to_string();
+        } else if let Some(h) = l.strip_prefix('[').and_then(|l| l.split(']').next()) {
+            current = h.trim().to_string();
+        }
+    }
+    current
+}
+
 /// Finds the line of `key` inside table `table` (dotted; "" for the root) in TOML source.
 fn locate(src: &str, table: &str, key: &str) -> Option<usize> {
     let mut current = String::new();
@@ -208,8 +227,25 @@ impl Scenario {
     /// Parses and validates.
     pub fn from_toml_str(src: &str) -> Result<Self, ScenarioError> {
         let sc: Scenario = toml::from_str(src).map_err(|e| {
-            let line = e.span().map(|s| src[..s.start.min(src.len())].matches('\n').count() + 1);
-            ScenarioError { key: "scenario".into(), line, message: e.message().to_string() }
+            let start = e.span().map(|s| s.start.min(src.len())).unwrap_or(0);
+            let mut line = src[..start].matches('\n').count() + 1;
+            // The span covers the offending value (wrong type) or its table (unknown field): find
+            // the key's own line.
+            let unknown = e.message().split("unknown field `").nth(1).and_then(|r| r.split('`').next());
+            if let Some(k) = unknown {
+                let found = src.lines().skip(line - 1).position(|l| l.split('=').next().is_some_and(|x| x.trim() == k));
+                if let Some(off) = found {
+                    line += off;
+                }
+            }
+            let key_here = src.lines().nth(line - 1).and_then(|l| l.split_once('=')).map(|(k, _)| k.trim().to_string());
+            let table = table_at(src, line);
+            let key = match key_here.or(unknown.map(str::to_string)) {
+                Some(k) if table.is_empty() => k,
+                Some(k) => format!("{table}.{k}"),
+                None => table,
+            };
+            ScenarioError { key, line: Some(line), message: e.message().to_string() }
         })?;
         sc.validate().map_err(|(table, key, message)| ScenarioError {
             key: if table.is_empty() { key.to_string() } else { format!("{table}.{key}") },
@@ -244,7 +280,11 @@ impl Scenario {
             return Err(("", "control_period_s", "must not exceed duration_s".into()));
         }
         if self.duration_s / self.control_period_s > 5.0e7 {
-            return Err(("", "control_period_s", "more than 5e7 samples: lengthen the period or shorten the flight".into()));
+            return Err((
+                "",
+                "control_period_s",
+                "more than 5e7 samples: lengthen the period or shorten the flight".into(),
+            ));
         }
         self.vehicle.validate().map_err(|e| ("vehicle", e.field, format!("{} {}", e.value, e.reason)))?;
         if let Some(n) = &self.controller.nominal {
@@ -253,8 +293,15 @@ impl Scenario {
         self.plant.rigid_body.validate(&self.vehicle).map_err(|e| {
             let table = if e.field.contains("speed") || e.field.contains("motor") || e.field.contains("rotor_inertia") {
                 "plant.rigid_body.rotor"
-            } else if ["radius_m", "solidity", "air_density_kgpm3", "thrust_coeff", "induced_power_factor", "profile_drag_coeff"]
-                .contains(&e.field)
+            } else if [
+                "radius_m",
+                "solidity",
+                "air_density_kgpm3",
+                "thrust_coeff",
+                "induced_power_factor",
+                "profile_drag_coeff",
+            ]
+            .contains(&e.field)
             {
                 "plant.rigid_body.rotor.aero"
             } else {
@@ -270,14 +317,22 @@ impl Scenario {
         for s in &self.disturbance.sine {
             s.validate().map_err(|(k, m)| ("disturbance.sine", k, m))?;
         }
-        let st = [self.initial.position_m, self.initial.velocity_mps, self.initial.euler_rad, self.initial.euler_rate_radps];
+        let st =
+            [self.initial.position_m, self.initial.velocity_mps, self.initial.euler_rad, self.initial.euler_rate_radps];
         if st.iter().flatten().any(|v| !v.is_finite()) {
             return Err(("initial", "position_m", "initial state values must be finite".into()));
         }
         pos("limits", "max_tilt_rad", self.limits.max_tilt_rad)?;
         pos("limits", "max_position_error_m", self.limits.max_position_error_m)?;
-        if !(self.metrics.settle_time_s.is_finite() && self.metrics.settle_time_s >= 0.0 && self.metrics.settle_time_s < self.duration_s) {
-            return Err(("metrics", "settle_time_s", format!("{} must lie in [0, duration_s)", self.metrics.settle_time_s)));
+        if !(self.metrics.settle_time_s.is_finite()
+            && self.metrics.settle_time_s >= 0.0
+            && self.metrics.settle_time_s < self.duration_s)
+        {
+            return Err((
+                "metrics",
+                "settle_time_s",
+                format!("{} must lie in [0, duration_s)", self.metrics.settle_time_s),
+            ));
         }
         pos("metrics", "hf_cutoff_hz", self.metrics.hf_cutoff_hz)?;
         Ok(())

@@ -106,7 +106,11 @@ impl TrajectoryConfig {
                 vec![("radius_m", radius_m), ("angular_rate_radps", angular_rate_radps), ("altitude_m", altitude_m)]
             }
             TrajectoryConfig::FigureEight { amplitude_m, angular_rate_radps, altitude_m } => {
-                vec![("amplitude_m", amplitude_m), ("angular_rate_radps", angular_rate_radps), ("altitude_m", altitude_m)]
+                vec![
+                    ("amplitude_m", amplitude_m),
+                    ("angular_rate_radps", angular_rate_radps),
+                    ("altitude_m", altitude_m),
+                ]
             }
         };
         for (f, v) in fields {
@@ -127,8 +131,8 @@ impl Trajectory for TrajectoryConfig {
     fn reference(&self, t: f64) -> Reference {
         let mut r = Reference::default();
         let mut set = |axis: usize, d: [f64; 5]| {
-            for k in 0..5 {
-                r.pos[k][axis] = d[k];
+            for (row, v) in r.pos.iter_mut().zip(d) {
+                row[axis] = v;
             }
         };
         match *self {
@@ -178,7 +182,12 @@ mod tests {
                 for k in 0..4 {
                     for i in 0..3 {
                         let fd = (b.pos[k][i] - a.pos[k][i]) / (2.0 * h);
-                        assert!((fd - r.pos[k + 1][i]).abs() < 1e-6, "{} k={k} i={i}: {fd} vs {}", tr.name(), r.pos[k + 1][i]);
+                        assert!(
+                            (fd - r.pos[k + 1][i]).abs() < 1e-6,
+                            "{} k={k} i={i}: {fd} vs {}",
+                            tr.name(),
+                            r.pos[k + 1][i]
+                        );
                     }
                 }
             }

@@ -38,7 +38,15 @@ pub struct VehicleParams {
 impl Default for VehicleParams {
     /// The paper's values (section 5): m 0.8 kg, l 0.35 m, g 9.8, Ix = Iy = 0.01656, Iz = 0.037255.
     fn default() -> Self {
-        Self { mass_kg: 0.8, arm_m: 0.35, gravity_mps2: 9.8, ixx: 0.01656, iyy: 0.01656, izz: 0.037255, allow_nonphysical_inertia: true }
+        Self {
+            mass_kg: 0.8,
+            arm_m: 0.35,
+            gravity_mps2: 9.8,
+            ixx: 0.01656,
+            iyy: 0.01656,
+            izz: 0.037255,
+            allow_nonphysical_inertia: true,
+        }
     }
 }
 

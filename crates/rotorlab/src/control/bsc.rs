@@ -148,10 +148,16 @@ impl BscLimits {
         if !(self.min_cos > 0.0 && self.min_cos < 1.0) {
             return Err(("min_cos", format!("{} must lie in (0, 1)", self.min_cos)));
         }
-        if !(self.min_thrust_weights > 0.0 && self.min_thrust_weights < self.max_thrust_weights && self.max_thrust_weights.is_finite()) {
+        if !(self.min_thrust_weights > 0.0
+            && self.min_thrust_weights < self.max_thrust_weights
+            && self.max_thrust_weights.is_finite())
+        {
             return Err((
                 "min_thrust_weights",
-                format!("need 0 < min_thrust_weights ({}) < max_thrust_weights ({})", self.min_thrust_weights, self.max_thrust_weights),
+                format!(
+                    "need 0 < min_thrust_weights ({}) < max_thrust_weights ({})",
+                    self.min_thrust_weights, self.max_thrust_weights
+                ),
             ));
         }
         Ok(())
@@ -200,8 +206,22 @@ fn wrap_pi(a: f64) -> f64 {
 }
 
 impl Backstepping {
-    pub fn new(name: impl Into<String>, nominal: VehicleParams, gains: BscGains, limits: BscLimits, switching: Box<dyn Switching>) -> Self {
-        Self { name: name.into(), b: nominal.b_coeffs(), nominal, gains, limits, switching, last: BscInternals::default() }
+    pub fn new(
+        name: impl Into<String>,
+        nominal: VehicleParams,
+        gains: BscGains,
+        limits: BscLimits,
+        switching: Box<dyn Switching>,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            b: nominal.b_coeffs(),
+            nominal,
+            gains,
+            limits,
+            switching,
+            last: BscInternals::default(),
+        }
     }
 
     /// Thrust as a jet: u_s = m (g + u_z) / (cos phi cos theta), eq (30), with u_z's jet.
@@ -252,8 +272,9 @@ impl Backstepping {
         let phi1y = (Jet::constant(m) / (us * cth.guard_away_from_zero(mc))) * (ydd - b1 * e9 - b2 * e10);
         let q1y = sph - phi1y;
         // eq (69)
-        let phi2y = (phi1y.derivative() - (g.beta3 / g.beta4) * (us * cth * (1.0 / m)) * (e10 + g.alpha1 * e9) - g.k2 * q1y)
-            / cph.guard_away_from_zero(mc);
+        let phi2y =
+            (phi1y.derivative() - (g.beta3 / g.beta4) * (us * cth * (1.0 / m)) * (e10 + g.alpha1 * e9) - g.k2 * q1y)
+                / cph.guard_away_from_zero(mc);
         let z3y = s.euler_rate_radps[0] - phi2y.v;
         // eq (73), without its switching term -Delta_4 sw(z3y)
         let u3y = phi2y.d1 - g.beta4 * q1y.v * cph.v - g.k3 * z3y;
@@ -310,7 +331,8 @@ impl Controller for Backstepping {
         let de_psi = dpsi - r.yaw[1];
         let s_psi = de_psi + g.alpha7 * e_psi;
         let sw_psi = self.switching.value(3, s_psi, dt_s);
-        let u_psi = r.yaw[2] - (1.0 + g.alpha7 * g.k_psi) * e_psi - (g.alpha7 + g.k_psi) * de_psi - g.delta_psi * sw_psi;
+        let u_psi =
+            r.yaw[2] - (1.0 + g.alpha7 * g.k_psi) * e_psi - (g.alpha7 + g.k_psi) * de_psi - g.delta_psi * sw_psi;
         let tau_psi = (u_psi - b.b1 * dphi * dtheta) / b.b2;
 
         // ---- x-theta and y-phi ----
@@ -340,7 +362,10 @@ impl Controller for Backstepping {
         let phi = Jet::new(s.euler_rad[0], dphi, ddphi);
         let theta = Jet::new(s.euler_rad[1], dtheta, ddtheta);
         let w = self.nominal.weight_n();
-        let thrust = self.thrust_jet(uz, phi, theta).v.clamp(self.limits.min_thrust_weights * w, self.limits.max_thrust_weights * w);
+        let thrust = self
+            .thrust_jet(uz, phi, theta)
+            .v
+            .clamp(self.limits.min_thrust_weights * w, self.limits.max_thrust_weights * w);
 
         let mut internals = sol.internals;
         internals.surfaces[0] = s_z;
@@ -361,7 +386,10 @@ mod tests {
 
     #[test]
     fn wrap_pi_wraps() {
-        assert!((wrap_pi(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12 || (wrap_pi(3.0 * std::f64::consts::PI) + std::f64::consts::PI).abs() < 1e-12);
+        assert!(
+            (wrap_pi(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12
+                || (wrap_pi(3.0 * std::f64::consts::PI) + std::f64::consts::PI).abs() < 1e-12
+        );
         assert!((wrap_pi(0.1) - 0.1).abs() < 1e-15);
         assert!((wrap_pi(-0.1 - std::f64::consts::TAU) + 0.1).abs() < 1e-12);
     }
@@ -424,8 +452,14 @@ mod tests {
         let p = VehicleParams::default();
         let mut c = Backstepping::new("bsc", p, BscGains::default(), BscLimits::default(), Box::new(Sgn));
         let r = TrajectoryConfig::default().reference(3.0);
-        for euler in [[std::f64::consts::FRAC_PI_2, 0.0, 0.0], [0.0, std::f64::consts::FRAC_PI_2, 0.0], [3.0, -1.6, 2.0]] {
-            let s = VehicleState { euler_rad: euler, euler_rate_radps: [5.0, -4.0, 1.0], ..VehicleState::at_rest([0.0; 3]) };
+        for euler in
+            [[std::f64::consts::FRAC_PI_2, 0.0, 0.0], [0.0, std::f64::consts::FRAC_PI_2, 0.0], [3.0, -1.6, 2.0]]
+        {
+            let s = VehicleState {
+                euler_rad: euler,
+                euler_rate_radps: [5.0, -4.0, 1.0],
+                ..VehicleState::at_rest([0.0; 3])
+            };
             let cmd = c.update(3.0, 1e-3, &s, &r);
             assert!(cmd.as_array().iter().all(|v| v.is_finite()), "{euler:?} -> {cmd:?}");
             assert!(cmd.thrust_n <= 4.0 * p.weight_n() + 1e-9 && cmd.thrust_n > 0.0);

@@ -4,10 +4,11 @@
 use serde::{Deserialize, Serialize};
 
 /// Scenario form of the switching function. Channels are ordered (z, phi, theta, psi).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SwitchingConfig {
     /// sgn(s): the paper's BSC (discontinuous; chatters when sampled).
+    #[default]
     Sgn,
     /// sat(s / Phi) with a boundary-layer width Phi per channel.
     Sat {
@@ -21,18 +22,15 @@ pub fn default_boundary() -> [f64; 4] {
     [0.1, 0.1, 0.1, 0.1]
 }
 
-impl Default for SwitchingConfig {
-    fn default() -> Self {
-        SwitchingConfig::Sgn
-    }
-}
-
 impl SwitchingConfig {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         if let SwitchingConfig::Sat { boundary } = self {
             for b in boundary {
                 if !(b.is_finite() && *b > 0.0) {
-                    return Err(("boundary", format!("{b} must be a positive width (one per channel z, phi, theta, psi)")));
+                    return Err((
+                        "boundary",
+                        format!("{b} must be a positive width (one per channel z, phi, theta, psi)"),
+                    ));
                 }
             }
         }

@@ -24,7 +24,9 @@ pub fn build_controller(sc: &Scenario) -> Box<dyn Controller> {
     let c = &sc.controller;
     let nominal = c.nominal.unwrap_or(sc.vehicle);
     match c.kind {
-        ControllerKind::Backstepping => Box::new(Backstepping::new(c.display_name(), nominal, c.gains, c.limits, c.switching.build())),
+        ControllerKind::Backstepping => {
+            Box::new(Backstepping::new(c.display_name(), nominal, c.gains, c.limits, c.switching.build()))
+        }
     }
 }
 
@@ -55,7 +57,8 @@ pub fn metrics_config(sc: &Scenario) -> MetricsConfig {
         settle_time_s: sc.metrics.settle_time_s,
         hf_cutoff_hz: sc.metrics.hf_cutoff_hz,
         weight_n: nominal.weight_n(),
-        rotor_torque_constant: matches!(sc.plant.model, PlantKind::RigidBody).then(|| Mixer::new(&sc.plant.rigid_body.rotor).km),
+        rotor_torque_constant: matches!(sc.plant.model, PlantKind::RigidBody)
+            .then(|| Mixer::new(&sc.plant.rigid_body.rotor).km),
     }
 }
 
@@ -86,7 +89,8 @@ pub fn write_run(dir: &Path, sc: &Scenario, r: &RunResult) -> Result<(), LogErro
         solver: r.flight.solver,
         metrics: &r.metrics,
     };
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| LogError::Io { path: "metrics.json".into(), source: e.into() })?;
+    let json = serde_json::to_string_pretty(&summary)
+        .map_err(|e| LogError::Io { path: "metrics.json".into(), source: e.into() })?;
     write_atomic(&dir.join("metrics.json"), |f| std::io::Write::write_all(f, json.as_bytes()))?;
     let toml = sc.to_toml_string();
     write_atomic(&dir.join("scenario.toml"), |f| std::io::Write::write_all(f, toml.as_bytes()))

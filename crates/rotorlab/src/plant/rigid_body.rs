@@ -216,7 +216,9 @@ impl RigidBody {
         let mut solver = self.solver.clone();
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
         let wind = Vector3::zeros();
-        let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| self.derivative(s, &w_cmd, disturbance.channel_accel(t), wind, ds);
+        let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| {
+            self.derivative(s, &w_cmd, disturbance.channel_accel(t), wind, ds)
+        };
         let mut post = |s: &mut [f64; N]| {
             let n = (s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9]).sqrt();
             for v in &mut s[6..10] {
@@ -313,8 +315,8 @@ mod tests {
             rb.advance(k as f64 * 1e-3, (k + 1) as f64 * 1e-3, &cmd, &none()).unwrap();
         }
         let s = rb.state();
-        for i in 0..3 {
-            assert!((s.position_m[i] - p0[i]).abs() < 1e-9, "{s:?}");
+        for (a, b) in s.position_m.iter().zip(p0) {
+            assert!((a - b).abs() < 1e-9, "{s:?}");
         }
     }
 
@@ -347,7 +349,8 @@ mod tests {
     fn torques_match_paper_model_signs() {
         // A small tau_phi / tau_theta / tau_psi gives the paper model's angular accelerations at rest.
         let v = VehicleParams::default();
-        let rb = RigidBody::new(v, RigidBodyParams::default(), VehicleState::at_rest([0.0; 3]), SolverConfig::default());
+        let rb =
+            RigidBody::new(v, RigidBodyParams::default(), VehicleState::at_rest([0.0; 3]), SolverConfig::default());
         let cmd = Command { thrust_n: 8.0, tau_phi_n: 0.3, tau_theta_n: -0.2, tau_psi_nm: 0.01 };
         let w = rb.mixer.allocate(&cmd).map(|f| rb.mixer.speed_for_force(f));
         let mut x = rb.x;
@@ -369,7 +372,8 @@ mod tests {
         for products in [[0.0; 3], [0.001, -0.0005, 0.0008]] {
             let params = RigidBodyParams { products_of_inertia: products, ..RigidBodyParams::default() };
             params.validate(&v).unwrap();
-            let mut rb = RigidBody::new(v, params, VehicleState::at_rest([0.0; 3]), SolverConfig::Rk4 { step_s: 2.5e-4 });
+            let mut rb =
+                RigidBody::new(v, params, VehicleState::at_rest([0.0; 3]), SolverConfig::Rk4 { step_s: 2.5e-4 });
             rb.set_rotor_speeds([0.0; 4]);
             rb.set_body_rates([0.05, 3.0, 0.05]);
             let e0 = rb.rotational_energy();

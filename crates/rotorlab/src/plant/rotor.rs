@@ -47,7 +47,12 @@ impl RotorParams {
                 Err(ParamError { field, value, reason })
             }
         };
-        check("motor_time_constant_s", self.motor_time_constant_s, self.motor_time_constant_s > 0.0, "must be positive")?;
+        check(
+            "motor_time_constant_s",
+            self.motor_time_constant_s,
+            self.motor_time_constant_s > 0.0,
+            "must be positive",
+        )?;
         check("min_speed_radps", self.min_speed_radps, self.min_speed_radps >= 0.0, "must be >= 0")?;
         check(
             "max_speed_radps",

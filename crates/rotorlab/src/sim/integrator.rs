@@ -334,7 +334,8 @@ mod tests {
         let mut x = [0.0];
         let mut t = 0.0;
         for _ in 0..1000 {
-            s.advance(&mut |_t, _x: &[f64; 1], dx: &mut [f64; 1]| dx[0] = 1.0, &mut |_| {}, t, t + 0.0137, &mut x).unwrap();
+            s.advance(&mut |_t, _x: &[f64; 1], dx: &mut [f64; 1]| dx[0] = 1.0, &mut |_| {}, t, t + 0.0137, &mut x)
+                .unwrap();
             t += 0.0137;
         }
         assert!((x[0] - t).abs() < 1e-12, "{} vs {}", x[0], t);

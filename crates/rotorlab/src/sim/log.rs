@@ -32,11 +32,39 @@ pub struct FlightLog {
 
 /// CSV columns (SI units; angles in rad).
 pub const BASE_COLUMNS: [&str; 30] = [
-    "t", "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "dphi", "dtheta", "dpsi", "x_d", "y_d", "z_d", "vx_d",
-    "vy_d", "vz_d", "psi_d", "u_s", "tau_phi", "tau_theta", "tau_psi", "s_z", "s_phi", "s_theta", "s_psi", "ax_d",
+    "t",
+    "x",
+    "y",
+    "z",
+    "vx",
+    "vy",
+    "vz",
+    "phi",
+    "theta",
+    "psi",
+    "dphi",
+    "dtheta",
+    "dpsi",
+    "x_d",
+    "y_d",
+    "z_d",
+    "vx_d",
+    "vy_d",
+    "vz_d",
+    "psi_d",
+    "u_s",
+    "tau_phi",
+    "tau_theta",
+    "tau_psi",
+    "s_z",
+    "s_phi",
+    "s_theta",
+    "s_psi",
+    "ax_d",
     "ay_d",
 ];
-pub const ROTOR_COLUMNS: [&str; 8] = ["w1", "w2", "w3", "w4", "u_s_delivered", "tau_phi_delivered", "tau_theta_delivered", "tau_psi_delivered"];
+pub const ROTOR_COLUMNS: [&str; 8] =
+    ["w1", "w2", "w3", "w4", "u_s_delivered", "tau_phi_delivered", "tau_theta_delivered", "tau_psi_delivered"];
 
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
@@ -100,9 +128,14 @@ impl FlightLog {
     /// only what the metrics and figures need comes back).
     pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Self, LogError> {
         let mut rd = csv::Reader::from_reader(r);
-        let header = rd.headers().map_err(|e| LogError::Parse { path: path.into(), line: 1, what: e.to_string() })?.clone();
+        let header =
+            rd.headers().map_err(|e| LogError::Parse { path: path.into(), line: 1, what: e.to_string() })?.clone();
         if header.iter().take(BASE_COLUMNS.len()).ne(BASE_COLUMNS.iter().copied()) {
-            return Err(LogError::Parse { path: path.into(), line: 1, what: "not a rotorlab timeseries.csv header".into() });
+            return Err(LogError::Parse {
+                path: path.into(),
+                line: 1,
+                what: "not a rotorlab timeseries.csv header".into(),
+            });
         }
         let rotors = header.len() == BASE_COLUMNS.len() + ROTOR_COLUMNS.len();
         let mut log = FlightLog::with_capacity("", "", control_period_s, 1024);
@@ -125,7 +158,12 @@ impl FlightLog {
             reference.yaw[0] = v[19];
             log.push(Sample {
                 t: v[0],
-                state: VehicleState { position_m: a3(1), velocity_mps: a3(4), euler_rad: a3(7), euler_rate_radps: a3(10) },
+                state: VehicleState {
+                    position_m: a3(1),
+                    velocity_mps: a3(4),
+                    euler_rad: a3(7),
+                    euler_rate_radps: a3(10),
+                },
                 reference,
                 command: Command::from_array([v[20], v[21], v[22], v[23]]),
                 surfaces: [v[24], v[25], v[26], v[27]],
@@ -139,7 +177,10 @@ impl FlightLog {
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so that an
 /// interrupted run never leaves a half-written file.
-pub fn write_atomic(path: &Path, write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>) -> Result<(), LogError> {
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> Result<(), LogError> {
     let io = |source| LogError::Io { path: path.display().to_string(), source };
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(io)?;

@@ -47,8 +47,12 @@ impl std::fmt::Display for Divergence {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Divergence::NonFinite => write!(f, "non-finite state or command"),
-            Divergence::Attitude { tilt_rad } => write!(f, "tilt {:.1} deg past the bound", tilt_rad.to_degrees()),
-            Divergence::Position { error_m } => write!(f, "position error {error_m:.2} m past the bound"),
+            Divergence::Attitude { tilt_rad } => {
+                write!(f, "tilt {:.1} deg past the bound", tilt_rad.to_degrees())
+            }
+            Divergence::Position { error_m } => {
+                write!(f, "position error {error_m:.2} m past the bound")
+            }
             Divergence::Solver => write!(f, "integrator failure"),
         }
     }

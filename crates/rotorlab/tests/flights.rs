@@ -1,0 +1,159 @@
+//! End-to-end flights of the simulation core.
+
+use rotorlab::control::SwitchingConfig;
+use rotorlab::experiment;
+use rotorlab::plant::VehicleState;
+use rotorlab::scenario::{PlantKind, Scenario};
+use rotorlab::sim::{Divergence, Outcome, SolverConfig};
+use rotorlab::trajectory::TrajectoryConfig;
+
+fn max_error_after(r: &experiment::RunResult, axis: usize, from_s: f64) -> f64 {
+    r.flight
+        .log
+        .samples
+        .iter()
+        .filter(|s| s.t >= from_s)
+        .map(|s| (s.state.position_m[axis] - s.reference.pos[0][axis]).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The x loop of Table 3 is slow and lightly damped: e'' + d2 e' + d1 e = 0 with
+/// d1 = 1 + alpha5 k5 = 1.038, d2 = alpha5 + k5 = 0.399, so omega_n = 1.019 rad/s, zeta = 0.196.
+/// From the 1 m initial error the envelope is e^(-zeta omega_n t) / sqrt(1 - zeta^2), 0.139 m at
+/// t_s = 10 s and 4.8e-5 m at 50 s. We bound the error after t_s by that envelope (plus 2 cm for the
+/// coupling of the lateral chain and the sampled sgn) and the error after 60 s by 1 cm on every axis.
+fn check_helix_tracking(r: &experiment::RunResult) {
+    assert_eq!(r.flight.outcome, Outcome::Completed, "{}", r.flight.outcome);
+    let zeta_wn = 0.5 * (0.245 + 0.154);
+    let zeta = zeta_wn / (1.0 + 0.245 * 0.154f64).sqrt();
+    let envelope_10 = (-zeta_wn * 10.0f64).exp() / (1.0 - zeta * zeta).sqrt();
+    assert!((0.13..0.15).contains(&envelope_10));
+    let ex = max_error_after(r, 0, 10.0);
+    assert!(ex < envelope_10 + 0.02, "x error after t_s {ex} above the envelope {envelope_10}");
+    for axis in 0..3 {
+        let e = max_error_after(r, axis, 60.0);
+        assert!(e < 0.01, "axis {axis}: max error after 60 s {e}");
+    }
+    // y and z are fast loops: a few centimetres at most once past the transient.
+    assert!(max_error_after(r, 1, 10.0) < 0.01);
+}
+
+#[test]
+fn bsc_flies_the_default_helix_on_the_paper_model() {
+    let sc = Scenario::paper_default();
+    let r = experiment::run(&sc);
+    check_helix_tracking(&r);
+    assert!(max_error_after(&r, 2, 10.0) < 1e-3);
+}
+
+#[test]
+fn bsc_flies_the_default_helix_on_the_rigid_body() {
+    let mut sc = Scenario::paper_default();
+    sc.plant.model = PlantKind::RigidBody;
+    let r = experiment::run(&sc);
+    // The rigid body adds motor lag, rotor limits, gyroscopic and reaction torques and drag. The
+    // sgn chattering through the motor lag costs thrust (the rotor speed is the square root of
+    // the force command, and the lag averages the speed): the altitude loop runs out of its
+    // switching authority Delta_z and settles 4 cm low (measured). Bound: 6 cm.
+    assert_eq!(r.flight.outcome, Outcome::Completed, "{}", r.flight.outcome);
+    let ez = max_error_after(&r, 2, 10.0);
+    assert!(ez < 0.06, "z error after t_s {ez}");
+    for axis in 0..2 {
+        assert!(max_error_after(&r, axis, 60.0) < 0.01);
+    }
+    assert!(r.metrics.rotor_energy_j.is_some_and(|e| e > 0.0));
+}
+
+#[test]
+fn closed_loop_hover_stays_at_the_setpoint() {
+    for plant in [PlantKind::Paper, PlantKind::RigidBody] {
+        let mut sc = Scenario::paper_default();
+        sc.plant.model = plant;
+        sc.duration_s = 10.0;
+        sc.controller.switching = SwitchingConfig::Sat { boundary: [0.1; 4] };
+        sc.trajectory = TrajectoryConfig::Hover { position_m: [0.5, -0.5, 2.0], yaw_rad: 0.0 };
+        sc.initial.position_m = [0.5, -0.5, 2.0];
+        let r = experiment::run(&sc);
+        let last = r.flight.log.samples.last().unwrap();
+        for i in 0..3 {
+            assert!((last.state.position_m[i] - [0.5, -0.5, 2.0][i]).abs() < 1e-9, "{plant:?}: {:?}", last.state);
+        }
+    }
+}
+
+#[test]
+fn dopri5_agrees_with_rk4_at_a_small_step_on_a_full_flight() {
+    // A continuous switching law of moderate gain, so that the two runs cannot part at a sgn
+    // decision. (With Phi = 0.2 the rigid body's yaw loop, 34.6 / 0.2 rad/s^2 per unit of s, limit
+    // cycles through the motor lag, and the two solvers' rounding-level differences grow to 5 cm.)
+    let mut sc = Scenario::paper_default();
+    sc.duration_s = 30.0;
+    sc.controller.switching = SwitchingConfig::Sat { boundary: [1.0; 4] };
+    for plant in [PlantKind::Paper, PlantKind::RigidBody] {
+        sc.plant.model = plant;
+        sc.solver = SolverConfig::Rk4 { step_s: 2.5e-4 };
+        let a = experiment::run(&sc);
+        sc.solver = SolverConfig::Dopri5 { rtol: 1e-10, atol: 1e-12, max_step_s: 0.0 };
+        let b = experiment::run(&sc);
+        let mut worst: f64 = 0.0;
+        for (x, y) in a.flight.log.samples.iter().zip(&b.flight.log.samples) {
+            for i in 0..3 {
+                worst = worst.max((x.state.position_m[i] - y.state.position_m[i]).abs());
+                worst = worst.max((x.state.euler_rad[i] - y.state.euler_rad[i]).abs());
+            }
+        }
+        assert!(worst < 1e-7, "{plant:?}: RK4 and Dormand-Prince differ by {worst}");
+        assert!(b.flight.solver.steps > 0);
+    }
+}
+
+#[test]
+fn a_diverging_flight_is_typed_and_keeps_its_log() {
+    // The paper's 10 ms control period on the rigid body: the sgn yaw term drives the rotors'
+    // reaction torque and the heading runs away (measured).
+    let mut sc = Scenario::paper_default();
+    sc.plant.model = PlantKind::RigidBody;
+    sc.control_period_s = 0.01;
+    let r = experiment::run(&sc);
+    match r.flight.outcome {
+        Outcome::Diverged { t_s, why } => {
+            assert!(t_s > 0.0 && t_s < sc.duration_s);
+            assert!(matches!(why, Divergence::Attitude { .. } | Divergence::Position { .. } | Divergence::NonFinite));
+            let last = r.flight.log.samples.last().unwrap();
+            assert!((last.t - t_s).abs() < 1e-12, "the log runs up to the divergence");
+            assert!(r.flight.log.samples.len() > 10);
+        }
+        Outcome::Completed => panic!("expected a divergence"),
+    }
+}
+
+#[test]
+fn the_log_round_trips_through_csv() {
+    let mut sc = Scenario::paper_default();
+    sc.duration_s = 2.0;
+    sc.plant.model = PlantKind::RigidBody;
+    let r = experiment::run(&sc);
+    let mut buf = Vec::new();
+    r.flight.log.write_csv(&mut buf).unwrap();
+    let back = rotorlab::sim::FlightLog::read_csv(&buf[..], "mem", sc.control_period_s).unwrap();
+    assert_eq!(back.samples.len(), r.flight.log.samples.len());
+    let m2 = rotorlab::metrics::compute(&back, &experiment::metrics_config(&sc));
+    assert_eq!(m2, r.metrics, "metrics recomputed from the CSV equal the in-memory ones");
+}
+
+#[test]
+fn initial_state_is_respected() {
+    let mut sc = Scenario::paper_default();
+    sc.duration_s = 0.01;
+    sc.initial.position_m = [0.3, 0.2, 0.1];
+    sc.initial.euler_rad = [0.1, -0.05, 0.2];
+    for plant in [PlantKind::Paper, PlantKind::RigidBody] {
+        sc.plant.model = plant;
+        let r = experiment::run(&sc);
+        let s0: VehicleState = r.flight.log.samples[0].state;
+        for i in 0..3 {
+            assert!((s0.position_m[i] - sc.initial.position_m[i]).abs() < 1e-12);
+            assert!((s0.euler_rad[i] - sc.initial.euler_rad[i]).abs() < 1e-12);
+        }
+    }
+}
