@@ -10,13 +10,16 @@ use crate::system::{Antecedent, FuzzySystem, Kind, NoRuleFired, OutOfRange};
 use crate::term::Term;
 use crate::FuzzyError;
 
-/// Up to two active terms on a segment: membership = slope x + intercept.
+/// Up to two active terms on a segment: membership = (x - anchor) scale + level. For a rising
+/// side anchor = a, scale = 1/(b - a); falling: anchor = c, scale = -1/(c - b); so a degree is
+/// exactly 0 where its side starts, as in the general engine. Constant pieces have scale 0.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct Active {
     n: u8,
     term: [u16; 2],
-    slope: [f64; 2],
-    intercept: [f64; 2],
+    anchor: [f64; 2],
+    scale: [f64; 2],
+    level: [f64; 2],
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -28,6 +31,9 @@ struct Axis {
     seg: Vec<Active>,
     /// Active terms exactly at each breakpoint (a term's peak or shoulder lies there).
     at_bp: Vec<Active>,
+    /// 1 / spacing when the breakpoints are equally spaced (the paper's are): the segment is then
+    /// computed, not searched.
+    uniform_inv: Option<f64>,
 }
 
 impl Axis {
@@ -60,22 +66,23 @@ impl Axis {
                         "compiled path: more than two terms of `{name}` overlap at {x}"
                     )));
                 }
-                let (slope, intercept) = match on_segment {
-                    None => (0.0, mu),
+                let (anchor, scale, level) = match on_segment {
+                    None => (0.0, 0.0, mu),
                     Some((lo, hi)) => {
                         if hi <= b && b > a {
-                            (1.0 / (b - a), -a / (b - a))
+                            (a, 1.0 / (b - a), 0.0)
                         } else if lo >= b && c > b {
-                            (-1.0 / (c - b), c / (c - b))
+                            (c, -1.0 / (c - b), 0.0)
                         } else {
-                            (0.0, mu)
+                            (0.0, 0.0, mu)
                         }
                     }
                 };
                 let i = act.n as usize;
                 act.term[i] = k as u16;
-                act.slope[i] = slope;
-                act.intercept[i] = intercept;
+                act.anchor[i] = anchor;
+                act.scale[i] = scale;
+                act.level[i] = level;
                 act.n += 1;
             }
             Ok(act)
@@ -85,7 +92,10 @@ impl Axis {
             seg.push(active_at(0.5 * (w[0] + w[1]), Some((w[0], w[1])))?);
         }
         let at_bp = bp.iter().map(|&x| active_at(x, None)).collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { min: v.min, max: v.max, bp, seg, at_bp })
+        let h = (bp[bp.len() - 1] - bp[0]) / (bp.len() - 1) as f64;
+        let uniform = bp.len() > 2 && bp.windows(2).all(|w| ((w[1] - w[0]) - h).abs() <= 1e-9 * h.abs());
+        let uniform_inv = uniform.then(|| 1.0 / h);
+        Ok(Self { min: v.min, max: v.max, bp, seg, at_bp, uniform_inv })
     }
 
     /// The active terms and their degrees at x.
@@ -101,16 +111,24 @@ impl Axis {
             } else {
                 Active::default()
             };
-            return (act, [act.intercept[0], act.intercept[1]]);
+            return (act, act.level);
         }
-        // Branch-light search over a handful of breakpoints.
-        let s = bp.partition_point(|&b| b <= x) - 1;
-        if x == bp[s] {
-            let act = self.at_bp[s];
-            return (act, [act.intercept[0], act.intercept[1]]);
-        }
+        let s = match self.uniform_inv {
+            Some(inv) => {
+                // Computed index, corrected by one where rounding put it across a breakpoint.
+                let mut s = (((x - bp[0]) * inv) as usize).min(n - 2);
+                if x < bp[s] {
+                    s -= 1;
+                } else if x >= bp[s + 1] {
+                    s += 1;
+                }
+                s
+            }
+            None => bp.partition_point(|&b| b <= x) - 1,
+        };
         let act = self.seg[s];
-        (act, [act.slope[0] * x + act.intercept[0], act.slope[1] * x + act.intercept[1]])
+        let mu = |i: usize| (x - act.anchor[i]) * act.scale[i] + act.level[i];
+        (act, [mu(0), mu(1)])
     }
 }
 
@@ -118,9 +136,8 @@ impl Axis {
 #[derive(Debug, Clone, PartialEq)]
 pub struct CompiledGrid2 {
     axes: [Axis; 2],
-    /// Per cell (i, j): sum of rule weight times output value, and sum of rule weights.
-    num: Vec<f64>,
-    den: Vec<f64>,
+    /// Per cell (i, j): [sum of rule weight times output value, sum of rule weights].
+    cells: Vec<[f64; 2]>,
     cols: usize,
     and: TNorm,
     weighted_sum: bool,
@@ -179,7 +196,8 @@ impl CompiledGrid2 {
             NoRuleFired::Midpoint => 0.5 * (o.min + o.max),
             NoRuleFired::Value(v) => v,
         };
-        Ok(Self { axes, num, den, cols, and: sys.and, weighted_sum, out_of_range: sys.out_of_range, no_rule })
+        let cells = num.iter().zip(&den).map(|(n, d)| [*n, *d]).collect();
+        Ok(Self { axes, cells, cols, and: sys.and, weighted_sum, out_of_range: sys.out_of_range, no_rule })
     }
 
     /// Evaluates at (a, b).
@@ -201,17 +219,17 @@ impl CompiledGrid2 {
         };
         let (pa, ma) = ax.eval(a);
         let (pb, mb) = bx.eval(b);
+        // Always 2 x 2: an unused slot has degree 0 and term 0, so it adds nothing (T(0, y) = 0),
+        // and the loop has no data-dependent branch.
         let (mut num, mut den) = (0.0, 0.0);
-        for i in 0..pa.n as usize {
-            let row = pa.term[i] as usize * self.cols;
-            for j in 0..pb.n as usize {
-                let w = match self.and {
-                    TNorm::Product => ma[i] * mb[j],
-                    _ => ma[i].min(mb[j]),
-                };
-                let cell = row + pb.term[j] as usize;
-                num += w * self.num[cell];
-                den += w * self.den[cell];
+        let product = self.and == TNorm::Product;
+        for (ti, ma) in pa.term.iter().zip(ma) {
+            let row = *ti as usize * self.cols;
+            for (tj, mb) in pb.term.iter().zip(mb) {
+                let w = if product { ma * mb } else { ma.min(mb) };
+                let c = self.cells[row + *tj as usize];
+                num += w * c[0];
+                den += w * c[1];
             }
         }
         if self.weighted_sum {

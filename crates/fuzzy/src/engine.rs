@@ -2,7 +2,7 @@
 //! output term on the output grid up front), then evaluated with no allocation per inference.
 
 use crate::defuzz::{defuzzify, Defuzzifier};
-use crate::operator::SNorm;
+use crate::operator::{SNorm, TNorm};
 use crate::system::{Antecedent, FuzzySystem, Kind, NoRuleFired, OutOfRange};
 use crate::FuzzyError;
 
@@ -33,14 +33,19 @@ pub struct Engine {
     term_strength: Vec<Vec<f64>>,
     agg: Vec<f64>,
     x: Vec<f64>,
+    /// Memberships of every input term, and where each input's terms start.
+    mu: Vec<f64>,
+    offset: Vec<usize>,
 }
 
+/// The degree of an antecedent from the inputs' memberships `mu` (input v's term t at
+/// `mu[offset[v] + t]`), so that each membership is computed once per inference.
 #[inline]
-fn degree(sys: &FuzzySystem, a: &Antecedent, x: &[f64]) -> f64 {
+fn degree(sys: &FuzzySystem, a: &Antecedent, mu: &[f64], offset: &[usize]) -> f64 {
     match a {
-        Antecedent::Is(p) => p.apply_hedges(sys.inputs[p.variable].terms[p.term].term.membership(x[p.variable])),
-        Antecedent::And(l, r) => sys.and.apply(degree(sys, l, x), degree(sys, r, x)),
-        Antecedent::Or(l, r) => sys.or.apply(degree(sys, l, x), degree(sys, r, x)),
+        Antecedent::Is(p) => p.apply_hedges(mu[offset[p.variable] + p.term]),
+        Antecedent::And(l, r) => sys.and.apply(degree(sys, l, mu, offset), degree(sys, r, mu, offset)),
+        Antecedent::Or(l, r) => sys.or.apply(degree(sys, l, mu, offset), degree(sys, r, mu, offset)),
     }
 }
 
@@ -61,7 +66,15 @@ impl Engine {
             }
         }
         let n = if mamdani { system.resolution.points } else { 0 };
+        let mut offset = Vec::with_capacity(system.inputs.len());
+        let mut total = 0;
+        for v in &system.inputs {
+            offset.push(total);
+            total += v.terms.len();
+        }
         Ok(Self {
+            mu: vec![0.0; total],
+            offset,
             group_by_term: system.aggregation == SNorm::Maximum,
             strengths: vec![0.0; system.rules.len()],
             term_strength: system.outputs.iter().map(|o| vec![0.0; o.terms.len()]).collect(),
@@ -159,8 +172,14 @@ impl Engine {
             }
             return;
         }
+        for (i, v) in sys.inputs.iter().enumerate() {
+            let o = self.offset[i];
+            for (t, nt) in v.terms.iter().enumerate() {
+                self.mu[o + t] = nt.term.membership(self.x[i]);
+            }
+        }
         for (k, r) in sys.rules.iter().enumerate() {
-            self.strengths[k] = r.weight * degree(sys, &r.antecedent, &self.x);
+            self.strengths[k] = r.weight * degree(sys, &r.antecedent, &self.mu, &self.offset);
         }
         let kind = sys.kind;
         for (o, out) in outputs.iter_mut().enumerate() {
@@ -225,8 +244,12 @@ impl Engine {
         if self.group_by_term {
             for (t, &w) in ts.iter().enumerate() {
                 if w > 0.0 {
-                    for (a, m) in self.agg.iter_mut().zip(&self.term_grid[o][t]) {
-                        *a = a.max(imp.apply(w, *m));
+                    let grid = &self.term_grid[o][t];
+                    // The common implications get their own loops (they vectorise).
+                    match imp {
+                        TNorm::Minimum => self.agg.iter_mut().zip(grid).for_each(|(a, m)| *a = a.max(w.min(*m))),
+                        TNorm::Product => self.agg.iter_mut().zip(grid).for_each(|(a, m)| *a = a.max(w * m)),
+                        _ => self.agg.iter_mut().zip(grid).for_each(|(a, m)| *a = a.max(imp.apply(w, *m))),
                     }
                 }
             }

@@ -31,14 +31,14 @@ pub fn paper_system_variant(printed: bool) -> FuzzySystem {
         out = out.with_term(LABELS[k], Term::Constant(p[k + 1]));
     }
     s.outputs.push(out);
-    let table: Vec<Vec<&str>> = (0..7)
+    let table: Vec<Vec<&str>> = (0..7i32)
         .map(|i| {
-            (0..7)
+            (0..7i32)
                 .map(|j| {
                     if printed && i == 0 && j == 4 {
                         return "NB";
                     }
-                    let k = (i as i32 - 3 + j as i32 - 3).clamp(-3, 3) + 3;
+                    let k = (i - 3 + j - 3).clamp(-3, 3) + 3;
                     LABELS[k as usize]
                 })
                 .collect()
@@ -54,4 +54,23 @@ pub fn paper_system_variant(printed: bool) -> FuzzySystem {
 /// The paper's system with the clean diagonal table.
 pub fn paper_system() -> FuzzySystem {
     paper_system_variant(false)
+}
+
+/// The same rule base as a Mamdani system (output triangles of half-width 0.2 at the singletons'
+/// centres, min/max, centroid on `points` inclusive samples): the benchmark's general case.
+pub fn paper_system_mamdani(points: usize) -> FuzzySystem {
+    let mut s = paper_system();
+    s.kind = Kind::Mamdani;
+    s.and = crate::TNorm::Minimum;
+    s.or = crate::SNorm::Maximum;
+    s.implication = crate::TNorm::Minimum;
+    s.aggregation = crate::SNorm::Maximum;
+    s.defuzzifier = crate::Defuzzifier::Centroid;
+    s.resolution = crate::Resolution { points, grid: crate::Grid::Inclusive };
+    for t in &mut s.outputs[0].terms {
+        if let Term::Constant(c) = t.term {
+            t.term = Term::Triangle { a: c - 0.2, b: c, c: c + 0.2 };
+        }
+    }
+    s
 }

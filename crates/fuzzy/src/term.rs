@@ -263,7 +263,8 @@ mod tests {
         let z = Term::ZShape { a: 0.0, b: 2.0 };
         assert_eq!(z.membership(1.0), 0.5);
         let p = Term::Points(vec![(0.0, 0.2), (1.0, 1.0), (2.0, 0.0)]);
-        assert_eq!((p.membership(-5.0), p.membership(0.5), p.membership(9.0)), (0.2, 0.6, 0.0));
+        assert_eq!((p.membership(-5.0), p.membership(9.0)), (0.2, 0.0));
+        assert!((p.membership(0.5) - 0.6).abs() < 1e-15);
         assert_eq!(Term::Linear(vec![2.0, -1.0, 0.5]).value(&[1.0, 3.0]), 2.0 - 3.0 + 0.5);
     }
 }

@@ -298,7 +298,7 @@ pub fn parse(text: &str) -> Result<FuzzySystem, FuzzyError> {
                 let (n, ty) = st
                     .split_once(':')
                     .ok_or_else(|| FuzzyError::parse(line, "a variable is declared `name : REAL;`"))?;
-                if ty.trim().to_ascii_uppercase() != "REAL" {
+                if !ty.trim().eq_ignore_ascii_case("REAL") {
                     return Err(FuzzyError::parse(line, format!("type `{}`: only REAL", ty.trim())));
                 }
                 let v = Variable::new(n.trim(), f64::NAN, f64::NAN);
@@ -437,22 +437,13 @@ pub fn parse(text: &str) -> Result<FuzzySystem, FuzzyError> {
         sys.kind = Kind::Mamdani;
         sys.defuzzifier = d;
     }
-    let pick = |v: &Option<(String, usize)>, f: &dyn Fn(&str) -> Option<()>| -> Result<(), FuzzyError> {
-        if let Some((s, line)) = v {
-            f(s).ok_or_else(|| FuzzyError::parse(*line, format!("`{s}` is not supported here")))?;
-        }
-        Ok(())
-    };
     let mut tand = TNorm::Minimum;
     let mut sor = None;
-    pick(&and, &|s| {
-        Some(match s {
-            "MIN" => (),
-            "PROD" => (),
-            "BDIF" => (),
-            _ => return None,
-        })
-    })?;
+    if let Some((s, line)) = &and {
+        if !matches!(s.as_str(), "MIN" | "PROD" | "BDIF") {
+            return Err(FuzzyError::parse(*line, format!("AND `{s}`: expected MIN, PROD or BDIF")));
+        }
+    }
     if let Some((s, _)) = &and {
         (tand, sor) = match s.as_str() {
             "MIN" => (TNorm::Minimum, Some(SNorm::Maximum)),
