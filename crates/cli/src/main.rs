@@ -1,5 +1,6 @@
 //! The `rotorlab` binary: argument parsing, progress and reports. No physics lives here.
 
+mod fuzzy;
 mod report;
 mod run;
 
@@ -23,6 +24,9 @@ enum Command {
     Run(run::RunArgs),
     /// Print the embedded default scenario (the paper's helix under BSC) as TOML, to start your own.
     Scenario,
+    /// Fuzzy systems: evaluate, convert between .fis/.fll/.fcl, describe.
+    #[command(subcommand)]
+    Fuzzy(fuzzy::FuzzyCommand),
 }
 
 /// A user error (bad file, bad flag): exit 2.
@@ -46,6 +50,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(a) => run::run(a),
+        Command::Fuzzy(f) => fuzzy::run(f),
         Command::Scenario => {
             print!("{}", rotorlab::scenario::PAPER_HELIX_TOML);
             Ok(ExitCode::SUCCESS)

@@ -42,7 +42,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         .or_else(|| sc.output.dir.as_ref().map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
     let t0 = Instant::now();
-    let r = experiment::run(&sc);
+    let r = experiment::run(&sc).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
     let wall = t0.elapsed();
     experiment::write_run(&out, &sc, &r).with_context(|| format!("writing results into `{}`", out.display()))?;
     if !a.quiet {

@@ -54,6 +54,10 @@ pub struct Metrics {
     pub inputs: BTreeMap<String, InputMetrics>,
     /// int sum_i k_m w_i^3 dt, J (rigid body only: mechanical power of the rotors, P = Q w)
     pub rotor_energy_j: Option<f64>,
+    /// Settling time: the earliest t after which the position error |p - p_d| stays within
+    /// `settling_tolerance_m` to the end; None if it never does (or only at the last sample).
+    pub settling_time_s: Option<f64>,
+    pub settling_tolerance_m: f64,
 }
 
 pub const CHANNELS: [&str; 4] = ["x", "y", "z", "psi"];
@@ -68,6 +72,8 @@ pub struct MetricsConfig {
     pub weight_n: f64,
     /// k_m of the rotors, for the mechanical energy.
     pub rotor_torque_constant: Option<f64>,
+    /// Position-error band of the settling time, m.
+    pub settling_tolerance_m: f64,
 }
 
 fn error_stats(t: &[f64], e: &[f64], from: f64) -> ErrorStats {
@@ -228,6 +234,21 @@ pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
         tracking,
         inputs,
         rotor_energy_j,
+        settling_time_s: settling_time(log, cfg.settling_tolerance_m),
+        settling_tolerance_m: cfg.settling_tolerance_m,
+    }
+}
+
+/// The earliest sample time after which the position error stays within `tol_m`.
+pub fn settling_time(log: &FlightLog, tol_m: f64) -> Option<f64> {
+    let s = &log.samples;
+    let err = |x: &crate::sim::Sample| {
+        (0..3).map(|i| (x.state.position_m[i] - x.reference.pos[0][i]).powi(2)).sum::<f64>().sqrt()
+    };
+    match s.iter().rposition(|x| err(x) > tol_m) {
+        None => s.first().map(|x| x.t),
+        Some(k) if k + 1 < s.len() => Some(s[k + 1].t),
+        Some(_) => None,
     }
 }
 

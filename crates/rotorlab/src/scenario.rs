@@ -85,6 +85,7 @@ impl ControllerConfig {
             match self.switching {
                 SwitchingConfig::Sgn => "bsc",
                 SwitchingConfig::Sat { .. } => "bsc_sat",
+                SwitchingConfig::Fuzzy { .. } => "fbsc",
             }
             .to_string()
         })
@@ -121,6 +122,13 @@ pub struct MetricsSettings {
     /// Cutoff of the chattering power share, Hz.
     #[serde(default = "five")]
     pub hf_cutoff_hz: f64,
+    /// Band of the settling time (position error), m.
+    #[serde(default = "five_cm")]
+    pub settling_tolerance_m: f64,
+}
+
+fn five_cm() -> f64 {
+    0.05
 }
 
 fn ten() -> f64 {
@@ -130,18 +138,31 @@ fn five() -> f64 {
     5.0
 }
 
-impl Default for MetricsSettings {
+impl Default for OutputConfig {
     fn default() -> Self {
-        Self { settle_time_s: 10.0, hf_cutoff_hz: 5.0 }
+        Self { dir: None, every: 1 }
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+impl Default for MetricsSettings {
+    fn default() -> Self {
+        Self { settle_time_s: 10.0, hf_cutoff_hz: 5.0, settling_tolerance_m: 0.05 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputConfig {
     /// Folder for timeseries.csv and metrics.json (the CLI's --out overrides it).
     #[serde(default)]
     pub dir: Option<String>,
+    /// Write every n-th sample to timeseries.csv (1: all; metrics always use all samples).
+    #[serde(default = "one_usize")]
+    pub every: usize,
+}
+
+fn one_usize() -> usize {
+    1
 }
 
 /// A whole scenario.
@@ -312,6 +333,15 @@ impl Scenario {
         self.controller.gains.validate().map_err(|(k, m)| ("controller.gains", k, m))?;
         self.controller.limits.validate().map_err(|(k, m)| ("controller.limits", k, m))?;
         self.controller.switching.validate().map_err(|(k, m)| ("controller.switching", k, m))?;
+        self.controller
+            .switching
+            .rate_scales(self.controller.gains.surface_gains(), self.controller.gains.deltas())
+            .map_err(|(k, m)| ("controller.switching", k, m))?;
+        if let SwitchingConfig::Fuzzy { system, boundary, .. } = &self.controller.switching {
+            let sys = crate::control::fbsc::load_system(system.as_deref()).map_err(|e| ("controller.switching", "system", e.to_string()))?;
+            crate::control::fbsc::FuzzyBoundaryLayer::new(sys, *boundary, [0.0; 4])
+                .map_err(|e| ("controller.switching", "system", e.to_string()))?;
+        }
         self.trajectory.validate().map_err(|(k, m)| ("trajectory", k, m))?;
         self.solver.validate().map_err(|(k, m)| ("solver", k, m))?;
         for s in &self.disturbance.sine {
@@ -335,6 +365,10 @@ impl Scenario {
             ));
         }
         pos("metrics", "hf_cutoff_hz", self.metrics.hf_cutoff_hz)?;
+        pos("metrics", "settling_tolerance_m", self.metrics.settling_tolerance_m)?;
+        if self.output.every == 0 {
+            return Err(("output", "every", "must be at least 1 (write every n-th sample)".into()));
+        }
         Ok(())
     }
 }

@@ -41,7 +41,7 @@ fn check_helix_tracking(r: &experiment::RunResult) {
 #[test]
 fn bsc_flies_the_default_helix_on_the_paper_model() {
     let sc = Scenario::paper_default();
-    let r = experiment::run(&sc);
+    let r = experiment::run(&sc).unwrap();
     check_helix_tracking(&r);
     assert!(max_error_after(&r, 2, 10.0) < 1e-3);
 }
@@ -50,7 +50,7 @@ fn bsc_flies_the_default_helix_on_the_paper_model() {
 fn bsc_flies_the_default_helix_on_the_rigid_body() {
     let mut sc = Scenario::paper_default();
     sc.plant.model = PlantKind::RigidBody;
-    let r = experiment::run(&sc);
+    let r = experiment::run(&sc).unwrap();
     // The rigid body adds motor lag, rotor limits, gyroscopic and reaction torques and drag. The
     // sgn chattering through the motor lag costs thrust (the rotor speed is the square root of
     // the force command, and the lag averages the speed): the altitude loop runs out of its
@@ -73,7 +73,7 @@ fn closed_loop_hover_stays_at_the_setpoint() {
         sc.controller.switching = SwitchingConfig::Sat { boundary: [0.1; 4] };
         sc.trajectory = TrajectoryConfig::Hover { position_m: [0.5, -0.5, 2.0], yaw_rad: 0.0 };
         sc.initial.position_m = [0.5, -0.5, 2.0];
-        let r = experiment::run(&sc);
+        let r = experiment::run(&sc).unwrap();
         let last = r.flight.log.samples.last().unwrap();
         for i in 0..3 {
             assert!((last.state.position_m[i] - [0.5, -0.5, 2.0][i]).abs() < 1e-9, "{plant:?}: {:?}", last.state);
@@ -92,9 +92,9 @@ fn dopri5_agrees_with_rk4_at_a_small_step_on_a_full_flight() {
     for plant in [PlantKind::Paper, PlantKind::RigidBody] {
         sc.plant.model = plant;
         sc.solver = SolverConfig::Rk4 { step_s: 2.5e-4 };
-        let a = experiment::run(&sc);
+        let a = experiment::run(&sc).unwrap();
         sc.solver = SolverConfig::Dopri5 { rtol: 1e-10, atol: 1e-12, max_step_s: 0.0 };
-        let b = experiment::run(&sc);
+        let b = experiment::run(&sc).unwrap();
         let mut worst: f64 = 0.0;
         for (x, y) in a.flight.log.samples.iter().zip(&b.flight.log.samples) {
             for i in 0..3 {
@@ -114,7 +114,7 @@ fn a_diverging_flight_is_typed_and_keeps_its_log() {
     let mut sc = Scenario::paper_default();
     sc.plant.model = PlantKind::RigidBody;
     sc.control_period_s = 0.01;
-    let r = experiment::run(&sc);
+    let r = experiment::run(&sc).unwrap();
     match r.flight.outcome {
         Outcome::Diverged { t_s, why } => {
             assert!(t_s > 0.0 && t_s < sc.duration_s);
@@ -132,7 +132,7 @@ fn the_log_round_trips_through_csv() {
     let mut sc = Scenario::paper_default();
     sc.duration_s = 2.0;
     sc.plant.model = PlantKind::RigidBody;
-    let r = experiment::run(&sc);
+    let r = experiment::run(&sc).unwrap();
     let mut buf = Vec::new();
     r.flight.log.write_csv(&mut buf).unwrap();
     let back = rotorlab::sim::FlightLog::read_csv(&buf[..], "mem", sc.control_period_s).unwrap();
@@ -149,7 +149,7 @@ fn initial_state_is_respected() {
     sc.initial.euler_rad = [0.1, -0.05, 0.2];
     for plant in [PlantKind::Paper, PlantKind::RigidBody] {
         sc.plant.model = plant;
-        let r = experiment::run(&sc);
+        let r = experiment::run(&sc).unwrap();
         let s0: VehicleState = r.flight.log.samples[0].state;
         for i in 0..3 {
             assert!((s0.position_m[i] - sc.initial.position_m[i]).abs() < 1e-12);

@@ -124,6 +124,12 @@ impl BscGains {
     pub fn deltas(&self) -> [f64; 4] {
         [self.delta_z, self.delta_4, self.delta_3, self.delta_psi]
     }
+
+    /// The gain k of each channel's last step (z, phi, theta, psi): k_z, k3, k7, k_psi. Near the
+    /// surface s' ~ -k s.
+    pub fn surface_gains(&self) -> [f64; 4] {
+        [self.k_z, self.k3, self.k7, self.k_psi]
+    }
 }
 
 /// Guards against the singularities of the laws (documented in docs/conventions.md).

@@ -2,6 +2,7 @@
 //! reference and its own nominal vehicle parameters; it never reads the plant.
 
 pub mod bsc;
+pub mod fbsc;
 pub mod jet;
 pub mod switching;
 

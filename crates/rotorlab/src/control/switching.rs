@@ -15,6 +15,20 @@ pub enum SwitchingConfig {
         #[serde(default = "default_boundary")]
         boundary: [f64; 4],
     },
+    /// FBSC: the fuzzy boundary layer F(U sat(s/Phi), U sat(tau_d s'/Phi)) / U (spec section 3).
+    Fuzzy {
+        /// Boundary-layer width Phi per channel (z, phi, theta, psi).
+        #[serde(default = "default_boundary")]
+        boundary: [f64; 4],
+        /// Rate scale tau_d per channel, s; absent means rho / k per channel with the default rho
+        /// (k = k_z, k3, k7, k_psi), which keeps tau_d k < 1.
+        #[serde(default)]
+        rate_scale_s: Option<[f64; 4]>,
+        /// A fuzzy system file (.fis, .fll, .fcl) with two inputs and one output on symmetric
+        /// ranges; absent means the paper's 7x7 system as shipped. Relative to the working folder.
+        #[serde(default)]
+        system: Option<String>,
+    },
 }
 
 /// Boundary-layer widths of the sat baseline, per channel (z, phi, theta, psi).
@@ -24,17 +38,62 @@ pub fn default_boundary() -> [f64; 4] {
 
 impl SwitchingConfig {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        if let SwitchingConfig::Sat { boundary } = self {
-            for b in boundary {
-                if !(b.is_finite() && *b > 0.0) {
-                    return Err((
-                        "boundary",
-                        format!("{b} must be a positive width (one per channel z, phi, theta, psi)"),
-                    ));
+        let boundary = match self {
+            SwitchingConfig::Sgn => return Ok(()),
+            SwitchingConfig::Sat { boundary } | SwitchingConfig::Fuzzy { boundary, .. } => boundary,
+        };
+        for b in boundary {
+            if !(b.is_finite() && *b > 0.0) {
+                return Err(("boundary", format!("{b} must be a positive width (one per channel z, phi, theta, psi)")));
+            }
+        }
+        if let SwitchingConfig::Fuzzy { rate_scale_s: Some(r), .. } = self {
+            for t in r {
+                if !(t.is_finite() && *t >= 0.0) {
+                    return Err(("rate_scale_s", format!("{t} must be >= 0 s (one per channel z, phi, theta, psi)")));
                 }
             }
         }
         Ok(())
+    }
+
+    /// The rate scales tau_d per channel for the surface gains k = (k_z, k3, k7, k_psi) and the
+    /// switching gains Delta (z, phi, theta, psi), checking both stability limits of the layer:
+    /// - tau_d k < 1 (spec section 3: with s' ~ -k s the layer's slope is (1 - tau_d k)/Phi);
+    /// - tau_d Delta / Phi < 1 (ours: sampled, s' is the backward difference, and the switching
+    ///   term itself moves s by T Delta sw per period; the loop s[n+1] = (1 - a - b) s[n] + b s[n-1]
+    ///   with b = tau_d Delta / Phi has a root outside the unit circle once b > 1).
+    ///
+    /// Absent `rate_scale_s` means tau_d = rho min(1/k, Phi/Delta) with the default rho.
+    pub fn rate_scales(&self, k: [f64; 4], delta: [f64; 4]) -> Result<[f64; 4], (&'static str, String)> {
+        let SwitchingConfig::Fuzzy { rate_scale_s, boundary, .. } = self else { return Ok([0.0; 4]) };
+        let rho = crate::control::fbsc::DEFAULT_RATE_FRACTION;
+        let tau = rate_scale_s.unwrap_or(std::array::from_fn(|c| {
+            let by_delta = if delta[c] > 0.0 { boundary[c] / delta[c] } else { f64::INFINITY };
+            rho * (1.0 / k[c]).min(by_delta)
+        }));
+        for c in 0..4 {
+            let ch = ["z", "phi", "theta", "psi"][c];
+            let t = tau[c];
+            if t * k[c] >= 1.0 {
+                return Err((
+                    "rate_scale_s",
+                    format!("channel {ch}: tau_d k = {t} x {} = {:.3} must stay below 1 (with s' ~ -k s the layer's slope is (1 - tau_d k)/Phi)", k[c], t * k[c]),
+                ));
+            }
+            if t * delta[c] / boundary[c] >= 1.0 {
+                return Err((
+                    "rate_scale_s",
+                    format!(
+                        "channel {ch}: tau_d Delta / Phi = {t} x {} / {} = {:.3} must stay below 1 (the sampled rate term then feeds the switching back on itself and chatters)",
+                        delta[c],
+                        boundary[c],
+                        t * delta[c] / boundary[c]
+                    ),
+                ));
+            }
+        }
+        Ok(tau)
     }
 }
 
@@ -75,10 +134,17 @@ impl Switching for Sat {
 }
 
 impl SwitchingConfig {
-    pub fn build(&self) -> Box<dyn Switching> {
-        match self {
+    /// Builds the law; `k` and `delta` are the surface and switching gains per channel, for the
+    /// fuzzy rate scales.
+    pub fn build(&self, k: [f64; 4], delta: [f64; 4]) -> Result<Box<dyn Switching>, String> {
+        Ok(match self {
             SwitchingConfig::Sgn => Box::new(Sgn),
             SwitchingConfig::Sat { boundary } => Box::new(Sat { boundary: *boundary }),
-        }
+            SwitchingConfig::Fuzzy { boundary, system, .. } => {
+                let tau = self.rate_scales(k, delta).map_err(|(_, m)| m)?;
+                let sys = crate::control::fbsc::load_system(system.as_deref()).map_err(|e| e.to_string())?;
+                Box::new(crate::control::fbsc::FuzzyBoundaryLayer::new(sys, *boundary, tau).map_err(|e| e.to_string())?)
+            }
+        })
     }
 }

@@ -19,15 +19,17 @@ pub fn build_plant(sc: &Scenario) -> Box<dyn Plant> {
     }
 }
 
-/// The controller a scenario asks for. It gets only its nominal parameters.
-pub fn build_controller(sc: &Scenario) -> Box<dyn Controller> {
+/// The controller a scenario asks for. It gets only its nominal parameters. Fails only where a
+/// fuzzy system file cannot be read (validation already tried it).
+pub fn build_controller(sc: &Scenario) -> Result<Box<dyn Controller>, String> {
     let c = &sc.controller;
     let nominal = c.nominal.unwrap_or(sc.vehicle);
-    match c.kind {
+    let switching = c.switching.build(c.gains.surface_gains(), c.gains.deltas())?;
+    Ok(match c.kind {
         ControllerKind::Backstepping => {
-            Box::new(Backstepping::new(c.display_name(), nominal, c.gains, c.limits, c.switching.build()))
+            Box::new(Backstepping::new(c.display_name(), nominal, c.gains, c.limits, switching))
         }
-    }
+    })
 }
 
 /// A flown scenario with its metrics.
@@ -47,6 +49,8 @@ pub struct RunSummary<'a> {
     #[serde(flatten)]
     pub outcome: Outcome,
     pub samples: usize,
+    /// timeseries.csv holds every n-th sample (metrics always use all of them).
+    pub timeseries_every: usize,
     pub solver: crate::sim::SolverStats,
     pub metrics: &'a Metrics,
 }
@@ -59,25 +63,27 @@ pub fn metrics_config(sc: &Scenario) -> MetricsConfig {
         weight_n: nominal.weight_n(),
         rotor_torque_constant: matches!(sc.plant.model, PlantKind::RigidBody)
             .then(|| Mixer::new(&sc.plant.rigid_body.rotor).km),
+        settling_tolerance_m: sc.metrics.settling_tolerance_m,
     }
 }
 
 /// Flies a validated scenario.
-pub fn run(sc: &Scenario) -> RunResult {
+pub fn run(sc: &Scenario) -> Result<RunResult, String> {
     let mut plant = build_plant(sc);
-    let mut controller = build_controller(sc);
+    let mut controller = build_controller(sc)?;
     let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
     let flight = sim::fly(plant.as_mut(), controller.as_mut(), &sc.trajectory, &sc.disturbance, &cfg);
     let metrics = metrics::compute(&flight.log, &metrics_config(sc));
-    RunResult { flight, metrics }
+    Ok(RunResult { flight, metrics })
 }
 
 /// Writes timeseries.csv, metrics.json and the scenario as flown (scenario.toml) into `dir`,
 /// each atomically.
 pub fn write_run(dir: &Path, sc: &Scenario, r: &RunResult) -> Result<(), LogError> {
+    let every = sc.output.every.max(1);
     write_atomic(&dir.join("timeseries.csv"), |f| {
         let w = std::io::BufWriter::new(f);
-        r.flight.log.write_csv(w).map_err(std::io::Error::other)
+        r.flight.log.write_csv_every(w, every).map_err(std::io::Error::other)
     })?;
     let summary = RunSummary {
         scenario: &sc.name,
@@ -86,6 +92,7 @@ pub fn write_run(dir: &Path, sc: &Scenario, r: &RunResult) -> Result<(), LogErro
         control_period_s: sc.control_period_s,
         outcome: r.flight.outcome,
         samples: r.flight.log.samples.len(),
+        timeseries_every: every,
         solver: r.flight.solver,
         metrics: &r.metrics,
     };

@@ -89,6 +89,12 @@ impl FlightLog {
 
     /// Time series as CSV. Floats in shortest round-trip form, so reading back is exact.
     pub fn write_csv<W: Write>(&self, w: W) -> Result<(), csv::Error> {
+        self.write_csv_every(w, 1)
+    }
+
+    /// Every n-th sample (and always the last one) as CSV.
+    pub fn write_csv_every<W: Write>(&self, w: W, every: usize) -> Result<(), csv::Error> {
+        let every = every.max(1);
         let mut out = csv::Writer::from_writer(w);
         let rotors = self.has_rotors();
         let mut header: Vec<&str> = BASE_COLUMNS.to_vec();
@@ -97,7 +103,11 @@ impl FlightLog {
         }
         out.write_record(&header)?;
         let mut row: Vec<String> = Vec::with_capacity(header.len());
-        for s in &self.samples {
+        let last = self.samples.len().saturating_sub(1);
+        for (k, s) in self.samples.iter().enumerate() {
+            if k % every != 0 && k != last {
+                continue;
+            }
             row.clear();
             let st = &s.state;
             let r = &s.reference;
