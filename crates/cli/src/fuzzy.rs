@@ -50,7 +50,8 @@ pub fn run(cmd: FuzzyCommand) -> Result<ExitCode> {
             let sys = load(&input)?;
             let f = Format::from_path(&output)
                 .ok_or_else(|| BadInput(format!("{}: unknown extension: use .fis, .fll or .fcl", output.display())))?;
-            let text = format::write(&sys, f).map_err(|e| BadInput(format!("{} -> {}: {e}", input.display(), output.display())))?;
+            let text = format::write(&sys, f)
+                .map_err(|e| BadInput(format!("{} -> {}: {e}", input.display(), output.display())))?;
             rotorlab::sim::log::write_atomic(&output, |w| w.write_all(text.as_bytes()))?;
             Ok(ExitCode::SUCCESS)
         }
@@ -92,10 +93,9 @@ fn eval(a: EvalArgs) -> Result<ExitCode> {
         let mut x = vec![f64::NAN; names.len()];
         for kv in &a.inputs {
             let (k, v) = kv.split_once('=').ok_or_else(|| BadInput(format!("`{kv}`: write inputs as name=value")))?;
-            let i = names
-                .iter()
-                .position(|n| n == k)
-                .ok_or_else(|| BadInput(format!("`{k}` is not an input of this system (inputs: {})", names.join(", "))))?;
+            let i = names.iter().position(|n| n == k).ok_or_else(|| {
+                BadInput(format!("`{k}` is not an input of this system (inputs: {})", names.join(", ")))
+            })?;
             x[i] = v.trim().parse::<f64>().map_err(|_| BadInput(format!("`{kv}`: `{v}` is not a number")))?;
         }
         if let Some(i) = x.iter().position(|v| v.is_nan()) {
@@ -126,14 +126,18 @@ fn eval(a: EvalArgs) -> Result<ExitCode> {
             // A header: map its columns to the inputs.
             let o = names
                 .iter()
-                .map(|n| cells.iter().position(|c| c == n).ok_or_else(|| BadInput(format!("stdin header lacks input `{n}`"))))
+                .map(|n| {
+                    cells.iter().position(|c| c == n).ok_or_else(|| BadInput(format!("stdin header lacks input `{n}`")))
+                })
                 .collect::<Result<Vec<_>, _>>()?;
             order = Some(o);
             continue;
         }
         for (i, xi) in x.iter_mut().enumerate() {
             let col = order.as_ref().map(|o| o[i]).unwrap_or(i);
-            let c = cells.get(col).ok_or_else(|| BadInput(format!("stdin line {}: expected {} values", ln + 1, names.len())))?;
+            let c = cells
+                .get(col)
+                .ok_or_else(|| BadInput(format!("stdin line {}: expected {} values", ln + 1, names.len())))?;
             *xi = c.parse::<f64>().map_err(|_| BadInput(format!("stdin line {}: `{c}` is not a number", ln + 1)))?;
         }
         engine.evaluate(&x, &mut y)?;

@@ -1,8 +1,10 @@
 //! The `rotorlab` binary: argument parsing, progress and reports. No physics lives here.
 
 mod fuzzy;
+mod paper;
 mod report;
 mod run;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,11 +21,16 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Reproduce the paper: the 48-run experiment matrix, summary.csv, summary.md with the
+    /// analogue of Tables 4 and 5, every run's metrics and the verdicts on the paper's claims.
+    Paper(paper::PaperArgs),
     /// Fly one scenario: print its metrics table, write timeseries.csv, metrics.json and
     /// scenario.toml into the output folder.
     Run(run::RunArgs),
     /// Print the embedded default scenario (the paper's helix under BSC) as TOML, to start your own.
     Scenario,
+    /// The Phi / tau_d sweep behind FBSC's defaults (disturbed helix, design model, 1 ms).
+    FbscSweep(sweep::SweepArgs),
     /// Fuzzy systems: evaluate, convert between .fis/.fll/.fcl, describe.
     #[command(subcommand)]
     Fuzzy(fuzzy::FuzzyCommand),
@@ -50,7 +57,9 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(a) => run::run(a),
+        Command::Paper(a) => paper::run(a),
         Command::Fuzzy(f) => fuzzy::run(f),
+        Command::FbscSweep(a) => sweep::run(a),
         Command::Scenario => {
             print!("{}", rotorlab::scenario::PAPER_HELIX_TOML);
             Ok(ExitCode::SUCCESS)

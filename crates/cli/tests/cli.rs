@@ -114,3 +114,106 @@ fn help_explains_every_subcommand() {
     let (so, _) = run_expect(&["run", "--help"], 0);
     assert!(so.contains("--out") && so.contains("SCENARIO"));
 }
+
+fn read_dir_files(root: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                v.push((p.strip_prefix(root).unwrap().display().to_string(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    v.sort();
+    v
+}
+
+#[test]
+fn paper_matrix_is_deterministic_and_its_summary_matches_the_time_series() {
+    let d = tmp("paper");
+    let (a, b) = (d.join("a"), d.join("b"));
+    run_expect(&["paper", "--duration", "3", "--full-rate", "-q", "--out", a.to_str().unwrap()], 0);
+    run_expect(&["paper", "--duration", "3", "--full-rate", "-q", "--out", b.to_str().unwrap()], 0);
+    let (fa, fb) = (read_dir_files(&a), read_dir_files(&b));
+    assert_eq!(fa.len(), fb.len());
+    assert!(fa.len() >= 48 * 3 + 2, "{} files", fa.len());
+    for ((na, ca), (nb, cb)) in fa.iter().zip(&fb) {
+        assert_eq!(na, nb);
+        assert!(ca == cb, "{na} differs between two runs");
+    }
+    // Every number of summary.csv equals the one recomputed from that run's timeseries.csv.
+    let summary = std::fs::read_to_string(a.join("summary.csv")).unwrap();
+    let mut lines = summary.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let mut checked = 0;
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let id = cells[0];
+        let run_dir = a.join(id);
+        let sc = rotorlab::scenario::Scenario::from_toml_str(
+            &std::fs::read_to_string(run_dir.join("scenario.toml")).unwrap(),
+        )
+        .unwrap();
+        let csv = std::fs::File::open(run_dir.join("timeseries.csv")).unwrap();
+        let log = rotorlab::sim::FlightLog::read_csv(csv, id, sc.control_period_s).unwrap();
+        let m = rotorlab::metrics::compute(&log, &rotorlab::experiment::metrics_config(&sc));
+        let get = |name: &str| cells[col(name)].parse::<f64>().unwrap();
+        for c in ["x", "y", "z", "psi"] {
+            assert_eq!(get(&format!("iae_{c}")), m.tracking[c].whole.iae, "{id} iae_{c}");
+            assert_eq!(get(&format!("rmse_{c}_after_ts")), m.tracking[c].after_settle.rmse, "{id}");
+        }
+        for i in rotorlab::metrics::INPUTS {
+            assert_eq!(get(&format!("energy_{i}")), m.inputs[i].energy, "{id} energy_{i}");
+            assert_eq!(get(&format!("tv_{i}")), m.inputs[i].total_variation, "{id} tv_{i}");
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 48);
+    let md = std::fs::read_to_string(a.join("summary.md")).unwrap();
+    for needle in [
+        "## (a) Tables 4 and 5",
+        "## (b) Every run",
+        "## (c) Control energy",
+        "## (d) The paper's claims",
+        "FBSC lowers chattering",
+    ] {
+        assert!(md.contains(needle), "summary.md lacks {needle}");
+    }
+}
+
+#[test]
+fn fuzzy_subcommands_evaluate_convert_and_refuse_bad_input() {
+    let d = tmp("fuzzy");
+    let asset = concat!(env!("CARGO_MANIFEST_DIR"), "/../fuzzy/assets/abro2022_fbsc.fis");
+    let (so, _) = run_expect(&["fuzzy", "eval", asset, "ls=0.1", "dls=-0.05"], 0);
+    let v: f64 = so.trim().strip_prefix("u = ").unwrap().parse().unwrap();
+    assert!((v - 0.05).abs() < 1e-12, "{so}");
+    let out = d.join("p.fcl");
+    run_expect(&["fuzzy", "convert", asset, out.to_str().unwrap()], 0);
+    let (so2, _) = run_expect(&["fuzzy", "eval", out.to_str().unwrap(), "ls=0.1", "dls=-0.05"], 0);
+    assert_eq!(so, so2);
+    let mut child = bin()
+        .args(["fuzzy", "eval", asset, "--csv"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::io::Write::write_all(child.stdin.as_mut().unwrap(), b"dls,ls\n-0.05,0.1\n0.6,0.6\n").unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success());
+    let text = String::from_utf8(o.stdout).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows[0], "u");
+    assert!((rows[1].parse::<f64>().unwrap() - 0.05).abs() < 1e-12);
+    assert!((rows[2].parse::<f64>().unwrap() - 0.6).abs() < 1e-12);
+    let (_, err) = run_expect(&["fuzzy", "eval", asset, "ls=0.1"], 2);
+    assert!(err.contains("missing input `dls"), "{err}");
+    let bad = write(&d, "bad.fis", "[System]\nName='x'\nType='fuzzy'\n");
+    let (_, err) = run_expect(&["fuzzy", "eval", bad.to_str().unwrap(), "a=1"], 2);
+    assert!(err.contains("bad.fis") && err.contains("line 3"), "{err}");
+}

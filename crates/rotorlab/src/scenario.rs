@@ -338,7 +338,8 @@ impl Scenario {
             .rate_scales(self.controller.gains.surface_gains(), self.controller.gains.deltas())
             .map_err(|(k, m)| ("controller.switching", k, m))?;
         if let SwitchingConfig::Fuzzy { system, boundary, .. } = &self.controller.switching {
-            let sys = crate::control::fbsc::load_system(system.as_deref()).map_err(|e| ("controller.switching", "system", e.to_string()))?;
+            let sys = crate::control::fbsc::load_system(system.as_deref())
+                .map_err(|e| ("controller.switching", "system", e.to_string()))?;
             crate::control::fbsc::FuzzyBoundaryLayer::new(sys, *boundary, [0.0; 4])
                 .map_err(|e| ("controller.switching", "system", e.to_string()))?;
         }

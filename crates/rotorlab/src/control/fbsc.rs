@@ -10,12 +10,16 @@ use rotorlab_fuzzy::{format, CompiledGrid2, Engine, FuzzySystem};
 /// The paper's system as shipped (crates/fuzzy/assets/abro2022_fbsc.fll).
 pub const PAPER_FLL: &str = include_str!("../../../fuzzy/assets/abro2022_fbsc.fll");
 
-/// Default boundary-layer widths Phi per channel (z, phi, theta, psi), from the sweep of
-/// docs/reproduction.md.
-pub const DEFAULT_BOUNDARY: [f64; 4] = [0.1, 0.1, 0.1, 0.1];
-/// Default rate scales as fractions rho of each channel's 1/k (tau_d = rho / k keeps tau_d k < 1).
-pub const DEFAULT_RATE_FRACTION: f64 = 0.5;
+/// Default boundary-layer widths Phi per channel (z, phi, theta, psi): kappa T Delta with the
+/// sweep's kappa = 2 at T = 1 ms and Table 3's Delta (docs/reproduction.md). At another control
+/// period scale them with T.
+pub const DEFAULT_BOUNDARY: [f64; 4] = [0.0072, 0.0692, 0.05, 0.0692];
+/// Default rate scale as a fraction rho of min(1/k, Phi/Delta) per channel (the sweep's 0.25;
+/// rho >= 0.5 chatters at 10 ms).
+pub const DEFAULT_RATE_FRACTION: f64 = 0.25;
 
+// The compiled map stays inline: it is evaluated four times per control sample.
+#[allow(clippy::large_enum_variant)]
 enum Map {
     Compiled(CompiledGrid2),
     General(Box<Engine>),

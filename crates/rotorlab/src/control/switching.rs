@@ -31,9 +31,10 @@ pub enum SwitchingConfig {
     },
 }
 
-/// Boundary-layer widths of the sat baseline, per channel (z, phi, theta, psi).
+/// Boundary-layer widths Phi per channel (z, phi, theta, psi): FBSC's defaults (kappa T Delta at
+/// 1 ms, `control::fbsc::DEFAULT_BOUNDARY`), for BSC-sat too so the two compare like for like.
 pub fn default_boundary() -> [f64; 4] {
-    [0.1, 0.1, 0.1, 0.1]
+    crate::control::fbsc::DEFAULT_BOUNDARY
 }
 
 impl SwitchingConfig {

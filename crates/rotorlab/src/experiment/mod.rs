@@ -1,6 +1,8 @@
 //! Campaigns: flying a scenario end to end (build plant and controller, fly, measure, write), and
 //! the paper's experiment matrix.
 
+pub mod paper;
+
 use crate::control::{Backstepping, Controller};
 use crate::metrics::{self, Metrics, MetricsConfig};
 use crate::plant::{Mixer, PaperModel, Plant, RigidBody};
