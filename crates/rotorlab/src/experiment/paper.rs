@@ -314,6 +314,15 @@ fn pairs(rs: &[CaseResult], other: PaperController, keep: impl Fn(&PaperCase) ->
         .collect()
 }
 
+/// Three significant digits, in scientific notation below 0.01.
+fn sig(v: f64) -> String {
+    if v != 0.0 && v.abs() < 0.01 {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
         return f64::NAN;
@@ -359,11 +368,11 @@ fn ratio_verdict(
     };
     let (lo, hi) = ratios.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), r| (l.min(*r), h.max(*r)));
     let mut detail = format!(
-        "{what}, FBSC / BSC over {} pairs where both flew: median {:.3} (range {:.3} to {:.3}); FBSC better in {better}, worse in {worse}",
+        "{what}, FBSC / BSC over {} pairs where both flew: median {} (range {} to {}); FBSC better in {better}, worse in {worse}",
         ratios.len(),
-        median(ratios.clone()),
-        lo,
-        hi
+        sig(median(ratios.clone())),
+        sig(lo),
+        sig(hi)
     );
     if fbsc_only + bsc_only + both > 0 {
         detail.push_str(&format!("; only BSC diverged in {fbsc_only}, only FBSC in {bsc_only}, both in {both}"));
@@ -371,10 +380,20 @@ fn ratio_verdict(
     ClaimVerdict { claim, verdict, detail }
 }
 
-/// Per-input geometric mean of FBSC / BSC for a per-input metric.
+/// Per-input geometric mean of FBSC / BSC for a per-input metric, over the inputs the reference
+/// controller used at all (an input that is exactly zero in both, as yaw torque on an undisturbed
+/// design model, says nothing).
 fn per_input(f: &CaseResult, b: &CaseResult, get: impl Fn(&Metrics, &str) -> f64) -> f64 {
-    let r: Vec<f64> = INPUTS.iter().map(|i| get(&f.metrics, i) / get(&b.metrics, i).max(1e-300)).collect();
-    geomean(&r)
+    let r: Vec<f64> = INPUTS
+        .iter()
+        .filter(|i| get(&b.metrics, i) > 0.0)
+        .map(|i| get(&f.metrics, i) / get(&b.metrics, i))
+        .collect();
+    if r.is_empty() {
+        1.0
+    } else {
+        geomean(&r)
+    }
 }
 
 /// The paper's claims, judged on the matrix.
