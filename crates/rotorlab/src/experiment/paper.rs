@@ -384,11 +384,8 @@ fn ratio_verdict(
 /// controller used at all (an input that is exactly zero in both, as yaw torque on an undisturbed
 /// design model, says nothing).
 fn per_input(f: &CaseResult, b: &CaseResult, get: impl Fn(&Metrics, &str) -> f64) -> f64 {
-    let r: Vec<f64> = INPUTS
-        .iter()
-        .filter(|i| get(&b.metrics, i) > 0.0)
-        .map(|i| get(&f.metrics, i) / get(&b.metrics, i))
-        .collect();
+    let r: Vec<f64> =
+        INPUTS.iter().filter(|i| get(&b.metrics, i) > 0.0).map(|i| get(&f.metrics, i) / get(&b.metrics, i)).collect();
     if r.is_empty() {
         1.0
     } else {
