@@ -21,6 +21,15 @@ pub enum FuzzyCommand {
         /// Destination file (.fis, .fll or .fcl); written atomically.
         output: PathBuf,
     },
+    /// Plot a system's control surface (inputs 1 and 2, a heat map with contours) and membership
+    /// functions as PNG and SVG.
+    Plot {
+        /// The system (.fis, .fll or .fcl).
+        file: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "out/fuzzy")]
+        out: PathBuf,
+    },
     /// Describe a system: variables, terms, rules and settings.
     Show {
         /// The system (.fis, .fll or .fcl).
@@ -53,6 +62,16 @@ pub fn run(cmd: FuzzyCommand) -> Result<ExitCode> {
             let text = format::write(&sys, f)
                 .map_err(|e| BadInput(format!("{} -> {}: {e}", input.display(), output.display())))?;
             rotorlab::sim::log::write_atomic(&output, |w| w.write_all(text.as_bytes()))?;
+            Ok(ExitCode::SUCCESS)
+        }
+        FuzzyCommand::Plot { file, out } => {
+            let sys = load(&file)?;
+            let mut n = 0;
+            if sys.inputs.len() >= 2 {
+                n += crate::figures::plot::save(&crate::figures::fuzzy::surface(&sys, 120)?, &out, "surface")?.len();
+            }
+            n += crate::figures::plot::save(&crate::figures::fuzzy::memberships(&sys), &out, "memberships")?.len();
+            println!("wrote {n} files into {}", out.display());
             Ok(ExitCode::SUCCESS)
         }
         FuzzyCommand::Show { file } => {

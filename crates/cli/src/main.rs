@@ -1,5 +1,6 @@
 //! The `rotorlab` binary: argument parsing, progress and reports. No physics lives here.
 
+mod figures;
 mod fuzzy;
 mod paper;
 mod report;
@@ -29,6 +30,11 @@ enum Command {
     Run(run::RunArgs),
     /// Print the embedded default scenario (the paper's helix under BSC) as TOML, to start your own.
     Scenario,
+    /// Redraw the figures of a written run folder (timeseries.csv, scenario.toml) into RUN_DIR/figures.
+    Plot {
+        /// A folder written by `rotorlab run` or one run of `rotorlab paper`.
+        run_dir: std::path::PathBuf,
+    },
     /// The Phi / tau_d sweep behind FBSC's defaults (disturbed helix, design model, 1 ms).
     FbscSweep(sweep::SweepArgs),
     /// Fuzzy systems: evaluate, convert between .fis/.fll/.fcl, describe.
@@ -58,6 +64,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(a) => run::run(a),
         Command::Paper(a) => paper::run(a),
+        Command::Plot { run_dir } => run::plot(&run_dir),
         Command::Fuzzy(f) => fuzzy::run(f),
         Command::FbscSweep(a) => sweep::run(a),
         Command::Scenario => {

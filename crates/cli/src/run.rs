@@ -17,9 +17,28 @@ pub struct RunArgs {
     /// Output folder (default: the scenario's `output.dir`, else `out/<scenario name>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Do not draw figures (by default PNG and SVG into OUT/figures).
+    #[arg(long)]
+    pub no_figures: bool,
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `rotorlab plot RUN_DIR`: redraws a written run's figures.
+pub fn plot(dir: &std::path::Path) -> Result<ExitCode> {
+    let sc_path = dir.join("scenario.toml");
+    let src = std::fs::read_to_string(&sc_path)
+        .map_err(|e| BadInput(format!("{}: {e} (is this a folder written by `rotorlab run`?)", sc_path.display())))?;
+    let sc = Scenario::from_toml_str(&src).map_err(|e| BadInput(format!("{}: {e}", sc_path.display())))?;
+    let ts = dir.join("timeseries.csv");
+    let f = std::fs::File::open(&ts).map_err(|e| BadInput(format!("{}: {e}", ts.display())))?;
+    let log =
+        rotorlab::sim::FlightLog::read_csv(std::io::BufReader::new(f), &ts.display().to_string(), sc.control_period_s)
+            .map_err(|e| BadInput(e.to_string()))?;
+    let files = crate::figures::write_flight(dir, &sc.name, &log)?;
+    println!("wrote {} files into {}/figures", files.len(), dir.display());
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Loads a scenario file, or the embedded default. Errors are bad input (exit 2).
@@ -45,6 +64,9 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     let r = experiment::run(&sc).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
     let wall = t0.elapsed();
     experiment::write_run(&out, &sc, &r).with_context(|| format!("writing results into `{}`", out.display()))?;
+    let t1 = Instant::now();
+    let figures = if a.no_figures { 0 } else { crate::figures::write_flight(&out, &sc.name, &r.flight.log)?.len() };
+    let fig_wall = t1.elapsed();
     if !a.quiet {
         println!(
             "{}: {} on {} plant, {} samples at {} s, {}",
@@ -61,6 +83,9 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             wall.as_secs_f64(),
             out.display()
         );
+        if figures > 0 {
+            println!("drew {figures} figure files into {}/figures in {:.2} s", out.display(), fig_wall.as_secs_f64());
+        }
     }
     Ok(if r.flight.outcome.diverged() { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }

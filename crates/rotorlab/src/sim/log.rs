@@ -83,6 +83,20 @@ impl FlightLog {
         self.samples.push(s);
     }
 
+    /// Every n-th sample and the last one (for figures of long flights).
+    pub fn decimated(&self, every: usize) -> FlightLog {
+        let every = every.max(1);
+        let last = self.samples.len().saturating_sub(1);
+        let samples =
+            self.samples.iter().enumerate().filter(|(k, _)| k % every == 0 || *k == last).map(|(_, s)| *s).collect();
+        FlightLog {
+            plant: self.plant.clone(),
+            controller: self.controller.clone(),
+            control_period_s: self.control_period_s * every as f64,
+            samples,
+        }
+    }
+
     pub fn has_rotors(&self) -> bool {
         self.samples.first().is_some_and(|s| s.rotor_speeds_radps.is_some())
     }

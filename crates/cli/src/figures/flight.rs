@@ -1,0 +1,161 @@
+//! Figures of one flight: 3-D path, positions and velocities, attitude, errors, inputs, rotors.
+
+use super::plot::{envelope, Figure, Panel, Series, PALETTE, REFERENCE};
+use rotorlab::sim::FlightLog;
+
+/// Points per plotted series (min/max envelope beyond that).
+pub const MAX_POINTS: usize = 2400;
+
+fn ts(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> f64) -> Vec<(f64, f64)> {
+    envelope(&log.samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>(), MAX_POINTS)
+}
+
+/// Oblique projection of (x, y, z): 30-degree cabinet view.
+pub fn oblique(p: [f64; 3]) -> (f64, f64) {
+    let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+    (p[0] - 0.5 * c * p[1], p[2] - 0.5 * s * p[1])
+}
+
+fn path(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> (f64, f64)) -> Vec<(f64, f64)> {
+    let step = log.samples.len().div_ceil(MAX_POINTS).max(1);
+    log.samples.iter().step_by(step).map(f).collect()
+}
+
+/// The 3-D path (oblique view) with its top and side projections.
+pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
+    let mut oblique_s = Vec::new();
+    let mut top = Vec::new();
+    let mut side = Vec::new();
+    if let Some((_, log)) = runs.first() {
+        oblique_s.push(Series::new("reference", REFERENCE, path(log, |s| oblique(s.reference.pos[0]))).dashed());
+        top.push(
+            Series::new("reference", REFERENCE, path(log, |s| (s.reference.pos[0][0], s.reference.pos[0][1]))).dashed(),
+        );
+        side.push(
+            Series::new("reference", REFERENCE, path(log, |s| (s.reference.pos[0][0], s.reference.pos[0][2]))).dashed(),
+        );
+    }
+    for (k, (name, log)) in runs.iter().enumerate() {
+        let c = PALETTE[k % PALETTE.len()];
+        oblique_s.push(Series::new(*name, c, path(log, |s| oblique(s.state.position_m))));
+        top.push(Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[1]))));
+        side.push(Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[2]))));
+    }
+    Figure::new(
+        title,
+        3,
+        vec![
+            Panel::lines("3-D path (oblique view)", "x - 0.43 y (m)", "z - 0.25 y (m)", oblique_s),
+            Panel::lines("top view", "x (m)", "y (m)", top),
+            Panel::lines("side view", "x (m)", "z (m)", side),
+        ],
+    )
+}
+
+/// Generic overlay of one quantity per panel: `quantities` = (panel title, unit label, getter,
+/// reference getter).
+type Getter = fn(&rotorlab::sim::Sample) -> f64;
+
+pub fn overlay(
+    title: &str,
+    cols: usize,
+    runs: &[(&str, &FlightLog)],
+    quantities: &[(&str, &str, Getter, Option<Getter>)],
+) -> Figure {
+    let panels = quantities
+        .iter()
+        .map(|(name, unit, get, reference)| {
+            let mut series = Vec::new();
+            if let (Some(r), Some((_, log))) = (reference, runs.first()) {
+                series.push(Series::new("reference", REFERENCE, ts(log, r)).dashed());
+            }
+            for (k, (label, log)) in runs.iter().enumerate() {
+                series.push(Series::new(*label, PALETTE[k % PALETTE.len()], ts(log, get)));
+            }
+            Panel::lines(*name, "t (s)", *unit, series)
+        })
+        .collect();
+    Figure::new(title, cols, panels)
+}
+
+pub fn positions(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
+    overlay(
+        title,
+        3,
+        runs,
+        &[
+            ("x", "x (m)", |s| s.state.position_m[0], Some(|s| s.reference.pos[0][0])),
+            ("y", "y (m)", |s| s.state.position_m[1], Some(|s| s.reference.pos[0][1])),
+            ("z", "z (m)", |s| s.state.position_m[2], Some(|s| s.reference.pos[0][2])),
+            ("x velocity", "x' (m/s)", |s| s.state.velocity_mps[0], Some(|s| s.reference.pos[1][0])),
+            ("y velocity", "y' (m/s)", |s| s.state.velocity_mps[1], Some(|s| s.reference.pos[1][1])),
+            ("z velocity", "z' (m/s)", |s| s.state.velocity_mps[2], Some(|s| s.reference.pos[1][2])),
+        ],
+    )
+}
+
+pub fn attitude(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
+    overlay(
+        title,
+        3,
+        runs,
+        &[
+            ("roll phi", "phi (deg)", |s| s.state.euler_rad[0].to_degrees(), None),
+            ("pitch theta", "theta (deg)", |s| s.state.euler_rad[1].to_degrees(), None),
+            ("yaw psi", "psi (deg)", |s| s.state.euler_rad[2].to_degrees(), Some(|s| s.reference.yaw[0].to_degrees())),
+        ],
+    )
+}
+
+pub fn errors(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
+    overlay(
+        title,
+        2,
+        runs,
+        &[
+            ("x error", "x - x_d (m)", |s| s.state.position_m[0] - s.reference.pos[0][0], None),
+            ("y error", "y - y_d (m)", |s| s.state.position_m[1] - s.reference.pos[0][1], None),
+            ("z error", "z - z_d (m)", |s| s.state.position_m[2] - s.reference.pos[0][2], None),
+            ("yaw error", "psi - psi_d (deg)", |s| (s.state.euler_rad[2] - s.reference.yaw[0]).to_degrees(), None),
+        ],
+    )
+}
+
+pub fn inputs(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
+    overlay(
+        title,
+        2,
+        runs,
+        &[
+            ("thrust u_s", "u_s (N)", |s| s.command.thrust_n, None),
+            ("roll input tau_phi", "tau_phi (N)", |s| s.command.tau_phi_n, None),
+            ("pitch input tau_theta", "tau_theta (N)", |s| s.command.tau_theta_n, None),
+            ("yaw input tau_psi", "tau_psi (N m)", |s| s.command.tau_psi_nm, None),
+        ],
+    )
+}
+
+pub fn rotors(title: &str, log: &FlightLog) -> Option<Figure> {
+    if !log.has_rotors() {
+        return None;
+    }
+    let w = |i: usize| ts(log, move |s| s.rotor_speeds_radps.map(|w| w[i]).unwrap_or(f64::NAN));
+    let series = (0..4).map(|i| Series::new(format!("rotor {}", i + 1), PALETTE[i], w(i))).collect();
+    Some(Figure::new(title, 1, vec![Panel::lines("rotor speeds", "t (s)", "w (rad/s)", series)]))
+}
+
+/// Every figure of one flight: (file stem, figure).
+pub fn all(name: &str, log: &FlightLog) -> Vec<(String, Figure)> {
+    let runs = [(name, log)];
+    let mut v = vec![
+        ("path".to_string(), path_figure(&format!("{name}: path"), &runs)),
+        ("positions".to_string(), positions(&format!("{name}: position and velocity"), &runs)),
+        ("attitude".to_string(), attitude(&format!("{name}: attitude"), &runs)),
+        ("errors".to_string(), errors(&format!("{name}: tracking errors"), &runs)),
+        ("inputs".to_string(), inputs(&format!("{name}: control inputs (as commanded, sampled)"), &runs)),
+    ];
+    if let Some(r) = rotors(&format!("{name}: rotor speeds"), log) {
+        v.push(("rotors".to_string(), r));
+    }
+    v
+}

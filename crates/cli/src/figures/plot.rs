@@ -1,0 +1,421 @@
+//! A small figure model (panels of lines, bars or a heat map) drawn with plotters onto PNG and
+//! SVG, with the shipped DejaVu Sans so that figures render on a bare machine.
+
+use anyhow::{anyhow, Context, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+const FAMILY: &str = "sans-serif";
+
+/// The shipped DejaVu Sans (licence: assets/fonts/DejaVu-LICENSE.txt).
+pub fn font_bytes() -> &'static [u8] {
+    FONT
+}
+
+/// Registers the shipped font once per process.
+pub fn init_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The bytes are a valid TrueType file shipped with the binary.
+        let _ = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT);
+    });
+}
+
+/// Colours of overlaid series: BSC, BSC-sat, FBSC, then more.
+pub const PALETTE: [RGBColor; 6] = [
+    RGBColor(214, 39, 40),
+    RGBColor(31, 119, 180),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
+pub const REFERENCE: RGBColor = RGBColor(40, 40, 40);
+
+#[derive(Debug, Clone)]
+pub struct Series {
+    pub label: String,
+    pub color: RGBColor,
+    pub dashed: bool,
+    pub points: Vec<(f64, f64)>,
+}
+
+impl Series {
+    pub fn new(label: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Self {
+        Self { label: label.into(), color, dashed: false, points }
+    }
+    pub fn dashed(mut self) -> Self {
+        self.dashed = true;
+        self
+    }
+}
+
+#[derive(Debug, Clone)]
+pub enum Body {
+    Lines(Vec<Series>),
+    /// Grouped bars: one group per label, one bar per (name, colour) in each.
+    Bars {
+        groups: Vec<String>,
+        bars: Vec<(String, RGBColor, Vec<f64>)>,
+    },
+    /// A heat map of `values` (ny rows of nx, row 0 at y.0) with contour segments.
+    Heat {
+        x: (f64, f64),
+        y: (f64, f64),
+        nx: usize,
+        ny: usize,
+        values: Vec<f64>,
+        contours: Vec<((f64, f64), (f64, f64))>,
+    },
+}
+
+#[derive(Debug, Clone)]
+pub struct Panel {
+    pub title: String,
+    pub xlabel: String,
+    pub ylabel: String,
+    pub body: Body,
+}
+
+impl Panel {
+    pub fn lines(
+        title: impl Into<String>,
+        xlabel: impl Into<String>,
+        ylabel: impl Into<String>,
+        series: Vec<Series>,
+    ) -> Self {
+        Self { title: title.into(), xlabel: xlabel.into(), ylabel: ylabel.into(), body: Body::Lines(series) }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Figure {
+    pub title: String,
+    pub cols: usize,
+    pub panels: Vec<Panel>,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Figure {
+    pub fn new(title: impl Into<String>, cols: usize, panels: Vec<Panel>) -> Self {
+        let rows = panels.len().div_ceil(cols.max(1)) as u32;
+        Self {
+            title: title.into(),
+            cols: cols.max(1),
+            panels,
+            width: 420 * cols.max(1) as u32,
+            height: 60 + 300 * rows.max(1),
+        }
+    }
+}
+
+/// Keeps at most about `max` points, as a min/max envelope per bucket so that chattering stays
+/// visible as a band instead of being aliased away.
+pub fn envelope(points: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
+    if points.len() <= max || max < 4 {
+        return points.to_vec();
+    }
+    let per = points.len().div_ceil(max / 2);
+    let mut out = Vec::with_capacity(max + 2);
+    for chunk in points.chunks(per) {
+        let (mut lo, mut hi) = (chunk[0], chunk[0]);
+        for p in chunk {
+            if p.1 < lo.1 {
+                lo = *p;
+            }
+            if p.1 > hi.1 {
+                hi = *p;
+            }
+        }
+        if lo.0 <= hi.0 {
+            out.push(lo);
+            out.push(hi);
+        } else {
+            out.push(hi);
+            out.push(lo);
+        }
+    }
+    out
+}
+
+fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-9 * hi.abs().max(1.0)).max(1e-12);
+    (lo - pad, hi + pad)
+}
+
+fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow!("drawing failed: {e:?}")
+}
+
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<()> {
+    match &p.body {
+        Body::Lines(series) => {
+            let xr = range(series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
+            let yr = range(series.iter().flat_map(|s| s.points.iter().map(|q| q.1)));
+            let mut chart = ChartBuilder::on(area)
+                .caption(&p.title, (FAMILY, 17))
+                .margin(8)
+                .x_label_area_size(38)
+                .y_label_area_size(62)
+                .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(&p.xlabel)
+                .y_desc(&p.ylabel)
+                .label_style((FAMILY, 12))
+                .axis_desc_style((FAMILY, 13))
+                .x_labels(6)
+                .y_labels(6)
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()
+                .map_err(err)?;
+            for s in series {
+                // Width 1: plotters joins wider polylines with miters, which spike far out of the chart at
+                // the sharp reversals of a chattering signal.
+                let style = ShapeStyle { color: s.color.to_rgba(), filled: false, stroke_width: 1 };
+                let anno = if s.dashed {
+                    chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6, 4, style)).map_err(err)?
+                } else {
+                    chart.draw_series(LineSeries::new(s.points.iter().copied(), style)).map_err(err)?
+                };
+                let c = s.color;
+                anno.label(&s.label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+            }
+            if series.len() > 1 {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(RGBColor(120, 120, 120))
+                    .label_font((FAMILY, 12))
+                    .draw()
+                    .map_err(err)?;
+            }
+        }
+        Body::Bars { groups, bars } => {
+            let n = groups.len().max(1);
+            let hi =
+                bars.iter().flat_map(|b| b.2.iter().copied()).filter(|v| v.is_finite()).fold(0.0, f64::max).max(1e-12)
+                    * 1.1;
+            let lo = bars.iter().flat_map(|b| b.2.iter().copied()).filter(|v| v.is_finite()).fold(0.0, f64::min) * 1.1;
+            let mut chart = ChartBuilder::on(area)
+                .caption(&p.title, (FAMILY, 17))
+                .margin(8)
+                .x_label_area_size(70)
+                .y_label_area_size(62)
+                .build_cartesian_2d(0.0..n as f64, lo..hi)
+                .map_err(err)?;
+            let labels = groups.clone();
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_desc(&p.xlabel)
+                .y_desc(&p.ylabel)
+                .label_style((FAMILY, 11))
+                .axis_desc_style((FAMILY, 13))
+                .x_labels(n * 2 + 1)
+                .x_label_formatter(&move |x| {
+                    let k = x.floor() as usize;
+                    if (x - k as f64 - 0.5).abs() < 0.26 && k < labels.len() {
+                        labels[k].clone()
+                    } else {
+                        String::new()
+                    }
+                })
+                .draw()
+                .map_err(err)?;
+            let nb = bars.len().max(1) as f64;
+            for (bi, (name, color, vals)) in bars.iter().enumerate() {
+                let w = 0.8 / nb;
+                let rects = vals.iter().enumerate().filter(|(_, v)| v.is_finite()).map(|(g, v)| {
+                    let x0 = g as f64 + 0.1 + w * bi as f64;
+                    Rectangle::new([(x0, 0.0), (x0 + w * 0.9, *v)], color.filled())
+                });
+                let c = *color;
+                chart
+                    .draw_series(rects)
+                    .map_err(err)?
+                    .label(name)
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], c.filled()));
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(120, 120, 120))
+                .label_font((FAMILY, 12))
+                .draw()
+                .map_err(err)?;
+        }
+        Body::Heat { x, y, nx, ny, values, contours } => {
+            let (main, bar) = area.split_horizontally((area.dim_in_pixel().0 as f64 * 0.84) as u32);
+            let (lo, hi) = range(values.iter().copied());
+            let mut chart = ChartBuilder::on(&main)
+                .caption(&p.title, (FAMILY, 17))
+                .margin(8)
+                .x_label_area_size(38)
+                .y_label_area_size(55)
+                .build_cartesian_2d(x.0..x.1, y.0..y.1)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(&p.xlabel)
+                .y_desc(&p.ylabel)
+                .label_style((FAMILY, 12))
+                .axis_desc_style((FAMILY, 13))
+                .disable_mesh()
+                .draw()
+                .map_err(err)?;
+            let (dx, dy) = ((x.1 - x.0) / *nx as f64, (y.1 - y.0) / *ny as f64);
+            chart
+                .draw_series((0..*ny).flat_map(|j| {
+                    (0..*nx).map(move |i| {
+                        let v = values[j * nx + i];
+                        let c = colormap((v - lo) / (hi - lo));
+                        Rectangle::new(
+                            [
+                                (x.0 + dx * i as f64, y.0 + dy * j as f64),
+                                (x.0 + dx * (i + 1) as f64, y.0 + dy * (j + 1) as f64),
+                            ],
+                            c.filled(),
+                        )
+                    })
+                }))
+                .map_err(err)?;
+            chart
+                .draw_series(contours.iter().map(|(a, b)| PathElement::new(vec![*a, *b], WHITE.stroke_width(1))))
+                .map_err(err)?;
+            // Colour bar with its value axis.
+            let mut cb = ChartBuilder::on(&bar)
+                .margin_top(40)
+                .margin_bottom(46)
+                .margin_right(4)
+                .y_label_area_size(44)
+                .build_cartesian_2d(0.0..1.0, lo..hi)
+                .map_err(err)?;
+            cb.configure_mesh()
+                .disable_mesh()
+                .disable_x_axis()
+                .label_style((FAMILY, 11))
+                .y_labels(6)
+                .draw()
+                .map_err(err)?;
+            let steps = 64;
+            cb.draw_series((0..steps).map(|k| {
+                let (a, b) = (lo + (hi - lo) * k as f64 / steps as f64, lo + (hi - lo) * (k + 1) as f64 / steps as f64);
+                Rectangle::new([(0.0, a), (1.0, b)], colormap((k as f64 + 0.5) / steps as f64).filled())
+            }))
+            .map_err(err)?;
+        }
+    }
+    Ok(())
+}
+
+/// A perceptually ordered blue-green-yellow map (viridis-like), t in [0, 1].
+pub fn colormap(t: f64) -> RGBColor {
+    let stops =
+        [(68.0, 1.0, 84.0), (59.0, 82.0, 139.0), (33.0, 145.0, 140.0), (94.0, 201.0, 98.0), (253.0, 231.0, 37.0)];
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 } * (stops.len() - 1) as f64;
+    let k = (t.floor() as usize).min(stops.len() - 2);
+    let f = t - k as f64;
+    let (a, b) = (stops[k], stops[k + 1]);
+    let mix = |p: f64, q: f64| (p + (q - p) * f).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Result<()> {
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(&fig.title, (FAMILY, 22)).map_err(err)?;
+    let rows = fig.panels.len().div_ceil(fig.cols);
+    let areas = root.split_evenly((rows.max(1), fig.cols));
+    for (a, p) in areas.iter().zip(&fig.panels) {
+        draw_panel(a, p)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Writes `stem.png` and `stem.svg` into `dir` (each through a temporary name and a rename).
+pub fn save(fig: &Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
+    init_font();
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let png = dir.join(format!("{stem}.png"));
+    let tmp = dir.join(format!(".{stem}.png.tmp{}.png", std::process::id()));
+    {
+        let root = BitMapBackend::new(&tmp, (fig.width, fig.height)).into_drawing_area();
+        draw_figure(root, fig)?;
+    }
+    std::fs::rename(&tmp, &png).with_context(|| format!("writing {}", png.display()))?;
+    let svg_text = svg_string(fig)?;
+    let svg = dir.join(format!("{stem}.svg"));
+    rotorlab::sim::log::write_atomic(&svg, |f| std::io::Write::write_all(f, svg_text.as_bytes()))?;
+    Ok(vec![png, svg])
+}
+
+/// The figure as SVG text (for inlining into report.html).
+pub fn svg_string(fig: &Figure) -> Result<String> {
+    init_font();
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, (fig.width, fig.height)).into_drawing_area();
+        draw_figure(root, fig)?;
+    }
+    Ok(s)
+}
+
+/// Contour segments of a grid by marching squares at the given levels.
+pub fn contours(
+    x: (f64, f64),
+    y: (f64, f64),
+    nx: usize,
+    ny: usize,
+    v: &[f64],
+    levels: &[f64],
+) -> Vec<((f64, f64), (f64, f64))> {
+    let mut segs = Vec::new();
+    if nx < 2 || ny < 2 {
+        return segs;
+    }
+    // Values sit at cell centres.
+    let (dx, dy) = ((x.1 - x.0) / nx as f64, (y.1 - y.0) / ny as f64);
+    let px = |i: usize| x.0 + dx * (i as f64 + 0.5);
+    let py = |j: usize| y.0 + dy * (j as f64 + 0.5);
+    for &lv in levels {
+        for j in 0..ny - 1 {
+            for i in 0..nx - 1 {
+                let c = [v[j * nx + i], v[j * nx + i + 1], v[(j + 1) * nx + i + 1], v[(j + 1) * nx + i]];
+                let p = [(px(i), py(j)), (px(i + 1), py(j)), (px(i + 1), py(j + 1)), (px(i), py(j + 1))];
+                let mut cross = Vec::with_capacity(4);
+                for e in 0..4 {
+                    let (a, b) = (c[e], c[(e + 1) % 4]);
+                    if (a < lv) != (b < lv) {
+                        let t = (lv - a) / (b - a);
+                        let (pa, pb) = (p[e], p[(e + 1) % 4]);
+                        cross.push((pa.0 + t * (pb.0 - pa.0), pa.1 + t * (pb.1 - pa.1)));
+                    }
+                }
+                if cross.len() >= 2 {
+                    segs.push((cross[0], cross[1]));
+                }
+                if cross.len() == 4 {
+                    segs.push((cross[2], cross[3]));
+                }
+            }
+        }
+    }
+    segs
+}
