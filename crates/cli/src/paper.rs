@@ -117,11 +117,18 @@ fn write_figures(
         .map(|(stem, f)| plot::save(f, &dir, stem).map(|v| v.len()))
         .collect::<Result<_>>()?;
     let md = std::fs::read_to_string(out.join("summary.md")).context("reading summary.md")?;
+    // The report inlines every figure as SVG: a smaller point budget keeps it a few MB.
+    crate::figures::flight::set_point_budget(240);
+    let figs = compare::all(results, logs);
+    crate::figures::flight::set_point_budget(crate::figures::flight::MAX_POINTS);
     let (cmp, bars): (Vec<_>, Vec<_>) = figs.into_iter().partition(|(s, _)| s.starts_with("cmp-"));
     let sections = vec![
         ("Figures: IAE and chattering per controller".to_string(), bars),
         ("Figures: BSC, BSC-sat and FBSC overlaid, nominal beside disturbed".to_string(), cmp),
-        ("Figures: the paper's fuzzy system".to_string(), fuzzy_figs),
+        (
+            "Figures: the paper's fuzzy system".to_string(),
+            vec![("fuzzy-surface".to_string(), fuzzy::surface(&sys, 60)?), fuzzy_figs[1].clone()],
+        ),
     ];
     let html =
         report::html("rotorlab: Abro et al. (2022) reproduced", &md, rotorlab::scenario::PAPER_HELIX_TOML, &sections)?;

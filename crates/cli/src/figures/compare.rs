@@ -72,6 +72,10 @@ pub fn all(results: &[CaseResult], logs: &HashMap<String, FlightLog>) -> Vec<(St
                     ),
                 ));
                 figs.push((
+                    format!("cmp-{tag}-errors"),
+                    interleave(flight::errors("", &nom), flight::errors("", &dist), format!("{what}: tracking errors")),
+                ));
+                figs.push((
                     format!("cmp-{tag}-attitude"),
                     interleave(flight::attitude("", &nom), flight::attitude("", &dist), format!("{what}: attitude")),
                 ));

@@ -3,11 +3,24 @@
 use super::plot::{envelope, Figure, Panel, Series, PALETTE, REFERENCE};
 use rotorlab::sim::FlightLog;
 
-/// Points per plotted series (min/max envelope beyond that).
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Points per plotted series (min/max envelope beyond that): 2400 for the figure files;
+/// report.html uses fewer to stay small.
 pub const MAX_POINTS: usize = 2400;
+static BUDGET: AtomicUsize = AtomicUsize::new(MAX_POINTS);
+
+/// Sets the point budget of the figures built after this call (process-wide).
+pub fn set_point_budget(n: usize) {
+    BUDGET.store(n.max(16), Ordering::Relaxed);
+}
+
+fn budget() -> usize {
+    BUDGET.load(Ordering::Relaxed)
+}
 
 fn ts(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> f64) -> Vec<(f64, f64)> {
-    envelope(&log.samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>(), MAX_POINTS)
+    envelope(&log.samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>(), budget())
 }
 
 /// Oblique projection of (x, y, z): 30-degree cabinet view.
@@ -17,7 +30,7 @@ pub fn oblique(p: [f64; 3]) -> (f64, f64) {
 }
 
 fn path(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> (f64, f64)) -> Vec<(f64, f64)> {
-    let step = log.samples.len().div_ceil(MAX_POINTS).max(1);
+    let step = log.samples.len().div_ceil(budget()).max(1);
     log.samples.iter().step_by(step).map(f).collect()
 }
 

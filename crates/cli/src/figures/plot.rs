@@ -69,6 +69,8 @@ pub enum Body {
         ny: usize,
         values: Vec<f64>,
         contours: Vec<((f64, f64), (f64, f64))>,
+        /// Label of the colour bar (the mapped quantity).
+        value_label: String,
     },
 }
 
@@ -179,14 +181,16 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 .axis_desc_style((FAMILY, 13))
                 .x_labels(6)
                 .y_labels(6)
-                .light_line_style(RGBColor(235, 235, 235))
+                .max_light_lines(2)
+                .light_line_style(RGBColor(238, 238, 238))
                 .draw()
                 .map_err(err)?;
             for s in series {
                 // Width 1: plotters joins wider polylines with miters, which spike far out of the chart at
                 // the sharp reversals of a chattering signal.
                 let style = ShapeStyle { color: s.color.to_rgba(), filled: false, stroke_width: 1 };
-                let anno = if s.dashed {
+                // Dashes cost one SVG element each: long dashed series are drawn solid and thin.
+                let anno = if s.dashed && s.points.len() <= 400 {
                     chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6, 4, style)).map_err(err)?
                 } else {
                     chart.draw_series(LineSeries::new(s.points.iter().copied(), style)).map_err(err)?
@@ -223,6 +227,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
             chart
                 .configure_mesh()
                 .disable_x_mesh()
+                .max_light_lines(2)
                 .x_desc(&p.xlabel)
                 .y_desc(&p.ylabel)
                 .label_style((FAMILY, 11))
@@ -261,7 +266,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 .draw()
                 .map_err(err)?;
         }
-        Body::Heat { x, y, nx, ny, values, contours } => {
+        Body::Heat { x, y, nx, ny, values, contours, value_label } => {
             let (main, bar) = area.split_horizontally((area.dim_in_pixel().0 as f64 * 0.84) as u32);
             let (lo, hi) = range(values.iter().copied());
             let mut chart = ChartBuilder::on(&main)
@@ -304,13 +309,15 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 .margin_top(40)
                 .margin_bottom(46)
                 .margin_right(4)
-                .y_label_area_size(44)
+                .y_label_area_size(58)
                 .build_cartesian_2d(0.0..1.0, lo..hi)
                 .map_err(err)?;
             cb.configure_mesh()
                 .disable_mesh()
                 .disable_x_axis()
                 .label_style((FAMILY, 11))
+                .axis_desc_style((FAMILY, 13))
+                .y_desc(value_label.as_str())
                 .y_labels(6)
                 .draw()
                 .map_err(err)?;
