@@ -345,9 +345,7 @@ impl Scenario {
         }
         self.trajectory.validate().map_err(|(k, m)| ("trajectory", k, m))?;
         self.solver.validate().map_err(|(k, m)| ("solver", k, m))?;
-        for s in &self.disturbance.sine {
-            s.validate().map_err(|(k, m)| ("disturbance.sine", k, m))?;
-        }
+        self.disturbance.validate()?;
         let st =
             [self.initial.position_m, self.initial.velocity_mps, self.initial.euler_rad, self.initial.euler_rate_radps];
         if st.iter().flatten().any(|v| !v.is_finite()) {

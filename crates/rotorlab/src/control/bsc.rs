@@ -385,7 +385,6 @@ impl Controller for Backstepping {
 mod tests {
     use super::*;
     use crate::control::switching::{Sat, Sgn};
-    use crate::disturbance::Disturbance;
     use crate::plant::{PaperModel, Plant};
     use crate::sim::integrator::SolverConfig;
     use crate::trajectory::{Trajectory, TrajectoryConfig};
@@ -412,7 +411,7 @@ mod tests {
         let start = VehicleState::at_rest([0.9, 0.1, 0.05]);
         let mut plant = PaperModel::new(p, start, SolverConfig::Rk4 { step_s: 1e-4 });
         let dt = 1e-4;
-        let none = Disturbance::none();
+        let none = crate::disturbance::Environment::calm();
         let mut log: Vec<BscInternals> = Vec::new();
         for k in 0..30_000 {
             let t = k as f64 * dt;

@@ -25,7 +25,7 @@ pub fn build_plant(sc: &Scenario) -> Box<dyn Plant> {
 /// fuzzy system file cannot be read (validation already tried it).
 pub fn build_controller(sc: &Scenario) -> Result<Box<dyn Controller>, String> {
     let c = &sc.controller;
-    let nominal = c.nominal.unwrap_or(sc.vehicle);
+    let nominal = sc.disturbance.nominal_for_controller(c.nominal.unwrap_or(sc.vehicle));
     let switching = c.switching.build(c.gains.surface_gains(), c.gains.deltas())?;
     Ok(match c.kind {
         ControllerKind::Backstepping => {

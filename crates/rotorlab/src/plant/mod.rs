@@ -12,7 +12,7 @@ pub use paper::PaperModel;
 pub use rigid_body::{RigidBody, RigidBodyParams};
 pub use rotor::{Mixer, RotorParams};
 
-use crate::disturbance::Disturbance;
+use crate::disturbance::Environment;
 use crate::sim::integrator::SolverFailure;
 use serde::Serialize;
 
@@ -74,8 +74,9 @@ pub trait Plant: Send {
     fn name(&self) -> &'static str;
     /// The true state, paper convention.
     fn state(&self) -> VehicleState;
-    /// Integrates from t0 to t1 with `cmd` held and the disturbance acting.
-    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, disturbance: &Disturbance) -> Result<(), SolverFailure>;
+    /// Integrates from t0 to t1 with `cmd` held and the environment (disturbances, payload, rotor
+    /// losses, wind) acting.
+    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, env: &Environment) -> Result<(), SolverFailure>;
     /// Rotor speeds, rad/s, where the plant has rotors.
     fn rotor_speeds_radps(&self) -> Option<[f64; 4]> {
         None

@@ -6,7 +6,7 @@
 
 use super::rotor::{Mixer, RotorParams, SPIN};
 use super::{Command, Plant, VehicleState};
-use crate::disturbance::Disturbance;
+use crate::disturbance::{Environment, PayloadState};
 use crate::sim::integrator::{Solver, SolverConfig, SolverFailure, SolverStats};
 use crate::vehicle::{ParamError, VehicleParams};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -102,6 +102,9 @@ pub struct RigidBody {
     inertia_inv: Matrix3<f64>,
     x: [f64; N],
     solver: Solver,
+    /// The payload state the inertia (and its inverse) were last built for.
+    payload: PayloadState,
+    eta: [f64; 4],
 }
 
 impl RigidBody {
@@ -122,7 +125,43 @@ impl RigidBody {
         x[6..10].copy_from_slice(&[q.w, q.i, q.j, q.k]);
         x[10..13].copy_from_slice(w.as_slice());
         x[13..17].fill(w_hover.clamp(params.rotor.min_speed_radps, params.rotor.max_speed_radps));
-        Self { vehicle, params, mixer, inertia, inertia_inv, x, solver: Solver::new(solver) }
+        Self {
+            vehicle,
+            params,
+            mixer,
+            inertia,
+            inertia_inv,
+            x,
+            solver: Solver::new(solver),
+            payload: PayloadState::default(),
+            eta: [1.0; 4],
+        }
+    }
+
+    /// Rebuilds the inertia for a payload state (only when it changed).
+    fn set_payload(&mut self, p: PayloadState) {
+        if p == self.payload {
+            return;
+        }
+        self.payload = p;
+        self.inertia = inertia_tensor(&self.vehicle, &self.params.products_of_inertia) * p.inertia_scale;
+        if let Some(inv) = self.inertia.try_inverse() {
+            self.inertia_inv = inv;
+        }
+    }
+
+    /// The state derivative now (tests of the physical effects).
+    pub fn derivative_now(&self, wind: [f64; 3]) -> [f64; N] {
+        let w = [13, 14, 15, 16].map(|i| self.x[i]);
+        let mut dx = [0.0; N];
+        self.derivative(&self.x, &w, [0.0; 4], Vector3::from(wind), &mut dx);
+        dx
+    }
+
+    /// Applies an environment's payload and rotor state without integrating (tests).
+    pub fn settle(&mut self, env: &Environment) {
+        self.set_payload(env.payload());
+        self.eta = env.rotor_effectiveness();
     }
 
     /// Sets the rotor speeds directly (tests: a torque-free body has them at zero).
@@ -161,6 +200,8 @@ impl RigidBody {
     /// State derivative for held rotor speed commands `w_cmd` and channel disturbance `delta`.
     #[inline]
     fn derivative(&self, x: &[f64; N], w_cmd: &[f64; 4], delta: [f64; 4], wind: Vector3<f64>, dx: &mut [f64; N]) {
+        let mass = self.vehicle.mass_kg * self.payload.mass_scale;
+        let eta = self.eta;
         let v = Vector3::new(x[3], x[4], x[5]);
         let q = UnitQuaternion::new_unchecked(Quaternion::new(x[6], x[7], x[8], x[9]));
         let w = Vector3::new(x[10], x[11], x[12]);
@@ -171,13 +212,17 @@ impl RigidBody {
         for i in 0..4 {
             speeds[i] = x[13 + i];
             dspeeds[i] = (w_cmd[i] - speeds[i]) / rp.motor_time_constant_s; // motor lag
-            forces[i] = self.mixer.kf * speeds[i] * speeds[i]; // T = k_f w^2
+            forces[i] = eta[i] * self.mixer.kf * speeds[i] * speeds[i]; // T = k_f w^2, times the rotor's effectiveness
         }
         let thrust: f64 = forces.iter().sum();
         let l = self.vehicle.arm_m;
         // Moments of the rotor forces and the rotors' drag torques (-s_i k_m w_i^2 about z_b).
-        let drag_yaw: f64 = (0..4).map(|i| -SPIN[i] * self.mixer.km * speeds[i] * speeds[i]).sum();
-        let tau = Vector3::new(l * (forces[1] - forces[3]), l * (forces[2] - forces[0]), drag_yaw);
+        let drag_yaw: f64 = (0..4).map(|i| -SPIN[i] * eta[i] * self.mixer.km * speeds[i] * speeds[i]).sum();
+        let thrust_total: f64 = forces.iter().sum();
+        // A shifted centre of mass r leaves the thrust acting at -r from it: moment (-r) x F.
+        let r = self.payload.com_offset_m;
+        let com_moment = Vector3::new(-r[0], -r[1], -r[2]).cross(&Vector3::new(0.0, 0.0, thrust_total));
+        let tau = Vector3::new(l * (forces[1] - forces[3]), l * (forces[2] - forces[0]), drag_yaw) + com_moment;
         // Rotor angular momentum along z_b and its rate (reaction torque of spinning the rotors up).
         let h_rotor: f64 = (0..4).map(|i| SPIN[i] * speeds[i]).sum::<f64>() * rp.rotor_inertia_kgm2;
         let dh_rotor: f64 = (0..4).map(|i| SPIN[i] * dspeeds[i]).sum::<f64>() * rp.rotor_inertia_kgm2;
@@ -191,7 +236,7 @@ impl RigidBody {
         let d = &self.params.drag_coeffs_nspm;
         let drag_body = Vector3::new(-d[0] * v_air_body.x, -d[1] * v_air_body.y, -d[2] * v_air_body.z);
         let f_world = q.transform_vector(&(Vector3::new(0.0, 0.0, thrust) + drag_body));
-        let acc = f_world / self.vehicle.mass_kg + Vector3::new(0.0, 0.0, -self.vehicle.gravity_mps2 + delta[0]);
+        let acc = f_world / mass + Vector3::new(0.0, 0.0, -self.vehicle.gravity_mps2 + delta[0]);
         // q' = q (0, w) / 2
         let dq = q.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
         dx[0..3].copy_from_slice(v.as_slice());
@@ -210,14 +255,17 @@ impl RigidBody {
         t0: f64,
         t1: f64,
         w_cmd: [f64; 4],
-        disturbance: &Disturbance,
+        env: &Environment,
     ) -> Result<(), SolverFailure> {
+        self.set_payload(env.payload());
+        self.eta = env.rotor_effectiveness();
         let mut x = self.x;
         let mut solver = self.solver.clone();
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
-        let wind = Vector3::zeros();
+        let has_wind = env.has_wind();
         let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| {
-            self.derivative(s, &w_cmd, disturbance.channel_accel(t), wind, ds)
+            let wind = if has_wind { Vector3::from(env.wind(t)) } else { Vector3::zeros() };
+            self.derivative(s, &w_cmd, env.channel_accel(t), wind, ds)
         };
         let mut post = |s: &mut [f64; N]| {
             let n = (s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9]).sqrt();
@@ -250,11 +298,11 @@ impl Plant for RigidBody {
         }
     }
 
-    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, disturbance: &Disturbance) -> Result<(), SolverFailure> {
+    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, env: &Environment) -> Result<(), SolverFailure> {
         let forces = self.mixer.allocate(cmd);
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
         let w_cmd = forces.map(|f| self.mixer.speed_for_force(f).clamp(wmin, wmax));
-        self.advance_with_speed_commands(t0, t1, w_cmd, disturbance)
+        self.advance_with_speed_commands(t0, t1, w_cmd, env)
     }
 
     fn rotor_speeds_radps(&self) -> Option<[f64; 4]> {
@@ -264,7 +312,7 @@ impl Plant for RigidBody {
     /// The wrench of the rotors at their present speeds (k_f w^2 per rotor through the mixer):
     /// with motor lag and saturation it differs from the command.
     fn delivered(&self) -> Option<Command> {
-        let f = [13, 14, 15, 16].map(|i| self.mixer.kf * self.x[i] * self.x[i]);
+        let f: [f64; 4] = std::array::from_fn(|i| self.eta[i] * self.mixer.kf * self.x[13 + i] * self.x[13 + i]);
         Some(self.mixer.forces_to_command(&f))
     }
 
@@ -278,8 +326,8 @@ mod tests {
     use super::*;
     use crate::plant::PaperModel;
 
-    fn none() -> Disturbance {
-        Disturbance::none()
+    fn none() -> Environment {
+        Environment::calm()
     }
 
     #[test]

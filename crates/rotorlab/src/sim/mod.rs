@@ -8,7 +8,7 @@ pub use integrator::{Solver, SolverConfig, SolverStats};
 pub use log::{FlightLog, Sample};
 
 use crate::control::Controller;
-use crate::disturbance::Disturbance;
+use crate::disturbance::{Disturbance, Environment};
 use crate::plant::Plant;
 use crate::trajectory::Trajectory;
 use serde::{Deserialize, Serialize};
@@ -102,7 +102,8 @@ pub struct Flight {
 }
 
 /// Flies `controller` on `plant` along `trajectory`. Sample k is at t = k T; the command computed
-/// there is held over [k T, (k+1) T). The last sample is at the end time (its command unapplied).
+/// there (from the measured state, after the actuator limits) is held over [k T, (k+1) T). The
+/// last sample is at the end time (its command unapplied).
 pub fn fly(
     plant: &mut dyn Plant,
     controller: &mut dyn Controller,
@@ -114,11 +115,17 @@ pub fn fly(
     let n = (cfg.duration_s / dt).round() as usize;
     let mut log = FlightLog::with_capacity(plant.name(), controller.name(), dt, n + 1);
     let mut outcome = Outcome::Completed;
+    let mut env = Environment::new(disturbance, dt);
     for k in 0..=n {
         let t = k as f64 * dt;
+        if k > 0 {
+            env.begin_sample(t);
+        }
         let state = plant.state();
         let reference = trajectory.reference(t);
-        let cmd = controller.update(t, dt, &state, &reference);
+        // The controller sees the sensors' view; the plant and the log keep the truth.
+        let measured = env.measure(&state);
+        let cmd = env.saturate(controller.update(t, dt, &measured, &reference));
         log.push(Sample {
             t,
             state,
@@ -148,7 +155,7 @@ pub fn fly(
         if k == n {
             break;
         }
-        if plant.advance(t, t + dt, &cmd, disturbance).is_err() {
+        if plant.advance(t, t + dt, &cmd, &env).is_err() {
             // Log what the plant reached; the solver's last state may be non-finite.
             outcome = Outcome::Diverged { t_s: t + dt, why: Divergence::Solver };
             break;

@@ -1,6 +1,5 @@
-//! Disturbances acting on the plant. For now the paper's additive channel disturbance delta(t)
-//! (spec section 1: altitude and the three attitude channels), generalised to any channel,
-//! amplitude, frequency, phase and time window.
+//! The paper's additive channel disturbance delta(t) (spec section 1: altitude and the three
+//! attitude channels), generalised to any channel, amplitude, frequency, phase and time window.
 
 use serde::{Deserialize, Serialize};
 
@@ -89,47 +88,24 @@ impl SineDisturbance {
     }
 }
 
-/// Everything that disturbs the plant, composed.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Disturbance {
-    #[serde(default)]
-    pub sine: Vec<SineDisturbance>,
-}
-
-impl Disturbance {
-    pub fn none() -> Self {
-        Self::default()
-    }
-
-    pub fn paper() -> Self {
-        Self { sine: vec![SineDisturbance::paper()] }
-    }
-
-    pub fn is_none(&self) -> bool {
-        self.sine.is_empty()
-    }
-
-    /// Additive accelerations on (z, phi, theta, psi) at time t.
+impl SineDisturbance {
+    /// This entry's additive accelerations on (z, phi, theta, psi) at time t.
     #[inline]
-    pub fn channel_accel(&self, t: f64) -> [f64; 4] {
-        let mut d = [0.0; 4];
-        for s in &self.sine {
-            if t < s.start_s || s.end_s.is_some_and(|e| t >= e) {
-                continue;
-            }
-            let v = s.amplitude * (s.frequency_radps * t + s.phase_rad).sin();
-            for c in &s.channels {
-                d[c.index()] += v;
-            }
+    pub fn add_to(&self, t: f64, d: &mut [f64; 4]) {
+        if t < self.start_s || self.end_s.is_some_and(|e| t >= e) {
+            return;
         }
-        d
+        let v = self.amplitude * (self.frequency_radps * t + self.phase_rad).sin();
+        for c in &self.channels {
+            d[c.index()] += v;
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::disturbance::Disturbance;
 
     #[test]
     fn paper_sine_on_all_four_channels() {
@@ -151,6 +127,7 @@ mod tests {
                 start_s: 5.0,
                 end_s: Some(6.0),
             }],
+            ..Disturbance::default()
         };
         assert_eq!(d.channel_accel(4.9), [0.0; 4]);
         assert_eq!(d.channel_accel(5.5), [0.0, 0.0, 2.0, 0.0]);
