@@ -1,5 +1,6 @@
 //! The `rotorlab` binary: argument parsing, progress and reports. No physics lives here.
 
+mod campaign;
 mod figures;
 mod fuzzy;
 mod paper;
@@ -30,6 +31,14 @@ enum Command {
     Run(run::RunArgs),
     /// Print the embedded default scenario (the paper's helix under BSC) as TOML, to start your own.
     Scenario,
+    /// The paper's helix on the rigid body under each unmodelled factor alone (wind, turbulence,
+    /// gust, payload, rotor loss, mismatch, sensing, actuation): robustness.md and .csv.
+    Robustness(campaign::RobustnessArgs),
+    /// Monte Carlo: distributions over scenario fields, N flights on all cores, streamed to CSV,
+    /// resumable and shardable; summary per controller.
+    Sweep(campaign::SweepArgs),
+    /// Join the sweep.csv of several shards into one sweep and its summary.
+    Merge(campaign::MergeArgs),
     /// Redraw the figures of a written run folder (timeseries.csv, scenario.toml) into RUN_DIR/figures.
     Plot {
         /// A folder written by `rotorlab run` or one run of `rotorlab paper`.
@@ -65,6 +74,9 @@ fn main() -> ExitCode {
         Command::Run(a) => run::run(a),
         Command::Paper(a) => paper::run(a),
         Command::Plot { run_dir } => run::plot(&run_dir),
+        Command::Robustness(a) => campaign::robustness(a),
+        Command::Sweep(a) => campaign::sweep_cmd(a),
+        Command::Merge(a) => campaign::merge_cmd(a),
         Command::Fuzzy(f) => fuzzy::run(f),
         Command::FbscSweep(a) => sweep::run(a),
         Command::Scenario => {

@@ -2,6 +2,8 @@
 //! the paper's experiment matrix.
 
 pub mod paper;
+pub mod robustness;
+pub mod sweep;
 
 use crate::control::{Backstepping, Controller};
 use crate::metrics::{self, Metrics, MetricsConfig};

@@ -1,0 +1,206 @@
+//! `rotorlab robustness`, `rotorlab sweep` and `rotorlab merge`.
+
+use crate::BadInput;
+use anyhow::{Context, Result};
+use clap::Args;
+use rotorlab::experiment::paper::PaperController;
+use rotorlab::experiment::{robustness, sweep};
+use rotorlab::sim::log::write_atomic;
+use rotorlab::sim::Outcome;
+use std::fmt::Write as _;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Args)]
+pub struct RobustnessArgs {
+    /// Output folder for robustness.md and robustness.csv.
+    #[arg(long, default_value = "out/robustness")]
+    pub out: PathBuf,
+    /// Flight duration, s (events start at 30 s).
+    #[arg(long, default_value_t = 60.0)]
+    pub duration: f64,
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+fn outcome(o: &Outcome) -> String {
+    match o {
+        Outcome::Completed => "flew".into(),
+        Outcome::Diverged { t_s, .. } => format!("diverged at {t_s:.2} s"),
+    }
+}
+
+pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
+    if !(a.duration.is_finite() && a.duration > robustness::EVENT_S) {
+        return Err(BadInput(format!(
+            "--duration {}: must exceed the event time {} s",
+            a.duration,
+            robustness::EVENT_S
+        ))
+        .into());
+    }
+    let t0 = std::time::Instant::now();
+    let (cases, res) = robustness::run_all(a.duration, |r| {
+        if !a.quiet {
+            eprintln!("case {:>2} {:<8} {}", r.case, r.controller.name(), outcome(&r.outcome));
+        }
+    })
+    .map_err(anyhow::Error::msg)?;
+    let mut md = format!(
+        "# Robustness: the paper's helix on the rigid body, 1 ms, {} s\n\nEach factor alone (events at {} s). Per controller: outcome, IAE of x + y + z (m s, whole flight), worst max position error after t_s (m), control energy (sum over the four inputs), chattering (total variation per second summed over the inputs). Regenerate: `rotorlab robustness`.\n\n| factor | severity | controller | outcome | IAE x+y+z | max error after t_s, m | energy | TV/s |\n|---|---|---|---|---|---|---|---|\n",
+        a.duration,
+        robustness::EVENT_S
+    );
+    let mut csv = String::from(
+        "factor,severity,controller,outcome,diverged_at_s,iae_xyz,max_error_after_ts_m,energy_total,tv_per_s_total\n",
+    );
+    for (i, c) in cases.iter().enumerate() {
+        for ctl in PaperController::ALL {
+            let Some(r) = res.iter().find(|r| r.case == i && r.controller == ctl) else { continue };
+            let [iae, max, e, tv] = robustness::summary_numbers(&r.metrics);
+            let at = match r.outcome {
+                Outcome::Diverged { t_s, .. } => t_s.to_string(),
+                Outcome::Completed => String::new(),
+            };
+            let show = |v: f64| if r.outcome.diverged() { "-".to_string() } else { format!("{v:.4}") };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                c.factor,
+                c.severity,
+                ctl.name(),
+                outcome(&r.outcome),
+                show(iae),
+                show(max),
+                show(e),
+                show(tv)
+            );
+            let _ = writeln!(
+                csv,
+                "\"{}\",\"{}\",{},{},{at},{iae},{max},{e},{tv}",
+                c.factor,
+                c.severity,
+                ctl.name(),
+                if r.outcome.diverged() { "diverged" } else { "flew" }
+            );
+        }
+    }
+    write_atomic(&a.out.join("robustness.md"), |f| f.write_all(md.as_bytes())).context("writing robustness.md")?;
+    write_atomic(&a.out.join("robustness.csv"), |f| f.write_all(csv.as_bytes())).context("writing robustness.csv")?;
+    if !a.quiet {
+        print!("{md}");
+        println!(
+            "\n{} flights in {:.1} s; wrote {}/robustness.md and robustness.csv",
+            res.len(),
+            t0.elapsed().as_secs_f64(),
+            a.out.display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[derive(Args)]
+pub struct SweepArgs {
+    /// The sweep specification (TOML; see docs/robustness.md).
+    pub spec: PathBuf,
+    /// Output folder: sweep.csv (streamed), summary.md, summary.csv.
+    #[arg(long, default_value = "out/sweep")]
+    pub out: PathBuf,
+    /// Run the K-th of N disjoint slices of the flights (for a Slurm array or an indexed job).
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Continue an interrupted sweep in the same folder.
+    #[arg(long)]
+    pub resume: bool,
+    /// Worker threads (default: all cores). The results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let bad = || BadInput(format!("--shard {s}: write K/N with 1 <= K <= N, e.g. 2/8"));
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if n == 0 || k == 0 || k > n {
+        return Err(bad().into());
+    }
+    Ok((k, n))
+}
+
+fn write_summary(out: &Path, csv_text: &str) -> Result<()> {
+    let (md, csv) = sweep::summarize(csv_text).map_err(anyhow::Error::msg)?;
+    let md = format!("# Sweep summary\n\nPer controller over the flights that flew: mean / median / p95 of each metric; failure rate = diverged / (flew + diverged); invalid = sampled values the scenario rejects.\n\n{md}");
+    write_atomic(&out.join("summary.md"), |f| f.write_all(md.as_bytes())).context("writing summary.md")?;
+    write_atomic(&out.join("summary.csv"), |f| f.write_all(csv.as_bytes())).context("writing summary.csv")?;
+    Ok(())
+}
+
+pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
+    let text = std::fs::read_to_string(&a.spec)
+        .map_err(|e| BadInput(format!("cannot read sweep spec `{}`: {e}", a.spec.display())))?;
+    let dir = a.spec.parent().unwrap_or(Path::new("."));
+    let spec =
+        sweep::SweepSpec::from_toml_str(&text, dir).map_err(|e| BadInput(format!("{}: {e}", a.spec.display())))?;
+    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    let range = sweep::shard_range(spec.flights, shard);
+    let bar = if a.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(range.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} flights, {elapsed} elapsed, ETA {eta}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    };
+    let opts = sweep::SweepOptions { shard, resume: a.resume, ..Default::default() };
+    let t0 = std::time::Instant::now();
+    let go = || sweep::run_sweep(&spec, &a.out, &opts, &|d, _| bar.set_position(d as u64));
+    let flown = match a.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .context("building the thread pool")?
+            .install(go),
+        None => go(),
+    }
+    .map_err(anyhow::Error::msg)?;
+    bar.finish_and_clear();
+    let csv_text = std::fs::read_to_string(a.out.join("sweep.csv")).context("reading sweep.csv")?;
+    write_summary(&a.out, &csv_text)?;
+    write_atomic(&a.out.join("spec.toml"), |f| f.write_all(text.as_bytes()))?;
+    if !a.quiet {
+        let md = std::fs::read_to_string(a.out.join("summary.md")).unwrap_or_default();
+        println!("{md}");
+        println!(
+            "{flown} flights x {} controllers in {:.1} s (flights {}..{}); wrote {}/sweep.csv, summary.md, summary.csv",
+            spec.controllers.len(),
+            t0.elapsed().as_secs_f64(),
+            range.start,
+            range.end,
+            a.out.display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[derive(Args)]
+pub struct MergeArgs {
+    /// The shards' sweep.csv files.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output folder for the merged sweep.csv and its summary.
+    #[arg(long, default_value = "out/sweep-merged")]
+    pub out: PathBuf,
+}
+
+pub fn merge_cmd(a: MergeArgs) -> Result<ExitCode> {
+    let merged = sweep::merge(&a.inputs).map_err(|e| BadInput(e))?;
+    write_atomic(&a.out.join("sweep.csv"), |f| f.write_all(merged.as_bytes())).context("writing sweep.csv")?;
+    write_summary(&a.out, &merged)?;
+    println!("merged {} files into {}/sweep.csv, summary.md, summary.csv", a.inputs.len(), a.out.display());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,189 @@
+//! The robustness campaign: the paper's helix flown by BSC, BSC-sat and FBSC on the rigid body
+//! under each unmodelled factor alone, at a few severities.
+
+use super::paper::{switching, PaperController, PaperSettings};
+use super::run;
+use crate::disturbance::*;
+use crate::metrics::{Metrics, INPUTS};
+use crate::scenario::{PlantKind, Scenario};
+use crate::sim::Outcome;
+use rayon::prelude::*;
+
+/// One factor at one severity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustnessCase {
+    pub factor: &'static str,
+    pub severity: String,
+    pub disturbance: Disturbance,
+}
+
+/// Time the step-like factors (payload, rotor loss, gust) start, s.
+pub const EVENT_S: f64 = 30.0;
+
+/// The cases, in a fixed order.
+pub fn cases() -> Vec<RobustnessCase> {
+    let mut v = vec![RobustnessCase { factor: "none", severity: "-".into(), disturbance: Disturbance::none() }];
+    let with = |f: &dyn Fn(&mut Disturbance)| {
+        let mut d = Disturbance { seed: 1, ..Disturbance::none() };
+        f(&mut d);
+        d
+    };
+    for s in [2.0, 5.0, 8.0] {
+        v.push(RobustnessCase {
+            factor: "wind (constant, +x)",
+            severity: format!("{s} m/s"),
+            disturbance: with(&|d| {
+                d.wind.push(WindConfig::Constant { velocity_mps: [s, 0.0, 0.0], start_s: 0.0, end_s: None })
+            }),
+        });
+    }
+    for s in [2.0, 5.0, 8.0] {
+        v.push(RobustnessCase {
+            factor: "Dryden turbulence",
+            severity: format!("W20 = mean = {s} m/s"),
+            disturbance: with(&|d| {
+                d.wind.push(WindConfig::Dryden { mean_mps: [s, 0.0, 0.0], w20_mps: s, altitude_m: 10.0, start_s: 0.0 })
+            }),
+        });
+    }
+    v.push(RobustnessCase {
+        factor: "gust (1 - cos, +y)",
+        severity: format!("5 m/s over 2 s at {EVENT_S} s"),
+        disturbance: with(&|d| {
+            d.wind.push(WindConfig::Gust { peak_mps: [0.0, 5.0, 0.0], start_s: EVENT_S, length_s: 2.0 })
+        }),
+    });
+    for f in [0.2, 0.5] {
+        v.push(RobustnessCase {
+            factor: "payload pick-up",
+            severity: format!("+{:.0}% mass and inertia at {EVENT_S} s", f * 100.0),
+            disturbance: with(&|d| {
+                d.payload.push(PayloadChange {
+                    time_s: EVENT_S,
+                    mass_fraction: f,
+                    inertia_fraction: None,
+                    com_offset_m: [0.0; 3],
+                })
+            }),
+        });
+    }
+    v.push(RobustnessCase {
+        factor: "payload pick-up",
+        severity: format!("+20% with a 2 cm CoM offset at {EVENT_S} s"),
+        disturbance: with(&|d| {
+            d.payload.push(PayloadChange {
+                time_s: EVENT_S,
+                mass_fraction: 0.2,
+                inertia_fraction: None,
+                com_offset_m: [0.02, 0.0, 0.0],
+            })
+        }),
+    });
+    for l in [0.1, 0.25, 0.4] {
+        v.push(RobustnessCase {
+            factor: "rotor 1 loss of effectiveness",
+            severity: format!("{:.0}% at {EVENT_S} s", l * 100.0),
+            disturbance: with(&|d| d.rotor_loss.push(RotorLoss { rotor: 1, effectiveness: 1.0 - l, time_s: EVENT_S })),
+        });
+    }
+    for f in [-0.2, 0.2] {
+        v.push(RobustnessCase {
+            factor: "parametric mismatch",
+            severity: format!("controller's mass and inertias {:+.0}%", f * 100.0),
+            disturbance: with(&|d| {
+                d.mismatch = Some(Mismatch { mass_fraction: f, inertia_fraction: f, arm_fraction: 0.0 })
+            }),
+        });
+    }
+    for (p, a, delay) in [(0.01, 0.005, 0.0), (0.02, 0.01, 0.02)] {
+        v.push(RobustnessCase {
+            factor: "sensing",
+            severity: format!("noise {p} m, {a} rad, {} rad/s; delay {} ms", 2.0 * a, delay * 1000.0),
+            disturbance: with(&|d| {
+                d.sensing = Some(Sensing {
+                    position_noise_m: p,
+                    velocity_noise_mps: p,
+                    attitude_noise_rad: a,
+                    rate_noise_radps: 2.0 * a,
+                    delay_s: delay,
+                    ..Sensing::default()
+                })
+            }),
+        });
+    }
+    let w = 0.8 * 9.8;
+    for (label, a) in [
+        ("thrust <= 2 m g", Actuation { max_thrust_n: 2.0 * w, ..Actuation::default() }),
+        ("thrust <= 1.5 m g", Actuation { max_thrust_n: 1.5 * w, ..Actuation::default() }),
+        (
+            "abs(tau_phi), abs(tau_theta) <= 2 N",
+            Actuation { max_tau_phi_n: 2.0, max_tau_theta_n: 2.0, ..Actuation::default() },
+        ),
+        (
+            "abs(tau_psi) <= 0.1 N m (the rotors yaw authority at hover)",
+            Actuation { max_tau_psi_nm: 0.1, ..Actuation::default() },
+        ),
+    ] {
+        v.push(RobustnessCase {
+            factor: "actuation limits",
+            severity: label.to_string(),
+            disturbance: with(&|d| d.actuation = Some(a)),
+        });
+    }
+    v.push(RobustnessCase {
+        factor: "the paper's sine",
+        severity: "1.5 sin t on z, phi, theta, psi".into(),
+        disturbance: Disturbance::paper(),
+    });
+    v
+}
+
+/// One flight of the campaign.
+#[derive(Debug, Clone)]
+pub struct RobustnessResult {
+    pub case: usize,
+    pub controller: PaperController,
+    pub outcome: Outcome,
+    pub metrics: Metrics,
+}
+
+/// The scenario of a case: the paper's helix on the rigid body at 1 ms.
+pub fn scenario(case: &RobustnessCase, c: PaperController, duration_s: f64) -> Scenario {
+    let mut sc = Scenario::paper_default();
+    sc.name = format!("robustness-{}-{}", case.factor, c.name());
+    sc.plant.model = PlantKind::RigidBody;
+    sc.duration_s = duration_s;
+    sc.disturbance = case.disturbance.clone();
+    sc.controller.switching = switching(c, &PaperSettings::default(), sc.control_period_s);
+    sc
+}
+
+/// Flies every case with every controller on all cores; results in case order.
+pub fn run_all(
+    duration_s: f64,
+    each: impl Fn(&RobustnessResult) + Sync,
+) -> Result<(Vec<RobustnessCase>, Vec<RobustnessResult>), String> {
+    let cs = cases();
+    let jobs: Vec<(usize, PaperController)> =
+        (0..cs.len()).flat_map(|i| PaperController::ALL.map(|c| (i, c))).collect();
+    let res = jobs
+        .par_iter()
+        .map(|&(i, c)| {
+            let r = run(&scenario(&cs[i], c, duration_s))?;
+            let rr = RobustnessResult { case: i, controller: c, outcome: r.flight.outcome, metrics: r.metrics };
+            each(&rr);
+            Ok(rr)
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    Ok((cs, res))
+}
+
+/// The four numbers of the table: IAE of x + y + z, max position error after t_s (per axis,
+/// worst), control energy (u_s plus torques), chattering (TV per second over the inputs).
+pub fn summary_numbers(m: &Metrics) -> [f64; 4] {
+    let iae = ["x", "y", "z"].iter().map(|c| m.tracking[*c].whole.iae).sum();
+    let max = ["x", "y", "z"].iter().map(|c| m.tracking[*c].after_settle.max_abs).fold(0.0, f64::max);
+    let energy = INPUTS.iter().map(|i| m.inputs[*i].energy).sum();
+    let tv = INPUTS.iter().map(|i| m.inputs[*i].total_variation_per_s).sum();
+    [iae, max, energy, tv]
+}
