@@ -198,7 +198,7 @@ pub struct MergeArgs {
 }
 
 pub fn merge_cmd(a: MergeArgs) -> Result<ExitCode> {
-    let merged = sweep::merge(&a.inputs).map_err(|e| BadInput(e))?;
+    let merged = sweep::merge(&a.inputs).map_err(BadInput)?;
     write_atomic(&a.out.join("sweep.csv"), |f| f.write_all(merged.as_bytes())).context("writing sweep.csv")?;
     write_summary(&a.out, &merged)?;
     println!("merged {} files into {}/sweep.csv, summary.md, summary.csv", a.inputs.len(), a.out.display());

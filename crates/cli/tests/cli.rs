@@ -217,3 +217,66 @@ fn fuzzy_subcommands_evaluate_convert_and_refuse_bad_input() {
     let (_, err) = run_expect(&["fuzzy", "eval", bad.to_str().unwrap(), "a=1"], 2);
     assert!(err.contains("bad.fis") && err.contains("line 3"), "{err}");
 }
+
+#[test]
+fn sweep_and_merge_from_the_command_line() {
+    let d = tmp("sweepcli");
+    let spec = write(
+        &d,
+        "s.toml",
+        "flights = 12\nseed = 5\ncontrollers = [\"bsc\", \"bsc_sat\"]\n[set]\nduration_s = 1.0\ncontrol_period_s = 0.01\n\"metrics.settle_time_s\" = 0.5\n[[vary]]\nfield = \"vehicle.mass_kg\"\ndist = \"uniform\"\nmin = 0.7\nmax = 0.9\n",
+    );
+    let whole = d.join("whole");
+    run_expect(&["sweep", spec.to_str().unwrap(), "--out", whole.to_str().unwrap(), "-q", "--threads", "1"], 0);
+    for f in ["sweep.csv", "summary.md", "summary.csv", "spec.toml"] {
+        assert!(whole.join(f).is_file(), "{f}");
+    }
+    let mut shards = Vec::new();
+    for k in 1..=2 {
+        let o = d.join(format!("s{k}"));
+        run_expect(
+            &["sweep", spec.to_str().unwrap(), "--shard", &format!("{k}/2"), "--out", o.to_str().unwrap(), "-q"],
+            0,
+        );
+        shards.push(o.join("sweep.csv").to_str().unwrap().to_string());
+    }
+    let merged = d.join("merged");
+    let mut args = vec!["merge".to_string()];
+    args.extend(shards);
+    args.extend(["--out".to_string(), merged.to_str().unwrap().to_string()]);
+    run_expect(&args.iter().map(String::as_str).collect::<Vec<_>>(), 0);
+    assert_eq!(std::fs::read(whole.join("sweep.csv")).unwrap(), std::fs::read(merged.join("sweep.csv")).unwrap());
+    assert_eq!(std::fs::read(whole.join("summary.csv")).unwrap(), std::fs::read(merged.join("summary.csv")).unwrap());
+    let (_, err) =
+        run_expect(&["sweep", spec.to_str().unwrap(), "--shard", "3/2", "--out", d.join("x").to_str().unwrap()], 2);
+    assert!(err.contains("--shard 3/2"), "{err}");
+    let bad = write(
+        &d,
+        "bad.toml",
+        "flights = 3\n[[vary]]\nfield = \"vehicle.mass_kg\"\ndist = \"normal\"\nmean = 0.8\nstd = -1.0\n",
+    );
+    let (_, err) = run_expect(&["sweep", bad.to_str().unwrap(), "--out", d.join("y").to_str().unwrap()], 2);
+    assert!(err.contains("vary[0].std"), "{err}");
+}
+
+#[test]
+fn robustness_writes_its_table() {
+    let d = tmp("rob");
+    let (so, _) = run_expect(&["robustness", "--duration", "31", "--out", d.to_str().unwrap(), "-q"], 0);
+    assert!(so.is_empty());
+    let md = std::fs::read_to_string(d.join("robustness.md")).unwrap();
+    for f in [
+        "wind (constant, +x)",
+        "Dryden turbulence",
+        "gust",
+        "payload pick-up",
+        "rotor 1 loss",
+        "parametric mismatch",
+        "sensing",
+        "actuation limits",
+    ] {
+        assert!(md.contains(f), "robustness.md lacks {f}");
+    }
+    let csv = std::fs::read_to_string(d.join("robustness.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3 * rotorlab::experiment::robustness::cases().len());
+}

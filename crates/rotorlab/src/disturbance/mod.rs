@@ -317,15 +317,10 @@ impl Environment {
     #[inline]
     pub fn wind(&self, t: f64) -> [f64; 3] {
         let mut w = [0.0; 3];
-        for c in &self.cfg.wind {
-            let d = c.deterministic(t);
-            for i in 0..3 {
-                w[i] += d[i];
-            }
-        }
-        for d in &self.dryden {
-            for i in 0..3 {
-                w[i] += d.held[i];
+        let parts = self.cfg.wind.iter().map(|c| c.deterministic(t)).chain(self.dryden.iter().map(|d| d.held));
+        for p in parts {
+            for (wi, pi) in w.iter_mut().zip(p) {
+                *wi += pi;
             }
         }
         w

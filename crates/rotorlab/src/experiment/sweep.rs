@@ -504,7 +504,9 @@ pub fn summarize(csv_text: &str) -> Result<(String, String), String> {
     let (c_ctl, c_out) = (col("controller")?, col("outcome")?);
     let mcols: Vec<usize> = SUMMARISED.iter().map(|i| col(METRIC_COLUMNS[*i])).collect::<Result<_, _>>()?;
     let mut order: Vec<String> = Vec::new();
-    let mut data: std::collections::HashMap<String, (usize, usize, usize, Vec<Vec<f64>>)> = Default::default();
+    // Per controller: flew, diverged, invalid, and each summarised metric's values.
+    type Tally = (usize, usize, usize, Vec<Vec<f64>>);
+    let mut data: std::collections::HashMap<String, Tally> = Default::default();
     for rec in rd.records() {
         let rec = rec.map_err(|e| e.to_string())?;
         let c = rec.get(c_ctl).unwrap_or("").to_string();

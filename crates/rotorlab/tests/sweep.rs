@@ -1,0 +1,134 @@
+//! Monte Carlo sweeps: thread-count independence, resume, shards, bad specs.
+
+use rotorlab::experiment::sweep::{self, SweepOptions, SweepSpec};
+use std::path::{Path, PathBuf};
+
+const SPEC: &str = r#"
+flights = 1000
+seed = 42
+controllers = ["bsc", "fbsc"]
+
+[set]
+duration_s = 2.0
+control_period_s = 0.01
+"metrics.settle_time_s" = 1.0
+"disturbance.wind" = [{ kind = "dryden", mean_mps = [2.0, 0.0, 0.0], w20_mps = 3.0 }]
+
+[[vary]]
+field = "vehicle.mass_kg"
+dist = "normal"
+mean = 0.8
+std = 0.08
+
+[[vary]]
+field = "disturbance.wind[0].w20_mps"
+dist = "uniform"
+min = 0.0
+max = 8.0
+
+[[vary]]
+field = "initial.position_m[0]"
+dist = "lognormal"
+mu = -2.0
+sigma = 0.5
+"#;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rotorlab-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn spec() -> SweepSpec {
+    SweepSpec::from_toml_str(SPEC, Path::new(".")).unwrap()
+}
+
+fn run_with_threads(dir: &Path, threads: usize, opts: &SweepOptions) -> String {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| sweep::run_sweep(&spec(), dir, opts, &|_, _| {})).unwrap();
+    std::fs::read_to_string(dir.join("sweep.csv")).unwrap()
+}
+
+#[test]
+fn a_thousand_flights_give_the_same_csv_with_one_and_two_threads_and_resume_equals_uncut() {
+    let d = tmp("threads");
+    let one = run_with_threads(&d.join("one"), 1, &SweepOptions::default());
+    let two = run_with_threads(&d.join("two"), 2, &SweepOptions::default());
+    assert_eq!(one.lines().count(), 1 + 2 * 1000);
+    assert!(one == two, "1 and 2 threads differ");
+    // The flights really vary and really fly.
+    assert!(one.contains(",flew,"));
+    let masses: std::collections::HashSet<&str> = one.lines().skip(1).map(|l| l.split(',').nth(2).unwrap()).collect();
+    assert!(masses.len() > 900);
+
+    // Cut off after 137 flights, then a row torn in half, then resumed: the same file.
+    let cut = d.join("cut");
+    run_with_threads(&cut, 2, &SweepOptions { stop_after: Some(137), ..Default::default() });
+    let partial = std::fs::read_to_string(cut.join("sweep.csv")).unwrap();
+    assert_eq!(partial.lines().count(), 1 + 2 * 137);
+    std::fs::write(cut.join("sweep.csv"), format!("{partial}{}", &one.lines().nth(1 + 2 * 137).unwrap()[..20]))
+        .unwrap();
+    let resumed = run_with_threads(&cut, 2, &SweepOptions { resume: true, ..Default::default() });
+    assert!(resumed == one, "a cut-off and resumed sweep differs from an uncut one");
+
+    // Shards 1/3, 2/3, 3/3 merged equal the whole, summaries too.
+    let mut parts = Vec::new();
+    for k in 1..=3 {
+        let sd = d.join(format!("shard{k}"));
+        run_with_threads(&sd, 2, &SweepOptions { shard: Some((k, 3)), ..Default::default() });
+        parts.push(sd.join("sweep.csv"));
+    }
+    let merged = sweep::merge(&parts).unwrap();
+    assert!(merged == one, "merged shards differ from the unsharded sweep");
+    assert_eq!(sweep::summarize(&merged).unwrap(), sweep::summarize(&one).unwrap());
+    // Overlapping inputs are refused.
+    let dup = vec![parts[0].clone(), parts[0].clone()];
+    assert!(sweep::merge(&dup).unwrap_err().contains("overlap"));
+}
+
+#[test]
+fn flight_k_does_not_depend_on_anything_but_the_seed_and_k() {
+    let s = spec();
+    assert_eq!(s.sample(17), s.sample(17));
+    assert_ne!(s.sample(17), s.sample(18));
+    let sc = s.scenario(17, "fbsc").unwrap();
+    assert_eq!(sc.vehicle.mass_kg, s.sample(17)[0]);
+    assert!(matches!(sc.controller.switching, rotorlab::control::SwitchingConfig::Fuzzy { .. }));
+}
+
+#[test]
+fn the_summary_gives_mean_median_p95_and_failure_rate_per_controller() {
+    let d = tmp("summary");
+    let text = SPEC.replace("flights = 1000", "flights = 40");
+    let s = SweepSpec::from_toml_str(&text, Path::new(".")).unwrap();
+    sweep::run_sweep(&s, &d, &SweepOptions::default(), &|_, _| {}).unwrap();
+    let (md, csv) = sweep::summarize(&std::fs::read_to_string(d.join("sweep.csv")).unwrap()).unwrap();
+    assert!(md.contains("| bsc |") && md.contains("| fbsc |"));
+    assert!(csv.starts_with("controller,flew,diverged,invalid,failure_rate,iae_xyz_mean,iae_xyz_median,iae_xyz_p95"));
+    assert_eq!(csv.lines().count(), 3);
+}
+
+#[test]
+fn bad_specs_name_the_field() {
+    let cases = [
+        (SPEC.replace("flights = 1000", "flights = 0"), "flights"),
+        (SPEC.replace("std = 0.08", "std = -0.08"), "vary[0].std"),
+        (SPEC.replace("field = \"vehicle.mass_kg\"", "field = \"vehicle.mas_kg\""), "vary[0].field"),
+        (SPEC.replace("dist = \"uniform\"", "dist = \"triangular\""), "vary[1].dist"),
+        (SPEC.replace("max = 8.0", "max = -1.0"), "vary[1].max"),
+        (SPEC.replace("controllers = [\"bsc\", \"fbsc\"]", "controllers = [\"pid\"]"), "controllers[0]"),
+        (SPEC.replace("seed = 42", "seed = 42\nsteps = 3"), "line"),
+        (SPEC.replace("field = \"initial.position_m[0]\"", "field = \"initial.position_m[7]\""), "vary[2].field"),
+    ];
+    for (text, field) in cases {
+        let e = SweepSpec::from_toml_str(&text, Path::new(".")).unwrap_err();
+        assert!(e.field.starts_with(field), "expected an error naming `{field}`, got `{e}`");
+    }
+    let e = SweepSpec::from_toml_str(
+        &SPEC.replace("field = \"vehicle.mass_kg\"", "field = \"vehicle.mas_kg\""),
+        Path::new("."),
+    )
+    .unwrap_err();
+    assert!(e.message.contains("mas_kg"), "{e}");
+}
