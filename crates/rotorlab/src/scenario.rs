@@ -387,7 +387,12 @@ mod tests {
 
     #[test]
     fn examples_parse() {
-        for f in ["paper_helix_bsc.toml", "paper_circle_bsc.toml"] {
+        for f in [
+            "paper_helix_bsc.toml",
+            "paper_circle_bsc.toml",
+            "paper_helix_fbsc.toml",
+            "rigid_helix_wind_rotor_loss.toml",
+        ] {
             let path = format!("{}/../../examples/{f}", env!("CARGO_MANIFEST_DIR"));
             let src = std::fs::read_to_string(&path).unwrap();
             Scenario::from_toml_str(&src).unwrap_or_else(|e| panic!("{f}: {e}"));

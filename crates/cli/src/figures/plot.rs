@@ -25,13 +25,16 @@ pub fn init_font() {
 }
 
 /// Colours of overlaid series: BSC, BSC-sat, FBSC, then more.
-pub const PALETTE: [RGBColor; 6] = [
+pub const PALETTE: [RGBColor; 9] = [
     RGBColor(214, 39, 40),
     RGBColor(31, 119, 180),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
     RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(188, 189, 34),
 ];
 pub const REFERENCE: RGBColor = RGBColor(40, 40, 40);
 
@@ -203,7 +206,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 chart
                     .configure_series_labels()
                     .position(SeriesLabelPosition::UpperRight)
-                    .background_style(WHITE.mix(0.85))
+                    .background_style(WHITE.mix(0.7))
                     .border_style(RGBColor(120, 120, 120))
                     .label_font((FAMILY, 12))
                     .draw()
