@@ -20,6 +20,7 @@ pub struct RobustnessArgs {
     /// Flight duration, s (events start at 30 s).
     #[arg(long, default_value_t = 60.0)]
     pub duration: f64,
+    /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
 }
@@ -116,6 +117,7 @@ pub struct SweepArgs {
     /// Worker threads (default: all cores). The results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
 }

@@ -44,9 +44,9 @@ enum Command {
         /// A folder written by `rotorlab run` or one run of `rotorlab paper`.
         run_dir: std::path::PathBuf,
     },
-    /// The Phi / tau_d sweep behind FBSC's defaults (disturbed helix, design model, 1 ms).
+    /// The Phi / tau_d sweep behind FBSC's defaults (disturbed helix, design model, 1 ms and 10 ms).
     FbscSweep(sweep::SweepArgs),
-    /// Fuzzy systems: evaluate, convert between .fis/.fll/.fcl, describe.
+    /// Fuzzy systems: evaluate, convert between .fis/.fll/.fcl, describe, plot.
     #[command(subcommand)]
     Fuzzy(fuzzy::FuzzyCommand),
 }
