@@ -369,6 +369,30 @@ mod tests {
     }
 
     #[test]
+    fn free_fall_and_constant_thrust_climb_match_closed_forms() {
+        let v = VehicleParams::default();
+        let params = RigidBodyParams { drag_coeffs_nspm: [0.0; 3], ..RigidBodyParams::default() };
+        for factor in [0.0, 1.3] {
+            let mut rb = RigidBody::new(v, params, VehicleState::at_rest([0.0; 3]), SolverConfig::default());
+            let w = rb.mixer.speed_for_force(factor * v.weight_n() / 4.0);
+            rb.set_rotor_speeds([w; 4]);
+            for k in 0..300 {
+                rb.advance_with_speed_commands(k as f64 * 0.01, (k + 1) as f64 * 0.01, [w; 4], &none()).unwrap();
+            }
+            let a = (factor - 1.0) * v.gravity_mps2;
+            let s = rb.state();
+            assert!(
+                (s.position_m[2] - 0.5 * a * 9.0).abs() < 1e-9,
+                "{factor}: z {} vs {}",
+                s.position_m[2],
+                0.5 * a * 9.0
+            );
+            assert!((s.velocity_mps[2] - 3.0 * a).abs() < 1e-9);
+            assert!(s.position_m[0].abs() < 1e-12 && s.euler_rad.iter().all(|e| e.abs() < 1e-12));
+        }
+    }
+
+    #[test]
     fn translational_acceleration_matches_paper_model() {
         // Same attitude and thrust, no drag, rotors at the speeds that deliver the command.
         let v = VehicleParams::default();
