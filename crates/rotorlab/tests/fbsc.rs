@@ -64,3 +64,36 @@ fn the_shipped_fuzzy_files_fly_alike() {
         assert_eq!(r.metrics, base.metrics, "{ext}");
     }
 }
+
+#[test]
+fn a_low_pass_on_the_rate_input_rescues_fbsc_under_sensor_noise() {
+    // Measured: the unfiltered backward difference amplifies 1 cm / 0.3 deg noise by 1/T and the
+    // rigid body diverges within 3 s; a 20 ms first-order filter flies the whole helix.
+    use rotorlab::disturbance::{Disturbance, Sensing};
+    let case = PaperCase {
+        plant: PlantKind::RigidBody,
+        trajectory: "helix",
+        disturbed: false,
+        control_period_s: 0.001,
+        controller: PaperController::Fbsc,
+    };
+    let mut sc = case.scenario(&PaperSettings { duration_s: 40.0, ..PaperSettings::default() });
+    sc.disturbance = Disturbance {
+        seed: 1,
+        sensing: Some(Sensing {
+            position_noise_m: 0.01,
+            velocity_noise_mps: 0.01,
+            attitude_noise_rad: 0.005,
+            rate_noise_radps: 0.01,
+            ..Sensing::default()
+        }),
+        ..Disturbance::none()
+    };
+    let raw = experiment::run(&sc).unwrap();
+    assert!(raw.flight.outcome.diverged(), "{}", raw.flight.outcome);
+    if let rotorlab::control::SwitchingConfig::Fuzzy { rate_filter_s, .. } = &mut sc.controller.switching {
+        *rate_filter_s = 0.02;
+    }
+    let filtered = experiment::run(&sc).unwrap();
+    assert!(!filtered.flight.outcome.diverged(), "{}", filtered.flight.outcome);
+}

@@ -33,6 +33,9 @@ pub struct FuzzyBoundaryLayer {
     boundary: [f64; 4],
     rate_scale_s: [f64; 4],
     prev: [Option<f64>; 4],
+    /// Low-pass time constant on s', s (0: none), and the filtered rates.
+    rate_filter_s: f64,
+    rate: [f64; 4],
 }
 
 /// Why a fuzzy switching law could not be built.
@@ -70,7 +73,22 @@ impl FuzzyBoundaryLayer {
             Ok(c) => Map::Compiled(c),
             Err(_) => Map::General(Box::new(Engine::new(sys).map_err(|e| FbscError::Fuzzy(e.to_string()))?)),
         };
-        Ok(Self { map, in_scale, out_scale, boundary, rate_scale_s, prev: [None; 4] })
+        Ok(Self {
+            map,
+            in_scale,
+            out_scale,
+            boundary,
+            rate_scale_s,
+            prev: [None; 4],
+            rate_filter_s: 0.0,
+            rate: [0.0; 4],
+        })
+    }
+
+    /// Filters s' with a first-order low-pass of time constant `tau_s` (0: none).
+    pub fn with_rate_filter(mut self, tau_s: f64) -> Self {
+        self.rate_filter_s = tau_s.max(0.0);
+        self
     }
 
     /// True when the compiled fast path evaluates F.
@@ -93,11 +111,18 @@ impl FuzzyBoundaryLayer {
 
 impl Switching for FuzzyBoundaryLayer {
     fn value(&mut self, ch: usize, s: f64, dt_s: f64) -> f64 {
-        let s_dot = match self.prev[ch] {
+        let raw = match self.prev[ch] {
             Some(p) if dt_s > 0.0 => (s - p) / dt_s,
             _ => 0.0,
         };
         self.prev[ch] = Some(s);
+        let s_dot = if self.rate_filter_s > 0.0 {
+            // Discrete first-order low-pass (backward Euler): stable for any step.
+            self.rate[ch] += dt_s / (self.rate_filter_s + dt_s) * (raw - self.rate[ch]);
+            self.rate[ch]
+        } else {
+            raw
+        };
         self.eval(ch, s, s_dot)
     }
 }

@@ -28,6 +28,11 @@ pub enum SwitchingConfig {
         /// ranges; absent means the paper's 7x7 system as shipped. Relative to the working folder.
         #[serde(default)]
         system: Option<String>,
+        /// Time constant of a first-order low-pass filter on s' (the backward difference), s; 0
+        /// (default, the paper's FBSC as we read it): no filter. Sensor noise reaches s' amplified
+        /// by 1/T; the filter trades that for lag.
+        #[serde(default)]
+        rate_filter_s: f64,
     },
 }
 
@@ -46,6 +51,11 @@ impl SwitchingConfig {
         for b in boundary {
             if !(b.is_finite() && *b > 0.0) {
                 return Err(("boundary", format!("{b} must be a positive width (one per channel z, phi, theta, psi)")));
+            }
+        }
+        if let SwitchingConfig::Fuzzy { rate_filter_s, .. } = self {
+            if !(rate_filter_s.is_finite() && *rate_filter_s >= 0.0) {
+                return Err(("rate_filter_s", format!("{rate_filter_s} must be >= 0 s (0: no filter)")));
             }
         }
         if let SwitchingConfig::Fuzzy { rate_scale_s: Some(r), .. } = self {
@@ -141,10 +151,12 @@ impl SwitchingConfig {
         Ok(match self {
             SwitchingConfig::Sgn => Box::new(Sgn),
             SwitchingConfig::Sat { boundary } => Box::new(Sat { boundary: *boundary }),
-            SwitchingConfig::Fuzzy { boundary, system, .. } => {
+            SwitchingConfig::Fuzzy { boundary, system, rate_filter_s, .. } => {
                 let tau = self.rate_scales(k, delta).map_err(|(_, m)| m)?;
                 let sys = crate::control::fbsc::load_system(system.as_deref()).map_err(|e| e.to_string())?;
-                Box::new(crate::control::fbsc::FuzzyBoundaryLayer::new(sys, *boundary, tau).map_err(|e| e.to_string())?)
+                let layer =
+                    crate::control::fbsc::FuzzyBoundaryLayer::new(sys, *boundary, tau).map_err(|e| e.to_string())?;
+                Box::new(layer.with_rate_filter(*rate_filter_s))
             }
         })
     }

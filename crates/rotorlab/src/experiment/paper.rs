@@ -135,7 +135,7 @@ pub fn switching(c: PaperController, s: &PaperSettings, control_period_s: f64) -
             let g = crate::control::BscGains::default();
             let (k, d) = (g.surface_gains(), g.deltas());
             let tau = std::array::from_fn(|c| s.rate_fraction * (1.0 / k[c]).min(boundary[c] / d[c]));
-            SwitchingConfig::Fuzzy { boundary, rate_scale_s: Some(tau), system: None }
+            SwitchingConfig::Fuzzy { boundary, rate_scale_s: Some(tau), system: None, rate_filter_s: 0.0 }
         }
     }
 }

@@ -15,6 +15,8 @@ pub struct RobustnessCase {
     pub factor: &'static str,
     pub severity: String,
     pub disturbance: Disturbance,
+    /// FBSC's low-pass on s', s (0: the paper's FBSC as we read it).
+    pub fbsc_rate_filter_s: f64,
 }
 
 /// Time the step-like factors (payload, rotor loss, gust) start, s.
@@ -22,7 +24,12 @@ pub const EVENT_S: f64 = 30.0;
 
 /// The cases, in a fixed order.
 pub fn cases() -> Vec<RobustnessCase> {
-    let mut v = vec![RobustnessCase { factor: "none", severity: "-".into(), disturbance: Disturbance::none() }];
+    let mut v = vec![RobustnessCase {
+        factor: "none",
+        severity: "-".into(),
+        disturbance: Disturbance::none(),
+        fbsc_rate_filter_s: 0.0,
+    }];
     let with = |f: &dyn Fn(&mut Disturbance)| {
         let mut d = Disturbance { seed: 1, ..Disturbance::none() };
         f(&mut d);
@@ -35,6 +42,7 @@ pub fn cases() -> Vec<RobustnessCase> {
             disturbance: with(&|d| {
                 d.wind.push(WindConfig::Constant { velocity_mps: [s, 0.0, 0.0], start_s: 0.0, end_s: None })
             }),
+            fbsc_rate_filter_s: 0.0,
         });
     }
     for s in [2.0, 5.0, 8.0] {
@@ -44,6 +52,7 @@ pub fn cases() -> Vec<RobustnessCase> {
             disturbance: with(&|d| {
                 d.wind.push(WindConfig::Dryden { mean_mps: [s, 0.0, 0.0], w20_mps: s, altitude_m: 10.0, start_s: 0.0 })
             }),
+            fbsc_rate_filter_s: 0.0,
         });
     }
     v.push(RobustnessCase {
@@ -52,6 +61,7 @@ pub fn cases() -> Vec<RobustnessCase> {
         disturbance: with(&|d| {
             d.wind.push(WindConfig::Gust { peak_mps: [0.0, 5.0, 0.0], start_s: EVENT_S, length_s: 2.0 })
         }),
+        fbsc_rate_filter_s: 0.0,
     });
     for f in [0.2, 0.5] {
         v.push(RobustnessCase {
@@ -65,6 +75,7 @@ pub fn cases() -> Vec<RobustnessCase> {
                     com_offset_m: [0.0; 3],
                 })
             }),
+            fbsc_rate_filter_s: 0.0,
         });
     }
     v.push(RobustnessCase {
@@ -78,12 +89,14 @@ pub fn cases() -> Vec<RobustnessCase> {
                 com_offset_m: [0.02, 0.0, 0.0],
             })
         }),
+        fbsc_rate_filter_s: 0.0,
     });
     for l in [0.1, 0.25, 0.4] {
         v.push(RobustnessCase {
             factor: "rotor 1 loss of effectiveness",
             severity: format!("{:.0}% at {EVENT_S} s", l * 100.0),
             disturbance: with(&|d| d.rotor_loss.push(RotorLoss { rotor: 1, effectiveness: 1.0 - l, time_s: EVENT_S })),
+            fbsc_rate_filter_s: 0.0,
         });
     }
     for f in [-0.2, 0.2] {
@@ -93,8 +106,26 @@ pub fn cases() -> Vec<RobustnessCase> {
             disturbance: with(&|d| {
                 d.mismatch = Some(Mismatch { mass_fraction: f, inertia_fraction: f, arm_fraction: 0.0 })
             }),
+            fbsc_rate_filter_s: 0.0,
         });
     }
+    // FBSC with a 20 ms low-pass on s' under the first noise level: the fix for its noise sensitivity.
+    v.push(RobustnessCase {
+        factor: "sensing, FBSC with a 20 ms filter on s'",
+        severity: "noise 0.01 m, 0.005 rad, 0.01 rad/s; delay 0 ms".into(),
+        disturbance: Disturbance {
+            seed: 1,
+            sensing: Some(Sensing {
+                position_noise_m: 0.01,
+                velocity_noise_mps: 0.01,
+                attitude_noise_rad: 0.005,
+                rate_noise_radps: 0.01,
+                ..Sensing::default()
+            }),
+            ..Disturbance::none()
+        },
+        fbsc_rate_filter_s: 0.02,
+    });
     for (p, a, delay) in [(0.01, 0.005, 0.0), (0.02, 0.01, 0.02)] {
         v.push(RobustnessCase {
             factor: "sensing",
@@ -109,6 +140,7 @@ pub fn cases() -> Vec<RobustnessCase> {
                     ..Sensing::default()
                 })
             }),
+            fbsc_rate_filter_s: 0.0,
         });
     }
     let w = 0.8 * 9.8;
@@ -128,12 +160,14 @@ pub fn cases() -> Vec<RobustnessCase> {
             factor: "actuation limits",
             severity: label.to_string(),
             disturbance: with(&|d| d.actuation = Some(a)),
+            fbsc_rate_filter_s: 0.0,
         });
     }
     v.push(RobustnessCase {
         factor: "the paper's sine",
         severity: "1.5 sin t on z, phi, theta, psi".into(),
         disturbance: Disturbance::paper(),
+        fbsc_rate_filter_s: 0.0,
     });
     v
 }
@@ -155,6 +189,9 @@ pub fn scenario(case: &RobustnessCase, c: PaperController, duration_s: f64) -> S
     sc.duration_s = duration_s;
     sc.disturbance = case.disturbance.clone();
     sc.controller.switching = switching(c, &PaperSettings::default(), sc.control_period_s);
+    if let crate::control::SwitchingConfig::Fuzzy { rate_filter_s, .. } = &mut sc.controller.switching {
+        *rate_filter_s = case.fbsc_rate_filter_s;
+    }
     sc
 }
 
