@@ -78,17 +78,7 @@ fn a_low_pass_on_the_rate_input_rescues_fbsc_under_sensor_noise() {
         controller: PaperController::Fbsc,
     };
     let mut sc = case.scenario(&PaperSettings { duration_s: 40.0, ..PaperSettings::default() });
-    sc.disturbance = Disturbance {
-        seed: 1,
-        sensing: Some(Sensing {
-            position_noise_m: 0.01,
-            velocity_noise_mps: 0.01,
-            attitude_noise_rad: 0.005,
-            rate_noise_radps: 0.01,
-            ..Sensing::default()
-        }),
-        ..Disturbance::none()
-    };
+    sc.disturbance = Disturbance { seed: 1, sensing: Some(Sensing::white_noise(0.01, 0.005)), ..Disturbance::none() };
     let raw = experiment::run(&sc).unwrap();
     assert!(raw.flight.outcome.diverged(), "{}", raw.flight.outcome);
     if let rotorlab::control::SwitchingConfig::Fuzzy { rate_filter_s, .. } = &mut sc.controller.switching {

@@ -69,6 +69,20 @@ pub struct Sensing {
     pub delay_s: f64,
 }
 
+impl Sensing {
+    /// White noise of `position_m` on position and velocity (m, m/s) and `attitude_rad` on the
+    /// angles, twice that on the rates (rad/s); no bias, no delay.
+    pub fn white_noise(position_m: f64, attitude_rad: f64) -> Self {
+        Self {
+            position_noise_m: position_m,
+            velocity_noise_mps: position_m,
+            attitude_noise_rad: attitude_rad,
+            rate_noise_radps: 2.0 * attitude_rad,
+            ..Self::default()
+        }
+    }
+}
+
 /// Actuator limits applied to the command (0: no limit).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

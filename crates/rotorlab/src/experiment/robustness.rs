@@ -113,33 +113,14 @@ pub fn cases() -> Vec<RobustnessCase> {
     v.push(RobustnessCase {
         factor: "sensing, FBSC with a 20 ms filter on s'",
         severity: "noise 0.01 m, 0.005 rad, 0.01 rad/s; delay 0 ms".into(),
-        disturbance: Disturbance {
-            seed: 1,
-            sensing: Some(Sensing {
-                position_noise_m: 0.01,
-                velocity_noise_mps: 0.01,
-                attitude_noise_rad: 0.005,
-                rate_noise_radps: 0.01,
-                ..Sensing::default()
-            }),
-            ..Disturbance::none()
-        },
+        disturbance: Disturbance { seed: 1, sensing: Some(Sensing::white_noise(0.01, 0.005)), ..Disturbance::none() },
         fbsc_rate_filter_s: 0.02,
     });
     for (p, a, delay) in [(0.01, 0.005, 0.0), (0.02, 0.01, 0.02)] {
         v.push(RobustnessCase {
             factor: "sensing",
             severity: format!("noise {p} m, {a} rad, {} rad/s; delay {} ms", 2.0 * a, delay * 1000.0),
-            disturbance: with(&|d| {
-                d.sensing = Some(Sensing {
-                    position_noise_m: p,
-                    velocity_noise_mps: p,
-                    attitude_noise_rad: a,
-                    rate_noise_radps: 2.0 * a,
-                    delay_s: delay,
-                    ..Sensing::default()
-                })
-            }),
+            disturbance: with(&|d| d.sensing = Some(Sensing { delay_s: delay, ..Sensing::white_noise(p, a) })),
             fbsc_rate_filter_s: 0.0,
         });
     }
