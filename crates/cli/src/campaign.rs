@@ -3,12 +3,9 @@
 use crate::BadInput;
 use anyhow::{Context, Result};
 use clap::Args;
-use rotorlab::experiment::paper::PaperController;
-use rotorlab::experiment::{robustness, sweep};
-use rotorlab::sim::log::write_atomic;
-use rotorlab::sim::Outcome;
-use std::fmt::Write as _;
-use std::io::Write;
+use rotorlab_experiment::fs::write_text;
+use rotorlab_experiment::montecarlo as sweep;
+use rotorlab_experiment::{report, robustness};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -25,13 +22,6 @@ pub struct RobustnessArgs {
     pub quiet: bool,
 }
 
-fn outcome(o: &Outcome) -> String {
-    match o {
-        Outcome::Completed => "flew".into(),
-        Outcome::Diverged { t_s, .. } => format!("diverged at {t_s:.2} s"),
-    }
-}
-
 pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
     if !(a.duration.is_finite() && a.duration > robustness::EVENT_S) {
         return Err(BadInput(format!(
@@ -44,51 +34,12 @@ pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
     let t0 = std::time::Instant::now();
     let (cases, res) = robustness::run_all(a.duration, |r| {
         if !a.quiet {
-            eprintln!("case {:>2} {:<8} {}", r.case, r.controller.name(), outcome(&r.outcome));
+            eprintln!("case {:>2} {:<8} {}", r.case, r.controller.name(), r.outcome);
         }
-    })
-    .map_err(anyhow::Error::msg)?;
-    let mut md = format!(
-        "# Robustness: the paper's helix on the rigid body, 1 ms, {} s\n\nEach factor alone (events at {} s). Per controller: outcome, IAE of x + y + z (m s, whole flight), worst max position error after t_s (m), control energy (sum over the four inputs), chattering (total variation per second summed over the inputs). Regenerate: `rotorlab robustness`.\n\n| factor | severity | controller | outcome | IAE x+y+z | max error after t_s, m | energy | TV/s |\n|---|---|---|---|---|---|---|---|\n",
-        a.duration,
-        robustness::EVENT_S
-    );
-    let mut csv = String::from(
-        "factor,severity,controller,outcome,diverged_at_s,iae_xyz,max_error_after_ts_m,energy_total,tv_per_s_total\n",
-    );
-    for (i, c) in cases.iter().enumerate() {
-        for ctl in PaperController::ALL {
-            let Some(r) = res.iter().find(|r| r.case == i && r.controller == ctl) else { continue };
-            let [iae, max, e, tv] = robustness::summary_numbers(&r.metrics);
-            let at = match r.outcome {
-                Outcome::Diverged { t_s, .. } => t_s.to_string(),
-                Outcome::Completed => String::new(),
-            };
-            let show = |v: f64| if r.outcome.diverged() { "-".to_string() } else { format!("{v:.4}") };
-            let _ = writeln!(
-                md,
-                "| {} | {} | {} | {} | {} | {} | {} | {} |",
-                c.factor,
-                c.severity,
-                ctl.name(),
-                outcome(&r.outcome),
-                show(iae),
-                show(max),
-                show(e),
-                show(tv)
-            );
-            let _ = writeln!(
-                csv,
-                "\"{}\",\"{}\",{},{},{at},{iae},{max},{e},{tv}",
-                c.factor,
-                c.severity,
-                ctl.name(),
-                if r.outcome.diverged() { "diverged" } else { "flew" }
-            );
-        }
-    }
-    write_atomic(&a.out.join("robustness.md"), |f| f.write_all(md.as_bytes())).context("writing robustness.md")?;
-    write_atomic(&a.out.join("robustness.csv"), |f| f.write_all(csv.as_bytes())).context("writing robustness.csv")?;
+    })?;
+    let (md, csv) = report::robustness_md_csv(&cases, &res, a.duration);
+    write_text(&a.out.join("robustness.md"), &md).context("writing robustness.md")?;
+    write_text(&a.out.join("robustness.csv"), &csv).context("writing robustness.csv")?;
     if !a.quiet {
         print!("{md}");
         println!(
@@ -133,10 +84,10 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 }
 
 fn write_summary(out: &Path, csv_text: &str) -> Result<()> {
-    let (md, csv) = sweep::summarize(csv_text).map_err(anyhow::Error::msg)?;
+    let (md, csv) = report::sweep_summary_md_csv(&sweep::summarize(csv_text)?);
     let md = format!("# Sweep summary\n\nPer controller over the flights that flew: mean / median / p95 of each metric; failure rate = diverged / (flew + diverged); invalid = sampled values the scenario rejects.\n\n{md}");
-    write_atomic(&out.join("summary.md"), |f| f.write_all(md.as_bytes())).context("writing summary.md")?;
-    write_atomic(&out.join("summary.csv"), |f| f.write_all(csv.as_bytes())).context("writing summary.csv")?;
+    write_text(&out.join("summary.md"), &md).context("writing summary.md")?;
+    write_text(&out.join("summary.csv"), &csv).context("writing summary.csv")?;
     Ok(())
 }
 
@@ -168,12 +119,11 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
             .context("building the thread pool")?
             .install(go),
         None => go(),
-    }
-    .map_err(anyhow::Error::msg)?;
+    }?;
     bar.finish_and_clear();
     let csv_text = std::fs::read_to_string(a.out.join("sweep.csv")).context("reading sweep.csv")?;
     write_summary(&a.out, &csv_text)?;
-    write_atomic(&a.out.join("spec.toml"), |f| f.write_all(text.as_bytes()))?;
+    write_text(&a.out.join("spec.toml"), &text)?;
     if !a.quiet {
         let md = std::fs::read_to_string(a.out.join("summary.md")).unwrap_or_default();
         println!("{md}");
@@ -200,8 +150,8 @@ pub struct MergeArgs {
 }
 
 pub fn merge_cmd(a: MergeArgs) -> Result<ExitCode> {
-    let merged = sweep::merge(&a.inputs).map_err(BadInput)?;
-    write_atomic(&a.out.join("sweep.csv"), |f| f.write_all(merged.as_bytes())).context("writing sweep.csv")?;
+    let merged = sweep::merge(&a.inputs)?;
+    write_text(&a.out.join("sweep.csv"), &merged).context("writing sweep.csv")?;
     write_summary(&a.out, &merged)?;
     println!("merged {} files into {}/sweep.csv, summary.md, summary.csv", a.inputs.len(), a.out.display());
     Ok(ExitCode::SUCCESS)

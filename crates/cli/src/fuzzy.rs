@@ -61,7 +61,7 @@ pub fn run(cmd: FuzzyCommand) -> Result<ExitCode> {
                 .ok_or_else(|| BadInput(format!("{}: unknown extension: use .fis, .fll or .fcl", output.display())))?;
             let text = format::write(&sys, f)
                 .map_err(|e| BadInput(format!("{} -> {}: {e}", input.display(), output.display())))?;
-            rotorlab::sim::log::write_atomic(&output, |w| w.write_all(text.as_bytes()))?;
+            rotorlab_experiment::fs::write_text(&output, &text)?;
             Ok(ExitCode::SUCCESS)
         }
         FuzzyCommand::Plot { file, out } => {

@@ -1,10 +1,11 @@
-//! The `rotorlab` binary: argument parsing, progress and reports. No physics lives here.
+//! The `rotorlab` binary: flags, progress, figures and printing. No physics and no experiment
+//! design lives here: flights come from `rotorlab`, campaigns and their tables from
+//! `rotorlab-experiment`.
 
 mod campaign;
 mod figures;
 mod fuzzy;
 mod paper;
-mod report;
 mod run;
 mod sweep;
 
@@ -13,7 +14,9 @@ use std::process::ExitCode;
 
 /// rotorlab: design, fly and compare robust flight controllers for quadrotors.
 ///
-/// Exit codes: 0 flown, 1 a flight diverged (its partial log is still written), 2 bad input.
+/// Exit codes: 0 flown; 1 a flight diverged (its partial log is still written); 2 bad input (a
+/// scenario, a spec, a fuzzy file, a flag: the message names the key and the fix); 3 a file
+/// could not be read or written (the message names it).
 #[derive(Parser)]
 #[command(name = "rotorlab", version, about, long_about)]
 struct Cli {
@@ -88,11 +91,22 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<BadInput>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(3)
-            }
+            ExitCode::from(exit_code(&e))
         }
+    }
+}
+
+/// The exit code of an error: 2 where the user's input is at fault, 3 for a file system failure.
+fn exit_code(e: &anyhow::Error) -> u8 {
+    let input = e.chain().any(|c| {
+        c.downcast_ref::<BadInput>().is_some()
+            || c.downcast_ref::<rotorlab_experiment::RunError>().is_some_and(|r| r.is_input())
+            || c.downcast_ref::<rotorlab::FieldError>().is_some()
+            || c.downcast_ref::<rotorlab::ScenarioError>().is_some()
+    });
+    if input {
+        2
+    } else {
+        3
     }
 }

@@ -1,11 +1,10 @@
-//! `rotorlab run`.
+//! `rotorlab run` and `rotorlab plot`.
 
-use crate::report;
 use crate::BadInput;
 use anyhow::{Context, Result};
 use clap::Args;
-use rotorlab::experiment;
 use rotorlab::scenario::Scenario;
+use rotorlab_experiment::report;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -27,15 +26,7 @@ pub struct RunArgs {
 
 /// `rotorlab plot RUN_DIR`: redraws a written run's figures.
 pub fn plot(dir: &std::path::Path) -> Result<ExitCode> {
-    let sc_path = dir.join("scenario.toml");
-    let src = std::fs::read_to_string(&sc_path)
-        .map_err(|e| BadInput(format!("{}: {e} (is this a folder written by `rotorlab run`?)", sc_path.display())))?;
-    let sc = Scenario::from_toml_str(&src).map_err(|e| BadInput(format!("{}: {e}", sc_path.display())))?;
-    let ts = dir.join("timeseries.csv");
-    let f = std::fs::File::open(&ts).map_err(|e| BadInput(format!("{}: {e}", ts.display())))?;
-    let log =
-        rotorlab::sim::FlightLog::read_csv(std::io::BufReader::new(f), &ts.display().to_string(), sc.control_period_s)
-            .map_err(|e| BadInput(e.to_string()))?;
+    let (sc, log) = rotorlab_experiment::read_run(dir)?;
     let files = crate::figures::write_flight(dir, &sc.name, &log)?;
     println!("wrote {} files into {}/figures", files.len(), dir.display());
     Ok(ExitCode::SUCCESS)
@@ -61,9 +52,10 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         .or_else(|| sc.output.dir.as_ref().map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
     let t0 = Instant::now();
-    let r = experiment::run(&sc).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
+    let r = rotorlab::fly_scenario(&sc).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
     let wall = t0.elapsed();
-    experiment::write_run(&out, &sc, &r).with_context(|| format!("writing results into `{}`", out.display()))?;
+    rotorlab_experiment::write_run(&out, &sc, &r)
+        .with_context(|| format!("writing results into `{}`", out.display()))?;
     let t1 = Instant::now();
     let figures = if a.no_figures { 0 } else { crate::figures::write_flight(&out, &sc.name, &r.flight.log)?.len() };
     let fig_wall = t1.elapsed();

@@ -67,7 +67,7 @@ fn a_diverging_scenario_exits_1_and_still_writes() {
     let p = write(&d, "div.toml", &body);
     let out = d.join("out");
     let (so, _) = run_expect(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()], 1);
-    assert!(so.contains("diverged at t ="), "{so}");
+    assert!(so.contains("diverged at ") && so.contains(" s ("), "{so}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(json["outcome"], "diverged");
@@ -160,16 +160,16 @@ fn paper_matrix_is_deterministic_and_its_summary_matches_the_time_series() {
         )
         .unwrap();
         let csv = std::fs::File::open(run_dir.join("timeseries.csv")).unwrap();
-        let log = rotorlab::sim::FlightLog::read_csv(csv, id, sc.control_period_s).unwrap();
-        let m = rotorlab::metrics::compute(&log, &rotorlab::experiment::metrics_config(&sc));
+        let log = rotorlab_experiment::timeseries::read_csv(csv, id, sc.control_period_s).unwrap();
+        let m = rotorlab::metrics::compute(&log, &rotorlab::run::metrics_config(&sc));
         let get = |name: &str| cells[col(name)].parse::<f64>().unwrap();
-        for c in ["x", "y", "z", "psi"] {
-            assert_eq!(get(&format!("iae_{c}")), m.tracking[c].whole.iae, "{id} iae_{c}");
-            assert_eq!(get(&format!("rmse_{c}_after_ts")), m.tracking[c].after_settle.rmse, "{id}");
+        for (c, t) in m.tracking.iter() {
+            assert_eq!(get(&format!("iae_{c}")), t.whole.iae, "{id} iae_{c}");
+            assert_eq!(get(&format!("rmse_{c}_after_ts")), t.after_settle.rmse, "{id}");
         }
-        for i in rotorlab::metrics::INPUTS {
-            assert_eq!(get(&format!("energy_{i}")), m.inputs[i].energy, "{id} energy_{i}");
-            assert_eq!(get(&format!("tv_{i}")), m.inputs[i].total_variation, "{id} tv_{i}");
+        for (i, x) in m.inputs.iter() {
+            assert_eq!(get(&format!("energy_{i}")), x.energy, "{id} energy_{i}");
+            assert_eq!(get(&format!("tv_{i}")), x.total_variation, "{id} tv_{i}");
         }
         checked += 1;
     }
@@ -278,5 +278,5 @@ fn robustness_writes_its_table() {
         assert!(md.contains(f), "robustness.md lacks {f}");
     }
     let csv = std::fs::read_to_string(d.join("robustness.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 3 * rotorlab::experiment::robustness::cases().len());
+    assert_eq!(csv.lines().count(), 1 + 3 * rotorlab_experiment::robustness::cases().len());
 }

@@ -159,3 +159,19 @@ pub fn write_rule(sys: &FuzzySystem, r: &Rule) -> String {
     }
     s
 }
+
+impl FuzzySystem {
+    /// Parses a rule in text form and appends it:
+    /// `if e is NB and de is not PS then u is Z with 0.5`. `and` binds tighter than `or`;
+    /// parentheses group.
+    pub fn add_rule_text(&mut self, text: &str) -> Result<(), FuzzyError> {
+        let r = parse_rule(self, text)?;
+        self.rules.push(r);
+        Ok(())
+    }
+
+    /// The rule in text form.
+    pub fn rule_text(&self, r: &Rule) -> String {
+        write_rule(self, r)
+    }
+}

@@ -161,15 +161,6 @@ impl FuzzySystem {
         self.outputs.iter().position(|v| v.name == name)
     }
 
-    /// Parses a rule in text form and appends it:
-    /// `if e is NB and de is not PS then u is Z with 0.5`. `and` binds tighter than `or`;
-    /// parentheses group.
-    pub fn add_rule_text(&mut self, text: &str) -> Result<(), FuzzyError> {
-        let r = crate::rule_text::parse_rule(self, text)?;
-        self.rules.push(r);
-        Ok(())
-    }
-
     /// Adds the rules of a table: `table[i][j]` is the output term for `a`'s i-th term and `b`'s
     /// j-th term (term names as in the variables; "" leaves the cell empty).
     pub fn add_rule_table(&mut self, a: &str, b: &str, output: &str, table: &[Vec<&str>]) -> Result<(), FuzzyError> {
@@ -209,11 +200,6 @@ impl FuzzySystem {
             }
         }
         Ok(())
-    }
-
-    /// The rule in text form.
-    pub fn rule_text(&self, r: &Rule) -> String {
-        crate::rule_text::write_rule(self, r)
     }
 
     /// Checks everything an engine relies on.

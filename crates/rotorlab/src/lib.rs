@@ -1,16 +1,26 @@
-//! rotorlab: quadrotor simulation and robust flight control.
+//! rotorlab: quadrotor simulation and robust flight control, the lean library.
 //!
-//! One module per concept of the domain (see docs/ARCHITECTURE.md): `vehicle` (parameters),
-//! `plant` (paper model, rigid body, rotors), `control` (one file per controller behind one
-//! trait), `trajectory`, `disturbance`, `sim` (integrators, the sampled loop, logging), `metrics`,
-//! `scenario` (the TOML format), `experiment` (campaigns).
+//! One module per concept of the domain (docs/ARCHITECTURE.md): `vehicle` (parameters), `state`
+//! (what flows between plant and controller), `plant` (paper model, rigid body, rotors; takes
+//! outside loads as data), `ode` (integrators), `control` (one file per controller behind one
+//! trait), `trajectory`, `disturbance` (descriptions and the per-flight runtime), `sim` (the
+//! sampled loop and its in-memory log), `metrics` (typed), `scenario` (the TOML format), `run`
+//! (a scenario built and flown), `error` (the one shape of a user-input error). Campaigns, files
+//! on disk and reports live in `rotorlab-experiment`.
 
 pub mod control;
 pub mod disturbance;
-pub mod experiment;
+pub mod error;
 pub mod metrics;
+pub mod ode;
 pub mod plant;
+pub mod run;
 pub mod scenario;
 pub mod sim;
+pub mod state;
 pub mod trajectory;
 pub mod vehicle;
+
+pub use error::FieldError;
+pub use run::{fly_scenario, RunResult};
+pub use scenario::{Scenario, ScenarioError};

@@ -2,9 +2,63 @@
 //! the actuators received; re-evaluating inputs inside integrator stages would average the
 //! switching away).
 
-use crate::sim::FlightLog;
+use crate::sim::{FlightLog, Sample};
+use crate::state::wrap_pi;
 use serde::Serialize;
-use std::collections::BTreeMap;
+
+/// One value per tracked channel: the three position axes and yaw.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct PerAxis<T> {
+    pub x: T,
+    pub y: T,
+    pub z: T,
+    pub psi: T,
+}
+
+impl<T> PerAxis<T> {
+    /// Column names, in field order.
+    pub const NAMES: [&'static str; 4] = ["x", "y", "z", "psi"];
+
+    /// (name, value) in field order.
+    pub fn iter(&self) -> impl Iterator<Item = (&'static str, &T)> {
+        Self::NAMES.into_iter().zip([&self.x, &self.y, &self.z, &self.psi])
+    }
+
+    /// The three position axes.
+    pub fn position(&self) -> [&T; 3] {
+        [&self.x, &self.y, &self.z]
+    }
+}
+
+/// One value per input of the paper: total thrust u_s and the three torques.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct PerInput<T> {
+    #[serde(rename = "u_s")]
+    pub thrust: T,
+    pub tau_phi: T,
+    pub tau_theta: T,
+    pub tau_psi: T,
+}
+
+impl<T> PerInput<T> {
+    /// Column names (the paper's symbols), in field order.
+    pub const NAMES: [&'static str; 4] = ["u_s", "tau_phi", "tau_theta", "tau_psi"];
+
+    /// (name, value) in field order.
+    pub fn iter(&self) -> impl Iterator<Item = (&'static str, &T)> {
+        Self::NAMES.into_iter().zip([&self.thrust, &self.tau_phi, &self.tau_theta, &self.tau_psi])
+    }
+
+    /// The three torques.
+    pub fn torques(&self) -> [&T; 3] {
+        [&self.tau_phi, &self.tau_theta, &self.tau_psi]
+    }
+
+    /// Sum of `f` over the four inputs, in field order.
+    pub fn sum(&self, f: impl Fn(&T) -> f64) -> f64 {
+        self.iter().map(|(_, v)| f(v)).sum()
+    }
+}
 
 /// Error integrals of one channel over one window. Trapezoidal rule on the samples.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -48,10 +102,8 @@ pub struct Metrics {
     pub duration_s: f64,
     pub settle_time_s: f64,
     pub hf_cutoff_hz: f64,
-    /// x, y, z, psi
-    pub tracking: BTreeMap<String, ChannelMetrics>,
-    /// u_s, tau_phi, tau_theta, tau_psi
-    pub inputs: BTreeMap<String, InputMetrics>,
+    pub tracking: PerAxis<ChannelMetrics>,
+    pub inputs: PerInput<InputMetrics>,
     /// int sum_i k_m w_i^3 dt, J (rigid body only: mechanical power of the rotors, P = Q w)
     pub rotor_energy_j: Option<f64>,
     /// Settling time: the earliest t after which the position error |p - p_d| stays within
@@ -60,8 +112,49 @@ pub struct Metrics {
     pub settling_tolerance_m: f64,
 }
 
-pub const CHANNELS: [&str; 4] = ["x", "y", "z", "psi"];
-pub const INPUTS: [&str; 4] = ["u_s", "tau_phi", "tau_theta", "tau_psi"];
+/// The aggregates every table uses, written once.
+impl Metrics {
+    /// IAE of x + y + z over the whole flight, m s.
+    pub fn iae_xyz(&self) -> f64 {
+        self.tracking.position().iter().map(|c| c.whole.iae).sum()
+    }
+
+    /// IAE of x + y + z after t_s, m s.
+    pub fn iae_xyz_after_settle(&self) -> f64 {
+        self.tracking.position().iter().map(|c| c.after_settle.iae).sum()
+    }
+
+    /// Largest RMSE over x, y, z after t_s, m.
+    pub fn worst_rmse_after_settle_m(&self) -> f64 {
+        self.tracking.position().iter().map(|c| c.after_settle.rmse).fold(0.0, f64::max)
+    }
+
+    /// Largest |error| over x, y, z after t_s, m.
+    pub fn worst_max_after_settle_m(&self) -> f64 {
+        self.tracking.position().iter().map(|c| c.after_settle.max_abs).fold(0.0, f64::max)
+    }
+
+    /// Control energy summed over the four inputs (N^2 s and N^2 s / (N m)^2 s mixed, as the
+    /// paper sums them).
+    pub fn energy_total(&self) -> f64 {
+        self.inputs.sum(|i| i.energy)
+    }
+
+    /// Energy of the three torques.
+    pub fn torque_energy(&self) -> f64 {
+        self.inputs.torques().iter().map(|i| i.energy).sum()
+    }
+
+    /// Total variation per second summed over the four inputs: chattering.
+    pub fn tv_per_s_total(&self) -> f64 {
+        self.inputs.sum(|i| i.total_variation_per_s)
+    }
+
+    /// Mean over the four inputs of the power share above the cutoff.
+    pub fn hf_share_mean(&self) -> f64 {
+        self.inputs.sum(|i| i.high_freq_power_share) / 4.0
+    }
+}
 
 /// Settings of the metrics.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -100,11 +193,6 @@ fn error_stats(t: &[f64], e: &[f64], from: f64) -> ErrorStats {
     let len = t_end - t0.unwrap_or(t_end);
     s.rmse = if len > 0.0 { (s.ise / len).sqrt() } else { 0.0 };
     s
-}
-
-fn wrap_pi(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    a - tau * ((a + std::f64::consts::PI) / tau).floor()
 }
 
 /// In-place iterative radix-2 FFT (length a power of two).
@@ -175,8 +263,7 @@ pub fn high_freq_power_share(u: &[f64], dt: f64, cutoff_hz: f64) -> f64 {
 pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
     let s = &log.samples;
     let t: Vec<f64> = s.iter().map(|x| x.t).collect();
-    let mut tracking = BTreeMap::new();
-    for (c, name) in CHANNELS.iter().enumerate() {
+    let channel = |c: usize| {
         let e: Vec<f64> = s
             .iter()
             .map(|x| {
@@ -187,17 +274,14 @@ pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
                 }
             })
             .collect();
-        tracking.insert(
-            name.to_string(),
-            ChannelMetrics {
-                whole: error_stats(&t, &e, f64::NEG_INFINITY),
-                after_settle: error_stats(&t, &e, cfg.settle_time_s),
-            },
-        );
-    }
+        ChannelMetrics {
+            whole: error_stats(&t, &e, f64::NEG_INFINITY),
+            after_settle: error_stats(&t, &e, cfg.settle_time_s),
+        }
+    };
+    let tracking = PerAxis { x: channel(0), y: channel(1), z: channel(2), psi: channel(3) };
     let duration = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
-    let mut inputs = BTreeMap::new();
-    for (i, name) in INPUTS.iter().enumerate() {
+    let input = |i: usize| {
         let u: Vec<f64> = s.iter().map(|x| x.command.as_array()[i]).collect();
         let offset = if i == 0 { cfg.weight_n } else { 0.0 };
         let mut energy = 0.0;
@@ -207,16 +291,14 @@ pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
             energy += 0.5 * (t[k + 1] - t[k]) * (a * a + b * b);
             tv += (u[k + 1] - u[k]).abs();
         }
-        inputs.insert(
-            name.to_string(),
-            InputMetrics {
-                energy,
-                total_variation: tv,
-                total_variation_per_s: if duration > 0.0 { tv / duration } else { 0.0 },
-                high_freq_power_share: high_freq_power_share(&u, log.control_period_s, cfg.hf_cutoff_hz),
-            },
-        );
-    }
+        InputMetrics {
+            energy,
+            total_variation: tv,
+            total_variation_per_s: if duration > 0.0 { tv / duration } else { 0.0 },
+            high_freq_power_share: high_freq_power_share(&u, log.control_period_s, cfg.hf_cutoff_hz),
+        }
+    };
+    let inputs = PerInput { thrust: input(0), tau_phi: input(1), tau_theta: input(2), tau_psi: input(3) };
     let rotor_energy_j = match (cfg.rotor_torque_constant, log.has_rotors()) {
         (Some(km), true) => {
             let p: Vec<f64> = s
@@ -242,9 +324,7 @@ pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
 /// The earliest sample time after which the position error stays within `tol_m`.
 pub fn settling_time(log: &FlightLog, tol_m: f64) -> Option<f64> {
     let s = &log.samples;
-    let err = |x: &crate::sim::Sample| {
-        (0..3).map(|i| (x.state.position_m[i] - x.reference.pos[0][i]).powi(2)).sum::<f64>().sqrt()
-    };
+    let err = |x: &Sample| (0..3).map(|i| (x.state.position_m[i] - x.reference.pos[0][i]).powi(2)).sum::<f64>().sqrt();
     match s.iter().rposition(|x| err(x) > tol_m) {
         None => s.first().map(|x| x.t),
         Some(k) if k + 1 < s.len() => Some(s[k + 1].t),

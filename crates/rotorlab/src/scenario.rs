@@ -2,10 +2,13 @@
 //! control period, duration and output. Unknown keys, wrong types and out-of-range values are
 //! errors that name the key and its line.
 
-use crate::control::{BscGains, BscLimits, SwitchingConfig};
+use crate::control::ControllerConfig;
 use crate::disturbance::Disturbance;
-use crate::plant::{RigidBodyParams, VehicleState};
-use crate::sim::{DivergenceLimits, SolverConfig};
+use crate::error::{positive, FieldError, Within};
+use crate::ode::SolverConfig;
+use crate::plant::RigidBodyParams;
+use crate::sim::DivergenceLimits;
+use crate::state::VehicleState;
 use crate::trajectory::TrajectoryConfig;
 use crate::vehicle::VehicleParams;
 use serde::{Deserialize, Serialize};
@@ -19,6 +22,13 @@ pub struct ScenarioError {
     pub key: String,
     pub line: Option<usize>,
     pub message: String,
+}
+
+impl ScenarioError {
+    /// A validation error located in `src` (its line, where the key is written there).
+    pub fn located(e: FieldError, src: &str) -> Self {
+        Self { line: locate(src, &e.key), key: e.key, message: e.message }
+    }
 }
 
 impl std::fmt::Display for ScenarioError {
@@ -49,47 +59,6 @@ pub struct PlantConfig {
     /// Settings of the rigid body (ignored by the paper model).
     #[serde(default)]
     pub rigid_body: RigidBodyParams,
-}
-
-/// Controller family.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum ControllerKind {
-    /// Backstepping (spec section 2) with the configured switching function.
-    #[default]
-    Backstepping,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct ControllerConfig {
-    #[serde(default)]
-    pub kind: ControllerKind,
-    /// Name in tables; default from the switching function ("bsc", "bsc_sat").
-    #[serde(default)]
-    pub name: Option<String>,
-    #[serde(default)]
-    pub switching: SwitchingConfig,
-    #[serde(default)]
-    pub gains: BscGains,
-    #[serde(default)]
-    pub limits: BscLimits,
-    /// The controller's own model of the vehicle; absent means the plant's `[vehicle]` values.
-    #[serde(default)]
-    pub nominal: Option<VehicleParams>,
-}
-
-impl ControllerConfig {
-    pub fn display_name(&self) -> String {
-        self.name.clone().unwrap_or_else(|| {
-            match self.switching {
-                SwitchingConfig::Sgn => "bsc",
-                SwitchingConfig::Sat { .. } => "bsc_sat",
-                SwitchingConfig::Fuzzy { .. } => "fbsc",
-            }
-            .to_string()
-        })
-    }
 }
 
 /// Initial state, paper convention.
@@ -213,35 +182,81 @@ fn table_at(src: &str, line: usize) -> String {
     current
 }
 
-/// Finds the line of `key` inside table `table` (dotted; "" for the root) in TOML source.
-fn locate(src: &str, table: &str, key: &str) -> Option<usize> {
-    let mut current = String::new();
-    let mut table_line = None;
-    for (i, raw) in src.lines().enumerate() {
-        let line = raw.trim();
-        if let Some(h) = line.strip_prefix("[[").and_then(|l| l.split("]]").next()) {
-            current = h.trim().to_string();
-            if current == table {
-                table_line = table_line.or(Some(i + 1));
-            }
-            continue;
+/// One step of a key path: `a.b[2].c`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum KeySegment {
+    Key(String),
+    Index(usize),
+}
+
+/// Parses a dotted key path with list indices (`disturbance.wind[0].w20_mps`); quoted keys are
+/// not supported (no scenario key needs them).
+pub fn parse_key_path(p: &str) -> Result<Vec<KeySegment>, String> {
+    let mut segs = Vec::new();
+    for part in p.split('.') {
+        let (key, rest) = match part.find('[') {
+            Some(i) => (&part[..i], &part[i..]),
+            None => (part, ""),
+        };
+        if key.is_empty() {
+            return Err(format!("`{p}` is not a key path like `vehicle.mass_kg` or `disturbance.wind[0].w20_mps`"));
         }
-        if let Some(h) = line.strip_prefix('[').and_then(|l| l.split(']').next()) {
-            current = h.trim().to_string();
-            if current == table {
-                table_line = table_line.or(Some(i + 1));
-            }
-            continue;
+        segs.push(KeySegment::Key(key.to_string()));
+        let mut r = rest;
+        while let Some(s) = r.strip_prefix('[') {
+            let (n, after) = s.split_once(']').ok_or_else(|| format!("`{p}`: unclosed `[`"))?;
+            segs.push(KeySegment::Index(n.parse().map_err(|_| format!("`{p}`: `{n}` is not an index"))?));
+            r = after;
         }
-        if current == table {
-            if let Some((k, _)) = line.split_once('=') {
-                if k.trim().trim_matches('"') == key {
-                    return Some(i + 1);
-                }
-            }
+        if !r.is_empty() {
+            return Err(format!("`{p}`: unexpected `{r}`"));
         }
     }
-    table_line
+    Ok(segs)
+}
+
+/// The 1-based line where `key` (a full dotted path with indices) is written in `src`; where the
+/// key itself is absent (a default), the line of the deepest table on its path that is written.
+pub fn locate(src: &str, key: &str) -> Option<usize> {
+    use toml_edit::{Item, Table, Value};
+    enum Node<'a> {
+        Table(&'a Table),
+        Item(&'a Item),
+        Value(&'a Value),
+    }
+    let doc = toml_edit::ImDocument::parse(src).ok()?;
+    let segs = parse_key_path(key).ok()?;
+    let mut node = Node::Table(doc.as_table());
+    let mut best: Option<usize> = None;
+    for seg in &segs {
+        // An item that is a table is walked as a table.
+        if let Node::Item(Item::Table(t)) = node {
+            node = Node::Table(t);
+        }
+        let next = match (&node, seg) {
+            (Node::Table(t), KeySegment::Key(k)) => t.get_key_value(k).map(|(kk, v)| (kk.span(), Node::Item(v))),
+            (Node::Item(Item::Value(Value::InlineTable(t))), KeySegment::Key(k))
+            | (Node::Value(Value::InlineTable(t)), KeySegment::Key(k)) => {
+                t.get_key_value(k).map(|(kk, v)| (kk.span(), Node::Item(v)))
+            }
+            (Node::Item(Item::ArrayOfTables(a)), KeySegment::Index(i)) => a.get(*i).map(|t| (t.span(), Node::Table(t))),
+            (Node::Item(Item::Value(Value::Array(a))), KeySegment::Index(i))
+            | (Node::Value(Value::Array(a)), KeySegment::Index(i)) => a.get(*i).map(|v| (v.span(), Node::Value(v))),
+            _ => None,
+        };
+        let Some((span, n)) = next else { break };
+        // A key written as a table header (`[controller.gains]`) has no key span in toml_edit:
+        // fall back to the table's own span.
+        let span = span.or(match &n {
+            Node::Item(Item::Table(t)) => t.span(),
+            _ => None,
+        });
+        if let Some(sp) = span {
+            best = Some(sp.start);
+        }
+        node = n;
+    }
+    best.map(|offset| src[..offset.min(src.len())].matches('\n').count() + 1)
 }
 
 impl Scenario {
@@ -268,11 +283,7 @@ impl Scenario {
             };
             ScenarioError { key, line: Some(line), message: e.message().to_string() }
         })?;
-        sc.validate().map_err(|(table, key, message)| ScenarioError {
-            key: if table.is_empty() { key.to_string() } else { format!("{table}.{key}") },
-            line: locate(src, table, key),
-            message,
-        })?;
+        sc.validate().map_err(|e| ScenarioError::located(e, src))?;
         Ok(sc)
     }
 
@@ -286,89 +297,54 @@ impl Scenario {
         toml::to_string(self).unwrap_or_default()
     }
 
-    /// Range checks: (table, key, message).
-    pub fn validate(&self) -> Result<(), (&'static str, &'static str, String)> {
-        let pos = |table: &'static str, key: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err((table, key, format!("{v} must be a positive number")))
-            }
-        };
-        pos("", "duration_s", self.duration_s)?;
-        pos("", "control_period_s", self.control_period_s)?;
+    /// Range checks; the error names the full dotted key.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        positive("duration_s", self.duration_s)?;
+        positive("control_period_s", self.control_period_s)?;
         if self.control_period_s > self.duration_s {
-            return Err(("", "control_period_s", "must not exceed duration_s".into()));
+            return Err(FieldError::new("control_period_s", "must not exceed duration_s"));
         }
         if self.duration_s / self.control_period_s > 5.0e7 {
-            return Err((
-                "",
+            return Err(FieldError::new(
                 "control_period_s",
-                "more than 5e7 samples: lengthen the period or shorten the flight".into(),
+                "more than 5e7 samples: lengthen the period or shorten the flight",
             ));
         }
-        self.vehicle.validate().map_err(|e| ("vehicle", e.field, format!("{} {}", e.value, e.reason)))?;
-        if let Some(n) = &self.controller.nominal {
-            n.validate().map_err(|e| ("controller.nominal", e.field, format!("{} {}", e.value, e.reason)))?;
+        self.vehicle.validate().within("vehicle")?;
+        self.plant.rigid_body.validate(&self.vehicle).within("plant.rigid_body")?;
+        self.controller.validate().within("controller")?;
+        self.trajectory.validate().within("trajectory")?;
+        self.solver.validate().within("solver")?;
+        self.disturbance.validate().within("disturbance")?;
+        let st = [
+            ("position_m", self.initial.position_m),
+            ("velocity_mps", self.initial.velocity_mps),
+            ("euler_rad", self.initial.euler_rad),
+            ("euler_rate_radps", self.initial.euler_rate_radps),
+        ];
+        for (k, v) in st {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(FieldError::new(format!("initial.{k}[{i}]"), "initial state values must be finite"));
+            }
         }
-        self.plant.rigid_body.validate(&self.vehicle).map_err(|e| {
-            let table = if e.field.contains("speed") || e.field.contains("motor") || e.field.contains("rotor_inertia") {
-                "plant.rigid_body.rotor"
-            } else if [
-                "radius_m",
-                "solidity",
-                "air_density_kgpm3",
-                "thrust_coeff",
-                "induced_power_factor",
-                "profile_drag_coeff",
-            ]
-            .contains(&e.field)
-            {
-                "plant.rigid_body.rotor.aero"
-            } else {
-                "plant.rigid_body"
-            };
-            (table, e.field, format!("{} {}", e.value, e.reason))
-        })?;
-        self.controller.gains.validate().map_err(|(k, m)| ("controller.gains", k, m))?;
-        self.controller.limits.validate().map_err(|(k, m)| ("controller.limits", k, m))?;
-        self.controller.switching.validate().map_err(|(k, m)| ("controller.switching", k, m))?;
-        self.controller
-            .switching
-            .rate_scales(self.controller.gains.surface_gains(), self.controller.gains.deltas())
-            .map_err(|(k, m)| ("controller.switching", k, m))?;
-        if let SwitchingConfig::Fuzzy { system, boundary, .. } = &self.controller.switching {
-            let sys = crate::control::fbsc::load_system(system.as_deref())
-                .map_err(|e| ("controller.switching", "system", e.to_string()))?;
-            crate::control::fbsc::FuzzyBoundaryLayer::new(sys, *boundary, [0.0; 4])
-                .map_err(|e| ("controller.switching", "system", e.to_string()))?;
+        positive("max_tilt_rad", self.limits.max_tilt_rad).within("limits")?;
+        positive("max_position_error_m", self.limits.max_position_error_m).within("limits")?;
+        let ts = self.metrics.settle_time_s;
+        if !(ts.is_finite() && ts >= 0.0 && ts < self.duration_s) {
+            return Err(FieldError::new("metrics.settle_time_s", format!("{ts} must lie in [0, duration_s)")));
         }
-        self.trajectory.validate().map_err(|(k, m)| ("trajectory", k, m))?;
-        self.solver.validate().map_err(|(k, m)| ("solver", k, m))?;
-        self.disturbance.validate()?;
-        let st =
-            [self.initial.position_m, self.initial.velocity_mps, self.initial.euler_rad, self.initial.euler_rate_radps];
-        if st.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(("initial", "position_m", "initial state values must be finite".into()));
-        }
-        pos("limits", "max_tilt_rad", self.limits.max_tilt_rad)?;
-        pos("limits", "max_position_error_m", self.limits.max_position_error_m)?;
-        if !(self.metrics.settle_time_s.is_finite()
-            && self.metrics.settle_time_s >= 0.0
-            && self.metrics.settle_time_s < self.duration_s)
-        {
-            return Err((
-                "metrics",
-                "settle_time_s",
-                format!("{} must lie in [0, duration_s)", self.metrics.settle_time_s),
-            ));
-        }
-        pos("metrics", "hf_cutoff_hz", self.metrics.hf_cutoff_hz)?;
-        pos("metrics", "settling_tolerance_m", self.metrics.settling_tolerance_m)?;
+        positive("hf_cutoff_hz", self.metrics.hf_cutoff_hz).within("metrics")?;
+        positive("settling_tolerance_m", self.metrics.settling_tolerance_m).within("metrics")?;
         if self.output.every == 0 {
-            return Err(("output", "every", "must be at least 1 (write every n-th sample)".into()));
+            return Err(FieldError::new("output.every", "must be at least 1 (write every n-th sample)"));
         }
         Ok(())
+    }
+
+    /// The controller's model of the vehicle: its own `nominal` where given, else the plant's,
+    /// with the mismatch entry of the disturbance applied.
+    pub fn controller_nominal(&self) -> VehicleParams {
+        self.disturbance.nominal_for_controller(self.controller.nominal().unwrap_or(self.vehicle))
     }
 }
 
@@ -381,7 +357,7 @@ mod tests {
         let s = Scenario::paper_default();
         assert_eq!(s.vehicle, VehicleParams::default());
         assert_eq!(s.trajectory, TrajectoryConfig::default());
-        assert_eq!(s.controller.gains, BscGains::default());
+        assert_eq!(s.controller, ControllerConfig::default());
         assert_eq!(s.duration_s, 100.0);
     }
 
@@ -424,6 +400,30 @@ mod tests {
         let nan = base.replace("k_z = 1.0", "k_z = nan");
         let e = Scenario::from_toml_str(&nan).unwrap_err();
         assert_eq!(e.key, "controller.gains.k_z");
+        assert!(e.line.is_some());
+    }
+
+    #[test]
+    fn nested_errors_name_the_full_key_and_its_line() {
+        let base = PAPER_HELIX_TOML.replace(
+            "# [[disturbance.sine]]",
+            "[[disturbance.wind]]\nkind = \"constant\"\nvelocity_mps = [1.0, 0.0, 0.0]\n\n[[disturbance.wind]]\nkind = \"gust\"\npeak_mps = [0.0, 1.0, 0.0]\nstart_s = 1.0\nlength_s = -2.0\n# [[disturbance.sine]]",
+        );
+        let e = Scenario::from_toml_str(&base).unwrap_err();
+        assert_eq!(e.key, "disturbance.wind[1].length_s");
+        let want = base.lines().position(|l| l.starts_with("length_s = -2.0")).unwrap() + 1;
+        assert_eq!(e.line, Some(want), "{e}");
+
+        let rotor = PAPER_HELIX_TOML
+            .replace("[controller]", "[plant.rigid_body.rotor]\nmax_speed_radps = -1.0\n\n[controller]");
+        let e = Scenario::from_toml_str(&rotor).unwrap_err();
+        assert_eq!(e.key, "plant.rigid_body.rotor.max_speed_radps");
+        let want = rotor.lines().position(|l| l.starts_with("max_speed_radps")).unwrap() + 1;
+        assert_eq!(e.line, Some(want));
+
+        let boundary = PAPER_HELIX_TOML.replace("kind = \"sgn\"", "kind = \"sat\"\nboundary = [0.1, 0.1, -0.1, 0.1]");
+        let e = Scenario::from_toml_str(&boundary).unwrap_err();
+        assert_eq!(e.key, "controller.switching.boundary[2]");
         assert!(e.line.is_some());
     }
 }

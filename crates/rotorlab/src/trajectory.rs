@@ -91,7 +91,7 @@ impl TrajectoryConfig {
         }
     }
 
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), crate::error::FieldError> {
         let fields: Vec<(&'static str, f64)> = match *self {
             TrajectoryConfig::Hover { position_m, yaw_rad } => {
                 vec![("position_m", position_m[0] + position_m[1] + position_m[2]), ("yaw_rad", yaw_rad)]
@@ -115,12 +115,12 @@ impl TrajectoryConfig {
         };
         for (f, v) in fields {
             if !v.is_finite() {
-                return Err((f, format!("{v} must be a finite number")));
+                return Err(crate::error::FieldError::new(f, format!("{v} must be a finite number")));
             }
         }
         match *self {
             TrajectoryConfig::Helix { radius_m: r, .. } | TrajectoryConfig::Circle { radius_m: r, .. } if r < 0.0 => {
-                Err(("radius_m", format!("{r} must be >= 0")))
+                Err(crate::error::FieldError::new("radius_m", format!("{r} must be >= 0")))
             }
             _ => Ok(()),
         }

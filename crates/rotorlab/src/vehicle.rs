@@ -1,17 +1,8 @@
 //! Vehicle parameters: the paper's design values (section 5) and the rotor aerodynamics of
 //! eqs (9)-(14), from which the rigid body's thrust and drag coefficients are derived.
 
+use crate::error::{positive, FieldError};
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
-
-/// A parameter that failed validation, with the field and what to do about it.
-#[derive(Debug, Error, Clone, PartialEq)]
-#[error("invalid vehicle parameter `{field}` = {value}: {reason}")]
-pub struct ParamError {
-    pub field: &'static str,
-    pub value: f64,
-    pub reason: &'static str,
-}
 
 /// Rigid-body parameters of the quadrotor, as the controller and the paper model see them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -50,20 +41,10 @@ impl Default for VehicleParams {
     }
 }
 
-fn positive(field: &'static str, value: f64) -> Result<(), ParamError> {
-    if !value.is_finite() {
-        return Err(ParamError { field, value, reason: "must be a finite number" });
-    }
-    if value <= 0.0 {
-        return Err(ParamError { field, value, reason: "must be positive" });
-    }
-    Ok(())
-}
-
 impl VehicleParams {
     /// Checks finiteness, positivity and the triangle inequality of the principal inertias
     /// (no physical body has I_a > I_b + I_c).
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         positive("mass_kg", self.mass_kg)?;
         positive("arm_m", self.arm_m)?;
         positive("gravity_mps2", self.gravity_mps2)?;
@@ -77,18 +58,17 @@ impl VehicleParams {
         let tol = 1e-12 * (a + b + c);
         for (field, v, s) in [("ixx", a, b + c), ("iyy", b, a + c), ("izz", c, a + b)] {
             if v > s + tol {
-                return Err(ParamError {
+                return Err(FieldError::new(
                     field,
-                    value: v,
-                    reason: "violates the triangle inequality of inertias (no rigid body has a principal moment above the sum of the other two); fix the value, or set allow_nonphysical_inertia = true to fly it anyway",
-                });
+                    format!("{v} violates the triangle inequality of inertias (no rigid body has a principal moment above the sum of the other two); fix the value, or set allow_nonphysical_inertia = true to fly it anyway"),
+                ));
             }
         }
         Ok(())
     }
 
     /// Validated construction.
-    pub fn new(mass_kg: f64, arm_m: f64, gravity_mps2: f64, ixx: f64, iyy: f64, izz: f64) -> Result<Self, ParamError> {
+    pub fn new(mass_kg: f64, arm_m: f64, gravity_mps2: f64, ixx: f64, iyy: f64, izz: f64) -> Result<Self, FieldError> {
         let p = Self { mass_kg, arm_m, gravity_mps2, ixx, iyy, izz, allow_nonphysical_inertia: false };
         p.validate()?;
         Ok(p)
@@ -157,7 +137,7 @@ impl Default for RotorAero {
 }
 
 impl RotorAero {
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         positive("radius_m", self.radius_m)?;
         positive("solidity", self.solidity)?;
         positive("air_density_kgpm3", self.air_density_kgpm3)?;
@@ -199,19 +179,19 @@ mod tests {
         VehicleParams::default().validate().unwrap();
         // ... only because the paper's inertias are flagged: they are not those of a rigid body.
         let strict = VehicleParams { allow_nonphysical_inertia: false, ..VehicleParams::default() };
-        assert_eq!(strict.validate().unwrap_err().field, "izz");
+        assert_eq!(strict.validate().unwrap_err().key, "izz");
         RotorAero::default().validate().unwrap();
     }
 
     #[test]
     fn bad_values_name_the_field() {
         let e = VehicleParams::new(-1.0, 0.35, 9.8, 0.01, 0.01, 0.02).unwrap_err();
-        assert_eq!(e.field, "mass_kg");
+        assert_eq!(e.key, "mass_kg");
         let e = VehicleParams::new(1.0, 0.35, 9.8, 0.01, 0.01, f64::NAN).unwrap_err();
-        assert_eq!(e.field, "izz");
+        assert_eq!(e.key, "izz");
         let e = VehicleParams::new(1.0, 0.35, 9.8, 0.01, 0.01, 0.03).unwrap_err();
-        assert_eq!(e.field, "izz");
-        assert!(e.reason.contains("triangle"));
+        assert_eq!(e.key, "izz");
+        assert!(e.message.contains("triangle"));
     }
 
     #[test]

@@ -2,6 +2,7 @@
 
 use rotorlab::control::Controller;
 use rotorlab::disturbance::*;
+use rotorlab::plant::Loads;
 use rotorlab::plant::{Command, PaperModel, Plant, RigidBody, RigidBodyParams, VehicleState};
 use rotorlab::sim::{self, DivergenceLimits, LoopConfig, SolverConfig};
 use rotorlab::trajectory::{Reference, TrajectoryConfig};
@@ -23,7 +24,7 @@ fn constant_wind_gives_the_drag_force_the_model_predicts() {
         ..Disturbance::none()
     };
     let env = Environment::new(&d, 1e-3);
-    let w = env.wind(0.5);
+    let w = env.wind_mps(0.5);
     assert_eq!(w, [3.0, -2.0, 0.5]);
     // Rigid body at rest, level: F = D (w - v), D = diag(0.1, 0.1, 0.15) N s/m, a = F / m.
     let rb = hover_body();
@@ -54,8 +55,8 @@ fn gust_and_ramp_follow_their_shapes_in_the_environment() {
         ..Disturbance::none()
     };
     let env = Environment::new(&d, 0.01);
-    assert_eq!(env.wind(3.0), [3.0, 6.0, 0.0]);
-    assert_eq!(env.wind(10.0), [4.0, 0.0, 0.0]);
+    assert_eq!(env.wind_mps(3.0), [3.0, 6.0, 0.0]);
+    assert_eq!(env.wind_mps(10.0), [4.0, 0.0, 0.0]);
 }
 
 #[test]
@@ -142,7 +143,7 @@ struct Recorder {
 }
 
 impl Controller for Recorder {
-    fn name(&self) -> &str {
+    fn label(&self) -> &str {
         "recorder"
     }
     fn update(&mut self, _t: f64, _dt: f64, m: &VehicleState, _r: &Reference) -> Command {
@@ -238,8 +239,8 @@ fn same_seed_same_flight_different_seed_different_flight() {
         a.begin_sample(t);
         b.begin_sample(t);
         c.begin_sample(t);
-        assert_eq!(a.wind(t), b.wind(t));
-        differ |= a.wind(t) != c.wind(t);
+        assert_eq!(a.wind_mps(t), b.wind_mps(t));
+        differ |= a.wind_mps(t) != c.wind_mps(t);
     }
     assert!(differ);
 }

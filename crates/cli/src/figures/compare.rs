@@ -3,9 +3,10 @@
 
 use super::flight;
 use super::plot::{Body, Figure, Panel, PALETTE};
-use rotorlab::experiment::paper::{self, CaseResult, PaperCase, PaperController};
-use rotorlab::scenario::PlantKind;
 use rotorlab::sim::FlightLog;
+use rotorlab_experiment::paper::{
+    self, plant_tag, plant_title, CaseResult, PaperCase, PaperController, DISTURBED, PERIODS_S, PLANTS, TRAJECTORIES,
+};
 use std::collections::HashMap;
 
 fn interleave(left: Figure, right: Figure, title: String) -> Figure {
@@ -19,69 +20,67 @@ fn interleave(left: Figure, right: Figure, title: String) -> Figure {
     Figure::new(title, 2, panels)
 }
 
-fn plant_name(p: PlantKind) -> &'static str {
-    match p {
-        PlantKind::Paper => "design model",
-        PlantKind::RigidBody => "rigid body",
-    }
-}
-
-/// (stem, figure) for every comparison of the matrix, from decimated logs keyed by case id.
-pub fn all(results: &[CaseResult], logs: &HashMap<String, FlightLog>) -> Vec<(String, Figure)> {
+/// (stem, figure) for every comparison of the matrix, from decimated logs keyed by case id;
+/// `points` per plotted series.
+pub fn all(results: &[CaseResult], logs: &HashMap<String, FlightLog>, points: usize) -> Vec<(String, Figure)> {
     let mut figs = Vec::new();
-    for plant in [PlantKind::Paper, PlantKind::RigidBody] {
-        for traj in ["helix", "circle"] {
-            for period in [0.001f64, 0.01] {
+    for plant in PLANTS {
+        for trajectory in TRAJECTORIES {
+            for period in PERIODS_S {
                 let runs_for = |disturbed: bool| -> Vec<(&'static str, &FlightLog)> {
                     PaperController::ALL
                         .iter()
                         .filter_map(|c| {
-                            let id = PaperCase {
-                                plant,
-                                trajectory: traj,
-                                disturbed,
-                                control_period_s: period,
-                                controller: *c,
-                            }
-                            .id();
+                            let id =
+                                PaperCase { plant, trajectory, disturbed, control_period_s: period, controller: *c }
+                                    .id();
                             logs.get(&id).map(|l| (c.name(), l))
                         })
                         .collect()
                 };
+                let traj = trajectory.name();
                 let (nom, dist) = (runs_for(false), runs_for(true));
                 if nom.is_empty() || dist.is_empty() {
                     continue;
                 }
-                let tag = format!(
-                    "{}-{traj}-{}ms",
-                    if plant == PlantKind::Paper { "paper" } else { "rigid" },
-                    (period * 1000.0).round()
-                );
-                let what = format!("{} {traj}, {} ms", plant_name(plant), (period * 1000.0).round());
+                let tag = format!("{}-{traj}-{}ms", plant_tag(plant), (period * 1000.0).round());
+                let what = format!("{} {traj}, {} ms", plant_title(plant), (period * 1000.0).round());
                 let mut path =
-                    flight::path_figure(&format!("{what}: path, nominal (top) and disturbed (bottom)"), &nom);
-                path.panels.extend(flight::path_figure("", &dist).panels);
+                    flight::path_figure(&format!("{what}: path, nominal (top) and disturbed (bottom)"), &nom, points);
+                path.panels.extend(flight::path_figure("", &dist, points).panels);
                 path.height = 60 + 2 * 300;
                 figs.push((format!("cmp-{tag}-path"), path));
                 figs.push((
                     format!("cmp-{tag}-positions"),
                     interleave(
-                        flight::positions("", &nom),
-                        flight::positions("", &dist),
+                        flight::positions("", &nom, points),
+                        flight::positions("", &dist, points),
                         format!("{what}: position and velocity"),
                     ),
                 ));
                 figs.push((
                     format!("cmp-{tag}-errors"),
-                    interleave(flight::errors("", &nom), flight::errors("", &dist), format!("{what}: tracking errors")),
+                    interleave(
+                        flight::errors("", &nom, points),
+                        flight::errors("", &dist, points),
+                        format!("{what}: tracking errors"),
+                    ),
                 ));
                 figs.push((
                     format!("cmp-{tag}-attitude"),
-                    interleave(flight::attitude("", &nom), flight::attitude("", &dist), format!("{what}: attitude")),
+                    interleave(
+                        flight::attitude("", &nom, points),
+                        flight::attitude("", &dist, points),
+                        format!("{what}: attitude"),
+                    ),
                 ));
                 figs.push((
                     format!("cmp-{tag}-inputs"),
-                    interleave(flight::inputs("", &nom), flight::inputs("", &dist), format!("{what}: control inputs")),
+                    interleave(
+                        flight::inputs("", &nom, points),
+                        flight::inputs("", &dist, points),
+                        format!("{what}: control inputs"),
+                    ),
                 ));
             }
         }
@@ -89,7 +88,7 @@ pub fn all(results: &[CaseResult], logs: &HashMap<String, FlightLog>) -> Vec<(St
     figs.push((
         "bars-iae".into(),
         bars(results, "IAE of x + y + z over the whole flight (diverged runs omitted)", "IAE (m s)", |r| {
-            paper::iae_xyz(&r.metrics, false)
+            r.metrics.iae_xyz()
         }),
     ));
     figs.push((
@@ -98,14 +97,7 @@ pub fn all(results: &[CaseResult], logs: &HashMap<String, FlightLog>) -> Vec<(St
             results,
             "chattering: log10 of the total variation per second summed over the four inputs",
             "log10 TV/s",
-            |r| {
-                rotorlab::metrics::INPUTS
-                    .iter()
-                    .map(|i| r.metrics.inputs[*i].total_variation_per_s)
-                    .sum::<f64>()
-                    .max(1e-12)
-                    .log10()
-            },
+            |r| r.metrics.tv_per_s_total().max(1e-12).log10(),
         ),
     ));
     figs
@@ -113,18 +105,25 @@ pub fn all(results: &[CaseResult], logs: &HashMap<String, FlightLog>) -> Vec<(St
 
 fn bars(results: &[CaseResult], title: &str, ylabel: &str, value: impl Fn(&CaseResult) -> f64) -> Figure {
     let mut panels = Vec::new();
-    for plant in [PlantKind::Paper, PlantKind::RigidBody] {
+    for plant in PLANTS {
         let mut groups = Vec::new();
         let mut cells = Vec::new();
-        for traj in ["helix", "circle"] {
-            for period in [0.001f64, 0.01] {
-                for disturbed in [false, true] {
+        for trajectory in TRAJECTORIES {
+            for period in PERIODS_S {
+                for disturbed in DISTURBED {
                     groups.push(format!(
-                        "{traj} {}ms{}",
+                        "{} {}ms{}",
+                        trajectory.name(),
                         (period * 1000.0).round(),
                         if disturbed { " dist" } else { "" }
                     ));
-                    cells.push((traj, period, disturbed));
+                    cells.push(PaperCase {
+                        plant,
+                        trajectory,
+                        disturbed,
+                        control_period_s: period,
+                        controller: PaperController::Bsc,
+                    });
                 }
             }
         }
@@ -134,16 +133,8 @@ fn bars(results: &[CaseResult], title: &str, ylabel: &str, value: impl Fn(&CaseR
             .map(|(k, c)| {
                 let vals = cells
                     .iter()
-                    .map(|(traj, period, disturbed)| {
-                        results
-                            .iter()
-                            .find(|r| {
-                                r.case.plant == plant
-                                    && r.case.trajectory == *traj
-                                    && r.case.control_period_s == *period
-                                    && r.case.disturbed == *disturbed
-                                    && r.case.controller == *c
-                            })
+                    .map(|cell| {
+                        paper::find(results, &cell.with(*c))
                             .filter(|r| !r.outcome.diverged())
                             .map(&value)
                             .unwrap_or(f64::NAN)
@@ -153,7 +144,7 @@ fn bars(results: &[CaseResult], title: &str, ylabel: &str, value: impl Fn(&CaseR
             })
             .collect();
         panels.push(Panel {
-            title: plant_name(plant).to_string(),
+            title: plant_title(plant).to_string(),
             xlabel: "cell".into(),
             ylabel: ylabel.into(),
             body: Body::Bars { groups, bars },

@@ -3,24 +3,13 @@
 use super::plot::{envelope, Figure, Panel, Series, PALETTE, REFERENCE};
 use rotorlab::sim::FlightLog;
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-/// Points per plotted series (min/max envelope beyond that): 2400 for the figure files;
-/// report.html uses fewer to stay small.
+/// Points per plotted series (min/max envelope beyond that) of the figure files.
 pub const MAX_POINTS: usize = 2400;
-static BUDGET: AtomicUsize = AtomicUsize::new(MAX_POINTS);
+/// Points per series of the figures inlined in report.html (smaller, to keep it a few MB).
+pub const REPORT_POINTS: usize = 240;
 
-/// Sets the point budget of the figures built after this call (process-wide).
-pub fn set_point_budget(n: usize) {
-    BUDGET.store(n.max(16), Ordering::Relaxed);
-}
-
-fn budget() -> usize {
-    BUDGET.load(Ordering::Relaxed)
-}
-
-fn ts(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> f64) -> Vec<(f64, f64)> {
-    envelope(&log.samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>(), budget())
+fn ts(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> f64, points: usize) -> Vec<(f64, f64)> {
+    envelope(&log.samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>(), points.max(16))
 }
 
 /// Oblique projection of (x, y, z): 30-degree cabinet view.
@@ -29,30 +18,33 @@ pub fn oblique(p: [f64; 3]) -> (f64, f64) {
     (p[0] - 0.5 * c * p[1], p[2] - 0.5 * s * p[1])
 }
 
-fn path(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> (f64, f64)) -> Vec<(f64, f64)> {
-    let step = log.samples.len().div_ceil(budget()).max(1);
+fn path(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> (f64, f64), points: usize) -> Vec<(f64, f64)> {
+    let step = log.samples.len().div_ceil(points.max(16)).max(1);
     log.samples.iter().step_by(step).map(f).collect()
 }
 
 /// The 3-D path (oblique view) with its top and side projections.
-pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
+pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
     let mut oblique_s = Vec::new();
     let mut top = Vec::new();
     let mut side = Vec::new();
     if let Some((_, log)) = runs.first() {
-        oblique_s.push(Series::new("reference", REFERENCE, path(log, |s| oblique(s.reference.pos[0]))).dashed());
+        oblique_s
+            .push(Series::new("reference", REFERENCE, path(log, |s| oblique(s.reference.pos[0]), points)).dashed());
         top.push(
-            Series::new("reference", REFERENCE, path(log, |s| (s.reference.pos[0][0], s.reference.pos[0][1]))).dashed(),
+            Series::new("reference", REFERENCE, path(log, |s| (s.reference.pos[0][0], s.reference.pos[0][1]), points))
+                .dashed(),
         );
         side.push(
-            Series::new("reference", REFERENCE, path(log, |s| (s.reference.pos[0][0], s.reference.pos[0][2]))).dashed(),
+            Series::new("reference", REFERENCE, path(log, |s| (s.reference.pos[0][0], s.reference.pos[0][2]), points))
+                .dashed(),
         );
     }
     for (k, (name, log)) in runs.iter().enumerate() {
         let c = PALETTE[k % PALETTE.len()];
-        oblique_s.push(Series::new(*name, c, path(log, |s| oblique(s.state.position_m))));
-        top.push(Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[1]))));
-        side.push(Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[2]))));
+        oblique_s.push(Series::new(*name, c, path(log, |s| oblique(s.state.position_m), points)));
+        top.push(Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[1]), points)));
+        side.push(Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[2]), points)));
     }
     Figure::new(
         title,
@@ -74,16 +66,17 @@ pub fn overlay(
     cols: usize,
     runs: &[(&str, &FlightLog)],
     quantities: &[(&str, &str, Getter, Option<Getter>)],
+    points: usize,
 ) -> Figure {
     let panels = quantities
         .iter()
         .map(|(name, unit, get, reference)| {
             let mut series = Vec::new();
             if let (Some(r), Some((_, log))) = (reference, runs.first()) {
-                series.push(Series::new("reference", REFERENCE, ts(log, r)).dashed());
+                series.push(Series::new("reference", REFERENCE, ts(log, r, points)).dashed());
             }
             for (k, (label, log)) in runs.iter().enumerate() {
-                series.push(Series::new(*label, PALETTE[k % PALETTE.len()], ts(log, get)));
+                series.push(Series::new(*label, PALETTE[k % PALETTE.len()], ts(log, get, points)));
             }
             Panel::lines(*name, "t (s)", *unit, series)
         })
@@ -91,7 +84,7 @@ pub fn overlay(
     Figure::new(title, cols, panels)
 }
 
-pub fn positions(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
+pub fn positions(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
     overlay(
         title,
         3,
@@ -104,10 +97,11 @@ pub fn positions(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
             ("y velocity", "y' (m/s)", |s| s.state.velocity_mps[1], Some(|s| s.reference.pos[1][1])),
             ("z velocity", "z' (m/s)", |s| s.state.velocity_mps[2], Some(|s| s.reference.pos[1][2])),
         ],
+        points,
     )
 }
 
-pub fn attitude(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
+pub fn attitude(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
     overlay(
         title,
         3,
@@ -117,10 +111,11 @@ pub fn attitude(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
             ("pitch theta", "theta (deg)", |s| s.state.euler_rad[1].to_degrees(), None),
             ("yaw psi", "psi (deg)", |s| s.state.euler_rad[2].to_degrees(), Some(|s| s.reference.yaw[0].to_degrees())),
         ],
+        points,
     )
 }
 
-pub fn errors(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
+pub fn errors(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
     overlay(
         title,
         2,
@@ -131,10 +126,11 @@ pub fn errors(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
             ("z error", "z - z_d (m)", |s| s.state.position_m[2] - s.reference.pos[0][2], None),
             ("yaw error", "psi - psi_d (deg)", |s| (s.state.euler_rad[2] - s.reference.yaw[0]).to_degrees(), None),
         ],
+        points,
     )
 }
 
-pub fn inputs(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
+pub fn inputs(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
     overlay(
         title,
         2,
@@ -145,14 +141,15 @@ pub fn inputs(title: &str, runs: &[(&str, &FlightLog)]) -> Figure {
             ("pitch input tau_theta", "tau_theta (N)", |s| s.command.tau_theta_n, None),
             ("yaw input tau_psi", "tau_psi (N m)", |s| s.command.tau_psi_nm, None),
         ],
+        points,
     )
 }
 
-pub fn rotors(title: &str, log: &FlightLog) -> Option<Figure> {
+pub fn rotors(title: &str, log: &FlightLog, points: usize) -> Option<Figure> {
     if !log.has_rotors() {
         return None;
     }
-    let w = |i: usize| ts(log, move |s| s.rotor_speeds_radps.map(|w| w[i]).unwrap_or(f64::NAN));
+    let w = |i: usize| ts(log, move |s| s.rotor_speeds_radps.map(|w| w[i]).unwrap_or(f64::NAN), points);
     let series = (0..4).map(|i| Series::new(format!("rotor {}", i + 1), PALETTE[i], w(i))).collect();
     Some(Figure::new(title, 1, vec![Panel::lines("rotor speeds", "t (s)", "w (rad/s)", series)]))
 }
@@ -160,14 +157,15 @@ pub fn rotors(title: &str, log: &FlightLog) -> Option<Figure> {
 /// Every figure of one flight: (file stem, figure).
 pub fn all(name: &str, log: &FlightLog) -> Vec<(String, Figure)> {
     let runs = [(name, log)];
+    let p = MAX_POINTS;
     let mut v = vec![
-        ("path".to_string(), path_figure(&format!("{name}: path"), &runs)),
-        ("positions".to_string(), positions(&format!("{name}: position and velocity"), &runs)),
-        ("attitude".to_string(), attitude(&format!("{name}: attitude"), &runs)),
-        ("errors".to_string(), errors(&format!("{name}: tracking errors"), &runs)),
-        ("inputs".to_string(), inputs(&format!("{name}: control inputs (as commanded, sampled)"), &runs)),
+        ("path".to_string(), path_figure(&format!("{name}: path"), &runs, p)),
+        ("positions".to_string(), positions(&format!("{name}: position and velocity"), &runs, p)),
+        ("attitude".to_string(), attitude(&format!("{name}: attitude"), &runs, p)),
+        ("errors".to_string(), errors(&format!("{name}: tracking errors"), &runs, p)),
+        ("inputs".to_string(), inputs(&format!("{name}: control inputs (as commanded, sampled)"), &runs, p)),
     ];
-    if let Some(r) = rotors(&format!("{name}: rotor speeds"), log) {
+    if let Some(r) = rotors(&format!("{name}: rotor speeds"), log, p) {
         v.push(("rotors".to_string(), r));
     }
     v

@@ -373,7 +373,7 @@ pub fn save(fig: &Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     std::fs::rename(&tmp, &png).with_context(|| format!("writing {}", png.display()))?;
     let svg_text = svg_string(fig)?;
     let svg = dir.join(format!("{stem}.svg"));
-    rotorlab::sim::log::write_atomic(&svg, |f| std::io::Write::write_all(f, svg_text.as_bytes()))?;
+    rotorlab_experiment::fs::write_text(&svg, &svg_text)?;
     Ok(vec![png, svg])
 }
 

@@ -1,25 +1,97 @@
 //! Controllers, one file each, behind one trait. A controller sees only the measured state, the
-//! reference and its own nominal vehicle parameters; it never reads the plant.
+//! reference and its own nominal vehicle parameters: `Controller::update` is given nothing else,
+//! and `ControllerConfig::build` only the nominal `VehicleParams`, so no controller can read the
+//! plant.
+//!
+//! Adding a controller: a file here owning its config (serde, documented defaults), validation
+//! (keys relative to `[controller]`), construction and label, and one variant below.
 
-pub mod bsc;
+pub mod backstepping;
 pub mod fbsc;
 pub mod jet;
 pub mod switching;
 
-pub use bsc::{Backstepping, BscGains, BscInternals, BscLimits};
-pub use switching::{Switching, SwitchingConfig};
+pub use backstepping::{Backstepping, BacksteppingConfig, BscGains, BscInternals, BscLimits, SwitchingConfig};
+pub use switching::Switching;
 
-use crate::plant::{Command, VehicleState};
+use crate::error::FieldError;
+use crate::state::{Command, VehicleState};
 use crate::trajectory::Reference;
+use crate::vehicle::VehicleParams;
+use serde::{Deserialize, Serialize};
+
+/// The most diagnostic channels a controller may log per sample.
+pub const MAX_DIAGNOSTICS: usize = 8;
 
 /// A sampled controller: called once per control period, its command is held until the next call.
 pub trait Controller: Send {
-    /// Short name for tables ("bsc", "bsc_sat", "fbsc").
-    fn name(&self) -> &str;
+    /// Name in tables ("bsc", "bsc_sat", "fbsc", or the scenario's `name`).
+    fn label(&self) -> &str;
     /// The command for this sample. `dt_s` is the control period.
     fn update(&mut self, t: f64, dt_s: f64, measured: &VehicleState, reference: &Reference) -> Command;
-    /// The sliding variables of the four channels (z, phi, theta, psi) at the last update, for logs.
-    fn surfaces(&self) -> [f64; 4] {
-        [0.0; 4]
+    /// Names of the internal signals this controller logs (at most `MAX_DIAGNOSTICS`), as log
+    /// columns: backstepping logs its sliding variables.
+    fn diagnostic_names(&self) -> &'static [&'static str] {
+        &[]
+    }
+    /// Writes the signals of the last update into `out[..diagnostic_names().len()]`.
+    fn diagnostics(&self, _out: &mut [f64]) {}
+}
+
+/// The scenario's `[controller]`: one variant per controller, chosen by `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ControllerConfig {
+    /// Backstepping (spec section 2) with a switching function: BSC, BSC-sat, FBSC.
+    Backstepping(BacksteppingConfig),
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig::Backstepping(BacksteppingConfig::default())
+    }
+}
+
+impl ControllerConfig {
+    /// The name in tables.
+    pub fn label(&self) -> String {
+        match self {
+            ControllerConfig::Backstepping(c) => c.label(),
+        }
+    }
+
+    /// The controller's own vehicle model where the scenario gives one (else the plant's).
+    pub fn nominal(&self) -> Option<VehicleParams> {
+        match self {
+            ControllerConfig::Backstepping(c) => c.nominal,
+        }
+    }
+
+    /// The backstepping settings, where this is backstepping.
+    pub fn as_backstepping(&self) -> Option<&BacksteppingConfig> {
+        match self {
+            ControllerConfig::Backstepping(b) => Some(b),
+        }
+    }
+
+    /// The backstepping settings, where this is backstepping, to change them.
+    pub fn as_backstepping_mut(&mut self) -> Option<&mut BacksteppingConfig> {
+        match self {
+            ControllerConfig::Backstepping(b) => Some(b),
+        }
+    }
+
+    /// Keys relative to `[controller]`.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        match self {
+            ControllerConfig::Backstepping(c) => c.validate(),
+        }
+    }
+
+    /// Builds the controller on `nominal`, its model of the vehicle. Keys relative to `[controller]`.
+    pub fn build(&self, nominal: VehicleParams) -> Result<Box<dyn Controller>, FieldError> {
+        Ok(match self {
+            ControllerConfig::Backstepping(c) => Box::new(c.build(nominal)?),
+        })
     }
 }

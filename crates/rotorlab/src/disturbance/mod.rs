@@ -7,19 +7,18 @@
 //! streams, filter states, the measurement delay line). Events (payload, rotor loss) take effect
 //! at the first control sample at or after their time; turbulence is held over each period.
 
+pub mod environment;
 pub mod sine;
 pub mod wind;
 
+pub use environment::Environment;
 pub use sine::{Channel, SineDisturbance};
 pub use wind::WindConfig;
 
-use crate::plant::{Command, VehicleState};
+use crate::error::{finite, non_negative, FieldError, Within};
+use crate::state::Command;
 use crate::vehicle::VehicleParams;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
-use std::collections::VecDeque;
 
 /// A payload picked up (positive fractions) or dropped (negative) at `time_s`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -130,7 +129,7 @@ impl Disturbance {
         *self == Self::default()
     }
 
-    /// The paper's additive accelerations alone (tests and simple callers).
+    /// The additive channel accelerations (z, phi, theta, psi) of the sine entries at t.
     pub fn channel_accel(&self, t: f64) -> [f64; 4] {
         let mut d = [0.0; 4];
         for s in &self.sine {
@@ -154,237 +153,114 @@ impl Disturbance {
         }
     }
 
-    /// Range checks: (table, key, message).
-    pub fn validate(&self) -> Result<(), (&'static str, &'static str, String)> {
-        for s in &self.sine {
-            s.validate().map_err(|(k, m)| ("disturbance.sine", k, m))?;
+    /// Range checks; keys relative to `[disturbance]`, with list indices (`wind[1].peak_mps`).
+    pub fn validate(&self) -> Result<(), FieldError> {
+        for (i, s) in self.sine.iter().enumerate() {
+            s.validate().at("sine", i)?;
         }
-        for w in &self.wind {
-            w.validate().map_err(|(k, m)| ("disturbance.wind", k, m))?;
+        for (i, w) in self.wind.iter().enumerate() {
+            w.validate().at("wind", i)?;
         }
-        for p in &self.payload {
-            if !(p.time_s.is_finite() && p.time_s >= 0.0) {
-                return Err(("disturbance.payload", "time_s", format!("{} must be >= 0", p.time_s)));
-            }
-            if !(p.mass_fraction.is_finite() && p.mass_fraction > -0.9) {
-                return Err((
-                    "disturbance.payload",
-                    "mass_fraction",
-                    format!("{} must be > -0.9 (a vehicle cannot lose its own mass)", p.mass_fraction),
-                ));
-            }
-            if let Some(f) = p.inertia_fraction {
-                if !(f.is_finite() && f > -0.9) {
-                    return Err(("disturbance.payload", "inertia_fraction", format!("{f} must be > -0.9")));
-                }
-            }
-            if p.com_offset_m.iter().any(|v| !v.is_finite()) {
-                return Err(("disturbance.payload", "com_offset_m", "must be finite".into()));
-            }
+        for (i, p) in self.payload.iter().enumerate() {
+            p.validate().at("payload", i)?;
         }
-        for r in &self.rotor_loss {
-            if !(1..=4).contains(&r.rotor) {
-                return Err(("disturbance.rotor_loss", "rotor", format!("{} must be 1, 2, 3 or 4", r.rotor)));
-            }
-            if !(r.effectiveness.is_finite() && (0.0..=1.0).contains(&r.effectiveness)) {
-                return Err((
-                    "disturbance.rotor_loss",
-                    "effectiveness",
-                    format!("{} must lie in [0, 1]", r.effectiveness),
-                ));
-            }
-            if !(r.time_s.is_finite() && r.time_s >= 0.0) {
-                return Err(("disturbance.rotor_loss", "time_s", format!("{} must be >= 0", r.time_s)));
-            }
+        for (i, r) in self.rotor_loss.iter().enumerate() {
+            r.validate().at("rotor_loss", i)?;
         }
         if let Some(m) = self.mismatch {
-            for (k, v) in [
-                ("mass_fraction", m.mass_fraction),
-                ("inertia_fraction", m.inertia_fraction),
-                ("arm_fraction", m.arm_fraction),
-            ] {
-                if !(v.is_finite() && v > -0.9) {
-                    return Err(("disturbance.mismatch", k, format!("{v} must be > -0.9")));
-                }
-            }
+            m.validate().within("mismatch")?;
         }
         if let Some(s) = self.sensing {
-            for (k, v) in [
-                ("position_noise_m", s.position_noise_m),
-                ("velocity_noise_mps", s.velocity_noise_mps),
-                ("attitude_noise_rad", s.attitude_noise_rad),
-                ("rate_noise_radps", s.rate_noise_radps),
-                ("delay_s", s.delay_s),
-            ] {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(("disturbance.sensing", k, format!("{v} must be >= 0")));
-                }
-            }
-            if s.position_bias_m.iter().chain(&s.attitude_bias_rad).any(|v| !v.is_finite()) {
-                return Err(("disturbance.sensing", "position_bias_m", "biases must be finite".into()));
-            }
+            s.validate().within("sensing")?;
         }
         if let Some(a) = self.actuation {
-            for (k, v) in [
-                ("max_thrust_n", a.max_thrust_n),
-                ("max_tau_phi_n", a.max_tau_phi_n),
-                ("max_tau_theta_n", a.max_tau_theta_n),
-                ("max_tau_psi_nm", a.max_tau_psi_nm),
-            ] {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(("disturbance.actuation", k, format!("{v} must be >= 0 (0: no limit)")));
-                }
-            }
+            a.validate().within("actuation")?;
         }
         Ok(())
     }
 }
 
-/// The plant's physical state under the payload entries at a time.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PayloadState {
-    pub mass_scale: f64,
-    pub inertia_scale: f64,
-    pub com_offset_m: [f64; 3],
-}
-
-impl Default for PayloadState {
-    fn default() -> Self {
-        Self { mass_scale: 1.0, inertia_scale: 1.0, com_offset_m: [0.0; 3] }
+/// A fraction of the nominal that must leave something of it: finite and > -0.9.
+fn fraction(key: &str, v: f64, why: &str) -> Result<(), FieldError> {
+    if v.is_finite() && v > -0.9 {
+        Ok(())
+    } else {
+        Err(FieldError::new(key, format!("{v} must be > -0.9{why}")))
     }
 }
 
-/// One flight's disturbance runtime.
-#[derive(Debug, Clone)]
-pub struct Environment {
-    pub cfg: Disturbance,
-    rng: ChaCha8Rng,
-    dryden: Vec<wind::Dryden>,
-    delay: VecDeque<VehicleState>,
-    delay_samples: usize,
-    /// State of the current control period (set by `begin_sample`).
-    payload_now: PayloadState,
-    rotors_now: [f64; 4],
+impl PayloadChange {
+    pub fn validate(&self) -> Result<(), FieldError> {
+        non_negative("time_s", self.time_s)?;
+        fraction("mass_fraction", self.mass_fraction, " (a vehicle cannot lose its own mass)")?;
+        if let Some(f) = self.inertia_fraction {
+            fraction("inertia_fraction", f, "")?;
+        }
+        for (i, v) in self.com_offset_m.iter().enumerate() {
+            finite(&format!("com_offset_m[{i}]"), *v)?;
+        }
+        Ok(())
+    }
 }
 
-impl Environment {
-    pub fn new(cfg: &Disturbance, control_period_s: f64) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-        let dryden = cfg
-            .wind
-            .iter()
-            .filter_map(|w| match w {
-                WindConfig::Dryden { mean_mps, w20_mps, altitude_m, start_s } => {
-                    Some(wind::Dryden::new(*mean_mps, *w20_mps, *altitude_m, *start_s, control_period_s, &mut rng))
-                }
-                _ => None,
-            })
-            .collect();
-        let delay_samples = cfg.sensing.map(|s| (s.delay_s / control_period_s).round() as usize).unwrap_or(0);
-        let mut env = Self {
-            cfg: cfg.clone(),
-            rng,
-            dryden,
-            delay: VecDeque::with_capacity(delay_samples + 1),
-            delay_samples,
-            payload_now: PayloadState::default(),
-            rotors_now: [1.0; 4],
-        };
-        env.begin_sample(0.0);
-        env
-    }
-
-    /// No disturbance at all.
-    pub fn calm() -> Self {
-        Self::new(&Disturbance::none(), 1.0)
-    }
-
-    /// Called once per control sample before the plant advances from t: steps the turbulence and
-    /// settles the events.
-    pub fn begin_sample(&mut self, t: f64) {
-        for d in &mut self.dryden {
-            d.step(t, &mut self.rng);
+impl RotorLoss {
+    pub fn validate(&self) -> Result<(), FieldError> {
+        if !(1..=4).contains(&self.rotor) {
+            return Err(FieldError::new("rotor", format!("{} must be 1, 2, 3 or 4", self.rotor)));
         }
-        let mut p = PayloadState::default();
-        for c in self.cfg.payload.iter().filter(|c| t + 1e-12 >= c.time_s) {
-            p.mass_scale += c.mass_fraction;
-            p.inertia_scale += c.inertia_fraction.unwrap_or(c.mass_fraction);
-            for i in 0..3 {
-                p.com_offset_m[i] += c.com_offset_m[i];
-            }
+        if !(self.effectiveness.is_finite() && (0.0..=1.0).contains(&self.effectiveness)) {
+            return Err(FieldError::new("effectiveness", format!("{} must lie in [0, 1]", self.effectiveness)));
         }
-        self.payload_now = p;
-        let mut r = [1.0; 4];
-        for l in self.cfg.rotor_loss.iter().filter(|l| t + 1e-12 >= l.time_s) {
-            r[l.rotor - 1] *= l.effectiveness;
-        }
-        self.rotors_now = r;
+        non_negative("time_s", self.time_s)
     }
+}
 
-    /// Additive channel accelerations (z, phi, theta, psi) at t.
-    #[inline]
-    pub fn channel_accel(&self, t: f64) -> [f64; 4] {
-        self.cfg.channel_accel(t)
+impl Mismatch {
+    pub fn validate(&self) -> Result<(), FieldError> {
+        fraction("mass_fraction", self.mass_fraction, "")?;
+        fraction("inertia_fraction", self.inertia_fraction, "")?;
+        fraction("arm_fraction", self.arm_fraction, "")
     }
+}
 
-    /// Wind velocity at t, world frame, m/s: deterministic entries plus held turbulence.
-    #[inline]
-    pub fn wind(&self, t: f64) -> [f64; 3] {
-        let mut w = [0.0; 3];
-        let parts = self.cfg.wind.iter().map(|c| c.deterministic(t)).chain(self.dryden.iter().map(|d| d.held));
-        for p in parts {
-            for (wi, pi) in w.iter_mut().zip(p) {
-                *wi += pi;
-            }
-        }
-        w
-    }
-
-    pub fn has_wind(&self) -> bool {
-        !self.cfg.wind.is_empty()
-    }
-
-    pub fn payload(&self) -> PayloadState {
-        self.payload_now
-    }
-
-    /// Effectiveness of each rotor now, in [0, 1].
-    pub fn rotor_effectiveness(&self) -> [f64; 4] {
-        self.rotors_now
-    }
-
-    /// What the sensors report for the true state at this sample (noise, bias, delay). Only the
-    /// controller sees it; the plant keeps the truth.
-    pub fn measure(&mut self, truth: &VehicleState) -> VehicleState {
-        let Some(s) = self.cfg.sensing else { return *truth };
-        let mut m = *truth;
-        let mut n = |sd: f64| if sd > 0.0 { sd * self.rng.sample::<f64, _>(StandardNormal) } else { 0.0 };
+impl Sensing {
+    pub fn validate(&self) -> Result<(), FieldError> {
+        non_negative("position_noise_m", self.position_noise_m)?;
+        non_negative("velocity_noise_mps", self.velocity_noise_mps)?;
+        non_negative("attitude_noise_rad", self.attitude_noise_rad)?;
+        non_negative("rate_noise_radps", self.rate_noise_radps)?;
+        non_negative("delay_s", self.delay_s)?;
         for i in 0..3 {
-            m.position_m[i] += s.position_bias_m[i] + n(s.position_noise_m);
-            m.velocity_mps[i] += n(s.velocity_noise_mps);
-            m.euler_rad[i] += s.attitude_bias_rad[i] + n(s.attitude_noise_rad);
-            m.euler_rate_radps[i] += n(s.rate_noise_radps);
+            finite(&format!("position_bias_m[{i}]"), self.position_bias_m[i])?;
+            finite(&format!("attitude_bias_rad[{i}]"), self.attitude_bias_rad[i])?;
         }
-        if self.delay_samples == 0 {
-            return m;
+        Ok(())
+    }
+}
+
+impl Actuation {
+    pub fn validate(&self) -> Result<(), FieldError> {
+        for (k, v) in [
+            ("max_thrust_n", self.max_thrust_n),
+            ("max_tau_phi_n", self.max_tau_phi_n),
+            ("max_tau_theta_n", self.max_tau_theta_n),
+            ("max_tau_psi_nm", self.max_tau_psi_nm),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(FieldError::new(k, format!("{v} must be >= 0 (0: no limit)")));
+            }
         }
-        self.delay.push_back(m);
-        if self.delay.len() > self.delay_samples + 1 {
-            self.delay.pop_front();
-        }
-        // Until the line fills, the oldest measurement (the first) stands in.
-        *self.delay.front().unwrap_or(&m)
+        Ok(())
     }
 
-    /// The command after the actuator limits.
-    pub fn saturate(&self, c: Command) -> Command {
-        let Some(a) = self.cfg.actuation else { return c };
+    /// The command after these limits (0: no limit; thrust never below 0 when limited).
+    pub fn apply(&self, c: Command) -> Command {
         let lim = |v: f64, m: f64| if m > 0.0 { v.clamp(-m, m) } else { v };
         Command {
-            thrust_n: if a.max_thrust_n > 0.0 { c.thrust_n.clamp(0.0, a.max_thrust_n) } else { c.thrust_n },
-            tau_phi_n: lim(c.tau_phi_n, a.max_tau_phi_n),
-            tau_theta_n: lim(c.tau_theta_n, a.max_tau_theta_n),
-            tau_psi_nm: lim(c.tau_psi_nm, a.max_tau_psi_nm),
+            thrust_n: if self.max_thrust_n > 0.0 { c.thrust_n.clamp(0.0, self.max_thrust_n) } else { c.thrust_n },
+            tau_phi_n: lim(c.tau_phi_n, self.max_tau_phi_n),
+            tau_theta_n: lim(c.tau_theta_n, self.max_tau_theta_n),
+            tau_psi_nm: lim(c.tau_psi_nm, self.max_tau_psi_nm),
         }
     }
 }

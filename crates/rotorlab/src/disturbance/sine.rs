@@ -65,7 +65,7 @@ impl SineDisturbance {
         }
     }
 
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), crate::error::FieldError> {
         for (field, v) in [
             ("amplitude", self.amplitude),
             ("frequency_radps", self.frequency_radps),
@@ -73,16 +73,19 @@ impl SineDisturbance {
             ("start_s", self.start_s),
         ] {
             if !v.is_finite() {
-                return Err((field, format!("{v} must be a finite number")));
+                return Err(crate::error::FieldError::new(field, format!("{v} must be a finite number")));
             }
         }
         if let Some(e) = self.end_s {
             if !(e.is_finite() && e >= self.start_s) {
-                return Err(("end_s", format!("{e} must be finite and not before start_s")));
+                return Err(crate::error::FieldError::new(
+                    "end_s",
+                    format!("{e} must be finite and not before start_s"),
+                ));
             }
         }
         if self.channels.is_empty() {
-            return Err(("channels", "list at least one of z, phi, theta, psi".into()));
+            return Err(crate::error::FieldError::new("channels", "list at least one of z, phi, theta, psi"));
         }
         Ok(())
     }

@@ -54,12 +54,12 @@ fn ten() -> f64 {
 }
 
 impl WindConfig {
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), crate::error::FieldError> {
         let fin = |k: &'static str, v: &[f64]| {
             if v.iter().all(|x| x.is_finite()) {
                 Ok(())
             } else {
-                Err((k, format!("{v:?} must be finite")))
+                Err(crate::error::FieldError::new(k, format!("{v:?} must be finite")))
             }
         };
         match self {
@@ -68,7 +68,10 @@ impl WindConfig {
                 fin("start_s", &[*start_s])?;
                 if let Some(e) = end_s {
                     if !(e.is_finite() && e >= start_s) {
-                        return Err(("end_s", format!("{e} must be finite and not before start_s")));
+                        return Err(crate::error::FieldError::new(
+                            "end_s",
+                            format!("{e} must be finite and not before start_s"),
+                        ));
                     }
                 }
             }
@@ -76,24 +79,24 @@ impl WindConfig {
                 fin("velocity_mps", velocity_mps)?;
                 fin("start_s", &[*start_s])?;
                 if !(ramp_s.is_finite() && *ramp_s >= 0.0) {
-                    return Err(("ramp_s", format!("{ramp_s} must be >= 0")));
+                    return Err(crate::error::FieldError::new("ramp_s", format!("{ramp_s} must be >= 0")));
                 }
             }
             WindConfig::Gust { peak_mps, start_s, length_s } => {
                 fin("peak_mps", peak_mps)?;
                 fin("start_s", &[*start_s])?;
                 if !(length_s.is_finite() && *length_s > 0.0) {
-                    return Err(("length_s", format!("{length_s} must be > 0")));
+                    return Err(crate::error::FieldError::new("length_s", format!("{length_s} must be > 0")));
                 }
             }
             WindConfig::Dryden { mean_mps, w20_mps, altitude_m, start_s } => {
                 fin("mean_mps", mean_mps)?;
                 fin("start_s", &[*start_s])?;
                 if !(w20_mps.is_finite() && *w20_mps >= 0.0) {
-                    return Err(("w20_mps", format!("{w20_mps} must be >= 0")));
+                    return Err(crate::error::FieldError::new("w20_mps", format!("{w20_mps} must be >= 0")));
                 }
                 if !(altitude_m.is_finite() && *altitude_m > 0.0) {
-                    return Err(("altitude_m", format!("{altitude_m} must be > 0")));
+                    return Err(crate::error::FieldError::new("altitude_m", format!("{altitude_m} must be > 0")));
                 }
             }
         }

@@ -2,7 +2,9 @@
 //!
 //! Both report the state in the paper's convention (docs/conventions.md): world z up, Euler angles
 //! (phi, theta, psi) such that at psi = 0 the thrust direction is
-//! (-sin theta, cos theta sin phi, cos theta cos phi). A plant never knows which controller flies it.
+//! (-sin theta, cos theta sin phi, cos theta cos phi). A plant never knows which controller flies
+//! it, and it receives the outside world as data: `Loads` (wind, external accelerations, payload,
+//! rotor effectiveness), implemented by the disturbance runtime and by `()` for calm air.
 
 pub mod paper;
 pub mod rigid_body;
@@ -12,61 +14,70 @@ pub use paper::PaperModel;
 pub use rigid_body::{RigidBody, RigidBodyParams};
 pub use rotor::{Mixer, RotorParams};
 
-use crate::disturbance::Environment;
-use crate::sim::integrator::SolverFailure;
-use serde::Serialize;
+pub use crate::state::{Command, VehicleState};
 
-/// The vehicle's state as sensors report it, in the paper's convention. SI units.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct VehicleState {
-    /// World position (x, y, z), m; z up.
-    pub position_m: [f64; 3],
-    /// World velocity, m/s.
-    pub velocity_mps: [f64; 3],
-    /// Euler angles (phi, theta, psi), rad, paper convention.
-    pub euler_rad: [f64; 3],
-    /// Euler-angle rates (phi', theta', psi'), rad/s.
-    pub euler_rate_radps: [f64; 3],
+use crate::ode::{SolverFailure, SolverStats};
+use crate::vehicle::VehicleParams;
+
+/// Linear drag coefficients along body x, y, z, N s/m, of the default airframe. The rigid body's
+/// default, and the design model's equivalent wind force D w / m (it has no drag of its own).
+pub const DEFAULT_DRAG_COEFFS_NSPM: [f64; 3] = [0.1, 0.1, 0.15];
+
+/// The payload carried: scales of the nominal mass and principal inertias, and a shift of the
+/// centre of mass in the body frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Payload {
+    pub mass_scale: f64,
+    pub inertia_scale: f64,
+    pub com_offset_m: [f64; 3],
 }
 
-impl VehicleState {
-    /// At rest at `position_m`, level.
-    pub fn at_rest(position_m: [f64; 3]) -> Self {
-        Self { position_m, ..Self::default() }
-    }
-
-    /// True if every component is finite.
-    pub fn is_finite(&self) -> bool {
-        self.position_m
-            .iter()
-            .chain(&self.velocity_mps)
-            .chain(&self.euler_rad)
-            .chain(&self.euler_rate_radps)
-            .all(|v| v.is_finite())
+impl Default for Payload {
+    fn default() -> Self {
+        Self { mass_scale: 1.0, inertia_scale: 1.0, com_offset_m: [0.0; 3] }
     }
 }
 
-/// The four inputs of the paper: total thrust u_s, N; tau_phi and tau_theta, N (the body torque is
-/// l tau, eqs 7-8: they are rotor-force differences); tau_psi, N m.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct Command {
-    pub thrust_n: f64,
-    pub tau_phi_n: f64,
-    pub tau_theta_n: f64,
-    pub tau_psi_nm: f64,
+impl Payload {
+    /// The vehicle's mass and principal inertias with this payload on board.
+    pub fn apply_to(&self, v: &VehicleParams) -> VehicleParams {
+        VehicleParams {
+            mass_kg: v.mass_kg * self.mass_scale,
+            ixx: v.ixx * self.inertia_scale,
+            iyy: v.iyy * self.inertia_scale,
+            izz: v.izz * self.inertia_scale,
+            ..*v
+        }
+    }
 }
 
-impl Command {
-    pub fn hover(weight_n: f64) -> Self {
-        Self { thrust_n: weight_n, ..Self::default() }
+/// What the outside world does to a plant, as physical data. The defaults are calm air.
+pub trait Loads {
+    /// Wind velocity, world frame, m/s, at t.
+    fn wind_mps(&self, _t: f64) -> [f64; 3] {
+        [0.0; 3]
     }
-    pub fn as_array(&self) -> [f64; 4] {
-        [self.thrust_n, self.tau_phi_n, self.tau_theta_n, self.tau_psi_nm]
+    /// False when there is no wind at all (a plant may then skip the air-relative terms).
+    fn has_wind(&self) -> bool {
+        false
     }
-    pub fn from_array(a: [f64; 4]) -> Self {
-        Self { thrust_n: a[0], tau_phi_n: a[1], tau_theta_n: a[2], tau_psi_nm: a[3] }
+    /// Additive accelerations on (z'', phi'', theta'', psi'') at t, m/s^2 and rad/s^2: the
+    /// paper's delta(t), or any external force and torque per unit mass and inertia.
+    fn external_accel(&self, _t: f64) -> [f64; 4] {
+        [0.0; 4]
+    }
+    /// The payload on board now.
+    fn payload(&self) -> Payload {
+        Payload::default()
+    }
+    /// Each rotor's effectiveness now, in [0, 1] (thrust and drag torque scale with it).
+    fn rotor_effectiveness(&self) -> [f64; 4] {
+        [1.0; 4]
     }
 }
+
+/// Calm air, no payload, healthy rotors.
+impl Loads for () {}
 
 /// A simulated vehicle. `advance` integrates with the command held (zero-order hold).
 pub trait Plant: Send {
@@ -74,9 +85,8 @@ pub trait Plant: Send {
     fn name(&self) -> &'static str;
     /// The true state, paper convention.
     fn state(&self) -> VehicleState;
-    /// Integrates from t0 to t1 with `cmd` held and the environment (disturbances, payload, rotor
-    /// losses, wind) acting.
-    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, env: &Environment) -> Result<(), SolverFailure>;
+    /// Integrates from t0 to t1 with `cmd` held and the outside `loads` acting.
+    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, loads: &dyn Loads) -> Result<(), SolverFailure>;
     /// Rotor speeds, rad/s, where the plant has rotors.
     fn rotor_speeds_radps(&self) -> Option<[f64; 4]> {
         None
@@ -86,5 +96,5 @@ pub trait Plant: Send {
         None
     }
     /// Integrator counters.
-    fn solver_stats(&self) -> crate::sim::integrator::SolverStats;
+    fn solver_stats(&self) -> SolverStats;
 }

@@ -1,9 +1,8 @@
 //! The paper's design model, spec section 1 (eqs 3-8 corrected, 27, 31, 38, 61).
 
-use super::{Command, Plant, VehicleState};
-use crate::disturbance::Environment;
+use super::{Command, Loads, Plant, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
+use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
 use crate::plant::rotor::{Mixer, RotorParams};
-use crate::sim::integrator::{Solver, SolverConfig, SolverFailure, SolverStats};
 use crate::vehicle::VehicleParams;
 
 /// State layout: (x, y, z, phi, theta, psi, x', y', z', phi', theta', psi').
@@ -13,17 +12,17 @@ pub const N: usize = 12;
 ///
 /// The unmodelled factors reach it as equivalents (it has neither rotors nor drag of its own): a
 /// payload scales its mass and inertias; a rotor loss scales the rotor forces of the default
-/// plus-configuration mixer and maps them back to (u_s, tau); wind adds the drag force
-/// D w / m of the rigid body's default drag coefficients (only the wind's part, so that calm air
-/// leaves the paper's model as printed).
+/// plus-configuration mixer and maps them back to (u_s, tau); wind adds the drag force D w / m
+/// with the default airframe's drag coefficients `wind_drag_nspm` (only the wind's part, so that
+/// calm air leaves the paper's model as printed).
 #[derive(Debug, Clone)]
 pub struct PaperModel {
     pub params: VehicleParams,
+    /// Equivalent drag of the wind force, N s/m (world axes).
+    pub wind_drag_nspm: [f64; 3],
     x: [f64; N],
-    t: f64,
     solver: Solver,
     mixer: Mixer,
-    wind_drag_nspm: [f64; 3],
 }
 
 impl PaperModel {
@@ -35,8 +34,7 @@ impl PaperModel {
         x[9..12].copy_from_slice(&initial.euler_rate_radps);
         let mixer =
             Mixer { min_force_n: f64::NEG_INFINITY, max_force_n: f64::INFINITY, ..Mixer::new(&RotorParams::default()) };
-        let wind_drag_nspm = crate::plant::RigidBodyParams::default().drag_coeffs_nspm;
-        Self { params, x, t: 0.0, solver: Solver::new(solver), mixer, wind_drag_nspm }
+        Self { params, wind_drag_nspm: DEFAULT_DRAG_COEFFS_NSPM, x, solver: Solver::new(solver), mixer }
     }
 
     /// The time derivative of the state for a held command; `delta` = (z, phi, theta, psi) channels.
@@ -71,35 +69,26 @@ impl Plant for PaperModel {
         }
     }
 
-    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, env: &Environment) -> Result<(), SolverFailure> {
-        let pl = env.payload();
-        let p = VehicleParams {
-            mass_kg: self.params.mass_kg * pl.mass_scale,
-            ixx: self.params.ixx * pl.inertia_scale,
-            iyy: self.params.iyy * pl.inertia_scale,
-            izz: self.params.izz * pl.inertia_scale,
-            ..self.params
-        };
-        let eta = env.rotor_effectiveness();
+    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, loads: &dyn Loads) -> Result<(), SolverFailure> {
+        let p = loads.payload().apply_to(&self.params);
+        let eta = loads.rotor_effectiveness();
         let cmd = if eta == [1.0; 4] {
             *cmd
         } else {
             let f = self.mixer.command_to_forces(cmd);
             self.mixer.forces_to_command(&std::array::from_fn(|i| f[i] * eta[i]))
         };
-        let (d, wind) = (self.wind_drag_nspm, env.has_wind());
+        let (d, wind) = (self.wind_drag_nspm, loads.has_wind());
         let mut f = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
-            PaperModel::derivative(&p, x, &cmd, env.channel_accel(t), dx);
+            PaperModel::derivative(&p, x, &cmd, loads.external_accel(t), dx);
             if wind {
-                let w = env.wind(t);
+                let w = loads.wind_mps(t);
                 for i in 0..3 {
                     dx[6 + i] += d[i] * w[i] / p.mass_kg;
                 }
             }
         };
-        self.solver.advance(&mut f, &mut |_| {}, t0, t1, &mut self.x)?;
-        self.t = t1;
-        Ok(())
+        self.solver.advance(&mut f, &mut |_| {}, t0, t1, &mut self.x)
     }
 
     fn solver_stats(&self) -> SolverStats {
@@ -112,10 +101,9 @@ mod tests {
     use super::*;
 
     fn fly(plant: &mut PaperModel, cmd: Command, seconds: f64, dt: f64) {
-        let none = Environment::calm();
         let n = (seconds / dt).round() as usize;
         for k in 0..n {
-            plant.advance(k as f64 * dt, (k + 1) as f64 * dt, &cmd, &none).unwrap();
+            plant.advance(k as f64 * dt, (k + 1) as f64 * dt, &cmd, &()).unwrap();
         }
     }
 

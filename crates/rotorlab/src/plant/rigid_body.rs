@@ -5,15 +5,26 @@
 //! with the Z-X-Y sequence R = Rz(psi) Rx(a) Ry(b), phi = -a and theta = -b.
 
 use super::rotor::{Mixer, RotorParams, SPIN};
-use super::{Command, Plant, VehicleState};
-use crate::disturbance::{Environment, PayloadState};
-use crate::sim::integrator::{Solver, SolverConfig, SolverFailure, SolverStats};
-use crate::vehicle::{ParamError, VehicleParams};
+use super::{Command, Loads, Payload, Plant, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
+use crate::error::{FieldError, Within};
+use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
+use crate::vehicle::VehicleParams;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use std::ops::Range;
 
-/// State layout: position (3), velocity (3), quaternion w, x, y, z (4), body rates (3), rotor speeds (4).
+/// Length of the state vector.
 pub const N: usize = 17;
+/// World position, m.
+pub const POS: Range<usize> = 0..3;
+/// World velocity, m/s.
+pub const VEL: Range<usize> = 3..6;
+/// Attitude quaternion (w, x, y, z), body to world.
+pub const QUAT: Range<usize> = 6..10;
+/// Body rates, rad/s.
+pub const RATES: Range<usize> = 10..13;
+/// Rotor speeds, rad/s.
+pub const ROTORS: Range<usize> = 13..17;
 
 /// The true vehicle: what the controller's nominal model leaves out lives here.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -28,27 +39,38 @@ pub struct RigidBodyParams {
 
 impl Default for RigidBodyParams {
     fn default() -> Self {
-        Self { products_of_inertia: [0.0; 3], drag_coeffs_nspm: [0.1, 0.1, 0.15], rotor: RotorParams::default() }
+        Self {
+            products_of_inertia: [0.0; 3],
+            drag_coeffs_nspm: DEFAULT_DRAG_COEFFS_NSPM,
+            rotor: RotorParams::default(),
+        }
     }
 }
 
 impl RigidBodyParams {
-    pub fn validate(&self, v: &VehicleParams) -> Result<(), ParamError> {
-        self.rotor.validate()?;
+    /// Checks the rotors, the drag and the inertia tensor; keys relative to `[plant.rigid_body]`.
+    pub fn validate(&self, v: &VehicleParams) -> Result<(), FieldError> {
+        self.rotor.validate().within("rotor")?;
         for (i, d) in self.drag_coeffs_nspm.iter().enumerate() {
             if !(d.is_finite() && *d >= 0.0) {
-                let field = ["drag_coeffs_nspm[0]", "drag_coeffs_nspm[1]", "drag_coeffs_nspm[2]"][i];
-                return Err(ParamError { field, value: *d, reason: "must be a finite number >= 0" });
+                return Err(FieldError::new(
+                    format!("drag_coeffs_nspm[{i}]"),
+                    format!("{d} must be a finite number >= 0"),
+                ));
             }
         }
-        let j = inertia_tensor(v, &self.products_of_inertia);
-        let eig = j.symmetric_eigenvalues();
-        if self.products_of_inertia.iter().any(|p| !p.is_finite()) || eig.iter().any(|e| *e <= 0.0) {
-            return Err(ParamError {
-                field: "products_of_inertia",
-                value: eig.min(),
-                reason: "the inertia tensor must be positive definite",
-            });
+        if let Some(i) = self.products_of_inertia.iter().position(|p| !p.is_finite()) {
+            return Err(FieldError::new(format!("products_of_inertia[{i}]"), "must be a finite number"));
+        }
+        let eig = inertia_tensor(v, &self.products_of_inertia).symmetric_eigenvalues();
+        if eig.iter().any(|e| *e <= 0.0) {
+            return Err(FieldError::new(
+                "products_of_inertia",
+                format!(
+                    "the inertia tensor must be positive definite (its smallest eigenvalue is {:e} kg m^2): make the products smaller than the principal moments",
+                    eig.min()
+                ),
+            ));
         }
         Ok(())
     }
@@ -102,8 +124,8 @@ pub struct RigidBody {
     inertia_inv: Matrix3<f64>,
     x: [f64; N],
     solver: Solver,
-    /// The payload state the inertia (and its inverse) were last built for.
-    payload: PayloadState,
+    /// The payload the inertia (and its inverse) were last built for.
+    payload: Payload,
     eta: [f64; 4],
 }
 
@@ -120,11 +142,11 @@ impl RigidBody {
         let w = body_rates_from_paper(initial.euler_rad, initial.euler_rate_radps);
         let w_hover = mixer.speed_for_force(vehicle.weight_n() / 4.0);
         let mut x = [0.0; N];
-        x[0..3].copy_from_slice(&initial.position_m);
-        x[3..6].copy_from_slice(&initial.velocity_mps);
-        x[6..10].copy_from_slice(&[q.w, q.i, q.j, q.k]);
-        x[10..13].copy_from_slice(w.as_slice());
-        x[13..17].fill(w_hover.clamp(params.rotor.min_speed_radps, params.rotor.max_speed_radps));
+        x[POS].copy_from_slice(&initial.position_m);
+        x[VEL].copy_from_slice(&initial.velocity_mps);
+        x[QUAT].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        x[RATES].copy_from_slice(w.as_slice());
+        x[ROTORS].fill(w_hover.clamp(params.rotor.min_speed_radps, params.rotor.max_speed_radps));
         Self {
             vehicle,
             params,
@@ -133,13 +155,13 @@ impl RigidBody {
             inertia_inv,
             x,
             solver: Solver::new(solver),
-            payload: PayloadState::default(),
+            payload: Payload::default(),
             eta: [1.0; 4],
         }
     }
 
     /// Rebuilds the inertia for a payload state (only when it changed).
-    fn set_payload(&mut self, p: PayloadState) {
+    fn set_payload(&mut self, p: Payload) {
         if p == self.payload {
             return;
         }
@@ -152,34 +174,40 @@ impl RigidBody {
 
     /// The state derivative now (tests of the physical effects).
     pub fn derivative_now(&self, wind: [f64; 3]) -> [f64; N] {
-        let w = [13, 14, 15, 16].map(|i| self.x[i]);
+        let w = self.rotor_speeds();
         let mut dx = [0.0; N];
         self.derivative(&self.x, &w, [0.0; 4], Vector3::from(wind), &mut dx);
         dx
     }
 
-    /// Applies an environment's payload and rotor state without integrating (tests).
-    pub fn settle(&mut self, env: &Environment) {
-        self.set_payload(env.payload());
-        self.eta = env.rotor_effectiveness();
+    /// Applies the payload and rotor state of `loads` without integrating (tests).
+    pub fn settle(&mut self, loads: &dyn Loads) {
+        self.set_payload(loads.payload());
+        self.eta = loads.rotor_effectiveness();
     }
 
     /// Sets the rotor speeds directly (tests: a torque-free body has them at zero).
     pub fn set_rotor_speeds(&mut self, w: [f64; 4]) {
-        self.x[13..17].copy_from_slice(&w);
+        self.x[ROTORS].copy_from_slice(&w);
     }
 
     /// Sets body rates, rad/s (tests).
     pub fn set_body_rates(&mut self, w: [f64; 3]) {
-        self.x[10..13].copy_from_slice(&w);
+        self.x[RATES].copy_from_slice(&w);
     }
 
     pub fn attitude(&self) -> UnitQuaternion<f64> {
-        UnitQuaternion::from_quaternion(Quaternion::new(self.x[6], self.x[7], self.x[8], self.x[9]))
+        let [w, i, j, k] = [0, 1, 2, 3].map(|n| self.x[QUAT.start + n]);
+        UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k))
     }
 
     pub fn body_rates(&self) -> Vector3<f64> {
-        Vector3::new(self.x[10], self.x[11], self.x[12])
+        Vector3::from_column_slice(&self.x[RATES])
+    }
+
+    /// Rotor speeds, rad/s.
+    pub fn rotor_speeds(&self) -> [f64; 4] {
+        [0, 1, 2, 3].map(|n| self.x[ROTORS.start + n])
     }
 
     pub fn inertia(&self) -> Matrix3<f64> {
@@ -202,15 +230,16 @@ impl RigidBody {
     fn derivative(&self, x: &[f64; N], w_cmd: &[f64; 4], delta: [f64; 4], wind: Vector3<f64>, dx: &mut [f64; N]) {
         let mass = self.vehicle.mass_kg * self.payload.mass_scale;
         let eta = self.eta;
-        let v = Vector3::new(x[3], x[4], x[5]);
-        let q = UnitQuaternion::new_unchecked(Quaternion::new(x[6], x[7], x[8], x[9]));
-        let w = Vector3::new(x[10], x[11], x[12]);
+        let v = Vector3::from_column_slice(&x[VEL]);
+        let [qw, qi, qj, qk] = [0, 1, 2, 3].map(|n| x[QUAT.start + n]);
+        let q = UnitQuaternion::new_unchecked(Quaternion::new(qw, qi, qj, qk));
+        let w = Vector3::from_column_slice(&x[RATES]);
         let rp = &self.params.rotor;
         let mut speeds = [0.0; 4];
         let mut dspeeds = [0.0; 4];
         let mut forces = [0.0; 4];
         for i in 0..4 {
-            speeds[i] = x[13 + i];
+            speeds[i] = x[ROTORS.start + i];
             dspeeds[i] = (w_cmd[i] - speeds[i]) / rp.motor_time_constant_s; // motor lag
             forces[i] = eta[i] * self.mixer.kf * speeds[i] * speeds[i]; // T = k_f w^2, times the rotor's effectiveness
         }
@@ -218,10 +247,9 @@ impl RigidBody {
         let l = self.vehicle.arm_m;
         // Moments of the rotor forces and the rotors' drag torques (-s_i k_m w_i^2 about z_b).
         let drag_yaw: f64 = (0..4).map(|i| -SPIN[i] * eta[i] * self.mixer.km * speeds[i] * speeds[i]).sum();
-        let thrust_total: f64 = forces.iter().sum();
         // A shifted centre of mass r leaves the thrust acting at -r from it: moment (-r) x F.
         let r = self.payload.com_offset_m;
-        let com_moment = Vector3::new(-r[0], -r[1], -r[2]).cross(&Vector3::new(0.0, 0.0, thrust_total));
+        let com_moment = Vector3::new(-r[0], -r[1], -r[2]).cross(&Vector3::new(0.0, 0.0, thrust));
         let tau = Vector3::new(l * (forces[1] - forces[3]), l * (forces[2] - forces[0]), drag_yaw) + com_moment;
         // Rotor angular momentum along z_b and its rate (reaction torque of spinning the rotors up).
         let h_rotor: f64 = (0..4).map(|i| SPIN[i] * speeds[i]).sum::<f64>() * rp.rotor_inertia_kgm2;
@@ -239,40 +267,39 @@ impl RigidBody {
         let acc = f_world / mass + Vector3::new(0.0, 0.0, -self.vehicle.gravity_mps2 + delta[0]);
         // q' = q (0, w) / 2
         let dq = q.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
-        dx[0..3].copy_from_slice(v.as_slice());
-        dx[3..6].copy_from_slice(acc.as_slice());
-        dx[6] = dq.w;
-        dx[7] = dq.i;
-        dx[8] = dq.j;
-        dx[9] = dq.k;
-        dx[10..13].copy_from_slice(dw.as_slice());
-        dx[13..17].copy_from_slice(&dspeeds);
+        dx[POS].copy_from_slice(v.as_slice());
+        dx[VEL].copy_from_slice(acc.as_slice());
+        dx[QUAT].copy_from_slice(&[dq.w, dq.i, dq.j, dq.k]);
+        dx[RATES].copy_from_slice(dw.as_slice());
+        dx[ROTORS].copy_from_slice(&dspeeds);
     }
 
-    /// Integrates with the rotor speed commands held (used directly by torque-free tests).
+    /// Integrates with the rotor speed commands held. A command outside the rotors' speed range
+    /// is clamped first: a motor cannot be asked to lag toward a speed it cannot reach.
     pub fn advance_with_speed_commands(
         &mut self,
         t0: f64,
         t1: f64,
         w_cmd: [f64; 4],
-        env: &Environment,
+        loads: &dyn Loads,
     ) -> Result<(), SolverFailure> {
-        self.set_payload(env.payload());
-        self.eta = env.rotor_effectiveness();
+        self.set_payload(loads.payload());
+        self.eta = loads.rotor_effectiveness();
+        let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
+        let w_cmd = w_cmd.map(|w| w.clamp(wmin, wmax));
         let mut x = self.x;
         let mut solver = self.solver.clone();
-        let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
-        let has_wind = env.has_wind();
+        let has_wind = loads.has_wind();
         let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| {
-            let wind = if has_wind { Vector3::from(env.wind(t)) } else { Vector3::zeros() };
-            self.derivative(s, &w_cmd, env.channel_accel(t), wind, ds)
+            let wind = if has_wind { Vector3::from(loads.wind_mps(t)) } else { Vector3::zeros() };
+            self.derivative(s, &w_cmd, loads.external_accel(t), wind, ds)
         };
         let mut post = |s: &mut [f64; N]| {
-            let n = (s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9]).sqrt();
-            for v in &mut s[6..10] {
+            let n = s[QUAT].iter().map(|v| v * v).sum::<f64>().sqrt();
+            for v in &mut s[QUAT] {
                 *v /= n;
             }
-            for v in &mut s[13..17] {
+            for v in &mut s[ROTORS] {
                 *v = v.clamp(wmin, wmax);
             }
         };
@@ -291,28 +318,27 @@ impl Plant for RigidBody {
     fn state(&self) -> VehicleState {
         let (euler, rates) = paper_euler(&self.attitude(), &self.body_rates());
         VehicleState {
-            position_m: [self.x[0], self.x[1], self.x[2]],
-            velocity_mps: [self.x[3], self.x[4], self.x[5]],
+            position_m: [0, 1, 2].map(|n| self.x[POS.start + n]),
+            velocity_mps: [0, 1, 2].map(|n| self.x[VEL.start + n]),
             euler_rad: euler,
             euler_rate_radps: rates,
         }
     }
 
-    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, env: &Environment) -> Result<(), SolverFailure> {
-        let forces = self.mixer.allocate(cmd);
-        let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
-        let w_cmd = forces.map(|f| self.mixer.speed_for_force(f).clamp(wmin, wmax));
-        self.advance_with_speed_commands(t0, t1, w_cmd, env)
+    fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, loads: &dyn Loads) -> Result<(), SolverFailure> {
+        let w_cmd = self.mixer.allocate(cmd).map(|f| self.mixer.speed_for_force(f));
+        self.advance_with_speed_commands(t0, t1, w_cmd, loads)
     }
 
     fn rotor_speeds_radps(&self) -> Option<[f64; 4]> {
-        Some([self.x[13], self.x[14], self.x[15], self.x[16]])
+        Some(self.rotor_speeds())
     }
 
     /// The wrench of the rotors at their present speeds (k_f w^2 per rotor through the mixer):
     /// with motor lag and saturation it differs from the command.
     fn delivered(&self) -> Option<Command> {
-        let f: [f64; 4] = std::array::from_fn(|i| self.eta[i] * self.mixer.kf * self.x[13 + i] * self.x[13 + i]);
+        let w = self.rotor_speeds();
+        let f: [f64; 4] = std::array::from_fn(|i| self.eta[i] * self.mixer.kf * w[i] * w[i]);
         Some(self.mixer.forces_to_command(&f))
     }
 
@@ -326,8 +352,8 @@ mod tests {
     use super::*;
     use crate::plant::PaperModel;
 
-    fn none() -> Environment {
-        Environment::calm()
+    fn none() -> &'static dyn Loads {
+        &()
     }
 
     #[test]
@@ -360,7 +386,7 @@ mod tests {
         let mut rb = RigidBody::new(v, RigidBodyParams::default(), VehicleState::at_rest(p0), SolverConfig::default());
         let cmd = Command::hover(v.weight_n());
         for k in 0..10_000 {
-            rb.advance(k as f64 * 1e-3, (k + 1) as f64 * 1e-3, &cmd, &none()).unwrap();
+            rb.advance(k as f64 * 1e-3, (k + 1) as f64 * 1e-3, &cmd, none()).unwrap();
         }
         let s = rb.state();
         for (a, b) in s.position_m.iter().zip(p0) {
@@ -377,7 +403,7 @@ mod tests {
             let w = rb.mixer.speed_for_force(factor * v.weight_n() / 4.0);
             rb.set_rotor_speeds([w; 4]);
             for k in 0..300 {
-                rb.advance_with_speed_commands(k as f64 * 0.01, (k + 1) as f64 * 0.01, [w; 4], &none()).unwrap();
+                rb.advance_with_speed_commands(k as f64 * 0.01, (k + 1) as f64 * 0.01, [w; 4], none()).unwrap();
             }
             let a = (factor - 1.0) * v.gravity_mps2;
             let s = rb.state();
@@ -403,7 +429,7 @@ mod tests {
             let cmd = Command { thrust_n: 9.0, ..Command::default() };
             let w = rb.mixer.allocate(&cmd).map(|f| rb.mixer.speed_for_force(f));
             let mut x = rb.x;
-            x[13..17].copy_from_slice(&w);
+            x[ROTORS].copy_from_slice(&w);
             let mut dx = [0.0; N];
             rb.derivative(&x, &w, [0.0; 4], Vector3::zeros(), &mut dx);
             let mut xp = [0.0; crate::plant::paper::N];
@@ -426,7 +452,7 @@ mod tests {
         let cmd = Command { thrust_n: 8.0, tau_phi_n: 0.3, tau_theta_n: -0.2, tau_psi_nm: 0.01 };
         let w = rb.mixer.allocate(&cmd).map(|f| rb.mixer.speed_for_force(f));
         let mut x = rb.x;
-        x[13..17].copy_from_slice(&w);
+        x[ROTORS].copy_from_slice(&w);
         let mut dx = [0.0; N];
         rb.derivative(&x, &w, [0.0; 4], Vector3::zeros(), &mut dx);
         let mut dxp = [0.0; crate::plant::paper::N];
@@ -453,7 +479,7 @@ mod tests {
             let mut min_wy = f64::INFINITY;
             // Free fall too: gravity does not couple into rotation.
             for k in 0..1000 {
-                rb.advance_with_speed_commands(k as f64 * 0.01, (k + 1) as f64 * 0.01, [0.0; 4], &none()).unwrap();
+                rb.advance_with_speed_commands(k as f64 * 0.01, (k + 1) as f64 * 0.01, [0.0; 4], none()).unwrap();
                 min_wy = min_wy.min(rb.body_rates().y);
             }
             let e1 = rb.rotational_energy();
@@ -465,5 +491,25 @@ mod tests {
                 assert!(min_wy < -2.0, "min w_y {min_wy}");
             }
         }
+    }
+
+    #[test]
+    fn speed_commands_beyond_the_limit_are_clamped_before_the_lag() {
+        // From hover, a 1100 rad/s command on a 1000 rad/s motor must follow the lag toward
+        // 1000 rad/s: w(t) = 1000 - (1000 - w0) e^(-t / tau), not toward 1100 clipped afterwards.
+        let v = VehicleParams::default();
+        let params = RigidBodyParams::default();
+        let mut rb = RigidBody::new(v, params, VehicleState::at_rest([0.0, 0.0, 100.0]), SolverConfig::default());
+        let w0 = rb.rotor_speeds()[0];
+        for k in 0..35 {
+            rb.advance_with_speed_commands(k as f64 * 1e-3, (k + 1) as f64 * 1e-3, [1100.0; 4], none()).unwrap();
+        }
+        let tau = params.rotor.motor_time_constant_s;
+        let want = 1000.0 - (1000.0 - w0) * (-0.035 / tau).exp();
+        let got = rb.rotor_speeds()[0];
+        // RK4 at 1 ms on a 20 ms lag is exact to about 1e-5 rad/s; lagging toward the unclipped
+        // 1100 would give 982 rad/s.
+        assert!((got - want).abs() < 1e-3, "w(35 ms) = {got}, want {want}");
+        assert!(got < 1000.0);
     }
 }

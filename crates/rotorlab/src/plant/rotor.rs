@@ -3,7 +3,8 @@
 //! (angular velocity +z_b), 2 and 4 clockwise.
 
 use super::Command;
-use crate::vehicle::{ParamError, RotorAero};
+use crate::error::{FieldError, Within};
+use crate::vehicle::RotorAero;
 use serde::{Deserialize, Serialize};
 
 /// Spin sign s_i: +1 for angular velocity along +z_b. A rotor's drag torque on the body is
@@ -38,13 +39,14 @@ impl Default for RotorParams {
 }
 
 impl RotorParams {
-    pub fn validate(&self) -> Result<(), ParamError> {
-        self.aero.validate()?;
-        let check = |field, value: f64, ok: bool, reason| {
+    /// Keys relative to `[plant.rigid_body.rotor]`.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        self.aero.validate().within("aero")?;
+        let check = |key: &str, value: f64, ok: bool, reason: &str| {
             if value.is_finite() && ok {
                 Ok(())
             } else {
-                Err(ParamError { field, value, reason })
+                Err(FieldError::new(key, format!("{value} {reason}")))
             }
         };
         check(

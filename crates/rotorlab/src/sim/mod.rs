@@ -1,13 +1,12 @@
 //! The sampled control loop: zero-order hold at a fixed control period, the plant integrated
-//! between samples, every sample logged, divergence detected and typed.
+//! between samples (by `crate::ode`), every sample logged in memory, divergence detected and typed.
 
-pub mod integrator;
 pub mod log;
 
-pub use integrator::{Solver, SolverConfig, SolverStats};
+pub use crate::ode::{Solver, SolverConfig, SolverStats};
 pub use log::{FlightLog, Sample};
 
-use crate::control::Controller;
+use crate::control::{Controller, MAX_DIAGNOSTICS};
 use crate::disturbance::{Disturbance, Environment};
 use crate::plant::Plant;
 use crate::trajectory::Trajectory;
@@ -74,13 +73,30 @@ impl Outcome {
     pub fn diverged(&self) -> bool {
         matches!(self, Outcome::Diverged { .. })
     }
+
+    /// "flew" or "diverged": the outcome column of every CSV.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Outcome::Completed => "flew",
+            Outcome::Diverged { .. } => "diverged",
+        }
+    }
+
+    /// When the flight ended early, s.
+    pub fn diverged_at_s(&self) -> Option<f64> {
+        match self {
+            Outcome::Completed => None,
+            Outcome::Diverged { t_s, .. } => Some(*t_s),
+        }
+    }
 }
 
+/// The one human-readable form: "flew", or "diverged at 0.73 s (tilt 80.2 deg past the bound)".
 impl std::fmt::Display for Outcome {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Outcome::Completed => write!(f, "flew"),
-            Outcome::Diverged { t_s, why } => write!(f, "diverged at t = {t_s:.3} s ({why})"),
+            Outcome::Diverged { t_s, why } => write!(f, "diverged at {t_s:.2} s ({why})"),
         }
     }
 }
@@ -113,7 +129,9 @@ pub fn fly(
 ) -> Flight {
     let dt = cfg.control_period_s;
     let n = (cfg.duration_s / dt).round() as usize;
-    let mut log = FlightLog::with_capacity(plant.name(), controller.name(), dt, n + 1);
+    let names = controller.diagnostic_names();
+    let names = &names[..names.len().min(MAX_DIAGNOSTICS)];
+    let mut log = FlightLog::with_capacity(plant.name(), controller.label(), names, dt, n + 1);
     let mut outcome = Outcome::Completed;
     let mut env = Environment::new(disturbance, dt);
     for k in 0..=n {
@@ -126,6 +144,8 @@ pub fn fly(
         // The controller sees the sensors' view; the plant and the log keep the truth.
         let measured = env.measure(&state);
         let cmd = env.saturate(controller.update(t, dt, &measured, &reference));
+        let mut diagnostics = [0.0; MAX_DIAGNOSTICS];
+        controller.diagnostics(&mut diagnostics[..names.len()]);
         log.push(Sample {
             t,
             state,
@@ -133,9 +153,9 @@ pub fn fly(
             command: cmd,
             delivered: plant.delivered(),
             rotor_speeds_radps: plant.rotor_speeds_radps(),
-            surfaces: controller.surfaces(),
+            diagnostics,
         });
-        let why = if !state.is_finite() || !cmd.as_array().iter().all(|v| v.is_finite()) {
+        let why = if !state.is_finite() || !cmd.is_finite() {
             Some(Divergence::NonFinite)
         } else {
             let tilt = state.euler_rad[0].abs().max(state.euler_rad[1].abs());

@@ -1,13 +1,15 @@
 //! End-to-end flights of the simulation core.
 
-use rotorlab::control::SwitchingConfig;
-use rotorlab::experiment;
+use rotorlab::control::{BacksteppingConfig, ControllerConfig, SwitchingConfig};
 use rotorlab::plant::VehicleState;
+use rotorlab::run::metrics_config;
 use rotorlab::scenario::{PlantKind, Scenario};
 use rotorlab::sim::{Divergence, Outcome, SolverConfig};
 use rotorlab::trajectory::TrajectoryConfig;
+use rotorlab::{fly_scenario, RunResult};
+use rotorlab_experiment::timeseries;
 
-fn max_error_after(r: &experiment::RunResult, axis: usize, from_s: f64) -> f64 {
+fn max_error_after(r: &RunResult, axis: usize, from_s: f64) -> f64 {
     r.flight
         .log
         .samples
@@ -22,7 +24,7 @@ fn max_error_after(r: &experiment::RunResult, axis: usize, from_s: f64) -> f64 {
 /// From the 1 m initial error the envelope is e^(-zeta omega_n t) / sqrt(1 - zeta^2), 0.139 m at
 /// t_s = 10 s and 4.8e-5 m at 50 s. We bound the error after t_s by that envelope (plus 2 cm for the
 /// coupling of the lateral chain and the sampled sgn) and the error after 60 s by 1 cm on every axis.
-fn check_helix_tracking(r: &experiment::RunResult) {
+fn check_helix_tracking(r: &RunResult) {
     assert_eq!(r.flight.outcome, Outcome::Completed, "{}", r.flight.outcome);
     let zeta_wn = 0.5 * (0.245 + 0.154);
     let zeta = zeta_wn / (1.0 + 0.245 * 0.154f64).sqrt();
@@ -41,7 +43,7 @@ fn check_helix_tracking(r: &experiment::RunResult) {
 #[test]
 fn bsc_flies_the_default_helix_on_the_paper_model() {
     let sc = Scenario::paper_default();
-    let r = experiment::run(&sc).unwrap();
+    let r = fly_scenario(&sc).unwrap();
     check_helix_tracking(&r);
     assert!(max_error_after(&r, 2, 10.0) < 1e-3);
 }
@@ -50,7 +52,7 @@ fn bsc_flies_the_default_helix_on_the_paper_model() {
 fn bsc_flies_the_default_helix_on_the_rigid_body() {
     let mut sc = Scenario::paper_default();
     sc.plant.model = PlantKind::RigidBody;
-    let r = experiment::run(&sc).unwrap();
+    let r = fly_scenario(&sc).unwrap();
     // The rigid body adds motor lag, rotor limits, gyroscopic and reaction torques and drag. The
     // sgn chattering through the motor lag costs thrust (the rotor speed is the square root of
     // the force command, and the lag averages the speed): the altitude loop runs out of its
@@ -70,10 +72,12 @@ fn closed_loop_hover_stays_at_the_setpoint() {
         let mut sc = Scenario::paper_default();
         sc.plant.model = plant;
         sc.duration_s = 10.0;
-        sc.controller.switching = SwitchingConfig::Sat { boundary: [0.1; 4] };
+        sc.controller = ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Sat {
+            boundary: [0.1; 4],
+        }));
         sc.trajectory = TrajectoryConfig::Hover { position_m: [0.5, -0.5, 2.0], yaw_rad: 0.0 };
         sc.initial.position_m = [0.5, -0.5, 2.0];
-        let r = experiment::run(&sc).unwrap();
+        let r = fly_scenario(&sc).unwrap();
         let last = r.flight.log.samples.last().unwrap();
         for i in 0..3 {
             assert!((last.state.position_m[i] - [0.5, -0.5, 2.0][i]).abs() < 1e-9, "{plant:?}: {:?}", last.state);
@@ -88,13 +92,14 @@ fn dopri5_agrees_with_rk4_at_a_small_step_on_a_full_flight() {
     // cycles through the motor lag, and the two solvers' rounding-level differences grow to 5 cm.)
     let mut sc = Scenario::paper_default();
     sc.duration_s = 30.0;
-    sc.controller.switching = SwitchingConfig::Sat { boundary: [1.0; 4] };
+    sc.controller =
+        ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Sat { boundary: [1.0; 4] }));
     for plant in [PlantKind::Paper, PlantKind::RigidBody] {
         sc.plant.model = plant;
         sc.solver = SolverConfig::Rk4 { step_s: 2.5e-4 };
-        let a = experiment::run(&sc).unwrap();
+        let a = fly_scenario(&sc).unwrap();
         sc.solver = SolverConfig::Dopri5 { rtol: 1e-10, atol: 1e-12, max_step_s: 0.0 };
-        let b = experiment::run(&sc).unwrap();
+        let b = fly_scenario(&sc).unwrap();
         let mut worst: f64 = 0.0;
         for (x, y) in a.flight.log.samples.iter().zip(&b.flight.log.samples) {
             for i in 0..3 {
@@ -114,7 +119,7 @@ fn a_diverging_flight_is_typed_and_keeps_its_log() {
     let mut sc = Scenario::paper_default();
     sc.plant.model = PlantKind::RigidBody;
     sc.control_period_s = 0.01;
-    let r = experiment::run(&sc).unwrap();
+    let r = fly_scenario(&sc).unwrap();
     match r.flight.outcome {
         Outcome::Diverged { t_s, why } => {
             assert!(t_s > 0.0 && t_s < sc.duration_s);
@@ -132,12 +137,13 @@ fn the_log_round_trips_through_csv() {
     let mut sc = Scenario::paper_default();
     sc.duration_s = 2.0;
     sc.plant.model = PlantKind::RigidBody;
-    let r = experiment::run(&sc).unwrap();
+    let r = fly_scenario(&sc).unwrap();
     let mut buf = Vec::new();
-    r.flight.log.write_csv(&mut buf).unwrap();
-    let back = rotorlab::sim::FlightLog::read_csv(&buf[..], "mem", sc.control_period_s).unwrap();
+    timeseries::write_csv(&r.flight.log, &mut buf, 1).unwrap();
+    let back = timeseries::read_csv(&buf[..], "mem", sc.control_period_s).unwrap();
     assert_eq!(back.samples.len(), r.flight.log.samples.len());
-    let m2 = rotorlab::metrics::compute(&back, &experiment::metrics_config(&sc));
+    assert_eq!(back.diagnostic_names, ["s_z", "s_phi", "s_theta", "s_psi"]);
+    let m2 = rotorlab::metrics::compute(&back, &metrics_config(&sc));
     assert_eq!(m2, r.metrics, "metrics recomputed from the CSV equal the in-memory ones");
 }
 
@@ -149,7 +155,7 @@ fn initial_state_is_respected() {
     sc.initial.euler_rad = [0.1, -0.05, 0.2];
     for plant in [PlantKind::Paper, PlantKind::RigidBody] {
         sc.plant.model = plant;
-        let r = experiment::run(&sc).unwrap();
+        let r = fly_scenario(&sc).unwrap();
         let s0: VehicleState = r.flight.log.samples[0].state;
         for i in 0..3 {
             assert!((s0.position_m[i] - sc.initial.position_m[i]).abs() < 1e-12);

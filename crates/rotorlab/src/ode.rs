@@ -4,6 +4,7 @@
 //! calls it once per control period. Dormand-Prince carries its step size across calls, as ode45
 //! does across the output points of one integration.
 
+use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
 
 /// Which integrator, with its settings. Scenario key `[solver]`.
@@ -39,23 +40,23 @@ impl Default for SolverConfig {
 }
 
 impl SolverConfig {
-    /// Checks the settings; the error names the field.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    /// Checks the settings; the error names the field (relative to `[solver]`).
+    pub fn validate(&self) -> Result<(), FieldError> {
         match *self {
             SolverConfig::Rk4 { step_s } => {
                 if !(step_s.is_finite() && step_s > 0.0) {
-                    return Err(("step_s", format!("{step_s} must be a positive number of seconds")));
+                    return Err(FieldError::new("step_s", format!("{step_s} must be a positive number of seconds")));
                 }
             }
             SolverConfig::Dopri5 { rtol, atol, max_step_s } => {
                 if !(rtol.is_finite() && rtol > 0.0 && rtol < 1.0) {
-                    return Err(("rtol", format!("{rtol} must lie in (0, 1)")));
+                    return Err(FieldError::new("rtol", format!("{rtol} must lie in (0, 1)")));
                 }
                 if !(atol.is_finite() && atol > 0.0) {
-                    return Err(("atol", format!("{atol} must be positive")));
+                    return Err(FieldError::new("atol", format!("{atol} must be positive")));
                 }
                 if !(max_step_s.is_finite() && max_step_s >= 0.0) {
-                    return Err(("max_step_s", format!("{max_step_s} must be >= 0")));
+                    return Err(FieldError::new("max_step_s", format!("{max_step_s} must be >= 0")));
                 }
             }
         }
@@ -244,8 +245,15 @@ impl Solver {
                 t = if last { t1 } else { t + hs };
                 *x = ynew;
                 post(x);
-                // FSAL: k7 is f(t_new, x_new) unless post() changed x.
-                k1 = k7;
+                // FSAL: k7 is f(t_new, x_new) only if post() left x alone; where it changed x
+                // (a renormalised quaternion, a clamped rotor speed) the reused stage would be
+                // stale, so the first stage of the next step is evaluated afresh.
+                if x.iter().zip(&ynew).all(|(a, b)| a.to_bits() == b.to_bits()) {
+                    k1 = k7;
+                } else {
+                    f(t, x, &mut k1);
+                    self.stats.evaluations += 1;
+                }
                 self.stats.steps += 1;
                 let proposed = (hs * fac).min(hmax);
                 // A truncated last step says little about the natural step: keep the larger.
@@ -343,7 +351,30 @@ mod tests {
 
     #[test]
     fn validation_names_fields() {
-        assert_eq!(SolverConfig::Rk4 { step_s: 0.0 }.validate().unwrap_err().0, "step_s");
-        assert_eq!(SolverConfig::Dopri5 { rtol: -1.0, atol: 1e-9, max_step_s: 0.0 }.validate().unwrap_err().0, "rtol");
+        assert_eq!(SolverConfig::Rk4 { step_s: 0.0 }.validate().unwrap_err().key, "step_s");
+        assert_eq!(
+            SolverConfig::Dopri5 { rtol: -1.0, atol: 1e-9, max_step_s: 0.0 }.validate().unwrap_err().key,
+            "rtol"
+        );
+    }
+
+    #[test]
+    fn dopri5_re_evaluates_the_first_stage_after_post_changes_the_state() {
+        // x' = -x with post() clamping x to [0.5, 1]: once clamped at 0.5 the true derivative
+        // there is -0.5. A stale FSAL stage would carry the unclamped state's derivative.
+        let mut seen = Vec::new();
+        let mut s = Solver::new(SolverConfig::Dopri5 { rtol: 1e-6, atol: 1e-9, max_step_s: 0.01 });
+        let mut x = [1.0];
+        let mut f = |_t: f64, x: &[f64; 1], dx: &mut [f64; 1]| {
+            seen.push(x[0]);
+            dx[0] = -x[0];
+        };
+        s.advance(&mut f, &mut |x: &mut [f64; 1]| x[0] = x[0].clamp(0.5, 1.0), 0.0, 2.0, &mut x).unwrap();
+        assert_eq!(x[0], 0.5);
+        // Every first stage after the clamp engaged was evaluated at exactly the clamped state.
+        let evaluated_at_clamp = seen.iter().filter(|v| **v == 0.5).count();
+        assert!(evaluated_at_clamp >= 10, "first stages at the clamped state: {evaluated_at_clamp}");
+        // (With the stage reused, no evaluation would ever see exactly 0.5: the reused stage is
+        // f of the unclamped ynew < 0.5, and every later stage state is x + h (...) != 0.5.)
     }
 }

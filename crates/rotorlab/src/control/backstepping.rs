@@ -17,13 +17,216 @@
 //! the vehicle, is the equivalent control. With Delta = 0 both readings coincide and the derivatives
 //! are exact (tested against finite differences).
 
+use super::fbsc::{self, FuzzyBoundaryLayer};
 use super::jet::Jet;
-use super::switching::Switching;
+use super::switching::{Sat, Sgn, Switching};
 use super::Controller;
-use crate::plant::{Command, VehicleState};
+use crate::error::{FieldError, Within};
+use crate::state::{wrap_pi, Command, VehicleState};
 use crate::trajectory::Reference;
 use crate::vehicle::{BCoeffs, VehicleParams};
 use serde::{Deserialize, Serialize};
+
+/// Scenario form of backstepping, `[controller] kind = "backstepping"`: BSC with `sgn`, BSC-sat
+/// with `sat`, FBSC with `fuzzy` switching.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct BacksteppingConfig {
+    /// Name in tables; default from the switching function ("bsc", "bsc_sat", "fbsc").
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(default)]
+    pub switching: SwitchingConfig,
+    #[serde(default)]
+    pub gains: BscGains,
+    #[serde(default)]
+    pub limits: BscLimits,
+    /// The controller's own model of the vehicle; absent means the plant's `[vehicle]` values.
+    #[serde(default)]
+    pub nominal: Option<VehicleParams>,
+}
+
+impl BacksteppingConfig {
+    /// The paper's BSC (sgn switching) with Table 3's gains.
+    pub fn bsc() -> Self {
+        Self::default()
+    }
+
+    /// The same law with another switching function.
+    pub fn with_switching(switching: SwitchingConfig) -> Self {
+        Self { switching, ..Self::default() }
+    }
+
+    /// The name in tables: `name`, else "bsc", "bsc_sat" or "fbsc" after the switching function.
+    pub fn label(&self) -> String {
+        self.name.clone().unwrap_or_else(|| {
+            match self.switching {
+                SwitchingConfig::Sgn => "bsc",
+                SwitchingConfig::Sat { .. } => "bsc_sat",
+                SwitchingConfig::Fuzzy { .. } => "fbsc",
+            }
+            .to_string()
+        })
+    }
+
+    /// Checks gains, limits and the switching law (its fuzzy system is loaded and checked);
+    /// keys relative to `[controller]`.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        if let Some(n) = &self.nominal {
+            n.validate().within("nominal")?;
+        }
+        self.gains.validate().within("gains")?;
+        self.limits.validate().within("limits")?;
+        self.switching.validate().within("switching")?;
+        self.switching.rate_scales(self.gains.surface_gains(), self.gains.deltas()).within("switching")?;
+        if let SwitchingConfig::Fuzzy { system, boundary, .. } = &self.switching {
+            let sys = fbsc::load_system(system.as_deref())
+                .map_err(|e| FieldError::new("system", e.to_string()))
+                .within("switching")?;
+            FuzzyBoundaryLayer::new(sys, *boundary, [0.0; 4])
+                .map_err(|e| FieldError::new("system", e.to_string()))
+                .within("switching")?;
+        }
+        Ok(())
+    }
+
+    /// The controller, on the nominal vehicle parameters it is given.
+    pub fn build(&self, nominal: VehicleParams) -> Result<Backstepping, FieldError> {
+        let switching = self.switching.build(self.gains.surface_gains(), self.gains.deltas()).within("switching")?;
+        Ok(Backstepping::new(self.label(), nominal, self.gains, self.limits, switching))
+    }
+}
+
+/// Scenario form of the switching function. Channels are ordered (z, phi, theta, psi).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SwitchingConfig {
+    /// sgn(s): the paper's BSC (discontinuous; chatters when sampled).
+    #[default]
+    Sgn,
+    /// sat(s / Phi) with a boundary-layer width Phi per channel.
+    Sat {
+        #[serde(default = "default_boundary")]
+        boundary: [f64; 4],
+    },
+    /// FBSC: the fuzzy boundary layer F(U sat(s/Phi), U sat(tau_d s'/Phi)) / U (spec section 3).
+    Fuzzy {
+        /// Boundary-layer width Phi per channel (z, phi, theta, psi).
+        #[serde(default = "default_boundary")]
+        boundary: [f64; 4],
+        /// Rate scale tau_d per channel, s; absent means rho / k per channel with the default rho
+        /// (k = k_z, k3, k7, k_psi), which keeps tau_d k < 1.
+        #[serde(default)]
+        rate_scale_s: Option<[f64; 4]>,
+        /// A fuzzy system file (.fis, .fll, .fcl) with two inputs and one output on symmetric
+        /// ranges; absent means the paper's 7x7 system as shipped. Relative to the working folder.
+        #[serde(default)]
+        system: Option<String>,
+        /// Time constant of a first-order low-pass filter on s' (the backward difference), s; 0
+        /// (default, the paper's FBSC as we read it): no filter. Sensor noise reaches s' amplified
+        /// by 1/T; the filter trades that for lag.
+        #[serde(default)]
+        rate_filter_s: f64,
+    },
+}
+
+/// Boundary-layer widths Phi per channel (z, phi, theta, psi): FBSC's defaults (kappa T Delta at
+/// 1 ms, `control::fbsc::DEFAULT_BOUNDARY`), for BSC-sat too so the two compare like for like.
+pub fn default_boundary() -> [f64; 4] {
+    fbsc::DEFAULT_BOUNDARY
+}
+
+impl SwitchingConfig {
+    /// Keys relative to `[controller.switching]`.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let boundary = match self {
+            SwitchingConfig::Sgn => return Ok(()),
+            SwitchingConfig::Sat { boundary } | SwitchingConfig::Fuzzy { boundary, .. } => boundary,
+        };
+        for (i, b) in boundary.iter().enumerate() {
+            if !(b.is_finite() && *b > 0.0) {
+                return Err(FieldError::new(
+                    format!("boundary[{i}]"),
+                    format!("{b} must be a positive width (one per channel z, phi, theta, psi)"),
+                ));
+            }
+        }
+        if let SwitchingConfig::Fuzzy { rate_filter_s, .. } = self {
+            if !(rate_filter_s.is_finite() && *rate_filter_s >= 0.0) {
+                return Err(FieldError::new("rate_filter_s", format!("{rate_filter_s} must be >= 0 s (0: no filter)")));
+            }
+        }
+        if let SwitchingConfig::Fuzzy { rate_scale_s: Some(r), .. } = self {
+            for (i, t) in r.iter().enumerate() {
+                if !(t.is_finite() && *t >= 0.0) {
+                    return Err(FieldError::new(
+                        format!("rate_scale_s[{i}]"),
+                        format!("{t} must be >= 0 s (one per channel z, phi, theta, psi)"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The rate scales tau_d per channel for the surface gains k = (k_z, k3, k7, k_psi) and the
+    /// switching gains Delta (z, phi, theta, psi), checking both stability limits of the layer:
+    /// - tau_d k < 1 (spec section 3: with s' ~ -k s the layer's slope is (1 - tau_d k)/Phi);
+    /// - tau_d Delta / Phi < 1 (ours: sampled, s' is the backward difference, and the switching
+    ///   term itself moves s by T Delta sw per period; the loop s[n+1] = (1 - a - b) s[n] + b s[n-1]
+    ///   with b = tau_d Delta / Phi has a root outside the unit circle once b > 1).
+    ///
+    /// Absent `rate_scale_s` means tau_d = rho min(1/k, Phi/Delta) with the default rho.
+    pub fn rate_scales(&self, k: [f64; 4], delta: [f64; 4]) -> Result<[f64; 4], FieldError> {
+        let SwitchingConfig::Fuzzy { rate_scale_s, boundary, .. } = self else { return Ok([0.0; 4]) };
+        let rho = fbsc::DEFAULT_RATE_FRACTION;
+        let tau = rate_scale_s.unwrap_or(std::array::from_fn(|c| {
+            let by_delta = if delta[c] > 0.0 { boundary[c] / delta[c] } else { f64::INFINITY };
+            rho * (1.0 / k[c]).min(by_delta)
+        }));
+        for c in 0..4 {
+            let ch = ["z", "phi", "theta", "psi"][c];
+            let t = tau[c];
+            if t * k[c] >= 1.0 {
+                return Err(FieldError::new(
+                    format!("rate_scale_s[{c}]"),
+                    format!("channel {ch}: tau_d k = {t} x {} = {:.3} must stay below 1 (with s' ~ -k s the layer's slope is (1 - tau_d k)/Phi)", k[c], t * k[c]),
+                ));
+            }
+            if t * delta[c] / boundary[c] >= 1.0 {
+                return Err(FieldError::new(
+                    format!("rate_scale_s[{c}]"),
+                    format!(
+                        "channel {ch}: tau_d Delta / Phi = {t} x {} / {} = {:.3} must stay below 1 (the sampled rate term then feeds the switching back on itself and chatters)",
+                        delta[c],
+                        boundary[c],
+                        t * delta[c] / boundary[c]
+                    ),
+                ));
+            }
+        }
+        Ok(tau)
+    }
+}
+
+impl SwitchingConfig {
+    /// Builds the law; `k` and `delta` are the surface and switching gains per channel, for the
+    /// fuzzy rate scales.
+    /// Keys of errors relative to `[controller.switching]`.
+    pub fn build(&self, k: [f64; 4], delta: [f64; 4]) -> Result<Box<dyn Switching>, FieldError> {
+        Ok(match self {
+            SwitchingConfig::Sgn => Box::new(Sgn),
+            SwitchingConfig::Sat { boundary } => Box::new(Sat { boundary: *boundary }),
+            SwitchingConfig::Fuzzy { boundary, system, rate_filter_s, .. } => {
+                let tau = self.rate_scales(k, delta)?;
+                let sys = fbsc::load_system(system.as_deref()).map_err(|e| FieldError::new("system", e.to_string()))?;
+                let layer = FuzzyBoundaryLayer::new(sys, *boundary, tau)
+                    .map_err(|e| FieldError::new("system", e.to_string()))?;
+                Box::new(layer.with_rate_filter(*rate_filter_s))
+            }
+        })
+    }
+}
 
 /// Table 3 gains (as best read; spec section 2), per subsystem.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -84,7 +287,7 @@ impl Default for BscGains {
 
 impl BscGains {
     /// Every gain finite; the Delta bounds >= 0; the rest positive (the Lyapunov argument needs it).
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         let g = self;
         let all = [
             ("delta_z", g.delta_z, true),
@@ -110,11 +313,11 @@ impl BscGains {
         ];
         for (name, v, may_be_zero) in all {
             if !v.is_finite() {
-                return Err((name, format!("{v} must be a finite number")));
+                return Err(FieldError::new(name, format!("{v} must be a finite number")));
             }
             if v < 0.0 || (!may_be_zero && v == 0.0) {
                 let want = if may_be_zero { ">= 0" } else { "> 0" };
-                return Err((name, format!("{v} must be {want}")));
+                return Err(FieldError::new(name, format!("{v} must be {want}")));
             }
         }
         Ok(())
@@ -150,15 +353,15 @@ impl Default for BscLimits {
 }
 
 impl BscLimits {
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         if !(self.min_cos > 0.0 && self.min_cos < 1.0) {
-            return Err(("min_cos", format!("{} must lie in (0, 1)", self.min_cos)));
+            return Err(FieldError::new("min_cos", format!("{} must lie in (0, 1)", self.min_cos)));
         }
         if !(self.min_thrust_weights > 0.0
             && self.min_thrust_weights < self.max_thrust_weights
             && self.max_thrust_weights.is_finite())
         {
-            return Err((
+            return Err(FieldError::new(
                 "min_thrust_weights",
                 format!(
                     "need 0 < min_thrust_weights ({}) < max_thrust_weights ({})",
@@ -188,6 +391,9 @@ pub struct BscInternals {
     pub predicted_angular_accel: [f64; 2],
 }
 
+/// Names of the diagnostic channels: the sliding variables of the four channels.
+const DIAGNOSTICS: [&str; 4] = ["s_z", "s_phi", "s_theta", "s_psi"];
+
 /// Backstepping controller with a pluggable switching function.
 pub struct Backstepping {
     name: String,
@@ -204,11 +410,6 @@ struct Lateral {
     u3x: f64,
     u3y: f64,
     internals: BscInternals,
-}
-
-fn wrap_pi(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    a - tau * ((a + std::f64::consts::PI) / tau).floor()
 }
 
 impl Backstepping {
@@ -302,12 +503,16 @@ impl Backstepping {
 }
 
 impl Controller for Backstepping {
-    fn name(&self) -> &str {
+    fn label(&self) -> &str {
         &self.name
     }
 
-    fn surfaces(&self) -> [f64; 4] {
-        self.last.surfaces
+    fn diagnostic_names(&self) -> &'static [&'static str] {
+        &DIAGNOSTICS
+    }
+
+    fn diagnostics(&self, out: &mut [f64]) {
+        out[..4].copy_from_slice(&self.last.surfaces);
     }
 
     fn update(&mut self, _t: f64, dt_s: f64, s: &VehicleState, r: &Reference) -> Command {
@@ -384,9 +589,8 @@ impl Controller for Backstepping {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::switching::{Sat, Sgn};
+    use crate::ode::SolverConfig;
     use crate::plant::{PaperModel, Plant};
-    use crate::sim::integrator::SolverConfig;
     use crate::trajectory::{Trajectory, TrajectoryConfig};
 
     #[test]
@@ -411,13 +615,12 @@ mod tests {
         let start = VehicleState::at_rest([0.9, 0.1, 0.05]);
         let mut plant = PaperModel::new(p, start, SolverConfig::Rk4 { step_s: 1e-4 });
         let dt = 1e-4;
-        let none = crate::disturbance::Environment::calm();
         let mut log: Vec<BscInternals> = Vec::new();
         for k in 0..30_000 {
             let t = k as f64 * dt;
             let cmd = c.update(t, dt, &plant.state(), &traj.reference(t));
             log.push(c.last);
-            plant.advance(t, t + dt, &cmd, &none).unwrap();
+            plant.advance(t, t + dt, &cmd, &()).unwrap();
         }
         let mut worst = [0.0f64; 4];
         let mut scale = [0.0f64; 4];

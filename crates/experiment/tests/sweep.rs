@@ -1,6 +1,7 @@
 //! Monte Carlo sweeps: thread-count independence, resume, shards, bad specs.
 
-use rotorlab::experiment::sweep::{self, SweepOptions, SweepSpec};
+use rotorlab_experiment::montecarlo::{self as sweep, SweepOptions, SweepSpec};
+use rotorlab_experiment::report;
 use std::path::{Path, PathBuf};
 
 const SPEC: &str = r#"
@@ -84,7 +85,7 @@ fn a_thousand_flights_give_the_same_csv_with_one_and_two_threads_and_resume_equa
     assert_eq!(sweep::summarize(&merged).unwrap(), sweep::summarize(&one).unwrap());
     // Overlapping inputs are refused.
     let dup = vec![parts[0].clone(), parts[0].clone()];
-    assert!(sweep::merge(&dup).unwrap_err().contains("overlap"));
+    assert!(sweep::merge(&dup).unwrap_err().to_string().contains("overlap"));
 }
 
 #[test]
@@ -94,7 +95,10 @@ fn flight_k_does_not_depend_on_anything_but_the_seed_and_k() {
     assert_ne!(s.sample(17), s.sample(18));
     let sc = s.scenario(17, "fbsc").unwrap();
     assert_eq!(sc.vehicle.mass_kg, s.sample(17)[0]);
-    assert!(matches!(sc.controller.switching, rotorlab::control::SwitchingConfig::Fuzzy { .. }));
+    assert!(matches!(
+        sc.controller.as_backstepping().map(|b| &b.switching),
+        Some(rotorlab::control::SwitchingConfig::Fuzzy { .. })
+    ));
 }
 
 #[test]
@@ -103,7 +107,9 @@ fn the_summary_gives_mean_median_p95_and_failure_rate_per_controller() {
     let text = SPEC.replace("flights = 1000", "flights = 40");
     let s = SweepSpec::from_toml_str(&text, Path::new(".")).unwrap();
     sweep::run_sweep(&s, &d, &SweepOptions::default(), &|_, _| {}).unwrap();
-    let (md, csv) = sweep::summarize(&std::fs::read_to_string(d.join("sweep.csv")).unwrap()).unwrap();
+    let (md, csv) = report::sweep_summary_md_csv(
+        &sweep::summarize(&std::fs::read_to_string(d.join("sweep.csv")).unwrap()).unwrap(),
+    );
     assert!(md.contains("| bsc |") && md.contains("| fbsc |"));
     assert!(csv.starts_with("controller,flew,diverged,invalid,failure_rate,iae_xyz_mean,iae_xyz_median,iae_xyz_p95"));
     assert_eq!(csv.lines().count(), 3);
@@ -123,7 +129,7 @@ fn bad_specs_name_the_field() {
     ];
     for (text, field) in cases {
         let e = SweepSpec::from_toml_str(&text, Path::new(".")).unwrap_err();
-        assert!(e.field.starts_with(field), "expected an error naming `{field}`, got `{e}`");
+        assert!(e.key.starts_with(field), "expected an error naming `{field}`, got `{e}`");
     }
     let e = SweepSpec::from_toml_str(
         &SPEC.replace("field = \"vehicle.mass_kg\"", "field = \"vehicle.mas_kg\""),

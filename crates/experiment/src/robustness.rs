@@ -1,13 +1,15 @@
 //! The robustness campaign: the paper's helix flown by BSC, BSC-sat and FBSC on the rigid body
 //! under each unmodelled factor alone, at a few severities.
 
-use super::paper::{switching, PaperController, PaperSettings};
-use super::run;
-use crate::disturbance::*;
-use crate::metrics::{Metrics, INPUTS};
-use crate::scenario::{PlantKind, Scenario};
-use crate::sim::Outcome;
+use crate::paper::{controller, PaperController, PaperSettings};
+use crate::RunError;
 use rayon::prelude::*;
+use rotorlab::control::SwitchingConfig;
+use rotorlab::disturbance::*;
+use rotorlab::fly_scenario;
+use rotorlab::metrics::Metrics;
+use rotorlab::scenario::{PlantKind, Scenario};
+use rotorlab::sim::Outcome;
 
 /// One factor at one severity.
 #[derive(Debug, Clone, PartialEq)]
@@ -124,7 +126,7 @@ pub fn cases() -> Vec<RobustnessCase> {
             fbsc_rate_filter_s: 0.0,
         });
     }
-    let w = 0.8 * 9.8;
+    let w = rotorlab::vehicle::VehicleParams::default().weight_n();
     for (label, a) in [
         ("thrust <= 2 m g", Actuation { max_thrust_n: 2.0 * w, ..Actuation::default() }),
         ("thrust <= 1.5 m g", Actuation { max_thrust_n: 1.5 * w, ..Actuation::default() }),
@@ -169,39 +171,32 @@ pub fn scenario(case: &RobustnessCase, c: PaperController, duration_s: f64) -> S
     sc.plant.model = PlantKind::RigidBody;
     sc.duration_s = duration_s;
     sc.disturbance = case.disturbance.clone();
-    sc.controller.switching = switching(c, &PaperSettings::default(), sc.control_period_s);
-    if let crate::control::SwitchingConfig::Fuzzy { rate_filter_s, .. } = &mut sc.controller.switching {
+    sc.controller = controller(c, &PaperSettings::default(), sc.control_period_s);
+    if let Some(SwitchingConfig::Fuzzy { rate_filter_s, .. }) =
+        sc.controller.as_backstepping_mut().map(|b| &mut b.switching)
+    {
         *rate_filter_s = case.fbsc_rate_filter_s;
     }
     sc
 }
 
-/// Flies every case with every controller on all cores; results in case order.
+/// Flies every case with every controller on all cores; results in case order, controllers in
+/// `PaperController::ALL` order within a case.
 pub fn run_all(
     duration_s: f64,
     each: impl Fn(&RobustnessResult) + Sync,
-) -> Result<(Vec<RobustnessCase>, Vec<RobustnessResult>), String> {
+) -> Result<(Vec<RobustnessCase>, Vec<RobustnessResult>), RunError> {
     let cs = cases();
     let jobs: Vec<(usize, PaperController)> =
         (0..cs.len()).flat_map(|i| PaperController::ALL.map(|c| (i, c))).collect();
     let res = jobs
         .par_iter()
         .map(|&(i, c)| {
-            let r = run(&scenario(&cs[i], c, duration_s))?;
+            let r = fly_scenario(&scenario(&cs[i], c, duration_s))?;
             let rr = RobustnessResult { case: i, controller: c, outcome: r.flight.outcome, metrics: r.metrics };
             each(&rr);
             Ok(rr)
         })
-        .collect::<Result<Vec<_>, String>>()?;
+        .collect::<Result<Vec<_>, RunError>>()?;
     Ok((cs, res))
-}
-
-/// The four numbers of the table: IAE of x + y + z, max position error after t_s (per axis,
-/// worst), control energy (u_s plus torques), chattering (TV per second over the inputs).
-pub fn summary_numbers(m: &Metrics) -> [f64; 4] {
-    let iae = ["x", "y", "z"].iter().map(|c| m.tracking[*c].whole.iae).sum();
-    let max = ["x", "y", "z"].iter().map(|c| m.tracking[*c].after_settle.max_abs).fold(0.0, f64::max);
-    let energy = INPUTS.iter().map(|i| m.inputs[*i].energy).sum();
-    let tv = INPUTS.iter().map(|i| m.inputs[*i].total_variation_per_s).sum();
-    [iae, max, energy, tv]
 }

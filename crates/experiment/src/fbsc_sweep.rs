@@ -1,0 +1,98 @@
+//! The sweep behind FBSC's defaults: the disturbed helix on the design model at each control
+//! period, over the boundary-layer number kappa (Phi = kappa T Delta) and the rate fraction rho
+//! (tau_d = rho min(1/k, Phi/Delta)), each point against BSC-sgn on the same flight.
+
+use crate::paper::{PaperCase, PaperController, PaperSettings, PaperTrajectory};
+use crate::RunError;
+use rayon::prelude::*;
+use rotorlab::fly_scenario;
+use rotorlab::metrics::{InputMetrics, Metrics};
+use rotorlab::scenario::PlantKind;
+use rotorlab::sim::Outcome;
+use serde::Serialize;
+
+/// The grid of `rotorlab fbsc-sweep`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepGrid {
+    pub periods_s: Vec<f64>,
+    /// kappa values.
+    pub layer_numbers: Vec<f64>,
+    /// rho values.
+    pub rate_fractions: Vec<f64>,
+}
+
+impl Default for SweepGrid {
+    fn default() -> Self {
+        Self {
+            periods_s: vec![0.001, 0.01],
+            layer_numbers: vec![0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0],
+            rate_fractions: vec![0.0, 0.25, 0.5, 0.9],
+        }
+    }
+}
+
+/// One point of the kappa / rho sweep.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepPoint {
+    pub control_period_s: f64,
+    pub layer_number: f64,
+    pub rate_fraction: f64,
+    pub outcome: Outcome,
+    pub iae_xyz_after_settle: f64,
+    pub worst_rmse_after_settle_m: f64,
+    /// Sum over the four inputs of total variation per second, each divided by BSC-sgn's.
+    pub chattering_vs_bsc: f64,
+    /// Sum over the four inputs of energy, each divided by BSC-sgn's.
+    pub energy_vs_bsc: f64,
+}
+
+fn cell(controller: PaperController, control_period_s: f64) -> PaperCase {
+    PaperCase {
+        plant: PlantKind::Paper,
+        trajectory: PaperTrajectory::Helix,
+        disturbed: true,
+        control_period_s,
+        controller,
+    }
+}
+
+/// Sum over the inputs of FBSC's value divided by BSC's.
+fn ratio_sum(m: &Metrics, b: &Metrics, get: impl Fn(&InputMetrics) -> f64) -> f64 {
+    m.inputs.iter().zip(b.inputs.iter()).map(|((_, mi), (_, bi))| get(mi) / get(bi).max(1e-300)).sum()
+}
+
+/// Flies the grid on all cores; points in grid order (period, kappa, rho).
+pub fn run(duration_s: f64, grid: &SweepGrid) -> Result<Vec<SweepPoint>, RunError> {
+    let base = PaperSettings { duration_s, ..PaperSettings::default() };
+    let bsc: Vec<Metrics> = grid
+        .periods_s
+        .iter()
+        .map(|&t| fly_scenario(&cell(PaperController::Bsc, t).scenario(&base)).map(|r| r.metrics))
+        .collect::<Result<_, _>>()?;
+    let mut points = Vec::new();
+    for (pi, &t) in grid.periods_s.iter().enumerate() {
+        for &kappa in &grid.layer_numbers {
+            for &rho in &grid.rate_fractions {
+                points.push((pi, t, kappa, rho));
+            }
+        }
+    }
+    points
+        .par_iter()
+        .map(|&(pi, t, kappa, rho)| {
+            let s = PaperSettings { layer_number: kappa, rate_fraction: rho, ..base.clone() };
+            let r = fly_scenario(&cell(PaperController::Fbsc, t).scenario(&s))?;
+            let (m, b) = (&r.metrics, &bsc[pi]);
+            Ok(SweepPoint {
+                control_period_s: t,
+                layer_number: kappa,
+                rate_fraction: rho,
+                outcome: r.flight.outcome,
+                iae_xyz_after_settle: m.iae_xyz_after_settle(),
+                worst_rmse_after_settle_m: m.worst_rmse_after_settle_m(),
+                chattering_vs_bsc: ratio_sum(m, b, |i| i.total_variation_per_s),
+                energy_vs_bsc: ratio_sum(m, b, |i| i.energy),
+            })
+        })
+        .collect()
+}

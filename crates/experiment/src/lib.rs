@@ -1,0 +1,19 @@
+//! rotorlab-experiment: campaigns over the simulation library. Run folders (`run_folder`,
+//! `timeseries`, `fs`), the paper matrix and its verdicts (`paper`), the FBSC design sweep
+//! (`fbsc_sweep`), robustness to each unmodelled factor (`robustness`), Monte Carlo sweeps
+//! (`montecarlo`), statistics (`stats`), and the one place that renders results as Markdown and
+//! CSV (`report`). Results are typed rows; no sentence is built outside `report`.
+
+pub mod error;
+pub mod fbsc_sweep;
+pub mod fs;
+pub mod montecarlo;
+pub mod paper;
+pub mod report;
+pub mod robustness;
+pub mod run_folder;
+pub mod stats;
+pub mod timeseries;
+
+pub use error::RunError;
+pub use run_folder::{read_run, write_run};

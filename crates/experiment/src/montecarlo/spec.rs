@@ -1,0 +1,149 @@
+//! The sweep specification (TOML): flights, seed, controllers, the base scenario with `set`
+//! applied, and the distributions of `vary`. Parsing and validation only.
+
+use super::path::set_path;
+use rotorlab::{FieldError, Scenario};
+use serde::Deserialize;
+use std::path::Path;
+
+fn spec_err(field: impl Into<String>, message: impl Into<String>) -> FieldError {
+    FieldError::new(field, message)
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawVary {
+    field: String,
+    dist: String,
+    min: Option<f64>,
+    max: Option<f64>,
+    mean: Option<f64>,
+    std: Option<f64>,
+    mu: Option<f64>,
+    sigma: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSpec {
+    flights: usize,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default)]
+    base: Option<String>,
+    #[serde(default)]
+    controllers: Vec<String>,
+    #[serde(default)]
+    set: toml::Table,
+    #[serde(default)]
+    vary: Vec<RawVary>,
+}
+
+/// A distribution over one field.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Dist {
+    Uniform { min: f64, max: f64 },
+    Normal { mean: f64, std: f64 },
+    LogNormal { mu: f64, sigma: f64 },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Vary {
+    pub field: String,
+    pub dist: Dist,
+}
+
+/// A validated sweep.
+#[derive(Debug, Clone)]
+pub struct SweepSpec {
+    pub flights: usize,
+    pub seed: u64,
+    pub controllers: Vec<String>,
+    pub vary: Vec<Vary>,
+    /// The base scenario as a TOML value, with `set` applied.
+    pub(crate) base: toml::Value,
+    pub(crate) seed_is_user_set: bool,
+}
+
+/// Controller names a spec may list: "base" flies the base scenario's own controller.
+pub const CONTROLLERS: [&str; 4] = ["base", "bsc", "bsc_sat", "fbsc"];
+
+impl SweepSpec {
+    /// Parses a spec; `dir` resolves a relative `base` path.
+    pub fn from_toml_str(src: &str, dir: &Path) -> Result<Self, FieldError> {
+        let raw: RawSpec = toml::from_str(src).map_err(|e| {
+            let line = e.span().map(|s| src[..s.start.min(src.len())].matches('\n').count() + 1);
+            spec_err(line.map(|l| format!("line {l}")).unwrap_or_else(|| "spec".into()), e.message().to_string())
+        })?;
+        if raw.flights == 0 {
+            return Err(spec_err("flights", "must be at least 1"));
+        }
+        let base_sc = match &raw.base {
+            None => Scenario::paper_default(),
+            Some(b) => {
+                let p = dir.join(b);
+                let text = std::fs::read_to_string(&p)
+                    .map_err(|e| spec_err("base", format!("cannot read `{}`: {e}", p.display())))?;
+                Scenario::from_toml_str(&text).map_err(|e| spec_err("base", format!("{}: {e}", p.display())))?
+            }
+        };
+        let mut base = toml::Value::try_from(&base_sc).map_err(|e| spec_err("base", e.to_string()))?;
+        for (k, v) in &raw.set {
+            set_path(&mut base, k, v.clone()).map_err(|m| spec_err(format!("set.{k}"), m))?;
+        }
+        let sc: Scenario =
+            base.clone().try_into().map_err(|e: toml::de::Error| spec_err("set", e.message().to_string()))?;
+        sc.validate().map_err(|e| spec_err(format!("set.{}", e.key), e.message))?;
+        let mut vary = Vec::new();
+        for (i, v) in raw.vary.iter().enumerate() {
+            let f = |k: &str| format!("vary[{i}].{k}");
+            let need = |x: Option<f64>, k: &str| {
+                x.filter(|v| v.is_finite()).ok_or_else(|| spec_err(f(k), format!("`{}` needs a finite `{k}`", v.dist)))
+            };
+            let dist = match v.dist.as_str() {
+                "uniform" => {
+                    let (lo, hi) = (need(v.min, "min")?, need(v.max, "max")?);
+                    if lo > hi {
+                        return Err(spec_err(f("max"), format!("{hi} is below min {lo}")));
+                    }
+                    Dist::Uniform { min: lo, max: hi }
+                }
+                "normal" => {
+                    let (m, s) = (need(v.mean, "mean")?, need(v.std, "std")?);
+                    if s < 0.0 {
+                        return Err(spec_err(f("std"), format!("{s}: a standard deviation must be >= 0")));
+                    }
+                    Dist::Normal { mean: m, std: s }
+                }
+                "lognormal" => {
+                    let (m, s) = (need(v.mu, "mu")?, need(v.sigma, "sigma")?);
+                    if s < 0.0 {
+                        return Err(spec_err(f("sigma"), format!("{s}: must be >= 0")));
+                    }
+                    Dist::LogNormal { mu: m, sigma: s }
+                }
+                other => return Err(spec_err(f("dist"), format!("`{other}`: expected uniform, normal or lognormal"))),
+            };
+            // The field must exist and be numeric in the base scenario (or be created by `set`).
+            let mut probe = base.clone();
+            set_path(&mut probe, &v.field, toml::Value::Float(1.0)).map_err(|m| spec_err(f("field"), m))?;
+            let back: Result<Scenario, _> = probe.try_into();
+            if let Err(e) = back {
+                return Err(spec_err(f("field"), format!("`{}`: {}", v.field, e.message())));
+            }
+            vary.push(Vary { field: v.field.clone(), dist });
+        }
+        let controllers = if raw.controllers.is_empty() { vec!["base".to_string()] } else { raw.controllers.clone() };
+        for (i, c) in controllers.iter().enumerate() {
+            if !CONTROLLERS.contains(&c.as_str()) {
+                return Err(spec_err(
+                    format!("controllers[{i}]"),
+                    format!("`{c}`: expected one of {}", CONTROLLERS.join(", ")),
+                ));
+            }
+        }
+        let seed_is_user_set =
+            raw.set.keys().any(|k| k == "disturbance.seed") || vary.iter().any(|v| v.field == "disturbance.seed");
+        Ok(Self { flights: raw.flights, seed: raw.seed, controllers, vary, base, seed_is_user_set })
+    }
+}

@@ -1,0 +1,517 @@
+//! Rendering typed results to Markdown and CSV, in one place: a flight's metrics, the paper
+//! matrix (summary.md, summary.csv), the verdicts, robustness, the Monte Carlo rows and summary,
+//! and the FBSC design sweep. Nothing here computes a result; it only writes them down.
+
+use crate::fbsc_sweep::SweepPoint;
+use crate::montecarlo::{ControllerSummary, FlightResult, FlightRow, SweepSpec, METRIC_COLUMNS};
+use crate::paper::{
+    self, plant_title, CaseResult, ClaimVerdict, Evidence, PaperCase, PaperController, PaperSettings, PaperTrajectory,
+    RatioEvidence, SatComparison, PLANTS,
+};
+use crate::robustness::{RobustnessCase, RobustnessResult};
+use crate::stats;
+use rotorlab::metrics::Metrics;
+use rotorlab::scenario::PlantKind;
+use rotorlab::sim::Outcome;
+use std::fmt::Write;
+
+/// The metrics of one flight as two Markdown tables (tracking, inputs).
+pub fn metrics_table(m: &Metrics) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| channel | IAE | ISE | ITAE | RMSE | max | IAE t>{ts} | RMSE t>{ts} | max t>{ts} |",
+        ts = m.settle_time_s
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    for (c, t) in m.tracking.iter() {
+        let (w, a) = (&t.whole, &t.after_settle);
+        let _ = writeln!(
+            s,
+            "| {c} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3e} | {:.3e} |",
+            w.iae, w.ise, w.itae, w.rmse, w.max_abs, a.iae, a.rmse, a.max_abs
+        );
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "| input | energy | total variation | TV per s | power share > {} Hz |", m.hf_cutoff_hz);
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    for (i, x) in m.inputs.iter() {
+        let _ = writeln!(
+            s,
+            "| {i} | {:.4e} | {:.4e} | {:.4e} | {:.4} |",
+            x.energy, x.total_variation, x.total_variation_per_s, x.high_freq_power_share
+        );
+    }
+    if let Some(e) = m.rotor_energy_j {
+        let _ = writeln!(s, "\nrotor mechanical energy: {e:.1} J");
+    }
+    s
+}
+
+/// A number for a table: 0, four decimals, or scientific where tiny or huge.
+fn num(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.abs() >= 1e4 || v.abs() < 1e-3 {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+/// Three significant digits, in scientific notation below 0.01.
+fn sig(v: f64) -> String {
+    if v != 0.0 && v.abs() < 0.01 {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+/// A float for CSV: shortest round-trip form, empty where absent or non-finite.
+fn csv_num(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        String::new()
+    }
+}
+
+/// One CSV line (quoted as needed, newline-terminated).
+pub fn csv_line(cells: &[String]) -> String {
+    let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+    let _ = w.write_record(cells);
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+}
+
+fn csv_text(rows: impl IntoIterator<Item = Vec<String>>) -> String {
+    rows.into_iter().map(|r| csv_line(&r)).collect()
+}
+
+/// The paper's printed Tables 4 and 5 ("%", normaliser unknown): (x, y, z) for BSC, FBSC.
+const TABLE4: [[&str; 2]; 3] = [["1566.2%", "10,135%"], ["287.34%", "1618.5%"], ["288.77%", "64.43%"]];
+const TABLE5: [[&str; 2]; 3] = [["10,386%", "9866.3%"], ["9146.6%", "1680.7%"], ["5988.5%", "64.85%"]];
+
+fn find(rs: &[CaseResult], plant: PlantKind, dist: bool, c: PaperController) -> Option<&CaseResult> {
+    let case = PaperCase {
+        plant,
+        trajectory: PaperTrajectory::Helix,
+        disturbed: dist,
+        control_period_s: 0.001,
+        controller: c,
+    };
+    paper::find(rs, &case)
+}
+
+/// Every run's metrics as CSV.
+pub fn paper_summary_csv(rs: &[CaseResult]) -> String {
+    let mut h: Vec<String> = "id,plant,trajectory,disturbed,control_period_s,controller,outcome,diverged_at_s,reason"
+        .split(',')
+        .map(String::from)
+        .collect();
+    for c in rotorlab::metrics::PerAxis::<()>::NAMES {
+        h.extend([
+            format!("iae_{c}"),
+            format!("iae_{c}_after_ts"),
+            format!("rmse_{c}_after_ts"),
+            format!("max_{c}_after_ts"),
+        ]);
+    }
+    h.push("settling_time_s".into());
+    for i in rotorlab::metrics::PerInput::<()>::NAMES {
+        h.extend([format!("energy_{i}"), format!("tv_{i}"), format!("tv_per_s_{i}"), format!("hf_share_{i}")]);
+    }
+    h.push("rotor_energy_j".into());
+    let rows = rs.iter().map(|r| {
+        let why = match r.outcome {
+            Outcome::Completed => String::new(),
+            Outcome::Diverged { why, .. } => why.to_string(),
+        };
+        let plant = match r.case.plant {
+            PlantKind::Paper => "paper",
+            PlantKind::RigidBody => "rigid_body",
+        };
+        let mut row = vec![
+            r.case.id(),
+            plant.to_string(),
+            r.case.trajectory.name().to_string(),
+            r.case.disturbed.to_string(),
+            r.case.control_period_s.to_string(),
+            r.case.controller.name().to_string(),
+            r.outcome.kind().to_string(),
+            r.outcome.diverged_at_s().map(|t| t.to_string()).unwrap_or_default(),
+            why,
+        ];
+        let m = &r.metrics;
+        for (_, t) in m.tracking.iter() {
+            row.extend(
+                [t.whole.iae, t.after_settle.iae, t.after_settle.rmse, t.after_settle.max_abs].map(|v| v.to_string()),
+            );
+        }
+        row.push(m.settling_time_s.map(|v| v.to_string()).unwrap_or_default());
+        for (_, x) in m.inputs.iter() {
+            row.extend(
+                [x.energy, x.total_variation, x.total_variation_per_s, x.high_freq_power_share].map(|v| v.to_string()),
+            );
+        }
+        row.push(m.rotor_energy_j.map(|v| v.to_string()).unwrap_or_default());
+        row
+    });
+    csv_text(std::iter::once(h).chain(rows))
+}
+
+/// The title, the description of the matrix and section (a): Tables 4 and 5 beside ours.
+pub fn paper_headline_md(rs: &[CaseResult], st: &PaperSettings) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# rotorlab paper: Abro et al. (2022) rerun\n");
+    let _ = writeln!(
+        s,
+        "{} runs of {} s: controllers BSC (sgn), BSC-sat (boundary layer) and FBSC (fuzzy boundary layer) x nominal / disturbed (1.5 sin t on z'', phi'', theta'', psi'') x helix / circle x 1 ms / 10 ms control period x design model / rigid body. Boundary layer Phi = kappa T Delta per channel with kappa = {}; FBSC rate scale tau_d = rho min(1/k, Phi/Delta) with rho = {}. Metrics: spec section 5 (IAE in m s, energies in N^2 s, total variation in N or N m). Regenerate with `rotorlab paper`.\n",
+        rs.len(),
+        st.duration_s,
+        st.layer_number,
+        st.rate_fraction
+    );
+    let _ = writeln!(s, "## (a) Tables 4 and 5 of the paper beside ours\n");
+    let _ = writeln!(s, "Design model, helix, 1 ms control period. IAE = int |e| dt over the whole flight, m s. The paper prints percentages with no stated normaliser, so only the ordering can be compared.\n");
+    for (title, dist, printed) in
+        [("Table 4 (no disturbance)", false, TABLE4), ("Table 5 (with disturbance)", true, TABLE5)]
+    {
+        let _ = writeln!(
+            s,
+            "**{title}**\n\n| | paper BSC | paper FBSC | our BSC | our BSC-sat | our FBSC |\n|---|---|---|---|---|---|"
+        );
+        for (k, c) in ["x", "y", "z"].iter().enumerate() {
+            let v = |ctl| {
+                find(rs, PlantKind::Paper, dist, ctl)
+                    .map(|r| {
+                        if r.outcome.diverged() {
+                            "diverged".into()
+                        } else {
+                            num(r.metrics.tracking.position()[k].whole.iae)
+                        }
+                    })
+                    .unwrap_or_else(|| "-".into())
+            };
+            let _ = writeln!(
+                s,
+                "| I{c}abs | {} | {} | {} | {} | {} |",
+                printed[k][0],
+                printed[k][1],
+                v(PaperController::Bsc),
+                v(PaperController::BscSat),
+                v(PaperController::Fbsc)
+            );
+        }
+        let _ = writeln!(s);
+    }
+    s
+}
+
+/// Section (b): every run.
+pub fn paper_runs_md(rs: &[CaseResult]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "## (b) Every run\n");
+    let _ = writeln!(
+        s,
+        "IAE over the whole flight; after t_s = steady-state window; settling = first time after which |p - p_d| stays within 5 cm; TV/s = total variation per second summed over the four inputs; HF = mean share of input power above 5 Hz.\n"
+    );
+    let _ = writeln!(s, "| run | outcome | IAE x | IAE y | IAE z | IAE x+y+z after t_s | worst RMSE after t_s, m | settling, s | energy u_s | energy tau (sum) | TV/s (sum) | HF | rotor energy, J |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in rs {
+        let m = &r.metrics;
+        let dash_if_diverged = |v: f64| if r.outcome.diverged() { "-".to_string() } else { num(v) };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} |",
+            r.case.id(),
+            r.outcome,
+            num(m.tracking.x.whole.iae),
+            num(m.tracking.y.whole.iae),
+            num(m.tracking.z.whole.iae),
+            dash_if_diverged(m.iae_xyz_after_settle()),
+            dash_if_diverged(m.worst_rmse_after_settle_m()),
+            m.settling_time_s.map(|t| format!("{t:.2}")).unwrap_or_else(|| "never".into()),
+            num(m.inputs.thrust.energy),
+            num(m.torque_energy()),
+            num(m.tv_per_s_total()),
+            m.hf_share_mean(),
+            m.rotor_energy_j.map(num).unwrap_or_else(|| "-".into())
+        );
+    }
+    s
+}
+
+/// Section (c): energy and chattering per controller, medians over the cells flown.
+pub fn paper_energy_md(rs: &[CaseResult]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "\n## (c) Control energy and chattering per controller\n");
+    let _ =
+        writeln!(s, "Medians over the cells each controller flew without diverging (and the number of divergences).\n");
+    let _ = writeln!(s, "| plant | controller | flew | diverged | energy u_s | energy tau (sum) | TV/s u_s | TV/s tau_phi | TV/s tau_theta | TV/s tau_psi | HF share |\n|---|---|---|---|---|---|---|---|---|---|---|");
+    for plant in PLANTS {
+        for c in PaperController::ALL {
+            let cells: Vec<&CaseResult> =
+                rs.iter().filter(|r| r.case.plant == plant && r.case.controller == c).collect();
+            let ok: Vec<&Metrics> = cells.iter().filter(|r| !r.outcome.diverged()).map(|r| &r.metrics).collect();
+            let med = |f: &dyn Fn(&Metrics) -> f64| {
+                let v: Vec<f64> = ok.iter().map(|m| f(m)).collect();
+                if v.is_empty() {
+                    "-".to_string()
+                } else {
+                    num(stats::median(&v))
+                }
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                plant_title(plant),
+                c.name(),
+                ok.len(),
+                cells.len() - ok.len(),
+                med(&|m| m.inputs.thrust.energy),
+                med(&|m| m.torque_energy()),
+                med(&|m| m.inputs.thrust.total_variation_per_s),
+                med(&|m| m.inputs.tau_phi.total_variation_per_s),
+                med(&|m| m.inputs.tau_theta.total_variation_per_s),
+                med(&|m| m.inputs.tau_psi.total_variation_per_s),
+                med(&|m| m.hf_share_mean()),
+            );
+        }
+    }
+    s
+}
+
+/// The sentence behind a verdict.
+pub fn evidence_text(e: &Evidence) -> String {
+    match e {
+        Evidence::Ratios(r) => ratio_text(r),
+        Evidence::Circle { ok, total, bound_m, worst_rmse_m, diverged } => format!(
+            "{ok} of {total} FBSC circle cells fly with a steady-state RMSE (t > t_s) below {:.0} cm on every axis; worst RMSE of those that flew {worst_rmse_m:.3} m{}",
+            bound_m * 100.0,
+            if diverged.is_empty() { String::new() } else { format!("; diverged: {}", diverged.join(", ")) }
+        ),
+    }
+}
+
+fn ratio_text(r: &RatioEvidence) -> String {
+    let (lo, hi) = r.range();
+    let mut d = format!(
+        "{}, FBSC / BSC over {} pairs where both flew: median {} (range {} to {}); FBSC better in {}, worse in {}",
+        r.what,
+        r.ratios.len(),
+        sig(r.median()),
+        sig(lo),
+        sig(hi),
+        r.better,
+        r.worse
+    );
+    if r.only_other_diverged + r.only_fbsc_diverged + r.both_diverged > 0 {
+        d.push_str(&format!(
+            "; only BSC diverged in {}, only FBSC in {}, both in {}",
+            r.only_other_diverged, r.only_fbsc_diverged, r.both_diverged
+        ));
+    }
+    d
+}
+
+/// One verdict as a Markdown list item.
+pub fn verdict_md(v: &ClaimVerdict) -> String {
+    format!("- **{}**: {}. {}.", v.claim, v.verdict, evidence_text(&v.evidence))
+}
+
+/// Section (d): the paper's claims, FBSC against BSC-sat, and the divergences.
+pub fn paper_claims_md(verdicts: &[ClaimVerdict], sat: &SatComparison, rs: &[CaseResult]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "\n## (d) The paper's claims\n");
+    for v in verdicts {
+        let _ = writeln!(s, "{}", verdict_md(v));
+    }
+    let _ = writeln!(
+        s,
+        "- **The comparison the paper leaves out, FBSC against a plain boundary layer (BSC-sat)**: over {} cells where both flew, FBSC / BSC-sat has median IAE ratio {:.3} and median chattering ratio {:.3}.",
+        sat.pairs, sat.iae_ratio, sat.chattering_ratio
+    );
+    let div: Vec<String> =
+        rs.iter().filter(|r| r.outcome.diverged()).map(|r| format!("{} ({})", r.case.id(), r.outcome)).collect();
+    let _ = writeln!(
+        s,
+        "\n### Divergences\n\n{}",
+        if div.is_empty() {
+            "None.".to_string()
+        } else {
+            div.iter().map(|d| format!("- {d}")).collect::<Vec<_>>().join("\n")
+        }
+    );
+    s
+}
+
+/// summary.md: (a) Tables 4/5 analogue, (b) every run, (c) energy and chattering per controller,
+/// (d) verdicts.
+pub fn paper_summary_md(rs: &[CaseResult], st: &PaperSettings) -> String {
+    let verdicts = paper::verdicts(rs);
+    let sat = paper::fbsc_vs_sat(rs);
+    format!(
+        "{}{}{}{}",
+        paper_headline_md(rs, st),
+        paper_runs_md(rs),
+        paper_energy_md(rs),
+        paper_claims_md(&verdicts, &sat, rs)
+    )
+}
+
+// ---- robustness ----
+
+/// robustness.md and robustness.csv.
+pub fn robustness_md_csv(cases: &[RobustnessCase], res: &[RobustnessResult], duration_s: f64) -> (String, String) {
+    let mut md = format!(
+        "# Robustness: the paper's helix on the rigid body, 1 ms, {} s\n\nEach factor alone (events at {} s). Per controller: outcome, IAE of x + y + z (m s, whole flight), worst max position error after t_s (m), control energy (sum over the four inputs), chattering (total variation per second summed over the inputs). Regenerate: `rotorlab robustness`.\n\n| factor | severity | controller | outcome | IAE x+y+z | max error after t_s, m | energy | TV/s |\n|---|---|---|---|---|---|---|---|\n",
+        duration_s,
+        crate::robustness::EVENT_S
+    );
+    let mut rows = vec![
+        "factor,severity,controller,outcome,diverged_at_s,iae_xyz,max_error_after_ts_m,energy_total,tv_per_s_total"
+            .split(',')
+            .map(String::from)
+            .collect::<Vec<_>>(),
+    ];
+    for (i, c) in cases.iter().enumerate() {
+        for ctl in PaperController::ALL {
+            let Some(r) = res.iter().find(|r| r.case == i && r.controller == ctl) else { continue };
+            let m = &r.metrics;
+            let nums = [m.iae_xyz(), m.worst_max_after_settle_m(), m.energy_total(), m.tv_per_s_total()];
+            let show = |v: f64| if r.outcome.diverged() { "-".to_string() } else { format!("{v:.4}") };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                c.factor,
+                c.severity,
+                ctl.name(),
+                r.outcome,
+                show(nums[0]),
+                show(nums[1]),
+                show(nums[2]),
+                show(nums[3])
+            );
+            let mut row = vec![
+                c.factor.to_string(),
+                c.severity.clone(),
+                ctl.name().to_string(),
+                r.outcome.kind().to_string(),
+                r.outcome.diverged_at_s().map(|t| t.to_string()).unwrap_or_default(),
+            ];
+            row.extend(nums.map(|v| v.to_string()));
+            rows.push(row);
+        }
+    }
+    (md, csv_text(rows))
+}
+
+// ---- Monte Carlo ----
+
+/// The header of sweep.csv.
+pub fn sweep_header(spec: &SweepSpec) -> Vec<String> {
+    let mut h: Vec<String> = vec!["flight".into(), "controller".into()];
+    h.extend(spec.vary.iter().map(|v| v.field.clone()));
+    h.extend(METRIC_COLUMNS.iter().map(|s| s.to_string()));
+    h
+}
+
+/// One row of sweep.csv.
+pub fn sweep_record(r: &FlightRow) -> Vec<String> {
+    let mut row = vec![r.flight.to_string(), r.controller.clone()];
+    row.extend(r.sampled.iter().map(|x| csv_num(*x)));
+    match &r.result {
+        FlightResult::Invalid(why) => {
+            row.push("invalid".into());
+            row.push(why.replace([',', '\n', '"'], ";"));
+            row.extend((2..METRIC_COLUMNS.len()).map(|_| String::new()));
+        }
+        FlightResult::Flown(n) => {
+            row.push(n.outcome.kind().into());
+            row.push(n.outcome.diverged_at_s().map(csv_num).unwrap_or_default());
+            row.extend(n.values().map(csv_num));
+        }
+    }
+    row
+}
+
+/// The sweep summary as (Markdown, CSV).
+pub fn sweep_summary_md_csv(summaries: &[ControllerSummary]) -> (String, String) {
+    let mut md = String::from("| controller | flew | diverged | invalid | failure rate |");
+    let mut h: Vec<String> = "controller,flew,diverged,invalid,failure_rate".split(',').map(String::from).collect();
+    let names: Vec<&str> = summaries
+        .first()
+        .map(|s| s.metrics.iter().map(|m| m.0).collect())
+        .unwrap_or_else(|| crate::montecarlo::SUMMARISED.iter().map(|i| METRIC_COLUMNS[*i]).collect());
+    for n in &names {
+        md.push_str(&format!(" {n} mean / median / p95 |"));
+        h.extend(["mean", "median", "p95"].map(|s| format!("{n}_{s}")));
+    }
+    md.push('\n');
+    md.push_str(&format!("|{}\n", "---|".repeat(5 + names.len())));
+    let mut rows = vec![h];
+    for s in summaries {
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {:.3} |",
+            s.controller, s.flew, s.diverged, s.invalid, s.failure_rate
+        ));
+        let mut row = vec![
+            s.controller.clone(),
+            s.flew.to_string(),
+            s.diverged.to_string(),
+            s.invalid.to_string(),
+            csv_num(s.failure_rate),
+        ];
+        for (_, st) in &s.metrics {
+            md.push_str(&format!(" {:.4} / {:.4} / {:.4} |", st.mean, st.median, st.p95));
+            row.extend([st.mean, st.median, st.p95].map(csv_num));
+        }
+        md.push('\n');
+        rows.push(row);
+    }
+    (md, csv_text(rows))
+}
+
+// ---- FBSC design sweep ----
+
+/// sweep.md (table) and sweep.csv of `rotorlab fbsc-sweep`.
+pub fn fbsc_sweep_md_csv(points: &[SweepPoint], duration_s: f64) -> (String, String) {
+    let mut t = String::from(
+        "| T, ms | kappa | rho | outcome | IAE x+y+z (t > t_s) | worst RMSE (t > t_s), m | chattering / BSC (sum of 4 inputs) | energy / BSC (sum of 4 inputs) |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut rows = vec![
+        "control_period_s,layer_number,rate_fraction,outcome,diverged_at_s,iae_xyz_after_settle,worst_rmse_after_settle_m,chattering_vs_bsc,energy_vs_bsc"
+            .split(',')
+            .map(String::from)
+            .collect::<Vec<_>>(),
+    ];
+    for p in points {
+        let _ = writeln!(
+            t,
+            "| {} | {} | {} | {} | {:.4} | {:.3e} | {:.4} | {:.4} |",
+            p.control_period_s * 1000.0,
+            p.layer_number,
+            p.rate_fraction,
+            p.outcome,
+            p.iae_xyz_after_settle,
+            p.worst_rmse_after_settle_m,
+            p.chattering_vs_bsc,
+            p.energy_vs_bsc
+        );
+        rows.push(vec![
+            p.control_period_s.to_string(),
+            p.layer_number.to_string(),
+            p.rate_fraction.to_string(),
+            p.outcome.kind().to_string(),
+            p.outcome.diverged_at_s().map(|t| t.to_string()).unwrap_or_default(),
+            p.iae_xyz_after_settle.to_string(),
+            p.worst_rmse_after_settle_m.to_string(),
+            p.chattering_vs_bsc.to_string(),
+            p.energy_vs_bsc.to_string(),
+        ]);
+    }
+    let md = format!(
+        "# FBSC sweep: kappa x rho (Phi = kappa T Delta, tau_d = rho min(1/k, Phi/Delta))\n\nDisturbed helix, design model, {duration_s} s. Chattering and energy: per input divided by BSC-sgn's on the same flight, summed over the four inputs (BSC-sgn = 4).\n\n{t}"
+    );
+    (md, csv_text(rows))
+}

@@ -1,0 +1,63 @@
+//! A run folder: timeseries.csv (streamed into a temporary file, then renamed), metrics.json and
+//! scenario.toml (the scenario as flown), each written atomically; and reading one back.
+
+use crate::fs::{write_atomic, write_text};
+use crate::{timeseries, RunError};
+use rotorlab::metrics::Metrics;
+use rotorlab::sim::{FlightLog, Outcome, SolverStats};
+use rotorlab::{RunResult, Scenario};
+use serde::Serialize;
+use std::path::Path;
+
+/// What metrics.json holds.
+#[derive(Debug, Serialize)]
+pub struct RunSummary<'a> {
+    pub scenario: &'a str,
+    pub plant: &'a str,
+    pub controller: &'a str,
+    pub control_period_s: f64,
+    #[serde(flatten)]
+    pub outcome: Outcome,
+    pub samples: usize,
+    /// timeseries.csv holds every n-th sample (metrics always use all of them).
+    pub timeseries_every: usize,
+    pub solver: SolverStats,
+    pub metrics: &'a Metrics,
+}
+
+/// Writes timeseries.csv, metrics.json and scenario.toml into `dir`.
+pub fn write_run(dir: &Path, sc: &Scenario, r: &RunResult) -> Result<(), RunError> {
+    let every = sc.output.every.max(1);
+    write_atomic(&dir.join("timeseries.csv"), |f| {
+        let w = std::io::BufWriter::new(f);
+        timeseries::write_csv(&r.flight.log, w, every).map_err(std::io::Error::other)
+    })?;
+    let summary = RunSummary {
+        scenario: &sc.name,
+        plant: &r.flight.log.plant,
+        controller: &r.flight.log.controller,
+        control_period_s: sc.control_period_s,
+        outcome: r.flight.outcome,
+        samples: r.flight.log.samples.len(),
+        timeseries_every: every,
+        solver: r.flight.solver,
+        metrics: &r.metrics,
+    };
+    let json = serde_json::to_string_pretty(&summary)
+        .map_err(|e| RunError::io(&dir.join("metrics.json"), std::io::Error::other(e)))?;
+    write_text(&dir.join("metrics.json"), &json)?;
+    write_text(&dir.join("scenario.toml"), &sc.to_toml_string())
+}
+
+/// A written run read back: the scenario as flown and its (possibly thinned) log.
+pub fn read_run(dir: &Path) -> Result<(Scenario, FlightLog), RunError> {
+    let sc_path = dir.join("scenario.toml");
+    let src = std::fs::read_to_string(&sc_path).map_err(|e| {
+        RunError::Input(format!("{}: {e} (is this a folder written by `rotorlab run`?)", sc_path.display()))
+    })?;
+    let sc = Scenario::from_toml_str(&src).map_err(|e| RunError::Input(format!("{}: {e}", sc_path.display())))?;
+    let ts = dir.join("timeseries.csv");
+    let f = std::fs::File::open(&ts).map_err(|e| RunError::Input(format!("{}: {e}", ts.display())))?;
+    let log = timeseries::read_csv(std::io::BufReader::new(f), &ts.display().to_string(), sc.control_period_s)?;
+    Ok((sc, log))
+}

@@ -1,0 +1,119 @@
+//! The statistics every table uses, defined once: mean, quantiles (linear interpolation between
+//! closest ranks, Hyndman-Fan type 7, as numpy's default), the median as the 0.5 quantile (the
+//! mean of the middle pair for an even count), geometric mean, and 95 % confidence intervals.
+//! Empty input gives NaN (a table shows it as "-").
+
+/// Arithmetic mean.
+pub fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// The values sorted (total order: NaN last).
+pub fn sorted(v: &[f64]) -> Vec<f64> {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s
+}
+
+/// Quantile `p` in [0, 1] of already sorted values (type 7).
+pub fn quantile_sorted(s: &[f64], p: f64) -> f64 {
+    if s.is_empty() {
+        return f64::NAN;
+    }
+    let x = p.clamp(0.0, 1.0) * (s.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x - x.floor());
+    if i + 1 < s.len() {
+        s[i] * (1.0 - f) + s[i + 1] * f
+    } else {
+        s[i]
+    }
+}
+
+/// Quantile `p` in [0, 1] (type 7).
+pub fn quantile(v: &[f64], p: f64) -> f64 {
+    quantile_sorted(&sorted(v), p)
+}
+
+/// The median: the middle value, or the mean of the middle pair.
+pub fn median(v: &[f64]) -> f64 {
+    quantile(v, 0.5)
+}
+
+/// Geometric mean of positive values (a value at or below zero counts as 1e-300).
+pub fn geomean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    (v.iter().map(|x| x.max(1e-300).ln()).sum::<f64>() / v.len() as f64).exp()
+}
+
+/// Sample standard deviation (n - 1).
+pub fn std_dev(v: &[f64]) -> f64 {
+    if v.len() < 2 {
+        return f64::NAN;
+    }
+    let m = mean(v);
+    (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
+/// 95 % confidence interval of the mean, normal approximation (mean +- 1.96 s / sqrt(n)).
+pub fn mean_ci95(v: &[f64]) -> (f64, f64) {
+    let (m, h) = (mean(v), 1.96 * std_dev(v) / (v.len() as f64).sqrt());
+    (m - h, m + h)
+}
+
+/// Distribution-free 95 % confidence interval of the median: the order statistics at ranks
+/// n/2 -+ 1.96 sqrt(n)/2 (normal approximation of the binomial), clamped to the sample.
+pub fn median_ci95(v: &[f64]) -> (f64, f64) {
+    let s = sorted(v);
+    if s.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = s.len() as f64;
+    let h = 1.96 * n.sqrt() / 2.0;
+    let lo = ((n / 2.0 - h).floor().max(1.0) as usize).min(s.len()) - 1;
+    let hi = ((n / 2.0 + h).ceil().max(1.0) as usize).min(s.len()) - 1;
+    (s[lo], s[hi])
+}
+
+/// Mean, median and 95th percentile: the three numbers of a sweep summary.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    pub mean: f64,
+    pub median: f64,
+    pub p95: f64,
+}
+
+pub fn summary(v: &[f64]) -> Summary {
+    let s = sorted(v);
+    Summary { mean: mean(v), median: quantile_sorted(&s, 0.5), p95: quantile_sorted(&s, 0.95) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_follow_type_7() {
+        let v: Vec<f64> = (1..=101).map(|x| x as f64).collect();
+        let s = summary(&v);
+        assert_eq!((s.mean, s.median, s.p95), (51.0, 51.0, 96.0));
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(quantile(&[0.0, 10.0], 0.25), 2.5);
+        assert!(median(&[]).is_nan());
+    }
+
+    #[test]
+    fn geomean_and_intervals() {
+        assert!((geomean(&[1.0, 100.0]) - 10.0).abs() < 1e-12);
+        let v: Vec<f64> = (0..1000).map(|k| (k % 10) as f64).collect();
+        let (lo, hi) = mean_ci95(&v);
+        assert!(lo < 4.5 && hi > 4.5 && hi - lo < 0.4);
+        let (lo, hi) = median_ci95(&v);
+        assert!(lo <= median(&v) && median(&v) <= hi);
+    }
+}

@@ -1,0 +1,144 @@
+//! One flight's disturbance runtime: random streams, turbulence filter states, the measurement
+//! delay line and the events in force. It hands the plant physical loads (`plant::Loads`), the
+//! controller a measured state (`measure`) and the actuators a limited command (`saturate`).
+//! Events (payload, rotor loss) take effect at the first control sample at or after their time;
+//! turbulence is held over each period.
+
+use super::{wind, Disturbance, WindConfig};
+use crate::plant::{Loads, Payload};
+use crate::state::{Command, VehicleState};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use std::collections::VecDeque;
+
+/// One flight's disturbance runtime.
+#[derive(Debug, Clone)]
+pub struct Environment {
+    cfg: Disturbance,
+    rng: ChaCha8Rng,
+    dryden: Vec<wind::Dryden>,
+    delay: VecDeque<VehicleState>,
+    delay_samples: usize,
+    /// State of the current control period (set by `begin_sample`).
+    payload_now: Payload,
+    rotors_now: [f64; 4],
+}
+
+impl Environment {
+    pub fn new(cfg: &Disturbance, control_period_s: f64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+        let dryden = cfg
+            .wind
+            .iter()
+            .filter_map(|w| match w {
+                WindConfig::Dryden { mean_mps, w20_mps, altitude_m, start_s } => {
+                    Some(wind::Dryden::new(*mean_mps, *w20_mps, *altitude_m, *start_s, control_period_s, &mut rng))
+                }
+                _ => None,
+            })
+            .collect();
+        let delay_samples = cfg.sensing.map(|s| (s.delay_s / control_period_s).round() as usize).unwrap_or(0);
+        let mut env = Self {
+            cfg: cfg.clone(),
+            rng,
+            dryden,
+            delay: VecDeque::with_capacity(delay_samples + 1),
+            delay_samples,
+            payload_now: Payload::default(),
+            rotors_now: [1.0; 4],
+        };
+        env.begin_sample(0.0);
+        env
+    }
+
+    /// The description this runtime was built from.
+    pub fn config(&self) -> &Disturbance {
+        &self.cfg
+    }
+
+    /// Called once per control sample before the plant advances from t: steps the turbulence and
+    /// settles the events.
+    pub fn begin_sample(&mut self, t: f64) {
+        for d in &mut self.dryden {
+            d.step(t, &mut self.rng);
+        }
+        let mut p = Payload::default();
+        for c in self.cfg.payload.iter().filter(|c| t + 1e-12 >= c.time_s) {
+            p.mass_scale += c.mass_fraction;
+            p.inertia_scale += c.inertia_fraction.unwrap_or(c.mass_fraction);
+            for i in 0..3 {
+                p.com_offset_m[i] += c.com_offset_m[i];
+            }
+        }
+        self.payload_now = p;
+        let mut r = [1.0; 4];
+        for l in self.cfg.rotor_loss.iter().filter(|l| t + 1e-12 >= l.time_s) {
+            r[l.rotor - 1] *= l.effectiveness;
+        }
+        self.rotors_now = r;
+    }
+
+    /// What the sensors report for the true state at this sample (noise, bias, delay). Only the
+    /// controller sees it; the plant keeps the truth.
+    pub fn measure(&mut self, truth: &VehicleState) -> VehicleState {
+        let Some(s) = self.cfg.sensing else { return *truth };
+        let mut m = *truth;
+        let mut n = |sd: f64| if sd > 0.0 { sd * self.rng.sample::<f64, _>(StandardNormal) } else { 0.0 };
+        for i in 0..3 {
+            m.position_m[i] += s.position_bias_m[i] + n(s.position_noise_m);
+            m.velocity_mps[i] += n(s.velocity_noise_mps);
+            m.euler_rad[i] += s.attitude_bias_rad[i] + n(s.attitude_noise_rad);
+            m.euler_rate_radps[i] += n(s.rate_noise_radps);
+        }
+        if self.delay_samples == 0 {
+            return m;
+        }
+        self.delay.push_back(m);
+        if self.delay.len() > self.delay_samples + 1 {
+            self.delay.pop_front();
+        }
+        // Until the line fills, the oldest measurement (the first) stands in.
+        *self.delay.front().unwrap_or(&m)
+    }
+
+    /// The command after the actuator limits.
+    pub fn saturate(&self, c: Command) -> Command {
+        match self.cfg.actuation {
+            None => c,
+            Some(a) => a.apply(c),
+        }
+    }
+}
+
+impl Loads for Environment {
+    /// Deterministic entries plus the held turbulence.
+    #[inline]
+    fn wind_mps(&self, t: f64) -> [f64; 3] {
+        let mut w = [0.0; 3];
+        let parts = self.cfg.wind.iter().map(|c| c.deterministic(t)).chain(self.dryden.iter().map(|d| d.held));
+        for p in parts {
+            for (wi, pi) in w.iter_mut().zip(p) {
+                *wi += pi;
+            }
+        }
+        w
+    }
+
+    fn has_wind(&self) -> bool {
+        !self.cfg.wind.is_empty()
+    }
+
+    #[inline]
+    fn external_accel(&self, t: f64) -> [f64; 4] {
+        self.cfg.channel_accel(t)
+    }
+
+    fn payload(&self) -> Payload {
+        self.payload_now
+    }
+
+    fn rotor_effectiveness(&self) -> [f64; 4] {
+        self.rotors_now
+    }
+}

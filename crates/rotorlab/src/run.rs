@@ -1,0 +1,54 @@
+//! A scenario built and flown: the plant and controller it names, the loop, the metrics. The one
+//! entry point the experiment crate, the CLI and the bindings fly through.
+
+use crate::control::Controller;
+use crate::error::{FieldError, Within};
+use crate::metrics::{self, Metrics, MetricsConfig};
+use crate::plant::{Mixer, PaperModel, Plant, RigidBody};
+use crate::scenario::{PlantKind, Scenario};
+use crate::sim::{self, Flight, LoopConfig};
+
+/// The plant a scenario asks for, with the plant's true parameters.
+pub fn build_plant(sc: &Scenario) -> Box<dyn Plant> {
+    let initial = sc.initial.into();
+    match sc.plant.model {
+        PlantKind::Paper => Box::new(PaperModel::new(sc.vehicle, initial, sc.solver)),
+        PlantKind::RigidBody => Box::new(RigidBody::new(sc.vehicle, sc.plant.rigid_body, initial, sc.solver)),
+    }
+}
+
+/// The controller a scenario asks for, on its nominal parameters only. Fails only where a fuzzy
+/// system file cannot be read (validation already tried it); the key is the full dotted one.
+pub fn build_controller(sc: &Scenario) -> Result<Box<dyn Controller>, FieldError> {
+    sc.controller.build(sc.controller_nominal()).within("controller")
+}
+
+/// The metrics settings of a scenario.
+pub fn metrics_config(sc: &Scenario) -> MetricsConfig {
+    let nominal = sc.controller.nominal().unwrap_or(sc.vehicle);
+    MetricsConfig {
+        settle_time_s: sc.metrics.settle_time_s,
+        hf_cutoff_hz: sc.metrics.hf_cutoff_hz,
+        weight_n: nominal.weight_n(),
+        rotor_torque_constant: matches!(sc.plant.model, PlantKind::RigidBody)
+            .then(|| Mixer::new(&sc.plant.rigid_body.rotor).km),
+        settling_tolerance_m: sc.metrics.settling_tolerance_m,
+    }
+}
+
+/// A flown scenario with its metrics.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    pub flight: Flight,
+    pub metrics: Metrics,
+}
+
+/// Flies a validated scenario.
+pub fn fly_scenario(sc: &Scenario) -> Result<RunResult, FieldError> {
+    let mut plant = build_plant(sc);
+    let mut controller = build_controller(sc)?;
+    let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
+    let flight = sim::fly(plant.as_mut(), controller.as_mut(), &sc.trajectory, &sc.disturbance, &cfg);
+    let metrics = metrics::compute(&flight.log, &metrics_config(sc));
+    Ok(RunResult { flight, metrics })
+}
