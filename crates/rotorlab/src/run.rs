@@ -4,17 +4,13 @@
 use crate::control::Controller;
 use crate::error::{FieldError, Within};
 use crate::metrics::{self, Metrics, MetricsConfig};
-use crate::plant::{Mixer, PaperModel, Plant, RigidBody};
-use crate::scenario::{PlantKind, Scenario};
+use crate::plant::Plant;
+use crate::scenario::Scenario;
 use crate::sim::{self, Flight, LoopConfig};
 
 /// The plant a scenario asks for, with the plant's true parameters.
 pub fn build_plant(sc: &Scenario) -> Box<dyn Plant> {
-    let initial = sc.initial.into();
-    match sc.plant.model {
-        PlantKind::Paper => Box::new(PaperModel::new(sc.vehicle, initial, sc.solver)),
-        PlantKind::RigidBody => Box::new(RigidBody::new(sc.vehicle, sc.plant.rigid_body, initial, sc.solver)),
-    }
+    sc.plant.build(sc.vehicle, sc.initial.into(), sc.solver)
 }
 
 /// The controller a scenario asks for, on its nominal parameters only. Fails only where a fuzzy
@@ -30,8 +26,7 @@ pub fn metrics_config(sc: &Scenario) -> MetricsConfig {
         settle_time_s: sc.metrics.settle_time_s,
         hf_cutoff_hz: sc.metrics.hf_cutoff_hz,
         weight_n: nominal.weight_n(),
-        rotor_torque_constant: matches!(sc.plant.model, PlantKind::RigidBody)
-            .then(|| Mixer::new(&sc.plant.rigid_body.rotor).km),
+        rotor_torque_constant: sc.plant.rotor_torque_constant(),
         settling_tolerance_m: sc.metrics.settling_tolerance_m,
     }
 }

@@ -6,7 +6,7 @@ use crate::control::ControllerConfig;
 use crate::disturbance::Disturbance;
 use crate::error::{positive, FieldError, Within};
 use crate::ode::SolverConfig;
-use crate::plant::RigidBodyParams;
+pub use crate::plant::{PlantConfig, PlantKind};
 use crate::sim::DivergenceLimits;
 use crate::state::VehicleState;
 use crate::trajectory::TrajectoryConfig;
@@ -38,27 +38,6 @@ impl std::fmt::Display for ScenarioError {
             None => write!(f, "`{}`: {}", self.key, self.message),
         }
     }
-}
-
-/// Which plant flies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum PlantKind {
-    /// The paper's design model (spec section 1).
-    #[default]
-    Paper,
-    /// Rigid body with rotors: the unmodelled dynamics are real.
-    RigidBody,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct PlantConfig {
-    #[serde(default)]
-    pub model: PlantKind,
-    /// Settings of the rigid body (ignored by the paper model).
-    #[serde(default)]
-    pub rigid_body: RigidBodyParams,
 }
 
 /// Initial state, paper convention.
@@ -311,7 +290,7 @@ impl Scenario {
             ));
         }
         self.vehicle.validate().within("vehicle")?;
-        self.plant.rigid_body.validate(&self.vehicle).within("plant.rigid_body")?;
+        self.plant.validate(&self.vehicle).within("plant")?;
         self.controller.validate().within("controller")?;
         self.trajectory.validate().within("trajectory")?;
         self.solver.validate().within("solver")?;

@@ -16,12 +16,57 @@ pub use rotor::{Mixer, RotorParams};
 
 pub use crate::state::{Command, VehicleState};
 
-use crate::ode::{SolverFailure, SolverStats};
+use crate::ode::{SolverConfig, SolverFailure, SolverStats};
 use crate::vehicle::VehicleParams;
+use serde::{Deserialize, Serialize};
 
 /// Linear drag coefficients along body x, y, z, N s/m, of the default airframe. The rigid body's
 /// default, and the design model's equivalent wind force D w / m (it has no drag of its own).
 pub const DEFAULT_DRAG_COEFFS_NSPM: [f64; 3] = [0.1, 0.1, 0.15];
+
+/// Which plant flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    /// The paper's design model (spec section 1).
+    #[default]
+    Paper,
+    /// Rigid body with rotors: the unmodelled dynamics are real.
+    RigidBody,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PlantConfig {
+    #[serde(default)]
+    pub model: PlantKind,
+    /// Settings of the rigid body (ignored by the paper model).
+    #[serde(default)]
+    pub rigid_body: RigidBodyParams,
+}
+
+impl PlantConfig {
+    /// The plant, with the vehicle's true parameters, starting at `initial`.
+    pub fn build(&self, vehicle: VehicleParams, initial: VehicleState, solver: SolverConfig) -> Box<dyn Plant> {
+        match self.model {
+            PlantKind::Paper => Box::new(PaperModel::new(vehicle, initial, solver)),
+            PlantKind::RigidBody => Box::new(RigidBody::new(vehicle, self.rigid_body, initial, solver)),
+        }
+    }
+
+    /// k_m of the rotors, where the plant has rotors (for their mechanical energy).
+    pub fn rotor_torque_constant(&self) -> Option<f64> {
+        match self.model {
+            PlantKind::Paper => None,
+            PlantKind::RigidBody => Some(Mixer::new(&self.rigid_body.rotor).km),
+        }
+    }
+
+    /// Keys relative to `[plant]`.
+    pub fn validate(&self, vehicle: &VehicleParams) -> Result<(), crate::error::FieldError> {
+        crate::error::Within::within(self.rigid_body.validate(vehicle), "rigid_body")
+    }
+}
 
 /// The payload carried: scales of the nominal mass and principal inertias, and a shift of the
 /// centre of mass in the body frame.
