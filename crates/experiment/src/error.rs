@@ -10,16 +10,16 @@ pub enum RunError {
     #[error("{0}")]
     Input(String),
     /// A file could not be read or written.
-    #[error("`{path}`: {source}")]
-    Io { path: String, source: std::io::Error },
+    #[error("`{path}`: {cause}")]
+    Io { path: String, cause: std::io::Error },
     /// A file this crate wrote (or should have) is not in the expected form.
     #[error("`{path}` line {line}: {what}")]
     Format { path: String, line: usize, what: String },
 }
 
 impl RunError {
-    pub fn io(path: &std::path::Path, source: std::io::Error) -> Self {
-        RunError::Io { path: path.display().to_string(), source }
+    pub fn io(path: &std::path::Path, cause: std::io::Error) -> Self {
+        RunError::Io { path: path.display().to_string(), cause }
     }
 
     /// True where the user's input is at fault (exit code 2), not the file system.

@@ -10,6 +10,12 @@ pub fn write_atomic(
 ) -> Result<(), RunError> {
     let io = |source| RunError::io(path, source);
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
+        return Err(RunError::Input(format!(
+            "`{}` is a file, not a folder: choose another output folder",
+            file.display()
+        )));
+    }
     std::fs::create_dir_all(dir).map_err(io)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));

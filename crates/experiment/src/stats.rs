@@ -87,9 +87,10 @@ pub struct Summary {
     pub p95: f64,
 }
 
+/// (The mean is summed in sorted order: the same bits whatever order the rows came in.)
 pub fn summary(v: &[f64]) -> Summary {
     let s = sorted(v);
-    Summary { mean: mean(v), median: quantile_sorted(&s, 0.5), p95: quantile_sorted(&s, 0.95) }
+    Summary { mean: mean(&s), median: quantile_sorted(&s, 0.5), p95: quantile_sorted(&s, 0.95) }
 }
 
 #[cfg(test)]
