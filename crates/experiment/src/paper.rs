@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use rotorlab::control::{fbsc, BacksteppingConfig, BscGains, ControllerConfig, SwitchingConfig};
 use rotorlab::disturbance::Disturbance;
 use rotorlab::metrics::Metrics;
-use rotorlab::scenario::{PlantKind, Scenario};
+use rotorlab::scenario::{Initial, PlantKind, Scenario};
 use rotorlab::sim::Outcome;
 use rotorlab::trajectory::TrajectoryConfig;
 use rotorlab::{fly_scenario, RunResult};
@@ -163,7 +163,7 @@ impl PaperCase {
             // (measured; docs/reproduction.md).
             sc.trajectory =
                 TrajectoryConfig::Circle { radius_m: 1.0, angular_rate_radps: 0.5, altitude_m: CIRCLE_ALTITUDE_M };
-            sc.initial.position_m = [0.0, 0.0, CIRCLE_ALTITUDE_M];
+            sc.initial = Initial::at_rest([0.0, 0.0, CIRCLE_ALTITUDE_M]);
         }
         sc.disturbance = if self.disturbed { Disturbance::paper() } else { Disturbance::none() };
         sc.controller = controller(self.controller, s, self.control_period_s);

@@ -3,7 +3,7 @@
 use rotorlab::control::{BacksteppingConfig, ControllerConfig, SwitchingConfig};
 use rotorlab::plant::VehicleState;
 use rotorlab::run::metrics_config;
-use rotorlab::scenario::{PlantKind, Scenario};
+use rotorlab::scenario::{Initial, InitialState, PlantKind, Scenario};
 use rotorlab::sim::{Divergence, Outcome, SolverConfig};
 use rotorlab::trajectory::TrajectoryConfig;
 use rotorlab::{fly_scenario, RunResult};
@@ -76,7 +76,7 @@ fn closed_loop_hover_stays_at_the_setpoint() {
             boundary: [0.1; 4],
         }));
         sc.trajectory = TrajectoryConfig::Hover { position_m: [0.5, -0.5, 2.0], yaw_rad: 0.0 };
-        sc.initial.position_m = [0.5, -0.5, 2.0];
+        sc.initial = Initial::at_rest([0.5, -0.5, 2.0]);
         let r = fly_scenario(&sc).unwrap();
         let last = r.flight.log.samples.last().unwrap();
         for i in 0..3 {
@@ -151,15 +151,15 @@ fn the_log_round_trips_through_csv() {
 fn initial_state_is_respected() {
     let mut sc = Scenario::paper_default();
     sc.duration_s = 0.01;
-    sc.initial.position_m = [0.3, 0.2, 0.1];
-    sc.initial.euler_rad = [0.1, -0.05, 0.2];
+    let init = InitialState { position_m: [0.3, 0.2, 0.1], euler_rad: [0.1, -0.05, 0.2], ..InitialState::default() };
+    sc.initial = Initial::State(init);
     for plant in [PlantKind::Paper, PlantKind::RigidBody] {
         sc.plant.model = plant;
         let r = fly_scenario(&sc).unwrap();
         let s0: VehicleState = r.flight.log.samples[0].state;
         for i in 0..3 {
-            assert!((s0.position_m[i] - sc.initial.position_m[i]).abs() < 1e-12);
-            assert!((s0.euler_rad[i] - sc.initial.euler_rad[i]).abs() < 1e-12);
+            assert!((s0.position_m[i] - init.position_m[i]).abs() < 1e-12);
+            assert!((s0.euler_rad[i] - init.euler_rad[i]).abs() < 1e-12);
         }
     }
 }

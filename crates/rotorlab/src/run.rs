@@ -10,7 +10,7 @@ use crate::sim::{self, Flight, LoopConfig};
 
 /// The plant a scenario asks for, with the plant's true parameters.
 pub fn build_plant(sc: &Scenario) -> Box<dyn Plant> {
-    sc.plant.build(sc.vehicle, sc.initial.into(), sc.solver)
+    sc.plant.build(sc.vehicle, sc.initial_state(), sc.solver)
 }
 
 /// The controller a scenario asks for, on its nominal parameters only. Fails only where a fuzzy

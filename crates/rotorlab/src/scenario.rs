@@ -50,6 +50,62 @@ pub struct InitialState {
     pub euler_rate_radps: [f64; 3],
 }
 
+/// The scenario's `initial`: a state (a table), or `"on_reference"`: position, velocity and
+/// attitude taken from the trajectory at t = 0, the attitude and body rates from its flatness
+/// (thrust along a + g e3, heading psi_d, rates from the jerk), so that a circle or figure-eight
+/// is flown without the climb from rest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Initial {
+    State(InitialState),
+    OnReference,
+}
+
+impl Default for Initial {
+    fn default() -> Self {
+        Initial::State(InitialState::default())
+    }
+}
+
+impl Initial {
+    /// At rest at `position_m`, level.
+    pub fn at_rest(position_m: [f64; 3]) -> Self {
+        Initial::State(InitialState { position_m, ..InitialState::default() })
+    }
+}
+
+impl Serialize for Initial {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Initial::State(st) => st.serialize(s),
+            Initial::OnReference => s.serialize_str("on_reference"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Initial {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Initial;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a table of the initial state, or \"on_reference\"")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Initial, E> {
+                match v {
+                    "on_reference" => Ok(Initial::OnReference),
+                    other => Err(E::custom(format!(
+                        "`{other}`: write initial = \"on_reference\" or an [initial] table with position_m, velocity_mps, euler_rad, euler_rate_radps"
+                    ))),
+                }
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Initial, A::Error> {
+                InitialState::deserialize(serde::de::value::MapAccessDeserializer::new(map)).map(Initial::State)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 impl From<InitialState> for VehicleState {
     fn from(i: InitialState) -> Self {
         VehicleState {
@@ -134,7 +190,7 @@ pub struct Scenario {
     #[serde(default)]
     pub trajectory: TrajectoryConfig,
     #[serde(default)]
-    pub initial: InitialState,
+    pub initial: Initial,
     #[serde(default)]
     pub disturbance: Disturbance,
     #[serde(default)]
@@ -295,15 +351,17 @@ impl Scenario {
         self.trajectory.validate().within("trajectory")?;
         self.solver.validate().within("solver")?;
         self.disturbance.validate().within("disturbance")?;
-        let st = [
-            ("position_m", self.initial.position_m),
-            ("velocity_mps", self.initial.velocity_mps),
-            ("euler_rad", self.initial.euler_rad),
-            ("euler_rate_radps", self.initial.euler_rate_radps),
-        ];
-        for (k, v) in st {
-            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(FieldError::new(format!("initial.{k}[{i}]"), "initial state values must be finite"));
+        if let Initial::State(init) = &self.initial {
+            let st = [
+                ("position_m", init.position_m),
+                ("velocity_mps", init.velocity_mps),
+                ("euler_rad", init.euler_rad),
+                ("euler_rate_radps", init.euler_rate_radps),
+            ];
+            for (k, v) in st {
+                if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                    return Err(FieldError::new(format!("initial.{k}[{i}]"), "initial state values must be finite"));
+                }
             }
         }
         positive("max_tilt_rad", self.limits.max_tilt_rad).within("limits")?;
@@ -318,6 +376,27 @@ impl Scenario {
             return Err(FieldError::new("output.every", "must be at least 1 (write every n-th sample)"));
         }
         Ok(())
+    }
+
+    /// The state the flight starts from.
+    pub fn initial_state(&self) -> VehicleState {
+        match self.initial {
+            Initial::State(s) => s.into(),
+            Initial::OnReference => {
+                use crate::control::geometry::{attitude_from_thrust, flatness_rates};
+                use crate::trajectory::Trajectory;
+                use nalgebra::Vector3;
+                let r = self.trajectory.reference(0.0);
+                let g = self.vehicle.gravity_mps2;
+                let f = Vector3::from(r.pos[2]) + Vector3::new(0.0, 0.0, g);
+                let rd = attitude_from_thrust(f, r.yaw[0]);
+                // Unit mass: the rates depend on the thrust per unit mass only.
+                let w = flatness_rates(&rd, Vector3::from(r.pos[3]), r.yaw[1], 1.0, f.norm());
+                let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rd);
+                let (euler, rates) = crate::state::paper_euler(&q, &w);
+                VehicleState { position_m: r.pos[0], velocity_mps: r.pos[1], euler_rad: euler, euler_rate_radps: rates }
+            }
+        }
     }
 
     /// The controller's model of the vehicle: its own `nominal` where given, else the plant's,

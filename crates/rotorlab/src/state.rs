@@ -1,6 +1,7 @@
 //! What flows between plant, controller and log: the vehicle's state as sensors report it and the
 //! four inputs of the paper. Plain data, SI units, the paper's convention (docs/conventions.md).
 
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 
 /// The vehicle's state as sensors report it, in the paper's convention. SI units.
@@ -55,6 +56,56 @@ impl Command {
     }
     pub fn is_finite(&self) -> bool {
         self.as_array().iter().all(|v| v.is_finite())
+    }
+}
+
+// ---- The paper's Euler convention and the rigid-body attitude (docs/conventions.md) ----
+// Body frame FLU, world z up. With the Z-X-Y sequence R = Rz(psi) Rx(a) Ry(b), phi = -a and
+// theta = -b, so that at psi = 0 the thrust direction is (-sin theta, cos theta sin phi,
+// cos theta cos phi), as in the paper's eqs (3)-(5).
+
+/// Rotation of the paper's angles: R = Rz(psi) Rx(-phi) Ry(-theta).
+pub fn attitude_from_paper_euler(euler: [f64; 3]) -> UnitQuaternion<f64> {
+    let [phi, theta, psi] = euler;
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi)
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -phi)
+        * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -theta)
+}
+
+/// Paper Euler angles and rates from attitude and body rates (Z-X-Y kinematics, signs flipped).
+pub fn paper_euler(q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> ([f64; 3], [f64; 3]) {
+    let r = q.to_rotation_matrix();
+    let r = r.matrix();
+    let a = r[(2, 1)].clamp(-1.0, 1.0).asin(); // Rx angle
+    let b = (-r[(2, 0)]).atan2(r[(2, 2)]); // Ry angle
+    let psi = (-r[(0, 1)]).atan2(r[(1, 1)]);
+    // omega_b = (cb a' - sb ca psi', b' + sa psi', sb a' + cb ca psi')
+    let (sa, ca) = a.sin_cos();
+    let (sb, cb) = b.sin_cos();
+    let da = cb * w.x + sb * w.z;
+    let dpsi = (-sb * w.x + cb * w.z) / ca;
+    let db = w.y - sa * dpsi;
+    ([-a, -b, psi], [-da, -db, dpsi])
+}
+
+/// Body rates from paper Euler angles and rates (inverse of `paper_euler`).
+pub fn body_rates_from_paper(euler: [f64; 3], rates: [f64; 3]) -> Vector3<f64> {
+    let (a, b) = (-euler[0], -euler[1]);
+    let (da, db, dpsi) = (-rates[0], -rates[1], rates[2]);
+    let (sa, ca) = a.sin_cos();
+    let (sb, cb) = b.sin_cos();
+    Vector3::new(cb * da - sb * ca * dpsi, db + sa * dpsi, sb * da + cb * ca * dpsi)
+}
+
+impl VehicleState {
+    /// The attitude as a rotation body -> world.
+    pub fn attitude(&self) -> UnitQuaternion<f64> {
+        attitude_from_paper_euler(self.euler_rad)
+    }
+
+    /// Body rates (FLU), rad/s.
+    pub fn body_rates(&self) -> Vector3<f64> {
+        body_rates_from_paper(self.euler_rad, self.euler_rate_radps)
     }
 }
 

@@ -8,10 +8,17 @@
 
 pub mod backstepping;
 pub mod fbsc;
+pub mod geometry;
 pub mod jet;
+pub mod pid;
+pub mod se3;
+pub mod sliding_mode;
 pub mod switching;
 
 pub use backstepping::{Backstepping, BacksteppingConfig, BscGains, BscInternals, BscLimits, SwitchingConfig};
+pub use pid::{Pid, PidConfig};
+pub use se3::{Se3, Se3Config};
+pub use sliding_mode::{SlidingLaw, SlidingMode, SlidingModeConfig};
 pub use switching::Switching;
 
 use crate::error::FieldError;
@@ -44,6 +51,12 @@ pub trait Controller: Send {
 pub enum ControllerConfig {
     /// Backstepping (spec section 2) with a switching function: BSC, BSC-sat, FBSC.
     Backstepping(BacksteppingConfig),
+    /// Cascaded PID as in PX4.
+    Pid(PidConfig),
+    /// Geometric tracking control on SE(3) (Lee, Leok, McClamroch 2010).
+    Se3(Se3Config),
+    /// Sliding-mode control: boundary layer or super-twisting.
+    SlidingMode(SlidingModeConfig),
 }
 
 impl Default for ControllerConfig {
@@ -57,6 +70,20 @@ impl ControllerConfig {
     pub fn label(&self) -> String {
         match self {
             ControllerConfig::Backstepping(c) => c.label(),
+            ControllerConfig::Pid(c) => c.label(),
+            ControllerConfig::Se3(c) => c.label(),
+            ControllerConfig::SlidingMode(c) => c.label(),
+        }
+    }
+
+    /// Sets the name in tables (a contender's label).
+    pub fn set_name(&mut self, name: &str) {
+        let n = Some(name.to_string());
+        match self {
+            ControllerConfig::Backstepping(c) => c.name = n,
+            ControllerConfig::Pid(c) => c.name = n,
+            ControllerConfig::Se3(c) => c.name = n,
+            ControllerConfig::SlidingMode(c) => c.name = n,
         }
     }
 
@@ -64,6 +91,9 @@ impl ControllerConfig {
     pub fn nominal(&self) -> Option<VehicleParams> {
         match self {
             ControllerConfig::Backstepping(c) => c.nominal,
+            ControllerConfig::Pid(c) => c.nominal,
+            ControllerConfig::Se3(c) => c.nominal,
+            ControllerConfig::SlidingMode(c) => c.nominal,
         }
     }
 
@@ -71,6 +101,7 @@ impl ControllerConfig {
     pub fn as_backstepping(&self) -> Option<&BacksteppingConfig> {
         match self {
             ControllerConfig::Backstepping(b) => Some(b),
+            _ => None,
         }
     }
 
@@ -78,6 +109,7 @@ impl ControllerConfig {
     pub fn as_backstepping_mut(&mut self) -> Option<&mut BacksteppingConfig> {
         match self {
             ControllerConfig::Backstepping(b) => Some(b),
+            _ => None,
         }
     }
 
@@ -85,6 +117,9 @@ impl ControllerConfig {
     pub fn validate(&self) -> Result<(), FieldError> {
         match self {
             ControllerConfig::Backstepping(c) => c.validate(),
+            ControllerConfig::Pid(c) => c.validate(),
+            ControllerConfig::Se3(c) => c.validate(),
+            ControllerConfig::SlidingMode(c) => c.validate(),
         }
     }
 
@@ -92,6 +127,9 @@ impl ControllerConfig {
     pub fn build(&self, nominal: VehicleParams) -> Result<Box<dyn Controller>, FieldError> {
         Ok(match self {
             ControllerConfig::Backstepping(c) => Box::new(c.build(nominal)?),
+            ControllerConfig::Pid(c) => Box::new(c.build(nominal)),
+            ControllerConfig::Se3(c) => Box::new(c.build(nominal)),
+            ControllerConfig::SlidingMode(c) => Box::new(c.build(nominal)),
         })
     }
 }

@@ -7,6 +7,7 @@
 use super::rotor::{Mixer, RotorParams, SPIN};
 use super::{Command, Loads, Payload, Plant, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
 use crate::error::{FieldError, Within};
+pub use crate::state::{attitude_from_paper_euler, body_rates_from_paper, paper_euler};
 use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
 use crate::vehicle::VehicleParams;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -79,39 +80,6 @@ impl RigidBodyParams {
 fn inertia_tensor(v: &VehicleParams, p: &[f64; 3]) -> Matrix3<f64> {
     let [ixy, ixz, iyz] = *p;
     Matrix3::new(v.ixx, -ixy, -ixz, -ixy, v.iyy, -iyz, -ixz, -iyz, v.izz)
-}
-
-/// Rotation of the paper's angles: R = Rz(psi) Rx(-phi) Ry(-theta).
-pub fn attitude_from_paper_euler(euler: [f64; 3]) -> UnitQuaternion<f64> {
-    let [phi, theta, psi] = euler;
-    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi)
-        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -phi)
-        * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -theta)
-}
-
-/// Paper Euler angles and rates from attitude and body rates (Z-X-Y kinematics, signs flipped).
-pub fn paper_euler(q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> ([f64; 3], [f64; 3]) {
-    let r = q.to_rotation_matrix();
-    let r = r.matrix();
-    let a = r[(2, 1)].clamp(-1.0, 1.0).asin(); // Rx angle
-    let b = (-r[(2, 0)]).atan2(r[(2, 2)]); // Ry angle
-    let psi = (-r[(0, 1)]).atan2(r[(1, 1)]);
-    // omega_b = (cb a' - sb ca psi', b' + sa psi', sb a' + cb ca psi')
-    let (sa, ca) = a.sin_cos();
-    let (sb, cb) = b.sin_cos();
-    let da = cb * w.x + sb * w.z;
-    let dpsi = (-sb * w.x + cb * w.z) / ca;
-    let db = w.y - sa * dpsi;
-    ([-a, -b, psi], [-da, -db, dpsi])
-}
-
-/// Body rates from paper Euler angles and rates (inverse of `paper_euler`).
-pub fn body_rates_from_paper(euler: [f64; 3], rates: [f64; 3]) -> Vector3<f64> {
-    let (a, b) = (-euler[0], -euler[1]);
-    let (da, db, dpsi) = (-rates[0], -rates[1], rates[2]);
-    let (sa, ca) = a.sin_cos();
-    let (sb, cb) = b.sin_cos();
-    Vector3::new(cb * da - sb * ca * dpsi, db + sa * dpsi, sb * da + cb * ca * dpsi)
 }
 
 /// The rigid-body plant.

@@ -1,0 +1,269 @@
+//! Cascaded PID as in PX4's multicopter stack (mc_pos_control, mc_att_control, mc_rate_control;
+//! docs.px4.io "Controller Diagrams"): position P with the reference velocity fed forward ->
+//! velocity PID with the reference acceleration fed forward and anti-windup -> thrust vector with a
+//! tilt limit -> attitude from the thrust vector and heading -> attitude P on the quaternion error
+//! with yaw's priority lowered (PX4's MC_YAW_WEIGHT) -> body-rate PID with the derivative on the
+//! low-passed measurement -> torque J alpha + w x J w.
+
+use super::geometry::{attitude_from_thrust, command_from_wrench, limit_tilt};
+use super::se3::{positive3, thrust_and_tilt};
+use super::Controller;
+use crate::error::{non_negative, positive, FieldError, Within};
+use crate::state::{Command, VehicleState};
+use crate::trajectory::Reference;
+use crate::vehicle::VehicleParams;
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// `[controller] kind = "pid"`. Per-axis gains (x, y, z) or (roll, pitch, yaw).
+///
+/// Defaults: PX4's position and velocity gains (MPC_XY_P 0.95, MPC_Z_P 1.0; MPC_XY_VEL_P_ACC 1.8,
+/// _I_ACC 0.4, _D_ACC 0.2; MPC_Z_VEL_P_ACC 4.0, _I_ACC 2.0), its attitude gains (MC_ROLL_P,
+/// MC_PITCH_P 6.5, MC_YAW_P 2.8, MC_YAW_WEIGHT 0.4) and D-term cutoff (30 Hz). PX4's rate gains are
+/// normalised to its actuators; here they are angular accelerations per rate error, chosen for a
+/// rate loop at 20 rad/s (roll, pitch) below the 50 rad/s pole of the 20 ms motor lag, and 10
+/// rad/s on yaw; integrators as PX4's I / P ratio (about 1.3 for roll and pitch).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PidConfig {
+    /// Name in tables (default "pid").
+    pub name: Option<String>,
+    /// Position P, 1/s.
+    pub pos_p: [f64; 3],
+    /// Velocity P (1/s), I (1/s^2), D (dimensionless: acceleration per acceleration).
+    pub vel_p: [f64; 3],
+    pub vel_i: [f64; 3],
+    pub vel_d: [f64; 3],
+    /// Bound of the velocity integrator's contribution, m/s^2 (anti-windup).
+    pub vel_i_limit_mps2: f64,
+    /// Largest velocity setpoint from the position loop, m/s (horizontal, vertical).
+    pub max_speed_mps: [f64; 2],
+    /// Attitude P, 1/s.
+    pub att_p: [f64; 3],
+    /// Weight of yaw in the attitude error, in (0, 1] (PX4's MC_YAW_WEIGHT).
+    pub yaw_weight: f64,
+    /// Largest body-rate setpoint, rad/s (roll, pitch, yaw).
+    pub max_rate_radps: [f64; 3],
+    /// Rate P (1/s), I (1/s^2), D (dimensionless).
+    pub rate_p: [f64; 3],
+    pub rate_i: [f64; 3],
+    pub rate_d: [f64; 3],
+    /// Bound of the rate integrator's contribution, rad/s^2.
+    pub rate_i_limit_radps2: f64,
+    /// Cutoff of the low-pass on the measured rates of the D term, Hz.
+    pub d_cutoff_hz: f64,
+    /// Largest tilt, rad (PX4's MPC_TILTMAX_AIR, 45 deg).
+    pub max_tilt_rad: f64,
+    /// Thrust range, multiples of the nominal weight.
+    pub min_thrust_weights: f64,
+    pub max_thrust_weights: f64,
+    pub nominal: Option<VehicleParams>,
+}
+
+impl Default for PidConfig {
+    fn default() -> Self {
+        Self {
+            name: None,
+            pos_p: [0.95, 0.95, 1.0],
+            vel_p: [1.8, 1.8, 4.0],
+            vel_i: [0.4, 0.4, 2.0],
+            vel_d: [0.2, 0.2, 0.0],
+            vel_i_limit_mps2: 3.0,
+            max_speed_mps: [12.0, 3.0],
+            att_p: [6.5, 6.5, 2.8],
+            yaw_weight: 0.4,
+            max_rate_radps: [220f64.to_radians(), 220f64.to_radians(), 200f64.to_radians()],
+            rate_p: [20.0, 20.0, 10.0],
+            rate_i: [26.0, 26.0, 10.0],
+            rate_d: [0.3, 0.3, 0.0],
+            rate_i_limit_radps2: 30.0,
+            d_cutoff_hz: 30.0,
+            max_tilt_rad: 45f64.to_radians(),
+            min_thrust_weights: 0.05,
+            max_thrust_weights: 4.0,
+            nominal: None,
+        }
+    }
+}
+
+fn non_negative3(key: &str, v: &[f64; 3]) -> Result<(), FieldError> {
+    for (i, x) in v.iter().enumerate() {
+        non_negative(&format!("{key}[{i}]"), *x)?;
+    }
+    Ok(())
+}
+
+impl PidConfig {
+    pub fn label(&self) -> String {
+        self.name.clone().unwrap_or_else(|| "pid".into())
+    }
+
+    /// Keys relative to `[controller]`.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        if let Some(n) = &self.nominal {
+            n.validate().within("nominal")?;
+        }
+        positive3("pos_p", &self.pos_p)?;
+        positive3("vel_p", &self.vel_p)?;
+        non_negative3("vel_i", &self.vel_i)?;
+        non_negative3("vel_d", &self.vel_d)?;
+        non_negative("vel_i_limit_mps2", self.vel_i_limit_mps2)?;
+        positive("max_speed_mps[0]", self.max_speed_mps[0])?;
+        positive("max_speed_mps[1]", self.max_speed_mps[1])?;
+        positive3("att_p", &self.att_p)?;
+        if !(self.yaw_weight.is_finite() && self.yaw_weight > 0.0 && self.yaw_weight <= 1.0) {
+            return Err(FieldError::new("yaw_weight", format!("{} must lie in (0, 1]", self.yaw_weight)));
+        }
+        positive3("max_rate_radps", &self.max_rate_radps)?;
+        positive3("rate_p", &self.rate_p)?;
+        non_negative3("rate_i", &self.rate_i)?;
+        non_negative3("rate_d", &self.rate_d)?;
+        non_negative("rate_i_limit_radps2", self.rate_i_limit_radps2)?;
+        positive("d_cutoff_hz", self.d_cutoff_hz)?;
+        thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
+    }
+
+    pub fn build(&self, nominal: VehicleParams) -> Pid {
+        Pid {
+            cfg: self.clone(),
+            label: self.label(),
+            nominal,
+            vel_int: Vector3::zeros(),
+            rate_int: Vector3::zeros(),
+            rate_filtered: None,
+            rate_filtered_prev: Vector3::zeros(),
+            accel: None,
+            vel_prev: Vector3::zeros(),
+        }
+    }
+}
+
+/// The cascade, with its integrators and filters.
+pub struct Pid {
+    cfg: PidConfig,
+    label: String,
+    nominal: VehicleParams,
+    vel_int: Vector3<f64>,
+    rate_int: Vector3<f64>,
+    rate_filtered: Option<Vector3<f64>>,
+    rate_filtered_prev: Vector3<f64>,
+    /// Low-passed acceleration estimate (velocity D term) and the previous velocity.
+    accel: Option<Vector3<f64>>,
+    vel_prev: Vector3<f64>,
+}
+
+const DIAGNOSTICS: [&str; 6] = ["vel_int_x", "vel_int_y", "vel_int_z", "rate_int_x", "rate_int_y", "rate_int_z"];
+
+/// PX4's attitude error with yaw's weight lowered (AttitudeControl::update): the shortest tilt
+/// first, then a fraction `yaw_weight` of the remaining rotation about the new body z.
+fn attitude_error(q: &UnitQuaternion<f64>, qd: &UnitQuaternion<f64>, yaw_weight: f64) -> Vector3<f64> {
+    let e_z = q * Vector3::z();
+    let e_z_d = qd * Vector3::z();
+    let tilt = UnitQuaternion::rotation_between(&e_z, &e_z_d).unwrap_or_else(|| {
+        // Opposite: turn about the body x axis.
+        UnitQuaternion::from_axis_angle(&(q * Vector3::x_axis()), std::f64::consts::PI)
+    });
+    let qd_red = tilt * q;
+    let mut mix = qd_red.inverse() * qd;
+    if mix.w < 0.0 {
+        mix = UnitQuaternion::new_unchecked(-mix.into_inner());
+    }
+    // mix is a rotation about z (both frames share body z): scale its angle by the weight.
+    let ang = 2.0 * mix.k.atan2(mix.w);
+    let qd_mixed = qd_red * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_weight * ang);
+    let mut qe = q.inverse() * qd_mixed;
+    if qe.w < 0.0 {
+        qe = UnitQuaternion::new_unchecked(-qe.into_inner());
+    }
+    2.0 * Vector3::new(qe.i, qe.j, qe.k)
+}
+
+impl Controller for Pid {
+    fn label(&self) -> &str {
+        &self.label
+    }
+
+    fn diagnostic_names(&self) -> &'static [&'static str] {
+        &DIAGNOSTICS
+    }
+
+    fn diagnostics(&self, out: &mut [f64]) {
+        out[..3].copy_from_slice(self.vel_int.as_slice());
+        out[3..6].copy_from_slice(self.rate_int.as_slice());
+    }
+
+    fn update(&mut self, _t: f64, dt_s: f64, s: &VehicleState, r: &Reference) -> Command {
+        let c = &self.cfg;
+        let p = &self.nominal;
+        let v3 = Vector3::from;
+        let g = Vector3::new(0.0, 0.0, p.gravity_mps2);
+        // ---- position P -> velocity setpoint (with the reference velocity fed forward) ----
+        let mut vel_sp = Vector3::from(c.pos_p).component_mul(&(v3(r.pos[0]) - v3(s.position_m))) + v3(r.pos[1]);
+        let h = vel_sp.xy().norm();
+        if h > c.max_speed_mps[0] {
+            let k = c.max_speed_mps[0] / h;
+            vel_sp.x *= k;
+            vel_sp.y *= k;
+        }
+        vel_sp.z = vel_sp.z.clamp(-c.max_speed_mps[1], c.max_speed_mps[1]);
+        // ---- velocity PID -> acceleration setpoint ----
+        let vel = v3(s.velocity_mps);
+        let raw_acc = if dt_s > 0.0 { (vel - self.vel_prev) / dt_s } else { Vector3::zeros() };
+        self.vel_prev = vel;
+        let a_lp = dt_s / (dt_s + 1.0 / (std::f64::consts::TAU * c.d_cutoff_hz));
+        let accel = match self.accel {
+            None => Vector3::zeros(),
+            Some(a) => a + (raw_acc - a) * a_lp,
+        };
+        self.accel = Some(accel);
+        let e_v = vel_sp - vel;
+        let acc_sp = Vector3::from(c.vel_p).component_mul(&e_v) + self.vel_int
+            - Vector3::from(c.vel_d).component_mul(&accel)
+            + v3(r.pos[2]);
+        // ---- thrust vector with the tilt limit ----
+        let m = p.mass_kg;
+        let w = p.weight_n();
+        let f_des = limit_tilt((acc_sp + g) * m, c.max_tilt_rad);
+        let f_norm = f_des.norm();
+        let saturated = f_norm > c.max_thrust_weights * w || (acc_sp + g) * m != f_des;
+        // Anti-windup: integrate only while the thrust vector is not limited (PX4 freezes the
+        // integrator in the direction of saturation).
+        if !saturated {
+            let step = Vector3::from(c.vel_i).component_mul(&e_v) * dt_s;
+            self.vel_int = (self.vel_int + step).map(|x| x.clamp(-c.vel_i_limit_mps2, c.vel_i_limit_mps2));
+        }
+        let q = s.attitude();
+        let b3 = q * Vector3::z();
+        let thrust = f_des.dot(&b3).clamp(c.min_thrust_weights * w, c.max_thrust_weights * w);
+        // ---- attitude P on the quaternion error, yaw weighted ----
+        let qd = UnitQuaternion::from_rotation_matrix(&attitude_from_thrust(f_des, r.yaw[0]));
+        let e_att = attitude_error(&q, &qd, c.yaw_weight);
+        let mut rate_sp = Vector3::from(c.att_p).component_mul(&e_att);
+        // Yaw-rate feed-forward of the reference, expressed about body z.
+        rate_sp += q.inverse() * Vector3::new(0.0, 0.0, r.yaw[1]);
+        for i in 0..3 {
+            rate_sp[i] = rate_sp[i].clamp(-c.max_rate_radps[i], c.max_rate_radps[i]);
+        }
+        // ---- body-rate PID, derivative on the low-passed measurement ----
+        let omega = s.body_rates();
+        let filt = match self.rate_filtered {
+            None => omega,
+            Some(f) => f + (omega - f) * a_lp,
+        };
+        let d_rate = if self.rate_filtered.is_some() && dt_s > 0.0 {
+            (filt - self.rate_filtered_prev) / dt_s
+        } else {
+            Vector3::zeros()
+        };
+        self.rate_filtered = Some(filt);
+        self.rate_filtered_prev = filt;
+        let e_w = rate_sp - omega;
+        let alpha = Vector3::from(c.rate_p).component_mul(&e_w) + self.rate_int
+            - Vector3::from(c.rate_d).component_mul(&d_rate);
+        let step = Vector3::from(c.rate_i).component_mul(&e_w) * dt_s;
+        self.rate_int = (self.rate_int + step).map(|x| x.clamp(-c.rate_i_limit_radps2, c.rate_i_limit_radps2));
+        let j = Matrix3::from_diagonal(&Vector3::new(p.ixx, p.iyy, p.izz));
+        let torque = j * alpha + omega.cross(&(j * omega));
+        command_from_wrench(thrust, torque, p.arm_m)
+    }
+}

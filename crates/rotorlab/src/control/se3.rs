@@ -1,0 +1,166 @@
+//! Geometric tracking control on SE(3): Lee, Leok and McClamroch, "Geometric tracking control of a
+//! quadrotor UAV on SE(3)", CDC 2010, in the form of RotorPy's `SE3Control` (gains as angular
+//! accelerations, scaled by the inertia). Position and velocity PD with the reference's
+//! acceleration fed forward give a desired force; its direction and the reference heading give the
+//! desired attitude; the attitude error on SO(3), e_R = vee(R_d^T R - R^T R_d) / 2, and the rate
+//! error e_w = w - R^T R_d w_d, with w_d from the reference's jerk (flatness, Mellinger and Kumar
+//! 2011), give the torque M = J (-K_R e_R - K_w e_w) + w x J w - J (w^ R^T R_d w_d).
+//! (The angular-acceleration feed-forward R^T R_d w_d' is left out, as in RotorPy.)
+
+use super::geometry::{attitude_from_thrust, command_from_wrench, flatness_rates, limit_tilt, vee};
+use super::Controller;
+use crate::error::{FieldError, Within};
+use crate::state::{Command, VehicleState};
+use crate::trajectory::Reference;
+use crate::vehicle::VehicleParams;
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// `[controller] kind = "se3"`. Gains are per axis (x, y, z), as accelerations per unit error.
+///
+/// Defaults: RotorPy's position gains (kp 6.5, 6.5, 15 1/s^2; kd 4, 4, 9 1/s: x and y at
+/// omega_n 2.5 rad/s, zeta 0.78; z at 3.9 rad/s, zeta 1.16). The attitude loop at omega_n 20
+/// rad/s, zeta 1 (K_R 400 1/s^2, K_w 40 1/s), below RotorPy's 23 rad/s because this vehicle's
+/// motors lag 20 ms (a pole at 50 rad/s): measured on the rigid body, the helix tracks to 1.5 mm
+/// RMS after t_s, while 544 / 46.6 rings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Se3Config {
+    /// Name in tables (default "se3").
+    pub name: Option<String>,
+    /// Position gain, 1/s^2.
+    pub kp_pos: [f64; 3],
+    /// Velocity gain, 1/s.
+    pub kd_pos: [f64; 3],
+    /// Attitude gain, 1/s^2 (rad/s^2 per rad).
+    pub k_att: [f64; 3],
+    /// Rate gain, 1/s.
+    pub k_rate: [f64; 3],
+    /// Largest tilt of the desired thrust from vertical, rad.
+    pub max_tilt_rad: f64,
+    /// Thrust range, multiples of the nominal weight m g.
+    pub min_thrust_weights: f64,
+    pub max_thrust_weights: f64,
+    /// Feed the reference's body rates (from its jerk) forward.
+    pub rate_feedforward: bool,
+    /// The controller's own model of the vehicle; absent: the plant's `[vehicle]`.
+    pub nominal: Option<VehicleParams>,
+}
+
+impl Default for Se3Config {
+    fn default() -> Self {
+        Self {
+            name: None,
+            kp_pos: [6.5, 6.5, 15.0],
+            kd_pos: [4.0, 4.0, 9.0],
+            k_att: [400.0; 3],
+            k_rate: [40.0; 3],
+            max_tilt_rad: 60f64.to_radians(),
+            min_thrust_weights: 0.05,
+            max_thrust_weights: 4.0,
+            rate_feedforward: true,
+            nominal: None,
+        }
+    }
+}
+
+/// Checks a gain vector: every entry finite and > 0.
+pub(crate) fn positive3(key: &str, v: &[f64; 3]) -> Result<(), FieldError> {
+    for (i, x) in v.iter().enumerate() {
+        crate::error::positive(&format!("{key}[{i}]"), *x)?;
+    }
+    Ok(())
+}
+
+/// Checks a thrust range and a tilt limit.
+pub(crate) fn thrust_and_tilt(min_w: f64, max_w: f64, tilt: f64) -> Result<(), FieldError> {
+    crate::error::positive("min_thrust_weights", min_w)?;
+    if !(max_w.is_finite() && max_w > min_w) {
+        return Err(FieldError::new("max_thrust_weights", format!("{max_w} must exceed min_thrust_weights ({min_w})")));
+    }
+    if !(tilt.is_finite() && tilt > 0.0 && tilt < std::f64::consts::FRAC_PI_2) {
+        return Err(FieldError::new("max_tilt_rad", format!("{tilt} must lie in (0, pi/2)")));
+    }
+    Ok(())
+}
+
+impl Se3Config {
+    pub fn label(&self) -> String {
+        self.name.clone().unwrap_or_else(|| "se3".into())
+    }
+
+    /// Keys relative to `[controller]`.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        if let Some(n) = &self.nominal {
+            n.validate().within("nominal")?;
+        }
+        positive3("kp_pos", &self.kp_pos)?;
+        positive3("kd_pos", &self.kd_pos)?;
+        positive3("k_att", &self.k_att)?;
+        positive3("k_rate", &self.k_rate)?;
+        thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
+    }
+
+    pub fn build(&self, nominal: VehicleParams) -> Se3 {
+        Se3 { cfg: self.clone(), label: self.label(), nominal, e_r: [0.0; 3] }
+    }
+}
+
+/// The geometric controller.
+pub struct Se3 {
+    cfg: Se3Config,
+    label: String,
+    nominal: VehicleParams,
+    /// Attitude error of the last update.
+    e_r: [f64; 3],
+}
+
+const DIAGNOSTICS: [&str; 3] = ["e_R_x", "e_R_y", "e_R_z"];
+
+impl Controller for Se3 {
+    fn label(&self) -> &str {
+        &self.label
+    }
+
+    fn diagnostic_names(&self) -> &'static [&'static str] {
+        &DIAGNOSTICS
+    }
+
+    fn diagnostics(&self, out: &mut [f64]) {
+        out[..3].copy_from_slice(&self.e_r);
+    }
+
+    fn update(&mut self, _t: f64, _dt_s: f64, s: &VehicleState, r: &Reference) -> Command {
+        let c = &self.cfg;
+        let p = &self.nominal;
+        let m = p.mass_kg;
+        let v3 = Vector3::from;
+        let e_p = v3(s.position_m) - v3(r.pos[0]);
+        let e_v = v3(s.velocity_mps) - v3(r.pos[1]);
+        let kp = Vector3::from(c.kp_pos);
+        let kd = Vector3::from(c.kd_pos);
+        // Desired force, eq. (11) of Lee et al. with gains per unit mass.
+        let a_cmd = -kp.component_mul(&e_p) - kd.component_mul(&e_v) + v3(r.pos[2]);
+        let f_des = limit_tilt((a_cmd + Vector3::new(0.0, 0.0, p.gravity_mps2)) * m, c.max_tilt_rad);
+        let q = s.attitude();
+        let rot = q.to_rotation_matrix();
+        let b3 = rot * Vector3::z();
+        let w = p.weight_n();
+        let thrust = f_des.dot(&b3).clamp(c.min_thrust_weights * w, c.max_thrust_weights * w);
+        let rd = attitude_from_thrust(f_des, r.yaw[0]);
+        let e_r = 0.5 * vee(&(rd.matrix().transpose() * rot.matrix() - rot.matrix().transpose() * rd.matrix()));
+        let omega = s.body_rates();
+        let omega_d = if c.rate_feedforward {
+            flatness_rates(&rd, v3(r.pos[3]), r.yaw[1], m, f_des.norm())
+        } else {
+            Vector3::zeros()
+        };
+        let omega_d_body = rot.matrix().transpose() * rd.matrix() * omega_d;
+        let e_w = omega - omega_d_body;
+        let j = Matrix3::from_diagonal(&Vector3::new(p.ixx, p.iyy, p.izz));
+        let alpha = -Vector3::from(c.k_att).component_mul(&e_r) - Vector3::from(c.k_rate).component_mul(&e_w);
+        let torque = j * alpha + omega.cross(&(j * omega)) - j * omega.cross(&omega_d_body);
+        self.e_r = [e_r.x, e_r.y, e_r.z];
+        command_from_wrench(thrust, torque, p.arm_m)
+    }
+}
