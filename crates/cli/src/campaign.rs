@@ -5,7 +5,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use rotorlab_experiment::fs::write_text;
 use rotorlab_experiment::montecarlo as sweep;
-use rotorlab_experiment::{report, robustness};
+use rotorlab_experiment::{contenders, report, robustness};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -17,6 +17,10 @@ pub struct RobustnessArgs {
     /// Flight duration, s (events start at 30 s).
     #[arg(long, default_value_t = 60.0)]
     pub duration: f64,
+    /// More contenders beside BSC, BSC-sat and FBSC ([[contender]] tables: `label` and a
+    /// controller's keys; a built-in label, e.g. pid or se3 alone, names a built-in).
+    #[arg(long, value_name = "FILE")]
+    pub contenders: Option<PathBuf>,
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
@@ -32,12 +36,13 @@ pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
         .into());
     }
     let t0 = std::time::Instant::now();
-    let (cases, res) = robustness::run_all(a.duration, |r| {
+    let contenders = crate::paper::with_file(contenders::paper_three(), a.contenders.as_ref())?;
+    let (cases, res) = robustness::run_all(a.duration, &contenders, |r| {
         if !a.quiet {
-            eprintln!("case {:>2} {:<8} {}", r.case, r.controller.name(), r.outcome);
+            eprintln!("case {:>2} {:<8} {}", r.case, r.controller, r.outcome);
         }
     })?;
-    let (md, csv) = report::robustness_md_csv(&cases, &res, a.duration);
+    let (md, csv) = report::robustness_md_csv(&cases, &res, &contenders, a.duration);
     write_text(&a.out.join("robustness.md"), &md).context("writing robustness.md")?;
     write_text(&a.out.join("robustness.csv"), &csv).context("writing robustness.csv")?;
     if !a.quiet {
@@ -65,6 +70,9 @@ pub struct SweepArgs {
     /// Continue an interrupted sweep in the same folder.
     #[arg(long)]
     pub resume: bool,
+    /// More contenders the spec's `controllers` may name ([[contender]] tables).
+    #[arg(long, value_name = "FILE")]
+    pub contenders: Option<PathBuf>,
     /// Worker threads (default: all cores). The results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -95,8 +103,12 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
     let text = std::fs::read_to_string(&a.spec)
         .map_err(|e| BadInput(format!("cannot read sweep spec `{}`: {e}", a.spec.display())))?;
     let dir = a.spec.parent().unwrap_or(Path::new("."));
-    let spec =
-        sweep::SweepSpec::from_toml_str(&text, dir).map_err(|e| BadInput(format!("{}: {e}", a.spec.display())))?;
+    let spec = sweep::SweepSpec::with_contenders(
+        &text,
+        dir,
+        crate::paper::with_file(contenders::defaults(), a.contenders.as_ref())?,
+    )
+    .map_err(|e| BadInput(format!("{}: {e}", a.spec.display())))?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     let range = sweep::shard_range(spec.flights, shard);
     let bar = if a.quiet {

@@ -2,6 +2,8 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
+use rotorlab_experiment::beyond::{self, BeyondRow};
+use rotorlab_experiment::contenders::{self, Contender};
 use rotorlab_experiment::fs::write_text;
 use rotorlab_experiment::paper::{self, CaseResult, PaperSettings};
 use rotorlab_experiment::{report, write_run};
@@ -25,9 +27,27 @@ pub struct PaperArgs {
     /// Do not draw figures or report.html.
     #[arg(long)]
     pub no_figures: bool,
+    /// More contenders for the section beyond the paper ([[contender]] tables: `label` and a
+    /// controller's keys); a label of a built-in (bsc, bsc_sat, fbsc, pid, se3, smc, stsmc)
+    /// replaces it.
+    #[arg(long, value_name = "FILE")]
+    pub contenders: Option<PathBuf>,
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `defaults` with the file's contenders added (a label already there is replaced).
+pub fn with_file(mut defaults: Vec<Contender>, file: Option<&PathBuf>) -> Result<Vec<Contender>> {
+    if let Some(f) = file {
+        for c in contenders::load(f)? {
+            match defaults.iter_mut().find(|d| d.label == c.label) {
+                Some(d) => *d = c,
+                None => defaults.push(c),
+            }
+        }
+    }
+    Ok(defaults)
 }
 
 pub fn run(a: PaperArgs) -> Result<ExitCode> {
@@ -35,6 +55,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         return Err(crate::BadInput(format!("--duration {}: must be at least 1 s", a.duration)).into());
     }
     let settings = PaperSettings { duration_s: a.duration, full_rate: a.full_rate, ..PaperSettings::default() };
+    let contenders = with_file(contenders::defaults(), a.contenders.as_ref())?;
     let cases = paper::matrix();
     let t0 = Instant::now();
     let done = AtomicUsize::new(0);
@@ -63,10 +84,27 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         }
         Ok(())
     })?;
+    // Beyond the paper: every contender on the rigid body, written under beyond/.
+    let beyond_logs = std::sync::Mutex::new(std::collections::HashMap::new());
+    let rows = beyond::run(&contenders, &settings, |row, sc, r| {
+        write_run(&out.join("beyond").join(row.id()), sc, r)?;
+        if keep {
+            if let Ok(mut l) = beyond_logs.lock() {
+                l.insert(row.id(), r.flight.log.decimated(paper::log_every(beyond::PERIOD_S)));
+            }
+        }
+        if !a.quiet {
+            eprintln!("[beyond] {:<40} {}", row.id(), row.outcome);
+        }
+        Ok(())
+    })?;
+    let standings = beyond::standings(&rows, &contenders);
     let wall = t0.elapsed().as_secs_f64();
     let verdicts = paper::verdicts(&results);
     let sat = paper::fbsc_vs_sat(&results);
-    let md = report::paper_summary_md(&results, &settings);
+    let (beyond_md, beyond_csv) = report::beyond_md_csv(&rows, &standings);
+    let md = format!("{}{beyond_md}", report::paper_summary_md(&results, &settings));
+    write_text(&a.out.join("summary_beyond.csv"), &beyond_csv).context("writing summary_beyond.csv")?;
     write_text(&a.out.join("summary.csv"), &report::paper_summary_csv(&results)).context("writing summary.csv")?;
     write_text(&a.out.join("summary.md"), &md).context("writing summary.md")?;
     let t1 = Instant::now();
@@ -74,7 +112,8 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         0
     } else {
         let logs = logs.into_inner().unwrap_or_default();
-        write_figures(&a.out, &results, &logs, &md)?
+        let beyond_logs = beyond_logs.into_inner().unwrap_or_default();
+        write_figures(&a.out, &results, &logs, &md, (&rows, &contenders, &beyond_logs))?
     };
     let fig_wall = t1.elapsed().as_secs_f64();
     if !a.quiet {
@@ -82,7 +121,12 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         let headline = report::paper_headline_md(&results, &settings);
         let claims = report::paper_claims_md(&verdicts, &sat, &results);
         println!("{headline}{}", claims.trim_start_matches('\n'));
-        println!("{n} runs in {wall:.1} s; wrote {}/summary.md, summary.csv and one folder per run", a.out.display());
+        println!("{}", report::fbsc_rank_md(&standings));
+        println!(
+            "{n} runs of the matrix and {} beyond it in {wall:.1} s; wrote {}/summary.md, summary.csv, summary_beyond.csv, one folder per run (beyond/ for the contenders)",
+            rows.len(),
+            a.out.display()
+        );
         if figures > 0 {
             println!("drew {figures} figure files and report.html into {} in {fig_wall:.1} s", a.out.display());
         }
@@ -96,10 +140,12 @@ fn write_figures(
     results: &[CaseResult],
     logs: &std::collections::HashMap<String, rotorlab::sim::FlightLog>,
     md: &str,
+    beyond: (&[BeyondRow], &[Contender], &std::collections::HashMap<String, rotorlab::sim::FlightLog>),
 ) -> Result<usize> {
     use crate::figures::{compare, flight, fuzzy, plot, report};
     use rayon::prelude::*;
-    let figs = compare::all(results, logs, flight::MAX_POINTS);
+    let mut figs = compare::all(results, logs, flight::MAX_POINTS);
+    figs.extend(compare::beyond(beyond.0, beyond.1, beyond.2, flight::MAX_POINTS));
     let sys = rotorlab::control::fbsc::load_system(None).map_err(|e| anyhow::anyhow!(e.to_string()))?;
     let fuzzy_figs = vec![
         ("fuzzy-surface".to_string(), fuzzy::surface(&sys, 120)?),
@@ -116,6 +162,10 @@ fn write_figures(
     let (cmp, bars): (Vec<_>, Vec<_>) = figs.into_iter().partition(|(s, _)| s.starts_with("cmp-"));
     let sections = vec![
         ("Figures: IAE and chattering per controller".to_string(), bars),
+        (
+            "Figures: beyond the paper, every contender on the rigid body".to_string(),
+            compare::beyond(beyond.0, beyond.1, beyond.2, flight::REPORT_POINTS),
+        ),
         ("Figures: BSC, BSC-sat and FBSC overlaid, nominal beside disturbed".to_string(), cmp),
         (
             "Figures: the paper's fuzzy system".to_string(),

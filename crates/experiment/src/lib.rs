@@ -1,9 +1,12 @@
-//! rotorlab-experiment: campaigns over the simulation library. Run folders (`run_folder`,
+//! rotorlab-experiment: campaigns over the simulation library. Contenders (`contenders`: named
+//! controller configurations, from one place), the comparison beyond the paper (`beyond`). Run folders (`run_folder`,
 //! `timeseries`, `fs`), the paper matrix and its verdicts (`paper`), the FBSC design sweep
 //! (`fbsc_sweep`), robustness to each unmodelled factor (`robustness`), Monte Carlo sweeps
 //! (`montecarlo`), statistics (`stats`), and the one place that renders results as Markdown and
 //! CSV (`report`). Results are typed rows; no sentence is built outside `report`.
 
+pub mod beyond;
+pub mod contenders;
 pub mod error;
 pub mod fbsc_sweep;
 pub mod fs;

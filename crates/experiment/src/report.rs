@@ -362,7 +362,12 @@ pub fn paper_summary_md(rs: &[CaseResult], st: &PaperSettings) -> String {
 // ---- robustness ----
 
 /// robustness.md and robustness.csv.
-pub fn robustness_md_csv(cases: &[RobustnessCase], res: &[RobustnessResult], duration_s: f64) -> (String, String) {
+pub fn robustness_md_csv(
+    cases: &[RobustnessCase],
+    res: &[RobustnessResult],
+    contenders: &[crate::contenders::Contender],
+    duration_s: f64,
+) -> (String, String) {
     let mut md = format!(
         "# Robustness: the paper's helix on the rigid body, 1 ms, {} s\n\nEach factor alone (events at {} s). Per controller: outcome, IAE of x + y + z (m s, whole flight), worst max position error after t_s (m), control energy (sum over the four inputs), chattering (total variation per second summed over the inputs). Regenerate: `rotorlab robustness`.\n\n| factor | severity | controller | outcome | IAE x+y+z | max error after t_s, m | energy | TV/s |\n|---|---|---|---|---|---|---|---|\n",
         duration_s,
@@ -375,8 +380,8 @@ pub fn robustness_md_csv(cases: &[RobustnessCase], res: &[RobustnessResult], dur
             .collect::<Vec<_>>(),
     ];
     for (i, c) in cases.iter().enumerate() {
-        for ctl in PaperController::ALL {
-            let Some(r) = res.iter().find(|r| r.case == i && r.controller == ctl) else { continue };
+        for ctl in contenders {
+            let Some(r) = res.iter().find(|r| r.case == i && r.controller == ctl.label) else { continue };
             let m = &r.metrics;
             let nums = [m.iae_xyz(), m.worst_max_after_settle_m(), m.energy_total(), m.tv_per_s_total()];
             let show = |v: f64| if r.outcome.diverged() { "-".to_string() } else { format!("{v:.4}") };
@@ -385,7 +390,7 @@ pub fn robustness_md_csv(cases: &[RobustnessCase], res: &[RobustnessResult], dur
                 "| {} | {} | {} | {} | {} | {} | {} | {} |",
                 c.factor,
                 c.severity,
-                ctl.name(),
+                ctl.label,
                 r.outcome,
                 show(nums[0]),
                 show(nums[1]),
@@ -395,7 +400,7 @@ pub fn robustness_md_csv(cases: &[RobustnessCase], res: &[RobustnessResult], dur
             let mut row = vec![
                 c.factor.to_string(),
                 c.severity.clone(),
-                ctl.name().to_string(),
+                ctl.label.clone(),
                 r.outcome.kind().to_string(),
                 r.outcome.diverged_at_s().map(|t| t.to_string()).unwrap_or_default(),
             ];
@@ -514,4 +519,110 @@ pub fn fbsc_sweep_md_csv(points: &[SweepPoint], duration_s: f64) -> (String, Str
         "# FBSC sweep: kappa x rho (Phi = kappa T Delta, tau_d = rho min(1/k, Phi/Delta))\n\nDisturbed helix, design model, {duration_s} s. Chattering and energy: per input divided by BSC-sgn's on the same flight, summed over the four inputs (BSC-sgn = 4).\n\n{t}"
     );
     (md, csv_text(rows))
+}
+
+// ---- beyond the paper ----
+
+/// Section (e) of summary.md: every contender on the rigid body, its rows and the standings, and
+/// the verdict on where FBSC ranks. Also its CSV (summary_beyond.csv).
+pub fn beyond_md_csv(rows: &[crate::beyond::BeyondRow], standings: &[crate::beyond::Standing]) -> (String, String) {
+    use crate::beyond::cells;
+    let mut s = String::new();
+    let _ = writeln!(s, "\n## (e) Beyond the paper: every contender on the rigid body\n");
+    let _ = writeln!(
+        s,
+        "The rigid body with rotors (motor lag, speed limits, drag, gyroscopic torques), helix and circle, nominal and under the paper's disturbance, 1 ms, each cell set up as in the matrix (the circle from rest at 1 m above its centre). BSC, BSC-sat and FBSC as in the matrix; PID (PX4 cascade), SE(3) (Lee et al. 2010), SMC (boundary layer) and STSMC (super-twisting) at their documented defaults (docs/controllers.md). IAE of x + y + z over the whole flight (m s); RMSE after t_s on the worst axis (m); energy summed over the four inputs; chattering as total variation per second summed over the inputs.\n"
+    );
+    let _ = writeln!(s, "| cell | contender | outcome | IAE x+y+z | RMSE after t_s, m | energy | TV/s | HF |\n|---|---|---|---|---|---|---|---|");
+    let mut csv_rows = vec![
+        "cell,contender,outcome,diverged_at_s,iae_xyz,worst_rmse_after_ts_m,energy_total,tv_per_s_total,hf_share_mean"
+            .split(',')
+            .map(String::from)
+            .collect::<Vec<_>>(),
+    ];
+    for cell in cells() {
+        for r in rows.iter().filter(|r| r.cell == cell) {
+            let m = &r.metrics;
+            let d = |v: f64| if r.outcome.diverged() { "-".to_string() } else { num(v) };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {:.3} |",
+                cell.name(),
+                r.contender,
+                r.outcome,
+                d(m.iae_xyz()),
+                d(m.worst_rmse_after_settle_m()),
+                d(m.energy_total()),
+                d(m.tv_per_s_total()),
+                m.hf_share_mean()
+            );
+            csv_rows.push(vec![
+                cell.name(),
+                r.contender.clone(),
+                r.outcome.kind().into(),
+                r.outcome.diverged_at_s().map(|t| t.to_string()).unwrap_or_default(),
+                m.iae_xyz().to_string(),
+                m.worst_rmse_after_settle_m().to_string(),
+                m.energy_total().to_string(),
+                m.tv_per_s_total().to_string(),
+                m.hf_share_mean().to_string(),
+            ]);
+        }
+    }
+    let names: Vec<String> = cells().iter().map(|c| c.name()).collect();
+    let _ = writeln!(
+        s,
+        "\n**Standings** (rank 1 = lowest IAE x+y+z in the cell; a diverged flight ranks below every one that flew):\n\n| place | contender | mean rank | ranks ({}) | diverged | median RMSE after t_s, m | median TV/s |\n|---|---|---|---|---|---|---|",
+        names.join(", ")
+    );
+    for (k, st) in standings.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.2} | {} | {} | {} | {} |",
+            k + 1,
+            st.contender,
+            st.mean_rank,
+            st.ranks.iter().map(|r| r.to_string()).collect::<Vec<_>>().join(", "),
+            st.diverged,
+            if st.median_rmse_after_m.is_nan() { "-".into() } else { num(st.median_rmse_after_m) },
+            if st.median_tv_per_s.is_nan() { "-".into() } else { num(st.median_tv_per_s) },
+        );
+    }
+    let _ = writeln!(s, "\n{}", fbsc_rank_md(standings));
+    (s, csv_text(csv_rows))
+}
+
+/// The verdict line: where FBSC ranks among the contenders.
+pub fn fbsc_rank_md(standings: &[crate::beyond::Standing]) -> String {
+    let Some(place) = standings.iter().position(|s| s.contender == "fbsc") else {
+        return "- **Where does FBSC rank**: FBSC was not among the contenders.".into();
+    };
+    let f = &standings[place];
+    let best = &standings[0];
+    let chatter_place =
+        1 + standings.iter().filter(|s| !s.median_tv_per_s.is_nan() && s.median_tv_per_s < f.median_tv_per_s).count();
+    format!(
+        "- **Where does FBSC rank**: {} of {} by mean IAE rank ({:.2}; ranks {} over the four cells; {} diverged), {} of {} by median chattering. The best is {} (mean rank {:.2}, median RMSE after t_s {} m, against FBSC's {} m).",
+        ordinal(place + 1),
+        standings.len(),
+        f.mean_rank,
+        f.ranks.iter().map(|r| r.to_string()).collect::<Vec<_>>().join(", "),
+        f.diverged,
+        ordinal(chatter_place),
+        standings.len(),
+        best.contender,
+        best.mean_rank,
+        if best.median_rmse_after_m.is_nan() { "-".into() } else { num(best.median_rmse_after_m) },
+        if f.median_rmse_after_m.is_nan() { "-".into() } else { num(f.median_rmse_after_m) },
+    )
+}
+
+fn ordinal(n: usize) -> String {
+    let suffix = match (n % 10, n % 100) {
+        (1, x) if x != 11 => "st",
+        (2, x) if x != 12 => "nd",
+        (3, x) if x != 13 => "rd",
+        _ => "th",
+    };
+    format!("{n}{suffix}")
 }

@@ -1,7 +1,7 @@
 //! The robustness campaign: the paper's helix flown by BSC, BSC-sat and FBSC on the rigid body
 //! under each unmodelled factor alone, at a few severities.
 
-use crate::paper::{controller, PaperController, PaperSettings};
+use crate::contenders::Contender;
 use crate::RunError;
 use rayon::prelude::*;
 use rotorlab::control::SwitchingConfig;
@@ -159,19 +159,20 @@ pub fn cases() -> Vec<RobustnessCase> {
 #[derive(Debug, Clone)]
 pub struct RobustnessResult {
     pub case: usize,
-    pub controller: PaperController,
+    /// The contender's label.
+    pub controller: String,
     pub outcome: Outcome,
     pub metrics: Metrics,
 }
 
 /// The scenario of a case: the paper's helix on the rigid body at 1 ms.
-pub fn scenario(case: &RobustnessCase, c: PaperController, duration_s: f64) -> Scenario {
+pub fn scenario(case: &RobustnessCase, c: &Contender, duration_s: f64) -> Scenario {
     let mut sc = Scenario::paper_default();
-    sc.name = format!("robustness-{}-{}", case.factor, c.name());
+    sc.name = format!("robustness-{}-{}", case.factor, c.label);
     sc.plant.model = PlantKind::RigidBody;
     sc.duration_s = duration_s;
     sc.disturbance = case.disturbance.clone();
-    sc.controller = controller(c, &PaperSettings::default(), sc.control_period_s);
+    sc.controller = c.config(sc.control_period_s);
     if let Some(SwitchingConfig::Fuzzy { rate_filter_s, .. }) =
         sc.controller.as_backstepping_mut().map(|b| &mut b.switching)
     {
@@ -180,20 +181,25 @@ pub fn scenario(case: &RobustnessCase, c: PaperController, duration_s: f64) -> S
     sc
 }
 
-/// Flies every case with every controller on all cores; results in case order, controllers in
-/// `PaperController::ALL` order within a case.
+/// Flies every case with every contender on all cores; results in case order, contenders in
+/// their order within a case.
 pub fn run_all(
     duration_s: f64,
+    contenders: &[Contender],
     each: impl Fn(&RobustnessResult) + Sync,
 ) -> Result<(Vec<RobustnessCase>, Vec<RobustnessResult>), RunError> {
     let cs = cases();
-    let jobs: Vec<(usize, PaperController)> =
-        (0..cs.len()).flat_map(|i| PaperController::ALL.map(|c| (i, c))).collect();
+    let jobs: Vec<(usize, &Contender)> = (0..cs.len()).flat_map(|i| contenders.iter().map(move |c| (i, c))).collect();
     let res = jobs
         .par_iter()
         .map(|&(i, c)| {
             let r = fly_scenario(&scenario(&cs[i], c, duration_s))?;
-            let rr = RobustnessResult { case: i, controller: c, outcome: r.flight.outcome, metrics: r.metrics };
+            let rr = RobustnessResult {
+                case: i,
+                controller: c.label.clone(),
+                outcome: r.flight.outcome,
+                metrics: r.metrics,
+            };
             each(&rr);
             Ok(rr)
         })

@@ -123,7 +123,7 @@ fn bad_specs_name_the_field() {
         (SPEC.replace("field = \"vehicle.mass_kg\"", "field = \"vehicle.mas_kg\""), "vary[0].field"),
         (SPEC.replace("dist = \"uniform\"", "dist = \"triangular\""), "vary[1].dist"),
         (SPEC.replace("max = 8.0", "max = -1.0"), "vary[1].max"),
-        (SPEC.replace("controllers = [\"bsc\", \"fbsc\"]", "controllers = [\"pid\"]"), "controllers[0]"),
+        (SPEC.replace("controllers = [\"bsc\", \"fbsc\"]", "controllers = [\"nope\"]"), "controllers[0]"),
         (SPEC.replace("seed = 42", "seed = 42\nsteps = 3"), "line"),
         (SPEC.replace("field = \"initial.position_m[0]\"", "field = \"initial.position_m[7]\""), "vary[2].field"),
     ];

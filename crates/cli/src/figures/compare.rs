@@ -154,3 +154,70 @@ fn bars(results: &[CaseResult], title: &str, ylabel: &str, value: impl Fn(&CaseR
     f.width = 1100;
     f
 }
+
+/// Figures of the comparison beyond the paper: bars of IAE and chattering per cell and contender
+/// (log10, diverged flights omitted), and the tracking errors of every contender per cell.
+pub fn beyond(
+    rows: &[rotorlab_experiment::beyond::BeyondRow],
+    contenders: &[rotorlab_experiment::contenders::Contender],
+    logs: &HashMap<String, FlightLog>,
+    points: usize,
+) -> Vec<(String, Figure)> {
+    use rotorlab_experiment::beyond::cells;
+    let groups: Vec<String> = cells().iter().map(|c| c.name()).collect();
+    let bar_panel = |title: &str, ylabel: &str, value: &dyn Fn(&rotorlab_experiment::beyond::BeyondRow) -> f64| {
+        let bars = contenders
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let vals = cells()
+                    .iter()
+                    .map(|cell| {
+                        rows.iter()
+                            .find(|r| r.cell == *cell && r.contender == c.label && !r.outcome.diverged())
+                            .map(value)
+                            .unwrap_or(f64::NAN)
+                    })
+                    .collect();
+                (c.label.clone(), PALETTE[k % PALETTE.len()], vals)
+            })
+            .collect();
+        Panel {
+            title: title.into(),
+            xlabel: "cell".into(),
+            ylabel: ylabel.into(),
+            body: Body::Bars { groups: groups.clone(), bars },
+        }
+    };
+    let mut f = Figure::new(
+        "beyond the paper, rigid body, 1 ms: IAE and chattering per contender (log10; diverged flights omitted)",
+        1,
+        vec![
+            bar_panel("IAE of x + y + z over the whole flight", "log10 IAE (m s)", &|r| {
+                r.metrics.iae_xyz().max(1e-12).log10()
+            }),
+            bar_panel("chattering: total variation per second over the four inputs", "log10 TV/s", &|r| {
+                r.metrics.tv_per_s_total().max(1e-12).log10()
+            }),
+        ],
+    );
+    f.width = 1100;
+    let mut figs = vec![("beyond-bars".to_string(), f)];
+    for cell in cells() {
+        let runs: Vec<(&str, &FlightLog)> = contenders
+            .iter()
+            .filter_map(|c| {
+                rows.iter()
+                    .find(|r| r.cell == cell && r.contender == c.label)
+                    .and_then(|r| logs.get(&r.id()))
+                    .map(|l| (c.label.as_str(), l))
+            })
+            .collect();
+        if runs.is_empty() {
+            continue;
+        }
+        let title = format!("beyond the paper, rigid body {}, 1 ms: tracking errors of every contender", cell.name());
+        figs.push((format!("beyond-{}-errors", cell.name().replace(' ', "-")), flight::errors(&title, &runs, points)));
+    }
+    figs
+}

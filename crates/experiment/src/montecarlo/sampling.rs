@@ -3,7 +3,8 @@
 
 use super::path::set_path;
 use super::spec::{Dist, SweepSpec};
-use crate::paper::{PaperController, PaperSettings};
+use crate::contenders::Contender;
+use crate::paper::PaperSettings;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, LogNormal, Normal};
@@ -48,13 +49,17 @@ impl SweepSpec {
         }
         let mut sc: Scenario = v.try_into().map_err(|e: toml::de::Error| e.message().to_string())?;
         sc.name = format!("flight-{k}-{controller}");
-        if let Some(c) = PaperController::ALL.into_iter().find(|c| c.name() == controller) {
-            // The paper's switching law on the base scenario's backstepping gains and limits.
-            let switching = crate::paper::switching(c, &PaperSettings::default(), sc.control_period_s);
-            let mut b = sc.controller.as_backstepping().cloned().unwrap_or_default();
-            b.switching = switching;
-            b.name = Some(c.name().into());
-            sc.controller = ControllerConfig::Backstepping(b);
+        match crate::contenders::find(&self.contenders, controller) {
+            None => {} // "base": the base scenario's own controller
+            Some(Contender { paper: Some(c), controller: None, .. }) => {
+                // The paper's switching law on the base scenario's backstepping gains and limits.
+                let switching = crate::paper::switching(*c, &PaperSettings::default(), sc.control_period_s);
+                let mut b = sc.controller.as_backstepping().cloned().unwrap_or_default();
+                b.switching = switching;
+                b.name = Some(c.name().into());
+                sc.controller = ControllerConfig::Backstepping(b);
+            }
+            Some(other) => sc.controller = other.config(sc.control_period_s),
         }
         sc.validate().map_err(|e| e.to_string())?;
         Ok(sc)

@@ -2,6 +2,7 @@
 //! applied, and the distributions of `vary`. Parsing and validation only.
 
 use super::path::set_path;
+use crate::contenders::Contender;
 use rotorlab::{FieldError, Scenario};
 use serde::Deserialize;
 use std::path::Path;
@@ -63,14 +64,22 @@ pub struct SweepSpec {
     /// The base scenario as a TOML value, with `set` applied.
     pub(crate) base: toml::Value,
     pub(crate) seed_is_user_set: bool,
+    /// The contenders the controller names resolve against.
+    pub(crate) contenders: Vec<Contender>,
 }
 
-/// Controller names a spec may list: "base" flies the base scenario's own controller.
-pub const CONTROLLERS: [&str; 4] = ["base", "bsc", "bsc_sat", "fbsc"];
+/// "base" flies the base scenario's own controller; any other name is a contender's label.
+pub const BASE: &str = "base";
 
 impl SweepSpec {
-    /// Parses a spec; `dir` resolves a relative `base` path.
+    /// Parses a spec; `dir` resolves a relative `base` path; controller names resolve against the
+    /// built-in contenders.
     pub fn from_toml_str(src: &str, dir: &Path) -> Result<Self, FieldError> {
+        Self::with_contenders(src, dir, crate::contenders::defaults())
+    }
+
+    /// As `from_toml_str`, with the names resolving against `contenders`.
+    pub fn with_contenders(src: &str, dir: &Path, contenders: Vec<Contender>) -> Result<Self, FieldError> {
         let raw: RawSpec = toml::from_str(src).map_err(|e| {
             let line = e.span().map(|s| src[..s.start.min(src.len())].matches('\n').count() + 1);
             spec_err(line.map(|l| format!("line {l}")).unwrap_or_else(|| "spec".into()), e.message().to_string())
@@ -135,15 +144,17 @@ impl SweepSpec {
         }
         let controllers = if raw.controllers.is_empty() { vec!["base".to_string()] } else { raw.controllers.clone() };
         for (i, c) in controllers.iter().enumerate() {
-            if !CONTROLLERS.contains(&c.as_str()) {
+            if c != BASE && crate::contenders::find(&contenders, c).is_none() {
+                let names: Vec<&str> =
+                    std::iter::once(BASE).chain(contenders.iter().map(|c| c.label.as_str())).collect();
                 return Err(spec_err(
                     format!("controllers[{i}]"),
-                    format!("`{c}`: expected one of {}", CONTROLLERS.join(", ")),
+                    format!("`{c}`: expected one of {} (or a label of --contenders FILE)", names.join(", ")),
                 ));
             }
         }
         let seed_is_user_set =
             raw.set.keys().any(|k| k == "disturbance.seed") || vary.iter().any(|v| v.field == "disturbance.seed");
-        Ok(Self { flights: raw.flights, seed: raw.seed, controllers, vary, base, seed_is_user_set })
+        Ok(Self { flights: raw.flights, seed: raw.seed, controllers, vary, base, seed_is_user_set, contenders })
     }
 }

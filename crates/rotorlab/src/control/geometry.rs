@@ -49,7 +49,8 @@ pub fn flatness_rates(
     mass_kg: f64,
     thrust_n: f64,
 ) -> Vector3<f64> {
-    let (xb, yb, zb) = (rd.matrix().column(0).into_owned(), rd.matrix().column(1).into_owned(), rd.matrix().column(2).into_owned());
+    let (xb, yb, zb) =
+        (rd.matrix().column(0).into_owned(), rd.matrix().column(1).into_owned(), rd.matrix().column(2).into_owned());
     let h = (jerk - zb * zb.dot(&jerk)) * (mass_kg / thrust_n.max(1e-9));
     Vector3::new(-h.dot(&yb), h.dot(&xb), yaw_rate_radps * zb.z)
 }

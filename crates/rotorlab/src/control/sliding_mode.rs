@@ -193,14 +193,13 @@ impl Controller for SlidingMode {
         let c = self.cfg.clone();
         let p = self.nominal;
         // ---- position surfaces -> commanded accelerations ----
-        let mut acc = [0.0; 3];
-        for i in 0..3 {
+        let acc: [f64; 3] = std::array::from_fn(|i| {
             let e = st.position_m[i] - r.pos[0][i];
             let de = st.velocity_mps[i] - r.pos[1][i];
             let s = de + c.lambda_pos[i] * e;
             let rob = self.robust(i, s, c.k_pos[i], c.boundary_pos[i], c.st_bound_pos[i], dt);
-            acc[i] = r.pos[2][i] - c.lambda_pos[i] * de + rob;
-        }
+            r.pos[2][i] - c.lambda_pos[i] * de + rob
+        });
         // ---- thrust and desired tilt: (u_s / m) R e3 = acc + g e3, limited in tilt ----
         let psi = st.euler_rad[2];
         let f = super::geometry::limit_tilt(
@@ -218,7 +217,10 @@ impl Controller for SlidingMode {
             Some(prev) if dt > 0.0 => {
                 let a = dt / (c.attitude_rate_filter_s + dt);
                 let raw = [(phi_d - prev[0]) / dt, (theta_d - prev[1]) / dt];
-                [self.tilt_rate_d[0] + a * (raw[0] - self.tilt_rate_d[0]), self.tilt_rate_d[1] + a * (raw[1] - self.tilt_rate_d[1])]
+                [
+                    self.tilt_rate_d[0] + a * (raw[0] - self.tilt_rate_d[0]),
+                    self.tilt_rate_d[1] + a * (raw[1] - self.tilt_rate_d[1]),
+                ]
             }
             _ => [0.0; 2],
         };

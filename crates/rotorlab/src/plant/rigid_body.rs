@@ -7,8 +7,8 @@
 use super::rotor::{Mixer, RotorParams, SPIN};
 use super::{Command, Loads, Payload, Plant, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
 use crate::error::{FieldError, Within};
-pub use crate::state::{attitude_from_paper_euler, body_rates_from_paper, paper_euler};
 use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
+pub use crate::state::{attitude_from_paper_euler, body_rates_from_paper, paper_euler};
 use crate::vehicle::VehicleParams;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};

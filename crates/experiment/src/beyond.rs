@@ -1,0 +1,163 @@
+//! Beyond the paper: every contender on the rigid body, along the helix and the circle, nominal and
+//! under the paper's disturbance, at 1 ms, each cell set up as in the paper matrix. Typed rows and
+//! the ranking behind the verdict "where does FBSC rank".
+
+use crate::contenders::Contender;
+use crate::paper::{PaperCase, PaperController, PaperSettings, PaperTrajectory, DISTURBED, TRAJECTORIES};
+use crate::RunError;
+use rayon::prelude::*;
+use rotorlab::metrics::Metrics;
+use rotorlab::scenario::{PlantKind, Scenario};
+use rotorlab::sim::Outcome;
+use rotorlab::{fly_scenario, RunResult};
+
+/// Control period of the comparison, s.
+pub const PERIOD_S: f64 = 0.001;
+
+/// One cell: a trajectory, with or without the disturbance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeyondCell {
+    pub trajectory: PaperTrajectory,
+    pub disturbed: bool,
+}
+
+impl BeyondCell {
+    pub fn name(&self) -> String {
+        format!("{} {}", self.trajectory.name(), if self.disturbed { "disturbed" } else { "nominal" })
+    }
+}
+
+/// The cells, in order.
+pub fn cells() -> Vec<BeyondCell> {
+    TRAJECTORIES
+        .iter()
+        .flat_map(|&trajectory| DISTURBED.map(|disturbed| BeyondCell { trajectory, disturbed }))
+        .collect()
+}
+
+/// A flown (cell, contender).
+#[derive(Debug, Clone)]
+pub struct BeyondRow {
+    pub cell: BeyondCell,
+    pub contender: String,
+    pub outcome: Outcome,
+    pub metrics: Metrics,
+}
+
+impl BeyondRow {
+    /// Folder name, e.g. `rigid-helix-disturbed-1ms-se3`.
+    pub fn id(&self) -> String {
+        format!(
+            "rigid-{}-{}-1ms-{}",
+            self.cell.trajectory.name(),
+            if self.cell.disturbed { "disturbed" } else { "nominal" },
+            self.contender
+        )
+    }
+}
+
+/// The scenario of a cell under a contender: the paper matrix's rigid-body cell at 1 ms.
+pub fn scenario(cell: BeyondCell, c: &Contender, settings: &PaperSettings) -> Scenario {
+    let case = PaperCase {
+        plant: PlantKind::RigidBody,
+        trajectory: cell.trajectory,
+        disturbed: cell.disturbed,
+        control_period_s: PERIOD_S,
+        controller: PaperController::Bsc,
+    };
+    let mut sc = case.scenario(settings);
+    sc.controller = c.config(PERIOD_S);
+    sc.name = format!(
+        "rigid-{}-{}-1ms-{}",
+        cell.trajectory.name(),
+        if cell.disturbed { "disturbed" } else { "nominal" },
+        c.label
+    );
+    sc.description = format!("rotorlab paper, beyond the paper: {}", sc.name);
+    sc
+}
+
+/// Flies every cell with every contender on all cores; `each` sees each run (to write it).
+pub fn run<F>(contenders: &[Contender], settings: &PaperSettings, each: F) -> Result<Vec<BeyondRow>, RunError>
+where
+    F: Fn(&BeyondRow, &Scenario, &RunResult) -> Result<(), RunError> + Sync,
+{
+    let jobs: Vec<(BeyondCell, &Contender)> =
+        cells().into_iter().flat_map(|cell| contenders.iter().map(move |c| (cell, c))).collect();
+    jobs.par_iter()
+        .map(|(cell, c)| {
+            let sc = scenario(*cell, c, settings);
+            let r = fly_scenario(&sc)?;
+            let row = BeyondRow {
+                cell: *cell,
+                contender: c.label.clone(),
+                outcome: r.flight.outcome,
+                metrics: r.metrics.clone(),
+            };
+            each(&row, &sc, &r)?;
+            Ok(row)
+        })
+        .collect()
+}
+
+/// A contender's standing over the cells: ranks by IAE of x + y + z (1 best; a diverged flight
+/// ranks below every flight that flew, ties among diverged flights by how long they flew).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Standing {
+    pub contender: String,
+    /// Rank in each cell, in `cells()` order.
+    pub ranks: Vec<usize>,
+    pub mean_rank: f64,
+    pub diverged: usize,
+    /// Median over the cells flown of the RMSE after t_s (worst axis), m.
+    pub median_rmse_after_m: f64,
+    /// Median over the cells flown of the chattering (TV/s summed over the inputs).
+    pub median_tv_per_s: f64,
+}
+
+/// Standings, best mean rank first.
+pub fn standings(rows: &[BeyondRow], contenders: &[Contender]) -> Vec<Standing> {
+    let cs = cells();
+    let mut out: Vec<Standing> = contenders
+        .iter()
+        .map(|c| {
+            let mine: Vec<&BeyondRow> = rows.iter().filter(|r| r.contender == c.label).collect();
+            let ranks: Vec<usize> = cs
+                .iter()
+                .map(|cell| {
+                    let key = |r: &BeyondRow| match r.outcome {
+                        Outcome::Completed => (0, r.metrics.iae_xyz()),
+                        Outcome::Diverged { t_s, .. } => (1, -t_s),
+                    };
+                    let in_cell: Vec<&BeyondRow> = rows.iter().filter(|r| r.cell == *cell).collect();
+                    let me = in_cell.iter().find(|r| r.contender == c.label).map(|r| key(r));
+                    match me {
+                        None => in_cell.len(),
+                        Some(k) => {
+                            1 + in_cell
+                                .iter()
+                                .filter(|r| {
+                                    let o = key(r);
+                                    o.0 < k.0 || (o.0 == k.0 && o.1 < k.1)
+                                })
+                                .count()
+                        }
+                    }
+                })
+                .collect();
+            let flew: Vec<&&BeyondRow> = mine.iter().filter(|r| !r.outcome.diverged()).collect();
+            let rm: Vec<f64> = flew.iter().map(|r| r.metrics.worst_rmse_after_settle_m()).collect();
+            let tv: Vec<f64> = flew.iter().map(|r| r.metrics.tv_per_s_total()).collect();
+            Standing {
+                contender: c.label.clone(),
+                mean_rank: ranks.iter().sum::<usize>() as f64 / ranks.len().max(1) as f64,
+                ranks,
+                diverged: mine.len() - flew.len(),
+                median_rmse_after_m: crate::stats::median(&rm),
+                median_tv_per_s: crate::stats::median(&tv),
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| a.mean_rank.total_cmp(&b.mean_rank));
+    out
+}

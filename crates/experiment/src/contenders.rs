@@ -1,0 +1,160 @@
+//! Contenders: named controller configurations, from one place. The defaults are the paper's
+//! three (BSC, BSC-sat, FBSC, with the matrix's boundary layers at the control period flown) and
+//! the baselines a reviewer asks for (PID, SE(3), SMC, STSMC) at their documented defaults. A
+//! user's file (`--contenders FILE`) holds `[[contender]]` tables: `label` plus a `[controller]`
+//! table's keys (`kind = "pid"`, gains ...).
+
+use crate::paper::{controller, PaperController, PaperSettings};
+use crate::RunError;
+use rotorlab::control::{ControllerConfig, PidConfig, Se3Config, SlidingModeConfig};
+use rotorlab::FieldError;
+use std::path::Path;
+
+/// A named controller configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Contender {
+    pub label: String,
+    /// The controller; for the paper's backstepping laws, `None` here means "the matrix's law at
+    /// the flight's control period" (their boundary layers scale with T).
+    pub controller: Option<ControllerConfig>,
+    /// Which of the paper's laws, where it is one (built per control period).
+    pub paper: Option<PaperController>,
+}
+
+impl Contender {
+    /// The controller at control period `control_period_s`, carrying the label as its name.
+    pub fn config(&self, control_period_s: f64) -> ControllerConfig {
+        let mut c = match (&self.controller, self.paper) {
+            (Some(c), _) => c.clone(),
+            (None, Some(p)) => controller(p, &PaperSettings::default(), control_period_s),
+            (None, None) => ControllerConfig::default(),
+        };
+        c.set_name(&self.label);
+        c
+    }
+
+    fn fixed(label: &str, c: ControllerConfig) -> Self {
+        Self { label: label.into(), controller: Some(c), paper: None }
+    }
+}
+
+/// The paper's three laws.
+pub fn paper_three() -> Vec<Contender> {
+    PaperController::ALL
+        .iter()
+        .map(|p| Contender { label: p.name().into(), controller: None, paper: Some(*p) })
+        .collect()
+}
+
+/// Every built-in contender: the paper's three and the four baselines.
+pub fn defaults() -> Vec<Contender> {
+    let mut v = paper_three();
+    v.push(Contender::fixed("pid", ControllerConfig::Pid(PidConfig::default())));
+    v.push(Contender::fixed("se3", ControllerConfig::Se3(Se3Config::default())));
+    v.push(Contender::fixed("smc", ControllerConfig::SlidingMode(SlidingModeConfig::default())));
+    v.push(Contender::fixed("stsmc", ControllerConfig::SlidingMode(SlidingModeConfig::super_twisting())));
+    v
+}
+
+/// Parses a contenders file: `[[contender]]` tables, each a `label` and a controller's keys.
+/// Errors name `contender[i].key`.
+pub fn parse(src: &str) -> Result<Vec<Contender>, FieldError> {
+    let doc: toml::Table = toml::from_str(src).map_err(|e| {
+        let line = e.span().map(|s| src[..s.start.min(src.len())].matches('\n').count() + 1);
+        FieldError::new(line.map(|l| format!("line {l}")).unwrap_or_default(), e.message().to_string())
+    })?;
+    for k in doc.keys() {
+        if k != "contender" {
+            return Err(FieldError::new(k.clone(), "unknown key: a contenders file holds [[contender]] tables only"));
+        }
+    }
+    let list = match doc.get("contender") {
+        Some(toml::Value::Array(a)) => a.clone(),
+        Some(_) => return Err(FieldError::new("contender", "write [[contender]] tables")),
+        None => return Err(FieldError::new("contender", "no [[contender]] table: add one per controller")),
+    };
+    let mut out: Vec<Contender> = Vec::new();
+    for (i, v) in list.into_iter().enumerate() {
+        let at = |e: FieldError| e.at("contender", i);
+        let toml::Value::Table(mut t) = v else {
+            return Err(at(FieldError::new("", "must be a table")));
+        };
+        let label = match t.remove("label") {
+            Some(toml::Value::String(s)) if !s.trim().is_empty() => s,
+            Some(_) => return Err(at(FieldError::new("label", "must be a non-empty string"))),
+            None => return Err(at(FieldError::new("label", "missing: name the contender (label = \"pid-soft\")"))),
+        };
+        if out.iter().any(|c| c.label == label) {
+            return Err(at(FieldError::new("label", format!("`{label}` is used twice"))));
+        }
+        if t.is_empty() {
+            // A label alone names a built-in.
+            match find(&defaults(), &label) {
+                Some(b) => {
+                    out.push(b.clone());
+                    continue;
+                }
+                None => {
+                    let names: Vec<String> = defaults().into_iter().map(|c| c.label).collect();
+                    return Err(at(FieldError::new(
+                        "kind",
+                        format!("missing: `{label}` is no built-in ({}); give kind and its keys", names.join(", ")),
+                    )));
+                }
+            }
+        }
+        let c: ControllerConfig = toml::Value::Table(t)
+            .try_into()
+            .map_err(|e: toml::de::Error| at(FieldError::new("", e.message().to_string())))?;
+        c.validate().map_err(at)?;
+        out.push(Contender::fixed(&label, c));
+    }
+    Ok(out)
+}
+
+/// Reads a contenders file.
+pub fn load(path: &Path) -> Result<Vec<Contender>, RunError> {
+    let src = std::fs::read_to_string(path)
+        .map_err(|e| RunError::Input(format!("cannot read contenders file `{}`: {e}", path.display())))?;
+    parse(&src).map_err(|e| RunError::Input(format!("{}: {e}", path.display())))
+}
+
+/// The contender named `label` among `list`.
+pub fn find<'a>(list: &'a [Contender], label: &str) -> Option<&'a Contender> {
+    list.iter().find(|c| c.label == label)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn files_parse_and_errors_name_the_entry() {
+        let src = "[[contender]]\nlabel = \"pid-soft\"\nkind = \"pid\"\npos_p = [0.5, 0.5, 0.8]\n\n[[contender]]\nlabel = \"se3-stiff\"\nkind = \"se3\"\nkp_pos = [10.0, 10.0, 20.0]\n";
+        let c = parse(src).unwrap();
+        assert_eq!(c.len(), 2);
+        assert_eq!(c[0].config(0.001).label(), "pid-soft");
+        let bad = src.replace("kp_pos = [10.0, 10.0, 20.0]", "kp_pos = [10.0, -1.0, 20.0]");
+        assert_eq!(parse(&bad).unwrap_err().key, "contender[1].kp_pos[1]");
+        let unknown = src.replace("pos_p", "pos_pp");
+        let e = parse(&unknown).unwrap_err();
+        assert!(e.key.starts_with("contender[0]") && e.message.contains("pos_pp"), "{e}");
+        assert_eq!(
+            parse(&src.replace("label = \"se3-stiff\"", "label = \"pid-soft\"")).unwrap_err().key,
+            "contender[1].label"
+        );
+    }
+
+    #[test]
+    fn defaults_have_distinct_labels_and_validate() {
+        let d = defaults();
+        assert_eq!(
+            d.iter().map(|c| c.label.as_str()).collect::<Vec<_>>(),
+            ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc"]
+        );
+        for c in &d {
+            c.config(0.001).validate().unwrap();
+            assert_eq!(c.config(0.01).label(), c.label);
+        }
+    }
+}
