@@ -129,8 +129,12 @@ fn expected(c: &ControllerConfig, ch: usize) -> (f64, f64) {
 
 #[test]
 fn steps_in_x_y_z_and_yaw_settle_within_the_bounds_of_each_controllers_gains() {
-    let steps: [(usize, [f64; 3], f64); 4] =
-        [(0, [1.0, 0.0, 1.0], 0.0), (1, [0.0, 1.0, 1.0], 0.0), (2, [0.0, 0.0, 2.0], 0.0), (3, [0.0, 0.0, 1.0], std::f64::consts::FRAC_PI_2)];
+    let steps: [(usize, [f64; 3], f64); 4] = [
+        (0, [1.0, 0.0, 1.0], 0.0),
+        (1, [0.0, 1.0, 1.0], 0.0),
+        (2, [0.0, 0.0, 2.0], 0.0),
+        (3, [0.0, 0.0, 1.0], std::f64::consts::FRAC_PI_2),
+    ];
     for c in contenders::defaults() {
         let backstepping = c.config(0.001).as_backstepping().is_some();
         for plant in PLANTS {
@@ -158,7 +162,11 @@ fn steps_in_x_y_z_and_yaw_settle_within_the_bounds_of_each_controllers_gains() {
                 // Margins: the inner loops, the motor lag and saturation add lag and a little
                 // overshoot to the outer loop's linear estimate.
                 assert!(over <= o_lin + 0.1, "{} {plant:?} ch {ch}: overshoot {over} vs {o_lin}", c.label);
-                assert!(settle <= 1.5 * ts_lin + 2.0, "{} {plant:?} ch {ch}: settled at {settle} s vs {ts_lin}", c.label);
+                assert!(
+                    settle <= 1.5 * ts_lin + 2.0,
+                    "{} {plant:?} ch {ch}: settled at {settle} s vs {ts_lin}",
+                    c.label
+                );
             }
         }
     }
@@ -219,7 +227,11 @@ fn no_command_outside_the_actuator_limits_reaches_the_plant() {
                 assert!(u.thrust_n >= 0.0 && u.thrust_n <= limits.max_thrust_n, "{}: {u:?}", c.label);
                 assert!(u.tau_phi_n.abs() <= 1.0 && u.tau_theta_n.abs() <= 1.0 && u.tau_psi_nm.abs() <= 0.05);
                 if let Some(w) = s.rotor_speeds_radps {
-                    assert!(w.iter().all(|w| *w >= rp.min_speed_radps && *w <= rp.max_speed_radps), "{}: {w:?}", c.label);
+                    assert!(
+                        w.iter().all(|w| *w >= rp.min_speed_radps && *w <= rp.max_speed_radps),
+                        "{}: {w:?}",
+                        c.label
+                    );
                 }
             }
         }
