@@ -237,3 +237,34 @@ fn no_command_outside_the_actuator_limits_reaches_the_plant() {
         }
     }
 }
+
+#[test]
+fn starting_on_the_reference_removes_the_initial_transient() {
+    let src =
+        std::fs::read_to_string(format!("{}/../../examples/rigid_figure_eight_se3.toml", env!("CARGO_MANIFEST_DIR")))
+            .unwrap();
+    let sc = Scenario::from_toml_str(&src).unwrap();
+    assert_eq!(sc.initial, Initial::OnReference);
+    let r = fly(&sc);
+    assert!(!r.flight.outcome.diverged());
+    let s0 = &r.flight.log.samples[0];
+    for i in 0..3 {
+        assert!((s0.state.position_m[i] - s0.reference.pos[0][i]).abs() < 1e-12);
+        assert!((s0.state.velocity_mps[i] - s0.reference.pos[1][i]).abs() < 1e-12);
+    }
+    // The attitude points the thrust along the reference's a + g e3 at t = 0.
+    let q = s0.state.attitude();
+    let want = (nalgebra::Vector3::from(s0.reference.pos[2])
+        + nalgebra::Vector3::new(0.0, 0.0, sc.vehicle.gravity_mps2))
+    .normalize();
+    assert!((q * nalgebra::Vector3::z() - want).norm() < 1e-12);
+    // Without a transient, the whole flight stays within 2 cm (measured 1.7 cm, all drag).
+    let worst = r.metrics.tracking.position().iter().map(|c| c.whole.max_abs).fold(0.0, f64::max);
+    assert!(worst < 0.02, "max error {worst} m");
+    // The same flight from rest at the first reference point starts 1.5 m/s off: far larger.
+    let mut rest = sc.clone();
+    rest.initial = Initial::at_rest(s0.reference.pos[0]);
+    let r2 = fly(&rest);
+    let worst2 = r2.metrics.tracking.position().iter().map(|c| c.whole.max_abs).fold(0.0, f64::max);
+    assert!(worst2 > 5.0 * worst, "from rest {worst2} m vs on the reference {worst} m");
+}

@@ -426,6 +426,7 @@ mod tests {
             "paper_circle_bsc.toml",
             "paper_helix_fbsc.toml",
             "rigid_helix_wind_rotor_loss.toml",
+            "rigid_figure_eight_se3.toml",
         ] {
             let path = format!("{}/../../examples/{f}", env!("CARGO_MANIFEST_DIR"));
             let src = std::fs::read_to_string(&path).unwrap();

@@ -19,10 +19,13 @@ use serde::{Deserialize, Serialize};
 /// `[controller] kind = "se3"`. Gains are per axis (x, y, z), as accelerations per unit error.
 ///
 /// Defaults: RotorPy's position gains (kp 6.5, 6.5, 15 1/s^2; kd 4, 4, 9 1/s: x and y at
-/// omega_n 2.5 rad/s, zeta 0.78; z at 3.9 rad/s, zeta 1.16). The attitude loop at omega_n 20
-/// rad/s, zeta 1 (K_R 400 1/s^2, K_w 40 1/s), below RotorPy's 23 rad/s because this vehicle's
-/// motors lag 20 ms (a pole at 50 rad/s): measured on the rigid body, the helix tracks to 1.5 mm
-/// RMS after t_s, while 544 / 46.6 rings.
+/// omega_n 2.5 rad/s, zeta 0.78; z overdamped, zeta 1.16). The attitude loop at omega_n 20 rad/s,
+/// zeta 1 (K_R 400 1/s^2, K_w 40 1/s) instead of RotorPy's 23.3 rad/s (544 / 46.64, tuned for
+/// the Hummingbird's 5 ms motors), to keep its crossover well below the 50 rad/s pole of this
+/// vehicle's 20 ms motor lag. Measured on the rigid-body helix (default drag): the same 6.8 mm
+/// RMS after t_s with 544 / 46.64, 400 / 40 and 300 / 34.6 (the error is the drag the law does
+/// not model), and roll-torque total variation 0.096, 0.065, 0.042 per second: 400 / 40 keeps a
+/// margin to the lag at a third less torque activity than RotorPy's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Se3Config {
