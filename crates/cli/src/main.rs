@@ -8,6 +8,7 @@ mod fuzzy;
 mod paper;
 mod run;
 mod sweep;
+mod tune;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -40,6 +41,9 @@ enum Command {
     /// Monte Carlo: distributions over scenario fields, N flights on all cores, streamed to CSV,
     /// resumable and shardable; summary per controller.
     Sweep(campaign::SweepArgs),
+    /// Tune one contender with CMA-ES (IPOP restarts) on training flights, judge it on test
+    /// flights: best.toml, history.csv, tune.md; resumable.
+    Tune(tune::TuneArgs),
     /// Join the sweep.csv of several shards into one sweep and its summary.
     Merge(campaign::MergeArgs),
     /// Redraw the figures of a written run folder (timeseries.csv, scenario.toml) into RUN_DIR/figures.
@@ -80,6 +84,7 @@ fn main() -> ExitCode {
         Command::Robustness(a) => campaign::robustness(a),
         Command::Sweep(a) => campaign::sweep_cmd(a),
         Command::Merge(a) => campaign::merge_cmd(a),
+        Command::Tune(a) => tune::run(a),
         Command::Fuzzy(f) => fuzzy::run(f),
         Command::FbscSweep(a) => sweep::run(a),
         Command::Scenario => {

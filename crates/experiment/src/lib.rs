@@ -17,6 +17,7 @@ pub mod robustness;
 pub mod run_folder;
 pub mod stats;
 pub mod timeseries;
+pub mod tune;
 
 pub use error::RunError;
 pub use run_folder::{read_run, write_run};

@@ -626,3 +626,90 @@ fn ordinal(n: usize) -> String {
     };
     format!("{n}{suffix}")
 }
+
+// ---- tuning ----
+
+/// history.csv of a tuning: every evaluation.
+pub fn tune_history_csv(spec: &crate::tune::TuneSpec, h: &[crate::tune::Evaluation]) -> String {
+    let mut head = vec!["evaluation".to_string(), "restart".into(), "generation".into()];
+    head.extend(spec.parameters.iter().map(|p| p.name.clone()));
+    head.push("cost".into());
+    let rows = h.iter().map(|e| {
+        let mut r = vec![e.index.to_string(), e.restart.to_string(), e.generation.to_string()];
+        r.extend(e.values.iter().map(|v| v.to_string()));
+        r.push(e.cost.to_string());
+        r
+    });
+    csv_text(std::iter::once(head).chain(rows))
+}
+
+/// tune.md: the best parameters beside the start, training and test cost of both.
+pub fn tune_md(spec: &crate::tune::TuneSpec, r: &crate::tune::TuneResult, wall_s: f64) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Tuning `{}`\n", spec.contender.label);
+    let _ = writeln!(
+        s,
+        "CMA-ES with IPOP restarts, {} evaluations (each flies the {} training flights), seed {}, {:.1} s wall. Cost per flight: {} x IAE x+y+z + {} x ISE + {} x RMSE after t_s + {} x energy + {} x TV/s; a divergence costs {} x (2 - t/T); flights combined by {:?}.\n",
+        spec.budget,
+        spec.train.len(),
+        spec.seed,
+        wall_s,
+        spec.cost.iae_xyz,
+        spec.cost.ise_xyz,
+        spec.cost.rmse_after,
+        spec.cost.energy,
+        spec.cost.tv,
+        spec.divergence_penalty,
+        spec.combine
+    );
+    let _ = writeln!(s, "| parameter | keys | range | start | tuned |\n|---|---|---|---|---|");
+    for (i, p) in spec.parameters.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "| {} | {} | [{}, {}]{} | {} | {} |",
+            p.name,
+            p.paths.join(", "),
+            p.min,
+            p.max,
+            if p.log { " log" } else { "" },
+            sig(r.start_values[i]),
+            sig(r.best_values[i])
+        );
+    }
+    let opt = |v: Option<f64>| v.map(sig).unwrap_or_else(|| "-".into());
+    let _ = writeln!(s, "\n| cost | start | tuned |\n|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| training ({} flights) | {} | {} |",
+        spec.train.len(),
+        sig(r.train_cost_start),
+        sig(r.train_cost_best)
+    );
+    let _ =
+        writeln!(s, "| test ({} flights) | {} | {} |", spec.test.len(), opt(r.test_cost_start), opt(r.test_cost_best));
+    let _ = writeln!(
+        s,
+        "\n`best.toml` is the first training flight with the tuned parameters; `rotorlab run best.toml` flies it at cost {} (the same weights). `best_contender.toml` holds the tuned controller as a `[[contender]]` for `--contenders`.",
+        sig(r.best_scenario_cost)
+    );
+    s
+}
+
+/// best_contender.toml: the tuned controller as a contenders file.
+pub fn tuned_contender_toml(label: &str, c: &rotorlab::control::ControllerConfig) -> String {
+    let mut t = match toml::Value::try_from(c) {
+        Ok(toml::Value::Table(t)) => t,
+        _ => toml::Table::new(),
+    };
+    t.insert("name".into(), toml::Value::String(label.into()));
+    let mut entry = toml::Table::new();
+    entry.insert("label".into(), toml::Value::String(label.into()));
+    for (k, v) in t {
+        if k != "name" {
+            entry.insert(k, v);
+        }
+    }
+    let mut doc = toml::Table::new();
+    doc.insert("contender".into(), toml::Value::Array(vec![toml::Value::Table(entry)]));
+    toml::to_string(&doc).unwrap_or_default()
+}

@@ -1,0 +1,222 @@
+//! Running a tuning: each generation's candidates flown in parallel on every training flight,
+//! the costs combined, the optimiser told, a checkpoint written; at the end the best point on the
+//! training and the test flights beside the starting point.
+
+use super::cmaes::{CmaesSettings, CmaesState};
+use super::spec::{Combine, CostWeights, TuneSpec};
+use crate::fs::write_text;
+use crate::RunError;
+use rayon::prelude::*;
+use rotorlab::metrics::Metrics;
+use rotorlab::sim::Outcome;
+use rotorlab::{fly_scenario, Scenario};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The cost of one flight: the weighted metrics if it flew; if it diverged at t of T, the penalty
+/// times (2 - t / T), so that a longer flight still ranks better; a candidate whose scenario is
+/// invalid costs twice the penalty.
+pub fn flight_cost(w: &CostWeights, penalty: f64, outcome: &Outcome, m: &Metrics, duration_s: f64) -> f64 {
+    match outcome {
+        Outcome::Diverged { t_s, .. } => penalty * (2.0 - (t_s / duration_s).clamp(0.0, 1.0)),
+        Outcome::Completed => {
+            let ise: f64 = m.tracking.position().iter().map(|c| c.whole.ise).sum();
+            w.iae_xyz * m.iae_xyz()
+                + w.ise_xyz * ise
+                + w.rmse_after * m.worst_rmse_after_settle_m()
+                + w.energy * m.energy_total()
+                + w.tv * m.tv_per_s_total()
+        }
+    }
+}
+
+/// Combines per-flight costs.
+pub fn combine(c: Combine, costs: &[f64]) -> f64 {
+    if costs.is_empty() {
+        return f64::INFINITY;
+    }
+    match c {
+        Combine::Mean => costs.iter().sum::<f64>() / costs.len() as f64,
+        Combine::Worst => costs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        Combine::Cvar(a) => {
+            let mut s = costs.to_vec();
+            s.sort_by(|x, y| y.total_cmp(x));
+            let k = ((a * s.len() as f64).ceil() as usize).clamp(1, s.len());
+            s[..k].iter().sum::<f64>() / k as f64
+        }
+    }
+}
+
+/// The cost of a point on a set of flights: (combined, per flight).
+pub fn evaluate(spec: &TuneSpec, flights: &[Scenario], x: &[f64]) -> (f64, Vec<f64>) {
+    let per: Vec<f64> = flights
+        .iter()
+        .map(|base| match spec.scenario(base, x) {
+            Err(_) => 2.0 * spec.divergence_penalty,
+            Ok(sc) => match fly_scenario(&sc) {
+                Err(_) => 2.0 * spec.divergence_penalty,
+                Ok(r) => flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s),
+            },
+        })
+        .collect();
+    (combine(spec.combine, &per), per)
+}
+
+/// One evaluation, as history.csv records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    pub index: usize,
+    pub restart: usize,
+    pub generation: usize,
+    /// Parameter values (not unit coordinates), in spec order.
+    pub values: Vec<f64>,
+    pub cost: f64,
+}
+
+/// Progress of one generation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GenerationReport {
+    pub restart: usize,
+    pub generation: usize,
+    pub evaluations: usize,
+    pub best_so_far: f64,
+    pub generation_median: f64,
+    pub sigma: f64,
+}
+
+/// What the checkpoint holds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// A fingerprint of the spec: a resume under another spec is refused.
+    pub fingerprint: String,
+    pub state: CmaesState,
+    pub history: Vec<Evaluation>,
+}
+
+/// The result of a tuning.
+#[derive(Debug, Clone)]
+pub struct TuneResult {
+    pub history: Vec<Evaluation>,
+    pub best_values: Vec<f64>,
+    pub best_unit: Vec<f64>,
+    pub start_values: Vec<f64>,
+    pub train_cost_best: f64,
+    pub train_cost_start: f64,
+    pub test_cost_best: Option<f64>,
+    pub test_cost_start: Option<f64>,
+    /// The best point on the first training flight alone: the cost `best.toml` reproduces.
+    pub best_scenario: Scenario,
+    pub best_scenario_cost: f64,
+}
+
+/// A fingerprint of the spec's source text and the contender (FNV-1a).
+pub fn fingerprint(spec_text: &str, spec: &TuneSpec) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in spec_text.bytes().chain(format!("{:?}", spec.contender).bytes()) {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Tunes; writes `dir/checkpoint.json` after each generation (atomically) and resumes from it when
+/// `resume` is set. `progress` sees each generation.
+pub fn tune(
+    spec: &TuneSpec,
+    fingerprint: &str,
+    dir: &Path,
+    resume: bool,
+    progress: &(dyn Fn(&GenerationReport) + Sync),
+) -> Result<TuneResult, RunError> {
+    tune_until(spec, fingerprint, dir, resume, None, progress)?.ok_or_else(|| RunError::Input("stopped".into()))
+}
+
+/// As `tune`, stopping after `stop_after` generations of this call (an interruption, for tests):
+/// then `None`, with the checkpoint written.
+pub fn tune_until(
+    spec: &TuneSpec,
+    fingerprint: &str,
+    dir: &Path,
+    resume: bool,
+    stop_after: Option<usize>,
+    progress: &(dyn Fn(&GenerationReport) + Sync),
+) -> Result<Option<TuneResult>, RunError> {
+    let ck_path = dir.join("checkpoint.json");
+    let x0: Vec<f64> = spec.parameters.iter().map(|p| p.unit(p.start)).collect();
+    let (mut st, mut history) = if resume && ck_path.exists() {
+        let text = std::fs::read_to_string(&ck_path).map_err(|e| RunError::io(&ck_path, e))?;
+        let ck: Checkpoint = serde_json::from_str(&text)
+            .map_err(|e| RunError::Input(format!("{}: not a rotorlab tuning checkpoint ({e})", ck_path.display())))?;
+        if ck.fingerprint != fingerprint {
+            return Err(RunError::Input(format!(
+                "{}: written for another spec; remove it or drop --resume",
+                ck_path.display()
+            )));
+        }
+        (ck.state, ck.history)
+    } else {
+        let settings = CmaesSettings { sigma0: spec.sigma0, ..CmaesSettings::new(x0.clone(), spec.budget, spec.seed) };
+        (CmaesState::new(settings), Vec::new())
+    };
+    let mut generations = 0;
+    while !st.done() {
+        if stop_after.is_some_and(|n| generations >= n) {
+            return Ok(None);
+        }
+        generations += 1;
+        let (xs, _) = st.ask();
+        let costs: Vec<f64> = xs.par_iter().map(|x| evaluate(spec, &spec.train, x).0).collect();
+        for (x, c) in xs.iter().zip(&costs) {
+            history.push(Evaluation {
+                index: history.len(),
+                restart: st.restart,
+                generation: st.generation,
+                values: spec.parameters.iter().zip(x).map(|(p, u)| p.value(*u)).collect(),
+                cost: *c,
+            });
+        }
+        let (restart, generation) = (st.restart, st.generation);
+        st.tell(&xs, &costs);
+        let ck = Checkpoint { fingerprint: fingerprint.to_string(), state: st.clone(), history: history.clone() };
+        let json = serde_json::to_string(&ck).map_err(|e| RunError::io(&ck_path, std::io::Error::other(e)))?;
+        write_text(&ck_path, &json)?;
+        progress(&GenerationReport {
+            restart,
+            generation,
+            evaluations: st.evaluations,
+            best_so_far: st.best_f,
+            generation_median: crate::stats::median(&costs),
+            sigma: st.sigma,
+        });
+    }
+    let best_unit = st.best_x.clone();
+    let value = |x: &[f64]| -> Vec<f64> { spec.parameters.iter().zip(x).map(|(p, u)| p.value(*u)).collect() };
+    let (train_cost_start, _) = evaluate(spec, &spec.train, &x0);
+    let (train_cost_best, _) = evaluate(spec, &spec.train, &best_unit);
+    let (test_cost_best, test_cost_start) = if spec.test.is_empty() {
+        (None, None)
+    } else {
+        (Some(evaluate(spec, &spec.test, &best_unit).0), Some(evaluate(spec, &spec.test, &x0).0))
+    };
+    let best_scenario = spec.scenario(&spec.train[0], &best_unit).map_err(RunError::Input)?;
+    let best_scenario_cost = evaluate(spec, &spec.train[..1], &best_unit).0;
+    Ok(Some(TuneResult {
+        history,
+        start_values: value(&x0),
+        best_values: value(&best_unit),
+        best_unit,
+        train_cost_best,
+        train_cost_start,
+        test_cost_best,
+        test_cost_start,
+        best_scenario,
+        best_scenario_cost,
+    }))
+}
+
+/// The cost of a written scenario (best.toml) under the spec's weights: what `tune.md` reports
+/// for it.
+pub fn scenario_cost(spec: &TuneSpec, sc: &Scenario) -> Result<f64, RunError> {
+    let r = fly_scenario(sc)?;
+    Ok(flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s))
+}

@@ -1,0 +1,80 @@
+//! Tuning end to end: the PID on a step (examples/tune_pid_step.toml).
+
+use rotorlab::Scenario;
+use rotorlab_experiment::contenders;
+use rotorlab_experiment::tune::{self, run::tune_until, TuneSpec};
+use std::path::{Path, PathBuf};
+
+fn examples() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
+}
+
+fn spec(budget: usize) -> (TuneSpec, String) {
+    let text = std::fs::read_to_string(examples().join("tune_pid_step.toml"))
+        .unwrap()
+        .replace("budget = 120", &format!("budget = {budget}"));
+    (TuneSpec::from_toml_str(&text, &examples(), &contenders::defaults()).unwrap(), text)
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rotorlab-tune-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn tuning_a_pid_on_a_step_halves_its_cost_and_best_toml_reproduces_it() {
+    let (s, text) = spec(120);
+    let fp = tune::run::fingerprint(&text, &s);
+    let r = tune::tune(&s, &fp, &tmp("pid"), false, &|_| {}).unwrap();
+    assert_eq!(r.history.len(), 120);
+    // Measured: 2.60 -> 1.05 on the training step, 2.88 -> 1.51 on the unseen one.
+    assert!(r.train_cost_best * 2.0 < r.train_cost_start, "{} vs {}", r.train_cost_best, r.train_cost_start);
+    let (tb, ts) = (r.test_cost_best.unwrap(), r.test_cost_start.unwrap());
+    assert!(tb * 1.5 < ts, "test {tb} vs start {ts}");
+    // Every evaluated point inside the bounds.
+    for e in &r.history {
+        for (p, v) in s.parameters.iter().zip(&e.values) {
+            assert!(*v >= p.min && *v <= p.max, "{} = {v}", p.name);
+        }
+    }
+    // best.toml, written and read back, flies at exactly the reported cost.
+    let back = Scenario::from_toml_str(&r.best_scenario.to_toml_string()).unwrap();
+    let c = tune::run::scenario_cost(&s, &back).unwrap();
+    assert!(c.to_bits() == r.best_scenario_cost.to_bits(), "{c} vs {}", r.best_scenario_cost);
+}
+
+#[test]
+fn a_resumed_tuning_equals_an_uninterrupted_one_and_threads_do_not_matter() {
+    let (s, text) = spec(60);
+    let fp = tune::run::fingerprint(&text, &s);
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let whole = one.install(|| tune::tune(&s, &fp, &tmp("whole"), false, &|_| {})).unwrap();
+    let d = tmp("cut");
+    assert!(tune_until(&s, &fp, &d, false, Some(3), &|_| {}).unwrap().is_none());
+    let resumed = tune_until(&s, &fp, &d, true, None, &|_| {}).unwrap().unwrap();
+    assert!(resumed.history == whole.history, "resumed history differs");
+    assert_eq!(resumed.best_values, whole.best_values);
+    // A checkpoint of another spec is refused.
+    let (s2, text2) = spec(61);
+    let fp2 = tune::run::fingerprint(&text2, &s2);
+    assert!(tune_until(&s2, &fp2, &d, true, None, &|_| {}).is_err());
+}
+
+#[test]
+fn bad_specs_name_the_field() {
+    let (_, text) = spec(10);
+    let cases = [
+        (text.replace("contender = \"pid\"", "contender = \"nope\""), "contender"),
+        (text.replace("budget = 10", "budget = 0"), "budget"),
+        (text.replace("path = \"controller.pos_p[2]\"", "path = \"controller.pos_pp[2]\""), "parameter[2].paths[0]"),
+        (text.replace("min = 0.5", "min = -0.5"), "parameter[1].min"),
+        (text.replace("combine = \"mean\"", "combine = \"median\""), "combine"),
+        (text.replace("combine = \"mean\"", "combine = \"cvar\""), "cvar_level"),
+        (text.replace("tv = 0.01", "tv = -1.0"), "cost.tv"),
+    ];
+    for (t, key) in cases {
+        let e = TuneSpec::from_toml_str(&t, &examples(), &contenders::defaults()).unwrap_err();
+        assert!(e.key.starts_with(key), "expected `{key}`, got `{e}`");
+    }
+}
