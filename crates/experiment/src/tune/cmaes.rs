@@ -265,12 +265,12 @@ fn identity(n: usize) -> Vec<f64> {
     c
 }
 
-/// Minimises `f` over the unit cube within the budget: (best point, best value, every
-/// (point, value) in evaluation order). Candidates of one generation are evaluated by `batch`.
-pub fn minimise(
-    settings: CmaesSettings,
-    mut batch: impl FnMut(&[Vec<f64>]) -> Vec<f64>,
-) -> (Vec<f64>, f64, Vec<(Vec<f64>, f64)>) {
+/// Every (point, value) of a run, in evaluation order.
+pub type History = Vec<(Vec<f64>, f64)>;
+
+/// Minimises `f` over the unit cube within the budget: (best point, best value, history).
+/// Candidates of one generation are evaluated by `batch`.
+pub fn minimise(settings: CmaesSettings, mut batch: impl FnMut(&[Vec<f64>]) -> Vec<f64>) -> (Vec<f64>, f64, History) {
     let mut st = CmaesState::new(settings);
     let mut history = Vec::new();
     while !st.done() {
@@ -306,7 +306,7 @@ mod tests {
         (0..n).map(|i| 1e6f64.powf(i as f64 / (n - 1) as f64) * y[i] * y[i]).sum()
     }
 
-    fn run(f: fn(&[f64]) -> f64, n: usize, budget: usize, seed: u64) -> (Vec<f64>, f64, Vec<(Vec<f64>, f64)>) {
+    fn run(f: fn(&[f64]) -> f64, n: usize, budget: usize, seed: u64) -> (Vec<f64>, f64, History) {
         minimise(CmaesSettings::new(vec![0.8; n], budget, seed), |xs| xs.iter().map(|x| f(x)).collect())
     }
 
