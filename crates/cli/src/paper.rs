@@ -99,11 +99,15 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         Ok(())
     })?;
     let standings = beyond::standings(&rows, &contenders);
+    // Tuned on equal budget: the committed tuned contenders and their defaults on the test flights.
+    let tuned_rows = rotorlab_experiment::tuned::run()?;
     let wall = t0.elapsed().as_secs_f64();
     let verdicts = paper::verdicts(&results);
     let sat = paper::fbsc_vs_sat(&results);
     let (beyond_md, beyond_csv) = report::beyond_md_csv(&rows, &standings);
-    let md = format!("{}{beyond_md}", report::paper_summary_md(&results, &settings));
+    let (tuned_md, tuned_csv) = report::tuned_md_csv(&tuned_rows);
+    let md = format!("{}{beyond_md}{tuned_md}", report::paper_summary_md(&results, &settings));
+    write_text(&a.out.join("summary_tuned.csv"), &tuned_csv).context("writing summary_tuned.csv")?;
     write_text(&a.out.join("summary_beyond.csv"), &beyond_csv).context("writing summary_beyond.csv")?;
     write_text(&a.out.join("summary.csv"), &report::paper_summary_csv(&results)).context("writing summary.csv")?;
     write_text(&a.out.join("summary.md"), &md).context("writing summary.md")?;
@@ -122,6 +126,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         let claims = report::paper_claims_md(&verdicts, &sat, &results);
         println!("{headline}{}", claims.trim_start_matches('\n'));
         println!("{}", report::fbsc_rank_md(&standings));
+        println!("{}", tuned_md.lines().last().unwrap_or(""));
         println!(
             "{n} runs of the matrix and {} beyond it in {wall:.1} s; wrote {}/summary.md, summary.csv, summary_beyond.csv, one folder per run (beyond/ for the contenders)",
             rows.len(),

@@ -18,6 +18,7 @@ pub mod run_folder;
 pub mod stats;
 pub mod timeseries;
 pub mod tune;
+pub mod tuned;
 
 pub use error::RunError;
 pub use run_folder::{read_run, write_run};

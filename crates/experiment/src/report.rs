@@ -713,3 +713,68 @@ pub fn tuned_contender_toml(label: &str, c: &rotorlab::control::ControllerConfig
     doc.insert("contender".into(), toml::Value::Array(vec![toml::Value::Table(entry)]));
     toml::to_string(&doc).unwrap_or_default()
 }
+
+// ---- tuned on equal budget ----
+
+/// Section (f) of summary.md: every tuned contender beside its default on the test flights, and
+/// the verdict on the paper's claim after fair tuning.
+pub fn tuned_md_csv(rows: &[crate::tuned::TunedRow]) -> (String, String) {
+    let mut s = String::new();
+    let _ = writeln!(s, "\n## (f) Tuned on equal budget\n");
+    let _ = writeln!(
+        s,
+        "BSC-sat, FBSC, PID, SE(3) and STSMC each tuned by CMA-ES (IPOP) with 150 evaluations on the same 6 training flights (rigid body, helix and circle, 20 s at 1 ms, the paper's sine at random amplitude and phase, Dryden turbulence, mass varied; seed 1), cost IAE x+y+z + 0.001 TV/s per flight, a divergence 100 x (2 - t/T). Below, each on the {} test flights (seed 2) it never saw, tuned beside its defaults. The tuned controllers are `examples/tuned/contenders.toml`; regenerate them with `examples/tuned/regenerate.sh` (docs/tuning.md).\n",
+        rows.first().map(|r| r.flights).unwrap_or(0)
+    );
+    let _ = writeln!(s, "| contender | gains | mean test cost | mean IAE x+y+z of the flights flown | diverged | median TV/s |\n|---|---|---|---|---|---|");
+    let mut csv_rows = vec!["contender,tuned,mean_test_cost,mean_iae_xyz_flown,diverged,flights,median_tv_per_s"
+        .split(',')
+        .map(String::from)
+        .collect::<Vec<_>>()];
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} of {} | {} |",
+            r.contender,
+            if r.tuned { "tuned" } else { "default" },
+            num(r.mean_cost),
+            if r.mean_iae_flown.is_nan() { "-".into() } else { num(r.mean_iae_flown) },
+            r.diverged,
+            r.flights,
+            if r.median_tv.is_nan() { "-".into() } else { num(r.median_tv) }
+        );
+        csv_rows.push(vec![
+            r.contender.clone(),
+            r.tuned.to_string(),
+            r.mean_cost.to_string(),
+            r.mean_iae_flown.to_string(),
+            r.diverged.to_string(),
+            r.flights.to_string(),
+            r.median_tv.to_string(),
+        ]);
+    }
+    let tuned: Vec<&crate::tuned::TunedRow> = rows.iter().filter(|r| r.tuned).collect();
+    let mut order = tuned.clone();
+    order.sort_by(|a, b| a.mean_cost.total_cmp(&b.mean_cost));
+    let place = order.iter().position(|r| r.contender == "fbsc");
+    let f = tuned.iter().find(|r| r.contender == "fbsc");
+    let sat = tuned.iter().find(|r| r.contender == "bsc_sat");
+    let verdict = match (place, f, sat) {
+        (Some(p), Some(f), Some(b)) => format!(
+            "- **After fair tuning**: FBSC ranks {} of {} by mean test cost ({} against the best, {}, at {}); against the plain boundary layer it was derived from, BSC-sat, its test cost is {} vs {} ({}), and its chattering {} vs {} TV/s.",
+            ordinal(p + 1),
+            order.len(),
+            num(f.mean_cost),
+            order[0].contender,
+            num(order[0].mean_cost),
+            num(f.mean_cost),
+            num(b.mean_cost),
+            if f.mean_cost < b.mean_cost { "FBSC better" } else { "FBSC not better" },
+            if f.median_tv.is_nan() { "-".into() } else { num(f.median_tv) },
+            if b.median_tv.is_nan() { "-".into() } else { num(b.median_tv) },
+        ),
+        _ => "- **After fair tuning**: the tuned FBSC or BSC-sat is missing from examples/tuned/contenders.toml.".into(),
+    };
+    let _ = writeln!(s, "\n{verdict}");
+    (s, csv_text(csv_rows))
+}

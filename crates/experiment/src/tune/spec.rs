@@ -111,8 +111,9 @@ struct RawFlights {
     /// Scenario files relative to the spec ("default": the embedded paper helix).
     #[serde(default)]
     scenarios: Vec<String>,
-    /// A sweep spec file (relative to the spec): its flights flown by the contender.
-    sweep: Option<String>,
+    /// Sweep spec files (relative to the spec): their flights flown by the contender.
+    #[serde(default)]
+    sweeps: Vec<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -167,16 +168,18 @@ fn flights(raw: &RawFlights, key: &str, dir: &Path) -> Result<Vec<Scenario>, Fie
         };
         out.push(sc);
     }
-    if let Some(s) = &raw.sweep {
+    for (si, s) in raw.sweeps.iter().enumerate() {
+        let key = format!("{key}.sweeps[{si}]");
+        let key = key.as_str();
         let p = dir.join(s);
         let text = std::fs::read_to_string(&p)
-            .map_err(|e| FieldError::new(format!("{key}.sweep"), format!("cannot read `{}`: {e}", p.display())))?;
+            .map_err(|e| FieldError::new(key, format!("cannot read `{}`: {e}", p.display())))?;
         let spec = SweepSpec::from_toml_str(&text, p.parent().unwrap_or(Path::new(".")))
-            .map_err(|e| FieldError::new(format!("{key}.sweep"), format!("{}: {e}", p.display())))?;
+            .map_err(|e| FieldError::new(key, format!("{}: {e}", p.display())))?;
         for k in 0..spec.flights {
             let sc = spec
                 .scenario(k, crate::montecarlo::BASE)
-                .map_err(|e| FieldError::new(format!("{key}.sweep"), format!("flight {k}: {e}")))?;
+                .map_err(|e| FieldError::new(key, format!("flight {k}: {e}")))?;
             out.push(sc);
         }
     }
