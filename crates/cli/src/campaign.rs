@@ -124,14 +124,7 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
     let opts = sweep::SweepOptions { shard, resume: a.resume, ..Default::default() };
     let t0 = std::time::Instant::now();
     let go = || sweep::run_sweep(&spec, &a.out, &opts, &|d, _| bar.set_position(d as u64));
-    let flown = match a.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .context("building the thread pool")?
-            .install(go),
-        None => go(),
-    }?;
+    let flown = crate::with_threads(a.threads, go)??;
     bar.finish_and_clear();
     let csv_text = std::fs::read_to_string(a.out.join("sweep.csv")).context("reading sweep.csv")?;
     write_summary(&a.out, &csv_text)?;

@@ -101,6 +101,19 @@ fn main() -> ExitCode {
     }
 }
 
+/// Runs `go` on `threads` worker threads (all cores when absent); results do not depend on it.
+pub fn with_threads<T: Send>(threads: Option<usize>, go: impl FnOnce() -> T + Send) -> anyhow::Result<T> {
+    use anyhow::Context;
+    Ok(match threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .context("building the thread pool")?
+            .install(go),
+        None => go(),
+    })
+}
+
 /// The exit code of an error: 2 where the user's input is at fault, 3 for a file system failure.
 fn exit_code(e: &anyhow::Error) -> u8 {
     let input = e.chain().any(|c| {

@@ -2,7 +2,7 @@
 
 use crate::figures::plot::{self, Figure, Panel, Series, PALETTE};
 use crate::BadInput;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use rotorlab_experiment::contenders;
 use rotorlab_experiment::fs::write_text;
@@ -55,14 +55,7 @@ pub fn run(a: TuneArgs) -> Result<ExitCode> {
         }
     };
     let go = || tune::tune(&spec, &fp, &out, a.resume, &progress);
-    let r = match a.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .context("building the thread pool")?
-            .install(go),
-        None => go(),
-    }?;
+    let r = crate::with_threads(a.threads, go)??;
     let wall = t0.elapsed().as_secs_f64();
     write_text(&out.join("history.csv"), &report::tune_history_csv(&spec, &r.history))?;
     write_text(&out.join("best.toml"), &r.best_scenario.to_toml_string())?;
