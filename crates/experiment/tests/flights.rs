@@ -72,6 +72,7 @@ fn closed_loop_hover_stays_at_the_setpoint() {
         let mut sc = Scenario::paper_default();
         sc.plant.model = plant;
         sc.duration_s = 10.0;
+        sc.metrics.settle_time_s = sc.metrics.settle_time_s.min(sc.duration_s / 2.0);
         sc.controller = ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Sat {
             boundary: [0.1; 4],
         }));
@@ -92,6 +93,7 @@ fn dopri5_agrees_with_rk4_at_a_small_step_on_a_full_flight() {
     // cycles through the motor lag, and the two solvers' rounding-level differences grow to 5 cm.)
     let mut sc = Scenario::paper_default();
     sc.duration_s = 30.0;
+    sc.metrics.settle_time_s = sc.metrics.settle_time_s.min(sc.duration_s / 2.0);
     sc.controller =
         ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Sat { boundary: [1.0; 4] }));
     for plant in [PlantKind::Paper, PlantKind::RigidBody] {
@@ -136,6 +138,7 @@ fn a_diverging_flight_is_typed_and_keeps_its_log() {
 fn the_log_round_trips_through_csv() {
     let mut sc = Scenario::paper_default();
     sc.duration_s = 2.0;
+    sc.metrics.settle_time_s = sc.metrics.settle_time_s.min(sc.duration_s / 2.0);
     sc.plant.model = PlantKind::RigidBody;
     let r = fly_scenario(&sc).unwrap();
     let mut buf = Vec::new();
@@ -151,6 +154,7 @@ fn the_log_round_trips_through_csv() {
 fn initial_state_is_respected() {
     let mut sc = Scenario::paper_default();
     sc.duration_s = 0.01;
+    sc.metrics.settle_time_s = sc.metrics.settle_time_s.min(sc.duration_s / 2.0);
     let init = InitialState { position_m: [0.3, 0.2, 0.1], euler_rad: [0.1, -0.05, 0.2], ..InitialState::default() };
     sc.initial = Initial::State(init);
     for plant in [PlantKind::Paper, PlantKind::RigidBody] {

@@ -14,6 +14,9 @@ struct P<'a> {
     toks: Vec<String>,
     pos: usize,
     text: &'a str,
+    /// Depth of the tree being built: parentheses and and/or chains (bounded, so that neither
+    /// this recursive parser nor the evaluator can overflow the stack).
+    depth: usize,
 }
 
 impl P<'_> {
@@ -58,10 +61,22 @@ impl P<'_> {
             return Ok(Proposition { variable: vi, term: ti, hedges });
         }
     }
+    fn deeper(&mut self) -> Result<(), FuzzyError> {
+        self.depth += 1;
+        if self.depth > crate::system::MAX_ANTECEDENT_DEPTH {
+            return Err(self.err(format!(
+                "nests deeper than {} (parentheses and and/or terms): split the rule",
+                crate::system::MAX_ANTECEDENT_DEPTH
+            )));
+        }
+        Ok(())
+    }
     fn atom(&mut self) -> Result<Antecedent, FuzzyError> {
         if self.peek() == Some("(") {
             self.next();
+            self.deeper()?;
             let e = self.or_expr()?;
+            self.depth -= 1;
             self.expect(")")?;
             return Ok(e);
         }
@@ -69,26 +84,32 @@ impl P<'_> {
     }
     fn and_expr(&mut self) -> Result<Antecedent, FuzzyError> {
         let mut a = self.atom()?;
+        let base = self.depth;
         while self.peek() == Some("and") {
             self.next();
+            self.deeper()?;
             let b = self.atom()?;
             a = Antecedent::And(Box::new(a), Box::new(b));
         }
+        self.depth = base;
         Ok(a)
     }
     fn or_expr(&mut self) -> Result<Antecedent, FuzzyError> {
         let mut a = self.and_expr()?;
+        let base = self.depth;
         while self.peek() == Some("or") {
             self.next();
+            self.deeper()?;
             let b = self.and_expr()?;
             a = Antecedent::Or(Box::new(a), Box::new(b));
         }
+        self.depth = base;
         Ok(a)
     }
 }
 
 pub fn parse_rule(sys: &FuzzySystem, text: &str) -> Result<Rule, FuzzyError> {
-    let mut p = P { sys, toks: tokenize(text), pos: 0, text };
+    let mut p = P { sys, toks: tokenize(text), pos: 0, text, depth: 0 };
     p.expect("if")?;
     let antecedent = p.or_expr()?;
     p.expect("then")?;

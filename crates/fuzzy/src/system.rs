@@ -67,6 +67,48 @@ pub enum Antecedent {
     Or(Box<Antecedent>, Box<Antecedent>),
 }
 
+/// The deepest antecedent tree a system may hold (parentheses and and/or chains together): the
+/// evaluator recurses on it, so its depth is bounded before anything evaluates it.
+pub const MAX_ANTECEDENT_DEPTH: usize = 256;
+/// The most points of a Mamdani output grid (memory and time grow with it).
+pub const MAX_RESOLUTION_POINTS: usize = 1_000_000;
+
+impl Antecedent {
+    /// Depth of the tree, computed without recursion (a tree deeper than the stack allows is
+    /// measured all the same).
+    pub fn depth(&self) -> usize {
+        let mut stack = vec![(self, 1usize)];
+        let mut deepest = 0;
+        while let Some((a, d)) = stack.pop() {
+            deepest = deepest.max(d);
+            if let Antecedent::And(l, r) | Antecedent::Or(l, r) = a {
+                stack.push((l, d + 1));
+                stack.push((r, d + 1));
+            }
+        }
+        deepest
+    }
+}
+
+impl Drop for Antecedent {
+    /// Drops deep trees iteratively: the default recursive drop would overflow the stack on the
+    /// trees that `depth` refuses.
+    fn drop(&mut self) {
+        let mut stack: Vec<Antecedent> = Vec::new();
+        let take = |a: &mut Antecedent| std::mem::replace(a, Antecedent::Is(Proposition::new(0, 0)));
+        if let Antecedent::And(l, r) | Antecedent::Or(l, r) = self {
+            stack.push(take(l));
+            stack.push(take(r));
+        }
+        while let Some(mut a) = stack.pop() {
+            if let Antecedent::And(l, r) | Antecedent::Or(l, r) = &mut a {
+                stack.push(take(l));
+                stack.push(take(r));
+            }
+        }
+    }
+}
+
 /// A rule: if antecedent then consequents, with a weight in [0, 1].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rule {
@@ -209,9 +251,10 @@ impl FuzzySystem {
         }
         for (what, vars) in [("input", &self.inputs), ("output", &self.outputs)] {
             for v in vars.iter() {
-                if !(v.min.is_finite() && v.max.is_finite() && v.min < v.max) {
+                // The width too must be a finite number: grids and plots divide it.
+                if !(v.min.is_finite() && v.max.is_finite() && v.min < v.max && (v.max - v.min).is_finite()) {
                     return Err(FuzzyError::invalid(format!(
-                        "{what} `{}`: range [{}, {}] must be finite and increasing",
+                        "{what} `{}`: range [{}, {}] must be finite, increasing and no wider than a float holds",
                         v.name, v.min, v.max
                     )));
                 }
@@ -257,10 +300,20 @@ impl FuzzySystem {
                 self.defuzzifier, self.kind
             )));
         }
-        if self.resolution.points < 2 {
-            return Err(FuzzyError::invalid("resolution must be at least 2 points"));
+        if self.resolution.points < 2 || self.resolution.points > MAX_RESOLUTION_POINTS {
+            return Err(FuzzyError::invalid(format!(
+                "resolution of {} points: use 2 to {MAX_RESOLUTION_POINTS} (each output grid takes 8 bytes a point)",
+                self.resolution.points
+            )));
         }
         for (k, r) in self.rules.iter().enumerate() {
+            let d = r.antecedent.depth();
+            if d > MAX_ANTECEDENT_DEPTH {
+                return Err(FuzzyError::invalid(format!(
+                    "rule {}: its antecedent nests {d} deep; at most {MAX_ANTECEDENT_DEPTH} (split the rule)",
+                    k + 1
+                )));
+            }
             if !(r.weight.is_finite() && (0.0..=1.0).contains(&r.weight)) {
                 return Err(FuzzyError::invalid(format!("rule {}: weight {} must lie in [0, 1]", k + 1, r.weight)));
             }

@@ -374,3 +374,36 @@ fn malformed_files_name_the_line_and_what_was_expected() {
         assert!(e.contains(line) && e.contains(what), "{f:?}: `{e}` should say {line} and `{what}`");
     }
 }
+
+#[test]
+fn input_sized_recursion_and_grids_are_refused_not_overflowed() {
+    use rotorlab_fuzzy::paper::paper_system as abro2022;
+    // 30,000 nested parentheses: a clear error, no stack overflow.
+    let mut s = abro2022();
+    let deep = format!("if {}ls is NB{} then u is Z", "(".repeat(30_000), ")".repeat(30_000));
+    let e = s.add_rule_text(&deep).unwrap_err().to_string();
+    assert!(e.contains("nests deeper"), "{e}");
+    // A 100,000-term AND chain: refused at parse time.
+    let chain = format!("if ls is NB{} then u is Z", " and dls is Z".repeat(100_000));
+    assert!(s.add_rule_text(&chain).unwrap_err().to_string().contains("nests deeper"));
+    // Built in code past the limit: validation refuses it before any evaluation (and dropping it
+    // does not recurse).
+    use rotorlab_fuzzy::{Antecedent, Proposition};
+    let mut a = Antecedent::Is(Proposition::new(0, 0));
+    for _ in 0..200_000 {
+        a = Antecedent::And(Box::new(a), Box::new(Antecedent::Is(Proposition::new(1, 3))));
+    }
+    let mut t = abro2022();
+    t.rules[0].antecedent = a;
+    assert!(t.validate().unwrap_err().to_string().contains("nests"));
+    drop(t);
+    // A resolution of 1e11 points is refused before anything is allocated.
+    let mut r = abro2022();
+    r.resolution.points = 100_000_000_000;
+    assert!(r.validate().unwrap_err().to_string().contains("resolution"));
+    let fll = rotorlab_fuzzy::format::write(&rotorlab_fuzzy::paper::paper_system_mamdani(101), rotorlab_fuzzy::Format::Fll)
+        .unwrap()
+        .replace(" 101", " 1000000000000");
+    assert!(fll.contains("1000000000000"), "{fll}");
+    assert!(rotorlab_fuzzy::format::parse(&fll, rotorlab_fuzzy::Format::Fll).is_err());
+}

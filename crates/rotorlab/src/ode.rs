@@ -49,11 +49,12 @@ impl SolverConfig {
                 }
             }
             SolverConfig::Dopri5 { rtol, atol, max_step_s } => {
-                if !(rtol.is_finite() && rtol > 0.0 && rtol < 1.0) {
-                    return Err(FieldError::new("rtol", format!("{rtol} must lie in (0, 1)")));
+                // Below these the step would shrink to the rounding of t and the work grow without bound.
+                if !(rtol.is_finite() && (1e-13..1.0).contains(&rtol)) {
+                    return Err(FieldError::new("rtol", format!("{rtol} must lie in [1e-13, 1)")));
                 }
-                if !(atol.is_finite() && atol > 0.0) {
-                    return Err(FieldError::new("atol", format!("{atol} must be positive")));
+                if !(atol.is_finite() && atol >= 1e-15) {
+                    return Err(FieldError::new("atol", format!("{atol} must be at least 1e-15")));
                 }
                 if !(max_step_s.is_finite() && max_step_s >= 0.0) {
                     return Err(FieldError::new("max_step_s", format!("{max_step_s} must be >= 0")));
@@ -88,7 +89,12 @@ pub enum SolverFailure {
     StepTooSmall { t: f64 },
     /// A non-finite state or derivative.
     NonFinite { t: f64 },
+    /// More than `MAX_ATTEMPTS_PER_INTERVAL` adaptive steps in one control period.
+    TooManySteps { t: f64 },
 }
+
+/// The most adaptive step attempts in one call of `advance` (one control period).
+pub const MAX_ATTEMPTS_PER_INTERVAL: u64 = 1_000_000;
 
 #[inline]
 fn axpy<const N: usize>(out: &mut [f64; N], x: &[f64; N], terms: &[(f64, &[f64; N])]) {
@@ -199,7 +205,12 @@ impl Solver {
         let mut ynew = [0.0; N];
         f(t, x, &mut k1);
         self.stats.evaluations += 1;
+        let mut attempts = 0u64;
         loop {
+            attempts += 1;
+            if attempts > MAX_ATTEMPTS_PER_INTERVAL {
+                return Err(SolverFailure::TooManySteps { t });
+            }
             let remaining = t1 - t;
             if remaining <= 1e-14 * t1.abs().max(1.0) {
                 break;

@@ -38,8 +38,10 @@ pub struct RunResult {
     pub metrics: Metrics,
 }
 
-/// Flies a validated scenario.
+/// Validates and flies a scenario (the limits on its size and work are checked before anything
+/// is allocated).
 pub fn fly_scenario(sc: &Scenario) -> Result<RunResult, FieldError> {
+    sc.validate()?;
     let mut plant = build_plant(sc);
     let mut controller = build_controller(sc)?;
     let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };

@@ -13,6 +13,11 @@ use crate::trajectory::TrajectoryConfig;
 use crate::vehicle::VehicleParams;
 use serde::{Deserialize, Serialize};
 
+/// The most control samples of one flight (its log is kept in memory, 440 bytes a sample).
+pub const MAX_SAMPLES: usize = 5_000_000;
+/// The most fixed integrator steps of one flight.
+pub const MAX_INTEGRATOR_STEPS: u64 = 200_000_000;
+
 /// The paper's helix under BSC: the default scenario, embedded.
 pub const PAPER_HELIX_TOML: &str = include_str!("../../../examples/paper_helix_bsc.toml");
 
@@ -339,11 +344,44 @@ impl Scenario {
         if self.control_period_s > self.duration_s {
             return Err(FieldError::new("control_period_s", "must not exceed duration_s"));
         }
-        if self.duration_s / self.control_period_s > 5.0e7 {
+        let samples = self.duration_s / self.control_period_s;
+        if samples > MAX_SAMPLES as f64 {
+            let sample_bytes = std::mem::size_of::<crate::sim::Sample>();
             return Err(FieldError::new(
-                "control_period_s",
-                "more than 5e7 samples: lengthen the period or shorten the flight",
+                "duration_s",
+                format!(
+                    "{:.3e} control samples ({} s at {} s) would take {:.1} GB of log: at most {MAX_SAMPLES} samples ({:.1} GB); lengthen control_period_s or shorten the flight",
+                    samples,
+                    self.duration_s,
+                    self.control_period_s,
+                    samples * sample_bytes as f64 / 1e9,
+                    MAX_SAMPLES as f64 * sample_bytes as f64 / 1e9
+                ),
             ));
+        }
+        // The integrator's work: RK4 steps at least one per control period.
+        if let SolverConfig::Rk4 { step_s } = self.solver {
+            if step_s > 0.0 && step_s.is_finite() {
+                let per_period = (self.control_period_s / step_s).ceil().max(1.0);
+                let steps = per_period * samples.ceil();
+                if steps > MAX_INTEGRATOR_STEPS as f64 {
+                    return Err(FieldError::new(
+                        "solver.step_s",
+                        format!(
+                            "{step_s} s over {} s of flight is {steps:.3e} RK4 steps: at most {MAX_INTEGRATOR_STEPS:.0e} (about a minute of work); lengthen the step",
+                            self.duration_s
+                        ),
+                    ));
+                }
+            }
+        }
+        if let Some(sn) = self.disturbance.sensing {
+            if sn.delay_s.is_finite() && sn.delay_s > self.duration_s {
+                return Err(FieldError::new(
+                    "disturbance.sensing.delay_s",
+                    format!("{} s exceeds the flight ({} s): a delay line longer than the flight holds nothing", sn.delay_s, self.duration_s),
+                ));
+            }
         }
         self.vehicle.validate().within("vehicle")?;
         self.plant.validate(&self.vehicle).within("plant")?;

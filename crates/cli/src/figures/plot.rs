@@ -147,9 +147,15 @@ pub fn envelope(points: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// Largest magnitude an axis shows: beyond it a span or a pad would overflow to infinity, and
+/// the axis would never finish placing its ticks.
+const AXIS_LIMIT: f64 = 1e300;
+
+/// A finite, non-empty axis range for the finite values of `vals` (clamped to +-AXIS_LIMIT).
 fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals.filter(|v| v.is_finite()) {
+        let v = v.clamp(-AXIS_LIMIT, AXIS_LIMIT);
         lo = lo.min(v);
         hi = hi.max(v);
     }
@@ -223,10 +229,11 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         }
         Body::Bars { groups, bars } => {
             let n = groups.len().max(1);
-            let hi =
-                bars.iter().flat_map(|b| b.2.iter().copied()).filter(|v| v.is_finite()).fold(0.0, f64::max).max(1e-12)
-                    * 1.1;
-            let lo = bars.iter().flat_map(|b| b.2.iter().copied()).filter(|v| v.is_finite()).fold(0.0, f64::min) * 1.1;
+            let finite = || {
+                bars.iter().flat_map(|b| b.2.iter().copied()).filter(|v| v.is_finite()).map(|v| v.clamp(-AXIS_LIMIT, AXIS_LIMIT))
+            };
+            let hi = finite().fold(0.0, f64::max).max(1e-12) * 1.1;
+            let lo = finite().fold(0.0, f64::min) * 1.1;
             let mut chart = ChartBuilder::on(area)
                 .caption(&p.title, (FAMILY, 17))
                 .margin(8)

@@ -36,7 +36,11 @@ pub struct SweepOptions {
 pub fn shard_range(flights: usize, shard: Option<(usize, usize)>) -> std::ops::Range<usize> {
     match shard {
         None => 0..flights,
-        Some((k, n)) => (k - 1) * flights / n..k * flights / n,
+        // In u128: k * flights overflows usize for large sweeps.
+        Some((k, n)) => {
+            let at = |j: usize| ((j as u128 * flights as u128) / n.max(1) as u128) as usize;
+            at(k - 1)..at(k)
+        }
     }
 }
 

@@ -68,6 +68,9 @@ pub struct SweepSpec {
     pub(crate) contenders: Vec<Contender>,
 }
 
+/// The most flights of one sweep (shard it, or run several sweeps, beyond that).
+pub const MAX_FLIGHTS: usize = 100_000_000;
+
 /// "base" flies the base scenario's own controller; any other name is a contender's label.
 pub const BASE: &str = "base";
 
@@ -84,8 +87,8 @@ impl SweepSpec {
             let line = e.span().map(|s| src[..s.start.min(src.len())].matches('\n').count() + 1);
             spec_err(line.map(|l| format!("line {l}")).unwrap_or_else(|| "spec".into()), e.message().to_string())
         })?;
-        if raw.flights == 0 {
-            return Err(spec_err("flights", "must be at least 1"));
+        if raw.flights == 0 || raw.flights > MAX_FLIGHTS {
+            return Err(spec_err("flights", format!("{} must lie in 1..={MAX_FLIGHTS}", raw.flights)));
         }
         let base_sc = match &raw.base {
             None => Scenario::paper_default(),
@@ -114,6 +117,9 @@ impl SweepSpec {
                     let (lo, hi) = (need(v.min, "min")?, need(v.max, "max")?);
                     if lo > hi {
                         return Err(spec_err(f("max"), format!("{hi} is below min {lo}")));
+                    }
+                    if !(hi - lo).is_finite() {
+                        return Err(spec_err(f("max"), format!("the range [{lo}, {hi}] is wider than a float can hold: narrow it")));
                     }
                     Dist::Uniform { min: lo, max: hi }
                 }

@@ -298,9 +298,20 @@ pub fn parse(text: &str) -> Result<FuzzySystem, FuzzyError> {
                                 ))
                             }
                             (Defuzzifier::WeightedAverage | Defuzzifier::WeightedSum, _) => None,
-                            (_, Some(n)) => Some(n.parse::<usize>().ok().filter(|n| *n >= 2).ok_or_else(|| {
-                                FuzzyError::parse(line, format!("resolution `{n}` is not an integer >= 2"))
-                            })?),
+                            (_, Some(n)) => Some(
+                                n.parse::<usize>()
+                                    .ok()
+                                    .filter(|n| (2..=crate::system::MAX_RESOLUTION_POINTS).contains(n))
+                                    .ok_or_else(|| {
+                                        FuzzyError::parse(
+                                            line,
+                                            format!(
+                                                "resolution `{n}`: expected an integer from 2 to {}",
+                                                crate::system::MAX_RESOLUTION_POINTS
+                                            ),
+                                        )
+                                    })?,
+                            ),
                             (_, None) => Some(100),
                         };
                         outs[k].defuzzifier = Some((d, res));

@@ -110,10 +110,10 @@ impl Directive {
                     })
                 }
                 "points" => {
-                    points =
-                        Some(v.parse::<usize>().ok().filter(|n| *n >= 2).ok_or_else(|| {
-                            FuzzyError::parse(line, format!("points `{v}`: expected an integer >= 2"))
-                        })?)
+                    let max = crate::system::MAX_RESOLUTION_POINTS;
+                    points = Some(v.parse::<usize>().ok().filter(|n| (2..=max).contains(n)).ok_or_else(|| {
+                        FuzzyError::parse(line, format!("points `{v}`: expected an integer from 2 to {max}"))
+                    })?)
                 }
                 "out_of_range" => {
                     d.out_of_range = Some(match v {
