@@ -35,6 +35,7 @@ pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
         ))
         .into());
     }
+    crate::check_duration(a.duration, 0.001)?;
     let t0 = std::time::Instant::now();
     let contenders = crate::paper::with_file(contenders::paper_three(), a.contenders.as_ref())?;
     let (cases, res) = robustness::run_all(a.duration, &contenders, |r| {

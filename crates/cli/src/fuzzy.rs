@@ -110,14 +110,21 @@ fn eval(a: EvalArgs) -> Result<ExitCode> {
     let mut y = vec![0.0; outs.len()];
     if !a.csv {
         let mut x = vec![f64::NAN; names.len()];
+        let mut given = vec![false; names.len()];
         for kv in &a.inputs {
             let (k, v) = kv.split_once('=').ok_or_else(|| BadInput(format!("`{kv}`: write inputs as name=value")))?;
             let i = names.iter().position(|n| n == k).ok_or_else(|| {
                 BadInput(format!("`{k}` is not an input of this system (inputs: {})", names.join(", ")))
             })?;
-            x[i] = v.trim().parse::<f64>().map_err(|_| BadInput(format!("`{kv}`: `{v}` is not a number")))?;
+            x[i] = v
+                .trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| BadInput(format!("`{kv}`: `{v}` is not a finite number")))?;
+            given[i] = true;
         }
-        if let Some(i) = x.iter().position(|v| v.is_nan()) {
+        if let Some(i) = given.iter().position(|g| !g) {
             return Err(BadInput(format!("missing input `{}=...` (inputs: {})", names[i], names.join(", "))).into());
         }
         engine.evaluate(&x, &mut y)?;
@@ -157,7 +164,11 @@ fn eval(a: EvalArgs) -> Result<ExitCode> {
             let c = cells
                 .get(col)
                 .ok_or_else(|| BadInput(format!("stdin line {}: expected {} values", ln + 1, names.len())))?;
-            *xi = c.parse::<f64>().map_err(|_| BadInput(format!("stdin line {}: `{c}` is not a number", ln + 1)))?;
+            *xi = c
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| BadInput(format!("stdin line {}: `{c}` is not a finite number", ln + 1)))?;
         }
         engine.evaluate(&x, &mut y)?;
         writeln!(out, "{}", y.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","))?;

@@ -101,6 +101,18 @@ fn main() -> ExitCode {
     }
 }
 
+/// Checks a campaign's `--duration` against the flight-size limit at its finest control period.
+pub fn check_duration(duration_s: f64, finest_period_s: f64) -> Result<(), BadInput> {
+    let max = rotorlab::scenario::MAX_SAMPLES as f64 * finest_period_s;
+    if !(duration_s.is_finite() && duration_s <= max) {
+        return Err(BadInput(format!(
+            "--duration {duration_s}: at most {max} s (the {} samples a flight may log at {finest_period_s} s)",
+            rotorlab::scenario::MAX_SAMPLES
+        )));
+    }
+    Ok(())
+}
+
 /// Runs `go` on `threads` worker threads (all cores when absent); results do not depend on it.
 pub fn with_threads<T: Send>(threads: Option<usize>, go: impl FnOnce() -> T + Send) -> anyhow::Result<T> {
     use anyhow::Context;

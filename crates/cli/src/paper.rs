@@ -54,6 +54,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     if !(a.duration.is_finite() && a.duration >= 1.0) {
         return Err(crate::BadInput(format!("--duration {}: must be at least 1 s", a.duration)).into());
     }
+    crate::check_duration(a.duration, 0.001)?;
     let settings = PaperSettings { duration_s: a.duration, full_rate: a.full_rate, ..PaperSettings::default() };
     let contenders = with_file(contenders::defaults(), a.contenders.as_ref())?;
     let cases = paper::matrix();

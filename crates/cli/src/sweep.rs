@@ -25,6 +25,7 @@ pub fn run(a: SweepArgs) -> Result<ExitCode> {
     if !(a.duration.is_finite() && a.duration > 0.0) {
         return Err(crate::BadInput(format!("--duration {}: must be a positive number of seconds", a.duration)).into());
     }
+    crate::check_duration(a.duration, 0.001)?;
     let pts = fbsc_sweep::run(a.duration, &SweepGrid::default())?;
     let (md, csv) = report::fbsc_sweep_md_csv(&pts, a.duration);
     if !a.quiet {

@@ -21,7 +21,13 @@ struct P<'a> {
 
 impl P<'_> {
     fn err(&self, what: impl std::fmt::Display) -> FuzzyError {
-        FuzzyError::invalid(format!("rule `{}`: {what}", self.text.trim()))
+        // Quote at most 80 characters of the rule: a hostile rule can be megabytes long.
+        let t = self.text.trim();
+        let quoted = match t.char_indices().nth(80) {
+            Some((i, _)) => format!("{} ...", &t[..i]),
+            None => t.to_string(),
+        };
+        FuzzyError::invalid(format!("rule `{quoted}`: {what}"))
     }
     fn peek(&self) -> Option<&str> {
         self.toks.get(self.pos).map(|s| s.as_str())

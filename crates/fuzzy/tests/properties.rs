@@ -401,9 +401,10 @@ fn input_sized_recursion_and_grids_are_refused_not_overflowed() {
     let mut r = abro2022();
     r.resolution.points = 100_000_000_000;
     assert!(r.validate().unwrap_err().to_string().contains("resolution"));
-    let fll = rotorlab_fuzzy::format::write(&rotorlab_fuzzy::paper::paper_system_mamdani(101), rotorlab_fuzzy::Format::Fll)
-        .unwrap()
-        .replace(" 101", " 1000000000000");
+    let fll =
+        rotorlab_fuzzy::format::write(&rotorlab_fuzzy::paper::paper_system_mamdani(101), rotorlab_fuzzy::Format::Fll)
+            .unwrap()
+            .replace(" 101", " 1000000000000");
     assert!(fll.contains("1000000000000"), "{fll}");
     assert!(rotorlab_fuzzy::format::parse(&fll, rotorlab_fuzzy::Format::Fll).is_err());
 }

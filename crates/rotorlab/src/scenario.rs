@@ -379,7 +379,10 @@ impl Scenario {
             if sn.delay_s.is_finite() && sn.delay_s > self.duration_s {
                 return Err(FieldError::new(
                     "disturbance.sensing.delay_s",
-                    format!("{} s exceeds the flight ({} s): a delay line longer than the flight holds nothing", sn.delay_s, self.duration_s),
+                    format!(
+                        "{} s exceeds the flight ({} s): a delay line longer than the flight holds nothing",
+                        sn.delay_s, self.duration_s
+                    ),
                 ));
             }
         }

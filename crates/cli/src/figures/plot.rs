@@ -230,7 +230,10 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         Body::Bars { groups, bars } => {
             let n = groups.len().max(1);
             let finite = || {
-                bars.iter().flat_map(|b| b.2.iter().copied()).filter(|v| v.is_finite()).map(|v| v.clamp(-AXIS_LIMIT, AXIS_LIMIT))
+                bars.iter()
+                    .flat_map(|b| b.2.iter().copied())
+                    .filter(|v| v.is_finite())
+                    .map(|v| v.clamp(-AXIS_LIMIT, AXIS_LIMIT))
             };
             let hi = finite().fold(0.0, f64::max).max(1e-12) * 1.1;
             let lo = finite().fold(0.0, f64::min) * 1.1;

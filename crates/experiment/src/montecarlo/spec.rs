@@ -119,7 +119,10 @@ impl SweepSpec {
                         return Err(spec_err(f("max"), format!("{hi} is below min {lo}")));
                     }
                     if !(hi - lo).is_finite() {
-                        return Err(spec_err(f("max"), format!("the range [{lo}, {hi}] is wider than a float can hold: narrow it")));
+                        return Err(spec_err(
+                            f("max"),
+                            format!("the range [{lo}, {hi}] is wider than a float can hold: narrow it"),
+                        ));
                     }
                     Dist::Uniform { min: lo, max: hi }
                 }

@@ -1,0 +1,161 @@
+//! Hostile inputs, by defect class (issue 13): each must exit 2 with a message naming the key (or
+//! finish), within a time bound and under a memory limit, never panic, hang or abort.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rotorlab-hostile-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+/// Runs the binary under a 4 GB address-space limit and a 60 s time bound: (exit code, stderr).
+fn run(args: &[&str]) -> (i32, String) {
+    let exe = env!("CARGO_BIN_EXE_rotorlab");
+    let quoted: Vec<String> = args.iter().map(|a| format!("'{}'", a.replace('\'', "'\\''"))).collect();
+    let script = format!("ulimit -v 4000000; exec '{exe}' {}", quoted.join(" "));
+    let t0 = Instant::now();
+    let mut child = Command::new("bash")
+        .args(["-c", &script])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Read stderr while the child runs: a full pipe would block it.
+    let mut pipe = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut err = String::new();
+        use std::io::Read;
+        let _ = pipe.read_to_string(&mut err);
+        err
+    });
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let err = reader.join().unwrap();
+            assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+            assert!(err.len() < 10_000, "{args:?}: a {} byte message", err.len());
+            return (status.code().unwrap_or(-1), err);
+        }
+        if t0.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("{args:?} ran past 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn expect_2(args: &[&str], key: &str) {
+    let (code, err) = run(args);
+    assert_eq!(code, 2, "{args:?}: exit {code}, {err}");
+    assert!(err.contains(key), "{args:?}: the message should name `{key}`: {err}");
+}
+
+fn scenario_with(d: &Path, name: &str, edit: impl Fn(String) -> String) -> String {
+    let base = rotorlab::scenario::PAPER_HELIX_TOML.to_string();
+    write(d, name, &edit(base)).to_str().unwrap().to_string()
+}
+
+#[test]
+fn sizes_and_work_the_user_controls_are_bounded_before_anything_is_allocated() {
+    let d = tmp("sizes");
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    for delay in ["1e9", "1e15"] {
+        let p = scenario_with(&d, "delay.toml", |s| format!("{s}\n[disturbance.sensing]\ndelay_s = {delay}\n"));
+        expect_2(&["run", &p, "--out", o, "--no-figures"], "disturbance.sensing.delay_s");
+    }
+    let p = scenario_with(&d, "step.toml", |s| s.replace("step_s = 0.001", "step_s = 1e-300"));
+    expect_2(&["run", &p, "--out", o, "--no-figures"], "solver.step_s");
+    let p = scenario_with(&d, "long.toml", |s| {
+        s.replace("duration_s = 100.0", "duration_s = 1e12")
+            .replace("control_period_s = 0.001", "control_period_s = 1e5")
+    });
+    expect_2(&["run", &p, "--out", o, "--no-figures"], "duration_s");
+    let p = scenario_with(&d, "many.toml", |s| s.replace("duration_s = 100.0", "duration_s = 40000.0"));
+    expect_2(&["run", &p, "--out", o, "--no-figures"], "GB");
+    let p = scenario_with(&d, "dopri.toml", |s| {
+        s.replace("method = \"rk4\"\nstep_s = 0.001", "method = \"dopri5\"\nrtol = 1e-300")
+    });
+    expect_2(&["run", &p, "--out", o, "--no-figures"], "solver.rtol");
+    for cmd in ["paper", "robustness", "fbsc-sweep"] {
+        expect_2(&[cmd, "--duration", "1e12", "-q", "--out", o], "--duration");
+    }
+}
+
+#[test]
+fn fuzzy_files_cannot_recurse_or_allocate_without_bound() {
+    let d = tmp("fuzzy");
+    let fll = include_str!("../../fuzzy/assets/abro2022_fbsc.fll");
+    let deep = format!("\n  rule: if {}ls is NB{} then u is Z\n", "(".repeat(30_000), ")".repeat(30_000));
+    let p = write(&d, "deep.fll", &format!("{}{deep}", fll.trim_end()));
+    expect_2(&["fuzzy", "eval", p.to_str().unwrap(), "ls=0", "dls=0"], "nests deeper");
+    let chain = format!("\n  rule: if ls is NB{} then u is Z\n", " and dls is Z".repeat(100_000));
+    let p = write(&d, "chain.fll", &format!("{}{chain}", fll.trim_end()));
+    expect_2(&["fuzzy", "eval", p.to_str().unwrap(), "ls=0", "dls=0"], "nests deeper");
+    let p = write(&d, "points.fll", &format!("# rotorlab: points=1000000000000\n{fll}"));
+    expect_2(&["fuzzy", "eval", p.to_str().unwrap(), "ls=0", "dls=0"], "points");
+    let wide = fll.replacen("range: -0.6 0.6", "range: -1e308 1e308", 1);
+    assert_ne!(wide, fll);
+    let p = write(&d, "wide.fll", &wide);
+    expect_2(&["fuzzy", "eval", p.to_str().unwrap(), "ls=0", "dls=0"], "range");
+    let sys = d.join("ok.fll");
+    std::fs::write(&sys, fll).unwrap();
+    expect_2(&["fuzzy", "eval", sys.to_str().unwrap(), "ls=nan", "dls=0"], "finite number");
+}
+
+#[test]
+fn sweeps_with_extreme_ranges_and_counts_are_refused() {
+    let d = tmp("sweep");
+    let o = d.join("out");
+    let spec = "flights = 3\n[set]\nduration_s = 2.0\n\"metrics.settle_time_s\" = 1.0\n[[vary]]\nfield = \"vehicle.mass_kg\"\ndist = \"uniform\"\nmin = -1e308\nmax = 1e308\n";
+    let p = write(&d, "wide.toml", spec);
+    expect_2(&["sweep", p.to_str().unwrap(), "-q", "--out", o.to_str().unwrap()], "vary[0].max");
+    let p = write(
+        &d,
+        "huge.toml",
+        &spec
+            .replace("flights = 3", "flights = 9223372036854775807")
+            .replace("min = -1e308\nmax = 1e308", "min = 0.7\nmax = 0.9"),
+    );
+    expect_2(&["sweep", p.to_str().unwrap(), "--shard", "2/8", "-q", "--out", o.to_str().unwrap()], "flights");
+}
+
+#[test]
+fn plots_of_extreme_values_finish() {
+    let d = tmp("plot");
+    let run_dir = d.join("run");
+    let p = scenario_with(&d, "short.toml", |s| {
+        s.replace("duration_s = 100.0", "duration_s = 2.0").replace("settle_time_s = 10.0", "settle_time_s = 1.0")
+    });
+    let (code, err) = run(&["run", &p, "--out", run_dir.to_str().unwrap(), "--no-figures", "-q"]);
+    assert_eq!(code, 0, "{err}");
+    // Overwrite a few cells of the time series with +-1.7e308 and redraw.
+    let ts = run_dir.join("timeseries.csv");
+    let text = std::fs::read_to_string(&ts).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    for (k, v) in [(5, "1.7e308"), (9, "-1.7e308")] {
+        let mut cells: Vec<String> = lines[k].split(',').map(String::from).collect();
+        cells[1] = v.into();
+        cells[3] = v.into();
+        lines[k] = cells.join(",");
+    }
+    std::fs::write(&ts, lines.join("\n") + "\n").unwrap();
+    let (code, err) = run(&["plot", run_dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn an_output_path_naming_a_file_is_bad_input() {
+    let d = tmp("outfile");
+    let f = write(&d, "a-file", "x");
+    expect_2(&["run", "--out", f.to_str().unwrap(), "--no-figures", "-q"], "is a file, not a folder");
+}
