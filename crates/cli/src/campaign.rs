@@ -68,9 +68,12 @@ pub struct SweepArgs {
     /// Run the K-th of N disjoint slices of the flights (for a Slurm array or an indexed job).
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
-    /// Continue an interrupted sweep in the same folder.
+    /// Continue an interrupted sweep in the same folder (refused if its rows come from another spec).
     #[arg(long)]
     pub resume: bool,
+    /// Replace a sweep the output folder already holds.
+    #[arg(long)]
+    pub force: bool,
     /// More contenders the spec's `controllers` may name ([[contender]] tables).
     #[arg(long, value_name = "FILE")]
     pub contenders: Option<PathBuf>,
@@ -122,7 +125,7 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
         );
         b
     };
-    let opts = sweep::SweepOptions { shard, resume: a.resume, ..Default::default() };
+    let opts = sweep::SweepOptions { shard, resume: a.resume, force: a.force, ..Default::default() };
     let t0 = std::time::Instant::now();
     let go = || sweep::run_sweep(&spec, &a.out, &opts, &|d, _| bar.set_position(d as u64));
     let flown = crate::with_threads(a.threads, go)??;
@@ -156,7 +159,9 @@ pub struct MergeArgs {
 }
 
 pub fn merge_cmd(a: MergeArgs) -> Result<ExitCode> {
+    let meta = sweep::merge::check_shards(&a.inputs)?;
     let merged = sweep::merge(&a.inputs)?;
+    write_text(&a.out.join("sweep.json"), &serde_json::to_string_pretty(&meta).unwrap_or_default())?;
     write_text(&a.out.join("sweep.csv"), &merged).context("writing sweep.csv")?;
     write_summary(&a.out, &merged)?;
     println!("merged {} files into {}/sweep.csv, summary.md, summary.csv", a.inputs.len(), a.out.display());

@@ -18,6 +18,7 @@ pub fn write_atomic(
     }
     std::fs::create_dir_all(dir).map_err(io)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    remove_stale_temporaries(dir, &name);
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -35,4 +36,39 @@ pub fn write_atomic(
 /// `write_atomic` of a whole string.
 pub fn write_text(path: &Path, text: &str) -> Result<(), RunError> {
     write_atomic(path, |f| std::io::Write::write_all(f, text.as_bytes()))
+}
+
+/// Removes `.{name}.tmp<pid>` files in `dir` left by a process that no longer runs (a kill
+/// between create and rename). Another live process's temporary is left alone.
+fn remove_stale_temporaries(dir: &Path, name: &str) {
+    let prefix = format!(".{name}.tmp");
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let f = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = f.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok()) else { continue };
+        let alive = pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists();
+        if !alive {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stale_temporaries_of_dead_processes_are_removed_and_live_ones_kept() {
+        let d = std::env::temp_dir().join(format!("rotorlab-fs-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        // A pid above the kernel's pid_max (4194304) never runs.
+        let dead = d.join(".summary.md.tmp4999999");
+        let live = d.join(format!(".summary.md.tmp{}", std::process::id() + 0));
+        std::fs::write(&dead, "half").unwrap();
+        write_text(&d.join("summary.md"), "whole").unwrap();
+        assert!(!dead.exists());
+        assert!(!live.exists(), "our own temporary was renamed into place");
+        assert_eq!(std::fs::read_to_string(d.join("summary.md")).unwrap(), "whole");
+    }
 }

@@ -138,3 +138,45 @@ fn bad_specs_name_the_field() {
     .unwrap_err();
     assert!(e.message.contains("mas_kg"), "{e}");
 }
+
+#[test]
+fn resume_and_merge_refuse_rows_of_another_spec_corrupt_rows_and_gaps() {
+    let d = tmp("integrity");
+    let small = SPEC.replace("flights = 1000", "flights = 30");
+    let s = SweepSpec::from_toml_str(&small, Path::new(".")).unwrap();
+    let dir = d.join("a");
+    sweep::run_sweep(&s, &dir, &SweepOptions { stop_after: Some(10), ..Default::default() }, &|_, _| {}).unwrap();
+    // Another seed: resume refuses to mix.
+    let other = SweepSpec::from_toml_str(&small.replace("seed = 42", "seed = 43"), Path::new(".")).unwrap();
+    let e =
+        sweep::run_sweep(&other, &dir, &SweepOptions { resume: true, ..Default::default() }, &|_, _| {}).unwrap_err();
+    assert!(e.to_string().contains("another spec"), "{e}");
+    // Without --resume the unfinished sweep is not thrown away.
+    let e = sweep::run_sweep(&s, &dir, &SweepOptions::default(), &|_, _| {}).unwrap_err();
+    assert!(e.to_string().contains("--force"), "{e}");
+    // A corrupt finished row is refused at once, naming its line, and the file is untouched.
+    let csv = dir.join("sweep.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let bad = text.replacen(",flew,", ",fl3w,", 1);
+    std::fs::write(&csv, &bad).unwrap();
+    let e = sweep::run_sweep(&s, &dir, &SweepOptions { resume: true, ..Default::default() }, &|_, _| {}).unwrap_err();
+    assert!(e.to_string().contains("line"), "{e}");
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), bad);
+    // --force starts anew; then resume completes it.
+    std::fs::write(&csv, &text).unwrap();
+    sweep::run_sweep(&s, &dir, &SweepOptions { resume: true, ..Default::default() }, &|_, _| {}).unwrap();
+    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 1 + 2 * 30);
+    // Merge: shards of one spec only, and every flight covered.
+    let mut parts = Vec::new();
+    for k in [1, 3] {
+        let sd = d.join(format!("shard{k}"));
+        sweep::run_sweep(&s, &sd, &SweepOptions { shard: Some((k, 3)), ..Default::default() }, &|_, _| {}).unwrap();
+        parts.push(sd.join("sweep.csv"));
+    }
+    let e = sweep::merge(&parts).unwrap_err().to_string();
+    assert!(e.contains("[10, 20)") && e.contains("in no shard"), "{e}");
+    let od = d.join("other2");
+    sweep::run_sweep(&other, &od, &SweepOptions { shard: Some((2, 3)), ..Default::default() }, &|_, _| {}).unwrap();
+    parts.insert(1, od.join("sweep.csv"));
+    assert!(sweep::merge(&parts).unwrap_err().to_string().contains("another spec"));
+}

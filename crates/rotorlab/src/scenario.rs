@@ -208,13 +208,18 @@ pub struct Scenario {
     pub output: OutputConfig,
 }
 
-/// The table header in force at 1-based `line`.
+/// The table header in force at 1-based `line`, with the index of an array-of-tables entry
+/// (`disturbance.wind[1]` for the second `[[disturbance.wind]]`).
 fn table_at(src: &str, line: usize) -> String {
     let mut current = String::new();
+    let mut counts: std::collections::HashMap<String, usize> = Default::default();
     for raw in src.lines().take(line) {
         let l = raw.trim();
         if let Some(h) = l.strip_prefix("[[").and_then(|l| l.split("]]").next()) {
-            current = h.trim().to_string();
+            let h = h.trim().to_string();
+            let n = counts.entry(h.clone()).or_insert(0);
+            current = format!("{h}[{n}]");
+            *n += 1;
         } else if let Some(h) = l.strip_prefix('[').and_then(|l| l.split(']').next()) {
             current = h.trim().to_string();
         }
@@ -314,6 +319,14 @@ impl Scenario {
                     line += off;
                 }
             }
+            // A missing field has no span: name the field, not line 1.
+            let missing = e.message().split("missing field `").nth(1).and_then(|r| r.split('`').next());
+            if let Some(m) = missing {
+                let table = if e.span().is_some() { table_at(src, line) } else { String::new() };
+                let key = if table.is_empty() { m.to_string() } else { format!("{table}.{m}") };
+                let line = (!table.is_empty()).then_some(line);
+                return ScenarioError { key, line, message: format!("{}: add it", e.message()) };
+            }
             let key_here = src.lines().nth(line - 1).and_then(|l| l.split_once('=')).map(|(k, _)| k.trim().to_string());
             let table = table_at(src, line);
             let key = match key_here.or(unknown.map(str::to_string)) {
@@ -339,6 +352,15 @@ impl Scenario {
 
     /// Range checks; the error names the full dotted key.
     pub fn validate(&self) -> Result<(), FieldError> {
+        // The name becomes a folder (out/<name>): it must stay one folder inside out/.
+        let n = self.name.as_str();
+        if n.is_empty() || n.len() > 128 || n == "." || n == ".." || n.contains(['/', '\\', '\0']) || n.starts_with('.')
+        {
+            return Err(FieldError::new(
+                "name",
+                format!("`{n}`: a name of 1 to 128 characters without `/`, `\\` or a leading `.` (it names the output folder)"),
+            ));
+        }
         positive("duration_s", self.duration_s)?;
         positive("control_period_s", self.control_period_s)?;
         if self.control_period_s > self.duration_s {

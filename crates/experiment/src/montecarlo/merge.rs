@@ -1,10 +1,63 @@
-//! Joining the sweep.csv of several shards into one, in flight order, refusing overlaps.
+//! Joining the sweep.csv of several shards into one, in flight order: every shard must come from
+//! the same spec (its sweep.json fingerprint), and together they must cover every flight once.
 
+use super::run::SweepMeta;
 use crate::RunError;
 use std::path::PathBuf;
 
-/// The merged CSV text.
+/// Checks the shards' sweep.json files: one fingerprint, no overlap, no gap. Returns the merged
+/// meta (all flights).
+pub fn check_shards(inputs: &[PathBuf]) -> Result<SweepMeta, RunError> {
+    let mut metas = Vec::new();
+    for p in inputs {
+        let m = SweepMeta::read(&p.with_file_name("sweep.json"))?;
+        metas.push((p.clone(), m));
+    }
+    let Some((p0, m0)) = metas.first().cloned() else {
+        return Err(RunError::Input("no shards to merge".into()));
+    };
+    for (p, m) in &metas {
+        if m.fingerprint != m0.fingerprint || m.flights != m0.flights || m.controllers != m0.controllers {
+            return Err(RunError::Input(format!(
+                "{}: another spec than {} (fingerprint {} vs {}): shards of one sweep only",
+                p.display(),
+                p0.display(),
+                m.fingerprint,
+                m0.fingerprint
+            )));
+        }
+    }
+    let mut ranges: Vec<(usize, usize, &PathBuf)> = metas.iter().map(|(p, m)| (m.start, m.end, p)).collect();
+    ranges.sort();
+    let mut at = 0;
+    let mut gaps = Vec::new();
+    for (s, e, p) in &ranges {
+        if *s < at {
+            return Err(RunError::Input(format!(
+                "{}: flights [{s}, {e}) overlap another shard: shards overlap",
+                p.display()
+            )));
+        }
+        if *s > at {
+            gaps.push(format!("[{at}, {s})"));
+        }
+        at = *e;
+    }
+    if at < m0.flights {
+        gaps.push(format!("[{at}, {})", m0.flights));
+    }
+    if !gaps.is_empty() {
+        return Err(RunError::Input(format!(
+            "flights {} are in no shard: run the missing shards first",
+            gaps.join(", ")
+        )));
+    }
+    Ok(SweepMeta { start: 0, end: m0.flights, ..m0 })
+}
+
+/// The merged CSV text (the shards checked by `check_shards` first).
 pub fn merge(inputs: &[PathBuf]) -> Result<String, RunError> {
+    check_shards(inputs)?;
     let mut header: Option<String> = None;
     let mut rows: Vec<(usize, usize, String)> = Vec::new();
     for (fi, p) in inputs.iter().enumerate() {

@@ -26,10 +26,34 @@ pub struct SweepOptions {
     pub shard: Option<(usize, usize)>,
     /// Continue an interrupted sweep in the same folder.
     pub resume: bool,
+    /// Replace a previous sweep in the folder (without it, a folder holding one is refused).
+    pub force: bool,
     /// Stop after this many flights of this run (tests: an interruption).
     pub stop_after: Option<usize>,
     /// Flights per chunk written at once (default 32).
     pub chunk: Option<usize>,
+}
+
+/// What `sweep.json` (written atomically beside sweep.csv) says of its rows.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SweepMeta {
+    pub fingerprint: String,
+    pub version: String,
+    pub flights: usize,
+    /// The shard's flights, [start, end).
+    pub start: usize,
+    pub end: usize,
+    pub controllers: Vec<String>,
+}
+
+impl SweepMeta {
+    pub fn read(path: &Path) -> Result<SweepMeta, RunError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            RunError::Input(format!("{}: {e} (a sweep folder holds sweep.csv and sweep.json)", path.display()))
+        })?;
+        serde_json::from_str(&text)
+            .map_err(|e| RunError::Input(format!("{}: not a rotorlab sweep.json ({e})", path.display())))
+    }
 }
 
 /// The flights of a shard.
@@ -44,32 +68,65 @@ pub fn shard_range(flights: usize, shard: Option<(usize, usize)>) -> std::ops::R
     }
 }
 
-/// Complete flights at the start of an existing sweep CSV: (rows text to keep, next flight).
-fn completed_prefix(text: &str, header: &str, per_flight: usize, first: usize) -> Result<(String, usize), String> {
+/// The complete flights at the start of an existing sweep.csv, each row checked: the byte
+/// length of that prefix and the next flight. A cut-off last row (a kill mid-write) is not part of
+/// the prefix; any other malformed row is an error naming its line.
+fn completed_prefix(text: &str, header: &str, meta: &SweepMeta) -> Result<(usize, usize), String> {
     let mut lines = text.split_inclusive('\n');
     let h = lines.next().unwrap_or("");
     if h.trim_end() != header.trim_end() {
-        return Err("the existing sweep.csv has another header: a different spec? remove it or drop --resume".into());
+        return Err("sweep.csv has another header than this spec writes".into());
     }
-    let mut keep = String::from(h);
-    let mut next = first;
-    let mut pending: Vec<&str> = Vec::new();
-    for l in lines {
+    let fields = csv_field_count(header);
+    let per_flight = meta.controllers.len();
+    let mut len = h.len();
+    let mut pending = 0usize;
+    let mut pending_len = 0usize;
+    let mut next = meta.start;
+    for (i, l) in lines.enumerate() {
+        let line = i + 2;
         if !l.ends_with('\n') {
-            break; // a row cut off mid-write
+            break; // a row cut off mid-write: dropped
+        }
+        let mut rd = csv::ReaderBuilder::new().has_headers(false).from_reader(l.as_bytes());
+        let rec =
+            rd.records().next().and_then(|r| r.ok()).ok_or_else(|| format!("sweep.csv line {line}: not a CSV row"))?;
+        if rec.len() != fields {
+            return Err(format!("sweep.csv line {line}: {} fields where the header has {fields}", rec.len()));
         }
         let k: usize =
-            l.split(',').next().and_then(|s| s.parse().ok()).ok_or("a row of sweep.csv has no flight number")?;
-        if k != next {
-            return Err(format!("sweep.csv jumps from flight {next} to {k}"));
+            rec.get(0).and_then(|s| s.parse().ok()).ok_or(format!("sweep.csv line {line}: no flight number"))?;
+        if k != next || k >= meta.end {
+            return Err(format!(
+                "sweep.csv line {line}: flight {k} where flight {next} of [{}, {}) was due",
+                meta.start, meta.end
+            ));
         }
-        pending.push(l);
-        if pending.len() == per_flight {
-            keep.extend(pending.drain(..));
+        let want = &meta.controllers[pending];
+        if rec.get(1) != Some(want.as_str()) {
+            return Err(format!(
+                "sweep.csv line {line}: controller `{}` where `{want}` was due",
+                rec.get(1).unwrap_or("")
+            ));
+        }
+        if !matches!(rec.get(fields - super::METRIC_COLUMNS.len()), Some("flew" | "diverged" | "invalid")) {
+            return Err(format!("sweep.csv line {line}: no outcome"));
+        }
+        pending += 1;
+        pending_len += l.len();
+        if pending == per_flight {
+            len += pending_len;
+            pending = 0;
+            pending_len = 0;
             next += 1;
         }
     }
-    Ok((keep, next))
+    Ok((len, next))
+}
+
+fn csv_field_count(line: &str) -> usize {
+    let mut rd = csv::ReaderBuilder::new().has_headers(false).from_reader(line.as_bytes());
+    rd.records().next().and_then(|r| r.ok()).map(|r| r.len()).unwrap_or(0)
 }
 
 /// Runs (or resumes) a sweep into `dir/sweep.csv`; `progress(done, total)` after each flight.
@@ -82,18 +139,46 @@ pub fn run_sweep(
 ) -> Result<usize, RunError> {
     std::fs::create_dir_all(dir).map_err(|e| RunError::io(dir, e))?;
     let path = dir.join("sweep.csv");
+    let meta_path = dir.join("sweep.json");
     let io = |e| RunError::io(&path, e);
     let header = csv_line(&sweep_header(spec));
     let range = shard_range(spec.flights, opts.shard);
+    let meta = SweepMeta {
+        fingerprint: spec.fingerprint(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        flights: spec.flights,
+        start: range.start,
+        end: range.end,
+        controllers: spec.controllers.clone(),
+    };
     let mut start = range.start;
     if opts.resume && path.exists() {
+        let old = SweepMeta::read(&meta_path)?;
+        if old != meta {
+            return Err(RunError::Input(format!(
+                "{}: these rows were written by another spec, shard or program version (fingerprint {} of flights [{}, {}), this one {} of [{}, {})): resume with that spec, or start anew with --force",
+                path.display(), old.fingerprint, old.start, old.end, meta.fingerprint, meta.start, meta.end
+            )));
+        }
         let text = std::fs::read_to_string(&path).map_err(io)?;
-        let (keep, next) = completed_prefix(&text, &header, spec.controllers.len(), range.start)
-            .map_err(|m| RunError::Input(format!("{}: {m}", path.display())))?;
-        std::fs::write(&path, keep).map_err(io)?;
+        let (keep, next) =
+            completed_prefix(&text, &header, &meta).map_err(|m| RunError::Input(format!("{}: {m}", path.display())))?;
+        // Only a cut-off tail is removed; finished rows are never rewritten.
+        if keep < text.len() {
+            let f = std::fs::OpenOptions::new().write(true).open(&path).map_err(io)?;
+            f.set_len(keep as u64).map_err(io)?;
+            f.sync_all().map_err(io)?;
+        }
         start = next;
     } else {
-        std::fs::write(&path, &header).map_err(io)?;
+        if (path.exists() || meta_path.exists()) && !opts.force {
+            return Err(RunError::Input(format!(
+                "{} holds a sweep already: continue it with --resume, or replace it with --force",
+                dir.display()
+            )));
+        }
+        crate::fs::write_text(&meta_path, &serde_json::to_string_pretty(&meta).unwrap_or_default())?;
+        crate::fs::write_text(&path, &header)?;
     }
     let end = opts.stop_after.map(|n| (start + n).min(range.end)).unwrap_or(range.end);
     let total = range.end - range.start;

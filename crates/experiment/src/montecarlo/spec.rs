@@ -68,6 +68,38 @@ pub struct SweepSpec {
     pub(crate) contenders: Vec<Contender>,
 }
 
+impl SweepSpec {
+    /// A fingerprint of everything that decides the flights' rows: the base scenario after `set`,
+    /// the distributions, flights, seed, controllers and the contenders they name, and the program
+    /// version (FNV-1a over their debug form). Resume and merge refuse rows of another fingerprint.
+    pub fn fingerprint(&self) -> String {
+        let named: Vec<String> = self
+            .controllers
+            .iter()
+            .map(|c| match crate::contenders::find(&self.contenders, c) {
+                Some(k) => format!("{c}={:?}", k.config(0.001)),
+                None => c.clone(),
+            })
+            .collect();
+        let text = format!(
+            "{}|{:?}|{}|{}|{:?}|{}|rotorlab {}",
+            toml::to_string(&self.base).unwrap_or_default(),
+            self.vary,
+            self.flights,
+            self.seed,
+            named,
+            self.seed_is_user_set,
+            env!("CARGO_PKG_VERSION")
+        );
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in text.bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x100_0000_01b3);
+        }
+        format!("{h:016x}")
+    }
+}
+
 /// The most flights of one sweep (shard it, or run several sweeps, beyond that).
 pub const MAX_FLIGHTS: usize = 100_000_000;
 
@@ -103,8 +135,18 @@ impl SweepSpec {
         for (k, v) in &raw.set {
             set_path(&mut base, k, v.clone()).map_err(|m| spec_err(format!("set.{k}"), m))?;
         }
-        let sc: Scenario =
-            base.clone().try_into().map_err(|e: toml::de::Error| spec_err("set", e.message().to_string()))?;
+        let sc: Scenario = base.clone().try_into().map_err(|e: toml::de::Error| {
+            // Name the `set` key at fault: the first whose value alone breaks the base.
+            let culprit = raw.set.keys().find(|k| {
+                let mut probe = toml::Value::try_from(&base_sc).unwrap_or(toml::Value::Table(Default::default()));
+                set_path(&mut probe, k, raw.set[*k].clone()).is_err()
+                    || toml::Value::try_into::<Scenario>(probe).is_err()
+            });
+            match culprit {
+                Some(k) => spec_err(format!("set.{k}"), e.message().to_string()),
+                None => spec_err("set", e.message().to_string()),
+            }
+        })?;
         sc.validate().map_err(|e| spec_err(format!("set.{}", e.key), e.message))?;
         let mut vary = Vec::new();
         for (i, v) in raw.vary.iter().enumerate() {
