@@ -64,7 +64,7 @@ mod tests {
         std::fs::create_dir_all(&d).unwrap();
         // A pid above the kernel's pid_max (4194304) never runs.
         let dead = d.join(".summary.md.tmp4999999");
-        let live = d.join(format!(".summary.md.tmp{}", std::process::id() + 0));
+        let live = d.join(format!(".summary.md.tmp{}", std::process::id()));
         std::fs::write(&dead, "half").unwrap();
         write_text(&d.join("summary.md"), "whole").unwrap();
         assert!(!dead.exists());
