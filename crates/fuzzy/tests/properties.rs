@@ -408,3 +408,75 @@ fn input_sized_recursion_and_grids_are_refused_not_overflowed() {
     assert!(fll.contains("1000000000000"), "{fll}");
     assert!(rotorlab_fuzzy::format::parse(&fll, rotorlab_fuzzy::Format::Fll).is_err());
 }
+
+/// A system with awkward names and terms: spaces, quotes, keywords, a singleton input term.
+fn awkward_system(name: &str, var: &str, term: &str, singleton_input: bool) -> FuzzySystem {
+    let mut s = FuzzySystem::new(name, Kind::Sugeno);
+    let second = if singleton_input { Term::Singleton { at: 0.3 } } else { Term::Triangle { a: 0.0, b: 0.5, c: 1.0 } };
+    let a = Variable::new(var, -1.0, 1.0)
+        .with_term(term, Term::Triangle { a: -1.0, b: -0.5, c: 0.0 })
+        .with_term("s", second);
+    let u = Variable::new("u", -1.0, 1.0).with_term("lo", Term::Constant(-1.0)).with_term("hi", Term::Constant(1.0));
+    s.inputs.push(a);
+    s.outputs.push(u);
+    s.rules.push(Rule {
+        antecedent: Antecedent::Is(Proposition::new(0, 0)),
+        consequents: vec![Proposition::new(0, 0)],
+        weight: 1.0,
+    });
+    s.rules.push(Rule {
+        antecedent: Antecedent::Is(Proposition::new(0, 1)),
+        consequents: vec![Proposition::new(0, 1)],
+        weight: 1.0,
+    });
+    s
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// Whatever a writer accepts, its reader reads back to the same system (and the same text).
+    #[test]
+    fn whatever_a_writer_accepts_its_reader_reads_back(
+        name in "[a-zA-Z0-9 _'\\-]{1,12}",
+        var in "[a-zA-Z0-9 _'\\-]{1,8}",
+        term in "[a-zA-Z0-9 _'\\-]{1,8}",
+        singleton in any::<bool>(),
+    ) {
+        let sys = awkward_system(&name, &var, &term, singleton);
+        if sys.validate().is_err() {
+            return Ok(());
+        }
+        for f in [Format::Fis, Format::Fll, Format::Fcl] {
+            if let Ok(text) = format::write(&sys, f) {
+                let back = format::parse(&text, f);
+                prop_assert!(back.is_ok(), "{f:?} wrote what it cannot read: {:?}\n{text}", back.err());
+                let back = back.unwrap();
+                prop_assert_eq!(format::write(&back, f).unwrap(), text);
+                prop_assert_eq!(back.inputs[0].terms.len(), sys.inputs[0].terms.len());
+            }
+        }
+    }
+}
+
+#[test]
+fn a_name_with_a_space_and_a_singleton_input_term_are_refused_where_unreadable() {
+    for (sys, what) in [
+        (awkward_system("two words", "a", "lo", false), "name"),
+        (awkward_system("x", "a b", "lo", false), "variable"),
+        (awkward_system("x", "a", "lo", true), "singleton"),
+    ] {
+        for f in [Format::Fis, Format::Fll, Format::Fcl] {
+            match format::write(&sys, f) {
+                Ok(text) => {
+                    let back =
+                        format::parse(&text, f).unwrap_or_else(|e| panic!("{what} {f:?}: wrote unreadable text: {e}"));
+                    assert_eq!(format::write(&back, f).unwrap(), text);
+                }
+                Err(e) => {
+                    assert!(matches!(e, FuzzyError::Unsupported { .. } | FuzzyError::Invalid(_)), "{what} {f:?}: {e}")
+                }
+            }
+        }
+    }
+}

@@ -53,9 +53,24 @@ pub fn parse(text: &str, f: Format) -> Result<FuzzySystem, FuzzyError> {
     Ok(sys)
 }
 
-/// Writes a system in a format.
+/// Writes a system in a format. What a writer emits, its reader reads back: the text is parsed
+/// again and must write the same text (a fixed point), or the system is refused as not
+/// expressible in that format (a name with a space, a singleton input term, ...), never written
+/// in a form the reader would reject.
 pub fn write(sys: &FuzzySystem, f: Format) -> Result<String, FuzzyError> {
     sys.validate()?;
+    let text = write_unchecked(sys, f)?;
+    let unsupported =
+        |why: String| FuzzyError::Unsupported { format: f.name(), what: format!("this system faithfully ({why})") };
+    let back = parse(&text, f).map_err(|e| unsupported(format!("its reader would refuse the text: {e}")))?;
+    let again = write_unchecked(&back, f).map_err(|e| unsupported(e.to_string()))?;
+    if again != text {
+        return Err(unsupported("the text does not read back to the same system".into()));
+    }
+    Ok(text)
+}
+
+fn write_unchecked(sys: &FuzzySystem, f: Format) -> Result<String, FuzzyError> {
     match f {
         Format::Fis => fis::write(sys),
         Format::Fll => fll::write(sys),
