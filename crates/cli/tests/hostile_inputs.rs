@@ -159,3 +159,25 @@ fn an_output_path_naming_a_file_is_bad_input() {
     let f = write(&d, "a-file", "x");
     expect_2(&["run", "--out", f.to_str().unwrap(), "--no-figures", "-q"], "is a file, not a folder");
 }
+
+#[test]
+fn messages_name_the_key_where_it_is() {
+    let d = tmp("messages");
+    let o = d.join("out");
+    let o = o.to_str().unwrap();
+    let base = rotorlab::scenario::PAPER_HELIX_TOML;
+    let p = write(&d, "noname.toml", &base.lines().filter(|l| !l.starts_with("name =")).collect::<Vec<_>>().join("\n"));
+    expect_2(&["run", p.to_str().unwrap(), "--out", o], "`name`: missing field `name`");
+    let p = write(&d, "table.toml", &format!("{base}\n[extra.table]\nx = 1\n"));
+    expect_2(&["run", p.to_str().unwrap(), "--out", o], "`extra`: unknown field");
+    let wind = "\n[[disturbance.wind]]\nkind = \"constant\"\nvelocity_mps = [1.0, 0.0, 0.0]\n";
+    let p = write(&d, "second.toml", &format!("{base}{wind}{wind}bogus = 1\n"));
+    let (code, err) = run(&["run", p.to_str().unwrap(), "--out", o]);
+    assert_eq!(code, 2);
+    let want = format!("{base}{wind}{wind}bogus = 1\n").lines().position(|l| l == "bogus = 1").unwrap() + 1;
+    assert!(err.contains("`disturbance.wind[1].bogus`") && err.contains(&format!("line {want}")), "{err}");
+    let p = write(&d, "escape.toml", &base.replace("name = \"paper-helix-bsc\"", "name = \"../../escape\""));
+    expect_2(&["run", p.to_str().unwrap(), "--no-figures"], "`name`");
+    let spec = write(&d, "set.toml", "flights = 2\n[set]\nduration_s = \"long\"\n");
+    expect_2(&["sweep", spec.to_str().unwrap(), "-q", "--out", o], "`set.duration_s`");
+}

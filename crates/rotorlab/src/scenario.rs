@@ -327,6 +327,17 @@ impl Scenario {
                 let line = (!table.is_empty()).then_some(line);
                 return ScenarioError { key, line, message: format!("{}: add it", e.message()) };
             }
+            // An unknown table (`[extra.table]`): the unknown key is a segment of the header itself.
+            if let Some(k) = unknown {
+                let here = src.lines().nth(line - 1).unwrap_or("").trim();
+                if let Some(h) = here.trim_start_matches('[').split(']').next().filter(|_| here.starts_with('[')) {
+                    let segs: Vec<&str> = h.trim().split('.').map(str::trim).collect();
+                    if let Some(i) = segs.iter().position(|s| *s == k) {
+                        let key = segs[..=i].join(".");
+                        return ScenarioError { key, line: Some(line), message: e.message().to_string() };
+                    }
+                }
+            }
             let key_here = src.lines().nth(line - 1).and_then(|l| l.split_once('=')).map(|(k, _)| k.trim().to_string());
             let table = table_at(src, line);
             let key = match key_here.or(unknown.map(str::to_string)) {
