@@ -1,0 +1,112 @@
+"""Side by side, in one run, from Python (a benchmark, not a test):
+
+- a closed-loop flight: rotorlab's `fly` (SE(3) on the rigid body, 1 ms) against RotorPy's
+  `Environment.run` (its SE3Control on its Multirotor, the Hummingbird, 1 ms), per control step;
+- fuzzy inference of the paper's 7x7 system: rotorlab's vectorised `evaluate` on 1e6 points
+  against scikit-fuzzy and pyfuzzylite (per point: they are timed on fewer points and scaled).
+
+Run it in an environment with the peers installed (those absent are skipped), e.g.
+    python3 -m venv /tmp/rpy && /tmp/rpy/bin/pip install ./python rotorpy scikit-fuzzy packaging networkx
+    /tmp/rpy/bin/python python/benchmarks/compare.py
+pyfuzzylite 8 needs numpy<2 in its own environment; run the script there as well.
+"""
+import time
+from pathlib import Path
+
+import numpy as np
+
+import rotorlab
+from rotorlab import fuzzy
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def best_of(f, n=3):
+    ts = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        f()
+        ts.append(time.perf_counter() - t0)
+    return sorted(ts)[len(ts) // 2]
+
+
+def flights():
+    sc = rotorlab.Scenario.default()
+    sc.set("plant.model", "rigid_body")
+    sc.set("controller", {"kind": "se3"})
+    sc.set("duration_s", 20.0)
+    steps = 20000
+    t = best_of(lambda: rotorlab.fly(sc))
+    print(f"rotorlab fly, SE(3) on the rigid body, 20 s at 1 ms: {t * 1e3:.1f} ms (median of 3), {steps / t:,.0f} steps/s")
+    try:
+        from rotorpy.controllers.quadrotor_control import SE3Control
+        from rotorpy.environments import Environment
+        from rotorpy.trajectories.circular_traj import ThreeDCircularTraj
+        from rotorpy.vehicles.hummingbird_params import quad_params
+        from rotorpy.vehicles.multirotor import Multirotor
+    except ImportError:
+        print("RotorPy not installed: skipped")
+        return steps / t
+    x0 = {"x": np.array([1.0, 0.0, 0.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
+          "wind": np.zeros(3), "rotor_speeds": np.full(4, 1788.53)}
+    env = Environment(vehicle=Multirotor(quad_params, initial_state=x0), controller=SE3Control(quad_params),
+                      trajectory=ThreeDCircularTraj(), sim_rate=1000, safety_margin=0.25)
+    t0 = time.perf_counter()
+    env.run(t_final=2.0, use_mocap=False, terminate=False, plot=False, animate_bool=False, verbose=False)
+    tr = time.perf_counter() - t0
+    rp = 2000 / tr
+    print(f"RotorPy Environment.run, SE3Control on the Hummingbird, 2 s at 1 ms: {tr:.2f} s, {rp:,.0f} steps/s")
+    print(f"  rotorlab / RotorPy per control step: {(steps / t) / rp:,.0f}x")
+    return steps / t
+
+
+def fuzzy_points():
+    s = fuzzy.paper()
+    rng = np.random.default_rng(1)
+    x = rng.uniform(-0.6, 0.6, size=(1_000_000, 2))
+    t = best_of(lambda: s.evaluate(x))
+    ours = t / 1e6
+    print(f"rotorlab fuzzy evaluate, 1e6 points of the paper's 7x7 system: {t * 1e3:.1f} ms, {ours * 1e9:.0f} ns/point")
+    try:
+        import skfuzzy  # noqa: F401
+        from skfuzzy import control as ctrl
+    except ImportError:
+        print("scikit-fuzzy not installed: skipped")
+    else:
+        u = np.linspace(-0.6, 0.6, 1201)
+        ls, dls = ctrl.Antecedent(u, "ls"), ctrl.Antecedent(u, "dls")
+        out = ctrl.Consequent(u, "u")
+        names = ["NB", "NM", "NS", "Z", "PS", "PM", "PB"]
+        import skfuzzy as fz
+        for v in (ls, dls, out):
+            for i, n in enumerate(names):
+                c = -0.6 + 0.2 * i
+                v[n] = fz.trimf(u, [c - 0.2, c, c + 0.2])
+        rules = [ctrl.Rule(ls[a] & dls[b], out[names[min(6, max(0, i + j - 3))]]) for i, a in enumerate(names) for j, b in enumerate(names)]
+        sim = ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+        n = 200
+        t0 = time.perf_counter()
+        for k in range(n):
+            sim.input["ls"], sim.input["dls"] = x[k]
+            sim.compute()
+        sk = (time.perf_counter() - t0) / n
+        print(f"scikit-fuzzy ControlSystemSimulation (a Mamdani analogue, 1201-point grid), {n} points: {sk * 1e6:,.0f} us/point; rotorlab {sk / ours:,.0f}x faster per point")
+    try:
+        import fuzzylite as fl
+    except ImportError:
+        print("pyfuzzylite not installed: skipped")
+    else:
+        engine = fl.FllImporter().from_string((ROOT / "crates/fuzzy/assets/abro2022_fbsc.fll").read_text())
+        a, b = engine.input_variables
+        n = 2000
+        t0 = time.perf_counter()
+        for k in range(n):
+            a.value, b.value = x[k]
+            engine.process()
+        pf = (time.perf_counter() - t0) / n
+        print(f"pyfuzzylite Engine.process, the same .fll, {n} points: {pf * 1e6:,.1f} us/point; rotorlab {pf / ours:,.0f}x faster per point")
+
+
+if __name__ == "__main__":
+    flights()
+    fuzzy_points()

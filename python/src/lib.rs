@@ -1,0 +1,620 @@
+//! `rotorlab._rotorlab`: thin PyO3 bindings over rotorlab, rotorlab-experiment and
+//! rotorlab-fuzzy. No physics here: every call converts its arguments, calls the Rust library and
+//! converts the result to numpy arrays or Python dicts.
+
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
+use pyo3::exceptions::{PyIOError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+use rotorlab::control::Controller;
+use rotorlab::sim::{FlightLog, Outcome};
+use rotorlab::state::{Command, VehicleState};
+use rotorlab::trajectory::Reference;
+use rotorlab::Scenario;
+use rotorlab_experiment::RunError;
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn run_error(e: RunError) -> PyErr {
+    if e.is_input() {
+        value_error(e)
+    } else {
+        PyIOError::new_err(e.to_string())
+    }
+}
+
+fn json_to_py(py: Python<'_>, text: &str) -> PyResult<PyObject> {
+    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
+}
+
+/// A Python value as a TOML value (bool, int, float, str, list, dict).
+fn to_toml(v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    if let Ok(b) = v.extract::<bool>() {
+        if v.is_instance_of::<pyo3::types::PyBool>() {
+            return Ok(toml::Value::Boolean(b));
+        }
+    }
+    if v.is_instance_of::<pyo3::types::PyInt>() {
+        return Ok(toml::Value::Integer(v.extract::<i64>()?));
+    }
+    if let Ok(f) = v.extract::<f64>() {
+        return Ok(toml::Value::Float(f));
+    }
+    if let Ok(s) = v.extract::<String>() {
+        return Ok(toml::Value::String(s));
+    }
+    if let Ok(l) = v.downcast::<PyList>() {
+        return Ok(toml::Value::Array(l.iter().map(|x| to_toml(&x)).collect::<PyResult<_>>()?));
+    }
+    if let Ok(t) = v.downcast::<PyTuple>() {
+        return Ok(toml::Value::Array(t.iter().map(|x| to_toml(&x)).collect::<PyResult<_>>()?));
+    }
+    if let Ok(d) = v.downcast::<PyDict>() {
+        let mut t = toml::Table::new();
+        for (k, x) in d.iter() {
+            t.insert(k.extract::<String>()?, to_toml(&x)?);
+        }
+        return Ok(toml::Value::Table(t));
+    }
+    Err(value_error(format!("cannot set a scenario key to {}", v.repr()?)))
+}
+
+/// A scenario: the TOML format of `rotorlab run`, validated.
+#[pyclass(name = "Scenario", module = "rotorlab")]
+#[derive(Clone)]
+struct PyScenario {
+    inner: Scenario,
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Parses a scenario from a path or from TOML text; errors are ValueError naming the key.
+    #[staticmethod]
+    fn from_toml(path_or_text: &str) -> PyResult<Self> {
+        let p = std::path::Path::new(path_or_text);
+        let text = if !path_or_text.contains('\n') && p.is_file() {
+            std::fs::read_to_string(p).map_err(|e| PyIOError::new_err(format!("{}: {e}", p.display())))?
+        } else {
+            path_or_text.to_string()
+        };
+        Scenario::from_toml_str(&text).map(|inner| Self { inner }).map_err(value_error)
+    }
+
+    /// The embedded default: the paper's helix under BSC on the design model.
+    #[staticmethod]
+    fn default() -> Self {
+        Self { inner: Scenario::paper_default() }
+    }
+
+    /// Sets one key by the sweep's path syntax (`controller.gains.k_z`, `disturbance.wind[0].w20_mps`).
+    /// An unknown key, a wrong type or a value out of range for that key is a ValueError naming
+    /// it, and the scenario is left as it was; what depends on other keys (settle_time_s below
+    /// duration_s) is checked by `validate()` and `fly()`, so keys can be set in any order.
+    fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut v = toml::Value::try_from(&self.inner).map_err(value_error)?;
+        rotorlab_experiment::montecarlo::path::set_path(&mut v, key, to_toml(value)?)
+            .map_err(|m| value_error(format!("`{key}`: {m}")))?;
+        let sc: Scenario =
+            v.try_into().map_err(|e: toml::de::Error| value_error(format!("`{key}`: {}", e.message())))?;
+        if let Err(e) = sc.validate() {
+            let mine = e.key == key || e.key.starts_with(&format!("{key}.")) || e.key.starts_with(&format!("{key}["));
+            if mine {
+                return Err(value_error(e));
+            }
+        }
+        self.inner = sc;
+        Ok(())
+    }
+
+    /// Checks every key and the keys that depend on each other; a ValueError names the key.
+    fn validate(&self) -> PyResult<()> {
+        self.inner.validate().map_err(value_error)
+    }
+
+    /// The scenario as TOML (what `rotorlab run` reads).
+    fn to_toml(&self) -> String {
+        self.inner.to_toml_string()
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+
+    #[getter]
+    fn duration_s(&self) -> f64 {
+        self.inner.duration_s
+    }
+
+    #[getter]
+    fn control_period_s(&self) -> f64 {
+        self.inner.control_period_s
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scenario(name={:?}, controller={:?}, plant={:?}, duration_s={})",
+            self.inner.name,
+            self.inner.controller.label(),
+            self.inner.plant.model,
+            self.inner.duration_s
+        )
+    }
+}
+
+/// A flown scenario: the log as numpy arrays, the metrics as a dict, the outcome.
+#[pyclass(name = "Flight", module = "rotorlab")]
+struct PyFlight {
+    log: FlightLog,
+    metrics_json: String,
+    outcome: Outcome,
+}
+
+fn rows<const K: usize>(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> [f64; K]) -> Vec<f64> {
+    log.samples.iter().flat_map(f).collect()
+}
+
+fn array2<'py, const K: usize>(
+    py: Python<'py>,
+    log: &FlightLog,
+    f: impl Fn(&rotorlab::sim::Sample) -> [f64; K],
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = log.samples.len();
+    let flat = rows(log, f);
+    PyArray1::from_vec(py, flat).reshape([n, K])
+}
+
+#[pymethods]
+impl PyFlight {
+    /// Sample times, s (n,).
+    #[getter]
+    fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.log.samples.iter().map(|s| s.t).collect::<Vec<_>>().into_pyarray(py)
+    }
+    /// World position, m (n, 3).
+    #[getter]
+    fn position<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, &self.log, |s| s.state.position_m)
+    }
+    /// World velocity, m/s (n, 3).
+    #[getter]
+    fn velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, &self.log, |s| s.state.velocity_mps)
+    }
+    /// Euler angles (phi, theta, psi), rad, the paper's convention (n, 3).
+    #[getter]
+    fn attitude<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, &self.log, |s| s.state.euler_rad)
+    }
+    /// Euler-angle rates, rad/s (n, 3).
+    #[getter]
+    fn rates<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, &self.log, |s| s.state.euler_rate_radps)
+    }
+    /// Reference position, m (n, 3).
+    #[getter]
+    fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, &self.log, |s| s.reference.pos[0])
+    }
+    /// Reference velocity, m/s (n, 3).
+    #[getter]
+    fn reference_velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, &self.log, |s| s.reference.pos[1])
+    }
+    /// Reference yaw, rad (n,).
+    #[getter]
+    fn reference_yaw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.log.samples.iter().map(|s| s.reference.yaw[0]).collect::<Vec<_>>().into_pyarray(py)
+    }
+    /// The command held after each sample: (u_s N, tau_phi N, tau_theta N, tau_psi N m) (n, 4).
+    #[getter]
+    fn command<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, &self.log, |s| s.command.as_array())
+    }
+    /// Rotor speeds, rad/s (n, 4), on a plant with rotors; else None.
+    #[getter]
+    fn rotor_speed<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        if !self.log.has_rotors() {
+            return Ok(None);
+        }
+        Ok(Some(array2(py, &self.log, |s| s.rotor_speeds_radps.unwrap_or([f64::NAN; 4]))?))
+    }
+    /// The controller's named diagnostic channels (backstepping: s_z, s_phi, s_theta, s_psi).
+    #[getter]
+    fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (i, name) in self.log.diagnostic_names.iter().enumerate() {
+            let v: Vec<f64> = self.log.samples.iter().map(|s| s.diagnostics[i]).collect();
+            d.set_item(name, v.into_pyarray(py))?;
+        }
+        Ok(d)
+    }
+    /// Every metric (as metrics.json holds them).
+    #[getter]
+    fn metrics(&self, py: Python<'_>) -> PyResult<PyObject> {
+        json_to_py(py, &self.metrics_json)
+    }
+    /// "flew", or "diverged at 0.73 s (...)".
+    #[getter]
+    fn outcome(&self) -> String {
+        self.outcome.to_string()
+    }
+    #[getter]
+    fn diverged(&self) -> bool {
+        self.outcome.diverged()
+    }
+    #[getter]
+    fn diverged_at_s(&self) -> Option<f64> {
+        self.outcome.diverged_at_s()
+    }
+    #[getter]
+    fn controller(&self) -> String {
+        self.log.controller.clone()
+    }
+    #[getter]
+    fn plant(&self) -> String {
+        self.log.plant.clone()
+    }
+    fn __len__(&self) -> usize {
+        self.log.samples.len()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Flight({} on {}, {} samples, {})",
+            self.log.controller,
+            self.log.plant,
+            self.log.samples.len(),
+            self.outcome
+        )
+    }
+}
+
+fn flight(r: rotorlab::RunResult) -> PyResult<PyFlight> {
+    let metrics_json = serde_json::to_string(&r.metrics).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(PyFlight { outcome: r.flight.outcome, log: r.flight.log, metrics_json })
+}
+
+/// A controller written in Python: `update(t, state, reference) -> (u_s, tau_phi, tau_theta, tau_psi)`.
+struct PyController {
+    obj: Py<PyAny>,
+    label: String,
+    error: Option<PyErr>,
+}
+
+fn state_dict<'py>(py: Python<'py>, s: &VehicleState) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("position", s.position_m.to_vec())?;
+    d.set_item("velocity", s.velocity_mps.to_vec())?;
+    d.set_item("euler", s.euler_rad.to_vec())?;
+    d.set_item("euler_rate", s.euler_rate_radps.to_vec())?;
+    Ok(d)
+}
+
+fn reference_dict<'py>(py: Python<'py>, r: &Reference) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, name) in ["position", "velocity", "acceleration", "jerk", "snap"].iter().enumerate() {
+        d.set_item(*name, r.pos[k].to_vec())?;
+    }
+    d.set_item("yaw", r.yaw[..3].to_vec())?;
+    Ok(d)
+}
+
+impl Controller for PyController {
+    fn label(&self) -> &str {
+        &self.label
+    }
+    fn update(&mut self, t: f64, _dt_s: f64, measured: &VehicleState, reference: &Reference) -> Command {
+        if self.error.is_some() {
+            return Command::from_array([f64::NAN; 4]);
+        }
+        let r = Python::with_gil(|py| -> PyResult<[f64; 4]> {
+            let out =
+                self.obj.call_method1(py, "update", (t, state_dict(py, measured)?, reference_dict(py, reference)?))?;
+            let v: Vec<f64> = out.extract(py)?;
+            if v.len() != 4 {
+                return Err(value_error(format!(
+                    "update() returned {} values: return (u_s, tau_phi, tau_theta, tau_psi)",
+                    v.len()
+                )));
+            }
+            Ok([v[0], v[1], v[2], v[3]])
+        });
+        match r {
+            Ok(c) => Command::from_array(c),
+            Err(e) => {
+                // The flight ends at once (a non-finite command); the error is raised after it.
+                self.error = Some(e);
+                Command::from_array([f64::NAN; 4])
+            }
+        }
+    }
+}
+
+/// Flies a scenario; with `controller`, a Python object whose `update(t, state, reference)`
+/// returns (u_s, tau_phi, tau_theta, tau_psi) flies instead of the scenario's controller (slower:
+/// one Python call per control sample).
+#[pyfunction]
+#[pyo3(signature = (scenario, controller=None))]
+fn fly(py: Python<'_>, scenario: &PyScenario, controller: Option<Py<PyAny>>) -> PyResult<PyFlight> {
+    let sc = scenario.inner.clone();
+    match controller {
+        None => {
+            let r = py.allow_threads(|| rotorlab::fly_scenario(&sc)).map_err(value_error)?;
+            flight(r)
+        }
+        Some(obj) => {
+            sc.validate().map_err(value_error)?;
+            let label =
+                obj.getattr(py, "label").and_then(|l| l.extract::<String>(py)).unwrap_or_else(|_| "python".to_string());
+            let mut c = PyController { obj, label, error: None };
+            let mut plant = rotorlab::run::build_plant(&sc);
+            let cfg = rotorlab::sim::LoopConfig {
+                duration_s: sc.duration_s,
+                control_period_s: sc.control_period_s,
+                limits: sc.limits,
+            };
+            let f = rotorlab::sim::fly(plant.as_mut(), &mut c, &sc.trajectory, &sc.disturbance, &cfg);
+            if let Some(e) = c.error.take() {
+                return Err(e);
+            }
+            let metrics = rotorlab::metrics::compute(&f.log, &rotorlab::run::metrics_config(&sc));
+            flight(rotorlab::RunResult { flight: f, metrics })
+        }
+    }
+}
+
+fn pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// Flies many scenarios in parallel with the GIL released; the results are identical to flying
+/// them one by one, for any `threads`.
+#[pyfunction]
+#[pyo3(signature = (scenarios, threads=None))]
+fn fly_many(py: Python<'_>, scenarios: Vec<PyScenario>, threads: Option<usize>) -> PyResult<Vec<PyFlight>> {
+    use rayon::prelude::*;
+    let p = pool(threads)?;
+    let scs: Vec<Scenario> = scenarios.into_iter().map(|s| s.inner).collect();
+    let results = py.allow_threads(|| p.install(|| scs.par_iter().map(rotorlab::fly_scenario).collect::<Vec<_>>()));
+    results.into_iter().map(|r| flight(r.map_err(value_error)?)).collect()
+}
+
+/// The paper matrix (48 flights): a dict with `runs` (one dict per cell: id, plant, trajectory,
+/// disturbed, control_period_s, controller, outcome, diverged_at_s, metrics) and `verdicts`.
+#[pyfunction]
+#[pyo3(signature = (duration_s=100.0, threads=None))]
+fn paper(py: Python<'_>, duration_s: f64, threads: Option<usize>) -> PyResult<PyObject> {
+    use rotorlab_experiment::paper;
+    if !(duration_s.is_finite() && (1.0..=5000.0).contains(&duration_s)) {
+        return Err(value_error(format!("duration_s {duration_s}: must lie in [1, 5000] s")));
+    }
+    let settings = paper::PaperSettings { duration_s, ..paper::PaperSettings::default() };
+    let p = pool(threads)?;
+    let rs = py
+        .allow_threads(|| p.install(|| paper::run_cases(&paper::matrix(), &settings, |_, _| Ok(()))))
+        .map_err(run_error)?;
+    let runs: Vec<serde_json::Value> = rs
+        .iter()
+        .map(|r| {
+            serde_json::json!({
+                "id": r.case.id(),
+                "plant": paper::plant_tag(r.case.plant),
+                "trajectory": r.case.trajectory.name(),
+                "disturbed": r.case.disturbed,
+                "control_period_s": r.case.control_period_s,
+                "controller": r.case.controller.name(),
+                "outcome": r.outcome.kind(),
+                "diverged_at_s": r.outcome.diverged_at_s(),
+                "metrics": r.metrics,
+            })
+        })
+        .collect();
+    let verdicts = paper::verdicts(&rs);
+    let text = serde_json::json!({ "runs": runs, "verdicts": verdicts }).to_string();
+    json_to_py(py, &text)
+}
+
+/// A Monte Carlo sweep (a spec file, as `rotorlab sweep`) into `out`: the per-controller summary as
+/// a list of dicts; sweep.csv and sweep.json are in `out`.
+#[pyfunction]
+#[pyo3(signature = (spec, out, threads=None, resume=false, force=false))]
+fn sweep(
+    py: Python<'_>,
+    spec: &str,
+    out: &str,
+    threads: Option<usize>,
+    resume: bool,
+    force: bool,
+) -> PyResult<PyObject> {
+    use rotorlab_experiment::montecarlo as mc;
+    let path = std::path::Path::new(spec);
+    let text = std::fs::read_to_string(path).map_err(|e| PyIOError::new_err(format!("{spec}: {e}")))?;
+    let s = mc::SweepSpec::from_toml_str(&text, path.parent().unwrap_or(std::path::Path::new(".")))
+        .map_err(|e| value_error(format!("{spec}: {e}")))?;
+    let dir = std::path::PathBuf::from(out);
+    let opts = mc::SweepOptions { resume, force, ..Default::default() };
+    let p = pool(threads)?;
+    py.allow_threads(|| p.install(|| mc::run_sweep(&s, &dir, &opts, &|_, _| {}))).map_err(run_error)?;
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).map_err(|e| PyIOError::new_err(e.to_string()))?;
+    let summary = mc::summarize(&csv).map_err(run_error)?;
+    let rows: Vec<serde_json::Value> = summary
+        .iter()
+        .map(|c| {
+            let mut m = serde_json::Map::new();
+            for (k, st) in &c.metrics {
+                m.insert(k.to_string(), serde_json::json!({"mean": st.mean, "median": st.median, "p95": st.p95}));
+            }
+            serde_json::json!({
+                "controller": c.controller, "flew": c.flew, "diverged": c.diverged, "invalid": c.invalid,
+                "failure_rate": c.failure_rate, "metrics": m,
+            })
+        })
+        .collect();
+    json_to_py(py, &serde_json::Value::Array(rows).to_string())
+}
+
+/// Tunes a contender by a tuning spec file (as `rotorlab tune`) into `out`: a dict with the
+/// parameters (names, start, best), the training and test costs, and the history of costs.
+#[pyfunction]
+#[pyo3(signature = (spec, out, threads=None))]
+fn tune(py: Python<'_>, spec: &str, out: &str, threads: Option<usize>) -> PyResult<PyObject> {
+    use rotorlab_experiment::tune;
+    let path = std::path::Path::new(spec);
+    let text = std::fs::read_to_string(path).map_err(|e| PyIOError::new_err(format!("{spec}: {e}")))?;
+    let s = tune::TuneSpec::from_toml_str(
+        &text,
+        path.parent().unwrap_or(std::path::Path::new(".")),
+        &rotorlab_experiment::contenders::defaults(),
+    )
+    .map_err(|e| value_error(format!("{spec}: {e}")))?;
+    let fp = tune::run::fingerprint(&text, &s);
+    let dir = std::path::PathBuf::from(out);
+    let p = pool(threads)?;
+    let r = py.allow_threads(|| p.install(|| tune::tune(&s, &fp, &dir, false, &|_| {}))).map_err(run_error)?;
+    let text = serde_json::json!({
+        "parameters": s.parameters.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
+        "start": r.start_values,
+        "best": r.best_values,
+        "train_cost_start": r.train_cost_start,
+        "train_cost_best": r.train_cost_best,
+        "test_cost_start": r.test_cost_start,
+        "test_cost_best": r.test_cost_best,
+        "history": r.history.iter().map(|e| e.cost).collect::<Vec<_>>(),
+        "best_scenario": r.best_scenario.to_toml_string(),
+    })
+    .to_string();
+    json_to_py(py, &text)
+}
+
+/// A fuzzy system (.fis, .fll, .fcl) with its engine.
+#[pyclass(name = "FuzzySystem", module = "rotorlab.fuzzy")]
+struct PyFuzzy {
+    engine: rotorlab_fuzzy::Engine,
+    /// The compiled fast path where the system fits it (two inputs on a grid; equal to the engine
+    /// within rounding, rotorlab-fuzzy's tests show).
+    compiled: Option<rotorlab_fuzzy::CompiledGrid2>,
+    inputs: Vec<(String, f64, f64)>,
+    outputs: Vec<String>,
+}
+
+#[pymethods]
+impl PyFuzzy {
+    /// Input names.
+    #[getter]
+    fn inputs(&self) -> Vec<String> {
+        self.inputs.iter().map(|i| i.0.clone()).collect()
+    }
+    /// Output names.
+    #[getter]
+    fn outputs(&self) -> Vec<String> {
+        self.outputs.clone()
+    }
+    /// Evaluates rows of inputs: `x` of shape (n, inputs) -> (n, outputs).
+    fn evaluate<'py>(&mut self, py: Python<'py>, x: PyReadonlyArray2<'py, f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let a = x.as_array();
+        let (n, k) = a.dim();
+        if k != self.inputs.len() {
+            return Err(value_error(format!("x has {k} columns; this system has {} inputs", self.inputs.len())));
+        }
+        let m = self.outputs.len();
+        if let Some(c) = &self.compiled {
+            let flat: Vec<f64> = a.iter().copied().collect();
+            let out = py.allow_threads(|| (0..n).map(|i| c.eval(flat[2 * i], flat[2 * i + 1])).collect::<Vec<f64>>());
+            return PyArray1::from_vec(py, out).reshape([n, 1]);
+        }
+        let rows: Vec<Vec<f64>> = a.outer_iter().map(|r| r.to_vec()).collect();
+        let engine = &mut self.engine;
+        let out = py.allow_threads(|| -> Result<Vec<f64>, rotorlab_fuzzy::FuzzyError> {
+            let mut out = vec![0.0; n * m];
+            for (i, r) in rows.iter().enumerate() {
+                engine.evaluate(r, &mut out[i * m..(i + 1) * m])?;
+            }
+            Ok(out)
+        });
+        let out = out.map_err(value_error)?;
+        PyArray1::from_vec(py, out).reshape([n, m])
+    }
+    /// The surface of output `output` of a two-input system over its input ranges: (X, Y, Z),
+    /// each (points, points).
+    #[pyo3(signature = (points=101, output=0))]
+    fn surface<'py>(&mut self, py: Python<'py>, points: usize, output: usize) -> PyResult<Surface<'py>> {
+        if self.inputs.len() != 2 || output >= self.outputs.len() || !(2..=2001).contains(&points) {
+            return Err(value_error("surface needs a two-input system, an output index and 2 to 2001 points"));
+        }
+        let (lx, hx) = (self.inputs[0].1, self.inputs[0].2);
+        let (ly, hy) = (self.inputs[1].1, self.inputs[1].2);
+        let at = |lo: f64, hi: f64, i: usize| lo + (hi - lo) * i as f64 / (points - 1) as f64;
+        let (mut xs, mut ys, mut zs) = (Vec::new(), Vec::new(), Vec::new());
+        let mut y = vec![0.0; self.outputs.len()];
+        for j in 0..points {
+            for i in 0..points {
+                let (a, b) = (at(lx, hx, i), at(ly, hy, j));
+                self.engine.evaluate(&[a, b], &mut y).map_err(value_error)?;
+                xs.push(a);
+                ys.push(b);
+                zs.push(y[output]);
+            }
+        }
+        let shape = [points, points];
+        Ok((
+            PyArray1::from_vec(py, xs).reshape(shape)?,
+            PyArray1::from_vec(py, ys).reshape(shape)?,
+            PyArray1::from_vec(py, zs).reshape(shape)?,
+        ))
+    }
+}
+
+/// (X, Y, Z) of a surface.
+type Surface<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
+/// Loads a fuzzy system from a .fis, .fll or .fcl file.
+#[pyfunction]
+fn fuzzy_load(path: &str) -> PyResult<PyFuzzy> {
+    let sys = rotorlab_fuzzy::format::load(std::path::Path::new(path)).map_err(value_error)?;
+    let inputs = sys.inputs.iter().map(|v| (v.name.clone(), v.min, v.max)).collect();
+    let outputs = sys.outputs.iter().map(|v| v.name.clone()).collect();
+    let compiled = rotorlab_fuzzy::CompiledGrid2::compile(&sys).ok();
+    let engine = rotorlab_fuzzy::Engine::new(sys).map_err(value_error)?;
+    Ok(PyFuzzy { engine, compiled, inputs, outputs })
+}
+
+/// The paper's 7x7 FBSC system as shipped.
+#[pyfunction]
+fn fuzzy_paper() -> PyResult<PyFuzzy> {
+    let sys = rotorlab::control::fbsc::load_system(None).map_err(value_error)?;
+    let inputs = sys.inputs.iter().map(|v| (v.name.clone(), v.min, v.max)).collect();
+    let outputs = sys.outputs.iter().map(|v| v.name.clone()).collect();
+    let compiled = rotorlab_fuzzy::CompiledGrid2::compile(&sys).ok();
+    let engine = rotorlab_fuzzy::Engine::new(sys).map_err(value_error)?;
+    Ok(PyFuzzy { engine, compiled, inputs, outputs })
+}
+
+/// Writes a flight's run folder as `rotorlab run` does (timeseries.csv, metrics.json, scenario.toml).
+#[pyfunction]
+fn write_run(py: Python<'_>, scenario: &PyScenario, out: &str) -> PyResult<()> {
+    let sc = scenario.inner.clone();
+    let r = py.allow_threads(|| rotorlab::fly_scenario(&sc)).map_err(value_error)?;
+    rotorlab_experiment::write_run(std::path::Path::new(out), &sc, &r).map_err(run_error)
+}
+
+#[pymodule]
+fn _rotorlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScenario>()?;
+    m.add_class::<PyFlight>()?;
+    m.add_class::<PyFuzzy>()?;
+    m.add_function(wrap_pyfunction!(fly, m)?)?;
+    m.add_function(wrap_pyfunction!(fly_many, m)?)?;
+    m.add_function(wrap_pyfunction!(paper, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(tune, m)?)?;
+    m.add_function(wrap_pyfunction!(fuzzy_load, m)?)?;
+    m.add_function(wrap_pyfunction!(fuzzy_paper, m)?)?;
+    m.add_function(wrap_pyfunction!(write_run, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,197 @@
+"""rotorlab from Python: the same flights as the CLI, bit for bit; errors; threading; a Python
+controller; the fuzzy engine against the golden data."""
+import csv
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rotorlab
+from rotorlab import fuzzy
+
+ROOT = Path(__file__).resolve().parents[2]
+GOLDEN = ROOT / "crates" / "fuzzy" / "tests" / "golden"
+
+
+def cli():
+    """The CLI binary the workspace built (CI builds it before these tests)."""
+    for p in [os.environ.get("ROTORLAB_BIN"), ROOT / "target" / "release" / "rotorlab", shutil.which("rotorlab")]:
+        if p and Path(p).is_file():
+            return str(p)
+    return None
+
+
+def short(controller_toml=None, plant="paper", duration=3.0):
+    sc = rotorlab.Scenario.default()
+    sc.set("duration_s", duration)
+    sc.set("metrics.settle_time_s", 1.0)
+    sc.set("plant.model", plant)
+    return sc
+
+
+def read_csv(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    head = rows[0]
+    cols = {h: np.array([float(r[i]) for r in rows[1:]]) for i, h in enumerate(head)}
+    return cols
+
+
+@pytest.mark.parametrize("plant", ["paper", "rigid_body"])
+def test_the_python_flight_equals_the_cli_flight_bit_for_bit(plant, tmp_path):
+    sc = short(plant=plant)
+    f = rotorlab.fly(sc)
+    exe = cli()
+    out = tmp_path / "run"
+    if exe:
+        toml = tmp_path / "s.toml"
+        toml.write_text(sc.to_toml())
+        subprocess.run([exe, "run", str(toml), "--out", str(out), "--no-figures", "-q"], check=True)
+    else:  # the same Rust writer, without the binary
+        rotorlab.write_run(sc, str(out))
+    c = read_csv(out / "timeseries.csv")
+    assert len(c["t"]) == len(f)
+    pairs = [("t", f.t)]
+    for i, ax in enumerate("xyz"):
+        pairs += [(ax, f.position[:, i]), ("v" + ax, f.velocity[:, i]), (ax + "_d", f.reference[:, i])]
+    for i, a in enumerate(["phi", "theta", "psi"]):
+        pairs += [(a, f.attitude[:, i]), ("d" + a, f.rates[:, i])]
+    for i, u in enumerate(["u_s", "tau_phi", "tau_theta", "tau_psi"]):
+        pairs.append((u, f.command[:, i]))
+    for name, v in f.diagnostics.items():
+        pairs.append((name, v))
+    if f.rotor_speed is not None:
+        for i in range(4):
+            pairs.append((f"w{i + 1}", f.rotor_speed[:, i]))
+    for name, arr in pairs:
+        assert np.array_equal(c[name], arr), name
+    import json
+
+    m = json.loads((out / "metrics.json").read_text())["metrics"]
+    assert m == f.metrics
+
+
+def test_errors_name_the_key():
+    sc = rotorlab.Scenario.default()
+    with pytest.raises(ValueError, match="controller.gains.k_z"):
+        sc.set("controller.gains.k_z", float("nan"))
+    with pytest.raises(ValueError, match="vehicle.mas_kg|mas_kg"):
+        sc.set("vehicle.mas_kg", 1.0)
+    with pytest.raises(ValueError, match="duration_s"):
+        sc.set("duration_s", "long")
+    bad = sc.to_toml().replace("mass_kg = 0.8", "mass_kg = -0.8")
+    with pytest.raises(ValueError, match="vehicle.mass_kg"):
+        rotorlab.Scenario.from_toml(bad)
+    # A failed set leaves the scenario as it was.
+    assert rotorlab.fly(short()).outcome == "flew"
+
+
+def test_fly_many_on_two_threads_equals_sequential():
+    scs = []
+    for k in range(6):
+        sc = short(duration=2.0, plant="rigid_body" if k % 2 else "paper")
+        sc.set("vehicle.mass_kg", 0.75 + 0.02 * k)
+        scs.append(sc)
+    seq = [rotorlab.fly(s) for s in scs]
+    par = rotorlab.fly_many(scs, threads=2)
+    for a, b in zip(seq, par):
+        assert np.array_equal(a.position, b.position)
+        assert np.array_equal(a.command, b.command)
+        assert a.metrics == b.metrics
+
+
+class HoverPD:
+    """A Python PD hover controller on the design model: thrust from z, attitude held level."""
+
+    label = "python-pd"
+
+    def __init__(self, mass=0.8, g=9.8):
+        self.m, self.g = mass, g
+        self.calls = 0
+
+    def update(self, t, state, reference):
+        self.calls += 1
+        ez = state["position"][2] - reference["position"][2]
+        dez = state["velocity"][2] - reference["velocity"][2]
+        thrust = self.m * (self.g - 4.0 * ez - 4.0 * dez)
+        phi, theta, psi = state["euler"]
+        dphi, dtheta, dpsi = state["euler_rate"]
+        # Angular accelerations -> the paper's inputs (B6 = l/Ix, B4 = l/Iy, B2 = 1/Iz).
+        tau_phi = (-100.0 * phi - 20.0 * dphi) * 0.01656 / 0.35
+        tau_theta = (-100.0 * theta - 20.0 * dtheta) * 0.01656 / 0.35
+        tau_psi = (-25.0 * psi - 10.0 * dpsi) * 0.037255
+        return (thrust, tau_phi, tau_theta, tau_psi)
+
+
+def test_a_python_controller_flies_the_rust_plant():
+    sc = rotorlab.Scenario.default()
+    sc.set("trajectory", {"kind": "hover", "position_m": [0.0, 0.0, 1.0]})
+    sc.set("initial.position_m", [0.0, 0.0, 0.8])
+    sc.set("duration_s", 5.0)
+    sc.set("metrics.settle_time_s", 3.0)
+    c = HoverPD()
+    f = rotorlab.fly(sc, controller=c)
+    assert f.controller == "python-pd"
+    assert c.calls == len(f) - 1 or c.calls == len(f)
+    # Level attitude, so z'' = -4 e - 4 e': e(t) = -0.2 (1 + 2 t) exp(-2 t), up to the 1 ms hold.
+    e = f.position[:, 2] - 1.0
+    analytic = -0.2 * (1.0 + 2.0 * f.t) * np.exp(-2.0 * f.t)
+    assert np.max(np.abs(e - analytic)) < 1e-3 * 0.2
+    assert np.max(np.abs(f.attitude)) == 0.0
+
+    class Broken:
+        def update(self, t, state, reference):
+            raise RuntimeError("my controller broke")
+
+    with pytest.raises(RuntimeError, match="my controller broke"):
+        rotorlab.fly(sc, controller=Broken())
+
+
+def golden(name):
+    with open(GOLDEN / "data" / f"{name}.csv") as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
+
+
+@pytest.mark.parametrize(
+    "system,data",
+    [("tipper.fll", "fl_tipper"), ("sugeno_linear.fll", "fl_sugeno_linear"), ("sugeno_wsum.fll", "fl_sugeno_wsum")],
+)
+def test_the_fuzzy_engine_matches_the_golden_data(system, data):
+    s = fuzzy.load(GOLDEN / "systems" / system)
+    head, d = golden(data)
+    k = len(s.inputs)
+    y = s.evaluate(np.ascontiguousarray(d[:, :k]))
+    ok = ~np.isnan(d[:, k:])
+    assert np.allclose(y[ok], d[:, k:][ok], atol=1e-9, rtol=0)
+
+
+def test_the_paper_system_vectorised_and_its_surface():
+    s = fuzzy.paper()
+    head, d = golden("fl_abro2022_fbsc")
+    y = fuzzy.evaluate(s, d[:, :2])
+    assert np.allclose(y[:, 0], d[:, 2], atol=1e-12)
+    X, Y, Z = s.surface(21)
+    assert X.shape == Y.shape == Z.shape == (21, 21)
+    assert np.allclose(Z, -Z[::-1, ::-1], atol=1e-12)  # odd
+    with pytest.raises(ValueError):
+        s.evaluate(np.zeros((3, 5)))
+
+
+def test_campaigns_return_tables():
+    p = rotorlab.paper(duration_s=2.0)
+    assert len(p["runs"]) == 48
+    assert {r["controller"] for r in p["runs"]} == {"bsc", "bsc_sat", "fbsc"}
+    assert len(p["verdicts"]) == 5
+    spec = ROOT / "examples" / "tune_pid_step.toml"
+    with tempfile.TemporaryDirectory() as d:
+        text = spec.read_text().replace("budget = 120", "budget = 16")
+        sp = Path(d) / "tune.toml"
+        sp.write_text(text.replace('"tune/step_', f'"{ROOT}/examples/tune/step_'))
+        r = rotorlab.tune(str(sp), str(Path(d) / "out"))
+        assert len(r["history"]) == 16 and r["train_cost_best"] <= r["train_cost_start"]
