@@ -12,6 +12,9 @@ bsc = rotorlab.fly(rotorlab.Scenario.default())  # BSC on the design model, 100 
 se3 = rotorlab.Scenario.default()
 se3.set("plant.model", "rigid_body")
 se3.set("controller", {"kind": "se3"})
+# Started on the reference: from rest 1 m off it, RotorPy's exact allocation clips the rotors
+# (the law asks a yaw moment 50x their authority) and its flight diverges (docs/controllers.md).
+se3.set("initial", "on_reference")
 rigid = rotorlab.fly(se3)
 print(bsc, rigid, sep="\n")
 for f in (bsc, rigid):
@@ -64,7 +67,7 @@ except ImportError:
 else:
     fig = plt.figure(figsize=(10, 4))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
-    ax.plot(*bsc.reference.T, "k--", lw=1, label="reference")
+    ax.plot(*bsc.reference.T, "k--", lw=1, label="reference")  # noqa: E501
     ax.plot(*bsc.position.T, label="BSC, design model")
     ax.plot(*rigid.position.T, label="SE(3), rigid body")
     if rotorpy_xyz is not None:
