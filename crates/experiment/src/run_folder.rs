@@ -30,7 +30,7 @@ pub fn write_run(dir: &Path, sc: &Scenario, r: &RunResult) -> Result<(), RunErro
     let every = sc.output.every.max(1);
     write_atomic(&dir.join("timeseries.csv"), |f| {
         let w = std::io::BufWriter::new(f);
-        timeseries::write_csv(&r.flight.log, w, every).map_err(std::io::Error::other)
+        timeseries::write_csv(&r.flight.log, w, every)
     })?;
     let summary = RunSummary {
         scenario: &sc.name,

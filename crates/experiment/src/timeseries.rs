@@ -54,21 +54,26 @@ pub fn header(log: &FlightLog) -> Vec<String> {
     h
 }
 
-/// Every n-th sample (and always the last one) as CSV.
-pub fn write_csv<W: Write>(log: &FlightLog, w: W, every: usize) -> Result<(), csv::Error> {
+/// Every n-th sample (and always the last one) as CSV. Numbers in ryu's shortest round-trip form
+/// (`1.0`, `1e-7`: every value reads back to the same bits), written straight into one reused
+/// line buffer: formatting the floats is most of what `rotorlab run` spends its time on, and
+/// ryu takes a fraction of `Display`'s time. Nothing in the file ever needs quoting.
+pub fn write_csv<W: Write>(log: &FlightLog, mut w: W, every: usize) -> std::io::Result<()> {
     let every = every.max(1);
-    let mut out = csv::Writer::from_writer(w);
     let rotors = log.has_rotors();
     let header = header(log);
-    out.write_record(&header)?;
+    let mut line: Vec<u8> = Vec::with_capacity(1024);
+    line.extend_from_slice(header.join(",").as_bytes());
+    line.push(b'\n');
+    w.write_all(&line)?;
     let nd = log.diagnostic_names.len();
-    let mut row: Vec<String> = Vec::with_capacity(header.len());
     let last = log.samples.len().saturating_sub(1);
+    let mut num = ryu::Buffer::new();
     for (k, s) in log.samples.iter().enumerate() {
         if k % every != 0 && k != last {
             continue;
         }
-        row.clear();
+        line.clear();
         let st = &s.state;
         let r = &s.reference;
         let vals = [s.t]
@@ -83,15 +88,26 @@ pub fn write_csv<W: Write>(log: &FlightLog, w: W, every: usize) -> Result<(), cs
             .chain(s.command.as_array())
             .chain(s.diagnostics[..nd].iter().copied())
             .chain([r.pos[2][0], r.pos[2][1]]);
-        row.extend(vals.map(|v| v.to_string()));
-        if rotors {
-            row.extend(s.rotor_speeds_radps.unwrap_or([f64::NAN; 4]).iter().map(|v| v.to_string()));
-            row.extend(s.delivered.map(|d| d.as_array()).unwrap_or([f64::NAN; 4]).iter().map(|v| v.to_string()));
+        let rotor_vals = rotors
+            .then(|| {
+                s.rotor_speeds_radps
+                    .unwrap_or([f64::NAN; 4])
+                    .into_iter()
+                    .chain(s.delivered.map(|d| d.as_array()).unwrap_or([f64::NAN; 4]))
+            })
+            .into_iter()
+            .flatten();
+        for (i, v) in vals.chain(rotor_vals).enumerate() {
+            if i > 0 {
+                line.push(b',');
+            }
+            // ryu writes NaN and inf as Display does: "NaN", "inf", "-inf".
+            line.extend_from_slice(num.format(v).as_bytes());
         }
-        out.write_record(&row)?;
+        line.push(b'\n');
+        w.write_all(&line)?;
     }
-    out.flush()?;
-    Ok(())
+    w.flush()
 }
 
 /// Reads a log written by `write_csv` (the references' higher derivatives are not stored: only

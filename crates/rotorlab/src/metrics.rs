@@ -195,8 +195,34 @@ fn error_stats(t: &[f64], e: &[f64], from: f64) -> ErrorStats {
     s
 }
 
-/// In-place iterative radix-2 FFT (length a power of two).
-fn fft(re: &mut [f64], im: &mut [f64]) {
+/// Twiddle factors exp(-2 pi i k / n), k < n/2, of a radix-2 FFT of length n.
+///
+/// Computed once per length instead of in every butterfly. Bit for bit the factors the
+/// butterflies used to compute: for a power-of-two length, stage `len`'s angle (-2 pi / len) k
+/// equals (-2 pi / n)(k n / len) exactly (scaling by a power of two is exact), so the table of the
+/// largest stage serves every stage with the same values.
+struct Twiddles {
+    n: usize,
+    w: Vec<(f64, f64)>,
+}
+
+impl Twiddles {
+    fn new() -> Self {
+        Self { n: 0, w: Vec::new() }
+    }
+
+    fn for_len(&mut self, n: usize) -> &[(f64, f64)] {
+        if self.n != n {
+            let ang = -2.0 * std::f64::consts::PI / n as f64;
+            self.w = (0..n / 2).map(|k| (ang * k as f64).sin_cos()).collect();
+            self.n = n;
+        }
+        &self.w
+    }
+}
+
+/// In-place iterative radix-2 FFT (length a power of two) with the twiddles of its length.
+fn fft_with(re: &mut [f64], im: &mut [f64], tw: &[(f64, f64)]) {
     let n = re.len();
     let mut j = 0;
     for i in 1..n {
@@ -213,10 +239,10 @@ fn fft(re: &mut [f64], im: &mut [f64]) {
     }
     let mut len = 2;
     while len <= n {
-        let ang = -2.0 * std::f64::consts::PI / len as f64;
+        let stride = n / len;
         for start in (0..n).step_by(len) {
             for k in 0..len / 2 {
-                let (s, c) = (ang * k as f64).sin_cos();
+                let (s, c) = tw[k * stride];
                 let (a, b) = (start + k, start + k + len / 2);
                 let (xr, xi) = (re[b] * c - im[b] * s, re[b] * s + im[b] * c);
                 re[b] = re[a] - xr;
@@ -229,20 +255,34 @@ fn fft(re: &mut [f64], im: &mut [f64]) {
     }
 }
 
+#[cfg(test)]
+fn fft(re: &mut [f64], im: &mut [f64]) {
+    let mut t = Twiddles::new();
+    let tw = t.for_len(re.len()).to_vec();
+    fft_with(re, im, &tw);
+}
+
 /// Share of power above `cutoff_hz` of a uniformly sampled signal (mean removed, zero-padded to
 /// a power of two). 0 for a constant signal.
 pub fn high_freq_power_share(u: &[f64], dt: f64, cutoff_hz: f64) -> f64 {
+    power_share(u, dt, cutoff_hz, &mut Twiddles::new(), &mut Vec::new(), &mut Vec::new())
+}
+
+/// `high_freq_power_share` with the twiddles and the work buffers reused across inputs.
+fn power_share(u: &[f64], dt: f64, cutoff_hz: f64, tw: &mut Twiddles, re: &mut Vec<f64>, im: &mut Vec<f64>) -> f64 {
     if u.len() < 4 {
         return 0.0;
     }
     let mean = u.iter().sum::<f64>() / u.len() as f64;
     let n = u.len().next_power_of_two();
-    let mut re = vec![0.0; n];
-    let mut im = vec![0.0; n];
+    re.clear();
+    re.resize(n, 0.0);
+    im.clear();
+    im.resize(n, 0.0);
     for (r, v) in re.iter_mut().zip(u) {
         *r = v - mean;
     }
-    fft(&mut re, &mut im);
+    fft_with(re, im, tw.for_len(n));
     let df = 1.0 / (n as f64 * dt);
     let (mut total, mut high) = (0.0, 0.0);
     for k in 1..=n / 2 {
@@ -281,8 +321,11 @@ pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
     };
     let tracking = PerAxis { x: channel(0), y: channel(1), z: channel(2), psi: channel(3) };
     let duration = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
-    let input = |i: usize| {
-        let u: Vec<f64> = s.iter().map(|x| x.command.as_array()[i]).collect();
+    let (mut tw, mut re, mut im) = (Twiddles::new(), Vec::new(), Vec::new());
+    let mut u: Vec<f64> = Vec::with_capacity(s.len());
+    let mut input = |i: usize| {
+        u.clear();
+        u.extend(s.iter().map(|x| x.command.as_array()[i]));
         let offset = if i == 0 { cfg.weight_n } else { 0.0 };
         let mut energy = 0.0;
         let mut tv = 0.0;
@@ -295,7 +338,7 @@ pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
             energy,
             total_variation: tv,
             total_variation_per_s: if duration > 0.0 { tv / duration } else { 0.0 },
-            high_freq_power_share: high_freq_power_share(&u, log.control_period_s, cfg.hf_cutoff_hz),
+            high_freq_power_share: power_share(&u, log.control_period_s, cfg.hf_cutoff_hz, &mut tw, &mut re, &mut im),
         }
     };
     let inputs = PerInput { thrust: input(0), tau_phi: input(1), tau_theta: input(2), tau_psi: input(3) };
