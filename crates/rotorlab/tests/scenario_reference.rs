@@ -1,0 +1,123 @@
+//! docs/scenario.md documents every key a scenario has, and nothing else: every key of scenarios
+//! covering every variant (controllers, switching laws, trajectories, solvers, every disturbance
+//! entry) is in its tables, and every key in its tables is one of them.
+
+use rotorlab::control::*;
+use rotorlab::disturbance::*;
+use rotorlab::ode::SolverConfig;
+use rotorlab::scenario::{Initial, OutputConfig, Scenario};
+use rotorlab::trajectory::TrajectoryConfig;
+use std::collections::BTreeSet;
+
+fn flatten(prefix: &str, v: &toml::Value, out: &mut BTreeSet<String>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, x) in t {
+                let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                flatten(&p, x, out);
+            }
+        }
+        toml::Value::Array(a) if a.first().is_some_and(|x| x.is_table()) => {
+            for x in a {
+                flatten(&format!("{prefix}[]"), x, out);
+            }
+        }
+        _ => {
+            out.insert(prefix.to_string());
+        }
+    }
+}
+
+fn variants() -> Vec<Scenario> {
+    let base = Scenario::paper_default();
+    let mut v = Vec::new();
+    let controllers = vec![
+        ControllerConfig::Backstepping(BacksteppingConfig {
+            nominal: Some(base.vehicle),
+            name: Some("x".into()),
+            ..BacksteppingConfig::with_switching(SwitchingConfig::Sat { boundary: [0.1; 4] })
+        }),
+        ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Fuzzy {
+            boundary: [0.1; 4],
+            rate_scale_s: Some([0.001; 4]),
+            system: Some("my.fis".into()),
+            rate_filter_s: 0.0,
+        })),
+        ControllerConfig::Pid(PidConfig {
+            name: Some("x".into()),
+            nominal: Some(base.vehicle),
+            ..PidConfig::default()
+        }),
+        ControllerConfig::Se3(Se3Config {
+            name: Some("x".into()),
+            nominal: Some(base.vehicle),
+            ..Se3Config::default()
+        }),
+        ControllerConfig::SlidingMode(SlidingModeConfig {
+            name: Some("x".into()),
+            nominal: Some(base.vehicle),
+            ..SlidingModeConfig::default()
+        }),
+    ];
+    let trajectories = vec![
+        TrajectoryConfig::Hover { position_m: [0.0; 3], yaw_rad: 0.0 },
+        TrajectoryConfig::Circle { radius_m: 1.0, angular_rate_radps: 0.5, altitude_m: 1.0 },
+        TrajectoryConfig::FigureEight { amplitude_m: 1.0, angular_rate_radps: 0.5, altitude_m: 1.0 },
+    ];
+    let mut d = Disturbance::paper();
+    d.sine[0].end_s = Some(5.0);
+    d.wind = vec![
+        WindConfig::Constant { velocity_mps: [1.0, 0.0, 0.0], start_s: 0.0, end_s: Some(2.0) },
+        WindConfig::Ramp { velocity_mps: [1.0, 0.0, 0.0], start_s: 0.0, ramp_s: 1.0 },
+        WindConfig::Gust { peak_mps: [1.0, 0.0, 0.0], start_s: 0.0, length_s: 1.0 },
+        WindConfig::Dryden { mean_mps: [1.0, 0.0, 0.0], w20_mps: 1.0, altitude_m: 10.0, start_s: 0.0 },
+    ];
+    d.payload =
+        vec![PayloadChange { time_s: 1.0, mass_fraction: 0.1, inertia_fraction: Some(0.1), com_offset_m: [0.0; 3] }];
+    d.rotor_loss = vec![RotorLoss { rotor: 1, effectiveness: 0.9, time_s: 1.0 }];
+    d.mismatch = Some(Mismatch::default());
+    d.sensing = Some(Sensing::default());
+    d.actuation = Some(Actuation::default());
+    let mut full = base.clone();
+    full.disturbance = d;
+    full.solver = SolverConfig::Dopri5 { rtol: 1e-6, atol: 1e-9, max_step_s: 0.0 };
+    full.output = OutputConfig { dir: Some("out/x".into()), every: 1 };
+    v.push(full);
+    v.push(base.clone());
+    for c in controllers {
+        let mut s = base.clone();
+        s.controller = c;
+        v.push(s);
+    }
+    for t in trajectories {
+        let mut s = base.clone();
+        s.trajectory = t;
+        s.initial = Initial::OnReference;
+        v.push(s);
+    }
+    v
+}
+
+fn parsed_keys() -> BTreeSet<String> {
+    let mut keys = BTreeSet::new();
+    for s in variants() {
+        let v = toml::Value::try_from(&s).unwrap();
+        flatten("", &v, &mut keys);
+    }
+    keys
+}
+
+fn documented_keys() -> BTreeSet<String> {
+    let doc = include_str!("../../../docs/scenario.md");
+    doc.lines().filter_map(|l| l.strip_prefix("| `")).filter_map(|l| l.split('`').next()).map(str::to_string).collect()
+}
+
+#[test]
+fn every_key_is_documented_and_every_documented_key_exists() {
+    let parsed = parsed_keys();
+    let documented = documented_keys();
+    let undocumented: Vec<&String> = parsed.difference(&documented).collect();
+    let stale: Vec<&String> = documented.difference(&parsed).collect();
+    assert!(undocumented.is_empty(), "keys docs/scenario.md does not document: {undocumented:#?}");
+    assert!(stale.is_empty(), "keys docs/scenario.md documents that no scenario has: {stale:#?}");
+}
