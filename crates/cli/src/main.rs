@@ -34,7 +34,18 @@ enum Command {
     /// scenario.toml into the output folder.
     Run(run::RunArgs),
     /// Print the embedded default scenario (the paper's helix under BSC) as TOML, to start your own.
-    Scenario,
+    Scenario {
+        /// A commented template: paper-helix-bsc (the default), paper-helix-fbsc, paper-circle-bsc,
+        /// rigid-wind-rotor-loss, rigid-figure-eight-se3, sweep, tune-pid-step, contenders.
+        #[arg(long, value_name = "NAME")]
+        example: Option<String>,
+    },
+    /// Validate a scenario file without flying it: exit 0 and a one-line summary, or exit 2 and
+    /// the error with its key and line.
+    Check {
+        /// The scenario (TOML).
+        file: std::path::PathBuf,
+    },
     /// The paper's helix on the rigid body under each unmodelled factor alone (wind, turbulence,
     /// gust, payload, rotor loss, mismatch, sensing, actuation): robustness.md and .csv.
     Robustness(campaign::RobustnessArgs),
@@ -87,10 +98,22 @@ fn main() -> ExitCode {
         Command::Tune(a) => tune::run(a),
         Command::Fuzzy(f) => fuzzy::run(f),
         Command::FbscSweep(a) => sweep::run(a),
-        Command::Scenario => {
-            print!("{}", rotorlab::scenario::PAPER_HELIX_TOML);
-            Ok(ExitCode::SUCCESS)
-        }
+        Command::Scenario { example } => example_text(example.as_deref()).map(|t| {
+            print!("{t}");
+            ExitCode::SUCCESS
+        }),
+        Command::Check { file } => run::load_scenario(Some(&file)).map(|sc| {
+            let samples = (sc.duration_s / sc.control_period_s).round() as u64;
+            println!(
+                "{}: valid: {} on the {:?} plant, {} s at {} s ({samples} samples)",
+                file.display(),
+                sc.controller.label(),
+                sc.plant.model,
+                sc.duration_s,
+                sc.control_period_s
+            );
+            ExitCode::SUCCESS
+        }),
     };
     match result {
         Ok(code) => code,
@@ -99,6 +122,26 @@ fn main() -> ExitCode {
             ExitCode::from(exit_code(&e))
         }
     }
+}
+
+/// The commented templates `rotorlab scenario --example NAME` prints (the examples/ files).
+const EXAMPLES: [(&str, &str); 8] = [
+    ("paper-helix-bsc", rotorlab::scenario::PAPER_HELIX_TOML),
+    ("paper-helix-fbsc", include_str!("../../../examples/paper_helix_fbsc.toml")),
+    ("paper-circle-bsc", include_str!("../../../examples/paper_circle_bsc.toml")),
+    ("rigid-wind-rotor-loss", include_str!("../../../examples/rigid_helix_wind_rotor_loss.toml")),
+    ("rigid-figure-eight-se3", include_str!("../../../examples/rigid_figure_eight_se3.toml")),
+    ("sweep", include_str!("../../../examples/sweep_rigid_helix.toml")),
+    ("tune-pid-step", include_str!("../../../examples/tune_pid_step.toml")),
+    ("contenders", include_str!("../../../examples/contenders.toml")),
+];
+
+fn example_text(name: Option<&str>) -> anyhow::Result<&'static str> {
+    let name = name.unwrap_or("paper-helix-bsc");
+    EXAMPLES.iter().find(|(n, _)| *n == name).map(|(_, t)| *t).ok_or_else(|| {
+        let names: Vec<&str> = EXAMPLES.iter().map(|(n, _)| *n).collect();
+        BadInput(format!("--example {name}: expected one of {}", names.join(", "))).into()
+    })
 }
 
 /// Checks a campaign's `--duration` against the flight-size limit at its finest control period.

@@ -181,3 +181,21 @@ fn messages_name_the_key_where_it_is() {
     let spec = write(&d, "set.toml", "flights = 2\n[set]\nduration_s = \"long\"\n");
     expect_2(&["sweep", spec.to_str().unwrap(), "-q", "--out", o], "`set.duration_s`");
 }
+
+#[test]
+fn check_validates_without_flying_and_every_example_template_is_valid() {
+    let d = tmp("check");
+    for name in
+        ["paper-helix-bsc", "paper-helix-fbsc", "paper-circle-bsc", "rigid-wind-rotor-loss", "rigid-figure-eight-se3"]
+    {
+        let out = Command::new(env!("CARGO_BIN_EXE_rotorlab")).args(["scenario", "--example", name]).output().unwrap();
+        assert!(out.status.success(), "{name}");
+        let p = d.join(format!("{name}.toml"));
+        std::fs::write(&p, &out.stdout).unwrap();
+        let (code, err) = run(&["check", p.to_str().unwrap()]);
+        assert_eq!(code, 0, "{name}: {err}");
+    }
+    let p = scenario_with(&d, "bad.toml", |s| s.replace("k_z = 1.0", "k_z = -1.0"));
+    expect_2(&["check", &p], "controller.gains.k_z");
+    expect_2(&["scenario", "--example", "nope"], "expected one of");
+}
