@@ -37,7 +37,7 @@ pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
     }
     crate::check_duration(a.duration, 0.001)?;
     let t0 = std::time::Instant::now();
-    let contenders = crate::paper::with_file(contenders::paper_three(), a.contenders.as_ref())?;
+    let contenders = contenders::with_file(contenders::paper_three(), a.contenders.as_deref())?;
     let (cases, res) = robustness::run_all(a.duration, &contenders, |r| {
         if !a.quiet {
             eprintln!("case {:>2} {:<8} {}", r.case, r.controller, r.outcome);
@@ -110,7 +110,7 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
     let spec = sweep::SweepSpec::with_contenders(
         &text,
         dir,
-        crate::paper::with_file(contenders::defaults(), a.contenders.as_ref())?,
+        contenders::with_file(contenders::defaults(), a.contenders.as_deref())?,
     )
     .map_err(|e| BadInput(format!("{}: {e}", a.spec.display())))?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
@@ -159,8 +159,7 @@ pub struct MergeArgs {
 }
 
 pub fn merge_cmd(a: MergeArgs) -> Result<ExitCode> {
-    let meta = sweep::merge::check_shards(&a.inputs)?;
-    let merged = sweep::merge(&a.inputs)?;
+    let (merged, meta) = sweep::merge::merged(&a.inputs)?;
     write_text(&a.out.join("sweep.json"), &serde_json::to_string_pretty(&meta).unwrap_or_default())?;
     write_text(&a.out.join("sweep.csv"), &merged).context("writing sweep.csv")?;
     write_summary(&a.out, &merged)?;

@@ -37,26 +37,13 @@ pub struct PaperArgs {
     pub quiet: bool,
 }
 
-/// `defaults` with the file's contenders added (a label already there is replaced).
-pub fn with_file(mut defaults: Vec<Contender>, file: Option<&PathBuf>) -> Result<Vec<Contender>> {
-    if let Some(f) = file {
-        for c in contenders::load(f)? {
-            match defaults.iter_mut().find(|d| d.label == c.label) {
-                Some(d) => *d = c,
-                None => defaults.push(c),
-            }
-        }
-    }
-    Ok(defaults)
-}
-
 pub fn run(a: PaperArgs) -> Result<ExitCode> {
     if !(a.duration.is_finite() && a.duration >= 1.0) {
         return Err(crate::BadInput(format!("--duration {}: must be at least 1 s", a.duration)).into());
     }
     crate::check_duration(a.duration, 0.001)?;
     let settings = PaperSettings { duration_s: a.duration, full_rate: a.full_rate, ..PaperSettings::default() };
-    let contenders = with_file(contenders::defaults(), a.contenders.as_ref())?;
+    let contenders = contenders::with_file(contenders::defaults(), a.contenders.as_deref())?;
     let cases = paper::matrix();
     let t0 = Instant::now();
     let done = AtomicUsize::new(0);
@@ -107,7 +94,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let sat = paper::fbsc_vs_sat(&results);
     let (beyond_md, beyond_csv) = report::beyond_md_csv(&rows, &standings);
     let (tuned_md, tuned_csv) = report::tuned_md_csv(&tuned_rows);
-    let md = format!("{}{beyond_md}{tuned_md}", report::paper_summary_md(&results, &settings));
+    let md = format!("{}{beyond_md}{tuned_md}", report::paper_summary_md(&results, &settings, &verdicts, &sat));
     write_text(&a.out.join("summary_tuned.csv"), &tuned_csv).context("writing summary_tuned.csv")?;
     write_text(&a.out.join("summary_beyond.csv"), &beyond_csv).context("writing summary_beyond.csv")?;
     write_text(&a.out.join("summary.csv"), &report::paper_summary_csv(&results)).context("writing summary.csv")?;

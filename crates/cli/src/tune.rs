@@ -40,7 +40,7 @@ pub fn run(a: TuneArgs) -> Result<ExitCode> {
     let text = std::fs::read_to_string(&a.spec)
         .map_err(|e| BadInput(format!("cannot read tuning spec `{}`: {e}", a.spec.display())))?;
     let dir = a.spec.parent().unwrap_or(Path::new("."));
-    let all = crate::paper::with_file(contenders::defaults(), a.contenders.as_ref())?;
+    let all = contenders::with_file(contenders::defaults(), a.contenders.as_deref())?;
     let spec = TuneSpec::from_toml_str(&text, dir, &all).map_err(|e| BadInput(format!("{}: {e}", a.spec.display())))?;
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("tune-{}", spec.contender.label)));
     let fp = tune::run::fingerprint(&text, &spec);

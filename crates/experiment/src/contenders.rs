@@ -119,6 +119,20 @@ pub fn load(path: &Path) -> Result<Vec<Contender>, RunError> {
     parse(&src).map_err(|e| RunError::Input(format!("{}: {e}", path.display())))
 }
 
+/// `base` with the contenders of `file` added; a label already in `base` is replaced (what every
+/// campaign's `--contenders FILE` does).
+pub fn with_file(mut base: Vec<Contender>, file: Option<&Path>) -> Result<Vec<Contender>, RunError> {
+    if let Some(f) = file {
+        for c in load(f)? {
+            match base.iter_mut().find(|d| d.label == c.label) {
+                Some(d) => *d = c,
+                None => base.push(c),
+            }
+        }
+    }
+    Ok(base)
+}
+
 /// The contender named `label` among `list`.
 pub fn find<'a>(list: &'a [Contender], label: &str) -> Option<&'a Contender> {
     list.iter().find(|c| c.label == label)

@@ -33,6 +33,17 @@ pub fn write_atomic(
     Ok(())
 }
 
+/// A short fingerprint of a text (64-bit FNV-1a, hex): what sweep.json and the tuning
+/// checkpoint compare to refuse rows of another spec.
+pub fn fingerprint(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
 /// `write_atomic` of a whole string.
 pub fn write_text(path: &Path, text: &str) -> Result<(), RunError> {
     write_atomic(path, |f| std::io::Write::write_all(f, text.as_bytes()))

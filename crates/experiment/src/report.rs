@@ -345,17 +345,21 @@ pub fn paper_claims_md(verdicts: &[ClaimVerdict], sat: &SatComparison, rs: &[Cas
     s
 }
 
-/// summary.md: (a) Tables 4/5 analogue, (b) every run, (c) energy and chattering per controller,
-/// (d) verdicts.
-pub fn paper_summary_md(rs: &[CaseResult], st: &PaperSettings) -> String {
-    let verdicts = paper::verdicts(rs);
-    let sat = paper::fbsc_vs_sat(rs);
+/// The matrix part of summary.md: (a) Tables 4/5 analogue, (b) every run, (c) energy and
+/// chattering per controller, (d) the verdicts (as `paper::verdicts` and `paper::fbsc_vs_sat`
+/// give them).
+pub fn paper_summary_md(
+    rs: &[CaseResult],
+    st: &PaperSettings,
+    verdicts: &[ClaimVerdict],
+    sat: &SatComparison,
+) -> String {
     format!(
         "{}{}{}{}",
         paper_headline_md(rs, st),
         paper_runs_md(rs),
         paper_energy_md(rs),
-        paper_claims_md(&verdicts, &sat, rs)
+        paper_claims_md(verdicts, sat, rs)
     )
 }
 

@@ -82,6 +82,16 @@ pub fn non_negative(key: &str, v: f64) -> Result<(), FieldError> {
     }
 }
 
+/// Every entry finite and > 0; the key of a bad one carries its index (`kp_pos[1]`).
+pub fn positive_each(key: &str, v: &[f64]) -> Result<(), FieldError> {
+    v.iter().enumerate().try_for_each(|(i, x)| positive(&format!("{key}[{i}]"), *x))
+}
+
+/// Every entry finite and >= 0, as `positive_each`.
+pub fn non_negative_each(key: &str, v: &[f64]) -> Result<(), FieldError> {
+    v.iter().enumerate().try_for_each(|(i, x)| non_negative(&format!("{key}[{i}]"), *x))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

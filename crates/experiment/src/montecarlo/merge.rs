@@ -57,7 +57,12 @@ pub fn check_shards(inputs: &[PathBuf]) -> Result<SweepMeta, RunError> {
 
 /// The merged CSV text (the shards checked by `check_shards` first).
 pub fn merge(inputs: &[PathBuf]) -> Result<String, RunError> {
-    check_shards(inputs)?;
+    merged(inputs).map(|(text, _)| text)
+}
+
+/// The merged CSV text and the merged sweep.json.
+pub fn merged(inputs: &[PathBuf]) -> Result<(String, SweepMeta), RunError> {
+    let meta = check_shards(inputs)?;
     let mut header: Option<String> = None;
     let mut rows: Vec<(usize, usize, String)> = Vec::new();
     for (fi, p) in inputs.iter().enumerate() {
@@ -101,5 +106,5 @@ pub fn merge(inputs: &[PathBuf]) -> Result<String, RunError> {
     for r in rows {
         out.push_str(&r.2);
     }
-    Ok(out)
+    Ok((out, meta))
 }

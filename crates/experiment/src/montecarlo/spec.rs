@@ -91,12 +91,7 @@ impl SweepSpec {
             self.seed_is_user_set,
             env!("CARGO_PKG_VERSION")
         );
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in text.bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x100_0000_01b3);
-        }
-        format!("{h:016x}")
+        crate::fs::fingerprint(&text)
     }
 }
 

@@ -109,14 +109,9 @@ pub struct TuneResult {
     pub best_scenario_cost: f64,
 }
 
-/// A fingerprint of the spec's source text and the contender (FNV-1a).
+/// A fingerprint of the spec's source text and the contender.
 pub fn fingerprint(spec_text: &str, spec: &TuneSpec) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in spec_text.bytes().chain(format!("{:?}", spec.contender).bytes()) {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100_0000_01b3);
-    }
-    format!("{h:016x}")
+    crate::fs::fingerprint(&format!("{spec_text}{:?}", spec.contender))
 }
 
 /// Tunes; writes `dir/checkpoint.json` after each generation (atomically) and resumes from it when

@@ -2,6 +2,7 @@
 //! that points the thrust along a desired force, and the flatness feed-forward of the body rates.
 //! Plus-configuration sign conventions: docs/conventions.md.
 
+use crate::error::FieldError;
 use crate::state::Command;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -69,6 +70,19 @@ pub fn paper_tilt_from_force(force: Vector3<f64>, psi: f64) -> (f64, f64) {
     let theta = (-d.x).clamp(-1.0, 1.0).asin();
     let phi = d.y.atan2(d.z);
     (phi, theta)
+}
+
+/// Checks the thrust range (multiples of m g) and the tilt limit the baselines share; keys
+/// relative to `[controller]`.
+pub fn thrust_and_tilt(min_w: f64, max_w: f64, tilt: f64) -> Result<(), FieldError> {
+    crate::error::positive("min_thrust_weights", min_w)?;
+    if !(max_w.is_finite() && max_w > min_w) {
+        return Err(FieldError::new("max_thrust_weights", format!("{max_w} must exceed min_thrust_weights ({min_w})")));
+    }
+    if !(tilt.is_finite() && tilt > 0.0 && tilt < std::f64::consts::FRAC_PI_2) {
+        return Err(FieldError::new("max_tilt_rad", format!("{tilt} must lie in (0, pi/2)")));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -5,10 +5,9 @@
 //! with yaw's priority lowered (PX4's MC_YAW_WEIGHT) -> body-rate PID with the derivative on the
 //! low-passed measurement -> torque J alpha + w x J w.
 
-use super::geometry::{attitude_from_thrust, command_from_wrench, limit_tilt};
-use super::se3::{positive3, thrust_and_tilt};
+use super::geometry::{attitude_from_thrust, command_from_wrench, limit_tilt, thrust_and_tilt};
 use super::Controller;
-use crate::error::{non_negative, positive, FieldError, Within};
+use crate::error::{non_negative, non_negative_each, positive, positive_each, FieldError, Within};
 use crate::state::{Command, VehicleState};
 use crate::trajectory::Reference;
 use crate::vehicle::VehicleParams;
@@ -86,13 +85,6 @@ impl Default for PidConfig {
     }
 }
 
-fn non_negative3(key: &str, v: &[f64; 3]) -> Result<(), FieldError> {
-    for (i, x) in v.iter().enumerate() {
-        non_negative(&format!("{key}[{i}]"), *x)?;
-    }
-    Ok(())
-}
-
 impl PidConfig {
     pub fn label(&self) -> String {
         self.name.clone().unwrap_or_else(|| "pid".into())
@@ -103,21 +95,21 @@ impl PidConfig {
         if let Some(n) = &self.nominal {
             n.validate().within("nominal")?;
         }
-        positive3("pos_p", &self.pos_p)?;
-        positive3("vel_p", &self.vel_p)?;
-        non_negative3("vel_i", &self.vel_i)?;
-        non_negative3("vel_d", &self.vel_d)?;
+        positive_each("pos_p", &self.pos_p)?;
+        positive_each("vel_p", &self.vel_p)?;
+        non_negative_each("vel_i", &self.vel_i)?;
+        non_negative_each("vel_d", &self.vel_d)?;
         non_negative("vel_i_limit_mps2", self.vel_i_limit_mps2)?;
         positive("max_speed_mps[0]", self.max_speed_mps[0])?;
         positive("max_speed_mps[1]", self.max_speed_mps[1])?;
-        positive3("att_p", &self.att_p)?;
+        positive_each("att_p", &self.att_p)?;
         if !(self.yaw_weight.is_finite() && self.yaw_weight > 0.0 && self.yaw_weight <= 1.0) {
             return Err(FieldError::new("yaw_weight", format!("{} must lie in (0, 1]", self.yaw_weight)));
         }
-        positive3("max_rate_radps", &self.max_rate_radps)?;
-        positive3("rate_p", &self.rate_p)?;
-        non_negative3("rate_i", &self.rate_i)?;
-        non_negative3("rate_d", &self.rate_d)?;
+        positive_each("max_rate_radps", &self.max_rate_radps)?;
+        positive_each("rate_p", &self.rate_p)?;
+        non_negative_each("rate_i", &self.rate_i)?;
+        non_negative_each("rate_d", &self.rate_d)?;
         non_negative("rate_i_limit_radps2", self.rate_i_limit_radps2)?;
         positive("d_cutoff_hz", self.d_cutoff_hz)?;
         thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)

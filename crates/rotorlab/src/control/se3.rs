@@ -7,9 +7,9 @@
 //! 2011), give the torque M = J (-K_R e_R - K_w e_w) + w x J w - J (w^ R^T R_d w_d).
 //! (The angular-acceleration feed-forward R^T R_d w_d' is left out, as in RotorPy.)
 
-use super::geometry::{attitude_from_thrust, command_from_wrench, flatness_rates, limit_tilt, vee};
+use super::geometry::{attitude_from_thrust, command_from_wrench, flatness_rates, limit_tilt, thrust_and_tilt, vee};
 use super::Controller;
-use crate::error::{FieldError, Within};
+use crate::error::{positive_each, FieldError, Within};
 use crate::state::{Command, VehicleState};
 use crate::trajectory::Reference;
 use crate::vehicle::VehicleParams;
@@ -67,26 +67,6 @@ impl Default for Se3Config {
     }
 }
 
-/// Checks a gain vector: every entry finite and > 0.
-pub(crate) fn positive3(key: &str, v: &[f64; 3]) -> Result<(), FieldError> {
-    for (i, x) in v.iter().enumerate() {
-        crate::error::positive(&format!("{key}[{i}]"), *x)?;
-    }
-    Ok(())
-}
-
-/// Checks a thrust range and a tilt limit.
-pub(crate) fn thrust_and_tilt(min_w: f64, max_w: f64, tilt: f64) -> Result<(), FieldError> {
-    crate::error::positive("min_thrust_weights", min_w)?;
-    if !(max_w.is_finite() && max_w > min_w) {
-        return Err(FieldError::new("max_thrust_weights", format!("{max_w} must exceed min_thrust_weights ({min_w})")));
-    }
-    if !(tilt.is_finite() && tilt > 0.0 && tilt < std::f64::consts::FRAC_PI_2) {
-        return Err(FieldError::new("max_tilt_rad", format!("{tilt} must lie in (0, pi/2)")));
-    }
-    Ok(())
-}
-
 impl Se3Config {
     pub fn label(&self) -> String {
         self.name.clone().unwrap_or_else(|| "se3".into())
@@ -97,10 +77,10 @@ impl Se3Config {
         if let Some(n) = &self.nominal {
             n.validate().within("nominal")?;
         }
-        positive3("kp_pos", &self.kp_pos)?;
-        positive3("kd_pos", &self.kd_pos)?;
-        positive3("k_att", &self.k_att)?;
-        positive3("k_rate", &self.k_rate)?;
+        positive_each("kp_pos", &self.kp_pos)?;
+        positive_each("kd_pos", &self.kd_pos)?;
+        positive_each("k_att", &self.k_att)?;
+        positive_each("k_rate", &self.k_rate)?;
         thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
     }
 

@@ -105,18 +105,19 @@ impl SlidingModeConfig {
 
     /// Keys relative to `[controller]`.
     pub fn validate(&self) -> Result<(), FieldError> {
-        use super::se3::{positive3, thrust_and_tilt};
+        use super::geometry::thrust_and_tilt;
+        use crate::error::positive_each;
         if let Some(n) = &self.nominal {
             n.validate().within("nominal")?;
         }
-        positive3("lambda_pos", &self.lambda_pos)?;
-        positive3("lambda_att", &self.lambda_att)?;
-        positive3("k_pos", &self.k_pos)?;
-        positive3("boundary_pos", &self.boundary_pos)?;
-        positive3("k_att", &self.k_att)?;
-        positive3("boundary_att", &self.boundary_att)?;
-        positive3("st_bound_pos", &self.st_bound_pos)?;
-        positive3("st_bound_att", &self.st_bound_att)?;
+        positive_each("lambda_pos", &self.lambda_pos)?;
+        positive_each("lambda_att", &self.lambda_att)?;
+        positive_each("k_pos", &self.k_pos)?;
+        positive_each("boundary_pos", &self.boundary_pos)?;
+        positive_each("k_att", &self.k_att)?;
+        positive_each("boundary_att", &self.boundary_att)?;
+        positive_each("st_bound_pos", &self.st_bound_pos)?;
+        positive_each("st_bound_att", &self.st_bound_att)?;
         positive("attitude_rate_filter_s", self.attitude_rate_filter_s)?;
         thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
     }
@@ -152,26 +153,25 @@ pub struct SlidingMode {
 
 const DIAGNOSTICS: [&str; 6] = ["s_x", "s_y", "s_z", "s_phi", "s_theta", "s_psi"];
 
-impl SlidingMode {
-    /// The robust term of channel `ch` for surface `s`; `k`, `phi`, `l` its gains.
-    fn robust(&mut self, ch: usize, s: f64, k: f64, phi: f64, l: f64, dt: f64) -> f64 {
-        self.s[ch] = s;
-        match self.cfg.law {
-            SlidingLaw::BoundaryLayer => -k * (s / phi).clamp(-1.0, 1.0),
-            SlidingLaw::SuperTwisting => {
-                let (k1, k2) = (1.5 * l.sqrt(), 1.1 * l);
-                // sgn(0) = 0 (f64::signum gives 1 at +0): on the surface the law does nothing.
-                let sgn = if s > 0.0 {
-                    1.0
-                } else if s < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                };
-                let u = -k1 * s.abs().sqrt() * sgn + self.v[ch];
-                self.v[ch] -= k2 * sgn * dt;
-                u
-            }
+/// The robust term for surface `s` with gains `k`, `phi`, `l`; `v` is the channel's
+/// super-twisting integral.
+#[allow(clippy::too_many_arguments)]
+fn robust(law: SlidingLaw, v: &mut f64, s: f64, k: f64, phi: f64, l: f64, dt: f64) -> f64 {
+    match law {
+        SlidingLaw::BoundaryLayer => -k * (s / phi).clamp(-1.0, 1.0),
+        SlidingLaw::SuperTwisting => {
+            let (k1, k2) = (1.5 * l.sqrt(), 1.1 * l);
+            // sgn(0) = 0 (f64::signum gives 1 at +0): on the surface the law does nothing.
+            let sgn = if s > 0.0 {
+                1.0
+            } else if s < 0.0 {
+                -1.0
+            } else {
+                0.0
+            };
+            let u = -k1 * s.abs().sqrt() * sgn + *v;
+            *v -= k2 * sgn * dt;
+            u
         }
     }
 }
@@ -190,14 +190,15 @@ impl Controller for SlidingMode {
     }
 
     fn update(&mut self, _t: f64, dt: f64, st: &VehicleState, r: &Reference) -> Command {
-        let c = self.cfg.clone();
+        let c = &self.cfg;
         let p = self.nominal;
         // ---- position surfaces -> commanded accelerations ----
         let acc: [f64; 3] = std::array::from_fn(|i| {
             let e = st.position_m[i] - r.pos[0][i];
             let de = st.velocity_mps[i] - r.pos[1][i];
             let s = de + c.lambda_pos[i] * e;
-            let rob = self.robust(i, s, c.k_pos[i], c.boundary_pos[i], c.st_bound_pos[i], dt);
+            self.s[i] = s;
+            let rob = robust(c.law, &mut self.v[i], s, c.k_pos[i], c.boundary_pos[i], c.st_bound_pos[i], dt);
             r.pos[2][i] - c.lambda_pos[i] * de + rob
         });
         // ---- thrust and desired tilt: (u_s / m) R e3 = acc + g e3, limited in tilt ----
@@ -234,7 +235,8 @@ impl Controller for SlidingMode {
         let mut dd = [0.0; 3];
         for i in 0..3 {
             let s = de[i] + c.lambda_att[i] * e[i];
-            let rob = self.robust(3 + i, s, c.k_att[i], c.boundary_att[i], c.st_bound_att[i], dt);
+            self.s[3 + i] = s;
+            let rob = robust(c.law, &mut self.v[3 + i], s, c.k_att[i], c.boundary_att[i], c.st_bound_att[i], dt);
             dd[i] = ff[i] - c.lambda_att[i] * de[i] + rob;
         }
         let b = self.b;
