@@ -347,8 +347,21 @@ impl Scenario {
             };
             ScenarioError { key, line: Some(line), message: e.message().to_string() }
         })?;
+        let sc = match sc.vehicle.preset {
+            None => sc,
+            Some(p) => Self::with_preset(p, src)?,
+        };
         sc.validate().map_err(|e| ScenarioError::located(e, src))?;
         Ok(sc)
+    }
+
+    /// The scenario `src` (already known to parse) over the preset's values.
+    fn with_preset(p: crate::vehicle::Preset, src: &str) -> Result<Self, ScenarioError> {
+        let fail = |message: String| ScenarioError { key: "vehicle.preset".into(), line: locate(src, "vehicle.preset"), message };
+        let own: toml::Table = toml::from_str(src).map_err(|e| fail(e.message().to_string()))?;
+        let merged = p.merge_under(own).map_err(fail)?;
+        Scenario::deserialize(toml::Value::Table(merged))
+            .map_err(|e| fail(format!("the preset `{}` with this scenario's values: {}", p.name(), e.message())))
     }
 
     /// The embedded default: the paper's helix under BSC on the paper model.

@@ -12,7 +12,7 @@ pub mod rotor;
 
 pub use paper::PaperModel;
 pub use rigid_body::{RigidBody, RigidBodyParams};
-pub use rotor::{Mixer, RotorParams};
+pub use rotor::{Frame, Mixer, RotorParams};
 
 pub use crate::state::{Command, VehicleState};
 
@@ -58,7 +58,7 @@ impl PlantConfig {
     pub fn rotor_torque_constant(&self) -> Option<f64> {
         match self.model {
             PlantKind::Paper => None,
-            PlantKind::RigidBody => Some(Mixer::new(&self.rigid_body.rotor).km),
+            PlantKind::RigidBody => Some(self.rigid_body.rotor.torque_constant()),
         }
     }
 

@@ -4,7 +4,7 @@
 //! z up), world frame z up. The paper's Euler angles are read off the attitude (conventions.md):
 //! with the Z-X-Y sequence R = Rz(psi) Rx(a) Ry(b), phi = -a and theta = -b.
 
-use super::rotor::{Mixer, RotorParams, SPIN};
+use super::rotor::{Frame, Mixer, RotorParams, SPIN};
 use super::{Command, Loads, Payload, Plant, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
 use crate::error::{FieldError, Within};
 use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
@@ -35,6 +35,11 @@ pub struct RigidBodyParams {
     pub products_of_inertia: [f64; 3],
     /// Linear drag coefficients along body x, y, z, N s/m: F = -R D R^T v_air.
     pub drag_coeffs_nspm: [f64; 3],
+    /// Rotor layout: "plus" (the paper's) or "x".
+    pub frame: Frame,
+    /// For an X frame, the rotors' offsets (|x_b|, |y_b|) from the centre of mass, m; by default
+    /// both equal `vehicle.arm_m` (the moment arm).
+    pub rotor_offsets_m: Option<[f64; 2]>,
     pub rotor: RotorParams,
 }
 
@@ -43,6 +48,8 @@ impl Default for RigidBodyParams {
         Self {
             products_of_inertia: [0.0; 3],
             drag_coeffs_nspm: DEFAULT_DRAG_COEFFS_NSPM,
+            frame: Frame::Plus,
+            rotor_offsets_m: None,
             rotor: RotorParams::default(),
         }
     }
@@ -60,6 +67,19 @@ impl RigidBodyParams {
                 ));
             }
         }
+        if let Some(o) = self.rotor_offsets_m {
+            for (i, a) in o.iter().enumerate() {
+                if !(a.is_finite() && *a > 0.0) {
+                    return Err(FieldError::new(format!("rotor_offsets_m[{i}]"), format!("{a} must be a positive distance, m")));
+                }
+            }
+            if self.frame == Frame::Plus {
+                return Err(FieldError::new(
+                    "rotor_offsets_m",
+                    "is for an X frame: set frame = \"x\", or leave it out (a plus frame's rotors sit at vehicle.arm_m)",
+                ));
+            }
+        }
         if let Some(i) = self.products_of_inertia.iter().position(|p| !p.is_finite()) {
             return Err(FieldError::new(format!("products_of_inertia[{i}]"), "must be a finite number"));
         }
@@ -74,6 +94,18 @@ impl RigidBodyParams {
             ));
         }
         Ok(())
+    }
+}
+
+impl RigidBodyParams {
+    /// The X frame's rotor offsets (a_x, a_y), m, for moment arm `arm_m`.
+    pub fn offsets_m(&self, arm_m: f64) -> [f64; 2] {
+        self.rotor_offsets_m.unwrap_or([arm_m, arm_m])
+    }
+
+    /// The mixer of this airframe with moment arm `arm_m`.
+    pub fn mixer(&self, arm_m: f64) -> Mixer {
+        Mixer::for_airframe(&self.rotor, self.frame, self.offsets_m(arm_m), arm_m)
     }
 }
 
@@ -105,7 +137,7 @@ impl RigidBody {
         let inertia_inv = inertia.try_inverse().unwrap_or_else(|| {
             Matrix3::from_diagonal(&Vector3::new(1.0 / vehicle.ixx, 1.0 / vehicle.iyy, 1.0 / vehicle.izz))
         });
-        let mixer = Mixer::new(&params.rotor);
+        let mixer = params.mixer(vehicle.arm_m);
         let q = attitude_from_paper_euler(initial.euler_rad);
         let w = body_rates_from_paper(initial.euler_rad, initial.euler_rate_radps);
         let w_hover = mixer.speed_for_force(vehicle.weight_n() / 4.0);
@@ -212,13 +244,14 @@ impl RigidBody {
             forces[i] = eta[i] * self.mixer.kf * speeds[i] * speeds[i]; // T = k_f w^2, times the rotor's effectiveness
         }
         let thrust: f64 = forces.iter().sum();
-        let l = self.vehicle.arm_m;
         // Moments of the rotor forces and the rotors' drag torques (-s_i k_m w_i^2 about z_b).
         let drag_yaw: f64 = (0..4).map(|i| -SPIN[i] * eta[i] * self.mixer.km * speeds[i] * speeds[i]).sum();
         // A shifted centre of mass r leaves the thrust acting at -r from it: moment (-r) x F.
         let r = self.payload.com_offset_m;
         let com_moment = Vector3::new(-r[0], -r[1], -r[2]).cross(&Vector3::new(0.0, 0.0, thrust));
-        let tau = Vector3::new(l * (forces[1] - forces[3]), l * (forces[2] - forces[0]), drag_yaw) + com_moment;
+        let (tau_x, tau_y) =
+            self.mixer.roll_pitch_torques(&forces, self.vehicle.arm_m, self.params.offsets_m(self.vehicle.arm_m));
+        let tau = Vector3::new(tau_x, tau_y, drag_yaw) + com_moment;
         // Rotor angular momentum along z_b and its rate (reaction torque of spinning the rotors up).
         let h_rotor: f64 = (0..4).map(|i| SPIN[i] * speeds[i]).sum::<f64>() * rp.rotor_inertia_kgm2;
         let dh_rotor: f64 = (0..4).map(|i| SPIN[i] * dspeeds[i]).sum::<f64>() * rp.rotor_inertia_kgm2;

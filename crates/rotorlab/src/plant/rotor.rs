@@ -24,6 +24,11 @@ pub struct RotorParams {
     pub max_speed_radps: f64,
     /// Rotor + motor-bell inertia about its axis, kg m^2 (gyroscopic and reaction torques).
     pub rotor_inertia_kgm2: f64,
+    /// k_f in T = k_f w^2, N s^2, where a source gives it directly (a system identification):
+    /// it then replaces the value derived from `aero`.
+    pub thrust_constant_ns2: Option<f64>,
+    /// k_m in Q = k_m w^2, N m s^2, likewise.
+    pub torque_constant_nms2: Option<f64>,
 }
 
 impl Default for RotorParams {
@@ -34,6 +39,8 @@ impl Default for RotorParams {
             min_speed_radps: 0.0,
             max_speed_radps: 1000.0,
             rotor_inertia_kgm2: 3.0e-5,
+            thrust_constant_ns2: None,
+            torque_constant_nms2: None,
         }
     }
 }
@@ -62,8 +69,40 @@ impl RotorParams {
             self.max_speed_radps > self.min_speed_radps,
             "must exceed min_speed_radps",
         )?;
-        check("rotor_inertia_kgm2", self.rotor_inertia_kgm2, self.rotor_inertia_kgm2 >= 0.0, "must be >= 0")
+        check("rotor_inertia_kgm2", self.rotor_inertia_kgm2, self.rotor_inertia_kgm2 >= 0.0, "must be >= 0")?;
+        if let Some(k) = self.thrust_constant_ns2 {
+            check("thrust_constant_ns2", k, k > 0.0, "must be positive (N s^2; leave it out to derive k_f from aero)")?;
+        }
+        if let Some(k) = self.torque_constant_nms2 {
+            check("torque_constant_nms2", k, k > 0.0, "must be positive (N m s^2; leave it out to derive k_m from aero)")?;
+        }
+        Ok(())
     }
+
+    /// k_f, N s^2: the given value, else eq (9) from `aero`.
+    pub fn thrust_constant(&self) -> f64 {
+        self.thrust_constant_ns2.unwrap_or_else(|| self.aero.thrust_constant())
+    }
+
+    /// k_m, N m s^2: the given value, else eq (10) from `aero`.
+    pub fn torque_constant(&self) -> f64 {
+        self.torque_constant_nms2.unwrap_or_else(|| self.aero.torque_constant())
+    }
+}
+
+/// Where the four rotors sit. The paper's inputs are the same for both: the airframe's moment arm
+/// l (`vehicle.arm_m`) scales tau_phi and tau_theta into torques, -l tau_phi about x_b and
+/// -l tau_theta about y_b, and the mixer finds the rotor forces that give them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Frame {
+    /// Rotor 1 on +x_b, 2 on +y_b, 3 on -x_b, 4 on -y_b, each at distance l (the paper's layout).
+    #[default]
+    Plus,
+    /// Rotor 1 at (+a_x, +a_y) (front left), 2 at (-a_x, +a_y), 3 at (-a_x, -a_y), 4 at (+a_x, -a_y);
+    /// 1 and 3 counter-clockwise. (a_x, a_y) = `rotor_offsets_m`, by default (l, l): then l is
+    /// the centre-to-rotor distance over sqrt 2.
+    X,
 }
 
 /// Maps the paper's inputs to rotor forces and back, for a plus configuration with arm l:
@@ -79,13 +118,47 @@ pub struct Mixer {
     pub km: f64,
     pub min_force_n: f64,
     pub max_force_n: f64,
+    /// The layout; for `Frame::X`, `pair_scale` = (l / a_x, l / a_y).
+    pub frame: Frame,
+    pub pair_scale: [f64; 2],
 }
 
 impl Mixer {
+    /// A plus-frame mixer for these rotors.
     pub fn new(p: &RotorParams) -> Self {
-        let kf = p.aero.thrust_constant();
-        let km = p.aero.torque_constant();
-        Self { kf, km, min_force_n: kf * p.min_speed_radps.powi(2), max_force_n: kf * p.max_speed_radps.powi(2) }
+        let kf = p.thrust_constant();
+        let km = p.torque_constant();
+        Self {
+            kf,
+            km,
+            min_force_n: kf * p.min_speed_radps.powi(2),
+            max_force_n: kf * p.max_speed_radps.powi(2),
+            frame: Frame::Plus,
+            pair_scale: [1.0, 1.0],
+        }
+    }
+
+    /// The mixer of an airframe: its rotors, layout, the rotors' offsets (a_x, a_y) for an X
+    /// frame, and the moment arm l of the paper's inputs.
+    pub fn for_airframe(p: &RotorParams, frame: Frame, offsets_m: [f64; 2], arm_m: f64) -> Self {
+        let pair_scale = match frame {
+            Frame::Plus => [1.0, 1.0],
+            Frame::X => [arm_m / offsets_m[0], arm_m / offsets_m[1]],
+        };
+        Self { frame, pair_scale, ..Self::new(p) }
+    }
+
+    /// Torques about x_b and y_b of rotor forces `f`, N m, on an airframe of moment arm `arm_m`
+    /// and X-frame offsets `offsets_m`: sum of r_i x (0, 0, F_i).
+    #[inline]
+    pub fn roll_pitch_torques(&self, f: &[f64; 4], arm_m: f64, offsets_m: [f64; 2]) -> (f64, f64) {
+        match self.frame {
+            Frame::Plus => (arm_m * (f[1] - f[3]), arm_m * (f[2] - f[0])),
+            Frame::X => {
+                let [ax, ay] = offsets_m;
+                (ay * (f[0] + f[1] - f[2] - f[3]), -ax * (f[0] - f[1] - f[2] + f[3]))
+            }
+        }
     }
 
     /// c = k_m / k_f, m.
@@ -97,14 +170,33 @@ impl Mixer {
     pub fn command_to_forces(&self, c: &Command) -> [f64; 4] {
         let y = c.tau_psi_nm / (4.0 * self.torque_ratio_m());
         let u = c.thrust_n / 4.0;
-        [u + c.tau_theta_n / 2.0 - y, u - c.tau_phi_n / 2.0 + y, u - c.tau_theta_n / 2.0 - y, u + c.tau_phi_n / 2.0 + y]
+        match self.frame {
+            Frame::Plus => [
+                u + c.tau_theta_n / 2.0 - y,
+                u - c.tau_phi_n / 2.0 + y,
+                u - c.tau_theta_n / 2.0 - y,
+                u + c.tau_phi_n / 2.0 + y,
+            ],
+            Frame::X => {
+                // P = F3 + F4 - F1 - F2 = tau_phi l / a_y, Q = F1 + F4 - F2 - F3 = tau_theta l / a_x.
+                let p = c.tau_phi_n * self.pair_scale[1] / 4.0;
+                let q = c.tau_theta_n * self.pair_scale[0] / 4.0;
+                [u - p + q - y, u - p - q + y, u + p - q - y, u + p + q + y]
+            }
+        }
     }
 
     pub fn forces_to_command(&self, f: &[f64; 4]) -> Command {
+        let (tau_phi_n, tau_theta_n) = match self.frame {
+            Frame::Plus => (f[3] - f[1], f[0] - f[2]),
+            Frame::X => {
+                ((f[2] + f[3] - f[0] - f[1]) / self.pair_scale[1], (f[0] + f[3] - f[1] - f[2]) / self.pair_scale[0])
+            }
+        };
         Command {
             thrust_n: f.iter().sum(),
-            tau_phi_n: f[3] - f[1],
-            tau_theta_n: f[0] - f[2],
+            tau_phi_n,
+            tau_theta_n,
             tau_psi_nm: self.torque_ratio_m() * (-f[0] + f[1] - f[2] + f[3]),
         }
     }
@@ -153,6 +245,24 @@ mod tests {
             prop_assert!((back.tau_phi_n - a).abs() < 1e-12);
             prop_assert!((back.tau_theta_n - b).abs() < 1e-12);
             prop_assert!((back.tau_psi_nm - c).abs() < 1e-12);
+        }
+
+        #[test]
+        fn x_mixer_round_trips_and_gives_the_commanded_torques(u in 0.0..2.0f64, a in -0.2..0.2f64, b in -0.2..0.2f64, c in -0.01..0.01f64) {
+            let (l, off) = (0.09, [0.075, 0.10]);
+            let m = Mixer::for_airframe(&RotorParams::default(), Frame::X, off, l);
+            let cmd = Command { thrust_n: u, tau_phi_n: a, tau_theta_n: b, tau_psi_nm: c };
+            let f = m.command_to_forces(&cmd);
+            let back = m.forces_to_command(&f);
+            prop_assert!((back.thrust_n - u).abs() < 1e-12 && (back.tau_psi_nm - c).abs() < 1e-12);
+            prop_assert!((back.tau_phi_n - a).abs() < 1e-12 && (back.tau_theta_n - b).abs() < 1e-12);
+            // The torques of the rotor positions r_i x F_i are those of the paper's inputs.
+            let pos = [[off[0], off[1]], [-off[0], off[1]], [-off[0], -off[1]], [off[0], -off[1]]];
+            let tx: f64 = (0..4).map(|i| pos[i][1] * f[i]).sum();
+            let ty: f64 = (0..4).map(|i| -pos[i][0] * f[i]).sum();
+            let (rx, ry) = m.roll_pitch_torques(&f, l, off);
+            prop_assert!((tx - rx).abs() < 1e-12 && (ty - ry).abs() < 1e-12);
+            prop_assert!((tx + l * a).abs() < 1e-12 && (ty + l * b).abs() < 1e-12);
         }
 
         #[test]

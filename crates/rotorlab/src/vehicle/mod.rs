@@ -1,6 +1,10 @@
 //! Vehicle parameters: the paper's design values (section 5) and the rotor aerodynamics of
 //! eqs (9)-(14), from which the rigid body's thrust and drag coefficients are derived.
 
+pub mod preset;
+
+pub use preset::Preset;
+
 use crate::error::{positive, FieldError};
 use serde::{Deserialize, Serialize};
 
@@ -8,9 +12,14 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct VehicleParams {
+    /// The preset this vehicle started from (`vehicle.preset`), if any: its values fill every
+    /// key of `[vehicle]` and `[plant.rigid_body]` the scenario leaves out.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preset: Option<Preset>,
     /// Mass, kg.
     pub mass_kg: f64,
-    /// Arm length: centre of mass to rotor axis, m.
+    /// Moment arm l of the paper's inputs, m: torque -l tau_phi about x_b. For a plus frame the
+    /// centre-to-rotor distance; for an X frame that distance over sqrt 2 by default.
     pub arm_m: f64,
     /// Gravitational acceleration, m/s^2.
     pub gravity_mps2: f64,
@@ -30,6 +39,7 @@ impl Default for VehicleParams {
     /// The paper's values (section 5): m 0.8 kg, l 0.35 m, g 9.8, Ix = Iy = 0.01656, Iz = 0.037255.
     fn default() -> Self {
         Self {
+            preset: None,
             mass_kg: 0.8,
             arm_m: 0.35,
             gravity_mps2: 9.8,
@@ -69,7 +79,7 @@ impl VehicleParams {
 
     /// Validated construction.
     pub fn new(mass_kg: f64, arm_m: f64, gravity_mps2: f64, ixx: f64, iyy: f64, izz: f64) -> Result<Self, FieldError> {
-        let p = Self { mass_kg, arm_m, gravity_mps2, ixx, iyy, izz, allow_nonphysical_inertia: false };
+        let p = Self { preset: None, mass_kg, arm_m, gravity_mps2, ixx, iyy, izz, allow_nonphysical_inertia: false };
         p.validate()?;
         Ok(p)
     }

@@ -1,0 +1,82 @@
+//! Vehicle presets: airframes from published identifications, as scenario fragments. A scenario
+//! names one with `vehicle.preset = "NAME"`; every key it writes itself still wins over the
+//! preset's. Each file under `crates/rotorlab/presets/` cites its sources; docs/vehicles.md has
+//! the table.
+
+use serde::{Deserialize, Serialize};
+
+/// The presets rotorlab ships.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// The paper's vehicle, flagged non-physical (Iz > Ix + Iy).
+    Paper,
+    /// The paper's vehicle with an Iz a rigid body can have.
+    PaperPhysical,
+    /// Bitcraze Crazyflie 2.0 (Luis and Le Ny 2016).
+    Crazyflie,
+    /// AscTec Hummingbird as RotorPy ships it.
+    Hummingbird,
+    /// A 5-inch racing quadrotor: Agilicious (Foehn et al. 2022).
+    Agilicious,
+}
+
+impl Preset {
+    pub const ALL: [Preset; 5] =
+        [Preset::Paper, Preset::PaperPhysical, Preset::Crazyflie, Preset::Hummingbird, Preset::Agilicious];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Paper => "paper",
+            Preset::PaperPhysical => "paper_physical",
+            Preset::Crazyflie => "crazyflie",
+            Preset::Hummingbird => "hummingbird",
+            Preset::Agilicious => "agilicious",
+        }
+    }
+
+    /// The preset as a scenario fragment (`[vehicle]`, `[plant.rigid_body]` and its rotor).
+    pub fn toml(self) -> &'static str {
+        match self {
+            Preset::Paper => include_str!("../../presets/paper.toml"),
+            Preset::PaperPhysical => include_str!("../../presets/paper_physical.toml"),
+            Preset::Crazyflie => include_str!("../../presets/crazyflie.toml"),
+            Preset::Hummingbird => include_str!("../../presets/hummingbird.toml"),
+            Preset::Agilicious => include_str!("../../presets/agilicious.toml"),
+        }
+    }
+
+    /// The hover rotor speed from the source's own numbers, rad/s: sqrt(m g / (4 k_f)) in the
+    /// source's units (rpm for the Crazyflie's C_T), converted once here; `None` where rotorlab
+    /// chose the rotors itself (the paper gives none).
+    pub fn source_hover_speed_radps(self) -> Option<f64> {
+        let rpm_to_radps = std::f64::consts::TAU / 60.0;
+        match self {
+            Preset::Paper | Preset::PaperPhysical => None,
+            // Luis and Le Ny: C_T = 3.1582e-10 N/rpm^2, m 0.027 kg, g 9.81.
+            Preset::Crazyflie => Some((0.027_f64 * 9.81 / (4.0 * 3.1582e-10)).sqrt() * rpm_to_radps),
+            Preset::Hummingbird => Some((0.5_f64 * 9.81 / (4.0 * 5.57e-6)).sqrt()),
+            Preset::Agilicious => Some((0.752_f64 * 9.81 / (4.0 * 1.562522e-6)).sqrt()),
+        }
+    }
+
+    /// Merges the preset under a scenario's own table: the scenario's keys win, tables merge
+    /// key by key.
+    pub fn merge_under(self, scenario: toml::Table) -> Result<toml::Table, String> {
+        let mut base: toml::Table =
+            toml::from_str(self.toml()).map_err(|e| format!("preset `{}` is not valid TOML: {e}", self.name()))?;
+        merge(&mut base, scenario);
+        Ok(base)
+    }
+}
+
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
