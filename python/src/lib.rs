@@ -349,18 +349,19 @@ fn fly(py: Python<'_>, scenario: &PyScenario, controller: Option<Py<PyAny>>) -> 
             let label =
                 obj.getattr(py, "label").and_then(|l| l.extract::<String>(py)).unwrap_or_else(|_| "python".to_string());
             let mut c = PyController { obj, label, error: None };
-            let mut plant = rotorlab::run::build_plant(&sc);
+            let trajectory = sc.build_trajectory().map_err(value_error)?;
+            let mut plant = rotorlab::run::build_plant(&sc, &trajectory);
             let cfg = rotorlab::sim::LoopConfig {
                 duration_s: sc.duration_s,
                 control_period_s: sc.control_period_s,
                 limits: sc.limits,
             };
-            let f = rotorlab::sim::fly(plant.as_mut(), &mut c, &sc.trajectory, &sc.disturbance, &cfg);
+            let f = rotorlab::sim::fly(plant.as_mut(), &mut c, &trajectory, &sc.disturbance, &cfg);
             if let Some(e) = c.error.take() {
                 return Err(e);
             }
             let metrics = rotorlab::metrics::compute(&f.log, &rotorlab::run::metrics_config(&sc));
-            flight(rotorlab::RunResult { flight: f, metrics })
+            flight(rotorlab::RunResult { flight: f, metrics, warnings: trajectory.warnings })
         }
     }
 }

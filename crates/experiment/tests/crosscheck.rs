@@ -25,11 +25,12 @@ fn se3_agrees_with_rotorpy_on_the_same_vehicle_and_reference() {
     assert!(!r.flight.outcome.diverged());
     let golden = include_str!("golden/se3_rotorpy_helix.csv");
     let (mut worst, mut peak, mut n) = (0.0f64, 0.0f64, 0);
+    let trajectory = sc.build_trajectory().unwrap();
     for line in golden.lines().skip(1) {
         let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
         let k = (v[0] / sc.control_period_s).round() as usize;
         let s = &r.flight.log.samples[k];
-        let reference = sc.trajectory.reference(v[0]);
+        let reference = trajectory.reference(v[0]);
         for i in 0..3 {
             let e_ours = s.state.position_m[i] - reference.pos[0][i];
             let e_theirs = v[1 + i] - reference.pos[0][i];

@@ -87,6 +87,11 @@ pub fn positive_each(key: &str, v: &[f64]) -> Result<(), FieldError> {
     v.iter().enumerate().try_for_each(|(i, x)| positive(&format!("{key}[{i}]"), *x))
 }
 
+/// Every entry finite, as `positive_each`.
+pub fn finite_each(key: &str, v: &[f64]) -> Result<(), FieldError> {
+    v.iter().enumerate().try_for_each(|(i, x)| finite(&format!("{key}[{i}]"), *x))
+}
+
 /// Every entry finite and >= 0, as `positive_each`.
 pub fn non_negative_each(key: &str, v: &[f64]) -> Result<(), FieldError> {
     v.iter().enumerate().try_for_each(|(i, x)| non_negative(&format!("{key}[{i}]"), *x))

@@ -7,10 +7,12 @@ use crate::metrics::{self, Metrics, MetricsConfig};
 use crate::plant::Plant;
 use crate::scenario::Scenario;
 use crate::sim::{self, Flight, LoopConfig};
+use crate::trajectory::{BuiltTrajectory, Trajectory};
 
-/// The plant a scenario asks for, with the plant's true parameters.
-pub fn build_plant(sc: &Scenario) -> Box<dyn Plant> {
-    sc.plant.build(sc.vehicle, sc.initial_state(), sc.solver)
+/// The plant a scenario asks for, with the plant's true parameters, at the scenario's start on
+/// `trajectory` (its built trajectory).
+pub fn build_plant(sc: &Scenario, trajectory: &dyn Trajectory) -> Box<dyn Plant> {
+    sc.plant.build(sc.vehicle, sc.initial_state(trajectory), sc.solver)
 }
 
 /// The controller a scenario asks for, on its nominal parameters only. Fails only where a fuzzy
@@ -31,21 +33,24 @@ pub fn metrics_config(sc: &Scenario) -> MetricsConfig {
     }
 }
 
-/// A flown scenario with its metrics.
+/// A flown scenario with its metrics and what building its trajectory had to say.
 #[derive(Debug, Clone)]
 pub struct RunResult {
     pub flight: Flight,
     pub metrics: Metrics,
+    /// Warnings of the trajectory's build (a CSV file's derivatives, a limit not met).
+    pub warnings: Vec<String>,
 }
 
 /// Validates and flies a scenario (the limits on its size and work are checked before anything
 /// is allocated).
 pub fn fly_scenario(sc: &Scenario) -> Result<RunResult, FieldError> {
     sc.validate()?;
-    let mut plant = build_plant(sc);
+    let trajectory: BuiltTrajectory = sc.build_trajectory()?;
+    let mut plant = build_plant(sc, &trajectory);
     let mut controller = build_controller(sc)?;
     let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
-    let flight = sim::fly(plant.as_mut(), controller.as_mut(), &sc.trajectory, &sc.disturbance, &cfg);
+    let flight = sim::fly(plant.as_mut(), controller.as_mut(), &trajectory, &sc.disturbance, &cfg);
     let metrics = metrics::compute(&flight.log, &metrics_config(sc));
-    Ok(RunResult { flight, metrics })
+    Ok(RunResult { flight, metrics, warnings: trajectory.warnings })
 }

@@ -9,7 +9,7 @@ use crate::ode::SolverConfig;
 pub use crate::plant::{PlantConfig, PlantKind};
 use crate::sim::DivergenceLimits;
 use crate::state::VehicleState;
-use crate::trajectory::TrajectoryConfig;
+use crate::trajectory::{BuiltTrajectory, Trajectory, TrajectoryConfig, YawConfig};
 use crate::vehicle::VehicleParams;
 use serde::{Deserialize, Serialize};
 
@@ -194,6 +194,9 @@ pub struct Scenario {
     pub controller: ControllerConfig,
     #[serde(default)]
     pub trajectory: TrajectoryConfig,
+    /// The yaw reference; absent, the trajectory's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yaw: Option<YawConfig>,
     #[serde(default)]
     pub initial: Initial,
     #[serde(default)]
@@ -357,7 +360,11 @@ impl Scenario {
 
     /// The scenario `src` (already known to parse) over the preset's values.
     fn with_preset(p: crate::vehicle::Preset, src: &str) -> Result<Self, ScenarioError> {
-        let fail = |message: String| ScenarioError { key: "vehicle.preset".into(), line: locate(src, "vehicle.preset"), message };
+        let fail = |message: String| ScenarioError {
+            key: "vehicle.preset".into(),
+            line: locate(src, "vehicle.preset"),
+            message,
+        };
         let own: toml::Table = toml::from_str(src).map_err(|e| fail(e.message().to_string()))?;
         let merged = p.merge_under(own).map_err(fail)?;
         Scenario::deserialize(toml::Value::Table(merged))
@@ -436,6 +443,9 @@ impl Scenario {
         self.plant.validate(&self.vehicle).within("plant")?;
         self.controller.validate().within("controller")?;
         self.trajectory.validate().within("trajectory")?;
+        if let Some(y) = &self.yaw {
+            y.validate().within("yaw")?;
+        }
         self.solver.validate().within("solver")?;
         self.disturbance.validate().within("disturbance")?;
         if let Initial::State(init) = &self.initial {
@@ -465,15 +475,20 @@ impl Scenario {
         Ok(())
     }
 
-    /// The state the flight starts from.
-    pub fn initial_state(&self) -> VehicleState {
+    /// The trajectory to fly, built once (waypoints solved, a CSV file read and fitted), with
+    /// the yaw reference applied. Keys of errors are full (`trajectory.file`, `yaw.rate_radps`).
+    pub fn build_trajectory(&self) -> Result<BuiltTrajectory, FieldError> {
+        self.trajectory.build(self.yaw.as_ref(), self.duration_s)
+    }
+
+    /// The state the flight starts from, on the built trajectory (for `"on_reference"`).
+    pub fn initial_state(&self, trajectory: &dyn Trajectory) -> VehicleState {
         match self.initial {
             Initial::State(s) => s.into(),
             Initial::OnReference => {
                 use crate::control::geometry::{attitude_from_thrust, flatness_rates};
-                use crate::trajectory::Trajectory;
                 use nalgebra::Vector3;
-                let r = self.trajectory.reference(0.0);
+                let r = trajectory.reference(0.0);
                 let g = self.vehicle.gravity_mps2;
                 let f = Vector3::from(r.pos[2]) + Vector3::new(0.0, 0.0, g);
                 let rd = attitude_from_thrust(f, r.yaw[0]);
@@ -482,6 +497,17 @@ impl Scenario {
                 let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rd);
                 let (euler, rates) = crate::state::paper_euler(&q, &w);
                 VehicleState { position_m: r.pos[0], velocity_mps: r.pos[1], euler_rad: euler, euler_rate_radps: rates }
+            }
+        }
+    }
+
+    /// Makes the relative file paths of a scenario read from `dir` (a CSV trajectory) relative
+    /// to that folder, as a user writing the file means them.
+    pub fn resolve_paths(&mut self, dir: &std::path::Path) {
+        if let TrajectoryConfig::Csv(c) = &mut self.trajectory {
+            let p = std::path::Path::new(&c.file);
+            if p.is_relative() {
+                c.file = dir.join(p).to_string_lossy().into_owned();
             }
         }
     }

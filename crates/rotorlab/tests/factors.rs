@@ -162,7 +162,7 @@ fn sensor_noise_bias_and_delay_reach_the_controller_and_not_the_plant() {
         ..Sensing::default()
     };
     let noisy = Disturbance { seed: 3, sensing: Some(sensing), ..Disturbance::none() };
-    let traj = TrajectoryConfig::Hover { position_m: [0.0, 0.0, 1.0], yaw_rad: 0.0 };
+    let traj = TrajectoryConfig::Hover { position_m: [0.0, 0.0, 1.0], yaw_rad: 0.0 }.build(None, 20.0).unwrap();
     let cfg = LoopConfig { duration_s: 20.0, control_period_s: 0.01, limits: DivergenceLimits::default() };
     let fly = |d: &Disturbance| {
         let mut p =

@@ -63,6 +63,25 @@ fn variants() -> Vec<Scenario> {
         TrajectoryConfig::Hover { position_m: [0.0; 3], yaw_rad: 0.0 },
         TrajectoryConfig::Circle { radius_m: 1.0, angular_rate_radps: 0.5, altitude_m: 1.0 },
         TrajectoryConfig::FigureEight { amplitude_m: 1.0, angular_rate_radps: 0.5, altitude_m: 1.0 },
+        TrajectoryConfig::Lissajous {
+            amplitude_m: [1.0; 3],
+            angular_rate_radps: [0.5; 3],
+            phase_rad: [0.0; 3],
+            center_m: [0.0; 3],
+        },
+        TrajectoryConfig::Waypoints(rotorlab::trajectory::min_snap::WaypointsConfig {
+            points_m: vec![[0.0; 3], [1.0; 3]],
+            times_s: Some(vec![0.0, 2.0]),
+            mean_speed_mps: 1.0,
+            max_speed_mps: Some(1.0),
+            max_accel_mps2: Some(1.0),
+            corridor_m: Some(0.1),
+        }),
+        TrajectoryConfig::Csv(rotorlab::trajectory::spline::CsvConfig {
+            file: "path.csv".into(),
+            knot_spacing_s: Some(0.05),
+            smoothing: 1e-4,
+        }),
     ];
     let mut d = Disturbance::paper();
     d.sine[0].end_s = Some(5.0);
@@ -84,6 +103,22 @@ fn variants() -> Vec<Scenario> {
     full.output = OutputConfig { dir: Some("out/x".into()), every: 1 };
     v.push(full);
     v.push(base.clone());
+    let mut preset = base.clone();
+    preset.vehicle.preset = Some(rotorlab::vehicle::Preset::Crazyflie);
+    preset.plant.rigid_body.frame = rotorlab::plant::Frame::X;
+    preset.plant.rigid_body.rotor_offsets_m = Some([0.1, 0.1]);
+    preset.plant.rigid_body.rotor.thrust_constant_ns2 = Some(1e-8);
+    preset.plant.rigid_body.rotor.torque_constant_nms2 = Some(1e-10);
+    v.push(preset);
+    for y in [
+        rotorlab::trajectory::YawConfig::Constant { yaw_rad: 0.0 },
+        rotorlab::trajectory::YawConfig::Rate { start_rad: 0.0, rate_radps: 0.1 },
+        rotorlab::trajectory::YawConfig::AlongVelocity { min_speed_mps: 0.1, offset_rad: 0.0 },
+    ] {
+        let mut s = base.clone();
+        s.yaw = Some(y);
+        v.push(s);
+    }
     for c in controllers {
         let mut s = base.clone();
         s.controller = c;

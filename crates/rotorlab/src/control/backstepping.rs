@@ -609,7 +609,7 @@ mod tests {
     #[test]
     fn virtual_input_derivatives_match_finite_differences() {
         let p = VehicleParams::default();
-        let traj = TrajectoryConfig::default();
+        let traj = TrajectoryConfig::default().build(None, 100.0).unwrap();
         let gains = BscGains { delta_z: 0.0, delta_psi: 0.0, delta_3: 0.0, delta_4: 0.0, ..BscGains::default() };
         let mut c = Backstepping::new("bsc_sat", p, gains, BscLimits::default(), Box::new(Sat { boundary: [1.0; 4] }));
         let start = VehicleState::at_rest([0.9, 0.1, 0.05]);
@@ -649,7 +649,10 @@ mod tests {
     fn hover_command_at_the_reference() {
         let p = VehicleParams::default();
         let mut c = Backstepping::new("bsc", p, BscGains::default(), BscLimits::default(), Box::new(Sgn));
-        let r = TrajectoryConfig::Hover { position_m: [0.0, 0.0, 1.0], yaw_rad: 0.0 }.reference(0.0);
+        let r = TrajectoryConfig::Hover { position_m: [0.0, 0.0, 1.0], yaw_rad: 0.0 }
+            .build(None, 1.0)
+            .unwrap()
+            .reference(0.0);
         let cmd = c.update(0.0, 1e-3, &VehicleState::at_rest([0.0, 0.0, 1.0]), &r);
         assert!((cmd.thrust_n - p.weight_n()).abs() < 1e-12);
         assert_eq!([cmd.tau_phi_n, cmd.tau_theta_n, cmd.tau_psi_nm], [0.0; 3]);
@@ -659,7 +662,7 @@ mod tests {
     fn guards_keep_commands_finite_at_singular_attitudes() {
         let p = VehicleParams::default();
         let mut c = Backstepping::new("bsc", p, BscGains::default(), BscLimits::default(), Box::new(Sgn));
-        let r = TrajectoryConfig::default().reference(3.0);
+        let r = TrajectoryConfig::default().build(None, 10.0).unwrap().reference(3.0);
         for euler in
             [[std::f64::consts::FRAC_PI_2, 0.0, 0.0], [0.0, std::f64::consts::FRAC_PI_2, 0.0], [3.0, -1.6, 2.0]]
         {

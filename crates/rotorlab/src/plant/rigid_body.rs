@@ -70,7 +70,10 @@ impl RigidBodyParams {
         if let Some(o) = self.rotor_offsets_m {
             for (i, a) in o.iter().enumerate() {
                 if !(a.is_finite() && *a > 0.0) {
-                    return Err(FieldError::new(format!("rotor_offsets_m[{i}]"), format!("{a} must be a positive distance, m")));
+                    return Err(FieldError::new(
+                        format!("rotor_offsets_m[{i}]"),
+                        format!("{a} must be a positive distance, m"),
+                    ));
                 }
             }
             if self.frame == Frame::Plus {

@@ -74,7 +74,12 @@ impl RotorParams {
             check("thrust_constant_ns2", k, k > 0.0, "must be positive (N s^2; leave it out to derive k_f from aero)")?;
         }
         if let Some(k) = self.torque_constant_nms2 {
-            check("torque_constant_nms2", k, k > 0.0, "must be positive (N m s^2; leave it out to derive k_m from aero)")?;
+            check(
+                "torque_constant_nms2",
+                k,
+                k > 0.0,
+                "must be positive (N m s^2; leave it out to derive k_m from aero)",
+            )?;
         }
         Ok(())
     }

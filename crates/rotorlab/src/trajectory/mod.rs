@@ -1,6 +1,18 @@
 //! Reference trajectories. Each gives the position and its first four time derivatives
-//! analytically (backstepping's phi2' needs the fourth), and psi_d with its derivatives.
+//! (backstepping's phi2' needs the fourth), and psi_d with its derivatives: analytic curves
+//! here, minimum-snap waypoints in `min_snap`, a CSV import through a smoothing spline in
+//! `spline`, and the yaw references in `yaw`. `TrajectoryConfig::build` turns the scenario's
+//! description into a `BuiltTrajectory` (solving, reading a file) once, before flight.
 
+pub mod min_snap;
+pub mod spline;
+pub mod yaw;
+
+pub use min_snap::MinSnap;
+pub use spline::SplinePath;
+pub use yaw::{Heading, YawConfig};
+
+use crate::error::{FieldError, Within};
 use serde::{Deserialize, Serialize};
 
 /// A reference at one instant: `pos[k]` is the k-th time derivative of (x, y, z)_d, SI units;
@@ -17,7 +29,7 @@ pub trait Trajectory {
 }
 
 /// The trajectories rotorlab knows. Scenario key `[trajectory]` with `kind = "..."`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TrajectoryConfig {
     /// Hold a point with a fixed heading.
@@ -55,6 +67,25 @@ pub enum TrajectoryConfig {
         #[serde(default = "one")]
         altitude_m: f64,
     },
+    /// x_i = c_i + a_i sin(w_i t + p_i) on each axis: a Lissajous curve (z too, if a_z != 0).
+    Lissajous {
+        amplitude_m: [f64; 3],
+        angular_rate_radps: [f64; 3],
+        #[serde(default)]
+        phase_rad: [f64; 3],
+        #[serde(default = "lissajous_centre")]
+        center_m: [f64; 3],
+    },
+    /// Waypoints joined by minimum-snap polynomials (Mellinger and Kumar, ICRA 2011): at rest at
+    /// the first and last point, continuous to the 6th derivative at every interior one.
+    Waypoints(min_snap::WaypointsConfig),
+    /// A recorded path from a CSV file (t, x, y, z and optionally yaw), smoothed by a quintic
+    /// P-spline so that four derivatives exist.
+    Csv(spline::CsvConfig),
+}
+
+fn lissajous_centre() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
 }
 
 fn one() -> f64 {
@@ -88,11 +119,28 @@ impl TrajectoryConfig {
             TrajectoryConfig::Helix { .. } => "helix",
             TrajectoryConfig::Circle { .. } => "circle",
             TrajectoryConfig::FigureEight { .. } => "figure_eight",
+            TrajectoryConfig::Lissajous { .. } => "lissajous",
+            TrajectoryConfig::Waypoints(_) => "waypoints",
+            TrajectoryConfig::Csv(_) => "csv",
         }
     }
 
+    /// Checks the description (a CSV file is read only by `build`). Keys relative to `[trajectory]`.
     pub fn validate(&self) -> Result<(), crate::error::FieldError> {
         let fields: Vec<(&'static str, f64)> = match *self {
+            TrajectoryConfig::Lissajous { amplitude_m, angular_rate_radps, phase_rad, center_m } => {
+                for (k, v) in [
+                    ("amplitude_m", amplitude_m),
+                    ("angular_rate_radps", angular_rate_radps),
+                    ("phase_rad", phase_rad),
+                    ("center_m", center_m),
+                ] {
+                    crate::error::finite_each(k, &v)?;
+                }
+                return Ok(());
+            }
+            TrajectoryConfig::Waypoints(ref w) => return w.validate(),
+            TrajectoryConfig::Csv(ref c) => return c.validate(),
             TrajectoryConfig::Hover { position_m, yaw_rad } => {
                 vec![("position_m", position_m[0] + position_m[1] + position_m[2]), ("yaw_rad", yaw_rad)]
             }
@@ -127,8 +175,33 @@ impl TrajectoryConfig {
     }
 }
 
-impl Trajectory for TrajectoryConfig {
-    fn reference(&self, t: f64) -> Reference {
+impl TrajectoryConfig {
+    /// The trajectory to fly for `duration_s`, with the yaw reference `yaw` (absent: the path's
+    /// own, 0 or a hover's `yaw_rad`). Solves the waypoints' polynomials or reads and fits a CSV
+    /// file here, once. Keys of errors relative to the scenario (`trajectory.` or `yaw.`).
+    pub fn build(&self, yaw: Option<&YawConfig>, duration_s: f64) -> Result<BuiltTrajectory, FieldError> {
+        self.validate().within("trajectory")?;
+        let (path, warnings) = match self {
+            TrajectoryConfig::Waypoints(w) => {
+                let (m, warnings) = w.build().within("trajectory")?;
+                (Path::MinSnap(m), warnings)
+            }
+            TrajectoryConfig::Csv(c) => {
+                let (s, warnings) = c.build(duration_s).within("trajectory")?;
+                (Path::Spline(s), warnings)
+            }
+            analytic => (Path::Analytic(analytic.clone()), Vec::new()),
+        };
+        let mut built = BuiltTrajectory { path, heading: None, warnings };
+        if let Some(y) = yaw {
+            y.validate().within("yaw")?;
+            built.heading = Some(y.build(&built, duration_s));
+        }
+        Ok(built)
+    }
+
+    /// The reference of an analytic curve (every kind but waypoints and csv, which `build` solves).
+    fn analytic(&self, t: f64) -> Reference {
         let mut r = Reference::default();
         let mut set = |axis: usize, d: [f64; 5]| {
             for (row, v) in r.pos.iter_mut().zip(d) {
@@ -157,6 +230,61 @@ impl Trajectory for TrajectoryConfig {
                 set(1, sin_derivs(amplitude_m / 2.0, 2.0 * w, t, 0.0));
                 set(2, [altitude_m, 0.0, 0.0, 0.0, 0.0]);
             }
+            TrajectoryConfig::Lissajous { amplitude_m, angular_rate_radps, phase_rad, center_m } => {
+                for i in 0..3 {
+                    let mut d = sin_derivs(amplitude_m[i], angular_rate_radps[i], t, phase_rad[i]);
+                    d[0] += center_m[i];
+                    set(i, d);
+                }
+            }
+            TrajectoryConfig::Waypoints(_) | TrajectoryConfig::Csv(_) => {}
+        }
+        r
+    }
+}
+
+/// The path part of a built trajectory.
+#[derive(Debug, Clone)]
+enum Path {
+    Analytic(TrajectoryConfig),
+    MinSnap(MinSnap),
+    Spline(SplinePath),
+}
+
+/// A trajectory ready to fly: its path (solved or fitted), its yaw reference, and what the build
+/// found worth saying (a CSV that cannot give four smooth derivatives, a limit not met).
+#[derive(Debug, Clone)]
+pub struct BuiltTrajectory {
+    path: Path,
+    heading: Option<Heading>,
+    /// Warnings for the user (printed by `rotorlab check` and `run`).
+    pub warnings: Vec<String>,
+}
+
+impl BuiltTrajectory {
+    /// The path's own reference, before the yaw reference replaces its yaw.
+    fn path_reference(&self, t: f64) -> Reference {
+        match &self.path {
+            Path::Analytic(c) => c.analytic(t),
+            Path::MinSnap(m) => m.reference(t),
+            Path::Spline(s) => s.reference(t),
+        }
+    }
+
+    /// The minimum-snap solution, for a waypoint mission.
+    pub fn min_snap(&self) -> Option<&MinSnap> {
+        match &self.path {
+            Path::MinSnap(m) => Some(m),
+            _ => None,
+        }
+    }
+}
+
+impl Trajectory for BuiltTrajectory {
+    fn reference(&self, t: f64) -> Reference {
+        let mut r = self.path_reference(t);
+        if let Some(h) = &self.heading {
+            r.yaw = h.yaw(t, &r);
         }
         r
     }
@@ -174,8 +302,15 @@ mod tests {
             TrajectoryConfig::Circle { radius_m: 2.0, angular_rate_radps: 0.7, altitude_m: 1.5 },
             TrajectoryConfig::FigureEight { amplitude_m: 1.5, angular_rate_radps: 0.4, altitude_m: 1.0 },
             TrajectoryConfig::Hover { position_m: [1.0, 2.0, 3.0], yaw_rad: 0.5 },
+            TrajectoryConfig::Lissajous {
+                amplitude_m: [1.0, 0.5, 0.2],
+                angular_rate_radps: [0.6, 1.1, 0.3],
+                phase_rad: [0.0, 0.4, 1.0],
+                center_m: [0.0, 0.0, 1.0],
+            },
         ];
-        for tr in trajs {
+        for cfg in trajs {
+            let tr = cfg.build(None, 10.0).unwrap();
             for &t in &[0.0, 1.3, 7.7] {
                 let (a, b) = (tr.reference(t - h), tr.reference(t + h));
                 let r = tr.reference(t);
@@ -185,7 +320,7 @@ mod tests {
                         assert!(
                             (fd - r.pos[k + 1][i]).abs() < 1e-6,
                             "{} k={k} i={i}: {fd} vs {}",
-                            tr.name(),
+                            cfg.name(),
                             r.pos[k + 1][i]
                         );
                     }
@@ -196,7 +331,7 @@ mod tests {
 
     #[test]
     fn helix_starts_on_the_x_axis() {
-        let r = TrajectoryConfig::default().reference(0.0);
+        let r = TrajectoryConfig::default().build(None, 1.0).unwrap().reference(0.0);
         assert_eq!(r.pos[0], [1.0, 0.0, 0.0]);
         assert!((r.pos[1][1] - 0.5).abs() < 1e-15 && (r.pos[1][2] - 0.2).abs() < 1e-15);
     }
