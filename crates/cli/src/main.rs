@@ -40,8 +40,9 @@ enum Command {
         #[arg(long, value_name = "NAME")]
         example: Option<String>,
     },
-    /// Validate a scenario file without flying it: exit 0 and a one-line summary, or exit 2 and
-    /// the error with its key and line.
+    /// Validate a scenario file without flying it and say whether the vehicle can follow its
+    /// reference (thrust, tilt, rotor speeds, yaw authority from the reference's flatness; the
+    /// start's gap): exit 0 feasible, 1 not feasible, 2 invalid (the error with its key and line).
     Check {
         /// The scenario (TOML).
         file: std::path::PathBuf,
@@ -102,18 +103,7 @@ fn main() -> ExitCode {
             print!("{t}");
             ExitCode::SUCCESS
         }),
-        Command::Check { file } => run::load_scenario(Some(&file)).map(|sc| {
-            let samples = (sc.duration_s / sc.control_period_s).round() as u64;
-            println!(
-                "{}: valid: {} on the {:?} plant, {} s at {} s ({samples} samples)",
-                file.display(),
-                sc.controller.label(),
-                sc.plant.model,
-                sc.duration_s,
-                sc.control_period_s
-            );
-            ExitCode::SUCCESS
-        }),
+        Command::Check { file } => run::check(&file),
     };
     match result {
         Ok(code) => code,

@@ -39,9 +39,32 @@ pub fn load_scenario(path: Option<&PathBuf>) -> Result<Scenario> {
         Some(p) => {
             let src = std::fs::read_to_string(p)
                 .map_err(|e| BadInput(format!("cannot read scenario `{}`: {e}", p.display())))?;
-            Scenario::from_toml_str(&src).map_err(|e| BadInput(format!("{}: {e}", p.display())).into())
+            let mut sc = Scenario::from_toml_str(&src).map_err(|e| BadInput(format!("{}: {e}", p.display())))?;
+            sc.resolve_paths(p.parent().unwrap_or(std::path::Path::new(".")));
+            Ok(sc)
         }
     }
+}
+
+/// `rotorlab check FILE`: validation, the trajectory's warnings, the feasibility report.
+pub fn check(file: &std::path::Path) -> Result<ExitCode> {
+    let sc = load_scenario(Some(&file.to_path_buf()))?;
+    let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", file.display())))?;
+    let samples = (sc.duration_s / sc.control_period_s).round() as u64;
+    println!(
+        "{}: valid: {} on the {:?} plant, {} s at {} s ({samples} samples)",
+        file.display(),
+        sc.controller.label(),
+        sc.plant.model,
+        sc.duration_s,
+        sc.control_period_s
+    );
+    for w in &tr.warnings {
+        println!("warning: {w}");
+    }
+    let f = rotorlab::feasibility::check(&sc, &tr);
+    println!("{f}");
+    Ok(if f.ok() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 pub fn run(a: RunArgs) -> Result<ExitCode> {
@@ -51,6 +74,16 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         .clone()
         .or_else(|| sc.output.dir.as_ref().map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
+    // Say before flying what the reference asks that the vehicle may not have.
+    if let Ok(tr) = sc.build_trajectory() {
+        for w in &tr.warnings {
+            eprintln!("warning: {w}");
+        }
+        let f = rotorlab::feasibility::check(&sc, &tr);
+        if !f.ok() {
+            eprintln!("warning: the feasibility check (rotorlab check) finds:\n{f}");
+        }
+    }
     let t0 = Instant::now();
     let r = rotorlab::fly_scenario(&sc).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
     let wall = t0.elapsed();

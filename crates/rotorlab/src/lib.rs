@@ -5,12 +5,14 @@
 //! outside loads as data), `ode` (integrators), `control` (one file per controller behind one
 //! trait), `trajectory`, `disturbance` (descriptions and the per-flight runtime), `sim` (the
 //! sampled loop and its in-memory log), `metrics` (typed), `scenario` (the TOML format), `run`
-//! (a scenario built and flown), `error` (the one shape of a user-input error). Campaigns, files
+//! (a scenario built and flown), `feasibility` (can the vehicle follow the reference, before
+//! flight), `error` (the one shape of a user-input error). Campaigns, files
 //! on disk and reports live in `rotorlab-experiment`.
 
 pub mod control;
 pub mod disturbance;
 pub mod error;
+pub mod feasibility;
 pub mod metrics;
 pub mod ode;
 pub mod plant;

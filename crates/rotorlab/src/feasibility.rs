@@ -1,0 +1,439 @@
+//! Can this vehicle follow this reference? Answered before flight from the reference's
+//! differential flatness (Mellinger and Kumar 2011): along it the thrust is f = m (a + g e3),
+//! the attitude is the one that points the thrust along f with the heading psi_d, the body
+//! rates follow from the jerk and the angular accelerations from the snap (here by a central
+//! difference of the rates), the torque is J w' + w x J w, and the mixer turns thrust and
+//! torques into rotor forces. Each is compared with what the vehicle has: rotor speeds (rigid
+//! body), an actuator saturation (`disturbance.actuation`), the tilt bound of `[limits]`.
+//!
+//! The start is checked apart: a vehicle that does not start on its reference must first join
+//! it, and that transient is the controller's, not the reference's. The check joins the two
+//! along a quintic blend of the gap (position, velocity and acceleration matched at t = 0, zero
+//! gap from T_j on) and finds the shortest T_j whose join needs at most `JOIN_TILT_RAD` of tilt
+//! and at least `JOIN_MIN_THRUST` of the weight in thrust (braking a climb unloads the thrust
+//! exactly when braking the lateral approach needs it). A start that needs more than
+//! `JOIN_MAX_S` is flagged. The bounds are calibrated, not derived: on the paper model under BSC
+//! over a grid of circles (altitude 0 to 1 m, radius 0.5 to 1.5 m, from rest at the origin) the
+//! rule flags 12 of the 13 starts BSC diverges from and none it flies
+//! (crates/rotorlab/tests/feasibility.rs holds the grid).
+
+use crate::control::geometry::{attitude_from_thrust, command_from_wrench, flatness_rates};
+use crate::plant::{Mixer, PlantKind};
+use crate::scenario::Scenario;
+use crate::state::VehicleState;
+use crate::trajectory::{Reference, Trajectory};
+use nalgebra::{Matrix3, Vector3};
+
+/// Tilt a comfortable join may use, rad (45 degrees).
+pub const JOIN_TILT_RAD: f64 = std::f64::consts::FRAC_PI_4;
+/// The least thrust a comfortable join may use, as a fraction of the weight.
+pub const JOIN_MIN_THRUST: f64 = 0.75;
+/// A start whose join needs longer than this is flagged, s.
+pub const JOIN_MAX_S: f64 = 1.0;
+/// Sampling interval of the reference, s (or the control period, if finer).
+const SAMPLE_S: f64 = 0.01;
+
+/// What a reference asks for that the vehicle may not have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Demand {
+    /// Collective thrust above the actuators' maximum.
+    Thrust,
+    /// The reference accelerates downward faster than gravity: it needs negative thrust.
+    NegativeThrust,
+    /// Tilt beyond `limits.max_tilt_rad`.
+    Tilt,
+    /// A rotor above its maximum speed (thrust, roll and pitch together).
+    RotorSpeedHigh,
+    /// A rotor below its minimum speed.
+    RotorSpeedLow,
+    /// Within the rotor limits without the yaw torque, not with it.
+    YawAuthority,
+    /// A torque beyond the actuators' saturation (`disturbance.actuation`).
+    Torque,
+}
+
+impl Demand {
+    pub fn describe(self) -> &'static str {
+        match self {
+            Demand::Thrust => "collective thrust, N",
+            Demand::NegativeThrust => "downward acceleration beyond gravity (negative thrust), m/s^2",
+            Demand::Tilt => "tilt, deg",
+            Demand::RotorSpeedHigh => "rotor speed above the maximum, rad/s",
+            Demand::RotorSpeedLow => "rotor speed below the minimum, rad/s",
+            Demand::YawAuthority => "yaw torque beyond what the rotors leave, N m",
+            Demand::Torque => "torque beyond the actuators' saturation, N or N m",
+        }
+    }
+}
+
+/// One kind of shortfall along the reference: first and worst instant, required vs available.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shortfall {
+    pub demand: Demand,
+    pub first_t_s: f64,
+    pub worst_t_s: f64,
+    pub required: f64,
+    pub available: f64,
+    /// Time spent beyond the limit, s.
+    pub duration_s: f64,
+}
+
+/// The peaks the reference asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Peaks {
+    pub thrust_n: f64,
+    pub tilt_rad: f64,
+    pub body_rate_radps: f64,
+    /// Highest rotor speed needed, rad/s (rigid body).
+    pub rotor_speed_radps: Option<f64>,
+}
+
+/// The gap between the initial state and the reference at t = 0, and its join.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Start {
+    pub position_gap_m: f64,
+    pub velocity_gap_mps: f64,
+    /// Shortest join within the tilt and thrust bounds (searched in 0.05 s steps), s; `None`:
+    /// none up to 10 s.
+    pub join_s: Option<f64>,
+    /// True when the start needs no join or a join of at most `JOIN_MAX_S`.
+    pub ok: bool,
+}
+
+/// The whole answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Feasibility {
+    pub shortfalls: Vec<Shortfall>,
+    pub peaks: Peaks,
+    pub start: Start,
+    /// What the check could compare against (text for the report).
+    pub limits_known: Vec<String>,
+}
+
+impl Feasibility {
+    /// The reference can be followed and the start joins it in time.
+    pub fn ok(&self) -> bool {
+        self.shortfalls.is_empty() && self.start.ok
+    }
+}
+
+/// The flatness demand of a reference sample on a vehicle of mass m, inertia J, gravity g.
+struct Demand0 {
+    thrust_n: f64,
+    f_z: f64,
+    tilt_rad: f64,
+    rates: Vector3<f64>,
+}
+
+fn flat(r: &Reference, m: f64, g: f64) -> Demand0 {
+    let f = m * (Vector3::from(r.pos[2]) + Vector3::new(0.0, 0.0, g));
+    let thrust = f.norm();
+    let rd = attitude_from_thrust(f, r.yaw[0]);
+    let rates = flatness_rates(&rd, Vector3::from(r.pos[3]), r.yaw[1], m, thrust.max(1e-9));
+    let tilt = (f.z / thrust.max(1e-12)).clamp(-1.0, 1.0).acos();
+    Demand0 { thrust_n: thrust, f_z: f.z, tilt_rad: tilt, rates }
+}
+
+/// Checks `sc` flying `trajectory` (its built trajectory).
+pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
+    let v = sc.vehicle;
+    let (m, g) = (v.mass_kg, v.gravity_mps2);
+    let j = Matrix3::from_diagonal(&Vector3::new(v.ixx, v.iyy, v.izz));
+    let mixer: Option<Mixer> = (sc.plant.model == PlantKind::RigidBody).then(|| sc.plant.rigid_body.mixer(v.arm_m));
+    let act = sc.disturbance.actuation;
+    let mut limits_known = vec![format!("tilt {:.1} deg (limits.max_tilt_rad)", sc.limits.max_tilt_rad.to_degrees())];
+    if let Some(mx) = &mixer {
+        let rp = &sc.plant.rigid_body.rotor;
+        limits_known.push(format!(
+            "rotor speeds {:.1} to {:.1} rad/s (thrust {:.3} to {:.3} N each)",
+            rp.min_speed_radps, rp.max_speed_radps, mx.min_force_n, mx.max_force_n
+        ));
+    } else {
+        limits_known.push("no rotors (the paper's design model): thrust and torques are unbounded".into());
+    }
+    if let Some(a) = act {
+        limits_known.push(format!("actuator saturation: thrust {} N (disturbance.actuation)", a.max_thrust_n));
+    }
+    let dt = SAMPLE_S.min(sc.control_period_s);
+    let n = (sc.duration_s / dt).round() as usize;
+    let h = 1e-4;
+    let mut acc: Vec<Shortfall> = Vec::new();
+    let mut note =
+        |demand: Demand, t: f64, required: f64, available: f64| match acc.iter_mut().find(|s| s.demand == demand) {
+            Some(s) => {
+                s.duration_s += dt;
+                let worse = match demand {
+                    Demand::RotorSpeedLow | Demand::NegativeThrust => required < s.required,
+                    _ => required > s.required,
+                };
+                if worse {
+                    s.required = required;
+                    s.worst_t_s = t;
+                }
+            }
+            None => acc.push(Shortfall { demand, first_t_s: t, worst_t_s: t, required, available, duration_s: dt }),
+        };
+    let mut peaks = Peaks::default();
+    for k in 0..=n {
+        let t = k as f64 * dt;
+        let r = trajectory.reference(t);
+        let d = flat(&r, m, g);
+        peaks.thrust_n = peaks.thrust_n.max(d.thrust_n);
+        peaks.tilt_rad = peaks.tilt_rad.max(d.tilt_rad);
+        peaks.body_rate_radps = peaks.body_rate_radps.max(d.rates.norm());
+        if d.f_z <= 0.0 {
+            note(Demand::NegativeThrust, t, r.pos[2][2], -g);
+            continue;
+        }
+        if d.tilt_rad > sc.limits.max_tilt_rad {
+            note(Demand::Tilt, t, d.tilt_rad.to_degrees(), sc.limits.max_tilt_rad.to_degrees());
+        }
+        // Angular acceleration by a central difference of the flatness rates.
+        let (lo, hi) = (flat(&trajectory.reference((t - h).max(0.0)), m, g), flat(&trajectory.reference(t + h), m, g));
+        let span = t + h - (t - h).max(0.0);
+        let dw = (hi.rates - lo.rates) / span;
+        let torque = j * dw + d.rates.cross(&(j * d.rates));
+        let cmd = command_from_wrench(d.thrust_n, torque, v.arm_m);
+        if let Some(a) = act {
+            if d.thrust_n > a.max_thrust_n {
+                note(Demand::Thrust, t, d.thrust_n, a.max_thrust_n);
+            }
+            let over = [
+                (cmd.tau_phi_n.abs(), a.max_tau_phi_n),
+                (cmd.tau_theta_n.abs(), a.max_tau_theta_n),
+                (cmd.tau_psi_nm.abs(), a.max_tau_psi_nm),
+            ]
+            .into_iter()
+            .find(|(req, max)| req > max);
+            if let Some((req, max)) = over {
+                note(Demand::Torque, t, req, max);
+            }
+        }
+        if let Some(mx) = &mixer {
+            let f = mx.command_to_forces(&cmd);
+            let speed = |x: f64| mx.speed_for_force(x);
+            let (fmax, fmin) = (f.iter().copied().fold(f64::MIN, f64::max), f.iter().copied().fold(f64::MAX, f64::min));
+            peaks.rotor_speed_radps = Some(peaks.rotor_speed_radps.unwrap_or(0.0).max(speed(fmax)));
+            let rp = &sc.plant.rigid_body.rotor;
+            if d.thrust_n > 4.0 * mx.max_force_n {
+                note(Demand::Thrust, t, d.thrust_n, 4.0 * mx.max_force_n);
+            } else if fmax > mx.max_force_n || fmin < mx.min_force_n {
+                let no_yaw = mx.command_to_forces(&crate::state::Command { tau_psi_nm: 0.0, ..cmd });
+                let fits = no_yaw.iter().all(|x| (mx.min_force_n..=mx.max_force_n).contains(x));
+                if fits {
+                    // The yaw torque the rotors could give here with thrust and tilt kept.
+                    let alloc = mx.forces_to_command(&mx.allocate(&cmd));
+                    note(Demand::YawAuthority, t, cmd.tau_psi_nm.abs(), alloc.tau_psi_nm.abs());
+                } else if fmax > mx.max_force_n {
+                    note(Demand::RotorSpeedHigh, t, speed(fmax), rp.max_speed_radps);
+                } else {
+                    let low = if fmin <= 0.0 { 0.0 } else { speed(fmin) };
+                    note(Demand::RotorSpeedLow, t, low, rp.min_speed_radps);
+                }
+            }
+        }
+    }
+    acc.sort_by_key(|s| s.demand);
+    let start = start_check(sc, trajectory);
+    Feasibility { shortfalls: acc, peaks, start, limits_known }
+}
+
+/// Quintic Hermite basis on [0, 1]: value 1 / slope 1 / curvature 1 at 0, all zero at 1.
+fn hermite(tau: f64) -> [[f64; 3]; 3] {
+    let (t2, t3, t4, t5) = (tau * tau, tau.powi(3), tau.powi(4), tau.powi(5));
+    // [basis][derivative 0..2] for the position, velocity and acceleration gaps.
+    [
+        [
+            1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5,
+            -30.0 * t2 + 60.0 * t3 - 30.0 * t4,
+            -60.0 * tau + 180.0 * t2 - 120.0 * t3,
+        ],
+        [
+            tau - 6.0 * t3 + 8.0 * t4 - 3.0 * t5,
+            1.0 - 18.0 * t2 + 32.0 * t3 - 15.0 * t4,
+            -36.0 * tau + 96.0 * t2 - 60.0 * t3,
+        ],
+        [
+            0.5 * t2 - 1.5 * t3 + 1.5 * t4 - 0.5 * t5,
+            tau - 4.5 * t2 + 6.0 * t3 - 2.5 * t4,
+            1.0 - 9.0 * tau + 18.0 * t2 - 10.0 * t3,
+        ],
+    ]
+}
+
+/// Does a join of `tj` seconds from `x0` onto the reference stay within the bounds?
+fn join_fits(tj: f64, x0: &VehicleState, trajectory: &dyn Trajectory, m: f64, g: f64, max_thrust: f64) -> bool {
+    let r0 = trajectory.reference(0.0);
+    let e0: [f64; 3] = std::array::from_fn(|i| x0.position_m[i] - r0.pos[0][i]);
+    let e1: [f64; 3] = std::array::from_fn(|i| x0.velocity_mps[i] - r0.pos[1][i]);
+    let e2: [f64; 3] = std::array::from_fn(|i| -r0.pos[2][i]); // a vehicle at rest does not accelerate
+    let steps = 200;
+    (0..=steps).all(|k| {
+        let t = tj * k as f64 / steps as f64;
+        let b = hermite(t / tj);
+        let r = trajectory.reference(t);
+        let acc: Vector3<f64> = Vector3::from_fn(|i, _| {
+            r.pos[2][i] + (e0[i] * b[0][2] + e1[i] * tj * b[1][2] + e2[i] * tj * tj * b[2][2]) / (tj * tj)
+        });
+        let f = m * (acc + Vector3::new(0.0, 0.0, g));
+        let tilt = (f.z / f.norm().max(1e-12)).clamp(-1.0, 1.0).acos();
+        f.z >= JOIN_MIN_THRUST * m * g && tilt <= JOIN_TILT_RAD && f.norm() <= max_thrust
+    })
+}
+
+fn start_check(sc: &Scenario, trajectory: &dyn Trajectory) -> Start {
+    let x0 = sc.initial_state(trajectory);
+    let r0 = trajectory.reference(0.0);
+    let norm = |a: [f64; 3], b: [f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+    let position_gap_m = norm(x0.position_m, r0.pos[0]);
+    let velocity_gap_mps = norm(x0.velocity_mps, r0.pos[1]);
+    if position_gap_m <= sc.metrics.settling_tolerance_m && velocity_gap_mps <= 0.1 {
+        return Start { position_gap_m, velocity_gap_mps, join_s: Some(0.0), ok: true };
+    }
+    let (m, g) = (sc.vehicle.mass_kg, sc.vehicle.gravity_mps2);
+    let max_thrust = match sc.plant.model {
+        PlantKind::RigidBody => 4.0 * sc.plant.rigid_body.mixer(sc.vehicle.arm_m).max_force_n,
+        PlantKind::Paper => sc.disturbance.actuation.map_or(f64::INFINITY, |a| a.max_thrust_n),
+    };
+    let join_s = (1..=200).map(|k| k as f64 * 0.05).find(|&tj| join_fits(tj, &x0, trajectory, m, g, max_thrust));
+    Start { position_gap_m, velocity_gap_mps, join_s, ok: join_s.is_some_and(|t| t <= JOIN_MAX_S) }
+}
+
+impl std::fmt::Display for Feasibility {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let p = &self.peaks;
+        write!(
+            f,
+            "reference needs at most: thrust {:.3} N, tilt {:.1} deg, body rate {:.2} rad/s",
+            p.thrust_n,
+            p.tilt_rad.to_degrees(),
+            p.body_rate_radps
+        )?;
+        if let Some(w) = p.rotor_speed_radps {
+            write!(f, ", rotor speed {w:.1} rad/s")?;
+        }
+        writeln!(f)?;
+        writeln!(f, "compared with: {}", self.limits_known.join("; "))?;
+        if self.shortfalls.is_empty() {
+            writeln!(f, "reference: feasible")?;
+        } else {
+            writeln!(f, "reference: NOT feasible")?;
+            for s in &self.shortfalls {
+                writeln!(
+                    f,
+                    "  {}: from t = {:.2} s, {:.2} s in all; worst at t = {:.2} s: required {:.4}, available {:.4}",
+                    s.demand.describe(),
+                    s.first_t_s,
+                    s.duration_s,
+                    s.worst_t_s,
+                    s.required,
+                    s.available
+                )?;
+            }
+        }
+        let st = &self.start;
+        match (st.ok, st.join_s) {
+            (true, Some(t)) if t == 0.0 => write!(f, "start: on the reference"),
+            (true, Some(t)) => write!(
+                f,
+                "start: {:.3} m and {:.3} m/s off the reference; it can join in {t:.2} s within {:.0} deg of tilt",
+                st.position_gap_m,
+                st.velocity_gap_mps,
+                JOIN_TILT_RAD.to_degrees()
+            ),
+            (_, join) => write!(
+                f,
+                "start: FLAGGED: {:.3} m and {:.3} m/s off the reference; joining it within {:.0} deg of tilt and {:.0} % of the weight in thrust takes {}, more than {JOIN_MAX_S} s: the first seconds are the controller's transient, not tracking (start on the reference with initial = \"on_reference\", or start the reference where the vehicle is)",
+                st.position_gap_m,
+                st.velocity_gap_mps,
+                JOIN_TILT_RAD.to_degrees(),
+                JOIN_MIN_THRUST * 100.0,
+                join.map_or("more than 10 s".to_string(), |t| format!("{t:.2} s"))
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(src_extra: &str) -> Scenario {
+        let base = crate::scenario::PAPER_HELIX_TOML;
+        let mut sc = Scenario::from_toml_str(base).unwrap();
+        if !src_extra.is_empty() {
+            sc = Scenario::from_toml_str(&format!("{base}\n{src_extra}")).unwrap();
+        }
+        sc
+    }
+
+    #[test]
+    fn the_quintic_join_basis_matches_its_end_conditions() {
+        let (a, b) = (hermite(0.0), hermite(1.0));
+        for i in 0..3 {
+            for d in 0..3 {
+                assert!((a[i][d] - if i == d { 1.0 } else { 0.0 }).abs() < 1e-12, "{i} {d}");
+                assert!(b[i][d].abs() < 1e-12, "{i} {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_papers_helix_passes_and_the_circle_from_the_ground_is_flagged() {
+        let helix = scenario("");
+        let tr = helix.build_trajectory().unwrap();
+        let f = check(&helix, &tr);
+        assert!(f.ok(), "{f}");
+        let mut circle = helix.clone();
+        circle.trajectory =
+            crate::trajectory::TrajectoryConfig::Circle { radius_m: 1.0, angular_rate_radps: 0.5, altitude_m: 1.0 };
+        let tr = circle.build_trajectory().unwrap();
+        let f = check(&circle, &tr);
+        assert!(f.shortfalls.is_empty(), "{f}");
+        assert!(!f.start.ok, "{f}");
+        // Started on the reference, the circle passes.
+        circle.initial = crate::scenario::Initial::OnReference;
+        assert!(check(&circle, &tr).ok());
+    }
+
+    #[test]
+    fn a_fast_circle_exceeds_the_rotors_and_says_when_and_by_how_much() {
+        let mut sc = scenario("");
+        sc.plant.model = PlantKind::RigidBody;
+        sc.initial = crate::scenario::Initial::OnReference;
+        // 1 m at 5 rad/s: 25 m/s^2 of centripetal acceleration, 2.8 g of thrust.
+        sc.trajectory =
+            crate::trajectory::TrajectoryConfig::Circle { radius_m: 1.0, angular_rate_radps: 5.0, altitude_m: 1.0 };
+        sc.plant.rigid_body.rotor.max_speed_radps = 600.0;
+        let tr = sc.build_trajectory().unwrap();
+        let f = check(&sc, &tr);
+        let s = f.shortfalls.iter().find(|s| s.demand == Demand::Thrust).unwrap_or_else(|| panic!("{f}"));
+        assert_eq!(s.first_t_s, 0.0);
+        let weight = sc.vehicle.weight_n();
+        let want = sc.vehicle.mass_kg * (25.0f64.powi(2) + 9.8f64.powi(2)).sqrt();
+        assert!((s.required - want).abs() < 1e-6 * want, "{} vs {want}", s.required);
+        assert!(s.available < 3.0 * weight);
+        assert!(!f.ok());
+    }
+
+    #[test]
+    fn heading_along_a_fast_figure_eight_runs_out_of_yaw_authority() {
+        let mut sc = scenario("");
+        sc.plant.model = PlantKind::RigidBody;
+        sc.initial = crate::scenario::Initial::OnReference;
+        sc.trajectory = crate::trajectory::TrajectoryConfig::FigureEight {
+            amplitude_m: 1.0,
+            angular_rate_radps: 1.5,
+            altitude_m: 1.0,
+        };
+        sc.yaw = Some(crate::trajectory::YawConfig::AlongVelocity { min_speed_mps: 0.1, offset_rad: 0.0 });
+        let tr = sc.build_trajectory().unwrap();
+        let f = check(&sc, &tr);
+        let s = f.shortfalls.iter().find(|s| s.demand == Demand::YawAuthority).unwrap_or_else(|| panic!("{f}"));
+        assert!(s.required > s.available, "{f}");
+        // Without the heading, the same path is within the rotors.
+        sc.yaw = None;
+        let tr = sc.build_trajectory().unwrap();
+        assert!(check(&sc, &tr).shortfalls.is_empty());
+    }
+}
