@@ -115,12 +115,17 @@ fn main() -> ExitCode {
 }
 
 /// The commented templates `rotorlab scenario --example NAME` prints (the examples/ files).
-const EXAMPLES: [(&str, &str); 8] = [
+const EXAMPLES: [(&str, &str); 13] = [
     ("paper-helix-bsc", rotorlab::scenario::PAPER_HELIX_TOML),
     ("paper-helix-fbsc", include_str!("../../../examples/paper_helix_fbsc.toml")),
     ("paper-circle-bsc", include_str!("../../../examples/paper_circle_bsc.toml")),
     ("rigid-wind-rotor-loss", include_str!("../../../examples/rigid_helix_wind_rotor_loss.toml")),
     ("rigid-figure-eight-se3", include_str!("../../../examples/rigid_figure_eight_se3.toml")),
+    ("crazyflie-waypoints", include_str!("../../../examples/vehicles/crazyflie_waypoints.toml")),
+    ("hummingbird-waypoints", include_str!("../../../examples/vehicles/hummingbird_waypoints.toml")),
+    ("agilicious-waypoints", include_str!("../../../examples/vehicles/agilicious_waypoints.toml")),
+    ("paper-physical-waypoints", include_str!("../../../examples/vehicles/paper_physical_waypoints.toml")),
+    ("lissajous-crazyflie", include_str!("../../../examples/missions/lissajous_crazyflie.toml")),
     ("sweep", include_str!("../../../examples/sweep_rigid_helix.toml")),
     ("tune-pid-step", include_str!("../../../examples/tune_pid_step.toml")),
     ("contenders", include_str!("../../../examples/contenders.toml")),

@@ -64,6 +64,9 @@ pub fn check(file: &std::path::Path) -> Result<ExitCode> {
     }
     let f = rotorlab::feasibility::check(&sc, &tr);
     println!("{f}");
+    if let Some(note) = sc.controller.heading_assumption().filter(|_| f.peaks.yaw_rad > 1e-9) {
+        println!("note: psi_d reaches {:.2} rad, and {note}", f.peaks.yaw_rad);
+    }
     Ok(if f.ok() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
@@ -82,6 +85,9 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         let f = rotorlab::feasibility::check(&sc, &tr);
         if !f.ok() {
             eprintln!("warning: the feasibility check (rotorlab check) finds:\n{f}");
+        }
+        if let Some(note) = sc.controller.heading_assumption().filter(|_| f.peaks.yaw_rad > 1e-9) {
+            eprintln!("warning: psi_d reaches {:.2} rad, and {note}", f.peaks.yaw_rad);
         }
     }
     let t0 = Instant::now();

@@ -182,12 +182,52 @@ fn messages_name_the_key_where_it_is() {
     expect_2(&["sweep", spec.to_str().unwrap(), "-q", "--out", o], "`set.duration_s`");
 }
 
+/// `check` reports the feasibility: exit 1 and the reason for a start it flags, or for a
+/// reference the rotors cannot fly; `run` warns before flying the same.
+#[test]
+fn check_says_what_the_vehicle_cannot_follow() {
+    let d = tmp("feasible");
+    let ground = scenario_with(&d, "ground.toml", |s| {
+        s.replace("kind = \"helix\"", "kind = \"circle\"\naltitude_m = 1.0").replace("climb_rate_mps = 0.2\n", "")
+    });
+    let out = Command::new(env!("CARGO_BIN_EXE_rotorlab")).args(["check", &ground]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("start: FLAGGED") && text.contains("on_reference"), "{text}");
+    let out = Command::new(env!("CARGO_BIN_EXE_rotorlab"))
+        .args(["run", &ground, "--no-figures", "--out", d.join("o").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("feasibility check"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let fast = scenario_with(&d, "fast.toml", |s| {
+        s.replace("model = \"paper\"", "model = \"rigid_body\"")
+            .replace("angular_rate_radps = 0.5", "angular_rate_radps = 8.0")
+    });
+    let out = Command::new(env!("CARGO_BIN_EXE_rotorlab")).args(["check", &fast]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("reference: NOT feasible") && text.contains("required"), "{text}");
+}
+
 #[test]
 fn check_validates_without_flying_and_every_example_template_is_valid() {
     let d = tmp("check");
-    for name in
-        ["paper-helix-bsc", "paper-helix-fbsc", "paper-circle-bsc", "rigid-wind-rotor-loss", "rigid-figure-eight-se3"]
-    {
+    for name in [
+        "paper-helix-bsc",
+        "paper-helix-fbsc",
+        "paper-circle-bsc",
+        "rigid-wind-rotor-loss",
+        "rigid-figure-eight-se3",
+        "crazyflie-waypoints",
+        "hummingbird-waypoints",
+        "agilicious-waypoints",
+        "paper-physical-waypoints",
+        "lissajous-crazyflie",
+    ] {
         let out = Command::new(env!("CARGO_BIN_EXE_rotorlab")).args(["scenario", "--example", name]).output().unwrap();
         assert!(out.status.success(), "{name}");
         let p = d.join(format!("{name}.toml"));
@@ -197,5 +237,9 @@ fn check_validates_without_flying_and_every_example_template_is_valid() {
     }
     let p = scenario_with(&d, "bad.toml", |s| s.replace("k_z = 1.0", "k_z = -1.0"));
     expect_2(&["check", &p], "controller.gains.k_z");
+    // The recorded-path example reads its CSV relative to its own folder, from anywhere.
+    let rec = format!("{}/../../examples/missions/recorded_loop_se3.toml", env!("CARGO_MANIFEST_DIR"));
+    let (code, err) = run(&["check", &rec]);
+    assert_eq!(code, 0, "{err}");
     expect_2(&["scenario", "--example", "nope"], "expected one of");
 }

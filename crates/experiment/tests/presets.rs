@@ -29,6 +29,7 @@ fn every_preset_hovers_at_its_sources_rotor_speed() {
         assert!(!r.flight.outcome.diverged(), "{}: {}", p.name(), r.flight.outcome);
         let w = r.flight.log.samples.last().unwrap().rotor_speeds_radps.expect("rigid body has rotors");
         let mean = w.iter().sum::<f64>() / 4.0;
+        println!("{}: hover {mean:.2} rad/s, source {:?}", p.name(), p.source_hover_speed_radps());
         match p.source_hover_speed_radps() {
             Some(src) => assert!((mean / src - 1.0).abs() < 0.02, "{}: hover {mean} rad/s, source {src}", p.name()),
             // The paper gives no rotors: rotorlab's 10-inch choice hovers the 0.8 kg vehicle near 4,000 rpm.
@@ -113,4 +114,43 @@ fn an_unknown_preset_names_the_key_and_the_choices() {
     assert_eq!(e.key, "vehicle.preset");
     assert_eq!(e.line, Some(5));
     assert!(e.message.contains("crazyflie") && e.message.contains("agilicious"), "{}", e.message);
+}
+
+/// The shipped waypoint missions (examples/vehicles/) flown by every contender at its default
+/// gains: `true` flies (docs/vehicles.md has the table with the RMSE after t_s). The paper's
+/// backstepping laws (bsc, bsc_sat, fbsc) are designed at psi = 0 (spec section 1: its
+/// translational equations drop psi): under a heading along the velocity (the Crazyflie and
+/// Agilicious missions) their lateral chain tilts the wrong way and they diverge; without the
+/// heading they fly both.
+#[test]
+fn waypoint_missions_under_every_contender() {
+    let expected: [(&str, [bool; 7]); 4] = [
+        //                bsc    bsc_sat fbsc   pid   se3   smc   stsmc
+        ("crazyflie", [false, false, false, true, true, true, true]),
+        ("hummingbird", [true, true, true, true, true, true, true]),
+        ("agilicious", [false, false, false, true, true, true, true]),
+        ("paper_physical", [true, true, true, true, true, true, true]),
+    ];
+    for (f, flies) in expected {
+        let path = format!("{}/../../examples/vehicles/{f}_waypoints.toml", env!("CARGO_MANIFEST_DIR"));
+        let base = Scenario::from_toml_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        for (c, want) in contenders::defaults().iter().zip(flies) {
+            let mut sc = base.clone();
+            sc.controller = c.config(sc.control_period_s);
+            let r = fly_scenario(&sc).unwrap();
+            println!(
+                "{f:15} {:8} {} rmse after t_s {:.4} m",
+                c.label,
+                r.flight.outcome,
+                r.metrics.worst_rmse_after_settle_m()
+            );
+            assert_eq!(!r.flight.outcome.diverged(), want, "{f} {}: {}", c.label, r.flight.outcome);
+            if !want {
+                // Without the heading reference the same mission flies.
+                sc.yaw = None;
+                let r = fly_scenario(&sc).unwrap();
+                assert!(!r.flight.outcome.diverged(), "{f} {} without yaw: {}", c.label, r.flight.outcome);
+            }
+        }
+    }
 }

@@ -86,6 +86,8 @@ pub struct Peaks {
     pub body_rate_radps: f64,
     /// Highest rotor speed needed, rad/s (rigid body).
     pub rotor_speed_radps: Option<f64>,
+    /// Largest |psi_d|, rad (a heading the paper's backstepping does not assume).
+    pub yaw_rad: f64,
 }
 
 /// The gap between the initial state and the reference at t = 0, and its join.
@@ -179,6 +181,7 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
         let r = trajectory.reference(t);
         let d = flat(&r, m, g);
         peaks.thrust_n = peaks.thrust_n.max(d.thrust_n);
+        peaks.yaw_rad = peaks.yaw_rad.max(r.yaw[0].abs());
         peaks.tilt_rad = peaks.tilt_rad.max(d.tilt_rad);
         peaks.body_rate_radps = peaks.body_rate_radps.max(d.rates.norm());
         if d.f_z <= 0.0 {
@@ -189,8 +192,10 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
             note(Demand::Tilt, t, d.tilt_rad.to_degrees(), sc.limits.max_tilt_rad.to_degrees());
         }
         // Angular acceleration by a central difference of the flatness rates.
-        let (lo, hi) = (flat(&trajectory.reference((t - h).max(0.0)), m, g), flat(&trajectory.reference(t + h), m, g));
-        let span = t + h - (t - h).max(0.0);
+        // Inside the flight only: after it a reference may hold still (a jump nobody flies).
+        let (t_lo, t_hi) = ((t - h).max(0.0), (t + h).min(sc.duration_s));
+        let (lo, hi) = (flat(&trajectory.reference(t_lo), m, g), flat(&trajectory.reference(t_hi), m, g));
+        let span = t_hi - t_lo;
         let dw = (hi.rates - lo.rates) / span;
         let torque = j * dw + d.rates.cross(&(j * d.rates));
         let cmd = command_from_wrench(d.thrust_n, torque, v.arm_m);

@@ -87,6 +87,18 @@ impl ControllerConfig {
         }
     }
 
+    /// What this controller's design assumes of the heading, where it assumes something: the
+    /// paper's backstepping is derived with psi = 0 (spec section 1: its translational
+    /// equations drop psi; psi_d = 0 in every flight of the paper).
+    pub fn heading_assumption(&self) -> Option<&'static str> {
+        match self {
+            ControllerConfig::Backstepping(_) => Some(
+                "the paper's backstepping (bsc, bsc_sat, fbsc) is designed at psi = 0 (its translational equations drop psi): under a yaw reference that leaves 0 its lateral chain tilts the wrong way and it may diverge (the Crazyflie and Agilicious missions with the heading along the velocity do)",
+            ),
+            _ => None,
+        }
+    }
+
     /// The controller's own vehicle model where the scenario gives one (else the plant's).
     pub fn nominal(&self) -> Option<VehicleParams> {
         match self {
