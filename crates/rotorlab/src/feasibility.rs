@@ -17,6 +17,9 @@
 //! rule flags 12 of the 13 starts BSC diverges from and none it flies
 //! (crates/rotorlab/tests/feasibility.rs holds the grid).
 
+// Index loops read as the formulas they implement (banded solves, knot recurrences).
+#![allow(clippy::needless_range_loop)]
+
 use crate::control::geometry::{attitude_from_thrust, command_from_wrench, flatness_rates};
 use crate::plant::{Mixer, PlantKind};
 use crate::scenario::Scenario;
@@ -338,7 +341,7 @@ impl std::fmt::Display for Feasibility {
         }
         let st = &self.start;
         match (st.ok, st.join_s) {
-            (true, Some(t)) if t == 0.0 => write!(f, "start: on the reference"),
+            (true, Some(0.0)) => write!(f, "start: on the reference"),
             (true, Some(t)) => write!(
                 f,
                 "start: {:.3} m and {:.3} m/s off the reference; it can join in {t:.2} s within {:.0} deg of tilt",

@@ -14,6 +14,9 @@
 //! segment that strays from the straight line by more than its half-width (as Richter, Bry and
 //! Roy 2013 insert waypoints instead of solving the corridor QP).
 
+// Index loops read as the formulas they implement (banded solves, knot recurrences).
+#![allow(clippy::needless_range_loop)]
+
 use super::Reference;
 use crate::error::{finite_each, positive, FieldError};
 use nalgebra::{DMatrix, SMatrix, SVector};

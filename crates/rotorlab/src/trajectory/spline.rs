@@ -8,6 +8,9 @@
 //! where they are not: gaps wider than two knot spacings, and a snap that changes by more than
 //! half when the knot spacing doubles (then the smoothing, not the data, sets it).
 
+// Index loops read as the formulas they implement (banded solves, knot recurrences).
+#![allow(clippy::needless_range_loop)]
+
 use super::Reference;
 use crate::error::{positive, FieldError};
 use serde::{Deserialize, Serialize};

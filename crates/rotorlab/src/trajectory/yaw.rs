@@ -2,6 +2,9 @@
 //! velocity. Scenario table `[yaw]`; absent, the path's own yaw (0, or a hover's `yaw_rad`, or a
 //! CSV file's yaw column).
 
+// Index loops read as the formulas they implement (banded solves, knot recurrences).
+#![allow(clippy::needless_range_loop)]
+
 use super::{BuiltTrajectory, Reference};
 use crate::error::{finite, positive, FieldError};
 use serde::{Deserialize, Serialize};
