@@ -51,14 +51,20 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let out = a.out.clone();
     // Logs thinned to 10 ms for the comparison figures (the metrics use every sample).
     let logs = std::sync::Mutex::new(std::collections::HashMap::new());
+    // The report's interactive data, binned from every sample while the flight is in memory.
+    let binned = std::sync::Mutex::new(std::collections::HashMap::new());
     let keep = !a.no_figures;
     let results = paper::run_cases(&cases, &settings, |cr, r| {
         write_run(&out.join(cr.case.id()), &cr.scenario, r)?;
         if keep {
             let thin = r.flight.log.decimated(paper::log_every(cr.case.control_period_s));
+            let data = crate::figures::explore::RunData::from_log(&r.flight.log, cr.scenario.duration_s);
             // A poisoned lock means another flight panicked: rayon re-raises that panic anyway.
             if let Ok(mut l) = logs.lock() {
                 l.insert(cr.case.id(), thin);
+            }
+            if let Ok(mut b) = binned.lock() {
+                b.insert(cr.case.id(), data);
             }
         }
         let k = done.fetch_add(1, Ordering::SeqCst) + 1;
@@ -77,8 +83,12 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let rows = beyond::run(&contenders, &settings, |row, sc, r| {
         write_run(&out.join("beyond").join(row.id()), sc, r)?;
         if keep {
+            let data = crate::figures::explore::RunData::from_log(&r.flight.log, sc.duration_s);
             if let Ok(mut l) = beyond_logs.lock() {
                 l.insert(row.id(), r.flight.log.decimated(paper::log_every(beyond::PERIOD_S)));
+            }
+            if let Ok(mut b) = binned.lock() {
+                b.insert(row.id(), data);
             }
         }
         if !a.quiet {
@@ -105,7 +115,8 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     } else {
         let logs = logs.into_inner().unwrap_or_default();
         let beyond_logs = beyond_logs.into_inner().unwrap_or_default();
-        write_figures(&a.out, &results, &logs, &md, (&rows, &contenders, &beyond_logs))?
+        let binned = binned.into_inner().unwrap_or_default();
+        write_figures(&a.out, &results, &logs, &binned, &md, (&rows, &contenders, &beyond_logs))?
     };
     let fig_wall = t1.elapsed().as_secs_f64();
     if !a.quiet {
@@ -132,6 +143,7 @@ fn write_figures(
     out: &std::path::Path,
     results: &[CaseResult],
     logs: &std::collections::HashMap<String, rotorlab::sim::FlightLog>,
+    binned: &std::collections::HashMap<String, crate::figures::explore::RunData>,
     md: &str,
     beyond: (&[BeyondRow], &[Contender], &std::collections::HashMap<String, rotorlab::sim::FlightLog>),
 ) -> Result<usize> {
@@ -150,23 +162,136 @@ fn write_figures(
         .chain(fuzzy_figs.par_iter())
         .map(|(stem, f)| plot::save(f, &dir, stem).map(|v| v.len()))
         .collect::<Result<_>>()?;
-    // The report inlines every figure as SVG: a smaller point budget keeps it a few MB.
+    // The report inlines the summary figures as SVG; the flights themselves are its interactive
+    // views, their data embedded once (figures/explore.rs).
     let figs = compare::all(results, logs, flight::REPORT_POINTS);
-    let (cmp, bars): (Vec<_>, Vec<_>) = figs.into_iter().partition(|(s, _)| s.starts_with("cmp-"));
+    let bars: Vec<_> = figs.into_iter().filter(|(s, _)| !s.starts_with("cmp-")).collect();
+    let beyond_bars: Vec<_> = compare::beyond(beyond.0, beyond.1, beyond.2, flight::REPORT_POINTS)
+        .into_iter()
+        .filter(|(s, _)| s == "beyond-bars")
+        .collect();
     let sections = vec![
         ("Figures: IAE and chattering per controller".to_string(), bars),
-        (
-            "Figures: beyond the paper, every contender on the rigid body".to_string(),
-            compare::beyond(beyond.0, beyond.1, beyond.2, flight::REPORT_POINTS),
-        ),
-        ("Figures: BSC, BSC-sat and FBSC overlaid, nominal beside disturbed".to_string(), cmp),
+        ("Figures: beyond the paper, every contender on the rigid body".to_string(), beyond_bars),
         (
             "Figures: the paper's fuzzy system".to_string(),
             vec![("fuzzy-surface".to_string(), fuzzy::surface(&sys, 60)?), fuzzy_figs[1].clone()],
         ),
     ];
-    let html =
-        report::html("rotorlab: Abro et al. (2022) reproduced", md, rotorlab::scenario::PAPER_HELIX_TOML, &sections)?;
+    let json = explore_json(results, binned, (beyond.0, beyond.1))?;
+    let mut stems: Vec<String> = figs_stems(&dir);
+    stems.sort();
+    let html = report::html(
+        "rotorlab: Abro et al. (2022) reproduced",
+        md,
+        rotorlab::scenario::PAPER_HELIX_TOML,
+        &sections,
+        Some(&json),
+        &stems,
+    )?;
     write_text(&out.join("report.html"), &html).context("writing report.html")?;
     Ok(written.iter().sum::<usize>() + 1)
+}
+
+/// The stems of the figure files written into `dir`.
+fn figs_stems(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.flatten()
+                .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_suffix(".svg")).map(str::to_string))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The data of the report's interactive views: each matrix comparison (BSC, BSC-sat, FBSC on one
+/// plant, trajectory, period, nominal or disturbed) and each cell beyond the paper (every
+/// contender), the reference from the trajectory itself.
+fn explore_json(
+    results: &[CaseResult],
+    logs: &std::collections::HashMap<String, crate::figures::explore::RunData>,
+    beyond: (&[BeyondRow], &[Contender]),
+) -> Result<String> {
+    use crate::figures::explore::{data_json, ExploreGroup, ExploreRun};
+    use rotorlab_experiment::paper::{plant_title, PaperController};
+    // One built trajectory per group, kept alive for the groups that borrow it.
+    let mut keys: Vec<(String, String, f64, f64, rotorlab::trajectory::BuiltTrajectory, Vec<(String, String)>)> =
+        Vec::new();
+    for cr in results.iter().filter(|c| c.case.controller == PaperController::Bsc) {
+        let c = cr.case;
+        let members: Vec<(String, String)> = PaperController::ALL
+            .iter()
+            .map(|k| (c.with(*k).id(), k.name().to_string()))
+            .filter(|(id, _)| logs.contains_key(id))
+            .collect();
+        let title = format!(
+            "{} {}, {} ms, {}: BSC, BSC-sat, FBSC",
+            plant_title(c.plant),
+            c.trajectory.name(),
+            (c.control_period_s * 1000.0).round(),
+            if c.disturbed { "disturbed" } else { "nominal" }
+        );
+        let tr = cr.scenario.build_trajectory().map_err(|e| anyhow::anyhow!("{e}"))?;
+        keys.push((
+            c.id().replace("-bsc", ""),
+            title,
+            cr.scenario.duration_s,
+            cr.scenario.metrics.settle_time_s,
+            tr,
+            members,
+        ));
+    }
+    let (rows, contenders) = beyond;
+    for cell in rotorlab_experiment::beyond::cells() {
+        let members: Vec<(String, String)> = contenders
+            .iter()
+            .filter_map(|c| rows.iter().find(|r| r.cell == cell && r.contender == c.label))
+            .map(|r| (r.id(), r.contender.clone()))
+            .filter(|(id, _)| logs.contains_key(id))
+            .collect();
+        let Some(first) = contenders.first() else { continue };
+        let sc = rotorlab_experiment::beyond::scenario(
+            cell,
+            first,
+            &rotorlab_experiment::paper::PaperSettings {
+                duration_s: results.first().map_or(100.0, |r| r.scenario.duration_s),
+                ..Default::default()
+            },
+        );
+        let tr = sc.build_trajectory().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let title = format!("beyond the paper: rigid body {}, 1 ms, every contender", cell.name());
+        keys.push((
+            format!("beyond-{}", cell.name().replace(' ', "-")),
+            title,
+            sc.duration_s,
+            sc.metrics.settle_time_s,
+            tr,
+            members,
+        ));
+    }
+    let outcome_of = |id: &str| -> Option<f64> {
+        results
+            .iter()
+            .find(|r| r.case.id() == id)
+            .map(|r| r.outcome.diverged_at_s())
+            .or_else(|| rows.iter().find(|r| r.id() == id).map(|r| r.outcome.diverged_at_s()))
+            .flatten()
+    };
+    let groups: Vec<ExploreGroup> = keys
+        .iter()
+        .map(|(id, title, duration_s, settle_s, tr, members)| ExploreGroup {
+            id: id.clone(),
+            title: title.clone(),
+            duration_s: *duration_s,
+            settle_s: *settle_s,
+            trajectory: tr,
+            runs: members
+                .iter()
+                .filter_map(|(mid, label)| {
+                    logs.get(mid).map(|data| ExploreRun { label: label.as_str(), data, diverged_at_s: outcome_of(mid) })
+                })
+                .collect(),
+        })
+        .collect();
+    Ok(data_json(&groups))
 }

@@ -131,14 +131,18 @@ fn paper_figures_and_report_open_in_headless_chromium() {
     }
     let n: usize =
         html.split("data-figures=\"").nth(1).and_then(|r| r.split('"').next()).and_then(|v| v.parse().ok()).unwrap();
-    assert!(n >= 40, "{n} figures in the report");
+    assert!(n >= 5, "{n} summary figures in the report");
+    // The flights are embedded once, compactly, not as dozens of SVG copies.
+    let mb = html.len() as f64 / 1e6;
+    assert!(mb < 6.0, "report.html is {mb:.1} MB");
+    assert!(html.contains("id=\"explore-data\"") && html.contains("<nav class=\"toc\">"));
     let Some(chrome) = chromium() else {
         // .ci/run installs Debian's chromium; elsewhere say so loudly.
         assert!(std::env::var_os("CI").is_none(), "chromium is missing in CI: .ci/run must install it");
         eprintln!("SKIPPED the browser half: no chromium on PATH (apt-get install chromium)");
         return;
     };
-    let (dom, page_requests, all_requests) = open_in_chromium(&chrome, &d.join("report"), &out.join("report.html"));
+    let (dom, page_requests, all_requests) = open_in_chromium(&chrome, &d.join("report"), &out.join("report.html"), "");
     let laid_out: usize = dom
         .split("data-figures-ok=\"")
         .nth(1)
@@ -147,11 +151,44 @@ fn paper_figures_and_report_open_in_headless_chromium() {
         .unwrap_or_else(|| panic!("the report's self-check did not run; DOM starts {}", &dom[..dom.len().min(400)]));
     assert_eq!(laid_out, n, "only {laid_out} of {n} figures laid out with content");
     assert!(page_requests.is_empty(), "requests left report.html: {page_requests:?}");
-    eprintln!("report.html: {laid_out} figures laid out; the page made no network request ({all_requests} browser-internal ones ignored)");
+    eprintln!("report.html: {mb:.2} MB, {laid_out} figures laid out; the page made no network request ({all_requests} browser-internal ones ignored)");
+    // Act like a person (explore.js's #selftest): zoom by dragging across a chart, hide a flight
+    // by its legend entry, move the time slider, rotate the 3-D view, the log |e| and t > t_s views.
+    let (dom, requests, _) = open_in_chromium(&chrome, &d.join("person"), &out.join("report.html"), "#selftest");
+    let st = selftest(&dom);
+    for key in ["zoom", "zoom_synced", "toggle", "slider", "rotate", "log_view", "settled_view"] {
+        assert_eq!(st[key], serde_json::Value::Bool(true), "{key}: {st}");
+    }
+    assert_eq!(st["blank_charts"], 0, "{st}");
+    assert!(st["view3d_pixels"].as_u64().unwrap_or(0) > 200, "{st}");
+    assert_eq!(st["hscroll"], false, "{st}");
+    assert!(requests.is_empty(), "requests while driving the page: {requests:?}");
+    eprintln!("report.html driven at 1280 px: ready after {} ms (headless, virtual time)", st["ready_ms"]);
+    // 420 px: the report in a frame that wide (headless windows are at least 500 px).
+    let frame = out.join("phone.html");
+    std::fs::write(
+        &frame,
+        "<!doctype html><html><body style=\"margin:0\"><iframe id=\"f\" src=\"report.html#selftest\" style=\"width:420px;height:2400px;border:0\"></iframe>\
+         <script>setTimeout(function(){document.body.setAttribute('data-selftest',document.getElementById('f').contentDocument.body.getAttribute('data-selftest'));},5000);</script></body></html>",
+    )
+    .unwrap();
+    let (dom, _, _) = open_in_chromium(&chrome, &d.join("phone"), &frame, "");
+    let st = selftest(&dom);
+    assert_eq!(st["width"], 420, "{st}");
+    assert_eq!(st["hscroll"], false, "horizontal scroll at 420 px: {st}");
+    assert_eq!(st["blank_charts"], 0, "{st}");
+    for key in ["zoom", "toggle", "slider"] {
+        assert_eq!(st[key], serde_json::Value::Bool(true), "{key} at 420 px: {st}");
+    }
+    // A screenshot of the explore section: its chart region is not blank.
+    let shot = d.join("explore.png");
+    screenshot(&chrome, &d.join("shot"), &out.join("report.html"), &shot);
+    let (w, h, colours) = png_info(&shot);
+    assert!(w == 1280 && h == 2400 && colours > 50, "screenshot {w}x{h} with {colours} colours");
     // The detector itself: a page with one outside image is caught.
     let probe = d.join("probe.html");
     std::fs::write(&probe, "<!doctype html><html><body><img src=\"http://127.0.0.1:9/x.png\"></body></html>").unwrap();
-    let (_, caught, _) = open_in_chromium(&chrome, &d.join("probe"), &probe);
+    let (_, caught, _) = open_in_chromium(&chrome, &d.join("probe"), &probe, "");
     assert!(
         caught.iter().any(|u| u.starts_with("http://127.0.0.1:9/")),
         "the net-log check missed a known request: {caught:?}"
@@ -160,7 +197,7 @@ fn paper_figures_and_report_open_in_headless_chromium() {
 
 /// Opens a file headless; returns the DOM after load, the URLs the page itself requested (net-log
 /// events with a real initiator origin), and the count of browser-internal requests.
-fn open_in_chromium(chrome: &Path, work: &Path, file: &Path) -> (String, Vec<String>, usize) {
+fn open_in_chromium(chrome: &Path, work: &Path, file: &Path, hash: &str) -> (String, Vec<String>, usize) {
     std::fs::create_dir_all(work).unwrap();
     let netlog = work.join("netlog.json");
     let o = Command::new(chrome)
@@ -177,8 +214,10 @@ fn open_in_chromium(chrome: &Path, work: &Path, file: &Path) -> (String, Vec<Str
         .arg(format!("--user-data-dir={}", work.join("profile").display()))
         .arg(format!("--log-net-log={}", netlog.display()))
         .arg("--virtual-time-budget=15000")
+        .arg("--window-size=1280,2400")
+        .arg("--allow-file-access-from-files")
         .arg("--dump-dom")
-        .arg(format!("file://{}", file.display()))
+        .arg(format!("file://{}{hash}", file.display()))
         .output()
         .unwrap();
     assert!(o.status.success(), "chromium failed: {}", String::from_utf8_lossy(&o.stderr));
@@ -199,4 +238,33 @@ fn open_in_chromium(chrome: &Path, work: &Path, file: &Path) -> (String, Vec<Str
         }
     }
     (String::from_utf8_lossy(&o.stdout).into_owned(), page, internal)
+}
+
+/// The self-test's results from a dumped DOM.
+fn selftest(dom: &str) -> serde_json::Value {
+    let raw = dom
+        .split("data-selftest=\"")
+        .nth(1)
+        .and_then(|r| r.split('"').next())
+        .unwrap_or_else(|| panic!("no self-test result in the DOM: {}", &dom[..dom.len().min(600)]));
+    let text = raw.replace("&quot;", "\"").replace("&amp;", "&").replace("&lt;", "<").replace("&gt;", ">");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"));
+    assert!(v.get("error").is_none(), "the self-test failed: {v}");
+    v
+}
+
+/// A 1280 x 2400 screenshot after the self-test (it folds the other sections, so the charts are
+/// on screen without scrolling).
+fn screenshot(chrome: &Path, work: &Path, file: &Path, png: &Path) {
+    std::fs::create_dir_all(work).unwrap();
+    let o = Command::new(chrome)
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--hide-scrollbars"])
+        .arg(format!("--user-data-dir={}", work.join("profile").display()))
+        .arg("--virtual-time-budget=10000")
+        .arg("--window-size=1280,2400")
+        .arg(format!("--screenshot={}", png.display()))
+        .arg(format!("file://{}#selftest", file.display()))
+        .output()
+        .unwrap();
+    assert!(o.status.success() && png.exists(), "screenshot failed: {}", String::from_utf8_lossy(&o.stderr));
 }

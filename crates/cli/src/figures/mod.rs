@@ -1,7 +1,9 @@
 //! Figures: a small plotting layer (`plot`), one flight (`flight`), comparisons (`compare`),
-//! fuzzy systems (`fuzzy`), and the self-contained HTML report (`report`).
+//! fuzzy systems (`fuzzy`), the self-contained HTML report (`report`) and the data of its
+//! interactive views (`explore`).
 
 pub mod compare;
+pub mod explore;
 pub mod flight;
 pub mod fuzzy;
 pub mod plot;

@@ -1,6 +1,8 @@
-//! report.html: one self-contained file (SVG inline, the font embedded, no network, no script
-//! needed to read it) with the tables, the verdicts and every figure; readable on a phone and in
-//! print.
+//! report.html: one self-contained file (the font, uPlot and the flight data embedded; no network,
+//! a strict CSP) with a table of contents, collapsible sections, the tables and verdicts, the
+//! summary figures as SVG, and the interactive views of `explore` (zoomable time series, log |e|,
+//! a 3-D path view with an attitude replay). Readable on a phone (420 px) and in print; the text
+//! and tables need no script.
 
 use super::plot::{svg_string, Figure};
 use anyhow::Result;
@@ -123,16 +125,129 @@ fn responsive(svg: &str) -> String {
     }
 }
 
-/// Writes the report: `sections` are (heading, figures) after the Markdown body.
+/// Standard base64 (the font, the flight data).
+pub fn base64(b: &[u8]) -> String {
+    base64_lite::encode(b)
+}
+
+/// Decodes standard base64 (tests of the embedded data).
+#[cfg(test)]
+pub fn base64_decode(s: &str) -> Vec<u8> {
+    let val = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        _ => 63,
+    };
+    let bytes: Vec<u8> = s.bytes().filter(|c| *c != b'=').collect();
+    let mut out = Vec::with_capacity(bytes.len() * 3 / 4);
+    for c in bytes.chunks(4) {
+        let n = c.iter().enumerate().fold(0u32, |n, (i, &x)| n | (val(x) as u32) << (18 - 6 * i));
+        out.push((n >> 16) as u8);
+        if c.len() > 2 {
+            out.push((n >> 8) as u8);
+        }
+        if c.len() > 3 {
+            out.push(n as u8);
+        }
+    }
+    out
+}
+
+/// An id for a heading.
+fn slug(s: &str) -> String {
+    let mut out = String::new();
+    for c in s.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(c.to_ascii_lowercase());
+        } else if !out.ends_with('-') {
+            out.push('-');
+        }
+    }
+    out.trim_matches('-').chars().take(60).collect()
+}
+
+/// Wraps each `<h2>` section of `body` in an open `<details>` with an id, and returns the body
+/// with a table of contents before it.
+fn sectioned(body: &str) -> String {
+    let mut toc = String::from("<nav class=\"toc\"><strong>Contents</strong><ol>\n");
+    let mut out = String::new();
+    let mut open = false;
+    let mut seen = std::collections::HashSet::new();
+    for (i, p) in body.split("<h2>").enumerate() {
+        if i == 0 {
+            out.push_str(p);
+            continue;
+        }
+        let (head, rest) = p.split_once("</h2>").unwrap_or((p, ""));
+        let mut id = slug(&head.replace("<strong>", "").replace("</strong>", ""));
+        while !seen.insert(id.clone()) {
+            id.push('x');
+        }
+        if open {
+            out.push_str("</div></details>\n");
+        }
+        toc.push_str(&format!("<li><a href=\"#{id}\">{head}</a></li>\n"));
+        out.push_str(&format!("<details open id=\"{id}\"><summary><h2>{head}</h2></summary><div class=\"sec\">{rest}"));
+        open = true;
+    }
+    if open {
+        out.push_str("</div></details>\n");
+    }
+    toc.push_str("</ol></nav>\n");
+    // The title stays above the contents.
+    match out.split_once("</h1>") {
+        Some((a, b)) => format!("{a}</h1>\n{toc}{b}"),
+        None => format!("{toc}{out}"),
+    }
+}
+
+const UPLOT_JS: &str = include_str!("../../assets/vendor/uplot/uPlot.iife.min.js");
+const UPLOT_CSS: &str = include_str!("../../assets/vendor/uplot/uPlot.min.css");
+const EXPLORE_JS: &str = include_str!("../../assets/report/explore.js");
+
+/// The interactive section: controls, chart containers, the 3-D canvas, the data.
+fn explore_section(json: &str) -> String {
+    format!(
+        r#"<h2>Explore the flights</h2>
+<div id="explore">
+<p class="hint">Choose a comparison; drag across a chart to zoom (all charts follow), double-click to zoom out, click a legend entry to hide or show that flight; the legend reads the values under the cursor. An x marks where a flight diverged. Drag the 3-D view to rotate it; the slider replays the vehicles' attitude along their paths. Inputs and errors keep each bin's minimum and maximum, so chattering stays visible.</p>
+<div class="ex-controls">
+<label>flights <select id="ex-group"></select></label>
+<button type="button" id="ex-all">whole flight</button>
+<button type="button" id="ex-settled">t &gt; t_s</button>
+<label><input type="checkbox" id="ex-log"> log |e|</label>
+</div>
+<h3>Position and reference</h3><div class="ex-charts" id="ex-pos"></div>
+<h3>Tracking error: difference to the reference</h3><div class="ex-charts" id="ex-err"></div>
+<h3>Inputs</h3><div class="ex-charts" id="ex-in"></div>
+<h3>3-D path (drag to rotate) and attitude replay</h3>
+<div class="ex-3d"><canvas id="ex-3d"></canvas></div>
+<label class="ex-slider">time <input type="range" id="ex-t" min="0" max="1000" value="0"> <span id="ex-tval"></span></label>
+</div>
+<script type="application/json" id="explore-data">{json}</script>
+"#
+    )
+}
+
+/// Writes the report: `sections` are (heading, figures) after the Markdown body; `explore` is
+/// the interactive views' data (`explore::data_json`), `static_figures` the stems of the figure
+/// files in figures/ (listed, not inlined).
 pub fn html(
     title: &str,
     markdown: &str,
     scenario_toml: &str,
     sections: &[(String, Vec<(String, Figure)>)],
+    explore: Option<&str>,
+    static_figures: &[String],
 ) -> Result<String> {
     use base64_lite::encode;
     let font = encode(super::plot::font_bytes());
     let mut body = markdown_to_html(markdown);
+    if let Some(json) = explore {
+        body.push_str(&explore_section(json));
+    }
     let mut n = 0;
     for (heading, figs) in sections {
         body.push_str(&format!("<h2>{}</h2>\n", esc(heading)));
@@ -142,17 +257,33 @@ pub fn html(
             n += 1;
         }
     }
+    if !static_figures.is_empty() {
+        body.push_str("<h2>Figure files for papers</h2>\n<p>Beside this report, in <code>figures/</code>, each as PNG and SVG (the views above show the same data interactively):</p>\n<ul class=\"files\">\n");
+        for stem in static_figures {
+            body.push_str(&format!(
+                "<li><a href=\"figures/{0}.svg\">{0}.svg</a>, <a href=\"figures/{0}.png\">.png</a></li>\n",
+                esc(stem)
+            ));
+        }
+        body.push_str("</ul>\n");
+    }
     body.push_str(&format!(
         "<h2>Scenario (the embedded default each run starts from)</h2>\n<pre>{}</pre>\n",
         esc(scenario_toml)
     ));
+    let body = sectioned(&body);
+    let scripts = if explore.is_some() {
+        format!("<script>{UPLOT_JS}</script>\n<script>{EXPLORE_JS}</script>\n")
+    } else {
+        String::new()
+    };
     Ok(format!(
         r#"<!doctype html>
 <html lang="en">
 <head>
 <meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
-<meta http-equiv="Content-Security-Policy" content="default-src 'none'; style-src 'unsafe-inline'; font-src data:; img-src data:; script-src 'unsafe-inline'">
+<meta http-equiv="Content-Security-Policy" content="default-src 'none'; style-src 'unsafe-inline'; font-src data:; img-src data:; script-src 'unsafe-inline'; connect-src 'none'">
 <title>{title}</title>
 <style>
 @font-face {{ font-family: "DejaVu Sans"; src: url(data:font/ttf;base64,{font}) format("truetype"); }}
@@ -165,12 +296,23 @@ figure {{ margin: 1em 0; }} figure svg {{ width: 100%; height: auto; display: bl
 figcaption {{ font-size: 0.85em; color: #555; }}
 pre {{ background: #f6f6f6; padding: 8px; overflow-x: auto; font-size: 0.8em; }}
 svg text {{ font-family: "DejaVu Sans", sans-serif; }}
-@media print {{ body {{ max-width: none; }} figure {{ break-inside: avoid; }} .table {{ overflow: visible; }} }}
+nav.toc {{ background: #f7f7f7; border: 1px solid #ddd; padding: 6px 12px; font-size: 0.9em; }} nav.toc ol {{ margin: 4px 0; padding-left: 1.4em; columns: 2; }}
+details > summary {{ cursor: pointer; list-style: none; }} details > summary::-webkit-details-marker {{ display: none; }}
+details > summary h2::before {{ content: "\25BE  "; color: #888; }} details:not([open]) > summary h2::before {{ content: "\25B8  "; }}
+summary h2 {{ display: block; }}
+.ex-controls {{ display: flex; flex-wrap: wrap; gap: 6px 12px; align-items: center; margin: 6px 0; }} .ex-controls label:first-child {{ flex: 1 1 100%; display: flex; gap: 6px; align-items: center; min-width: 0; }} .ex-controls select {{ flex: 1 1 auto; min-width: 0; max-width: 40em; }}
+.ex-charts {{ display: grid; grid-template-columns: minmax(0, 1fr); gap: 8px; }}
+.ex-chart {{ min-width: 0; overflow: hidden; }} .ex-chart .u-legend {{ font-size: 0.75em; }} .ex-chart .u-title {{ font-size: 0.85em; }}
+.ex-3d canvas {{ display: block; border: 1px solid #ddd; touch-action: none; }} .ex-slider input {{ width: 60%; }}
+.hint {{ font-size: 0.85em; color: #555; }} ul.files {{ columns: 2; font-size: 0.8em; }}
+{uplot_css}
+@media (max-width: 600px) {{ nav.toc ol, ul.files {{ columns: 1; }} body {{ padding: 0 6px; }} }}
+@media print {{ body {{ max-width: none; }} figure {{ break-inside: avoid; }} .table {{ overflow: visible; }} .ex-controls, .ex-slider {{ display: none; }} }}
 </style>
 </head>
 <body data-figures="{n}">
 {body}
-<script>
+{scripts}<script>
 // Optional self-check (the report reads the same without it): every figure laid out.
 window.addEventListener("load", function () {{
   var ok = 0; var figs = document.querySelectorAll("figure svg");
@@ -180,7 +322,8 @@ window.addEventListener("load", function () {{
 </script>
 </body>
 </html>
-"#
+"#,
+        uplot_css = UPLOT_CSS
     ))
 }
 
@@ -210,6 +353,22 @@ mod tests {
         assert_eq!(base64_lite::encode(b"f"), "Zg==");
         assert_eq!(base64_lite::encode(b"fo"), "Zm8=");
         assert_eq!(base64_lite::encode(b"foobar"), "Zm9vYmFy");
+    }
+
+    #[test]
+    fn base64_round_trips() {
+        for n in 0..20u8 {
+            let v: Vec<u8> = (0..n).map(|i| i.wrapping_mul(37)).collect();
+            assert_eq!(base64_decode(&base64(&v)), v);
+        }
+    }
+
+    #[test]
+    fn sections_get_ids_a_table_of_contents_and_fold() {
+        let h = sectioned("<h1>T</h1><p>a</p><h2>One <strong>b</strong></h2><p>x</p><h2>One b</h2><p>y</p>");
+        assert!(h.contains("<nav class=\"toc\">") && h.find("<nav").unwrap() > h.find("</h1>").unwrap());
+        assert!(h.contains("<details open id=\"one-b\">") && h.contains("<details open id=\"one-bx\">"));
+        assert!(h.contains("href=\"#one-b\"") && h.matches("</details>").count() == 2);
     }
 
     #[test]
