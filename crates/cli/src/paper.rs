@@ -204,6 +204,9 @@ fn figs_stems(dir: &std::path::Path) -> Vec<String> {
         .unwrap_or_default()
 }
 
+/// A comparison group: id, title, duration, t_s, its trajectory, its (run id, label) members.
+type GroupKey = (String, String, f64, f64, rotorlab::trajectory::BuiltTrajectory, Vec<(String, String)>);
+
 /// The data of the report's interactive views: each matrix comparison (BSC, BSC-sat, FBSC on one
 /// plant, trajectory, period, nominal or disturbed) and each cell beyond the paper (every
 /// contender), the reference from the trajectory itself.
@@ -215,8 +218,7 @@ fn explore_json(
     use crate::figures::explore::{data_json, ExploreGroup, ExploreRun};
     use rotorlab_experiment::paper::{plant_title, PaperController};
     // One built trajectory per group, kept alive for the groups that borrow it.
-    let mut keys: Vec<(String, String, f64, f64, rotorlab::trajectory::BuiltTrajectory, Vec<(String, String)>)> =
-        Vec::new();
+    let mut keys: Vec<GroupKey> = Vec::new();
     for cr in results.iter().filter(|c| c.case.controller == PaperController::Bsc) {
         let c = cr.case;
         let members: Vec<(String, String)> = PaperController::ALL

@@ -123,7 +123,7 @@ fn grid(duration_s: f64) -> Vec<f64> {
 }
 
 /// The samples of `log` in bin k of the flight.
-fn bin<'a>(log: &'a FlightLog, k: usize, duration_s: f64) -> &'a [Sample] {
+fn bin(log: &FlightLog, k: usize, duration_s: f64) -> &[Sample] {
     let w = duration_s / BINS as f64;
     let (a, b) = (k as f64 * w, (k + 1) as f64 * w);
     let s = &log.samples;
@@ -195,7 +195,7 @@ mod tests {
         };
         let u = decode(v["groups"][0]["runs"][0]["ch"]["u"].as_str().unwrap());
         assert_eq!(u.len(), 2 * BINS);
-        assert!(u.iter().any(|x| *x == 1e3), "the spike survives the envelope");
+        assert!(u.contains(&1e3), "the spike survives the envelope");
         // BSC's sgn chatters sample to sample: each bin spans both extremes (a log thinned to
         // every 10th sample would show one).
         let (lo, hi) = (u[2 * 100], u[2 * 100 + 1]);
