@@ -150,7 +150,8 @@ fn write_figures(
     use crate::figures::{compare, flight, fuzzy, plot, report};
     use rayon::prelude::*;
     let mut figs = compare::all(results, logs, flight::MAX_POINTS);
-    figs.extend(compare::beyond(beyond.0, beyond.1, beyond.2, flight::MAX_POINTS));
+    let duration_s = results.first().map_or(100.0, |r| r.scenario.duration_s);
+    figs.extend(compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::MAX_POINTS));
     let sys = rotorlab::control::fbsc::load_system(None).map_err(|e| anyhow::anyhow!(e.to_string()))?;
     let fuzzy_figs = vec![
         ("fuzzy-surface".to_string(), fuzzy::surface(&sys, 120)?),
@@ -166,7 +167,7 @@ fn write_figures(
     // views, their data embedded once (figures/explore.rs).
     let figs = compare::all(results, logs, flight::REPORT_POINTS);
     let bars: Vec<_> = figs.into_iter().filter(|(s, _)| !s.starts_with("cmp-")).collect();
-    let beyond_bars: Vec<_> = compare::beyond(beyond.0, beyond.1, beyond.2, flight::REPORT_POINTS)
+    let beyond_bars: Vec<_> = compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::REPORT_POINTS)
         .into_iter()
         .filter(|(s, _)| s == "beyond-bars")
         .collect();

@@ -27,7 +27,8 @@ pub struct RunArgs {
 /// `rotorlab plot RUN_DIR`: redraws a written run's figures.
 pub fn plot(dir: &std::path::Path) -> Result<ExitCode> {
     let (sc, log) = rotorlab_experiment::read_run(dir)?;
-    let files = crate::figures::write_flight(dir, &sc.name, &log)?;
+    let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", dir.join("scenario.toml").display())))?;
+    let files = crate::figures::write_flight(dir, &sc.name, &log, &tr, sc.duration_s)?;
     println!("wrote {} files into {}/figures", files.len(), dir.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -96,7 +97,12 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     rotorlab_experiment::write_run(&out, &sc, &r)
         .with_context(|| format!("writing results into `{}`", out.display()))?;
     let t1 = Instant::now();
-    let figures = if a.no_figures { 0 } else { crate::figures::write_flight(&out, &sc.name, &r.flight.log)?.len() };
+    let figures = if a.no_figures {
+        0
+    } else {
+        let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
+        crate::figures::write_flight(&out, &sc.name, &r.flight.log, &tr, sc.duration_s)?.len()
+    };
     let fig_wall = t1.elapsed();
     if !a.quiet {
         println!(

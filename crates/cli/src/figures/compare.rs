@@ -43,42 +43,59 @@ pub fn all(results: &[CaseResult], logs: &HashMap<String, FlightLog>, points: us
                 if nom.is_empty() || dist.is_empty() {
                     continue;
                 }
+                // The reference from the trajectory over the whole flight (not from a run).
+                let case = PaperCase {
+                    plant,
+                    trajectory,
+                    disturbed: false,
+                    control_period_s: period,
+                    controller: PaperController::Bsc,
+                };
+                let Some(sc) = results.iter().find(|r| r.case == case).map(|r| &r.scenario) else { continue };
+                let Ok(tr) = sc.build_trajectory() else { continue };
+                let dt = nom.first().map_or(0.01, |(_, l)| l.control_period_s * paper::log_every(period) as f64);
+                let reference = flight::reference_log(&tr, sc.duration_s, dt.max(sc.duration_s / 20_000.0));
+                let reference = &reference;
                 let tag = format!("{}-{traj}-{}ms", plant_tag(plant), (period * 1000.0).round());
                 let what = format!("{} {traj}, {} ms", plant_title(plant), (period * 1000.0).round());
-                let mut path =
-                    flight::path_figure(&format!("{what}: path, nominal (top) and disturbed (bottom)"), &nom, points);
-                path.panels.extend(flight::path_figure("", &dist, points).panels);
+                let mut path = flight::path_figure(
+                    &format!("{what}: path, nominal (top) and disturbed (bottom)"),
+                    &nom,
+                    reference,
+                    points,
+                );
+                path.panels.extend(flight::path_figure("", &dist, reference, points).panels);
                 path.height = 60 + 2 * 300;
                 figs.push((format!("cmp-{tag}-path"), path));
                 figs.push((
                     format!("cmp-{tag}-positions"),
                     interleave(
-                        flight::positions("", &nom, points),
-                        flight::positions("", &dist, points),
+                        flight::positions("", &nom, reference, points),
+                        flight::positions("", &dist, reference, points),
                         format!("{what}: position and velocity"),
                     ),
                 ));
                 figs.push((
                     format!("cmp-{tag}-errors"),
                     interleave(
-                        flight::errors("", &nom, points),
-                        flight::errors("", &dist, points),
+                        flight::errors("", &nom, reference, points),
+                        flight::errors("", &dist, reference, points),
                         format!("{what}: tracking errors"),
                     ),
                 ));
                 figs.push((
                     format!("cmp-{tag}-attitude"),
                     interleave(
-                        flight::attitude("", &nom, points),
-                        flight::attitude("", &dist, points),
+                        flight::attitude("", &nom, reference, points),
+                        flight::attitude("", &dist, reference, points),
                         format!("{what}: attitude"),
                     ),
                 ));
                 figs.push((
                     format!("cmp-{tag}-inputs"),
                     interleave(
-                        flight::inputs("", &nom, points),
-                        flight::inputs("", &dist, points),
+                        flight::inputs("", &nom, reference, points),
+                        flight::inputs("", &dist, reference, points),
                         format!("{what}: control inputs"),
                     ),
                 ));
@@ -161,6 +178,7 @@ pub fn beyond(
     rows: &[rotorlab_experiment::beyond::BeyondRow],
     contenders: &[rotorlab_experiment::contenders::Contender],
     logs: &HashMap<String, FlightLog>,
+    duration_s: f64,
     points: usize,
 ) -> Vec<(String, Figure)> {
     use rotorlab_experiment::beyond::cells;
@@ -217,7 +235,15 @@ pub fn beyond(
             continue;
         }
         let title = format!("beyond the paper, rigid body {}, 1 ms: tracking errors of every contender", cell.name());
-        figs.push((format!("beyond-{}-errors", cell.name().replace(' ', "-")), flight::errors(&title, &runs, points)));
+        let Some(first) = contenders.first() else { continue };
+        let settings = rotorlab_experiment::paper::PaperSettings { duration_s, ..Default::default() };
+        let sc = rotorlab_experiment::beyond::scenario(cell, first, &settings);
+        let Ok(tr) = sc.build_trajectory() else { continue };
+        let reference = flight::reference_log(&tr, duration_s, (duration_s / 10_000.0).max(0.001));
+        figs.push((
+            format!("beyond-{}-errors", cell.name().replace(' ', "-")),
+            flight::errors(&title, &runs, &reference, points),
+        ));
     }
     figs
 }

@@ -12,6 +12,32 @@ fn ts(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> f64, points: usize)
     envelope(&log.samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>(), points.max(16))
 }
 
+/// The reference alone over a whole flight, sampled every `dt_s` from the trajectory itself:
+/// what the figures draw as the reference (a run that diverged early would cut it short).
+pub fn reference_log(trajectory: &dyn rotorlab::trajectory::Trajectory, duration_s: f64, dt_s: f64) -> FlightLog {
+    let n = (duration_s / dt_s).round() as usize;
+    let mut log = FlightLog::with_capacity("reference", "reference", &[], dt_s, n + 1);
+    for k in 0..=n {
+        let t = k as f64 * dt_s;
+        log.push(rotorlab::sim::Sample {
+            t,
+            state: Default::default(),
+            reference: trajectory.reference(t),
+            command: Default::default(),
+            delivered: None,
+            rotor_speeds_radps: None,
+            diagnostics: [0.0; rotorlab::control::MAX_DIAGNOSTICS],
+        });
+    }
+    log
+}
+
+/// "diverged at 0.73 s" for a run whose log ends before the reference's.
+fn ending(log: &FlightLog, reference: &FlightLog) -> Option<String> {
+    let (end, last) = (reference.samples.last()?.t, log.samples.last()?.t);
+    (last + 0.5 * reference.control_period_s.max(log.control_period_s) < end).then(|| format!("diverged {last:.2} s"))
+}
+
 /// Oblique projection of (x, y, z): 30-degree cabinet view.
 pub fn oblique(p: [f64; 3]) -> (f64, f64) {
     let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
@@ -24,11 +50,12 @@ fn path(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> (f64, f64), point
 }
 
 /// The 3-D path (oblique view) with its top and side projections.
-pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
+pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, points: usize) -> Figure {
     let mut oblique_s = Vec::new();
     let mut top = Vec::new();
     let mut side = Vec::new();
-    if let Some((_, log)) = runs.first() {
+    {
+        let log = &reference;
         oblique_s
             .push(Series::new("reference", REFERENCE, path(log, |s| oblique(s.reference.pos[0]), points)).dashed());
         top.push(
@@ -42,9 +69,15 @@ pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> F
     }
     for (k, (name, log)) in runs.iter().enumerate() {
         let c = PALETTE[k % PALETTE.len()];
-        oblique_s.push(Series::new(*name, c, path(log, |s| oblique(s.state.position_m), points)));
-        top.push(Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[1]), points)));
-        side.push(Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[2]), points)));
+        let end = ending(log, reference);
+        oblique_s.push(Series::new(*name, c, path(log, |s| oblique(s.state.position_m), points)).ending(end.clone()));
+        top.push(
+            Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[1]), points))
+                .ending(end.clone()),
+        );
+        side.push(
+            Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[2]), points)).ending(end),
+        );
     }
     Figure::new(
         title,
@@ -65,18 +98,22 @@ pub fn overlay(
     title: &str,
     cols: usize,
     runs: &[(&str, &FlightLog)],
+    reference: &FlightLog,
     quantities: &[(&str, &str, Getter, Option<Getter>)],
     points: usize,
 ) -> Figure {
     let panels = quantities
         .iter()
-        .map(|(name, unit, get, reference)| {
+        .map(|(name, unit, get, reference_of)| {
             let mut series = Vec::new();
-            if let (Some(r), Some((_, log))) = (reference, runs.first()) {
-                series.push(Series::new("reference", REFERENCE, ts(log, r, points)).dashed());
+            if let Some(r) = reference_of {
+                series.push(Series::new("reference", REFERENCE, ts(reference, r, points)).dashed());
             }
             for (k, (label, log)) in runs.iter().enumerate() {
-                series.push(Series::new(*label, PALETTE[k % PALETTE.len()], ts(log, get, points)));
+                series.push(
+                    Series::new(*label, PALETTE[k % PALETTE.len()], ts(log, get, points))
+                        .ending(ending(log, reference)),
+                );
             }
             Panel::lines(*name, "t (s)", *unit, series)
         })
@@ -84,11 +121,12 @@ pub fn overlay(
     Figure::new(title, cols, panels)
 }
 
-pub fn positions(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
+pub fn positions(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, points: usize) -> Figure {
     overlay(
         title,
         3,
         runs,
+        reference,
         &[
             ("x", "x (m)", |s| s.state.position_m[0], Some(|s| s.reference.pos[0][0])),
             ("y", "y (m)", |s| s.state.position_m[1], Some(|s| s.reference.pos[0][1])),
@@ -101,11 +139,12 @@ pub fn positions(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Fig
     )
 }
 
-pub fn attitude(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
+pub fn attitude(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, points: usize) -> Figure {
     overlay(
         title,
         3,
         runs,
+        reference,
         &[
             ("roll phi", "phi (deg)", |s| s.state.euler_rad[0].to_degrees(), None),
             ("pitch theta", "theta (deg)", |s| s.state.euler_rad[1].to_degrees(), None),
@@ -115,11 +154,12 @@ pub fn attitude(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figu
     )
 }
 
-pub fn errors(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
+pub fn errors(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, points: usize) -> Figure {
     overlay(
         title,
         2,
         runs,
+        reference,
         &[
             ("x error", "x - x_d (m)", |s| s.state.position_m[0] - s.reference.pos[0][0], None),
             ("y error", "y - y_d (m)", |s| s.state.position_m[1] - s.reference.pos[0][1], None),
@@ -130,11 +170,12 @@ pub fn errors(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure
     )
 }
 
-pub fn inputs(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
+pub fn inputs(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, points: usize) -> Figure {
     overlay(
         title,
         2,
         runs,
+        reference,
         &[
             ("thrust u_s", "u_s (N)", |s| s.command.thrust_n, None),
             ("roll input tau_phi", "tau_phi (N)", |s| s.command.tau_phi_n, None),
@@ -154,19 +195,53 @@ pub fn rotors(title: &str, log: &FlightLog, points: usize) -> Option<Figure> {
     Some(Figure::new(title, 1, vec![Panel::lines("rotor speeds", "t (s)", "w (rad/s)", series)]))
 }
 
-/// Every figure of one flight: (file stem, figure).
-pub fn all(name: &str, log: &FlightLog) -> Vec<(String, Figure)> {
+/// Every figure of one flight: (file stem, figure); `reference` from the trajectory.
+pub fn all(name: &str, log: &FlightLog, reference: &FlightLog) -> Vec<(String, Figure)> {
     let runs = [(name, log)];
     let p = MAX_POINTS;
     let mut v = vec![
-        ("path".to_string(), path_figure(&format!("{name}: path"), &runs, p)),
-        ("positions".to_string(), positions(&format!("{name}: position and velocity"), &runs, p)),
-        ("attitude".to_string(), attitude(&format!("{name}: attitude"), &runs, p)),
-        ("errors".to_string(), errors(&format!("{name}: tracking errors"), &runs, p)),
-        ("inputs".to_string(), inputs(&format!("{name}: control inputs (as commanded, sampled)"), &runs, p)),
+        ("path".to_string(), path_figure(&format!("{name}: path"), &runs, reference, p)),
+        ("positions".to_string(), positions(&format!("{name}: position and velocity"), &runs, reference, p)),
+        ("attitude".to_string(), attitude(&format!("{name}: attitude"), &runs, reference, p)),
+        ("errors".to_string(), errors(&format!("{name}: tracking errors"), &runs, reference, p)),
+        ("inputs".to_string(), inputs(&format!("{name}: control inputs (as commanded, sampled)"), &runs, reference, p)),
     ];
     if let Some(r) = rotors(&format!("{name}: rotor speeds"), log, p) {
         v.push(("rotors".to_string(), r));
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::figures::plot::Body;
+
+    /// BSC on the rigid body at 10 ms diverges in about a second: the comparison still draws the
+    /// reference over the whole flight, and marks where the run ended.
+    #[test]
+    fn the_reference_is_drawn_in_full_and_a_diverged_run_is_marked() {
+        let mut sc = rotorlab::Scenario::paper_default();
+        sc.plant.model = rotorlab::scenario::PlantKind::RigidBody;
+        sc.control_period_s = 0.01;
+        sc.duration_s = 20.0;
+        let r = rotorlab::fly_scenario(&sc).unwrap();
+        let end = r.flight.outcome.diverged_at_s().expect("BSC at 10 ms on the rigid body diverges");
+        let tr = sc.build_trajectory().unwrap();
+        let reference = reference_log(&tr, sc.duration_s, 0.01);
+        let fig = positions("", &[("bsc", &r.flight.log)], &reference, 400);
+        let Body::Lines(series) = &fig.panels[0].body else { panic!("lines") };
+        let (rf, run) = (&series[0], &series[1]);
+        assert_eq!(rf.label, "reference");
+        assert!((rf.points.last().unwrap().0 - 20.0).abs() < 1e-9, "reference ends at {:?}", rf.points.last());
+        assert!(run.points.last().unwrap().0 <= end + 1e-9);
+        assert_eq!(run.end_note.as_deref(), Some(format!("diverged {:.2} s", end).as_str()));
+        // A flight that flew to the end carries no mark.
+        let mut ok = sc.clone();
+        ok.plant.model = rotorlab::scenario::PlantKind::Paper;
+        let r = rotorlab::fly_scenario(&ok).unwrap();
+        let fig = positions("", &[("bsc", &r.flight.log)], &reference, 400);
+        let Body::Lines(series) = &fig.panels[0].body else { panic!("lines") };
+        assert_eq!(series[1].end_note, None);
+    }
 }

@@ -12,10 +12,19 @@ pub mod report;
 use anyhow::Result;
 use std::path::{Path, PathBuf};
 
-/// Draws every figure of one flight into `dir/figures/` as PNG and SVG.
-pub fn write_flight(dir: &Path, name: &str, log: &rotorlab::sim::FlightLog) -> Result<Vec<PathBuf>> {
+/// Draws every figure of one flight into `dir/figures/` as PNG and SVG; the reference is drawn
+/// from `trajectory` over the whole `duration_s` (a diverged flight's log ends early).
+pub fn write_flight(
+    dir: &Path,
+    name: &str,
+    log: &rotorlab::sim::FlightLog,
+    trajectory: &dyn rotorlab::trajectory::Trajectory,
+    duration_s: f64,
+) -> Result<Vec<PathBuf>> {
+    let dt = (duration_s / 10_000.0).max(log.control_period_s);
+    let reference = flight::reference_log(trajectory, duration_s, dt);
     let mut files = Vec::new();
-    for (stem, fig) in flight::all(name, log) {
+    for (stem, fig) in flight::all(name, log, &reference) {
         files.extend(plot::save(&fig, &dir.join("figures"), &stem)?);
     }
     Ok(files)

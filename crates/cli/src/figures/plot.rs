@@ -4,6 +4,7 @@
 use anyhow::{anyhow, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
@@ -44,15 +45,44 @@ pub struct Series {
     pub color: RGBColor,
     pub dashed: bool,
     pub points: Vec<(f64, f64)>,
+    /// Drawn at the last point with an x (a run that diverged there: "diverged 0.73 s").
+    pub end_note: Option<String>,
 }
 
 impl Series {
     pub fn new(label: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Self {
-        Self { label: label.into(), color, dashed: false, points }
+        Self { label: label.into(), color, dashed: false, points, end_note: None }
     }
     pub fn dashed(mut self) -> Self {
         self.dashed = true;
         self
+    }
+    /// Marks the series' end (see `end_note`).
+    pub fn ending(mut self, note: Option<String>) -> Self {
+        self.end_note = note;
+        self
+    }
+}
+
+/// Tick labels for an axis over [lo, hi] with about `n` ticks that stay distinct however small
+/// the range: enough decimals for the step, or scientific notation with enough digits where the
+/// values are tiny, huge, or far from zero relative to the step.
+pub fn tick_format(lo: f64, hi: f64, n: usize) -> impl Fn(&f64) -> String {
+    let step = ((hi - lo) / n.max(1) as f64).abs().max(1e-300);
+    let big = lo.abs().max(hi.abs());
+    let sci = big > 0.0 && (big < 1e-3 || big >= 1e5 || big / step > 1e6);
+    let digits = if sci {
+        ((big / step).log10().ceil().max(0.0) as usize + 1).min(12)
+    } else {
+        (-(step.log10().floor())).clamp(0.0, 12.0) as usize
+    };
+    move |v: &f64| {
+        let v = if v.abs() < step * 1e-9 { 0.0 } else { *v };
+        if sci {
+            format!("{v:.*e}", digits.saturating_sub(1))
+        } else {
+            format!("{v:.digits$}")
+        }
     }
 }
 
@@ -197,6 +227,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 .y_label_area_size(62)
                 .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
                 .map_err(err)?;
+            let (xf, yf) = (tick_format(xr.0, xr.1, 6), tick_format(yr.0, yr.1, 6));
             chart
                 .configure_mesh()
                 .x_desc(&p.xlabel)
@@ -205,6 +236,8 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 .axis_desc_style((FAMILY, 13))
                 .x_labels(6)
                 .y_labels(6)
+                .x_label_formatter(&xf)
+                .y_label_formatter(&yf)
                 .max_light_lines(2)
                 .light_line_style(RGBColor(238, 238, 238))
                 .draw()
@@ -222,6 +255,16 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 let c = s.color;
                 anno.label(&s.label)
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                if let (Some(note), Some(&last)) = (&s.end_note, s.points.iter().rev().find(|q| q.1.is_finite())) {
+                    chart.draw_series(std::iter::once(Cross::new(last, 6, c.stroke_width(2)))).map_err(err)?;
+                    chart
+                        .draw_series(std::iter::once(Text::new(
+                            note.clone(),
+                            last,
+                            (FAMILY, 12).into_font().color(&c).pos(Pos::new(HPos::Left, VPos::Bottom)),
+                        )))
+                        .map_err(err)?;
+                }
             }
             if series.len() > 1 {
                 legend(&mut chart)?;
@@ -277,6 +320,17 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                     .map_err(err)?
                     .label(name)
                     .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], c.filled()));
+                // A missing value is a flight that diverged: say so where its bar would be, so
+                // that an empty slot does not read as zero.
+                let marks = vals.iter().enumerate().filter(|(_, v)| !v.is_finite()).map(|(g, _)| {
+                    let x0 = g as f64 + 0.1 + w * bi as f64 + w * 0.45;
+                    Text::new(
+                        "div".to_string(),
+                        (x0, lo + (hi - lo) * 0.02),
+                        (FAMILY, 10).into_font().color(&c).pos(Pos::new(HPos::Center, VPos::Bottom)),
+                    )
+                });
+                chart.draw_series(marks).map_err(err)?;
             }
             legend(&mut chart)?;
         }
@@ -439,4 +493,24 @@ pub fn contours(
         }
     }
     segs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_range_ticks_are_distinct() {
+        // A side view whose values are all 1.0 +- 1e-8, a range around zero, and ordinary ones.
+        for (lo, hi) in
+            [(1.0 - 1e-8, 1.0 + 1e-8), (-3e-7, 2e-7), (0.0, 1.0), (-1.2, 0.3), (99_990.0, 100_010.0), (1e-12, 5e-12)]
+        {
+            let f = tick_format(lo, hi, 6);
+            let labels: Vec<String> = (0..=6).map(|k| f(&(lo + (hi - lo) * k as f64 / 6.0))).collect();
+            let distinct: std::collections::HashSet<&String> = labels.iter().collect();
+            assert_eq!(distinct.len(), labels.len(), "{lo}..{hi}: {labels:?}");
+            assert!(labels.iter().all(|l| l.len() <= 16), "{labels:?}");
+        }
+        assert_eq!(tick_format(0.0, 1.0, 5)(&0.5), "0.5");
+    }
 }
