@@ -70,7 +70,7 @@ impl Series {
 pub fn tick_format(lo: f64, hi: f64, n: usize) -> impl Fn(&f64) -> String {
     let step = ((hi - lo) / n.max(1) as f64).abs().max(1e-300);
     let big = lo.abs().max(hi.abs());
-    let sci = big > 0.0 && (big < 1e-3 || big >= 1e5 || big / step > 1e6);
+    let sci = big > 0.0 && (!(1e-3..1e5).contains(&big) || big / step > 1e6);
     let digits = if sci {
         ((big / step).log10().ceil().max(0.0) as usize + 1).min(12)
     } else {
