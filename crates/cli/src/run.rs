@@ -22,6 +22,25 @@ pub struct RunArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Overwrite an output folder that holds the run of a different scenario.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Refuses to overwrite `out` when it holds the run of another scenario (its scenario.toml
+/// parses to something else), unless forced: two scenarios copied from one template keep its
+/// name, and the second run would silently replace the first.
+fn guard_output(out: &std::path::Path, sc: &Scenario, force: bool) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(out.join("scenario.toml")) else { return Ok(()) };
+    let same = Scenario::from_toml_str(&text).map(|old| old == *sc).unwrap_or(false);
+    if same || force {
+        return Ok(());
+    }
+    Err(BadInput(format!(
+        "`{}` holds the run of a different scenario (its scenario.toml differs from this one): give this scenario its own `name`, pass --out DIR, or --force to overwrite",
+        out.display()
+    ))
+    .into())
 }
 
 /// `rotorlab plot RUN_DIR`: redraws a written run's figures.
@@ -91,6 +110,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             eprintln!("warning: psi_d reaches {:.2} rad, and {note}", f.peaks.yaw_rad);
         }
     }
+    guard_output(&out, &sc, a.force)?;
     let t0 = Instant::now();
     let r = rotorlab::fly_scenario(&sc).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
     let wall = t0.elapsed();
@@ -98,6 +118,14 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         .with_context(|| format!("writing results into `{}`", out.display()))?;
     let t1 = Instant::now();
     let figures = if a.no_figures {
+        // Figures of an earlier run beside this run's CSV would not be of this run.
+        let old = out.join("figures");
+        if old.is_dir() {
+            std::fs::remove_dir_all(&old).with_context(|| format!("removing the stale `{}`", old.display()))?;
+            if !a.quiet {
+                eprintln!("removed {} (figures of an earlier run; --no-figures draws none)", old.display());
+            }
+        }
         0
     } else {
         let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;

@@ -68,6 +68,8 @@ fn a_diverging_scenario_exits_1_and_still_writes() {
     let out = d.join("out");
     let (so, _) = run_expect(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()], 1);
     assert!(so.contains("diverged at ") && so.contains(" s ("), "{so}");
+    // Diverged before t_s: no steady-state numbers, a dash and the reason.
+    assert!(so.contains("| - | - | - |") && so.contains("before t_s"), "{so}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(json["outcome"], "diverged");
@@ -82,6 +84,29 @@ fn a_diverging_scenario_exits_1_and_still_writes() {
     }
 }
 
+/// A folder written by one scenario is not silently overwritten by another (two files copied
+/// from one template keep its name); `--force` overwrites; `--no-figures` removes stale figures.
+#[test]
+fn an_output_folder_of_another_scenario_is_not_overwritten() {
+    let d = tmp("guard");
+    let short = default_scenario()
+        .replace("duration_s = 100.0", "duration_s = 2.0")
+        .replace("settle_time_s = 10.0", "settle_time_s = 1.0");
+    let other = short.replace("duration_s = 2.0", "duration_s = 2.5");
+    let (a, b) = (write(&d, "a.toml", &short), write(&d, "b.toml", &other));
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    run_expect(&["run", a.to_str().unwrap(), "--out", o, "-q"], 0);
+    assert!(out.join("figures").is_dir());
+    // The same scenario again is a rerun: fine.
+    run_expect(&["run", a.to_str().unwrap(), "--out", o, "-q"], 0);
+    let (_, err) = run_expect(&["run", b.to_str().unwrap(), "--out", o, "-q"], 2);
+    assert!(err.contains("different scenario") && err.contains("--force"), "{err}");
+    run_expect(&["run", b.to_str().unwrap(), "--out", o, "-q", "--force", "--no-figures"], 0);
+    assert!(!out.join("figures").exists(), "stale figures left beside the new run");
+    assert!(std::fs::read_to_string(out.join("scenario.toml")).unwrap().contains("duration_s = 2.5"));
+}
+
 #[test]
 fn a_short_flight_writes_everything_and_exits_0() {
     let d = tmp("ok");
@@ -91,7 +116,7 @@ fn a_short_flight_writes_everything_and_exits_0() {
     let p = write(&d, "ok.toml", &body);
     let out = d.join("out");
     let (so, _) = run_expect(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()], 0);
-    assert!(so.contains("| x |") && so.contains("| tau_psi |"), "{so}");
+    assert!(so.contains("| x (m) |") && so.contains("| tau_psi (N m) |") && so.contains("RMSE (u)"), "{so}");
     for f in ["timeseries.csv", "metrics.json", "scenario.toml"] {
         assert!(out.join(f).is_file(), "{f}");
     }

@@ -18,32 +18,58 @@ use std::fmt::Write;
 /// The metrics of one flight as two Markdown tables (tracking, inputs).
 pub fn metrics_table(m: &Metrics) -> String {
     let mut s = String::new();
+    // A flight that ended (diverged) before t_s has no steady state: "-", not zeros.
+    let settled = m.duration_s > m.settle_time_s;
+    let after = |v: f64| if settled { num(v) } else { "-".to_string() };
     let _ = writeln!(
         s,
-        "| channel | IAE | ISE | ITAE | RMSE | max | IAE t>{ts} | RMSE t>{ts} | max t>{ts} |",
+        "| channel (unit u) | IAE (u s) | ISE (u^2 s) | ITAE (u s^2) | RMSE (u) | max abs (u) | IAE t>{ts} s (u s) | RMSE t>{ts} s (u) | max t>{ts} s (u) |",
         ts = m.settle_time_s
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for (c, t) in m.tracking.iter() {
         let (w, a) = (&t.whole, &t.after_settle);
+        let unit = if c == "psi" { "rad" } else { "m" };
         let _ = writeln!(
             s,
-            "| {c} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3e} | {:.3e} |",
-            w.iae, w.ise, w.itae, w.rmse, w.max_abs, a.iae, a.rmse, a.max_abs
+            "| {c} ({unit}) | {} | {} | {} | {} | {} | {} | {} | {} |",
+            num(w.iae),
+            num(w.ise),
+            num(w.itae),
+            num(w.rmse),
+            num(w.max_abs),
+            after(a.iae),
+            after(a.rmse),
+            after(a.max_abs)
         );
     }
     let _ = writeln!(s);
-    let _ = writeln!(s, "| input | energy | total variation | TV per s | power share > {} Hz |", m.hf_cutoff_hz);
+    let _ = writeln!(
+        s,
+        "| input (unit u) | energy (u^2 s) | total variation (u) | TV per s (u/s) | power share > {} Hz |",
+        m.hf_cutoff_hz
+    );
     let _ = writeln!(s, "|---|---|---|---|---|");
     for (i, x) in m.inputs.iter() {
+        let unit = if i == "tau_psi" { "N m" } else { "N" };
         let _ = writeln!(
             s,
-            "| {i} | {:.4e} | {:.4e} | {:.4e} | {:.4} |",
-            x.energy, x.total_variation, x.total_variation_per_s, x.high_freq_power_share
+            "| {i} ({unit}) | {} | {} | {} | {:.4} |",
+            num(x.energy),
+            num(x.total_variation),
+            num(x.total_variation_per_s),
+            x.high_freq_power_share
         );
     }
     if let Some(e) = m.rotor_energy_j {
         let _ = writeln!(s, "\nrotor mechanical energy: {e:.1} J");
+    }
+    if !settled {
+        let _ = writeln!(
+            s,
+            "\nthe flight ended at {:.3} s, before t_s = {} s: no steady-state columns",
+            m.duration_s, m.settle_time_s
+        );
     }
     s
 }
