@@ -38,11 +38,12 @@ pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
     crate::check_duration(a.duration, 0.001)?;
     let t0 = std::time::Instant::now();
     let contenders = contenders::with_file(contenders::paper_three(), a.contenders.as_deref())?;
+    let total = robustness::cases().len() * contenders.len();
+    let progress = crate::progress::Progress::new("robustness", total as u64, a.quiet);
     let (cases, res) = robustness::run_all(a.duration, &contenders, |r| {
-        if !a.quiet {
-            eprintln!("case {:>2} {:<8} {}", r.case, r.controller, r.outcome);
-        }
+        progress.inc(&format!("case {} {} {}", r.case, r.controller, r.outcome));
     })?;
+    progress.finish();
     let (md, csv) = report::robustness_md_csv(&cases, &res, &contenders, a.duration);
     write_text(&a.out.join("robustness.md"), &md).context("writing robustness.md")?;
     write_text(&a.out.join("robustness.csv"), &csv).context("writing robustness.csv")?;
@@ -115,21 +116,26 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
     .map_err(|e| BadInput(format!("{}: {e}", a.spec.display())))?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     let range = sweep::shard_range(spec.flights, shard);
-    let bar = if a.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(range.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} flights, {elapsed} elapsed, ETA {eta}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    };
+    let bar = crate::progress::Progress::new("sweep", range.len() as u64, a.quiet);
     let opts = sweep::SweepOptions { shard, resume: a.resume, force: a.force, ..Default::default() };
     let t0 = std::time::Instant::now();
-    let go = || sweep::run_sweep(&spec, &a.out, &opts, &|d, _| bar.set_position(d as u64));
+    let first = std::sync::Once::new();
+    let resume = a.resume;
+    let go = || {
+        sweep::run_sweep(&spec, &a.out, &opts, &|d, total| {
+            first.call_once(|| {
+                if resume {
+                    bar.say(&format!(
+                        "resuming: {d} of {total} flights already in sweep.csv; restarting at flight {}",
+                        range.start + d
+                    ));
+                }
+            });
+            bar.set(d as u64, "");
+        })
+    };
     let flown = crate::with_threads(a.threads, go)??;
-    bar.finish_and_clear();
+    bar.finish();
     let csv_text = std::fs::read_to_string(a.out.join("sweep.csv")).context("reading sweep.csv")?;
     write_summary(&a.out, &csv_text)?;
     write_text(&a.out.join("spec.toml"), &text)?;

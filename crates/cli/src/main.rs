@@ -6,6 +6,7 @@ mod campaign;
 mod figures;
 mod fuzzy;
 mod paper;
+mod progress;
 mod run;
 mod sweep;
 mod tune;

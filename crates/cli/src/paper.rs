@@ -9,7 +9,6 @@ use rotorlab_experiment::paper::{self, CaseResult, PaperSettings};
 use rotorlab_experiment::{report, write_run};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 #[derive(Args)]
@@ -46,8 +45,9 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let contenders = contenders::with_file(contenders::defaults(), a.contenders.as_deref())?;
     let cases = paper::matrix();
     let t0 = Instant::now();
-    let done = AtomicUsize::new(0);
     let n = cases.len();
+    let beyond_n = beyond::cells().len() * contenders.len();
+    let progress = crate::progress::Progress::new("paper", (n + beyond_n) as u64, a.quiet);
     let out = a.out.clone();
     // Logs thinned to 10 ms for the comparison figures (the metrics use every sample).
     let logs = std::sync::Mutex::new(std::collections::HashMap::new());
@@ -67,15 +67,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
                 b.insert(cr.case.id(), data);
             }
         }
-        let k = done.fetch_add(1, Ordering::SeqCst) + 1;
-        if !a.quiet {
-            eprintln!(
-                "[{k:>2}/{n}] {:<40} {:<44} IAE x+y+z {:>8.4}",
-                cr.case.id(),
-                cr.outcome.to_string(),
-                cr.metrics.iae_xyz()
-            );
-        }
+        progress.inc(&format!("{} {}", cr.case.id(), cr.outcome));
         Ok(())
     })?;
     // Beyond the paper: every contender on the rigid body, written under beyond/.
@@ -91,11 +83,10 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
                 b.insert(row.id(), data);
             }
         }
-        if !a.quiet {
-            eprintln!("[beyond] {:<40} {}", row.id(), row.outcome);
-        }
+        progress.inc(&format!("{} {}", row.id(), row.outcome));
         Ok(())
     })?;
+    progress.finish();
     let standings = beyond::standings(&rows, &contenders);
     // Tuned on equal budget: the committed tuned contenders and their defaults on the test flights.
     let tuned_rows = rotorlab_experiment::tuned::run()?;

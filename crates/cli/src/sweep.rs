@@ -26,7 +26,10 @@ pub fn run(a: SweepArgs) -> Result<ExitCode> {
         return Err(crate::BadInput(format!("--duration {}: must be a positive number of seconds", a.duration)).into());
     }
     crate::check_duration(a.duration, 0.001)?;
-    let pts = fbsc_sweep::run(a.duration, &SweepGrid::default())?;
+    let grid = SweepGrid::default();
+    let progress = crate::progress::Progress::new("fbsc-sweep", grid.flights() as u64, a.quiet);
+    let pts = fbsc_sweep::run(a.duration, &grid, &|note| progress.inc(note))?;
+    progress.finish();
     let (md, csv) = report::fbsc_sweep_md_csv(&pts, a.duration);
     if !a.quiet {
         print!("{md}");

@@ -305,3 +305,19 @@ fn robustness_writes_its_table() {
     let csv = std::fs::read_to_string(d.join("robustness.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 3 * rotorlab_experiment::robustness::cases().len());
 }
+
+/// Progress when stderr is not a terminal (a cluster log): lines with the count, rate and ETA,
+/// from every campaign, and a resumed sweep says where it restarts.
+#[test]
+fn campaigns_report_progress_in_a_log() {
+    let d = tmp("progress");
+    let o = d.join("r");
+    let (_, err) = run_expect(&["robustness", "--duration", "31", "--out", o.to_str().unwrap()], 0);
+    assert!(err.contains("robustness: 72/72 flights (100.0 %)") && err.contains("ETA"), "{err}");
+    let spec = write(&d, "s.toml", "flights = 6\nseed = 1\ncontrollers = [\"bsc\"]\n[set]\nduration_s = 2.0\n\"metrics.settle_time_s\" = 1.0\n[[vary]]\nfield = \"vehicle.mass_kg\"\ndist = \"uniform\"\nmin = 0.7\nmax = 0.9\n");
+    let out = d.join("sw");
+    let (_, err) = run_expect(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap()], 0);
+    assert!(err.contains("sweep: 6/6 flights"), "{err}");
+    let (_, err) = run_expect(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume"], 0);
+    assert!(err.contains("resuming: 6 of 6 flights already in sweep.csv"), "{err}");
+}

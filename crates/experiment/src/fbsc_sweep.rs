@@ -61,13 +61,25 @@ fn ratio_sum(m: &Metrics, b: &Metrics, get: impl Fn(&InputMetrics) -> f64) -> f6
     m.inputs.iter().zip(b.inputs.iter()).map(|((_, mi), (_, bi))| get(mi) / get(bi).max(1e-300)).sum()
 }
 
-/// Flies the grid on all cores; points in grid order (period, kappa, rho).
-pub fn run(duration_s: f64, grid: &SweepGrid) -> Result<Vec<SweepPoint>, RunError> {
+impl SweepGrid {
+    /// Flights the sweep makes: one BSC baseline per period and one FBSC per grid point.
+    pub fn flights(&self) -> usize {
+        self.periods_s.len() * (1 + self.layer_numbers.len() * self.rate_fractions.len())
+    }
+}
+
+/// Flies the grid on all cores; points in grid order (period, kappa, rho). `each` is told of
+/// every finished flight (for progress).
+pub fn run(duration_s: f64, grid: &SweepGrid, each: &(dyn Fn(&str) + Sync)) -> Result<Vec<SweepPoint>, RunError> {
     let base = PaperSettings { duration_s, ..PaperSettings::default() };
     let bsc: Vec<Metrics> = grid
         .periods_s
         .iter()
-        .map(|&t| fly_scenario(&cell(PaperController::Bsc, t).scenario(&base)).map(|r| r.metrics))
+        .map(|&t| {
+            let r = fly_scenario(&cell(PaperController::Bsc, t).scenario(&base)).map(|r| r.metrics);
+            each(&format!("bsc at {} ms", t * 1e3));
+            r
+        })
         .collect::<Result<_, _>>()?;
     let mut points = Vec::new();
     for (pi, &t) in grid.periods_s.iter().enumerate() {
@@ -82,6 +94,7 @@ pub fn run(duration_s: f64, grid: &SweepGrid) -> Result<Vec<SweepPoint>, RunErro
         .map(|&(pi, t, kappa, rho)| {
             let s = PaperSettings { layer_number: kappa, rate_fraction: rho, ..base.clone() };
             let r = fly_scenario(&cell(PaperController::Fbsc, t).scenario(&s))?;
+            each(&format!("fbsc kappa {kappa} rho {rho} at {} ms: {}", t * 1e3, r.flight.outcome));
             let (m, b) = (&r.metrics, &bsc[pi]);
             Ok(SweepPoint {
                 control_period_s: t,

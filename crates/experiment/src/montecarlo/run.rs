@@ -183,6 +183,8 @@ pub fn run_sweep(
     let end = opts.stop_after.map(|n| (start + n).min(range.end)).unwrap_or(range.end);
     let total = range.end - range.start;
     let done = std::sync::atomic::AtomicUsize::new(start - range.start);
+    // Where the sweep (re)starts, before the first flight: a resumed sweep reports its kept rows.
+    progress(start - range.start, total);
     let chunk = opts.chunk.unwrap_or(32).max(1);
     let mut file = std::fs::OpenOptions::new().append(true).open(&path).map_err(io)?;
     let mut k0 = start;

@@ -1,0 +1,112 @@
+//! One progress style for every campaign (`paper`, `robustness`, `sweep`, `fbsc-sweep`): on a
+//! terminal a bar with the rate and the ETA; when stderr is not a terminal (a cluster log, a
+//! redirect) one line every few seconds and a last one, so that a long run is never silent.
+
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Seconds between lines when not on a terminal.
+const LINE_EVERY: Duration = Duration::from_secs(5);
+
+pub struct Progress {
+    label: String,
+    total: u64,
+    bar: Option<ProgressBar>,
+    quiet: bool,
+    start: Instant,
+    pos: AtomicU64,
+    /// Time of the last line when not on a terminal.
+    last: Mutex<Instant>,
+}
+
+impl Progress {
+    /// `total` units (flights) of `label` ("paper matrix", "sweep"); silent when `quiet`.
+    pub fn new(label: &str, total: u64, quiet: bool) -> Self {
+        let tty = std::io::stderr().is_terminal();
+        let bar = (!quiet && tty).then(|| {
+            let b = ProgressBar::new(total);
+            b.set_style(
+                ProgressStyle::with_template(&format!(
+                    "{label} {{bar:30}} {{pos}}/{{len}} flights, {{per_sec}}, ETA {{eta}} {{msg}}"
+                ))
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            b
+        });
+        let now = Instant::now();
+        Self { label: label.to_string(), total, bar, quiet, start: now, pos: AtomicU64::new(0), last: Mutex::new(now) }
+    }
+
+    /// Sets the position (units done) with a short note of the latest one.
+    pub fn set(&self, pos: u64, note: &str) {
+        self.pos.store(pos, Ordering::Relaxed);
+        if self.quiet {
+            return;
+        }
+        if let Some(b) = &self.bar {
+            b.set_position(pos);
+            b.set_message(note.to_string());
+            return;
+        }
+        let Ok(mut last) = self.last.lock() else { return };
+        if last.elapsed() >= LINE_EVERY || pos == self.total {
+            *last = Instant::now();
+            eprintln!("{}", self.line(pos, note));
+        }
+    }
+
+    /// One unit more (any thread).
+    pub fn inc(&self, note: &str) {
+        let pos = self.pos.fetch_add(1, Ordering::Relaxed) + 1;
+        self.set(pos, note);
+    }
+
+    /// A line for logs: "sweep: 370/1000 flights (37.0 %), 18.5/s, ETA 34 s; last: ...".
+    fn line(&self, pos: u64, note: &str) -> String {
+        let t = self.start.elapsed().as_secs_f64();
+        let rate = if t > 0.0 { pos as f64 / t } else { 0.0 };
+        let eta = if rate > 0.0 { (self.total.saturating_sub(pos)) as f64 / rate } else { f64::NAN };
+        let pct = if self.total > 0 { 100.0 * pos as f64 / self.total as f64 } else { 100.0 };
+        let mut s = format!("{}: {pos}/{} flights ({pct:.1} %), {rate:.1}/s, ETA {eta:.0} s", self.label, self.total);
+        if !note.is_empty() {
+            s.push_str("; last: ");
+            s.push_str(note);
+        }
+        s
+    }
+
+    /// Says something once (a resume point), above the bar.
+    pub fn say(&self, text: &str) {
+        if self.quiet {
+            return;
+        }
+        match &self.bar {
+            Some(b) => b.println(text),
+            None => eprintln!("{text}"),
+        }
+    }
+
+    pub fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_log_line_says_rate_and_eta() {
+        let p = Progress::new("sweep", 1000, true);
+        let l = p.line(370, "k=369 flew");
+        assert!(
+            l.starts_with("sweep: 370/1000 flights (37.0 %)") && l.contains("ETA") && l.ends_with("last: k=369 flew"),
+            "{l}"
+        );
+    }
+}
