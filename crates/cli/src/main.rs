@@ -3,6 +3,7 @@
 //! `rotorlab-experiment`.
 
 mod campaign;
+mod compare;
 mod figures;
 mod fuzzy;
 mod paper;
@@ -64,6 +65,9 @@ enum Command {
         /// A folder written by `rotorlab run` or one run of `rotorlab paper`.
         run_dir: std::path::PathBuf,
     },
+    /// Overlay any written runs (two or more run folders): comparison figures, compare.md, and a
+    /// report.html with the interactive views; the reference from the first run's trajectory.
+    Compare(compare::CompareArgs),
     /// The Phi / tau_d sweep behind FBSC's defaults (disturbed helix, design model, 1 ms and 10 ms).
     FbscSweep(sweep::SweepArgs),
     /// Fuzzy systems: evaluate, convert between .fis/.fll/.fcl, describe, plot.
@@ -94,6 +98,7 @@ fn main() -> ExitCode {
         Command::Run(a) => run::run(a),
         Command::Paper(a) => paper::run(a),
         Command::Plot { run_dir } => run::plot(&run_dir),
+        Command::Compare(a) => compare::run(a),
         Command::Robustness(a) => campaign::robustness(a),
         Command::Sweep(a) => campaign::sweep_cmd(a),
         Command::Merge(a) => campaign::merge_cmd(a),

@@ -321,3 +321,30 @@ fn campaigns_report_progress_in_a_log() {
     let (_, err) = run_expect(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume"], 0);
     assert!(err.contains("resuming: 6 of 6 flights already in sweep.csv"), "{err}");
 }
+
+/// `rotorlab compare` overlays any written runs: figures, a table, a report with the data.
+#[test]
+fn compare_overlays_written_runs() {
+    let d = tmp("compare");
+    let short = default_scenario()
+        .replace("duration_s = 100.0", "duration_s = 3.0")
+        .replace("settle_time_s = 10.0", "settle_time_s = 1.0");
+    let fbsc = short
+        .replace("name = \"paper-helix-bsc\"", "name = \"paper-helix-fbsc-x\"")
+        .replace("kind = \"sgn\"", "kind = \"fuzzy\"\nboundary = [0.2, 0.2, 0.2, 0.2]");
+    let (a, b) = (write(&d, "a.toml", &short), write(&d, "b.toml", &fbsc));
+    let (ra, rb) = (d.join("bsc"), d.join("fbsc"));
+    run_expect(&["run", a.to_str().unwrap(), "--out", ra.to_str().unwrap(), "-q", "--no-figures"], 0);
+    run_expect(&["run", b.to_str().unwrap(), "--out", rb.to_str().unwrap(), "-q", "--no-figures"], 0);
+    let out = d.join("cmp");
+    let (so, _) =
+        run_expect(&["compare", ra.to_str().unwrap(), rb.to_str().unwrap(), "--out", out.to_str().unwrap()], 0);
+    assert!(so.contains("| bsc | bsc | paper | flew |") && so.contains("| fbsc | fbsc | paper | flew |"), "{so}");
+    for f in ["compare.md", "report.html", "figures/compare-errors.svg", "figures/compare-path.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("id=\"explore-data\""));
+    let (_, err) = run_expect(&["compare", ra.to_str().unwrap(), d.join("nope").to_str().unwrap()], 2);
+    assert!(err.contains("scenario.toml"), "{err}");
+}
