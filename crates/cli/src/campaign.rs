@@ -47,6 +47,9 @@ pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
     let (md, csv) = report::robustness_md_csv(&cases, &res, &contenders, a.duration);
     write_text(&a.out.join("robustness.md"), &md).context("writing robustness.md")?;
     write_text(&a.out.join("robustness.csv"), &csv).context("writing robustness.csv")?;
+    let labels: Vec<String> = contenders.iter().map(|c| c.label.clone()).collect();
+    let fig = crate::figures::campaign::robustness(&cases, &res, &labels);
+    crate::figures::plot::save(&fig, &a.out.join("figures"), "robustness")?;
     if !a.quiet {
         print!("{md}");
         println!(
@@ -97,8 +100,13 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 }
 
 fn write_summary(out: &Path, csv_text: &str) -> Result<()> {
-    let (md, csv) = report::sweep_summary_md_csv(&sweep::summarize(csv_text)?);
-    let md = format!("# Sweep summary\n\nPer controller over the flights that flew: mean / median / p95 of each metric; failure rate = diverged / (flew + diverged); invalid = sampled values the scenario rejects.\n\n{md}");
+    let summaries = sweep::summarize(csv_text)?;
+    let (md, csv) = report::sweep_summary_md_csv(&summaries);
+    if summaries.iter().any(|s| s.flew + s.diverged > 0) {
+        let fig = crate::figures::campaign::sweep(&summaries);
+        crate::figures::plot::save(&fig, &out.join("figures"), "sweep")?;
+    }
+    let md = format!("# Sweep summary\n\nPer controller over the flights that flew: mean / median / p95 of each metric; failure rate = diverged / (flew + diverged) with its Wilson 95 % interval; invalid = sampled values the scenario rejects.\n\n{md}");
     write_text(&out.join("summary.md"), &md).context("writing summary.md")?;
     write_text(&out.join("summary.csv"), &csv).context("writing summary.csv")?;
     Ok(())

@@ -314,10 +314,14 @@ fn campaigns_report_progress_in_a_log() {
     let o = d.join("r");
     let (_, err) = run_expect(&["robustness", "--duration", "31", "--out", o.to_str().unwrap()], 0);
     assert!(err.contains("robustness: 72/72 flights (100.0 %)") && err.contains("ETA"), "{err}");
+    assert!(o.join("figures/robustness.svg").is_file() && o.join("figures/robustness.png").is_file());
     let spec = write(&d, "s.toml", "flights = 6\nseed = 1\ncontrollers = [\"bsc\"]\n[set]\nduration_s = 2.0\n\"metrics.settle_time_s\" = 1.0\n[[vary]]\nfield = \"vehicle.mass_kg\"\ndist = \"uniform\"\nmin = 0.7\nmax = 0.9\n");
     let out = d.join("sw");
     let (_, err) = run_expect(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap()], 0);
     assert!(err.contains("sweep: 6/6 flights"), "{err}");
+    assert!(out.join("figures/sweep.svg").is_file());
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("failure rate [95 % CI]") && summary.contains("0.000 [0.000, 0.390]"), "{summary}");
     let (_, err) = run_expect(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume"], 0);
     assert!(err.contains("resuming: 6 of 6 flights already in sweep.csv"), "{err}");
 }

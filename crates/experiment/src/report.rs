@@ -472,7 +472,7 @@ pub fn sweep_record(r: &FlightRow) -> Vec<String> {
 
 /// The sweep summary as (Markdown, CSV).
 pub fn sweep_summary_md_csv(summaries: &[ControllerSummary]) -> (String, String) {
-    let mut md = String::from("| controller | flew | diverged | invalid | failure rate |");
+    let mut md = String::from("| controller | flew | diverged | invalid | failure rate [95 % CI] |");
     let mut h: Vec<String> = "controller,flew,diverged,invalid,failure_rate".split(',').map(String::from).collect();
     let names: Vec<&str> = summaries
         .first()
@@ -482,13 +482,14 @@ pub fn sweep_summary_md_csv(summaries: &[ControllerSummary]) -> (String, String)
         md.push_str(&format!(" {n} mean / median / p95 |"));
         h.extend(["mean", "median", "p95"].map(|s| format!("{n}_{s}")));
     }
+    h.extend(["failure_ci95_lo".to_string(), "failure_ci95_hi".to_string()]);
     md.push('\n');
     md.push_str(&format!("|{}\n", "---|".repeat(5 + names.len())));
     let mut rows = vec![h];
     for s in summaries {
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {:.3} |",
-            s.controller, s.flew, s.diverged, s.invalid, s.failure_rate
+            "| {} | {} | {} | {} | {:.3} [{:.3}, {:.3}] |",
+            s.controller, s.flew, s.diverged, s.invalid, s.failure_rate, s.failure_ci95.0, s.failure_ci95.1
         ));
         let mut row = vec![
             s.controller.clone(),
@@ -501,6 +502,7 @@ pub fn sweep_summary_md_csv(summaries: &[ControllerSummary]) -> (String, String)
             md.push_str(&format!(" {:.4} / {:.4} / {:.4} |", st.mean, st.median, st.p95));
             row.extend([st.mean, st.median, st.p95].map(csv_num));
         }
+        row.extend([s.failure_ci95.0, s.failure_ci95.1].map(csv_num));
         md.push('\n');
         rows.push(row);
     }

@@ -88,6 +88,20 @@ pub struct Summary {
 }
 
 /// (The mean is summed in sorted order: the same bits whatever order the rows came in.)
+/// Wilson score 95 % interval of a proportion k / n (failure rates of small samples: it stays
+/// inside [0, 1] and is not degenerate at 0 or n). (NaN, NaN) when n = 0.
+pub fn wilson_ci95(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let (z, nf) = (1.959_963_984_540_054_f64, n as f64);
+    let p = k as f64 / nf;
+    let den = 1.0 + z * z / nf;
+    let centre = (p + z * z / (2.0 * nf)) / den;
+    let half = z * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt() / den;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
 pub fn summary(v: &[f64]) -> Summary {
     let s = sorted(v);
     Summary { mean: mean(&s), median: quantile_sorted(&s, 0.5), p95: quantile_sorted(&s, 0.95) }
@@ -96,6 +110,16 @@ pub fn summary(v: &[f64]) -> Summary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wilson_interval_matches_known_values() {
+        // 0 of 20: [0, 0.1611]; 5 of 20: [0.1119, 0.4687] (Wilson 1927; textbook values).
+        let (lo, hi) = wilson_ci95(0, 20);
+        assert!(lo == 0.0 && (hi - 0.16113).abs() < 1e-4, "{lo} {hi}");
+        let (lo, hi) = wilson_ci95(5, 20);
+        assert!((lo - 0.11186).abs() < 1e-4 && (hi - 0.46869).abs() < 1e-4, "{lo} {hi}");
+        assert!(wilson_ci95(0, 0).0.is_nan());
+    }
 
     #[test]
     fn quantiles_follow_type_7() {

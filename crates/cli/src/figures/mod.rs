@@ -1,7 +1,8 @@
 //! Figures: a small plotting layer (`plot`), one flight (`flight`), comparisons (`compare`),
 //! fuzzy systems (`fuzzy`), the self-contained HTML report (`report`) and the data of its
-//! interactive views (`explore`).
+//! interactive views (`explore`), and the campaigns' figures (`campaign`).
 
+pub mod campaign;
 pub mod compare;
 pub mod explore;
 pub mod flight;

@@ -16,6 +16,10 @@ pub struct ControllerSummary {
     pub failure_rate: f64,
     /// (column, statistics) for each of `SUMMARISED`, in that order.
     pub metrics: Vec<(&'static str, Summary)>,
+    /// The flown values of each of `SUMMARISED` (the distributions the figures draw).
+    pub values: Vec<Vec<f64>>,
+    /// Wilson 95 % interval of the failure rate.
+    pub failure_ci95: (f64, f64),
 }
 
 /// The summary of a sweep CSV, controllers in order of first appearance.
@@ -41,6 +45,8 @@ pub fn summarize(csv_text: &str) -> Result<Vec<ControllerSummary>, RunError> {
                     invalid: 0,
                     failure_rate: f64::NAN,
                     metrics: Vec::new(),
+                    values: Vec::new(),
+                    failure_ci95: (f64::NAN, f64::NAN),
                 });
                 values.push(vec![Vec::new(); mcols.len()]);
                 order.len() - 1
@@ -62,7 +68,9 @@ pub fn summarize(csv_text: &str) -> Result<Vec<ControllerSummary>, RunError> {
     for (s, vals) in order.iter_mut().zip(values) {
         let n = s.flew + s.diverged;
         s.failure_rate = if n > 0 { s.diverged as f64 / n as f64 } else { f64::NAN };
-        s.metrics = SUMMARISED.iter().zip(vals).map(|(&k, v)| (METRIC_COLUMNS[k], stats::summary(&v))).collect();
+        s.failure_ci95 = stats::wilson_ci95(s.diverged, n);
+        s.metrics = SUMMARISED.iter().zip(&vals).map(|(&k, v)| (METRIC_COLUMNS[k], stats::summary(v))).collect();
+        s.values = vals;
     }
     Ok(order)
 }

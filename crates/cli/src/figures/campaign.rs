@@ -1,0 +1,121 @@
+//! Figures of the campaigns: robustness (IAE and the largest error after the event, per factor
+//! and severity, per contender; a diverged flight is a "div" mark, not an empty slot) and the
+//! Monte Carlo sweep (the empirical CDF of each summarised metric per controller, and the
+//! failure rate with its Wilson 95 % interval).
+
+use super::plot::{Body, Figure, Panel, Series, PALETTE};
+use rotorlab_experiment::montecarlo::ControllerSummary;
+use rotorlab_experiment::robustness::{RobustnessCase, RobustnessResult};
+
+/// log10 of a positive value (the bars of quantities spanning decades); NaN stays NaN.
+fn lg(v: f64) -> f64 {
+    if v.is_finite() {
+        v.max(1e-12).log10()
+    } else {
+        f64::NAN
+    }
+}
+
+pub fn robustness(cases: &[RobustnessCase], results: &[RobustnessResult], contenders: &[String]) -> Figure {
+    let groups: Vec<String> = cases.iter().map(|c| format!("{} {}", c.factor, c.severity)).collect();
+    let panel = |title: &str, ylabel: &str, get: &dyn Fn(&RobustnessResult) -> f64| {
+        let bars = contenders
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let vals = (0..cases.len())
+                    .map(|i| {
+                        results
+                            .iter()
+                            .find(|r| r.case == i && &r.controller == c && !r.outcome.diverged())
+                            .map(get)
+                            .unwrap_or(f64::NAN)
+                    })
+                    .collect();
+                (c.clone(), PALETTE[k % PALETTE.len()], vals)
+            })
+            .collect();
+        Panel {
+            title: title.into(),
+            xlabel: "factor and severity".into(),
+            ylabel: ylabel.into(),
+            body: Body::Bars { groups: groups.clone(), bars },
+        }
+    };
+    let mut f = Figure::new(
+        "robustness: each unmodelled factor alone, rigid body helix, 1 ms (log10; div = diverged)",
+        1,
+        vec![
+            panel("IAE of x + y + z over the whole flight", "log10 IAE (m s)", &|r| lg(r.metrics.iae_xyz())),
+            panel("largest position error after t_s", "log10 max |e| (m)", &|r| {
+                lg(r.metrics.worst_max_after_settle_m())
+            }),
+        ],
+    );
+    f.width = (180 + 70 * cases.len() as u32).max(900);
+    f
+}
+
+/// The empirical CDF of each summarised metric (log10 of the value where it spans more than two
+/// decades), and the failure rate with its interval.
+pub fn sweep(summaries: &[ControllerSummary]) -> Figure {
+    let names: Vec<&str> = summaries.first().map(|s| s.metrics.iter().map(|m| m.0).collect()).unwrap_or_default();
+    let mut panels = Vec::new();
+    for (j, name) in names.iter().enumerate() {
+        let all: Vec<f64> = summaries
+            .iter()
+            .flat_map(|s| s.values.get(j).cloned().unwrap_or_default())
+            .filter(|v| v.is_finite())
+            .collect();
+        let (lo, hi) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+        let log = lo > 0.0 && hi / lo > 100.0;
+        let series = summaries
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let mut v: Vec<f64> =
+                    s.values.get(j).cloned().unwrap_or_default().into_iter().filter(|v| v.is_finite()).collect();
+                v.sort_by(f64::total_cmp);
+                let n = v.len().max(1) as f64;
+                let pts = v.iter().enumerate().flat_map(|(i, x)| {
+                    let x = if log { x.log10() } else { *x };
+                    [(x, i as f64 / n), (x, (i + 1) as f64 / n)]
+                });
+                Series::new(format!("{} ({} flew)", s.controller, s.flew), PALETTE[k % PALETTE.len()], pts.collect())
+            })
+            .collect();
+        let xlabel = if log { format!("log10 {name}") } else { name.to_string() };
+        panels.push(Panel::lines(
+            format!("{name}: CDF over the flights that flew"),
+            xlabel,
+            "fraction of flights",
+            series,
+        ));
+    }
+    // Failure rate: the rate with a vertical bar for its 95 % interval, per controller.
+    let series = summaries
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let x = k as f64;
+            let (a, b) = s.failure_ci95;
+            let pts = if a.is_finite() {
+                vec![(x, a), (x, b), (x, s.failure_rate), (x - 0.15, s.failure_rate), (x + 0.15, s.failure_rate)]
+            } else {
+                Vec::new()
+            };
+            Series::new(
+                format!("{} {}/{}", s.controller, s.diverged, s.flew + s.diverged),
+                PALETTE[k % PALETTE.len()],
+                pts,
+            )
+        })
+        .collect();
+    panels.push(Panel::lines(
+        "failure rate, Wilson 95 % interval",
+        "controller (in the legend's order)",
+        "failure rate",
+        series,
+    ));
+    Figure::new("Monte Carlo sweep: distributions per controller", 2, panels)
+}
