@@ -1,0 +1,122 @@
+//! No allocation per control step once a flight has started: a counting global allocator
+//! counts what `sim::fly` allocates for a flight of N steps and of 2N steps; every controller,
+//! both plants, both solvers, with the disturbances that keep state (Dryden turbulence, a
+//! sensing delay line, a rotor loss, the paper's sine). The counts must be equal: what a flight
+//! allocates (its log, the delay line) is allocated once, before the first step.
+
+use rotorlab::control::*;
+use rotorlab::disturbance::{Disturbance, RotorLoss, Sensing, WindConfig};
+use rotorlab::ode::SolverConfig;
+use rotorlab::scenario::{PlantKind, Scenario};
+use rotorlab::sim::{self, LoopConfig};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+    static ON: Cell<bool> = const { Cell::new(false) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if ON.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        if ON.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+/// Allocations made by `sim::fly` alone (the plant, controller and trajectory built before).
+fn allocations(sc: &Scenario) -> u64 {
+    let tr = sc.build_trajectory().unwrap();
+    let mut plant = rotorlab::run::build_plant(sc, &tr);
+    let mut c = rotorlab::run::build_controller(sc).unwrap();
+    let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
+    COUNT.with(|c| c.set(0));
+    ON.with(|o| o.set(true));
+    let f = sim::fly(plant.as_mut(), c.as_mut(), &tr, &sc.disturbance, &cfg);
+    ON.with(|o| o.set(false));
+    assert!(!f.outcome.diverged(), "{}: {}", sc.name, f.outcome);
+    drop(f);
+    COUNT.with(Cell::get)
+}
+
+#[test]
+fn a_flight_allocates_nothing_per_step() {
+    let controllers = vec![
+        ("bsc", ControllerConfig::default()),
+        (
+            "bsc_sat",
+            ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Sat {
+                boundary: [0.1; 4],
+            })),
+        ),
+        (
+            "fbsc",
+            ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Fuzzy {
+                boundary: [0.2; 4],
+                rate_scale_s: None,
+                system: None,
+                rate_filter_s: 0.0,
+            })),
+        ),
+        ("pid", ControllerConfig::Pid(PidConfig::default())),
+        ("se3", ControllerConfig::Se3(Se3Config::default())),
+        ("smc", ControllerConfig::SlidingMode(SlidingModeConfig::default())),
+        (
+            "stsmc",
+            ControllerConfig::SlidingMode(SlidingModeConfig {
+                law: SlidingLaw::SuperTwisting,
+                ..SlidingModeConfig::default()
+            }),
+        ),
+    ];
+    let mut disturbed = Disturbance::paper();
+    disturbed.seed = 7;
+    disturbed.wind =
+        vec![WindConfig::Dryden { mean_mps: [1.0, 0.0, 0.0], w20_mps: 1.0, altitude_m: 10.0, start_s: 0.0 }];
+    disturbed.rotor_loss = vec![RotorLoss { rotor: 1, effectiveness: 0.95, time_s: 0.1 }];
+    disturbed.sensing = Some(Sensing { delay_s: 0.003, ..Sensing::default() });
+    let mut checked = 0;
+    for (label, c) in &controllers {
+        for plant in [PlantKind::Paper, PlantKind::RigidBody] {
+            for (solver, disturbance) in [
+                (SolverConfig::default(), Disturbance::none()),
+                (SolverConfig::default(), disturbed.clone()),
+                (SolverConfig::Dopri5 { rtol: 1e-6, atol: 1e-9, max_step_s: 0.0 }, Disturbance::none()),
+            ] {
+                let mut sc = Scenario::paper_default();
+                sc.name = format!("{label}-{plant:?}");
+                sc.controller = c.clone();
+                sc.plant.model = plant;
+                sc.solver = solver;
+                sc.disturbance = disturbance;
+                sc.initial = rotorlab::scenario::Initial::OnReference;
+                sc.metrics.settle_time_s = 0.1;
+                sc.duration_s = 0.25;
+                let short = allocations(&sc);
+                sc.duration_s = 0.5;
+                let long = allocations(&sc);
+                // The counter counts: the log alone is one allocation.
+                assert!(short >= 1, "{}: the allocator saw nothing", sc.name);
+                assert_eq!(short, long, "{}, {solver:?}: {short} allocations for 250 steps, {long} for 500", sc.name);
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 42);
+}
