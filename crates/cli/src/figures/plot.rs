@@ -218,8 +218,14 @@ fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> Result<()> 
 fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<()> {
     match &p.body {
         Body::Lines(series) => {
-            let xr = range(series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
+            let mut xr = range(series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
             let yr = range(series.iter().flat_map(|s| s.points.iter().map(|q| q.1)));
+            // Room to the right of the data for the legend (upper right): it never sits on a curve.
+            if series.len() > 1 {
+                let longest = series.iter().map(|s| s.label.chars().count()).max().unwrap_or(0) as f64;
+                let frac = (0.12 + 0.011 * longest).min(0.6);
+                xr.1 += (xr.1 - xr.0) * frac / (1.0 - frac);
+            }
             let mut chart = ChartBuilder::on(area)
                 .caption(&p.title, (FAMILY, 17))
                 .margin(8)
