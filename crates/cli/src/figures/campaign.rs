@@ -40,6 +40,7 @@ pub fn robustness(cases: &[RobustnessCase], results: &[RobustnessResult], conten
             xlabel: "factor and severity".into(),
             ylabel: ylabel.into(),
             body: Body::Bars { groups: groups.clone(), bars },
+            equal_aspect: false,
         }
     };
     let mut f = Figure::new(

@@ -165,6 +165,7 @@ fn bars(results: &[CaseResult], title: &str, ylabel: &str, value: impl Fn(&CaseR
             xlabel: "cell".into(),
             ylabel: ylabel.into(),
             body: Body::Bars { groups, bars },
+            equal_aspect: false,
         });
     }
     let mut f = Figure::new(title, 1, panels);
@@ -205,6 +206,7 @@ pub fn beyond(
             xlabel: "cell".into(),
             ylabel: ylabel.into(),
             body: Body::Bars { groups: groups.clone(), bars },
+            equal_aspect: false,
         }
     };
     let mut f = Figure::new(

@@ -83,9 +83,9 @@ pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightL
         title,
         3,
         vec![
-            Panel::lines("3-D path (oblique view)", "x - 0.43 y (m)", "z - 0.25 y (m)", oblique_s),
-            Panel::lines("top view", "x (m)", "y (m)", top),
-            Panel::lines("side view", "x (m)", "z (m)", side),
+            Panel::lines("3-D path (oblique view)", "x - 0.43 y (m)", "z - 0.25 y (m)", oblique_s).equal(),
+            Panel::lines("top view", "x (m)", "y (m)", top).equal(),
+            Panel::lines("side view", "x (m)", "z (m)", side).equal(),
         ],
     )
 }

@@ -46,6 +46,7 @@ pub fn surface(sys: &FuzzySystem, n: usize) -> Result<Figure> {
                 contours: segs,
                 value_label: o.name.clone(),
             },
+            equal_aspect: false,
         }],
         width: 760,
         height: 680,

@@ -113,6 +113,8 @@ pub struct Panel {
     pub xlabel: String,
     pub ylabel: String,
     pub body: Body,
+    /// Same metres per pixel on both axes (path views).
+    pub equal_aspect: bool,
 }
 
 impl Panel {
@@ -122,7 +124,19 @@ impl Panel {
         ylabel: impl Into<String>,
         series: Vec<Series>,
     ) -> Self {
-        Self { title: title.into(), xlabel: xlabel.into(), ylabel: ylabel.into(), body: Body::Lines(series) }
+        Self {
+            title: title.into(),
+            xlabel: xlabel.into(),
+            ylabel: ylabel.into(),
+            body: Body::Lines(series),
+            equal_aspect: false,
+        }
+    }
+
+    /// The same panel with equal scales on both axes.
+    pub fn equal(mut self) -> Self {
+        self.equal_aspect = true;
+        self
     }
 }
 
@@ -219,12 +233,27 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
     match &p.body {
         Body::Lines(series) => {
             let mut xr = range(series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
-            let yr = range(series.iter().flat_map(|s| s.points.iter().map(|q| q.1)));
+            let mut yr = range(series.iter().flat_map(|s| s.points.iter().map(|q| q.1)));
             // Room to the right of the data for the legend (upper right): it never sits on a curve.
             if series.len() > 1 {
                 let longest = series.iter().map(|s| s.label.chars().count()).max().unwrap_or(0) as f64;
                 let frac = (0.12 + 0.011 * longest).min(0.6);
                 xr.1 += (xr.1 - xr.0) * frac / (1.0 - frac);
+            }
+            if p.equal_aspect {
+                // The plotting area is the panel less the label areas and margins below.
+                let (w, h) = area.dim_in_pixel();
+                let (pw, ph) = ((w as f64 - 62.0 - 16.0).max(10.0), (h as f64 - 38.0 - 16.0 - 24.0).max(10.0));
+                let (sx, sy) = ((xr.1 - xr.0) / pw, (yr.1 - yr.0) / ph);
+                if sx > sy {
+                    let c = 0.5 * (yr.0 + yr.1);
+                    let half = 0.5 * sx * ph;
+                    yr = (c - half, c + half);
+                } else {
+                    let half = 0.5 * sy * pw;
+                    let c = 0.5 * (xr.0 + xr.1);
+                    xr = (c - half, c + half);
+                }
             }
             let mut chart = ChartBuilder::on(area)
                 .caption(&p.title, (FAMILY, 17))
@@ -284,10 +313,29 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                     .filter(|v| v.is_finite())
                     .map(|v| v.clamp(-AXIS_LIMIT, AXIS_LIMIT))
             };
-            let hi = finite().fold(0.0, f64::max).max(1e-12) * 1.1;
-            let lo = finite().fold(0.0, f64::min) * 1.1;
+            // Bars from zero where the values differ by a large factor; otherwise (log values of
+            // either sign, or values within a few per cent) from just below the smallest, so
+            // that the differences are what the eye sees; the title says where the bars start.
+            let (vmin, vmax) = finite().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+            let from_zero = vmin.is_finite() && vmin >= 0.0 && vmin < 0.5 * vmax;
+            let base = if from_zero || !vmin.is_finite() {
+                0.0
+            } else {
+                vmin - 0.1 * (vmax - vmin).max(1e-9 * vmax.abs().max(1e-12))
+            };
+            let hi = if from_zero || !vmin.is_finite() {
+                finite().fold(0.0, f64::max).max(1e-12) * 1.1
+            } else {
+                vmax + 0.1 * (vmax - base)
+            };
+            let lo = if from_zero || !vmin.is_finite() { finite().fold(0.0, f64::min) * 1.1 } else { base };
+            let caption = if base == 0.0 {
+                p.title.clone()
+            } else {
+                format!("{} (bars from {})", p.title, tick_format(base, hi, 6)(&base))
+            };
             let mut chart = ChartBuilder::on(area)
-                .caption(&p.title, (FAMILY, 17))
+                .caption(&caption, (FAMILY, 17))
                 .margin(8)
                 .x_label_area_size(70)
                 .y_label_area_size(62)
@@ -318,7 +366,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 let w = 0.8 / nb;
                 let rects = vals.iter().enumerate().filter(|(_, v)| v.is_finite()).map(|(g, v)| {
                     let x0 = g as f64 + 0.1 + w * bi as f64;
-                    Rectangle::new([(x0, 0.0), (x0 + w * 0.9, *v)], color.filled())
+                    Rectangle::new([(x0, base), (x0 + w * 0.9, *v)], color.filled())
                 });
                 let c = *color;
                 chart
@@ -332,7 +380,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                     let x0 = g as f64 + 0.1 + w * bi as f64 + w * 0.45;
                     Text::new(
                         "div".to_string(),
-                        (x0, lo + (hi - lo) * 0.02),
+                        (x0, base + (hi - base) * 0.02),
                         (FAMILY, 10).into_font().color(&c).pos(Pos::new(HPos::Center, VPos::Bottom)),
                     )
                 });
