@@ -129,7 +129,9 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         0
     } else {
         let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
-        crate::figures::write_flight(&out, &sc.name, &r.flight.log, &tr, sc.duration_s)?.len()
+        let n = crate::figures::write_flight(&out, &sc.name, &r.flight.log, &tr, sc.duration_s)?.len();
+        write_report(&out, &sc, &r, &tr)?;
+        n + 1
     };
     let fig_wall = t1.elapsed();
     if !a.quiet {
@@ -149,8 +151,47 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             out.display()
         );
         if figures > 0 {
-            println!("drew {figures} figure files into {}/figures in {:.2} s", out.display(), fig_wall.as_secs_f64());
+            println!(
+                "drew {} figure files into {}/figures and report.html in {:.2} s",
+                figures - 1,
+                out.display(),
+                fig_wall.as_secs_f64()
+            );
         }
     }
     Ok(if r.flight.outcome.diverged() { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+/// report.html of one flight: its metrics and the interactive views (the same page as `paper`'s).
+fn write_report(
+    out: &std::path::Path,
+    sc: &Scenario,
+    r: &rotorlab::RunResult,
+    tr: &rotorlab::trajectory::BuiltTrajectory,
+) -> Result<()> {
+    use crate::figures::{explore, report as html};
+    let data = explore::RunData::from_log(&r.flight.log, sc.duration_s);
+    let label = sc.controller.label();
+    let group = explore::ExploreGroup {
+        id: sc.name.clone(),
+        title: format!("{}: {}", sc.name, sc.controller.label()),
+        duration_s: sc.duration_s,
+        settle_s: sc.metrics.settle_time_s,
+        trajectory: tr,
+        runs: vec![explore::ExploreRun { label: &label, data: &data, diverged_at_s: r.flight.outcome.diverged_at_s() }],
+    };
+    let md = format!(
+        "# {}\n\n{} on the {} plant, {} s at {} s: {}.\n\n## Metrics\n\n{}",
+        sc.name,
+        sc.controller.label(),
+        r.flight.log.plant,
+        sc.duration_s,
+        sc.control_period_s,
+        r.flight.outcome,
+        report::metrics_table(&r.metrics)
+    );
+    let stems: Vec<String> = crate::figures::flight::STEMS.iter().map(|s| s.to_string()).collect();
+    let page = html::html(&sc.name, &md, &sc.to_toml_string(), &[], Some(&explore::data_json(&[group])), &stems)?;
+    rotorlab_experiment::fs::write_text(&out.join("report.html"), &page).context("writing report.html")?;
+    Ok(())
 }

@@ -117,9 +117,11 @@ fn a_short_flight_writes_everything_and_exits_0() {
     let out = d.join("out");
     let (so, _) = run_expect(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()], 0);
     assert!(so.contains("| x (m) |") && so.contains("| tau_psi (N m) |") && so.contains("RMSE (u)"), "{so}");
-    for f in ["timeseries.csv", "metrics.json", "scenario.toml"] {
+    for f in ["timeseries.csv", "metrics.json", "scenario.toml", "report.html"] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("id=\"explore-data\"") && html.contains("<td>x (m)</td>"));
     // The scenario as flown parses again.
     let again = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
     let p2 = write(&d, "again.toml", &again);

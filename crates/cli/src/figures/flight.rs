@@ -195,6 +195,9 @@ pub fn rotors(title: &str, log: &FlightLog, points: usize) -> Option<Figure> {
     Some(Figure::new(title, 1, vec![Panel::lines("rotor speeds", "t (s)", "w (rad/s)", series)]))
 }
 
+/// The stems of one flight's figures (rotors only on the rigid body).
+pub const STEMS: [&str; 6] = ["path", "positions", "attitude", "errors", "inputs", "rotors"];
+
 /// Every figure of one flight: (file stem, figure); `reference` from the trajectory.
 pub fn all(name: &str, log: &FlightLog, reference: &FlightLog) -> Vec<(String, Figure)> {
     let runs = [(name, log)];
