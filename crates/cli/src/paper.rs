@@ -53,15 +53,21 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let logs = std::sync::Mutex::new(std::collections::HashMap::new());
     // The report's interactive data, binned from every sample while the flight is in memory.
     let binned = std::sync::Mutex::new(std::collections::HashMap::new());
+    let envelopes = std::sync::Mutex::new(std::collections::HashMap::new());
     let keep = !a.no_figures;
     let results = paper::run_cases(&cases, &settings, |cr, r| {
         write_run(&out.join(cr.case.id()), &cr.scenario, r)?;
         if keep {
             let thin = r.flight.log.decimated(paper::log_every(cr.case.control_period_s));
             let data = crate::figures::explore::RunData::from_log(&r.flight.log, cr.scenario.duration_s);
+            let env =
+                crate::figures::flight::InputEnvelope::from_log(&r.flight.log, crate::figures::flight::MAX_POINTS / 2);
             // A poisoned lock means another flight panicked: rayon re-raises that panic anyway.
             if let Ok(mut l) = logs.lock() {
                 l.insert(cr.case.id(), thin);
+            }
+            if let Ok(mut e) = envelopes.lock() {
+                e.insert(cr.case.id(), env);
             }
             if let Ok(mut b) = binned.lock() {
                 b.insert(cr.case.id(), data);
@@ -107,7 +113,8 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         let logs = logs.into_inner().unwrap_or_default();
         let beyond_logs = beyond_logs.into_inner().unwrap_or_default();
         let binned = binned.into_inner().unwrap_or_default();
-        write_figures(&a.out, &results, &logs, &binned, &md, (&rows, &contenders, &beyond_logs))?
+        let envelopes = envelopes.into_inner().unwrap_or_default();
+        write_figures(&a.out, &results, (&logs, &envelopes), &binned, &md, (&rows, &contenders, &beyond_logs))?
     };
     let fig_wall = t1.elapsed().as_secs_f64();
     if !a.quiet {
@@ -133,14 +140,17 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
 fn write_figures(
     out: &std::path::Path,
     results: &[CaseResult],
-    logs: &std::collections::HashMap<String, rotorlab::sim::FlightLog>,
+    (logs, envelopes): (
+        &std::collections::HashMap<String, rotorlab::sim::FlightLog>,
+        &std::collections::HashMap<String, crate::figures::flight::InputEnvelope>,
+    ),
     binned: &std::collections::HashMap<String, crate::figures::explore::RunData>,
     md: &str,
     beyond: (&[BeyondRow], &[Contender], &std::collections::HashMap<String, rotorlab::sim::FlightLog>),
 ) -> Result<usize> {
     use crate::figures::{compare, flight, fuzzy, plot, report};
     use rayon::prelude::*;
-    let mut figs = compare::all(results, logs, flight::MAX_POINTS);
+    let mut figs = compare::all(results, logs, envelopes, flight::MAX_POINTS);
     let duration_s = results.first().map_or(100.0, |r| r.scenario.duration_s);
     figs.extend(compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::MAX_POINTS));
     let sys = rotorlab::control::fbsc::load_system(None).map_err(|e| anyhow::anyhow!(e.to_string()))?;
@@ -156,7 +166,7 @@ fn write_figures(
         .collect::<Result<_>>()?;
     // The report inlines the summary figures as SVG; the flights themselves are its interactive
     // views, their data embedded once (figures/explore.rs).
-    let figs = compare::all(results, logs, flight::REPORT_POINTS);
+    let figs = compare::all(results, logs, envelopes, flight::REPORT_POINTS);
     let bars: Vec<_> = figs.into_iter().filter(|(s, _)| !s.starts_with("cmp-")).collect();
     let beyond_bars: Vec<_> = compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::REPORT_POINTS)
         .into_iter()

@@ -22,7 +22,12 @@ fn interleave(left: Figure, right: Figure, title: String) -> Figure {
 
 /// (stem, figure) for every comparison of the matrix, from decimated logs keyed by case id;
 /// `points` per plotted series.
-pub fn all(results: &[CaseResult], logs: &HashMap<String, FlightLog>, points: usize) -> Vec<(String, Figure)> {
+pub fn all(
+    results: &[CaseResult],
+    logs: &HashMap<String, FlightLog>,
+    inputs: &HashMap<String, flight::InputEnvelope>,
+    points: usize,
+) -> Vec<(String, Figure)> {
     let mut figs = Vec::new();
     for plant in PLANTS {
         for trajectory in TRAJECTORIES {
@@ -91,14 +96,33 @@ pub fn all(results: &[CaseResult], logs: &HashMap<String, FlightLog>, points: us
                         format!("{what}: attitude"),
                     ),
                 ));
-                figs.push((
-                    format!("cmp-{tag}-inputs"),
-                    interleave(
-                        flight::inputs("", &nom, reference, points),
-                        flight::inputs("", &dist, reference, points),
-                        format!("{what}: control inputs"),
-                    ),
-                ));
+                figs.push((format!("cmp-{tag}-inputs"), {
+                    // From the full-rate envelopes where they were kept (no aliasing of
+                    // chattering), else from the thinned logs.
+                    let env_for = |disturbed: bool| -> Vec<(&'static str, &flight::InputEnvelope)> {
+                        PaperController::ALL
+                            .iter()
+                            .filter_map(|c| {
+                                let id = PaperCase {
+                                    plant,
+                                    trajectory,
+                                    disturbed,
+                                    control_period_s: period,
+                                    controller: *c,
+                                }
+                                .id();
+                                inputs.get(&id).map(|e| (c.name(), e))
+                            })
+                            .collect()
+                    };
+                    let (en, ed) = (env_for(false), env_for(true));
+                    let (a, b) = if en.len() == nom.len() && ed.len() == dist.len() {
+                        (flight::inputs_enveloped("", &en, reference), flight::inputs_enveloped("", &ed, reference))
+                    } else {
+                        (flight::inputs("", &nom, reference, points), flight::inputs("", &dist, reference, points))
+                    };
+                    interleave(a, b, format!("{what}: control inputs"))
+                }));
             }
         }
     }

@@ -186,6 +186,54 @@ pub fn inputs(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, p
     )
 }
 
+/// The four inputs of a flight as a min/max envelope over `bins` equal bins of the whole flight,
+/// taken from the full-rate log while the flight is in memory: a log thinned to every n-th sample
+/// aliases a chattering input (BSC's sgn flips every sample: every 10th sample has one sign).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputEnvelope {
+    /// Per channel (u_s, tau_phi, tau_theta, tau_psi): (t, value) points, two per bin.
+    pub channels: [Vec<(f64, f64)>; 4],
+    /// Where the flight ended (a diverged flight ends early), s.
+    pub end_s: f64,
+}
+
+impl InputEnvelope {
+    pub fn from_log(log: &FlightLog, bins: usize) -> Self {
+        let get: [fn(&rotorlab::sim::Sample) -> f64; 4] =
+            [|s| s.command.thrust_n, |s| s.command.tau_phi_n, |s| s.command.tau_theta_n, |s| s.command.tau_psi_nm];
+        let channels = get.map(|g| envelope(&log.samples.iter().map(|s| (s.t, g(s))).collect::<Vec<_>>(), 2 * bins));
+        Self { channels, end_s: log.samples.last().map_or(0.0, |s| s.t) }
+    }
+}
+
+/// The inputs figure from envelopes (`InputEnvelope`); `reference` only for where flights end.
+pub fn inputs_enveloped(title: &str, runs: &[(&str, &InputEnvelope)], reference: &FlightLog) -> Figure {
+    let names = [
+        ("thrust u_s", "u_s (N)"),
+        ("roll input tau_phi", "tau_phi (N)"),
+        ("pitch input tau_theta", "tau_theta (N)"),
+        ("yaw input tau_psi", "tau_psi (N m)"),
+    ];
+    let end = reference.samples.last().map_or(0.0, |s| s.t);
+    let panels = names
+        .iter()
+        .enumerate()
+        .map(|(i, (name, unit))| {
+            let series = runs
+                .iter()
+                .enumerate()
+                .map(|(k, (label, e))| {
+                    let note = (e.end_s + 0.5 * reference.control_period_s < end)
+                        .then(|| format!("diverged {:.2} s", e.end_s));
+                    Series::new(*label, PALETTE[k % PALETTE.len()], e.channels[i].clone()).ending(note)
+                })
+                .collect();
+            Panel::lines(format!("{name} (min/max envelope)"), "t (s)", *unit, series)
+        })
+        .collect();
+    Figure::new(title, 2, panels)
+}
+
 pub fn rotors(title: &str, log: &FlightLog, points: usize) -> Option<Figure> {
     if !log.has_rotors() {
         return None;
@@ -219,6 +267,33 @@ pub fn all(name: &str, log: &FlightLog, reference: &FlightLog) -> Vec<(String, F
 mod tests {
     use super::*;
     use crate::figures::plot::Body;
+
+    /// An input that flips sign every sample (sgn chattering): the log thinned to every 10th
+    /// sample sees one sign only; the envelope taken from the full log keeps both.
+    #[test]
+    fn the_input_envelope_does_not_alias_sample_to_sample_chattering() {
+        let mut log = FlightLog::with_capacity("paper", "bsc", &[], 0.001, 10_001);
+        for k in 0..=10_000 {
+            let mut s = reference_log(&Still, 0.0, 1.0).samples[0];
+            s.t = k as f64 * 0.001;
+            s.command.thrust_n = if k % 2 == 0 { 9.0 } else { 6.0 };
+            log.push(s);
+        }
+        let thin = log.decimated(10);
+        assert!(thin.samples.iter().all(|s| s.command.thrust_n == 9.0), "the thinned log aliases to one sign");
+        let env = InputEnvelope::from_log(&log, 200);
+        let vals: Vec<f64> = env.channels[0].iter().map(|p| p.1).collect();
+        assert!(vals.contains(&9.0) && vals.contains(&6.0));
+        assert!(env.channels[0].len() <= 402);
+    }
+
+    /// A reference at rest at the origin.
+    struct Still;
+    impl rotorlab::trajectory::Trajectory for Still {
+        fn reference(&self, _t: f64) -> rotorlab::trajectory::Reference {
+            rotorlab::trajectory::Reference::default()
+        }
+    }
 
     /// BSC on the rigid body at 10 ms diverges in about a second: the comparison still draws the
     /// reference over the whole flight, and marks where the run ended.
