@@ -15,6 +15,7 @@ from ._rotorlab import (  # noqa: F401
     fly,
     fly_many,
     paper,
+    presets,
     sweep,
     tune,
     write_run,

@@ -94,6 +94,38 @@ impl PyScenario {
     /// duration_s) is checked by `validate()` and `fly()`, so keys can be set in any order.
     fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
         let mut v = toml::Value::try_from(&self.inner).map_err(value_error)?;
+        if key == "vehicle.preset" {
+            // Setting a preset sets the airframe: its values replace the vehicle's and the rigid
+            // body's (in a TOML file the file's own keys win instead, as written there).
+            let name: String = value.extract().map_err(|_| value_error("`vehicle.preset`: give a preset name"))?;
+            let preset = rotorlab::vehicle::Preset::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| {
+                let names: Vec<&str> = rotorlab::vehicle::Preset::ALL.iter().map(|p| p.name()).collect();
+                value_error(format!("`vehicle.preset`: `{name}` is not one of {}", names.join(", ")))
+            })?;
+            let frag: toml::Table = toml::from_str(preset.toml()).map_err(value_error)?;
+            let mut table = match v {
+                toml::Value::Table(t) => t,
+                _ => return Err(value_error("the scenario is not a table")),
+            };
+            fn over(base: &mut toml::Table, top: toml::Table) {
+                for (k, x) in top {
+                    match (base.get_mut(&k), x) {
+                        (Some(toml::Value::Table(b)), toml::Value::Table(t)) => over(b, t),
+                        (_, x) => {
+                            base.insert(k, x);
+                        }
+                    }
+                }
+            }
+            over(&mut table, frag);
+            if let Some(toml::Value::Table(veh)) = table.get_mut("vehicle") {
+                veh.insert("preset".into(), toml::Value::String(name));
+            }
+            let sc: Scenario =
+                toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| value_error(e.message()))?;
+            self.inner = sc;
+            return Ok(());
+        }
         rotorlab_experiment::montecarlo::path::set_path(&mut v, key, to_toml(value)?)
             .map_err(|m| value_error(format!("`{key}`: {m}")))?;
         let sc: Scenario =
@@ -106,6 +138,46 @@ impl PyScenario {
         }
         self.inner = sc;
         Ok(())
+    }
+
+    /// Whether the vehicle can follow the reference, before flying (what `rotorlab check`
+    /// prints): a dict with `feasible`, `start_ok`, `join_s`, `shortfalls` (demand, first_t_s,
+    /// worst_t_s, required, available, duration_s), `peaks`, the trajectory's `warnings` and `text`.
+    fn check(&self, py: Python<'_>) -> PyResult<PyObject> {
+        self.inner.validate().map_err(value_error)?;
+        let tr = self.inner.build_trajectory().map_err(value_error)?;
+        let f = rotorlab::feasibility::check(&self.inner, &tr);
+        let shortfalls: Vec<serde_json::Value> = f
+            .shortfalls
+            .iter()
+            .map(|s| {
+                serde_json::json!({
+                    "demand": s.demand.describe(),
+                    "first_t_s": s.first_t_s,
+                    "worst_t_s": s.worst_t_s,
+                    "required": s.required,
+                    "available": s.available,
+                    "duration_s": s.duration_s,
+                })
+            })
+            .collect();
+        let v = serde_json::json!({
+            "feasible": f.ok(),
+            "start_ok": f.start.ok,
+            "join_s": f.start.join_s,
+            "position_gap_m": f.start.position_gap_m,
+            "velocity_gap_mps": f.start.velocity_gap_mps,
+            "shortfalls": shortfalls,
+            "peaks": {
+                "thrust_n": f.peaks.thrust_n,
+                "tilt_rad": f.peaks.tilt_rad,
+                "body_rate_radps": f.peaks.body_rate_radps,
+                "rotor_speed_radps": f.peaks.rotor_speed_radps,
+            },
+            "warnings": tr.warnings,
+            "text": f.to_string(),
+        });
+        json_to_py(py, &v.to_string())
     }
 
     /// Checks every key and the keys that depend on each other; a ValueError names the key.
@@ -603,6 +675,12 @@ fn write_run(py: Python<'_>, scenario: &PyScenario, out: &str) -> PyResult<()> {
     rotorlab_experiment::write_run(std::path::Path::new(out), &sc, &r).map_err(run_error)
 }
 
+/// The vehicle presets (`vehicle.preset`), by name.
+#[pyfunction]
+fn presets() -> Vec<&'static str> {
+    rotorlab::vehicle::Preset::ALL.iter().map(|p| p.name()).collect()
+}
+
 #[pymodule]
 fn _rotorlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
@@ -616,6 +694,7 @@ fn _rotorlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fuzzy_load, m)?)?;
     m.add_function(wrap_pyfunction!(fuzzy_paper, m)?)?;
     m.add_function(wrap_pyfunction!(write_run, m)?)?;
+    m.add_function(wrap_pyfunction!(presets, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -195,3 +195,24 @@ def test_campaigns_return_tables():
         sp.write_text(text.replace('"tune/step_', f'"{ROOT}/examples/tune/step_'))
         r = rotorlab.tune(str(sp), str(Path(d) / "out"))
         assert len(r["history"]) == 16 and r["train_cost_best"] <= r["train_cost_start"]
+
+
+def test_presets_and_the_feasibility_check():
+    assert rotorlab.presets() == ["paper", "paper_physical", "crazyflie", "hummingbird", "agilicious"]
+    sc = rotorlab.Scenario.default()
+    sc.set("plant.model", "rigid_body")
+    sc.set("vehicle.preset", "crazyflie")
+    assert "mass_kg = 0.027" in sc.to_toml()
+    with pytest.raises(ValueError, match="vehicle.preset"):
+        sc.set("vehicle.preset", "mavic")
+    # The paper's helix on the Crazyflie: feasible; the start is 1 m off and joins in time.
+    c = sc.check()
+    assert c["feasible"] and c["start_ok"] and c["shortfalls"] == []
+    assert 0.2 < c["peaks"]["thrust_n"] < 0.3 and c["peaks"]["rotor_speed_radps"] < 2268.9
+    # A 1 m circle at 8 rad/s asks more thrust than its rotors have.
+    fast = rotorlab.Scenario.default()
+    fast.set("plant.model", "rigid_body")
+    fast.set("trajectory.angular_rate_radps", 8.0)
+    c = fast.check()
+    assert not c["feasible"]
+    assert any(s["demand"].startswith("collective thrust") for s in c["shortfalls"]), c["text"]
