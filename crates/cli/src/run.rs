@@ -47,7 +47,14 @@ fn guard_output(out: &std::path::Path, sc: &Scenario, force: bool) -> Result<()>
 pub fn plot(dir: &std::path::Path) -> Result<ExitCode> {
     let (sc, log) = rotorlab_experiment::read_run(dir)?;
     let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", dir.join("scenario.toml").display())))?;
-    let files = crate::figures::write_flight(dir, &sc.name, &log, &tr, sc.duration_s)?;
+    let files = crate::figures::write_flight(
+        dir,
+        &sc.name,
+        &log,
+        &tr,
+        sc.duration_s,
+        &crate::figures::events(&sc.disturbance),
+    )?;
     println!("wrote {} files into {}/figures", files.len(), dir.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -129,7 +136,8 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         0
     } else {
         let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
-        let n = crate::figures::write_flight(&out, &sc.name, &r.flight.log, &tr, sc.duration_s)?.len();
+        let events = crate::figures::events(&sc.disturbance);
+        let n = crate::figures::write_flight(&out, &sc.name, &r.flight.log, &tr, sc.duration_s, &events)?.len();
         write_report(&out, &sc, &r, &tr)?;
         n + 1
     };

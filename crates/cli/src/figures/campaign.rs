@@ -41,6 +41,7 @@ pub fn robustness(cases: &[RobustnessCase], results: &[RobustnessResult], conten
             ylabel: ylabel.into(),
             body: Body::Bars { groups: groups.clone(), bars },
             equal_aspect: false,
+            events: Vec::new(),
         }
     };
     let mut f = Figure::new(

@@ -190,6 +190,7 @@ fn bars(results: &[CaseResult], title: &str, ylabel: &str, value: impl Fn(&CaseR
             ylabel: ylabel.into(),
             body: Body::Bars { groups, bars },
             equal_aspect: false,
+            events: Vec::new(),
         });
     }
     let mut f = Figure::new(title, 1, panels);
@@ -231,6 +232,7 @@ pub fn beyond(
             ylabel: ylabel.into(),
             body: Body::Bars { groups: groups.clone(), bars },
             equal_aspect: false,
+            events: Vec::new(),
         }
     };
     let mut f = Figure::new(

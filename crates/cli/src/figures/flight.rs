@@ -1,6 +1,7 @@
 //! Figures of one flight: 3-D path, positions and velocities, attitude, errors, inputs, rotors.
 
 use super::plot::{envelope, Figure, Panel, Series, PALETTE, REFERENCE};
+use plotters::style::RGBColor;
 use rotorlab::sim::FlightLog;
 
 /// Points per plotted series (min/max envelope beyond that) of the figure files.
@@ -38,10 +39,17 @@ fn ending(log: &FlightLog, reference: &FlightLog) -> Option<String> {
     (last + 0.5 * reference.control_period_s.max(log.control_period_s) < end).then(|| format!("diverged {last:.2} s"))
 }
 
-/// Oblique projection of (x, y, z): 30-degree cabinet view.
-pub fn oblique(p: [f64; 3]) -> (f64, f64) {
-    let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
-    (p[0] - 0.5 * c * p[1], p[2] - 0.5 * s * p[1])
+/// The static 3-D view: azimuth and elevation of the viewer, rad.
+const VIEW_AZIMUTH: f64 = -0.8;
+const VIEW_ELEVATION: f64 = 0.45;
+
+/// Axonometric projection of (x, y, z) about `c`, seen from the fixed azimuth and elevation.
+pub fn project(p: [f64; 3], c: [f64; 3]) -> (f64, f64) {
+    let (sa, ca) = VIEW_AZIMUTH.sin_cos();
+    let (se, ce) = VIEW_ELEVATION.sin_cos();
+    let (x, y, z) = (p[0] - c[0], p[1] - c[1], p[2] - c[2]);
+    let (x1, y1) = (ca * x - sa * y, sa * x + ca * y);
+    (x1, ce * z - se * y1)
 }
 
 fn path(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> (f64, f64), points: usize) -> Vec<(f64, f64)> {
@@ -49,15 +57,54 @@ fn path(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> (f64, f64), point
     log.samples.iter().step_by(step).map(f).collect()
 }
 
-/// The 3-D path (oblique view) with its top and side projections.
+/// The bounding cube (centre, half side) of the reference and the runs' positions.
+fn cube(runs: &[(&str, &FlightLog)], reference: &FlightLog) -> ([f64; 3], f64) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    let mut add = |p: [f64; 3]| {
+        for k in 0..3 {
+            if p[k].is_finite() && p[k].abs() < 1e3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+    };
+    reference.samples.iter().for_each(|s| add(s.reference.pos[0]));
+    runs.iter().for_each(|(_, l)| l.samples.iter().for_each(|s| add(s.state.position_m)));
+    if !lo[0].is_finite() {
+        return ([0.0; 3], 1.0);
+    }
+    let c = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
+    let half = (0..3).map(|k| 0.5 * (hi[k] - lo[k])).fold(1e-3, f64::max) * 1.05;
+    (c, half)
+}
+
+/// The 3-D path (an axonometric view inside its bounding cube, equal scale) with its top and
+/// side projections.
 pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, points: usize) -> Figure {
-    let mut oblique_s = Vec::new();
+    let (c, h) = cube(runs, reference);
+    let mut view = Vec::new();
+    // The cube's 12 edges, and its x, y, z edges from the near bottom corner in colour.
+    let corner = |i: usize| {
+        [
+            c[0] + if i & 1 > 0 { h } else { -h },
+            c[1] + if i & 2 > 0 { h } else { -h },
+            c[2] + if i & 4 > 0 { h } else { -h },
+        ]
+    };
+    for (a, b) in [(0, 1), (2, 3), (4, 5), (6, 7), (0, 2), (1, 3), (4, 6), (5, 7), (0, 4), (1, 5), (2, 6), (3, 7)] {
+        let color = match (a, b) {
+            (0, 1) => RGBColor(200, 60, 60),
+            (0, 2) => RGBColor(60, 150, 60),
+            (0, 4) => RGBColor(60, 60, 200),
+            _ => RGBColor(200, 200, 200),
+        };
+        view.push(Series::new("", color, vec![project(corner(a), c), project(corner(b), c)]));
+    }
     let mut top = Vec::new();
     let mut side = Vec::new();
     {
         let log = &reference;
-        oblique_s
-            .push(Series::new("reference", REFERENCE, path(log, |s| oblique(s.reference.pos[0]), points)).dashed());
+        view.push(Series::new("reference", REFERENCE, path(log, |s| project(s.reference.pos[0], c), points)).dashed());
         top.push(
             Series::new("reference", REFERENCE, path(log, |s| (s.reference.pos[0][0], s.reference.pos[0][1]), points))
                 .dashed(),
@@ -68,22 +115,31 @@ pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightL
         );
     }
     for (k, (name, log)) in runs.iter().enumerate() {
-        let c = PALETTE[k % PALETTE.len()];
+        let col = PALETTE[k % PALETTE.len()];
         let end = ending(log, reference);
-        oblique_s.push(Series::new(*name, c, path(log, |s| oblique(s.state.position_m), points)).ending(end.clone()));
+        view.push(Series::new(*name, col, path(log, |s| project(s.state.position_m, c), points)).ending(end.clone()));
         top.push(
-            Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[1]), points))
+            Series::new(*name, col, path(log, |s| (s.state.position_m[0], s.state.position_m[1]), points))
                 .ending(end.clone()),
         );
         side.push(
-            Series::new(*name, c, path(log, |s| (s.state.position_m[0], s.state.position_m[2]), points)).ending(end),
+            Series::new(*name, col, path(log, |s| (s.state.position_m[0], s.state.position_m[2]), points)).ending(end),
         );
     }
+    let box_label = format!(
+        "box: x {:.2}..{:.2} (red), y {:.2}..{:.2} (green), z {:.2}..{:.2} m (blue)",
+        c[0] - h,
+        c[0] + h,
+        c[1] - h,
+        c[1] + h,
+        c[2] - h,
+        c[2] + h
+    );
     Figure::new(
         title,
         3,
         vec![
-            Panel::lines("3-D path (oblique view)", "x - 0.43 y (m)", "z - 0.25 y (m)", oblique_s).equal(),
+            Panel::lines("3-D path", box_label, "", view).equal(),
             Panel::lines("top view", "x (m)", "y (m)", top).equal(),
             Panel::lines("side view", "x (m)", "z (m)", side).equal(),
         ],

@@ -47,6 +47,7 @@ pub fn surface(sys: &FuzzySystem, n: usize) -> Result<Figure> {
                 value_label: o.name.clone(),
             },
             equal_aspect: false,
+            events: Vec::new(),
         }],
         width: 760,
         height: 680,

@@ -21,12 +21,36 @@ pub fn write_flight(
     log: &rotorlab::sim::FlightLog,
     trajectory: &dyn rotorlab::trajectory::Trajectory,
     duration_s: f64,
+    events: &[(f64, String)],
 ) -> Result<Vec<PathBuf>> {
     let dt = (duration_s / 10_000.0).max(log.control_period_s);
     let reference = flight::reference_log(trajectory, duration_s, dt);
     let mut files = Vec::new();
-    for (stem, fig) in flight::all(name, log, &reference) {
+    for (stem, mut fig) in flight::all(name, log, &reference) {
+        // The flight's events on every time axis.
+        for p in fig.panels.iter_mut().filter(|p| p.xlabel == "t (s)") {
+            p.events = events.to_vec();
+        }
         files.extend(plot::save(&fig, &dir.join("figures"), &stem)?);
     }
     Ok(files)
+}
+
+/// The events of a scenario's disturbance, for the time axes: payload changes, rotor losses, gusts.
+pub fn events(d: &rotorlab::disturbance::Disturbance) -> Vec<(f64, String)> {
+    use rotorlab::disturbance::WindConfig;
+    let mut v: Vec<(f64, String)> = Vec::new();
+    for p in &d.payload {
+        v.push((p.time_s, format!("payload {:+.0} %", p.mass_fraction * 100.0)));
+    }
+    for r in &d.rotor_loss {
+        v.push((r.time_s, format!("rotor {} at {:.0} %", r.rotor, r.effectiveness * 100.0)));
+    }
+    for w in &d.wind {
+        if let WindConfig::Gust { start_s, .. } = w {
+            v.push((*start_s, "gust".to_string()));
+        }
+    }
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    v
 }

@@ -64,6 +64,9 @@ impl Series {
     }
 }
 
+/// Markers per overlaid run.
+const MARKS: usize = 10;
+
 /// Tick labels for an axis over [lo, hi] with about `n` ticks that stay distinct however small
 /// the range: enough decimals for the step, or scientific notation with enough digits where the
 /// values are tiny, huge, or far from zero relative to the step.
@@ -115,6 +118,8 @@ pub struct Panel {
     pub body: Body,
     /// Same metres per pixel on both axes (path views).
     pub equal_aspect: bool,
+    /// Vertical marks at these x values with a label (events of a flight: a rotor loss, a gust).
+    pub events: Vec<(f64, String)>,
 }
 
 impl Panel {
@@ -130,6 +135,7 @@ impl Panel {
             ylabel: ylabel.into(),
             body: Body::Lines(series),
             equal_aspect: false,
+            events: Vec::new(),
         }
     }
 
@@ -263,21 +269,59 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
                 .map_err(err)?;
             let (xf, yf) = (tick_format(xr.0, xr.1, 6), tick_format(yr.0, yr.1, 6));
-            chart
-                .configure_mesh()
-                .x_desc(&p.xlabel)
+            // A projection (no y label) has no meaningful ticks or grid: its box carries the scale.
+            let projection = p.ylabel.is_empty() && p.equal_aspect;
+            let mut mesh = chart.configure_mesh();
+            mesh.x_desc(&p.xlabel)
                 .y_desc(&p.ylabel)
                 .label_style((FAMILY, 12))
                 .axis_desc_style((FAMILY, 13))
-                .x_labels(6)
-                .y_labels(6)
+                .x_labels(if projection { 0 } else { 6 })
+                .y_labels(if projection { 0 } else { 6 })
                 .x_label_formatter(&xf)
                 .y_label_formatter(&yf)
                 .max_light_lines(2)
-                .light_line_style(RGBColor(238, 238, 238))
-                .draw()
-                .map_err(err)?;
-            for s in series {
+                .light_line_style(RGBColor(238, 238, 238));
+            if projection {
+                mesh.disable_mesh();
+            }
+            mesh.draw().map_err(err)?;
+            // Overlaid runs that coincide (FBSC over BSC-sat) stay distinguishable: each run gets
+            // a marker shape, placed at staggered points along it, and its shape in the legend.
+            let runs: Vec<usize> = (0..series.len())
+                .filter(|&i| !series[i].dashed && series[i].label != "reference" && !series[i].label.is_empty())
+                .collect();
+            let marked = runs.len() > 1;
+            for (i, s) in series.iter().enumerate() {
+                let rank = runs.iter().position(|&r| r == i);
+                if let (true, Some(k)) = (marked, rank) {
+                    let n = s.points.len();
+                    let c = s.color;
+                    let picks: Vec<(f64, f64)> = (0..MARKS)
+                        .map(|m| {
+                            ((m as f64 + (k as f64 + 1.0) / (runs.len() as f64 + 1.0)) / MARKS as f64 * n as f64)
+                                as usize
+                        })
+                        .filter(|&j| j < n)
+                        .map(|j| s.points[j])
+                        .filter(|p| p.0.is_finite() && p.1.is_finite())
+                        .collect();
+                    match k % 4 {
+                        0 => chart.draw_series(picks.iter().map(|p| Circle::new(*p, 4, c.filled()))).map(|_| ()),
+                        1 => {
+                            chart.draw_series(picks.iter().map(|p| TriangleMarker::new(*p, 5, c.filled()))).map(|_| ())
+                        }
+                        2 => chart
+                            .draw_series(
+                                picks
+                                    .iter()
+                                    .map(|p| EmptyElement::at(*p) + Rectangle::new([(-4, -4), (4, 4)], c.filled())),
+                            )
+                            .map(|_| ()),
+                        _ => chart.draw_series(picks.iter().map(|p| Cross::new(*p, 5, c.stroke_width(2)))).map(|_| ()),
+                    }
+                    .map_err(err)?;
+                }
                 // Width 1: plotters joins wider polylines with miters, which spike far out of the chart at
                 // the sharp reversals of a chattering signal.
                 let style = ShapeStyle { color: s.color.to_rgba(), filled: false, stroke_width: 1 };
@@ -288,8 +332,16 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                     chart.draw_series(LineSeries::new(s.points.iter().copied(), style)).map_err(err)?
                 };
                 let c = s.color;
-                anno.label(&s.label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                let label = match rank {
+                    Some(k) if marked => {
+                        format!("{} {}", s.label, ["\u{25CF}", "\u{25B2}", "\u{25A0}", "\u{2715}"][k % 4])
+                    }
+                    _ => s.label.clone(),
+                };
+                if !label.is_empty() {
+                    anno.label(label)
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                }
                 if let (Some(note), Some(&last)) = (&s.end_note, s.points.iter().rev().find(|q| q.1.is_finite())) {
                     chart.draw_series(std::iter::once(Cross::new(last, 6, c.stroke_width(2)))).map_err(err)?;
                     chart
@@ -301,7 +353,23 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                         .map_err(err)?;
                 }
             }
-            if series.len() > 1 {
+            for (x, what) in &p.events {
+                if *x < xr.0 || *x > xr.1 {
+                    continue;
+                }
+                let grey = RGBColor(110, 110, 110);
+                chart
+                    .draw_series(DashedLineSeries::new([(*x, yr.0), (*x, yr.1)], 5, 4, grey.stroke_width(1)))
+                    .map_err(err)?;
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        what.clone(),
+                        (*x, yr.1),
+                        (FAMILY, 11).into_font().color(&grey).pos(Pos::new(HPos::Left, VPos::Top)),
+                    )))
+                    .map_err(err)?;
+            }
+            if series.iter().filter(|s| !s.label.is_empty()).count() > 1 {
                 legend(&mut chart)?;
             }
         }
