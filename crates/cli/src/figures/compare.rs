@@ -89,6 +89,14 @@ pub fn all(
                     ),
                 ));
                 figs.push((
+                    format!("cmp-{tag}-differences"),
+                    interleave(
+                        flight::differences("", &nom, points),
+                        flight::differences("", &dist, points),
+                        format!("{what}: tracking error of each controller minus BSC's"),
+                    ),
+                ));
+                figs.push((
                     format!("cmp-{tag}-attitude"),
                     interleave(
                         flight::attitude("", &nom, reference, points),

@@ -117,17 +117,24 @@ pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightL
     for (k, (name, log)) in runs.iter().enumerate() {
         let col = PALETTE[k % PALETTE.len()];
         let end = ending(log, reference);
-        view.push(Series::new(*name, col, path(log, |s| project(s.state.position_m, c), points)).ending(end.clone()));
+        view.push(
+            Series::new(*name, col, path(log, |s| project(s.state.position_m, c), points))
+                .ending(end.clone())
+                .start_end(),
+        );
         top.push(
             Series::new(*name, col, path(log, |s| (s.state.position_m[0], s.state.position_m[1]), points))
-                .ending(end.clone()),
+                .ending(end.clone())
+                .start_end(),
         );
         side.push(
-            Series::new(*name, col, path(log, |s| (s.state.position_m[0], s.state.position_m[2]), points)).ending(end),
+            Series::new(*name, col, path(log, |s| (s.state.position_m[0], s.state.position_m[2]), points))
+                .ending(end)
+                .start_end(),
         );
     }
     let box_label = format!(
-        "box: x {:.2}..{:.2} (red), y {:.2}..{:.2} (green), z {:.2}..{:.2} m (blue)",
+        "x {:.1}..{:.1}, y {:.1}..{:.1}, z {:.1}..{:.1} m",
         c[0] - h,
         c[0] + h,
         c[1] - h,
@@ -139,7 +146,7 @@ pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightL
         title,
         3,
         vec![
-            Panel::lines("3-D path", box_label, "", view).equal(),
+            Panel::lines("3-D path (x red, y green, z blue)", box_label, "", view).equal(),
             Panel::lines("top view", "x (m)", "y (m)", top).equal(),
             Panel::lines("side view", "x (m)", "z (m)", side).equal(),
         ],
@@ -240,6 +247,45 @@ pub fn inputs(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, p
         ],
         points,
     )
+}
+
+/// The difference of each run's tracking error to the first run's, per axis: (e_k - e_0)(t) =
+/// (p_k - p_0)(t) on the samples both flights have (logs thinned alike). What an overlay of
+/// nearly equal runs cannot show: FBSC against BSC-sat when they differ by millimetres.
+pub fn differences(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> Figure {
+    let axes = [("x", 0usize), ("y", 1), ("z", 2)];
+    let Some((base_name, base)) = runs.first() else { return Figure::new(title, 3, Vec::new()) };
+    let panels = axes
+        .iter()
+        .map(|(name, i)| {
+            let series = runs
+                .iter()
+                .enumerate()
+                .skip(1)
+                .map(|(k, (label, log))| {
+                    let pts: Vec<(f64, f64)> = log
+                        .samples
+                        .iter()
+                        .zip(&base.samples)
+                        .take_while(|(a, b)| (a.t - b.t).abs() < 1e-9)
+                        .map(|(a, b)| (a.t, a.state.position_m[*i] - b.state.position_m[*i]))
+                        .collect();
+                    Series::new(
+                        format!("{label} - {base_name}"),
+                        PALETTE[k % PALETTE.len()],
+                        envelope(&pts, points.max(16)),
+                    )
+                })
+                .collect();
+            Panel::lines(
+                format!("{name} error minus {base_name}'s"),
+                "t (s)",
+                format!("e_{name} - e_{name},{base_name} (m)"),
+                series,
+            )
+        })
+        .collect();
+    Figure::new(title, 3, panels)
 }
 
 /// The four inputs of a flight as a min/max envelope over `bins` equal bins of the whole flight,

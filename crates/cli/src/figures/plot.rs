@@ -47,16 +47,24 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Drawn at the last point with an x (a run that diverged there: "diverged 0.73 s").
     pub end_note: Option<String>,
+    /// Mark the first point (a hollow circle) and, unless it diverged, the last (a hollow square).
+    pub start_end: bool,
 }
 
 impl Series {
     pub fn new(label: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Self {
-        Self { label: label.into(), color, dashed: false, points, end_note: None }
+        Self { label: label.into(), color, dashed: false, points, end_note: None, start_end: false }
     }
     pub fn dashed(mut self) -> Self {
         self.dashed = true;
         self
     }
+    /// Marks where the series starts and ends (paths).
+    pub fn start_end(mut self) -> Self {
+        self.start_end = true;
+        self
+    }
+
     /// Marks the series' end (see `end_note`).
     pub fn ending(mut self, note: Option<String>) -> Self {
         self.end_note = note;
@@ -341,6 +349,19 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 if !label.is_empty() {
                     anno.label(label)
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                }
+                if s.start_end {
+                    let fin = |q: &&(f64, f64)| q.0.is_finite() && q.1.is_finite();
+                    if let Some(&first) = s.points.iter().find(fin) {
+                        chart.draw_series(std::iter::once(Circle::new(first, 6, c.stroke_width(2)))).map_err(err)?;
+                    }
+                    if let (None, Some(&last)) = (&s.end_note, s.points.iter().rev().find(fin)) {
+                        chart
+                            .draw_series(std::iter::once(
+                                EmptyElement::at(last) + Rectangle::new([(-6, -6), (6, 6)], c.stroke_width(2)),
+                            ))
+                            .map_err(err)?;
+                    }
                 }
                 if let (Some(note), Some(&last)) = (&s.end_note, s.points.iter().rev().find(|q| q.1.is_finite())) {
                     chart.draw_series(std::iter::once(Cross::new(last, 6, c.stroke_width(2)))).map_err(err)?;
