@@ -54,6 +54,21 @@ pub fn run(a: TuneArgs) -> Result<ExitCode> {
             );
         }
     };
+    if a.resume && !a.quiet {
+        // Say where the tuning restarts (the checkpoint's own validation follows in `tune`).
+        let ck = std::fs::read_to_string(out.join("checkpoint.json")).ok();
+        let done = ck.as_deref().and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok()).and_then(|v| {
+            let s = &v["state"];
+            Some((s["evaluations"].as_u64()?, s["restart"].as_u64()?, s["generation"].as_u64()?, s["best_f"].as_f64()?))
+        });
+        match done {
+            Some((e, r, g, best)) => eprintln!(
+                "resuming from {}: {e} evaluations done, restart {r} generation {g}, best cost {best:.6e}",
+                out.join("checkpoint.json").display()
+            ),
+            None => eprintln!("no checkpoint in {}: starting anew", out.display()),
+        }
+    }
     let go = || tune::tune(&spec, &fp, &out, a.resume, &progress);
     let r = crate::with_threads(a.threads, go)??;
     let wall = t0.elapsed().as_secs_f64();
