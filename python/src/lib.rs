@@ -74,12 +74,18 @@ impl PyScenario {
     #[staticmethod]
     fn from_toml(path_or_text: &str) -> PyResult<Self> {
         let p = std::path::Path::new(path_or_text);
-        let text = if !path_or_text.contains('\n') && p.is_file() {
+        let from_file = !path_or_text.contains('\n') && p.is_file();
+        let text = if from_file {
             std::fs::read_to_string(p).map_err(|e| PyIOError::new_err(format!("{}: {e}", p.display())))?
         } else {
             path_or_text.to_string()
         };
-        Scenario::from_toml_str(&text).map(|inner| Self { inner }).map_err(value_error)
+        let mut inner = Scenario::from_toml_str(&text).map_err(value_error)?;
+        // A CSV trajectory's relative path is relative to the scenario file, as on the command line.
+        if from_file {
+            inner.resolve_paths(p.parent().unwrap_or(std::path::Path::new(".")));
+        }
+        Ok(Self { inner })
     }
 
     /// The embedded default: the paper's helix under BSC on the design model.

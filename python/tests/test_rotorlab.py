@@ -216,3 +216,10 @@ def test_presets_and_the_feasibility_check():
     c = fast.check()
     assert not c["feasible"]
     assert any(s["demand"].startswith("collective thrust") for s in c["shortfalls"]), c["text"]
+
+
+def test_a_recorded_path_is_read_relative_to_its_scenario_file():
+    here = Path(__file__).resolve().parents[2] / "examples" / "missions" / "recorded_loop_se3.toml"
+    sc = rotorlab.Scenario.from_toml(str(here))
+    c = sc.check()
+    assert c["feasible"], c["text"]
