@@ -108,25 +108,11 @@ impl PyScenario {
                 let names: Vec<&str> = rotorlab::vehicle::Preset::ALL.iter().map(|p| p.name()).collect();
                 value_error(format!("`vehicle.preset`: `{name}` is not one of {}", names.join(", ")))
             })?;
-            let frag: toml::Table = toml::from_str(preset.toml()).map_err(value_error)?;
             let mut table = match v {
                 toml::Value::Table(t) => t,
                 _ => return Err(value_error("the scenario is not a table")),
             };
-            fn over(base: &mut toml::Table, top: toml::Table) {
-                for (k, x) in top {
-                    match (base.get_mut(&k), x) {
-                        (Some(toml::Value::Table(b)), toml::Value::Table(t)) => over(b, t),
-                        (_, x) => {
-                            base.insert(k, x);
-                        }
-                    }
-                }
-            }
-            over(&mut table, frag);
-            if let Some(toml::Value::Table(veh)) = table.get_mut("vehicle") {
-                veh.insert("preset".into(), toml::Value::String(name));
-            }
+            preset.apply_over(&mut table).map_err(value_error)?;
             let sc: Scenario =
                 toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| value_error(e.message()))?;
             self.inner = sc;

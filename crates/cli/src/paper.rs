@@ -237,7 +237,7 @@ fn explore_json(
         );
         let tr = cr.scenario.build_trajectory().map_err(|e| anyhow::anyhow!("{e}"))?;
         keys.push((
-            c.id().replace("-bsc", ""),
+            c.id().trim_end_matches(c.controller.name()).trim_end_matches('-').to_string(),
             title,
             cr.scenario.duration_s,
             cr.scenario.metrics.settle_time_s,

@@ -73,6 +73,24 @@ pub fn load_scenario(path: Option<&PathBuf>) -> Result<Scenario> {
     }
 }
 
+/// What to say of `sc` on its built trajectory before flying: the trajectory's warnings, the
+/// feasibility report, and the note on a heading a backstepping controller does not assume.
+struct Preflight {
+    warnings: Vec<String>,
+    feasibility: rotorlab::feasibility::Feasibility,
+    note: Option<String>,
+}
+
+fn preflight(sc: &Scenario, tr: &rotorlab::trajectory::BuiltTrajectory) -> Preflight {
+    let feasibility = rotorlab::feasibility::check(sc, tr);
+    let note = sc
+        .controller
+        .heading_assumption()
+        .filter(|_| feasibility.peaks.yaw_rad > 1e-9)
+        .map(|n| format!("psi_d reaches {:.2} rad, and {n}", feasibility.peaks.yaw_rad));
+    Preflight { warnings: tr.warnings.clone(), feasibility, note }
+}
+
 /// `rotorlab check FILE`: validation, the trajectory's warnings, the feasibility report.
 pub fn check(file: &std::path::Path) -> Result<ExitCode> {
     let sc = load_scenario(Some(&file.to_path_buf()))?;
@@ -86,15 +104,15 @@ pub fn check(file: &std::path::Path) -> Result<ExitCode> {
         sc.duration_s,
         sc.control_period_s
     );
-    for w in &tr.warnings {
+    let p = preflight(&sc, &tr);
+    for w in &p.warnings {
         println!("warning: {w}");
     }
-    let f = rotorlab::feasibility::check(&sc, &tr);
-    println!("{f}");
-    if let Some(note) = sc.controller.heading_assumption().filter(|_| f.peaks.yaw_rad > 1e-9) {
-        println!("note: psi_d reaches {:.2} rad, and {note}", f.peaks.yaw_rad);
+    println!("{}", p.feasibility);
+    if let Some(n) = &p.note {
+        println!("note: {n}");
     }
-    Ok(if f.ok() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if p.feasibility.ok() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 pub fn run(a: RunArgs) -> Result<ExitCode> {
@@ -104,22 +122,22 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         .clone()
         .or_else(|| sc.output.dir.as_ref().map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
-    // Say before flying what the reference asks that the vehicle may not have.
-    if let Ok(tr) = sc.build_trajectory() {
-        for w in &tr.warnings {
-            eprintln!("warning: {w}");
-        }
-        let f = rotorlab::feasibility::check(&sc, &tr);
-        if !f.ok() {
-            eprintln!("warning: the feasibility check (rotorlab check) finds:\n{f}");
-        }
-        if let Some(note) = sc.controller.heading_assumption().filter(|_| f.peaks.yaw_rad > 1e-9) {
-            eprintln!("warning: psi_d reaches {:.2} rad, and {note}", f.peaks.yaw_rad);
-        }
+    // Build the trajectory once (a CSV is read and fitted, waypoints solved) and say before flying
+    // what the reference asks that the vehicle may not have.
+    let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
+    let p = preflight(&sc, &tr);
+    for w in &p.warnings {
+        eprintln!("warning: {w}");
+    }
+    if !p.feasibility.ok() {
+        eprintln!("warning: the feasibility check (rotorlab check) finds:\n{}", p.feasibility);
+    }
+    if let Some(n) = &p.note {
+        eprintln!("warning: {n}");
     }
     guard_output(&out, &sc, a.force)?;
     let t0 = Instant::now();
-    let r = rotorlab::fly_scenario(&sc).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
+    let r = rotorlab::run::fly_on(&sc, &tr).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
     let wall = t0.elapsed();
     rotorlab_experiment::write_run(&out, &sc, &r)
         .with_context(|| format!("writing results into `{}`", out.display()))?;
@@ -135,7 +153,6 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         }
         0
     } else {
-        let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
         let events = crate::figures::events(&sc.disturbance);
         let n = crate::figures::write_flight(&out, &sc.name, &r.flight.log, &tr, sc.duration_s, &events)?.len();
         write_report(&out, &sc, &r, &tr)?;

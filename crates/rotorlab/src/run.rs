@@ -47,10 +47,16 @@ pub struct RunResult {
 pub fn fly_scenario(sc: &Scenario) -> Result<RunResult, FieldError> {
     sc.validate()?;
     let trajectory: BuiltTrajectory = sc.build_trajectory()?;
-    let mut plant = build_plant(sc, &trajectory);
+    fly_on(sc, &trajectory)
+}
+
+/// Flies a validated scenario on its already built trajectory (`Scenario::build_trajectory`):
+/// for a caller that checks or draws the trajectory too and should not solve or read it twice.
+pub fn fly_on(sc: &Scenario, trajectory: &BuiltTrajectory) -> Result<RunResult, FieldError> {
+    let mut plant = build_plant(sc, trajectory);
     let mut controller = build_controller(sc)?;
     let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
-    let flight = sim::fly(plant.as_mut(), controller.as_mut(), &trajectory, &sc.disturbance, &cfg);
+    let flight = sim::fly(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, &cfg);
     let metrics = metrics::compute(&flight.log, &metrics_config(sc));
-    Ok(RunResult { flight, metrics, warnings: trajectory.warnings })
+    Ok(RunResult { flight, metrics, warnings: trajectory.warnings.clone() })
 }

@@ -3,7 +3,7 @@
 //! Monte Carlo sweep (the empirical CDF of each summarised metric per controller, and the
 //! failure rate with its Wilson 95 % interval).
 
-use super::plot::{Body, Figure, Panel, Series, PALETTE};
+use super::plot::{Figure, Panel, Series, PALETTE};
 use rotorlab_experiment::montecarlo::ControllerSummary;
 use rotorlab_experiment::robustness::{RobustnessCase, RobustnessResult};
 
@@ -19,30 +19,9 @@ fn lg(v: f64) -> f64 {
 pub fn robustness(cases: &[RobustnessCase], results: &[RobustnessResult], contenders: &[String]) -> Figure {
     let groups: Vec<String> = cases.iter().map(|c| format!("{} {}", c.factor, c.severity)).collect();
     let panel = |title: &str, ylabel: &str, get: &dyn Fn(&RobustnessResult) -> f64| {
-        let bars = contenders
-            .iter()
-            .enumerate()
-            .map(|(k, c)| {
-                let vals = (0..cases.len())
-                    .map(|i| {
-                        results
-                            .iter()
-                            .find(|r| r.case == i && &r.controller == c && !r.outcome.diverged())
-                            .map(get)
-                            .unwrap_or(f64::NAN)
-                    })
-                    .collect();
-                (c.clone(), PALETTE[k % PALETTE.len()], vals)
-            })
-            .collect();
-        Panel {
-            title: title.into(),
-            xlabel: "factor and severity".into(),
-            ylabel: ylabel.into(),
-            body: Body::Bars { groups: groups.clone(), bars },
-            equal_aspect: false,
-            events: Vec::new(),
-        }
+        Panel::bars(title, "factor and severity", ylabel, groups.clone(), contenders, |k, g| {
+            results.iter().find(|r| r.case == g && r.controller == contenders[k] && !r.outcome.diverged()).map(get)
+        })
     };
     let mut f = Figure::new(
         "robustness: each unmodelled factor alone, rigid body helix, 1 ms (log10; div = diverged)",

@@ -2,7 +2,7 @@
 //! FBSC overlaid, nominal beside disturbed, and bar charts of IAE and chattering.
 
 use super::flight;
-use super::plot::{Body, Figure, Panel, PALETTE};
+use super::plot::{Figure, Panel};
 use rotorlab::sim::FlightLog;
 use rotorlab_experiment::paper::{
     self, plant_tag, plant_title, CaseResult, PaperCase, PaperController, DISTURBED, PERIODS_S, PLANTS, TRAJECTORIES,
@@ -176,30 +176,10 @@ fn bars(results: &[CaseResult], title: &str, ylabel: &str, value: impl Fn(&CaseR
                 }
             }
         }
-        let bars = PaperController::ALL
-            .iter()
-            .enumerate()
-            .map(|(k, c)| {
-                let vals = cells
-                    .iter()
-                    .map(|cell| {
-                        paper::find(results, &cell.with(*c))
-                            .filter(|r| !r.outcome.diverged())
-                            .map(&value)
-                            .unwrap_or(f64::NAN)
-                    })
-                    .collect();
-                (c.name().to_string(), PALETTE[k], vals)
-            })
-            .collect();
-        panels.push(Panel {
-            title: plant_title(plant).to_string(),
-            xlabel: "cell".into(),
-            ylabel: ylabel.into(),
-            body: Body::Bars { groups, bars },
-            equal_aspect: false,
-            events: Vec::new(),
-        });
+        let names: Vec<String> = PaperController::ALL.iter().map(|c| c.name().to_string()).collect();
+        panels.push(Panel::bars(plant_title(plant), "cell", ylabel, groups, &names, |k, g| {
+            paper::find(results, &cells[g].with(PaperController::ALL[k])).filter(|r| !r.outcome.diverged()).map(&value)
+        }));
     }
     let mut f = Figure::new(title, 1, panels);
     f.width = 1100;
@@ -217,31 +197,13 @@ pub fn beyond(
 ) -> Vec<(String, Figure)> {
     use rotorlab_experiment::beyond::cells;
     let groups: Vec<String> = cells().iter().map(|c| c.name()).collect();
+    let labels: Vec<String> = contenders.iter().map(|c| c.label.clone()).collect();
+    let all_cells = cells();
     let bar_panel = |title: &str, ylabel: &str, value: &dyn Fn(&rotorlab_experiment::beyond::BeyondRow) -> f64| {
-        let bars = contenders
-            .iter()
-            .enumerate()
-            .map(|(k, c)| {
-                let vals = cells()
-                    .iter()
-                    .map(|cell| {
-                        rows.iter()
-                            .find(|r| r.cell == *cell && r.contender == c.label && !r.outcome.diverged())
-                            .map(value)
-                            .unwrap_or(f64::NAN)
-                    })
-                    .collect();
-                (c.label.clone(), PALETTE[k % PALETTE.len()], vals)
-            })
-            .collect();
-        Panel {
-            title: title.into(),
-            xlabel: "cell".into(),
-            ylabel: ylabel.into(),
-            body: Body::Bars { groups: groups.clone(), bars },
-            equal_aspect: false,
-            events: Vec::new(),
-        }
+        Panel::bars(title, "cell", ylabel, groups.clone(), &labels, |k, g| {
+            let cell = all_cells[g];
+            rows.iter().find(|r| r.cell == cell && r.contender == labels[k] && !r.outcome.diverged()).map(value)
+        })
     };
     let mut f = Figure::new(
         "beyond the paper, rigid body, 1 ms: IAE and chattering per contender (log10; diverged flights omitted)",

@@ -147,6 +147,34 @@ impl Panel {
         }
     }
 
+    /// Grouped bars: for each (label, group) the value `value(label index, group index)`, or a
+    /// "div" mark where it is `None` (a flight that diverged), one colour per label.
+    pub fn bars(
+        title: impl Into<String>,
+        xlabel: impl Into<String>,
+        ylabel: impl Into<String>,
+        groups: Vec<String>,
+        labels: &[String],
+        value: impl Fn(usize, usize) -> Option<f64>,
+    ) -> Self {
+        let bars = labels
+            .iter()
+            .enumerate()
+            .map(|(k, l)| {
+                let vals = (0..groups.len()).map(|g| value(k, g).unwrap_or(f64::NAN)).collect();
+                (l.clone(), PALETTE[k % PALETTE.len()], vals)
+            })
+            .collect();
+        Self {
+            title: title.into(),
+            xlabel: xlabel.into(),
+            ylabel: ylabel.into(),
+            body: Body::Bars { groups, bars },
+            equal_aspect: false,
+            events: Vec::new(),
+        }
+    }
+
     /// The same panel with equal scales on both axes.
     pub fn equal(mut self) -> Self {
         self.equal_aspect = true;

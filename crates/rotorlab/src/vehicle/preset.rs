@@ -68,8 +68,21 @@ impl Preset {
         merge(&mut base, scenario);
         Ok(base)
     }
+
+    /// Sets the airframe of a whole scenario table: the preset's keys win, and `vehicle.preset`
+    /// names it (what setting one key of a built scenario means, as the Python API does).
+    pub fn apply_over(self, scenario: &mut toml::Table) -> Result<(), String> {
+        let top: toml::Table =
+            toml::from_str(self.toml()).map_err(|e| format!("preset `{}` is not valid TOML: {e}", self.name()))?;
+        merge(scenario, top);
+        if let Some(toml::Value::Table(v)) = scenario.get_mut("vehicle") {
+            v.insert("preset".into(), toml::Value::String(self.name().into()));
+        }
+        Ok(())
+    }
 }
 
+/// Merges `over` into `base`, `over`'s keys winning, tables key by key.
 fn merge(base: &mut toml::Table, over: toml::Table) {
     for (k, v) in over {
         match (base.get_mut(&k), v) {
