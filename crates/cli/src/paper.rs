@@ -41,7 +41,12 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         return Err(crate::BadInput(format!("--duration {}: must be at least 1 s", a.duration)).into());
     }
     crate::check_duration(a.duration, 0.001)?;
-    let settings = PaperSettings { duration_s: a.duration, full_rate: a.full_rate, ..PaperSettings::default() };
+    let settings = PaperSettings {
+        duration_s: a.duration,
+        full_rate: a.full_rate,
+        thin_logs: a.no_figures,
+        ..PaperSettings::default()
+    };
     let contenders = contenders::with_file(contenders::defaults(), a.contenders.as_deref())?;
     let cases = paper::matrix();
     let t0 = Instant::now();

@@ -165,7 +165,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             sc.name,
             r.flight.log.controller,
             r.flight.log.plant,
-            r.flight.log.samples.len(),
+            r.flight.samples,
             sc.control_period_s,
             r.flight.outcome
         );

@@ -5,10 +5,10 @@
 use crate::paper::{PaperCase, PaperController, PaperSettings, PaperTrajectory};
 use crate::RunError;
 use rayon::prelude::*;
-use rotorlab::fly_scenario;
 use rotorlab::metrics::{InputMetrics, Metrics};
 use rotorlab::scenario::PlantKind;
 use rotorlab::sim::Outcome;
+use rotorlab::{fly_scenario_logging, Logging};
 use serde::Serialize;
 
 /// The grid of `rotorlab fbsc-sweep`.
@@ -76,7 +76,8 @@ pub fn run(duration_s: f64, grid: &SweepGrid, each: &(dyn Fn(&str) + Sync)) -> R
         .periods_s
         .iter()
         .map(|&t| {
-            let r = fly_scenario(&cell(PaperController::Bsc, t).scenario(&base)).map(|r| r.metrics);
+            let r =
+                fly_scenario_logging(&cell(PaperController::Bsc, t).scenario(&base), Logging::Off).map(|r| r.metrics);
             each(&format!("bsc at {} ms", t * 1e3));
             r
         })
@@ -93,7 +94,7 @@ pub fn run(duration_s: f64, grid: &SweepGrid, each: &(dyn Fn(&str) + Sync)) -> R
         .par_iter()
         .map(|&(pi, t, kappa, rho)| {
             let s = PaperSettings { layer_number: kappa, rate_fraction: rho, ..base.clone() };
-            let r = fly_scenario(&cell(PaperController::Fbsc, t).scenario(&s))?;
+            let r = fly_scenario_logging(&cell(PaperController::Fbsc, t).scenario(&s), Logging::Off)?;
             each(&format!("fbsc kappa {kappa} rho {rho} at {} ms: {}", t * 1e3, r.flight.outcome));
             let (m, b) = (&r.metrics, &bsc[pi]);
             Ok(SweepPoint {

@@ -49,6 +49,9 @@ pub struct PaperSettings {
     pub rate_fraction: f64,
     /// Write every sample of each run (default: one per 10 ms).
     pub full_rate: bool,
+    /// Keep only the written samples in memory (`output.log_every`): for a campaign that draws
+    /// no figures (the report bins every sample of each flight while it is in memory).
+    pub thin_logs: bool,
 }
 
 /// Default kappa and rho, chosen by the sweep of docs/reproduction.md.
@@ -61,6 +64,7 @@ impl Default for PaperSettings {
             layer_number: DEFAULT_LAYER_NUMBER,
             rate_fraction: fbsc::DEFAULT_RATE_FRACTION,
             full_rate: false,
+            thin_logs: false,
         }
     }
 }
@@ -167,7 +171,10 @@ impl PaperCase {
         }
         sc.disturbance = if self.disturbed { Disturbance::paper() } else { Disturbance::none() };
         sc.controller = controller(self.controller, s, self.control_period_s);
-        sc.output.every = if s.full_rate { 1 } else { log_every(self.control_period_s) };
+        let every = if s.full_rate { 1 } else { log_every(self.control_period_s) };
+        // Either the log keeps every sample and the file every n-th, or the log keeps only
+        // those: the same samples reach timeseries.csv.
+        (sc.output.log_every, sc.output.every) = if s.thin_logs { (every, 1) } else { (1, every) };
         sc
     }
 
@@ -239,7 +246,7 @@ where
                 case: *c,
                 outcome: r.flight.outcome,
                 metrics: r.metrics.clone(),
-                samples: r.flight.log.samples.len(),
+                samples: r.flight.samples,
                 scenario: sc,
             };
             each(&cr, &r)?;

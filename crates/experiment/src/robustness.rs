@@ -6,10 +6,10 @@ use crate::RunError;
 use rayon::prelude::*;
 use rotorlab::control::SwitchingConfig;
 use rotorlab::disturbance::*;
-use rotorlab::fly_scenario;
 use rotorlab::metrics::Metrics;
 use rotorlab::scenario::{PlantKind, Scenario};
 use rotorlab::sim::Outcome;
+use rotorlab::{fly_scenario_logging, Logging};
 
 /// One factor at one severity.
 #[derive(Debug, Clone, PartialEq)]
@@ -193,7 +193,7 @@ pub fn run_all(
     let res = jobs
         .par_iter()
         .map(|&(i, c)| {
-            let r = fly_scenario(&scenario(&cs[i], c, duration_s))?;
+            let r = fly_scenario_logging(&scenario(&cs[i], c, duration_s), Logging::Off)?;
             let rr = RobustnessResult {
                 case: i,
                 controller: c.label.clone(),

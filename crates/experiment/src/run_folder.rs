@@ -38,7 +38,7 @@ pub fn write_run(dir: &Path, sc: &Scenario, r: &RunResult) -> Result<(), RunErro
         controller: &r.flight.log.controller,
         control_period_s: sc.control_period_s,
         outcome: r.flight.outcome,
-        samples: r.flight.log.samples.len(),
+        samples: r.flight.samples,
         timeseries_every: every,
         solver: r.flight.solver,
         metrics: &r.metrics,

@@ -24,5 +24,5 @@ pub mod trajectory;
 pub mod vehicle;
 
 pub use error::FieldError;
-pub use run::{fly_scenario, RunResult};
+pub use run::{fly_scenario, fly_scenario_logging, Logging, RunResult};
 pub use scenario::{Scenario, ScenarioError};

@@ -2,7 +2,7 @@
 //! the actuators received; re-evaluating inputs inside integrator stages would average the
 //! switching away).
 
-use crate::sim::{FlightLog, Sample};
+use crate::sim::{FlightLog, Recorder, Sample};
 use crate::state::wrap_pi;
 use serde::Serialize;
 
@@ -169,199 +169,279 @@ pub struct MetricsConfig {
     pub settling_tolerance_m: f64,
 }
 
-fn error_stats(t: &[f64], e: &[f64], from: f64) -> ErrorStats {
-    let mut s = ErrorStats::default();
-    let mut t0 = None;
-    let mut t_end = 0.0;
-    for k in 0..t.len() {
-        if t[k] + 1e-12 < from {
-            continue;
-        }
-        s.max_abs = s.max_abs.max(e[k].abs());
-        if t0.is_none() {
-            t0 = Some(t[k]);
-        }
-        t_end = t[k];
-        if k + 1 < t.len() {
-            let h = t[k + 1] - t[k];
-            let (a, b) = (e[k].abs(), e[k + 1].abs());
+/// One window's error integrals, fed sample by sample (trapezoidal rule).
+#[derive(Debug, Clone, Copy)]
+struct ErrorWindow {
+    /// Samples before this time are outside the window, s.
+    from: f64,
+    stats: ErrorStats,
+    t0: Option<f64>,
+    t_end: f64,
+    /// The previous sample was inside the window.
+    inside: bool,
+}
+
+impl ErrorWindow {
+    fn new(from: f64) -> Self {
+        Self { from, stats: ErrorStats::default(), t0: None, t_end: 0.0, inside: false }
+    }
+
+    /// Sample (t, e); `prev` is the previous sample (t, e), if any.
+    #[inline]
+    fn push(&mut self, prev: Option<(f64, f64)>, t: f64, e: f64) {
+        let s = &mut self.stats;
+        if let (true, Some((tp, ep))) = (self.inside, prev) {
+            let h = t - tp;
+            let (a, b) = (ep.abs(), e.abs());
             s.iae += 0.5 * h * (a + b);
             s.ise += 0.5 * h * (a * a + b * b);
-            s.itae += 0.5 * h * (t[k] * a + t[k + 1] * b);
+            s.itae += 0.5 * h * (tp * a + t * b);
         }
-    }
-    let len = t_end - t0.unwrap_or(t_end);
-    s.rmse = if len > 0.0 { (s.ise / len).sqrt() } else { 0.0 };
-    s
-}
-
-/// Twiddle factors exp(-2 pi i k / n), k < n/2, of a radix-2 FFT of length n.
-///
-/// Computed once per length instead of in every butterfly. Bit for bit the factors the
-/// butterflies used to compute: for a power-of-two length, stage `len`'s angle (-2 pi / len) k
-/// equals (-2 pi / n)(k n / len) exactly (scaling by a power of two is exact), so the table of the
-/// largest stage serves every stage with the same values.
-struct Twiddles {
-    n: usize,
-    w: Vec<(f64, f64)>,
-}
-
-impl Twiddles {
-    fn new() -> Self {
-        Self { n: 0, w: Vec::new() }
-    }
-
-    fn for_len(&mut self, n: usize) -> &[(f64, f64)] {
-        if self.n != n {
-            let ang = -2.0 * std::f64::consts::PI / n as f64;
-            self.w = (0..n / 2).map(|k| (ang * k as f64).sin_cos()).collect();
-            self.n = n;
-        }
-        &self.w
-    }
-}
-
-/// In-place iterative radix-2 FFT (length a power of two) with the twiddles of its length.
-fn fft_with(re: &mut [f64], im: &mut [f64], tw: &[(f64, f64)]) {
-    let n = re.len();
-    let mut j = 0;
-    for i in 1..n {
-        let mut bit = n >> 1;
-        while j & bit != 0 {
-            j ^= bit;
-            bit >>= 1;
-        }
-        j |= bit;
-        if i < j {
-            re.swap(i, j);
-            im.swap(i, j);
-        }
-    }
-    let mut len = 2;
-    while len <= n {
-        let stride = n / len;
-        for start in (0..n).step_by(len) {
-            for k in 0..len / 2 {
-                let (s, c) = tw[k * stride];
-                let (a, b) = (start + k, start + k + len / 2);
-                let (xr, xi) = (re[b] * c - im[b] * s, re[b] * s + im[b] * c);
-                re[b] = re[a] - xr;
-                im[b] = im[a] - xi;
-                re[a] += xr;
-                im[a] += xi;
+        self.inside = t + 1e-12 >= self.from;
+        if self.inside {
+            s.max_abs = s.max_abs.max(e.abs());
+            if self.t0.is_none() {
+                self.t0 = Some(t);
             }
+            self.t_end = t;
         }
-        len <<= 1;
+    }
+
+    fn finish(&self) -> ErrorStats {
+        let mut s = self.stats;
+        let len = self.t_end - self.t0.unwrap_or(self.t_end);
+        s.rmse = if len > 0.0 { (s.ise / len).sqrt() } else { 0.0 };
+        s
     }
 }
 
 #[cfg(test)]
-fn fft(re: &mut [f64], im: &mut [f64]) {
-    let mut t = Twiddles::new();
-    let tw = t.for_len(re.len()).to_vec();
-    fft_with(re, im, &tw);
+fn error_stats(t: &[f64], e: &[f64], from: f64) -> ErrorStats {
+    let mut w = ErrorWindow::new(from);
+    for k in 0..t.len() {
+        w.push((k > 0).then(|| (t[k - 1], e[k - 1])), t[k], e[k]);
+    }
+    w.finish()
 }
 
 /// Share of power above `cutoff_hz` of a uniformly sampled signal (mean removed, zero-padded to
 /// a power of two). 0 for a constant signal.
 pub fn high_freq_power_share(u: &[f64], dt: f64, cutoff_hz: f64) -> f64 {
-    power_share(u, dt, cutoff_hz, &mut Twiddles::new(), &mut Vec::new(), &mut Vec::new())
-}
-
-/// `high_freq_power_share` with the twiddles and the work buffers reused across inputs.
-fn power_share(u: &[f64], dt: f64, cutoff_hz: f64, tw: &mut Twiddles, re: &mut Vec<f64>, im: &mut Vec<f64>) -> f64 {
     if u.len() < 4 {
         return 0.0;
     }
-    let mean = u.iter().sum::<f64>() / u.len() as f64;
     let n = u.len().next_power_of_two();
-    re.clear();
-    re.resize(n, 0.0);
-    im.clear();
-    im.resize(n, 0.0);
-    for (r, v) in re.iter_mut().zip(u) {
+    let mut fft = Spectrum::default();
+    let mut input = vec![0.0; n];
+    let mean = u.iter().sum::<f64>() / u.len() as f64;
+    for (r, v) in input.iter_mut().zip(u) {
         *r = v - mean;
     }
-    fft_with(re, im, tw.for_len(n));
-    let df = 1.0 / (n as f64 * dt);
-    let (mut total, mut high) = (0.0, 0.0);
-    for k in 1..=n / 2 {
-        let p = re[k] * re[k] + im[k] * im[k];
-        total += p;
-        if k as f64 * df > cutoff_hz {
-            high += p;
+    fft.power_share(&mut input, dt, cutoff_hz)
+}
+
+/// A real-input FFT (`realfft`, over `rustfft`) with its plan and buffers kept, so that the
+/// four inputs of a flight, and the flights of one thread, plan and allocate once per length.
+#[derive(Default)]
+struct Spectrum {
+    planner: realfft::RealFftPlanner<f64>,
+    out: Vec<realfft::num_complex::Complex<f64>>,
+    scratch: Vec<realfft::num_complex::Complex<f64>>,
+}
+
+impl Spectrum {
+    /// The share of `x`'s power (x: mean removed and zero-padded, power-of-two length; used as
+    /// scratch) above `cutoff_hz`, bins 1..=n/2 (the mean bin excluded).
+    fn power_share(&mut self, x: &mut [f64], dt: f64, cutoff_hz: f64) -> f64 {
+        let n = x.len();
+        let plan = self.planner.plan_fft_forward(n);
+        self.out.resize(n / 2 + 1, Default::default());
+        self.scratch.resize(plan.get_scratch_len(), Default::default());
+        if plan.process_with_scratch(x, &mut self.out, &mut self.scratch).is_err() {
+            return f64::NAN;
         }
-    }
-    if total > 0.0 {
-        high / total
-    } else {
-        0.0
+        let df = 1.0 / (n as f64 * dt);
+        let (mut total, mut high) = (0.0, 0.0);
+        for (k, c) in self.out.iter().enumerate().skip(1) {
+            let p = c.re * c.re + c.im * c.im;
+            total += p;
+            if k as f64 * df > cutoff_hz {
+                high += p;
+            }
+        }
+        if total > 0.0 {
+            high / total
+        } else {
+            0.0
+        }
     }
 }
 
-/// Computes every metric from the log.
-pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
-    let s = &log.samples;
-    let t: Vec<f64> = s.iter().map(|x| x.t).collect();
-    let channel = |c: usize| {
-        let e: Vec<f64> = s
-            .iter()
-            .map(|x| {
-                if c < 3 {
-                    x.state.position_m[c] - x.reference.pos[0][c]
-                } else {
-                    wrap_pi(x.state.euler_rad[2] - x.reference.yaw[0])
-                }
-            })
-            .collect();
-        ChannelMetrics {
-            whole: error_stats(&t, &e, f64::NEG_INFINITY),
-            after_settle: error_stats(&t, &e, cfg.settle_time_s),
+thread_local! {
+    /// Each thread's FFT plans and buffers (a sweep's flights share their lengths).
+    static SPECTRUM: std::cell::RefCell<(Spectrum, Vec<f64>)> = std::cell::RefCell::new((Spectrum::default(), Vec::new()));
+}
+
+/// The metrics of a flight, folded in sample by sample while it flies (a `Recorder`): the error
+/// integrals, energies and total variations as running sums, the settling time as the last
+/// violation seen; only the four inputs are kept (for their spectra), 32 bytes per sample,
+/// allocated before the first step. `compute` feeds a finished log through the same code, so
+/// the two give the same bits.
+pub struct MetricsAccumulator {
+    cfg: MetricsConfig,
+    /// Spacing of the samples, s (the control period).
+    dt_s: f64,
+    n: usize,
+    t_first: f64,
+    prev: Option<PrevSample>,
+    whole: [ErrorWindow; 4],
+    after: [ErrorWindow; 4],
+    energy: [f64; 4],
+    tv: [f64; 4],
+    inputs: [Vec<f64>; 4],
+    rotors: Option<bool>,
+    rotor_energy: f64,
+    /// Index of the last sample outside the settling band, and the time of the one after it.
+    last_violation: Option<usize>,
+    t_after_violation: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct PrevSample {
+    t: f64,
+    e: [f64; 4],
+    u: [f64; 4],
+    p: f64,
+}
+
+impl MetricsAccumulator {
+    /// For samples `dt_s` apart, with room for `capacity` of them.
+    pub fn new(cfg: &MetricsConfig, dt_s: f64, capacity: usize) -> Self {
+        Self {
+            cfg: *cfg,
+            dt_s,
+            n: 0,
+            t_first: 0.0,
+            prev: None,
+            whole: [ErrorWindow::new(f64::NEG_INFINITY); 4],
+            after: [ErrorWindow::new(cfg.settle_time_s); 4],
+            energy: [0.0; 4],
+            tv: [0.0; 4],
+            inputs: std::array::from_fn(|_| Vec::with_capacity(capacity)),
+            rotors: None,
+            rotor_energy: 0.0,
+            last_violation: None,
+            t_after_violation: None,
         }
-    };
-    let tracking = PerAxis { x: channel(0), y: channel(1), z: channel(2), psi: channel(3) };
-    let duration = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
-    let (mut tw, mut re, mut im) = (Twiddles::new(), Vec::new(), Vec::new());
-    let mut u: Vec<f64> = Vec::with_capacity(s.len());
-    let mut input = |i: usize| {
-        u.clear();
-        u.extend(s.iter().map(|x| x.command.as_array()[i]));
-        let offset = if i == 0 { cfg.weight_n } else { 0.0 };
-        let mut energy = 0.0;
-        let mut tv = 0.0;
-        for k in 0..u.len().saturating_sub(1) {
-            let (a, b) = (u[k] - offset, u[k + 1] - offset);
-            energy += 0.5 * (t[k + 1] - t[k]) * (a * a + b * b);
-            tv += (u[k + 1] - u[k]).abs();
-        }
-        InputMetrics {
-            energy,
-            total_variation: tv,
-            total_variation_per_s: if duration > 0.0 { tv / duration } else { 0.0 },
-            high_freq_power_share: power_share(&u, log.control_period_s, cfg.hf_cutoff_hz, &mut tw, &mut re, &mut im),
-        }
-    };
-    let inputs = PerInput { thrust: input(0), tau_phi: input(1), tau_theta: input(2), tau_psi: input(3) };
-    let rotor_energy_j = match (cfg.rotor_torque_constant, log.has_rotors()) {
-        (Some(km), true) => {
-            let p: Vec<f64> = s
-                .iter()
-                .map(|x| x.rotor_speeds_radps.map(|w| w.iter().map(|w| km * w.powi(3)).sum()).unwrap_or(0.0))
-                .collect();
-            Some((0..p.len().saturating_sub(1)).map(|k| 0.5 * (t[k + 1] - t[k]) * (p[k] + p[k + 1])).sum())
-        }
-        _ => None,
-    };
-    Metrics {
-        duration_s: duration,
-        settle_time_s: cfg.settle_time_s,
-        hf_cutoff_hz: cfg.hf_cutoff_hz,
-        tracking,
-        inputs,
-        rotor_energy_j,
-        settling_time_s: settling_time(log, cfg.settling_tolerance_m),
-        settling_tolerance_m: cfg.settling_tolerance_m,
     }
+
+    /// Folds in the next sample.
+    #[inline]
+    pub fn push(&mut self, x: &Sample) {
+        let t = x.t;
+        let e = [
+            x.state.position_m[0] - x.reference.pos[0][0],
+            x.state.position_m[1] - x.reference.pos[0][1],
+            x.state.position_m[2] - x.reference.pos[0][2],
+            wrap_pi(x.state.euler_rad[2] - x.reference.yaw[0]),
+        ];
+        let u = x.command.as_array();
+        let rotors = *self.rotors.get_or_insert(x.rotor_speeds_radps.is_some());
+        let p = match (self.cfg.rotor_torque_constant, rotors) {
+            (Some(km), true) => x.rotor_speeds_radps.map(|w| w.iter().map(|w| km * w.powi(3)).sum()).unwrap_or(0.0),
+            _ => 0.0,
+        };
+        let prev = self.prev.map(|q| (q.t, q.e));
+        for c in 0..4 {
+            let pc = prev.map(|(tp, ep)| (tp, ep[c]));
+            self.whole[c].push(pc, t, e[c]);
+            self.after[c].push(pc, t, e[c]);
+            self.inputs[c].push(u[c]);
+        }
+        match self.prev {
+            None => self.t_first = t,
+            Some(q) => {
+                let h = t - q.t;
+                for c in 0..4 {
+                    let offset = if c == 0 { self.cfg.weight_n } else { 0.0 };
+                    let (a, b) = (q.u[c] - offset, u[c] - offset);
+                    self.energy[c] += 0.5 * h * (a * a + b * b);
+                    self.tv[c] += (u[c] - q.u[c]).abs();
+                }
+                self.rotor_energy += 0.5 * h * (q.p + p);
+                if self.last_violation == Some(self.n - 1) {
+                    self.t_after_violation = Some(t);
+                }
+            }
+        }
+        let err = (0..3).map(|i| (x.state.position_m[i] - x.reference.pos[0][i]).powi(2)).sum::<f64>().sqrt();
+        if err > self.cfg.settling_tolerance_m {
+            self.last_violation = Some(self.n);
+            self.t_after_violation = None;
+        }
+        self.prev = Some(PrevSample { t, e, u, p });
+        self.n += 1;
+    }
+
+    /// The metrics of the samples folded in so far.
+    pub fn finish(&self) -> Metrics {
+        let t_last = self.prev.map(|q| q.t).unwrap_or(0.0);
+        let duration = if self.n > 0 { t_last - self.t_first } else { 0.0 };
+        let channel = |c: usize| ChannelMetrics { whole: self.whole[c].finish(), after_settle: self.after[c].finish() };
+        let shares: [f64; 4] = SPECTRUM.with(|cell| {
+            let (spectrum, buf) = &mut *cell.borrow_mut();
+            std::array::from_fn(|c| {
+                let u = &self.inputs[c];
+                if u.len() < 4 {
+                    return 0.0;
+                }
+                let mean = u.iter().sum::<f64>() / u.len() as f64;
+                buf.clear();
+                buf.extend(u.iter().map(|v| v - mean));
+                buf.resize(u.len().next_power_of_two(), 0.0);
+                spectrum.power_share(buf, self.dt_s, self.cfg.hf_cutoff_hz)
+            })
+        });
+        let input = |c: usize| InputMetrics {
+            energy: self.energy[c],
+            total_variation: self.tv[c],
+            total_variation_per_s: if duration > 0.0 { self.tv[c] / duration } else { 0.0 },
+            high_freq_power_share: shares[c],
+        };
+        let settling_time_s = match self.last_violation {
+            None => (self.n > 0).then_some(self.t_first),
+            Some(_) => self.t_after_violation,
+        };
+        Metrics {
+            duration_s: duration,
+            settle_time_s: self.cfg.settle_time_s,
+            hf_cutoff_hz: self.cfg.hf_cutoff_hz,
+            tracking: PerAxis { x: channel(0), y: channel(1), z: channel(2), psi: channel(3) },
+            inputs: PerInput { thrust: input(0), tau_phi: input(1), tau_theta: input(2), tau_psi: input(3) },
+            rotor_energy_j: match (self.cfg.rotor_torque_constant, self.rotors) {
+                (Some(_), Some(true)) => Some(self.rotor_energy),
+                _ => None,
+            },
+            settling_time_s,
+            settling_tolerance_m: self.cfg.settling_tolerance_m,
+        }
+    }
+}
+
+impl Recorder for MetricsAccumulator {
+    #[inline]
+    fn record(&mut self, _k: usize, s: &Sample) {
+        self.push(s);
+    }
+}
+
+/// Computes every metric from a log (the same arithmetic as the streaming `MetricsAccumulator`).
+pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
+    let mut acc = MetricsAccumulator::new(cfg, log.control_period_s, log.samples.len());
+    for s in &log.samples {
+        acc.push(s);
+    }
+    acc.finish()
 }
 
 /// The earliest sample time after which the position error stays within `tol_m`.
@@ -394,20 +474,30 @@ mod tests {
     }
 
     #[test]
-    fn fft_matches_naive_dft_and_power_share_splits_tones() {
-        let n = 64;
-        let x: Vec<f64> = (0..n).map(|k| ((k * 7 % 11) as f64).sin()).collect();
-        let (mut re, mut im) = (x.clone(), vec![0.0; n]);
-        fft(&mut re, &mut im);
-        for f in 0..n {
+    fn power_share_matches_a_naive_dft() {
+        let (n, dt, cut) = (300usize, 1e-3, 120.0);
+        let x: Vec<f64> = (0..n).map(|k| ((k * 7 % 11) as f64).sin() + 0.3 * (k as f64 * 0.9).cos()).collect();
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let m = n.next_power_of_two();
+        let (mut total, mut high) = (0.0, 0.0);
+        for f in 1..=m / 2 {
             let (mut a, mut b) = (0.0, 0.0);
             for (k, v) in x.iter().enumerate() {
-                let ang = -2.0 * std::f64::consts::PI * (f * k) as f64 / n as f64;
-                a += v * ang.cos();
-                b += v * ang.sin();
+                let ang = -2.0 * std::f64::consts::PI * (f * k) as f64 / m as f64;
+                a += (v - mean) * ang.cos();
+                b += (v - mean) * ang.sin();
             }
-            assert!((a - re[f]).abs() < 1e-9 && (b - im[f]).abs() < 1e-9);
+            total += a * a + b * b;
+            if f as f64 / (m as f64 * dt) > cut {
+                high += a * a + b * b;
+            }
         }
+        let share = high_freq_power_share(&x, dt, cut);
+        assert!((share - high / total).abs() < 1e-12, "{share} vs {}", high / total);
+    }
+
+    #[test]
+    fn power_share_splits_tones() {
         // Equal-amplitude tones at 1 Hz and 50 Hz: half the power above 5 Hz.
         let dt = 1e-3;
         let u: Vec<f64> = (0..8192)

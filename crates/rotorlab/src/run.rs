@@ -3,10 +3,10 @@
 
 use crate::control::Controller;
 use crate::error::{FieldError, Within};
-use crate::metrics::{self, Metrics, MetricsConfig};
+use crate::metrics::{Metrics, MetricsAccumulator, MetricsConfig};
 use crate::plant::Plant;
 use crate::scenario::Scenario;
-use crate::sim::{self, Flight, LoopConfig};
+use crate::sim::{self, Flight, LoopConfig, Thinned};
 use crate::trajectory::{BuiltTrajectory, Trajectory};
 
 /// The plant a scenario asks for, with the plant's true parameters, at the scenario's start on
@@ -36,27 +36,65 @@ pub fn metrics_config(sc: &Scenario) -> MetricsConfig {
 /// A flown scenario with its metrics and what building its trajectory had to say.
 #[derive(Debug, Clone)]
 pub struct RunResult {
+    /// The flight; its log holds the samples `Logging` asked for (none for `Logging::Off`).
     pub flight: Flight,
+    /// Always from every control sample, whatever the log keeps.
     pub metrics: Metrics,
     /// Warnings of the trajectory's build (a CSV file's derivatives, a limit not met).
     pub warnings: Vec<String>,
 }
 
+/// What the flight log keeps. The metrics are folded in from every control sample while the
+/// vehicle flies, whatever the log keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Logging {
+    /// Every `output.log_every`-th sample of the scenario and the last one (the default: all).
+    Scenario,
+    /// No samples: a flight flown for its outcome and metrics (Monte Carlo, tuning).
+    Off,
+}
+
 /// Validates and flies a scenario (the limits on its size and work are checked before anything
-/// is allocated).
+/// is allocated), keeping the samples `output.log_every` asks for.
 pub fn fly_scenario(sc: &Scenario) -> Result<RunResult, FieldError> {
+    fly_scenario_logging(sc, Logging::Scenario)
+}
+
+/// `fly_scenario` with the log's content chosen by the caller.
+pub fn fly_scenario_logging(sc: &Scenario, logging: Logging) -> Result<RunResult, FieldError> {
     sc.validate()?;
     let trajectory: BuiltTrajectory = sc.build_trajectory()?;
-    fly_on(sc, &trajectory)
+    fly_on_logging(sc, &trajectory, logging)
 }
 
 /// Flies a validated scenario on its already built trajectory (`Scenario::build_trajectory`):
 /// for a caller that checks or draws the trajectory too and should not solve or read it twice.
 pub fn fly_on(sc: &Scenario, trajectory: &BuiltTrajectory) -> Result<RunResult, FieldError> {
+    fly_on_logging(sc, trajectory, Logging::Scenario)
+}
+
+/// `fly_on` with the log's content chosen by the caller.
+pub fn fly_on_logging(sc: &Scenario, trajectory: &BuiltTrajectory, logging: Logging) -> Result<RunResult, FieldError> {
     let mut plant = build_plant(sc, trajectory);
     let mut controller = build_controller(sc)?;
     let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
-    let flight = sim::fly(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, &cfg);
-    let metrics = metrics::compute(&flight.log, &metrics_config(sc));
+    let n = sim::steps(&cfg) + 1;
+    let mut acc = MetricsAccumulator::new(&metrics_config(sc), sc.control_period_s, n);
+    let (log, flown) = match logging {
+        Logging::Off => {
+            let log = sim::new_log(plant.as_ref(), controller.as_ref(), &LoopConfig { duration_s: 0.0, ..cfg }, 1);
+            let f = sim::fly_with(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, &cfg, &mut acc);
+            (log, f)
+        }
+        Logging::Scenario => {
+            let every = sc.output.log_every.max(1);
+            let mut log = sim::new_log(plant.as_ref(), controller.as_ref(), &cfg, every);
+            let mut rec = (Thinned { log: &mut log, every }, &mut acc);
+            let f = sim::fly_with(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, &cfg, &mut rec);
+            (log, f)
+        }
+    };
+    let metrics = acc.finish();
+    let flight = Flight { log, outcome: flown.outcome, solver: flown.solver, samples: flown.samples };
     Ok(RunResult { flight, metrics, warnings: trajectory.warnings.clone() })
 }

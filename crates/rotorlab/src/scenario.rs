@@ -149,7 +149,7 @@ fn five() -> f64 {
 
 impl Default for OutputConfig {
     fn default() -> Self {
-        Self { dir: None, every: 1 }
+        Self { dir: None, every: 1, log_every: 1 }
     }
 }
 
@@ -168,6 +168,11 @@ pub struct OutputConfig {
     /// Write every n-th sample to timeseries.csv (1: all; metrics always use all samples).
     #[serde(default = "one_usize")]
     pub every: usize,
+    /// Keep every n-th control sample (and the last) in the flight log in memory: what the
+    /// figures, the report, timeseries files and the Python `Flight` see (1: all). The metrics
+    /// always use every sample; a log of 100 s at 1 ms is 44 MB, at `log_every = 10` 4.4 MB.
+    #[serde(default = "one_usize")]
+    pub log_every: usize,
 }
 
 fn one_usize() -> usize {
@@ -469,6 +474,12 @@ impl Scenario {
         }
         positive("hf_cutoff_hz", self.metrics.hf_cutoff_hz).within("metrics")?;
         positive("settling_tolerance_m", self.metrics.settling_tolerance_m).within("metrics")?;
+        if self.output.log_every == 0 {
+            return Err(FieldError::new(
+                "output.log_every",
+                "must be at least 1 (keep every n-th control sample in the log; 1 keeps all)",
+            ));
+        }
         if self.output.every == 0 {
             return Err(FieldError::new("output.every", "must be at least 1 (write every n-th sample)"));
         }

@@ -1,14 +1,16 @@
 //! No allocation per control step once a flight has started: a counting global allocator
-//! counts what `sim::fly` allocates for a flight of N steps and of 2N steps; every controller,
+//! counts what the loop allocates (`sim::fly_with` recording a thinned log and the streaming
+//! metrics, and `sim::fly`) for a flight of N steps and of 2N steps; every controller,
 //! both plants, both solvers, with the disturbances that keep state (Dryden turbulence, a
 //! sensing delay line, a rotor loss, the paper's sine). The counts must be equal: what a flight
 //! allocates (its log, the delay line) is allocated once, before the first step.
 
 use rotorlab::control::*;
 use rotorlab::disturbance::{Disturbance, RotorLoss, Sensing, WindConfig};
+use rotorlab::metrics::MetricsAccumulator;
 use rotorlab::ode::SolverConfig;
 use rotorlab::scenario::{PlantKind, Scenario};
-use rotorlab::sim::{self, LoopConfig};
+use rotorlab::sim::{self, LoopConfig, Thinned};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -40,19 +42,39 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static A: Counting = Counting;
 
-/// Allocations made by `sim::fly` alone (the plant, controller and trajectory built before).
+/// Allocations made by the loop alone, recording as `rotorlab run` does (a log, here thinned
+/// to every 3rd sample, and the streaming metrics; both built before, with their room), and by
+/// `sim::fly` with its full log.
 fn allocations(sc: &Scenario) -> u64 {
     let tr = sc.build_trajectory().unwrap();
     let mut plant = rotorlab::run::build_plant(sc, &tr);
     let mut c = rotorlab::run::build_controller(sc).unwrap();
     let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
+    let mut log = sim::new_log(plant.as_ref(), c.as_ref(), &cfg, 3);
+    let mut acc =
+        MetricsAccumulator::new(&rotorlab::run::metrics_config(sc), sc.control_period_s, sim::steps(&cfg) + 1);
+    COUNT.with(|c| c.set(0));
+    ON.with(|o| o.set(true));
+    let f = sim::fly_with(
+        plant.as_mut(),
+        c.as_mut(),
+        &tr,
+        &sc.disturbance,
+        &cfg,
+        &mut (Thinned { log: &mut log, every: 3 }, &mut acc),
+    );
+    ON.with(|o| o.set(false));
+    assert!(!f.outcome.diverged(), "{}: {}", sc.name, f.outcome);
+    let streamed = COUNT.with(Cell::get);
+    let mut plant = rotorlab::run::build_plant(sc, &tr);
+    let mut c = rotorlab::run::build_controller(sc).unwrap();
     COUNT.with(|c| c.set(0));
     ON.with(|o| o.set(true));
     let f = sim::fly(plant.as_mut(), c.as_mut(), &tr, &sc.disturbance, &cfg);
     ON.with(|o| o.set(false));
     assert!(!f.outcome.diverged(), "{}: {}", sc.name, f.outcome);
     drop(f);
-    COUNT.with(Cell::get)
+    streamed * 1000 + COUNT.with(Cell::get)
 }
 
 #[test]

@@ -6,13 +6,16 @@ use super::{FlightResult, FlightRow, FlownNumbers, SweepSpec};
 use crate::report::{csv_line, sweep_header, sweep_record};
 use crate::RunError;
 use rayon::prelude::*;
-use rotorlab::fly_scenario;
+use rotorlab::{fly_scenario_logging, Logging};
 use std::io::Write;
 use std::path::Path;
 
 /// Flies flight k with one controller.
 pub fn fly_row(spec: &SweepSpec, k: usize, controller: &str) -> FlightRow {
-    let result = match spec.scenario(k, controller).and_then(|sc| fly_scenario(&sc).map_err(|e| e.to_string())) {
+    let result = match spec
+        .scenario(k, controller)
+        .and_then(|sc| fly_scenario_logging(&sc, Logging::Off).map_err(|e| e.to_string()))
+    {
         Err(why) => FlightResult::Invalid(why),
         Ok(r) => FlightResult::Flown(FlownNumbers::new(r.flight.outcome, &r.metrics)),
     };

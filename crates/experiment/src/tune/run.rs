@@ -9,7 +9,7 @@ use crate::RunError;
 use rayon::prelude::*;
 use rotorlab::metrics::Metrics;
 use rotorlab::sim::Outcome;
-use rotorlab::{fly_scenario, Scenario};
+use rotorlab::{fly_scenario_logging, Logging, Scenario};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -53,7 +53,7 @@ pub fn evaluate(spec: &TuneSpec, flights: &[Scenario], x: &[f64]) -> (f64, Vec<f
         .iter()
         .map(|base| match spec.scenario(base, x) {
             Err(_) => 2.0 * spec.divergence_penalty,
-            Ok(sc) => match fly_scenario(&sc) {
+            Ok(sc) => match fly_scenario_logging(&sc, Logging::Off) {
                 Err(_) => 2.0 * spec.divergence_penalty,
                 Ok(r) => flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s),
             },
@@ -212,6 +212,6 @@ pub fn tune_until(
 /// The cost of a written scenario (best.toml) under the spec's weights: what `tune.md` reports
 /// for it.
 pub fn scenario_cost(spec: &TuneSpec, sc: &Scenario) -> Result<f64, RunError> {
-    let r = fly_scenario(sc)?;
+    let r = fly_scenario_logging(sc, Logging::Off)?;
     Ok(flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s))
 }

@@ -1,5 +1,6 @@
-//! The flight log: one row per control sample, kept in memory. Writing it to disk (CSV) is the
-//! experiment crate's business.
+//! The flight log: one row per control sample, kept in memory, and the `Recorder` trait through
+//! which the loop hands out samples (to a log, a thinned log, the streaming metrics). Writing the
+//! log to disk (CSV, Arrow) is the experiment crate's business.
 
 use crate::control::MAX_DIAGNOSTICS;
 use crate::state::{Command, VehicleState};
@@ -76,5 +77,72 @@ impl FlightLog {
 
     pub fn has_rotors(&self) -> bool {
         self.samples.first().is_some_and(|s| s.rotor_speeds_radps.is_some())
+    }
+}
+
+/// Where the control loop puts each sample. Implementations must not allocate per sample (the
+/// loop is allocation-free once started: `tests/no_alloc.rs`).
+pub trait Recorder {
+    /// Sample `k` of the flight (k = 0, 1, ...).
+    fn record(&mut self, k: usize, s: &Sample);
+    /// The flight has ended; `last` (sample `k`) was the last one passed to `record`.
+    fn finish(&mut self, _k: usize, _last: &Sample) {}
+}
+
+/// Keeps every sample.
+impl Recorder for FlightLog {
+    #[inline]
+    fn record(&mut self, _k: usize, s: &Sample) {
+        self.push(*s);
+    }
+}
+
+/// Keeps every `every`-th sample and the last one: the same samples `FlightLog::decimated`
+/// keeps, without holding the full-rate log first.
+pub struct Thinned<'a> {
+    pub log: &'a mut FlightLog,
+    pub every: usize,
+}
+
+impl Recorder for Thinned<'_> {
+    #[inline]
+    fn record(&mut self, k: usize, s: &Sample) {
+        if k % self.every.max(1) == 0 {
+            self.log.push(*s);
+        }
+    }
+    fn finish(&mut self, k: usize, last: &Sample) {
+        if k % self.every.max(1) != 0 {
+            self.log.push(*last);
+        }
+    }
+}
+
+/// Nothing kept (a flight flown for its outcome only).
+impl Recorder for () {
+    #[inline]
+    fn record(&mut self, _k: usize, _s: &Sample) {}
+}
+
+/// Both, in order.
+impl<A: Recorder, B: Recorder> Recorder for (A, B) {
+    #[inline]
+    fn record(&mut self, k: usize, s: &Sample) {
+        self.0.record(k, s);
+        self.1.record(k, s);
+    }
+    fn finish(&mut self, k: usize, last: &Sample) {
+        self.0.finish(k, last);
+        self.1.finish(k, last);
+    }
+}
+
+impl<R: Recorder + ?Sized> Recorder for &mut R {
+    #[inline]
+    fn record(&mut self, k: usize, s: &Sample) {
+        (**self).record(k, s);
+    }
+    fn finish(&mut self, k: usize, last: &Sample) {
+        (**self).finish(k, last);
     }
 }

@@ -1,10 +1,11 @@
 //! The sampled control loop: zero-order hold at a fixed control period, the plant integrated
-//! between samples (by `crate::ode`), every sample logged in memory, divergence detected and typed.
+//! between samples (by `crate::ode`), every sample handed to a `Recorder` (a log in memory, the
+//! streaming metrics, or both), divergence detected and typed.
 
 pub mod log;
 
 pub use crate::ode::{Solver, SolverConfig, SolverStats};
-pub use log::{FlightLog, Sample};
+pub use log::{FlightLog, Recorder, Sample, Thinned};
 
 use crate::control::{Controller, MAX_DIAGNOSTICS};
 use crate::disturbance::{Disturbance, Environment};
@@ -112,14 +113,27 @@ pub struct LoopConfig {
 /// A finished (or ended) flight.
 #[derive(Debug, Clone)]
 pub struct Flight {
+    /// The samples the caller chose to keep (all, every n-th, or none).
     pub log: FlightLog,
     pub outcome: Outcome,
     pub solver: SolverStats,
+    /// Control samples flown (the log may hold fewer).
+    pub samples: usize,
 }
 
-/// Flies `controller` on `plant` along `trajectory`. Sample k is at t = k T; the command computed
-/// there (from the measured state, after the actuator limits) is held over [k T, (k+1) T). The
-/// last sample is at the end time (its command unapplied).
+/// How a flight ended, whatever was recorded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flown {
+    pub outcome: Outcome,
+    pub solver: SolverStats,
+    /// Control samples flown.
+    pub samples: usize,
+}
+
+/// Flies `controller` on `plant` along `trajectory`, keeping every sample in the returned log.
+/// Sample k is at t = k T; the command computed there (from the measured state, after the
+/// actuator limits) is held over [k T, (k+1) T). The last sample is at the end time (its command
+/// unapplied).
 pub fn fly(
     plant: &mut dyn Plant,
     controller: &mut dyn Controller,
@@ -127,14 +141,49 @@ pub fn fly(
     disturbance: &Disturbance,
     cfg: &LoopConfig,
 ) -> Flight {
-    let dt = cfg.control_period_s;
-    let n = (cfg.duration_s / dt).round() as usize;
+    let mut log = new_log(plant, controller, cfg, 1);
+    let f = fly_with(plant, controller, trajectory, disturbance, cfg, &mut log);
+    Flight { log, outcome: f.outcome, solver: f.solver, samples: f.samples }
+}
+
+/// The number of control periods of a flight (samples: one more).
+pub fn steps(cfg: &LoopConfig) -> usize {
+    (cfg.duration_s / cfg.control_period_s).round() as usize
+}
+
+/// An empty log for this plant and controller with room for every `every`-th sample of the
+/// flight `cfg` describes (and its last one), allocated once, before the first step.
+pub fn new_log(plant: &dyn Plant, controller: &dyn Controller, cfg: &LoopConfig, every: usize) -> FlightLog {
+    let every = every.max(1);
     let names = controller.diagnostic_names();
     let names = &names[..names.len().min(MAX_DIAGNOSTICS)];
-    let mut log = FlightLog::with_capacity(plant.name(), controller.label(), names, dt, n + 1);
+    let n = steps(cfg);
+    FlightLog::with_capacity(
+        plant.name(),
+        controller.label(),
+        names,
+        cfg.control_period_s * every as f64,
+        n / every + 2,
+    )
+}
+
+/// The loop itself: every sample goes to `recorder` (`Recorder::record`, then
+/// `Recorder::finish` with the last one), nothing is kept here. No allocation per step.
+pub fn fly_with<R: Recorder + ?Sized>(
+    plant: &mut dyn Plant,
+    controller: &mut dyn Controller,
+    trajectory: &dyn Trajectory,
+    disturbance: &Disturbance,
+    cfg: &LoopConfig,
+    recorder: &mut R,
+) -> Flown {
+    let dt = cfg.control_period_s;
+    let n = steps(cfg);
+    let n_diag = controller.diagnostic_names().len().min(MAX_DIAGNOSTICS);
     let mut outcome = Outcome::Completed;
     let mut env = Environment::new(disturbance, dt);
-    for k in 0..=n {
+    let mut k = 0;
+    loop {
         let t = k as f64 * dt;
         if k > 0 {
             env.begin_sample(t);
@@ -145,8 +194,8 @@ pub fn fly(
         let measured = env.measure(&state);
         let cmd = env.saturate(controller.update(t, dt, &measured, &reference));
         let mut diagnostics = [0.0; MAX_DIAGNOSTICS];
-        controller.diagnostics(&mut diagnostics[..names.len()]);
-        log.push(Sample {
+        controller.diagnostics(&mut diagnostics[..n_diag]);
+        let sample = Sample {
             t,
             state,
             reference,
@@ -154,7 +203,8 @@ pub fn fly(
             delivered: plant.delivered(),
             rotor_speeds_radps: plant.rotor_speeds_radps(),
             diagnostics,
-        });
+        };
+        recorder.record(k, &sample);
         let why = if !state.is_finite() || !cmd.is_finite() {
             Some(Divergence::NonFinite)
         } else {
@@ -170,16 +220,20 @@ pub fn fly(
         };
         if let Some(why) = why {
             outcome = Outcome::Diverged { t_s: t, why };
+            recorder.finish(k, &sample);
             break;
         }
         if k == n {
+            recorder.finish(k, &sample);
             break;
         }
         if plant.advance(t, t + dt, &cmd, &env).is_err() {
             // Log what the plant reached; the solver's last state may be non-finite.
             outcome = Outcome::Diverged { t_s: t + dt, why: Divergence::Solver };
+            recorder.finish(k, &sample);
             break;
         }
+        k += 1;
     }
-    Flight { log, outcome, solver: plant.solver_stats() }
+    Flown { outcome, solver: plant.solver_stats(), samples: k + 1 }
 }

@@ -1,0 +1,87 @@
+//! The recorders of a flight agree with what is computed afterwards: the streaming metrics give
+//! the same bits as `metrics::compute` on the full log, a thinned log holds the samples
+//! `FlightLog::decimated` keeps, and `Logging::Off` changes nothing but the log.
+
+use rotorlab::metrics::{self, MetricsAccumulator};
+use rotorlab::scenario::{PlantKind, Scenario};
+use rotorlab::sim::{self, LoopConfig, Thinned};
+use rotorlab::{fly_scenario, fly_scenario_logging, Logging};
+
+fn scenarios() -> Vec<Scenario> {
+    let mut v = Vec::new();
+    for plant in [PlantKind::Paper, PlantKind::RigidBody] {
+        let mut sc = Scenario::paper_default();
+        sc.plant.model = plant;
+        sc.duration_s = 12.5;
+        sc.disturbance = rotorlab::disturbance::Disturbance::paper();
+        v.push(sc);
+    }
+    // A flight that diverges: the recorders see its last sample too.
+    let mut sc = Scenario::paper_default();
+    sc.plant.model = PlantKind::RigidBody;
+    sc.initial = rotorlab::scenario::Initial::at_rest([0.0, 0.0, 0.0]);
+    sc.trajectory =
+        rotorlab::trajectory::TrajectoryConfig::Circle { radius_m: 1.0, angular_rate_radps: 0.5, altitude_m: 1.0 };
+    sc.duration_s = 5.0;
+    sc.metrics.settle_time_s = 2.0;
+    v.push(sc);
+    v
+}
+
+#[test]
+fn streamed_metrics_equal_those_of_the_log_bit_for_bit() {
+    let mut diverged = 0;
+    for sc in scenarios() {
+        let r = fly_scenario(&sc).unwrap();
+        diverged += r.flight.outcome.diverged() as usize;
+        let after = metrics::compute(&r.flight.log, &rotorlab::run::metrics_config(&sc));
+        assert_eq!(format!("{:?}", r.metrics), format!("{after:?}"), "{:?}", sc.plant.model);
+        assert_eq!(r.flight.samples, r.flight.log.samples.len());
+        let off = fly_scenario_logging(&sc, Logging::Off).unwrap();
+        assert_eq!(format!("{:?}", off.metrics), format!("{after:?}"));
+        assert_eq!(off.flight.outcome, r.flight.outcome);
+        assert_eq!(off.flight.samples, r.flight.samples);
+        assert!(off.flight.log.samples.is_empty());
+    }
+    assert_eq!(diverged, 1, "the third scenario diverges, the others fly");
+}
+
+#[test]
+fn a_thinned_log_keeps_what_decimation_keeps() {
+    for sc in scenarios() {
+        for every in [1, 7, 10, 1000] {
+            let full = fly_scenario(&sc).unwrap();
+            let mut thin_sc = sc.clone();
+            thin_sc.output.log_every = every;
+            let thin = fly_scenario(&thin_sc).unwrap();
+            let want = full.flight.log.decimated(every);
+            assert_eq!(thin.flight.log.samples, want.samples, "every {every}");
+            assert_eq!(thin.flight.log.control_period_s, want.control_period_s);
+            assert_eq!(format!("{:?}", thin.metrics), format!("{:?}", full.metrics));
+        }
+    }
+}
+
+#[test]
+fn recording_into_a_tuple_feeds_both() {
+    let sc = &scenarios()[0];
+    let tr = sc.build_trajectory().unwrap();
+    let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
+    let mut plant = rotorlab::run::build_plant(sc, &tr);
+    let mut c = rotorlab::run::build_controller(sc).unwrap();
+    let mut log = sim::new_log(plant.as_ref(), c.as_ref(), &cfg, 1);
+    let mut acc = MetricsAccumulator::new(&rotorlab::run::metrics_config(sc), sc.control_period_s, 0);
+    let f = sim::fly_with(
+        plant.as_mut(),
+        c.as_mut(),
+        &tr,
+        &sc.disturbance,
+        &cfg,
+        &mut (Thinned { log: &mut log, every: 1 }, &mut acc),
+    );
+    assert_eq!(log.samples.len(), f.samples);
+    assert_eq!(
+        format!("{:?}", acc.finish()),
+        format!("{:?}", metrics::compute(&log, &rotorlab::run::metrics_config(sc)))
+    );
+}
