@@ -1,8 +1,14 @@
-//! The paper matrix against a recorded output: `golden/paper_3s_summary_v1.csv` is the
-//! summary.csv that `rotorlab paper --duration 3` wrote before the architecture redesign (commit
-//! 97ec9ec). Every cell must parse to the same value, so every number of the reproduction is
-//! unchanged. (The bytes differ in one place only: the `reason` column is now quoted by the csv
-//! writer where needed instead of always.)
+//! The paper matrix against recorded outputs of `rotorlab paper --duration 3`.
+//!
+//! - `golden/paper_3s_summary_v2.csv`: written after the one-pass controller (affine jets) and
+//!   the streaming metrics with a real-input FFT (issue 12). Every cell must parse to the same
+//!   bits: any change to the arithmetic of the reproduction shows here.
+//! - `golden/paper_3s_summary_v1.csv`: written before the architecture redesign (commit 97ec9ec).
+//!   Against it the design-model cells agree to rounding (measured worst: 1.1e-11 relative) and
+//!   every cell keeps its outcome. The rigid-body cells whose flights are chaotic (BSC-sat and FBSC
+//!   at 1 ms, FBSC at 10 ms, the diverging BSC-sat circles) do not: there a change in the last bit
+//!   of one command grows to a different flight, as it does for a 1e-12 m change of the start
+//!   (docs/performance.md measures both), so they are held to their outcome only.
 
 use rotorlab_experiment::paper::{self, PaperSettings};
 use rotorlab_experiment::report;
@@ -16,12 +22,16 @@ fn cells(text: &str) -> Vec<Vec<String>> {
         .collect()
 }
 
-#[test]
-fn every_number_of_the_paper_matrix_is_unchanged() {
+fn now() -> Vec<Vec<String>> {
     let settings = PaperSettings { duration_s: 3.0, ..PaperSettings::default() };
     let results = paper::run_cases(&paper::matrix(), &settings, |_, _| Ok(())).unwrap();
-    let now = cells(&report::paper_summary_csv(&results));
-    let golden = cells(include_str!("golden/paper_3s_summary_v1.csv"));
+    cells(&report::paper_summary_csv(&results))
+}
+
+#[test]
+fn every_number_of_the_paper_matrix_is_unchanged() {
+    let now = now();
+    let golden = cells(include_str!("golden/paper_3s_summary_v2.csv"));
     assert_eq!(now.len(), golden.len());
     assert_eq!(now[0], golden[0], "header");
     for (a, b) in now.iter().zip(&golden).skip(1) {
@@ -33,4 +43,38 @@ fn every_number_of_the_paper_matrix_is_unchanged() {
             }
         }
     }
+}
+
+#[test]
+fn the_design_model_cells_match_the_pre_redesign_numbers_to_rounding() {
+    let now = now();
+    let old = cells(include_str!("golden/paper_3s_summary_v1.csv"));
+    assert_eq!(now[0], old[0], "header");
+    let col = |name: &str| now[0].iter().position(|h| h == name).unwrap();
+    let (plant, outcome, at) = (col("plant"), col("outcome"), col("diverged_at_s"));
+    let mut worst = 0.0f64;
+    for (a, b) in now.iter().zip(&old).skip(1) {
+        assert_eq!(a[0], b[0]);
+        assert_eq!(a[outcome], b[outcome], "{}: outcome", a[0]);
+        if let (Ok(x), Ok(y)) = (a[at].parse::<f64>(), b[at].parse::<f64>()) {
+            assert!((x - y).abs() <= 0.0055, "{}: diverged at {x} s, before at {y} s", a[0]);
+        }
+        if a[plant] != "paper" {
+            continue;
+        }
+        for (k, (x, y)) in a.iter().zip(b).enumerate() {
+            if k == col("reason") {
+                continue;
+            }
+            match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(x), Ok(y)) => {
+                    let rel = if x == y { 0.0 } else { (x - y).abs() / x.abs().max(y.abs()) };
+                    worst = worst.max(rel);
+                    assert!(rel <= 1e-9, "{} {}: {x} vs {y} (relative {rel:e})", a[0], now[0][k]);
+                }
+                _ => assert_eq!(x, y, "{} {}", a[0], now[0][k]),
+            }
+        }
+    }
+    println!("design model: worst relative change against v1 {worst:e}");
 }

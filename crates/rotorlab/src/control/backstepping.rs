@@ -18,7 +18,7 @@
 //! are exact (tested against finite differences).
 
 use super::fbsc::{self, FuzzyBoundaryLayer};
-use super::jet::Jet;
+use super::jet::{AJet, Aff, DJet, Jet};
 use super::switching::{Sat, Sgn, Switching};
 use super::Controller;
 use crate::error::{FieldError, Within};
@@ -439,55 +439,63 @@ impl Backstepping {
         us.guard_away_from_zero(self.limits.min_thrust_weights * self.nominal.weight_n())
     }
 
-    /// The x-theta (37)-(59) and y-phi (60)-(79) chains for assumed angular accelerations.
-    #[allow(clippy::too_many_arguments)]
-    fn lateral(&self, s: &VehicleState, r: &Reference, uz: Jet, ddphi: f64, ddtheta: f64) -> Lateral {
+    /// The x-theta (37)-(59) and y-phi (60)-(79) chains in one pass, as affine functions of the
+    /// angular accelerations (phi'', theta'') they are evaluated for (`AJet`).
+    fn lateral(&self, s: &VehicleState, r: &Reference, uz: Jet) -> LateralAffine {
         let g = &self.gains;
         let m = self.nominal.mass_kg;
         let mc = self.limits.min_cos;
-        let phi = Jet::new(s.euler_rad[0], s.euler_rate_radps[0], ddphi);
-        let theta = Jet::new(s.euler_rad[1], s.euler_rate_radps[1], ddtheta);
-        let us = self.thrust_jet(uz, phi, theta);
-        let (sth, cth) = (theta.sin(), theta.cos());
-        let (sph, cph) = (phi.sin(), phi.cos());
+        let phi = AJet::new(s.euler_rad[0], s.euler_rate_radps[0], Aff([0.0, 1.0, 0.0]));
+        let theta = AJet::new(s.euler_rad[1], s.euler_rate_radps[1], Aff([0.0, 0.0, 1.0]));
+        let (sth, cth) = theta.sin_cos();
+        let (sph, cph) = phi.sin_cos();
+        // Thrust as a jet: u_s = m (g + u_z) / (cos phi cos theta), eq (30).
+        let c = (cph * cth).guard_away_from_zero(mc);
+        let us = (AJet::from(uz + self.nominal.gravity_mps2) * m) / c;
+        let us = us.guard_away_from_zero(self.limits.min_thrust_weights * self.nominal.weight_n());
 
         // ---- x-theta ----
         // Design-model accelerations x'' = -(u_s/m) sin theta, y'' = (u_s/m) cos theta sin phi, as jets.
         let ax = -(us * sth) * (1.0 / m);
         let ay = (us * cth * sph) * (1.0 / m);
         let xd = |k: usize, i: usize| r.pos[k][i];
-        let e5 = Jet::new(s.position_m[0] - xd(0, 0), s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0));
-        let e6 = Jet::new(s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0), ax.d1 - xd(3, 0));
-        let xdd = Jet::new(xd(2, 0), xd(3, 0), xd(4, 0));
+        let jet = |v: f64, d1: f64, d2: f64| AJet::new(v, d1, Aff::constant(d2));
+        let e5 = jet(s.position_m[0] - xd(0, 0), s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0));
+        let e6 = jet(s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0), ax.d1 - xd(3, 0));
+        let xdd = jet(xd(2, 0), xd(3, 0), xd(4, 0));
         let (d1, d2) = (1.0 + g.alpha5 * g.k5, g.alpha5 + g.k5);
         // eq (46): virtual input for sin(theta)
-        let phi1 = -(Jet::constant(m) / us) * (xdd - d1 * e5 - d2 * e6);
+        let phi1 = -(AJet::constant(m) / us) * (xdd - d1 * e5 - d2 * e6);
         let q1 = sth - phi1;
         // eq (50)/(53): desired theta', with the beta1/beta2 cross-term factor
-        let phi2 = (phi1.derivative() + (g.beta1 / g.beta2) * (us * (1.0 / m)) * (e6 + g.alpha5 * e5) - g.k6 * q1)
+        let phi2 = (phi1.derivative() + DJet::from((g.beta1 / g.beta2) * (us * (1.0 / m)) * (e6 + g.alpha5 * e5))
+            - DJet::from(g.k6 * q1))
             / cth.guard_away_from_zero(mc);
         let z3 = s.euler_rate_radps[1] - phi2.v;
         // eq (54)/(59), without its switching term -Delta_3 sw(z3)
-        let u3x = phi2.d1 - g.beta2 * q1.v * cth.v - g.k7 * z3;
+        let u3x = phi2.d1 + (-g.beta2 * q1.v * cth.v - g.k7 * z3);
 
         // ---- y-phi ----
-        let e9 = Jet::new(s.position_m[1] - xd(0, 1), s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1));
-        let e10 = Jet::new(s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1), ay.d1 - xd(3, 1));
-        let ydd = Jet::new(xd(2, 1), xd(3, 1), xd(4, 1));
+        let e9 = jet(s.position_m[1] - xd(0, 1), s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1));
+        let e10 = jet(s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1), ay.d1 - xd(3, 1));
+        let ydd = jet(xd(2, 1), xd(3, 1), xd(4, 1));
         let (b1, b2) = (g.k1 * g.alpha1 + 1.0, g.k1 + g.alpha1);
         // eq (66)/(67): virtual input for sin(phi)
-        let phi1y = (Jet::constant(m) / (us * cth.guard_away_from_zero(mc))) * (ydd - b1 * e9 - b2 * e10);
+        let phi1y = (AJet::constant(m) / (us * cth.guard_away_from_zero(mc))) * (ydd - b1 * e9 - b2 * e10);
         let q1y = sph - phi1y;
         // eq (69)
-        let phi2y =
-            (phi1y.derivative() - (g.beta3 / g.beta4) * (us * cth * (1.0 / m)) * (e10 + g.alpha1 * e9) - g.k2 * q1y)
-                / cph.guard_away_from_zero(mc);
+        let phi2y = (phi1y.derivative()
+            - DJet::from((g.beta3 / g.beta4) * (us * cth * (1.0 / m)) * (e10 + g.alpha1 * e9))
+            - DJet::from(g.k2 * q1y))
+            / cph.guard_away_from_zero(mc);
         let z3y = s.euler_rate_radps[0] - phi2y.v;
         // eq (73), without its switching term -Delta_4 sw(z3y)
-        let u3y = phi2y.d1 - g.beta4 * q1y.v * cph.v - g.k3 * z3y;
-
-        let internals = BscInternals {
-            surfaces: [0.0, z3y, z3, 0.0],
+        let u3y = phi2y.d1 + (-g.beta4 * q1y.v * cph.v - g.k3 * z3y);
+        LateralAffine {
+            u3x,
+            u3y,
+            z3,
+            z3y,
             phi1: phi1.v,
             dphi1: phi1.d1,
             phi2: phi2.v,
@@ -496,9 +504,43 @@ impl Backstepping {
             dphi1y: phi1y.d1,
             phi2y: phi2y.v,
             dphi2y: phi2y.d1,
+        }
+    }
+}
+
+/// The lateral chains, switching terms excluded, with what depends on (phi'', theta'') kept
+/// affine in them: u3x, u3y and the virtual inputs' rates phi2', phi2y'.
+struct LateralAffine {
+    u3x: Aff,
+    u3y: Aff,
+    z3: f64,
+    z3y: f64,
+    phi1: f64,
+    dphi1: f64,
+    phi2: f64,
+    dphi2: Aff,
+    phi1y: f64,
+    dphi1y: f64,
+    phi2y: f64,
+    dphi2y: Aff,
+}
+
+impl LateralAffine {
+    /// The chains' outputs at (phi'', theta'').
+    fn at(&self, ddphi: f64, ddtheta: f64) -> Lateral {
+        let internals = BscInternals {
+            surfaces: [0.0, self.z3y, self.z3, 0.0],
+            phi1: self.phi1,
+            dphi1: self.dphi1,
+            phi2: self.phi2,
+            dphi2: self.dphi2.at(ddphi, ddtheta),
+            phi1y: self.phi1y,
+            dphi1y: self.dphi1y,
+            phi2y: self.phi2y,
+            dphi2y: self.dphi2y.at(ddphi, ddtheta),
             predicted_angular_accel: [ddphi, ddtheta],
         };
-        Lateral { u3x, u3y, internals }
+        Lateral { u3x: self.u3x.at(ddphi, ddtheta), u3y: self.u3y.at(ddphi, ddtheta), internals }
     }
 }
 
@@ -548,20 +590,18 @@ impl Controller for Backstepping {
 
         // ---- x-theta and y-phi ----
         // The laws are affine in (phi'', theta''); the design model closes the loop with
-        // phi'' = u3y, theta'' = u3x (switching-free). Solve the 2x2 system (I - J) a = f0.
-        let f0 = self.lateral(s, r, uz_eq, 0.0, 0.0);
-        let fp = self.lateral(s, r, uz_eq, 1.0, 0.0);
-        let ft = self.lateral(s, r, uz_eq, 0.0, 1.0);
-        let (j11, j12) = (fp.u3y - f0.u3y, ft.u3y - f0.u3y);
-        let (j21, j22) = (fp.u3x - f0.u3x, ft.u3x - f0.u3x);
+        // phi'' = u3y, theta'' = u3x (switching-free). Solve the 2x2 system (I - J) a = f0, with
+        // f0 and J the affine chains' constant terms and coefficients (one pass, `AJet`).
+        let lat = self.lateral(s, r, uz_eq);
+        let ([f0y, j11, j12], [f0x, j21, j22]) = (lat.u3y.0, lat.u3x.0);
         let (a11, a12, a21, a22) = (1.0 - j11, -j12, -j21, 1.0 - j22);
         let det = a11 * a22 - a12 * a21;
         let (ddphi, ddtheta) = if det.abs() > 1e-6 && det.is_finite() {
-            ((a22 * f0.u3y - a12 * f0.u3x) / det, (a11 * f0.u3x - a21 * f0.u3y) / det)
+            ((a22 * f0y - a12 * f0x) / det, (a11 * f0x - a21 * f0y) / det)
         } else {
-            (f0.u3y, f0.u3x)
+            (f0y, f0x)
         };
-        let sol = self.lateral(s, r, uz_eq, ddphi, ddtheta);
+        let sol = lat.at(ddphi, ddtheta);
         let sw_phi = self.switching.value(1, sol.internals.surfaces[1], dt_s);
         let sw_theta = self.switching.value(2, sol.internals.surfaces[2], dt_s);
         let u3x = sol.u3x - g.delta_3 * sw_theta;
@@ -643,6 +683,116 @@ mod tests {
             // at dt = 1e-4 and 3.1e-4 at dt = 5e-5 (worst of the four), so the jets are exact.
             assert!(worst[j] <= 2e-3 * scale[j].max(1e-3), "derivative {j}: worst {} vs scale {}", worst[j], scale[j]);
         }
+    }
+
+    impl Backstepping {
+        /// The chains as they were computed before the affine jets: one evaluation per assumed
+        /// (phi'', theta'') with plain jets (the oracle of the one-pass `lateral`).
+        #[allow(clippy::too_many_arguments)]
+        fn lateral_reference(&self, s: &VehicleState, r: &Reference, uz: Jet, ddphi: f64, ddtheta: f64) -> Lateral {
+            let g = &self.gains;
+            let m = self.nominal.mass_kg;
+            let mc = self.limits.min_cos;
+            let phi = Jet::new(s.euler_rad[0], s.euler_rate_radps[0], ddphi);
+            let theta = Jet::new(s.euler_rad[1], s.euler_rate_radps[1], ddtheta);
+            let us = self.thrust_jet(uz, phi, theta);
+            let (sth, cth) = (theta.sin(), theta.cos());
+            let (sph, cph) = (phi.sin(), phi.cos());
+
+            // ---- x-theta ----
+            // Design-model accelerations x'' = -(u_s/m) sin theta, y'' = (u_s/m) cos theta sin phi, as jets.
+            let ax = -(us * sth) * (1.0 / m);
+            let ay = (us * cth * sph) * (1.0 / m);
+            let xd = |k: usize, i: usize| r.pos[k][i];
+            let e5 = Jet::new(s.position_m[0] - xd(0, 0), s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0));
+            let e6 = Jet::new(s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0), ax.d1 - xd(3, 0));
+            let xdd = Jet::new(xd(2, 0), xd(3, 0), xd(4, 0));
+            let (d1, d2) = (1.0 + g.alpha5 * g.k5, g.alpha5 + g.k5);
+            // eq (46): virtual input for sin(theta)
+            let phi1 = -(Jet::constant(m) / us) * (xdd - d1 * e5 - d2 * e6);
+            let q1 = sth - phi1;
+            // eq (50)/(53): desired theta', with the beta1/beta2 cross-term factor
+            let phi2 = (phi1.derivative() + (g.beta1 / g.beta2) * (us * (1.0 / m)) * (e6 + g.alpha5 * e5) - g.k6 * q1)
+                / cth.guard_away_from_zero(mc);
+            let z3 = s.euler_rate_radps[1] - phi2.v;
+            // eq (54)/(59), without its switching term -Delta_3 sw(z3)
+            let u3x = phi2.d1 - g.beta2 * q1.v * cth.v - g.k7 * z3;
+
+            // ---- y-phi ----
+            let e9 = Jet::new(s.position_m[1] - xd(0, 1), s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1));
+            let e10 = Jet::new(s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1), ay.d1 - xd(3, 1));
+            let ydd = Jet::new(xd(2, 1), xd(3, 1), xd(4, 1));
+            let (b1, b2) = (g.k1 * g.alpha1 + 1.0, g.k1 + g.alpha1);
+            // eq (66)/(67): virtual input for sin(phi)
+            let phi1y = (Jet::constant(m) / (us * cth.guard_away_from_zero(mc))) * (ydd - b1 * e9 - b2 * e10);
+            let q1y = sph - phi1y;
+            // eq (69)
+            let phi2y = (phi1y.derivative()
+                - (g.beta3 / g.beta4) * (us * cth * (1.0 / m)) * (e10 + g.alpha1 * e9)
+                - g.k2 * q1y)
+                / cph.guard_away_from_zero(mc);
+            let z3y = s.euler_rate_radps[0] - phi2y.v;
+            // eq (73), without its switching term -Delta_4 sw(z3y)
+            let u3y = phi2y.d1 - g.beta4 * q1y.v * cph.v - g.k3 * z3y;
+
+            let internals = BscInternals {
+                surfaces: [0.0, z3y, z3, 0.0],
+                phi1: phi1.v,
+                dphi1: phi1.d1,
+                phi2: phi2.v,
+                dphi2: phi2.d1,
+                phi1y: phi1y.v,
+                dphi1y: phi1y.d1,
+                phi2y: phi2y.v,
+                dphi2y: phi2y.d1,
+                predicted_angular_accel: [ddphi, ddtheta],
+            };
+            Lateral { u3x, u3y, internals }
+        }
+    }
+
+    /// The one-pass affine chains against the plain-jet evaluation at the three points the
+    /// controller used to evaluate and at the solution, over random states, references and
+    /// altitude commands: equal to rounding (relative 1e-10 of the signal's size).
+    #[test]
+    fn one_pass_affine_chains_equal_separate_evaluations() {
+        use rand::{Rng, SeedableRng};
+        let p = VehicleParams::default();
+        let c = Backstepping::new("bsc", p, BscGains::default(), BscLimits::default(), Box::new(Sgn));
+        let traj = TrajectoryConfig::default().build(None, 100.0).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut u = |a: f64| rng.random_range(-a..a);
+        let mut worst = 0.0f64;
+        for _ in 0..2000 {
+            let s = VehicleState {
+                position_m: [u(2.0), u(2.0), 1.0 + u(1.0)],
+                velocity_mps: [u(1.0), u(1.0), u(1.0)],
+                euler_rad: [u(1.2), u(1.2), u(0.5)],
+                euler_rate_radps: [u(3.0), u(3.0), u(1.0)],
+            };
+            let r = traj.reference(u(50.0).abs());
+            let uz = Jet::new(u(5.0), u(20.0), u(100.0));
+            let lat = c.lateral(&s, &r, uz);
+            for (a, b) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (u(40.0), u(40.0))] {
+                let (want, got) = (c.lateral_reference(&s, &r, uz, a, b), lat.at(a, b));
+                let pairs = [
+                    (want.u3x, got.u3x),
+                    (want.u3y, got.u3y),
+                    (want.internals.dphi2, got.internals.dphi2),
+                    (want.internals.dphi2y, got.internals.dphi2y),
+                    (want.internals.phi2, got.internals.phi2),
+                    (want.internals.phi2y, got.internals.phi2y),
+                    (want.internals.dphi1, got.internals.dphi1),
+                    (want.internals.dphi1y, got.internals.dphi1y),
+                ];
+                for (w, g) in pairs {
+                    let rel = (w - g).abs() / (1.0 + w.abs());
+                    worst = worst.max(rel);
+                    assert!(rel < 1e-10, "{w} vs {g} at ({a}, {b}) in {s:?}");
+                }
+            }
+        }
+        println!("worst relative difference {worst:e}");
     }
 
     #[test]
