@@ -25,6 +25,26 @@ pub struct RunArgs {
     /// Overwrite an output folder that holds the run of a different scenario.
     #[arg(long)]
     pub force: bool,
+    /// The log's file: timeseries.csv, or timeseries.arrow (Arrow IPC, for pandas'
+    /// `read_feather` and polars' `read_ipc`; a build with `--features arrow`).
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    pub format: Format,
+}
+
+/// `--format`.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Csv,
+    Arrow,
+}
+
+impl From<Format> for rotorlab_experiment::timeseries::LogFormat {
+    fn from(f: Format) -> Self {
+        match f {
+            Format::Csv => Self::Csv,
+            Format::Arrow => Self::Arrow,
+        }
+    }
 }
 
 /// Refuses to overwrite `out` when it holds the run of another scenario (its scenario.toml
@@ -116,6 +136,13 @@ pub fn check(file: &std::path::Path) -> Result<ExitCode> {
 }
 
 pub fn run(a: RunArgs) -> Result<ExitCode> {
+    let format = rotorlab_experiment::timeseries::LogFormat::from(a.format);
+    if !format.available() {
+        return Err(BadInput(
+            "--format arrow: this build of rotorlab has no Arrow writer; rebuild with `cargo build --release -p rotorlab-cli --features arrow` (about 50 s more), or use --format csv".into(),
+        )
+        .into());
+    }
     let sc = load_scenario(a.scenario.as_ref())?;
     let out = a
         .out
@@ -139,7 +166,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     let t0 = Instant::now();
     let r = rotorlab::run::fly_on(&sc, &tr).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
     let wall = t0.elapsed();
-    rotorlab_experiment::write_run(&out, &sc, &r)
+    rotorlab_experiment::write_run_as(&out, &sc, &r, format)
         .with_context(|| format!("writing results into `{}`", out.display()))?;
     let t1 = Instant::now();
     let figures = if a.no_figures {

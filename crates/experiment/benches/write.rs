@@ -20,3 +20,17 @@ fn timeseries_csv_100001_samples(b: divan::Bencher) {
         buf.len()
     });
 }
+
+#[cfg(feature = "arrow")]
+#[divan::bench(sample_count = 10)]
+fn timeseries_arrow_100001_samples(b: divan::Bencher) {
+    let mut sc = Scenario::paper_default();
+    sc.plant.model = PlantKind::RigidBody;
+    let r = fly_scenario(&sc).unwrap();
+    let mut buf = Vec::with_capacity(64 << 20);
+    b.bench_local(|| {
+        buf.clear();
+        rotorlab_experiment::timeseries::write_arrow(&r.flight.log, &mut buf, 1).unwrap();
+        buf.len()
+    });
+}

@@ -2,7 +2,8 @@
 //! scenario.toml (the scenario as flown), each written atomically; and reading one back.
 
 use crate::fs::{write_atomic, write_text};
-use crate::{timeseries, RunError};
+use crate::timeseries::{self, LogFormat};
+use crate::RunError;
 use rotorlab::metrics::Metrics;
 use rotorlab::sim::{FlightLog, Outcome, SolverStats};
 use rotorlab::{RunResult, Scenario};
@@ -27,11 +28,37 @@ pub struct RunSummary<'a> {
 
 /// Writes timeseries.csv, metrics.json and scenario.toml into `dir`.
 pub fn write_run(dir: &Path, sc: &Scenario, r: &RunResult) -> Result<(), RunError> {
+    write_run_as(dir, sc, r, LogFormat::Csv)
+}
+
+/// `write_run` with the log in `format` (timeseries.csv or timeseries.arrow).
+pub fn write_run_as(dir: &Path, sc: &Scenario, r: &RunResult, format: LogFormat) -> Result<(), RunError> {
     let every = sc.output.every.max(1);
-    write_atomic(&dir.join("timeseries.csv"), |f| {
-        let w = std::io::BufWriter::new(f);
-        timeseries::write_csv(&r.flight.log, w, every)
-    })?;
+    let path = dir.join(format.file_name());
+    match format {
+        LogFormat::Csv => write_atomic(&path, |f| {
+            let w = std::io::BufWriter::with_capacity(1 << 20, f);
+            timeseries::write_csv(&r.flight.log, w, every)
+        })?,
+        #[cfg(feature = "arrow")]
+        LogFormat::Arrow => write_atomic(&path, |f| {
+            let w = std::io::BufWriter::with_capacity(1 << 20, f);
+            timeseries::write_arrow(&r.flight.log, w, every)
+        })?,
+        #[cfg(not(feature = "arrow"))]
+        LogFormat::Arrow => {
+            return Err(RunError::Input(
+                "this build of rotorlab cannot write Arrow: rebuild with `cargo build --release -p rotorlab-cli --features arrow`, or use --format csv".into(),
+            ))
+        }
+    }
+    // A log of the other format from an earlier run in this folder would no longer match.
+    for other in [LogFormat::Csv, LogFormat::Arrow] {
+        let stale = dir.join(other.file_name());
+        if other != format && stale.exists() {
+            std::fs::remove_file(&stale).map_err(|e| RunError::io(&stale, e))?;
+        }
+    }
     let summary = RunSummary {
         scenario: &sc.name,
         plant: &r.flight.log.plant,

@@ -54,10 +54,11 @@ pub fn header(log: &FlightLog) -> Vec<String> {
     h
 }
 
-/// Every n-th sample (and always the last one) as CSV. Numbers in ryu's shortest round-trip form
-/// (`1.0`, `1e-7`: every value reads back to the same bits), written straight into one reused
-/// line buffer: formatting the floats is most of what `rotorlab run` spends its time on, and
-/// ryu takes a fraction of `Display`'s time. Nothing in the file ever needs quoting.
+/// Every n-th sample (and always the last one) as CSV. Numbers in the shortest round-trip form
+/// of `zmij` (Schubfach-based; every value reads back to the same bits), written straight into
+/// one reused line buffer: formatting the floats is most of what `rotorlab run` spends its time
+/// on; zmij took 0.6 of ryu's time here and ryu a fraction of `Display`'s (docs/performance.md).
+/// Nothing in the file ever needs quoting.
 pub fn write_csv<W: Write>(log: &FlightLog, mut w: W, every: usize) -> std::io::Result<()> {
     let every = every.max(1);
     let rotors = log.has_rotors();
@@ -68,45 +69,120 @@ pub fn write_csv<W: Write>(log: &FlightLog, mut w: W, every: usize) -> std::io::
     w.write_all(&line)?;
     let nd = log.diagnostic_names.len();
     let last = log.samples.len().saturating_sub(1);
-    let mut num = ryu::Buffer::new();
+    let mut num = zmij::Buffer::new();
+    let mut vals = [0.0; ROW_MAX];
     for (k, s) in log.samples.iter().enumerate() {
         if k % every != 0 && k != last {
             continue;
         }
         line.clear();
-        let st = &s.state;
-        let r = &s.reference;
-        let vals = [s.t]
-            .into_iter()
-            .chain(st.position_m)
-            .chain(st.velocity_mps)
-            .chain(st.euler_rad)
-            .chain(st.euler_rate_radps)
-            .chain(r.pos[0])
-            .chain(r.pos[1])
-            .chain([r.yaw[0]])
-            .chain(s.command.as_array())
-            .chain(s.diagnostics[..nd].iter().copied())
-            .chain([r.pos[2][0], r.pos[2][1]]);
-        let rotor_vals = rotors
-            .then(|| {
-                s.rotor_speeds_radps
-                    .unwrap_or([f64::NAN; 4])
-                    .into_iter()
-                    .chain(s.delivered.map(|d| d.as_array()).unwrap_or([f64::NAN; 4]))
-            })
-            .into_iter()
-            .flatten();
-        for (i, v) in vals.chain(rotor_vals).enumerate() {
+        let n = row(s, nd, rotors, &mut vals);
+        for (i, v) in vals[..n].iter().enumerate() {
             if i > 0 {
                 line.push(b',');
             }
-            // ryu writes NaN and inf as Display does: "NaN", "inf", "-inf".
-            line.extend_from_slice(num.format(v).as_bytes());
+            // zmij writes NaN and inf as Display does: "NaN", "inf", "-inf".
+            let text = if v.is_finite() { num.format_finite(*v) } else { num.format(*v) };
+            line.extend_from_slice(text.as_bytes());
         }
         line.push(b'\n');
         w.write_all(&line)?;
     }
+    w.flush()
+}
+
+/// The most columns of a row: the state columns, the diagnostics, the accelerations, the rotors.
+pub const ROW_MAX: usize = STATE_COLUMNS.len() + MAX_DIAGNOSTICS + ACCEL_COLUMNS.len() + ROTOR_COLUMNS.len();
+
+/// One sample's values in the column order of `header` (`nd` diagnostics; the rotor columns
+/// where `rotors`), into `out`; returns how many.
+pub fn row(s: &Sample, nd: usize, rotors: bool, out: &mut [f64; ROW_MAX]) -> usize {
+    let (st, r) = (&s.state, &s.reference);
+    out[0] = s.t;
+    out[1..4].copy_from_slice(&st.position_m);
+    out[4..7].copy_from_slice(&st.velocity_mps);
+    out[7..10].copy_from_slice(&st.euler_rad);
+    out[10..13].copy_from_slice(&st.euler_rate_radps);
+    out[13..16].copy_from_slice(&r.pos[0]);
+    out[16..19].copy_from_slice(&r.pos[1]);
+    out[19] = r.yaw[0];
+    out[20..24].copy_from_slice(&s.command.as_array());
+    let mut n = STATE_COLUMNS.len();
+    out[n..n + nd].copy_from_slice(&s.diagnostics[..nd]);
+    n += nd;
+    out[n] = r.pos[2][0];
+    out[n + 1] = r.pos[2][1];
+    n += 2;
+    if rotors {
+        out[n..n + 4].copy_from_slice(&s.rotor_speeds_radps.unwrap_or([f64::NAN; 4]));
+        out[n + 4..n + 8].copy_from_slice(&s.delivered.map(|d| d.as_array()).unwrap_or([f64::NAN; 4]));
+        n += 8;
+    }
+    n
+}
+
+/// The file format of a run's log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogFormat {
+    /// timeseries.csv (`write_csv`).
+    #[default]
+    Csv,
+    /// timeseries.arrow: an Arrow IPC file (Feather v2), one float64 column per CSV column, the
+    /// same names and values (`write_arrow`; needs the `arrow` cargo feature).
+    Arrow,
+}
+
+impl LogFormat {
+    /// The file name in a run folder.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            LogFormat::Csv => "timeseries.csv",
+            LogFormat::Arrow => "timeseries.arrow",
+        }
+    }
+
+    /// Whether this build can write the format.
+    pub fn available(self) -> bool {
+        match self {
+            LogFormat::Csv => true,
+            LogFormat::Arrow => cfg!(feature = "arrow"),
+        }
+    }
+}
+
+/// Every n-th sample (and the last one) as an Arrow IPC file: the columns of `header`, float64,
+/// no nulls, one record batch. pandas reads it with `read_feather`, polars with `read_ipc`.
+#[cfg(feature = "arrow")]
+pub fn write_arrow<W: Write>(log: &FlightLog, w: W, every: usize) -> std::io::Result<()> {
+    use arrow_array::{ArrayRef, Float64Array, RecordBatch};
+    use arrow_schema::{DataType, Field, Schema};
+    use std::sync::Arc;
+    let every = every.max(1);
+    let rotors = log.has_rotors();
+    let nd = log.diagnostic_names.len();
+    let names = header(log);
+    let last = log.samples.len().saturating_sub(1);
+    let kept = log.samples.iter().enumerate().filter(|(k, _)| k % every == 0 || *k == last).count();
+    let mut cols: Vec<Vec<f64>> = names.iter().map(|_| Vec::with_capacity(kept)).collect();
+    let mut vals = [0.0; ROW_MAX];
+    for (k, s) in log.samples.iter().enumerate() {
+        if k % every != 0 && k != last {
+            continue;
+        }
+        let n = row(s, nd, rotors, &mut vals);
+        for (c, v) in cols.iter_mut().zip(&vals[..n]) {
+            c.push(*v);
+        }
+    }
+    let schema = Arc::new(Schema::new(
+        names.iter().map(|n| Field::new(n.as_str(), DataType::Float64, false)).collect::<Vec<_>>(),
+    ));
+    let arrays: Vec<ArrayRef> = cols.into_iter().map(|c| Arc::new(Float64Array::from(c)) as ArrayRef).collect();
+    let batch = RecordBatch::try_new(schema.clone(), arrays).map_err(std::io::Error::other)?;
+    let mut fw = arrow_ipc::writer::FileWriter::try_new(w, &schema).map_err(std::io::Error::other)?;
+    fw.write(&batch).map_err(std::io::Error::other)?;
+    fw.finish().map_err(std::io::Error::other)?;
+    let mut w = fw.into_inner().map_err(std::io::Error::other)?;
     w.flush()
 }
 

@@ -148,6 +148,15 @@ fn the_log_round_trips_through_csv() {
     assert_eq!(back.diagnostic_names, ["s_z", "s_phi", "s_theta", "s_psi"]);
     let m2 = rotorlab::metrics::compute(&back, &metrics_config(&sc));
     assert_eq!(m2, r.metrics, "metrics recomputed from the CSV equal the in-memory ones");
+    // Every written value reads back to the same bits.
+    let (mut a, mut b) = ([0.0; timeseries::ROW_MAX], [0.0; timeseries::ROW_MAX]);
+    for (x, y) in r.flight.log.samples.iter().zip(&back.samples) {
+        let n = timeseries::row(x, 4, true, &mut a);
+        assert_eq!(n, timeseries::row(y, 4, true, &mut b));
+        for k in 0..n {
+            assert_eq!(a[k].to_bits(), b[k].to_bits(), "column {k} at t = {}", x.t);
+        }
+    }
 }
 
 #[test]

@@ -1,0 +1,41 @@
+//! timeseries.arrow read back with arrow's own IPC reader: the CSV's columns, in order, every
+//! value the same bits (`cargo test -p rotorlab-experiment --features arrow`).
+#![cfg(feature = "arrow")]
+
+use arrow_array::{cast::AsArray, types::Float64Type};
+use rotorlab::scenario::PlantKind;
+use rotorlab::{fly_scenario, Scenario};
+use rotorlab_experiment::timeseries;
+
+#[test]
+fn the_arrow_log_reads_back_bit_for_bit() {
+    for (plant, every) in [(PlantKind::RigidBody, 1), (PlantKind::Paper, 7)] {
+        let mut sc = Scenario::paper_default();
+        sc.duration_s = 2.0;
+        sc.metrics.settle_time_s = 1.0;
+        sc.plant.model = plant;
+        let r = fly_scenario(&sc).unwrap();
+        let mut buf = Vec::new();
+        timeseries::write_arrow(&r.flight.log, &mut buf, every).unwrap();
+        let reader = arrow_ipc::reader::FileReader::try_new(std::io::Cursor::new(buf), None).unwrap();
+        let names: Vec<String> = reader.schema().fields().iter().map(|f| f.name().clone()).collect();
+        assert_eq!(names, timeseries::header(&r.flight.log));
+        let batches: Vec<_> = reader.map(|b| b.unwrap()).collect();
+        let want = r.flight.log.decimated(every);
+        let rows: usize = batches.iter().map(|b| b.num_rows()).sum();
+        assert_eq!(rows, want.samples.len());
+        let mut vals = [0.0; timeseries::ROW_MAX];
+        let mut k = 0;
+        for b in &batches {
+            for i in 0..b.num_rows() {
+                let n = timeseries::row(&want.samples[k], 4, plant == PlantKind::RigidBody, &mut vals);
+                assert_eq!(n, b.num_columns());
+                for c in 0..n {
+                    let got = b.column(c).as_primitive::<Float64Type>().value(i);
+                    assert_eq!(got.to_bits(), vals[c].to_bits(), "{} at row {k}", names[c]);
+                }
+                k += 1;
+            }
+        }
+    }
+}
