@@ -2,6 +2,11 @@
 
 - a closed-loop flight: rotorlab's `fly` (SE(3) on the rigid body, 1 ms) against RotorPy's
   `Environment.run` (its SE3Control on its Multirotor, the Hummingbird, 1 ms), per control step;
+- the same flight's plant in numpy/scipy: the paper's design model (eqs 3-8 corrected, spec
+  section 1) integrated by `scipy.integrate.solve_ivp` (RK45, one call per 1 ms control period,
+  max_step 1 ms) replaying the commands rotorlab's BSC computed on the default helix, 20 s. The
+  replay checks itself against rotorlab's states; its controller costs nothing (the commands are
+  given), so a Python BSC would be slower still: the ratio is a lower bound;
 - fuzzy inference of the paper's 7x7 system: rotorlab's vectorised `evaluate` on 1e6 points
   against scikit-fuzzy and pyfuzzylite (per point: they are timed on fewer points and scaled).
 
@@ -60,6 +65,45 @@ def flights():
     return steps / t
 
 
+def solve_ivp_replay():
+    try:
+        from scipy.integrate import solve_ivp
+    except ImportError:
+        print("scipy not installed: skipped")
+        return
+    sc = rotorlab.Scenario.default()
+    sc.set("duration_s", 20.0)
+    sc.set("metrics.settle_time_s", 10.0)
+    t_ours = best_of(lambda: rotorlab.fly(sc))
+    f = rotorlab.fly(sc)
+    m, g, l = 0.8, 9.81, 0.35
+    ix, iy, iz = 16.56e-3, 16.56e-3, 37.255e-3
+    b1, b2, b3, b4, b5, b6 = (ix - iy) / iz, 1 / iz, (iz - ix) / iy, l / iy, (iy - iz) / ix, l / ix
+    cmd = f.command
+
+    def rhs(t, x, u):
+        phi, th = x[3], x[4]
+        dphi, dth, dpsi = x[9], x[10], x[11]
+        a = u[0] / m
+        return np.array([x[6], x[7], x[8], dphi, dth, dpsi,
+                         -a * np.sin(th), a * np.cos(th) * np.sin(phi), a * np.cos(th) * np.cos(phi) - g,
+                         dth * dpsi * b5 + b6 * u[1], dphi * dpsi * b3 + b4 * u[2], dphi * dth * b1 + b2 * u[3]])
+
+    x = np.concatenate([f.position[0], f.attitude[0], f.velocity[0], f.rates[0]])
+    dt = sc.control_period_s
+    n = len(f.t) - 1
+    t0 = time.perf_counter()
+    for k in range(n):
+        sol = solve_ivp(rhs, (k * dt, (k + 1) * dt), x, method="RK45", max_step=dt, args=(cmd[k],), rtol=1e-9, atol=1e-12)
+        x = sol.y[:, -1]
+    tr = time.perf_counter() - t0
+    err = np.abs(x[:3] - f.position[-1]).max()
+    print(f"scipy solve_ivp (RK45), the design model replaying rotorlab's BSC commands, 20 s at 1 ms: {tr:.2f} s, {n / tr:,.0f} steps/s; "
+          f"end position {err:.1e} m from rotorlab's")
+    print(f"  rotorlab fly (BSC, design model, 20 s, log and metrics): {t_ours * 1e3:.1f} ms, {n / t_ours:,.0f} steps/s; "
+          f"rotorlab / solve_ivp per control step: {(n / t_ours) / (n / tr):,.0f}x")
+
+
 def fuzzy_points():
     s = fuzzy.paper()
     rng = np.random.default_rng(1)
@@ -109,4 +153,5 @@ def fuzzy_points():
 
 if __name__ == "__main__":
     flights()
+    solve_ivp_replay()
     fuzzy_points()

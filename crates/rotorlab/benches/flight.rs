@@ -1,8 +1,22 @@
-//! The flight and its metrics: a 100 s helix at 1 ms (100,001 samples) on each plant, and
-//! `metrics::compute` on its log. `cargo bench -p rotorlab`.
+//! The loop and its parts, each with its workload stated. `cargo bench -p rotorlab --bench flight`.
+//!
+//! - `controller_update`: one control update of each contender (the scenario's gains) on 1,000
+//!   states and references recorded along the first second of a BSC flight of the paper helix,
+//!   rigid body; per call = median / 1000.
+//! - `plant_step`: one control period (1 ms) of each plant and solver with a hover command held.
+//! - `fly_helix_100s`: a whole 100 s flight of the paper helix at 1 ms (100,001 samples), BSC and
+//!   FBSC on each plant, logging every sample as `rotorlab run` does (and the streaming metrics),
+//!   and with the log off (metrics only, as the campaigns fly).
+//! - `fly_helix_100s_dopri5`: the same BSC flight with Dormand-Prince (rtol 1e-6, atol 1e-9).
+//! - `metrics_compute_100001_samples`: `metrics::compute` on a finished rigid-body log.
 
+use rotorlab::control::{BacksteppingConfig, ControllerConfig, SwitchingConfig};
+use rotorlab::ode::SolverConfig;
+use rotorlab::plant::Plant;
 use rotorlab::scenario::PlantKind;
-use rotorlab::{fly_scenario, Scenario};
+use rotorlab::state::{Command, VehicleState};
+use rotorlab::trajectory::Reference;
+use rotorlab::{fly_scenario, fly_scenario_logging, Logging, Scenario};
 
 fn main() {
     divan::main();
@@ -14,9 +28,92 @@ fn scenario(plant: PlantKind) -> Scenario {
     sc
 }
 
+fn fbsc() -> ControllerConfig {
+    ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Fuzzy {
+        boundary: rotorlab::control::backstepping::default_boundary(),
+        rate_scale_s: None,
+        system: None,
+        rate_filter_s: 0.0,
+    }))
+}
+
+fn contender(name: &str) -> ControllerConfig {
+    use rotorlab::control::*;
+    match name {
+        "bsc" => ControllerConfig::default(),
+        "bsc_sat" => ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Sat {
+            boundary: backstepping::default_boundary(),
+        })),
+        "fbsc" => fbsc(),
+        "pid" => ControllerConfig::Pid(PidConfig::default()),
+        "se3" => ControllerConfig::Se3(Se3Config::default()),
+        "smc" => ControllerConfig::SlidingMode(SlidingModeConfig::default()),
+        _ => ControllerConfig::SlidingMode(SlidingModeConfig {
+            law: SlidingLaw::SuperTwisting,
+            ..SlidingModeConfig::default()
+        }),
+    }
+}
+
+/// 1,000 (state, reference) pairs along the first second of a BSC flight on the rigid body.
+fn recorded() -> Vec<(f64, VehicleState, Reference)> {
+    let mut sc = scenario(PlantKind::RigidBody);
+    sc.duration_s = 1.0;
+    sc.metrics.settle_time_s = 0.5;
+    let r = fly_scenario(&sc).unwrap();
+    r.flight.log.samples.iter().take(1000).map(|s| (s.t, s.state, s.reference)).collect()
+}
+
+#[divan::bench(args = ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc"], sample_count = 50)]
+fn controller_update_1000(b: divan::Bencher, name: &str) {
+    let sc = Scenario::paper_default();
+    let data = recorded();
+    let mut c = contender(name).build(sc.vehicle).unwrap();
+    b.bench_local(|| {
+        let mut acc = 0.0;
+        for (t, s, r) in &data {
+            acc += c.update(*t, 1e-3, s, r).thrust_n;
+        }
+        acc
+    });
+}
+
+#[divan::bench(args = ["paper_rk4", "paper_dopri5", "rigid_rk4", "rigid_dopri5"], sample_count = 50)]
+fn plant_step_1000(b: divan::Bencher, which: &str) {
+    let mut sc = Scenario::paper_default();
+    sc.plant.model = if which.starts_with("paper") { PlantKind::Paper } else { PlantKind::RigidBody };
+    if which.ends_with("dopri5") {
+        sc.solver = SolverConfig::Dopri5 { rtol: 1e-6, atol: 1e-9, max_step_s: 0.0 };
+    }
+    let tr = sc.build_trajectory().unwrap();
+    let cmd = Command::hover(sc.vehicle.weight_n());
+    b.bench_local(|| {
+        let mut p: Box<dyn Plant> = rotorlab::run::build_plant(&sc, &tr);
+        for k in 0..1000 {
+            let t = k as f64 * 1e-3;
+            p.advance(t, t + 1e-3, &cmd, &()).unwrap();
+        }
+        p.state().position_m[2]
+    });
+}
+
+#[divan::bench(args = [
+    "paper bsc log", "paper bsc nolog", "paper fbsc log", "paper fbsc nolog",
+    "rigid bsc log", "rigid bsc nolog", "rigid fbsc log", "rigid fbsc nolog",
+], sample_count = 10)]
+fn fly_helix_100s(which: &str) -> f64 {
+    let w: Vec<&str> = which.split(' ').collect();
+    let mut sc = scenario(if w[0] == "paper" { PlantKind::Paper } else { PlantKind::RigidBody });
+    sc.controller = contender(w[1]);
+    let logging = if w[2] == "log" { Logging::Scenario } else { Logging::Off };
+    fly_scenario_logging(&sc, logging).unwrap().metrics.iae_xyz()
+}
+
 #[divan::bench(args = [PlantKind::Paper, PlantKind::RigidBody], sample_count = 10)]
-fn fly_bsc_helix_100s(plant: PlantKind) -> f64 {
-    fly_scenario(&scenario(plant)).unwrap().metrics.iae_xyz()
+fn fly_helix_100s_dopri5(plant: PlantKind) -> f64 {
+    let mut sc = scenario(plant);
+    sc.solver = SolverConfig::Dopri5 { rtol: 1e-6, atol: 1e-9, max_step_s: 0.0 };
+    fly_scenario(&sc).unwrap().metrics.iae_xyz()
 }
 
 #[divan::bench(sample_count = 20)]
