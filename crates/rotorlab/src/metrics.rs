@@ -362,11 +362,11 @@ impl MetricsAccumulator {
             None => self.t_first = t,
             Some(q) => {
                 let h = t - q.t;
-                for c in 0..4 {
+                for (c, (&now, &before)) in u.iter().zip(&q.u).enumerate() {
                     let offset = if c == 0 { self.cfg.weight_n } else { 0.0 };
-                    let (a, b) = (q.u[c] - offset, u[c] - offset);
+                    let (a, b) = (before - offset, now - offset);
                     self.energy[c] += 0.5 * h * (a * a + b * b);
-                    self.tv[c] += (u[c] - q.u[c]).abs();
+                    self.tv[c] += (now - before).abs();
                 }
                 self.rotor_energy += 0.5 * h * (q.p + p);
                 if self.last_violation == Some(self.n - 1) {

@@ -104,6 +104,8 @@ pub struct Thinned<'a> {
     pub every: usize,
 }
 
+// `is_multiple_of` would need Rust 1.87; the workspace promises 1.80.
+#[allow(clippy::manual_is_multiple_of)]
 impl Recorder for Thinned<'_> {
     #[inline]
     fn record(&mut self, k: usize, s: &Sample) {
