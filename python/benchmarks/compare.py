@@ -76,7 +76,7 @@ def solve_ivp_replay():
     sc.set("metrics.settle_time_s", 10.0)
     t_ours = best_of(lambda: rotorlab.fly(sc))
     f = rotorlab.fly(sc)
-    m, g, l = 0.8, 9.81, 0.35
+    m, g, l = 0.8, 9.8, 0.35  # the paper vehicle (VehicleParams::default)
     ix, iy, iz = 16.56e-3, 16.56e-3, 37.255e-3
     b1, b2, b3, b4, b5, b6 = (ix - iy) / iz, 1 / iz, (iz - ix) / iy, l / iy, (iy - iz) / ix, l / ix
     cmd = f.command
@@ -93,13 +93,17 @@ def solve_ivp_replay():
     dt = sc.control_period_s
     n = len(f.t) - 1
     t0 = time.perf_counter()
+    err = None
     for k in range(n):
         sol = solve_ivp(rhs, (k * dt, (k + 1) * dt), x, method="RK45", max_step=dt, args=(cmd[k],), rtol=1e-9, atol=1e-12)
         x = sol.y[:, -1]
+        if k + 1 == 100:
+            # Open loop, the replay drifts away from the closed loop's states in time (the
+            # attitude is a double integrator): check it where it is still a check.
+            err = np.abs(x[:3] - f.position[k + 1]).max()
     tr = time.perf_counter() - t0
-    err = np.abs(x[:3] - f.position[-1]).max()
     print(f"scipy solve_ivp (RK45), the design model replaying rotorlab's BSC commands, 20 s at 1 ms: {tr:.2f} s, {n / tr:,.0f} steps/s; "
-          f"end position {err:.1e} m from rotorlab's")
+          f"position after 0.1 s {err:.1e} m from rotorlab's")
     print(f"  rotorlab fly (BSC, design model, 20 s, log and metrics): {t_ours * 1e3:.1f} ms, {n / t_ours:,.0f} steps/s; "
           f"rotorlab / solve_ivp per control step: {(n / t_ours) / (n / tr):,.0f}x")
 
