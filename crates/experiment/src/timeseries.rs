@@ -5,9 +5,8 @@
 
 use crate::RunError;
 use rotorlab::control::MAX_DIAGNOSTICS;
-use rotorlab::sim::{FlightLog, Sample};
+use rotorlab::sim::{FlightLog, LoggedReference, Sample};
 use rotorlab::state::{Command, VehicleState};
-use rotorlab::trajectory::Reference;
 use std::io::{Read, Write};
 
 /// Time, state, reference and command (SI units; angles in rad).
@@ -231,7 +230,7 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
             return Err(err(line, "wrong number of fields".into()));
         }
         let a3 = |o: usize| [v[o], v[o + 1], v[o + 2]];
-        let mut reference = Reference::default();
+        let mut reference = LoggedReference::default();
         reference.pos[0] = a3(13);
         reference.pos[1] = a3(16);
         reference.pos[2] = [v[accel], v[accel + 1], 0.0];

@@ -8,14 +8,15 @@
 //!   FBSC on each plant, logging every sample as `rotorlab run` does (and the streaming metrics),
 //!   and with the log off (metrics only, as the campaigns fly).
 //! - `fly_helix_100s_dopri5`: the same BSC flight with Dormand-Prince (rtol 1e-6, atol 1e-9).
-//! - `metrics_compute_100001_samples`: `metrics::compute` on a finished rigid-body log.
+//! - `metrics_compute_100001_samples`: `metrics::compute` on a finished rigid-body log;
+//!   `metrics_finish_100001_samples`: only what is left after a flight that streamed them.
 
 use rotorlab::control::{BacksteppingConfig, ControllerConfig, SwitchingConfig};
 use rotorlab::ode::SolverConfig;
 use rotorlab::plant::Plant;
 use rotorlab::scenario::PlantKind;
 use rotorlab::state::{Command, VehicleState};
-use rotorlab::trajectory::Reference;
+use rotorlab::trajectory::{Reference, Trajectory};
 use rotorlab::{fly_scenario, fly_scenario_logging, Logging, Scenario};
 
 fn main() {
@@ -61,7 +62,8 @@ fn recorded() -> Vec<(f64, VehicleState, Reference)> {
     sc.duration_s = 1.0;
     sc.metrics.settle_time_s = 0.5;
     let r = fly_scenario(&sc).unwrap();
-    r.flight.log.samples.iter().take(1000).map(|s| (s.t, s.state, s.reference)).collect()
+    let tr = sc.build_trajectory().unwrap();
+    r.flight.log.samples.iter().take(1000).map(|s| (s.t, s.state, tr.reference(s.t))).collect()
 }
 
 #[divan::bench(args = ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc"], sample_count = 50)]
@@ -122,4 +124,18 @@ fn metrics_compute_100001_samples(b: divan::Bencher) {
     let r = fly_scenario(&sc).unwrap();
     let cfg = rotorlab::run::metrics_config(&sc);
     b.bench(|| rotorlab::metrics::compute(&r.flight.log, &cfg));
+}
+
+/// What a flight pays after landing now that the sums are streamed: the four spectra and the
+/// assembly (`MetricsAccumulator::finish` on 100,001 folded-in samples).
+#[divan::bench(sample_count = 20)]
+fn metrics_finish_100001_samples(b: divan::Bencher) {
+    let sc = scenario(PlantKind::RigidBody);
+    let r = fly_scenario(&sc).unwrap();
+    let cfg = rotorlab::run::metrics_config(&sc);
+    let mut acc = rotorlab::metrics::MetricsAccumulator::new(&cfg, sc.control_period_s, r.flight.log.samples.len());
+    for s in &r.flight.log.samples {
+        acc.push(s);
+    }
+    b.bench(|| acc.finish());
 }

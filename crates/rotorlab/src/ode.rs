@@ -96,7 +96,8 @@ pub enum SolverFailure {
 /// The most adaptive step attempts in one call of `advance` (one control period).
 pub const MAX_ATTEMPTS_PER_INTERVAL: u64 = 1_000_000;
 
-#[inline]
+// Always inlined: called out of line (it was, for N = 12 and 17) it cost about a tenth of a step.
+#[inline(always)]
 fn axpy<const N: usize>(out: &mut [f64; N], x: &[f64; N], terms: &[(f64, &[f64; N])]) {
     for i in 0..N {
         let mut acc = x[i];
@@ -283,7 +284,7 @@ impl Solver {
 }
 
 /// One classical RK4 step of size h.
-#[inline]
+#[inline(always)]
 pub fn rk4_step<const N: usize>(f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]), t: f64, h: f64, x: &mut [f64; N]) {
     let mut k1 = [0.0; N];
     let mut k2 = [0.0; N];

@@ -25,12 +25,13 @@ impl VehicleState {
 
     /// True if every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.position_m
-            .iter()
-            .chain(&self.velocity_mps)
-            .chain(&self.euler_rad)
-            .chain(&self.euler_rate_radps)
-            .all(|v| v.is_finite())
+        // v * 0 is 0 for a finite v and NaN for an infinite or NaN one: one branch-free sum,
+        // checked once per control step.
+        let mut z = 0.0;
+        for a in [&self.position_m, &self.velocity_mps, &self.euler_rad, &self.euler_rate_radps] {
+            z += a[0] * 0.0 + a[1] * 0.0 + a[2] * 0.0;
+        }
+        z == 0.0
     }
 }
 
@@ -114,4 +115,27 @@ impl VehicleState {
 pub fn wrap_pi(a: f64) -> f64 {
     let tau = std::f64::consts::TAU;
     a - tau * ((a + std::f64::consts::PI) / tau).floor()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_state_is_finite_unless_one_component_is_not() {
+        let s = VehicleState {
+            position_m: [1e308, -1e308, 0.0],
+            velocity_mps: [f64::MAX, f64::MIN_POSITIVE, -0.0],
+            ..VehicleState::default()
+        };
+        assert!(s.is_finite());
+        for k in 0..12 {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut t = s;
+                let a = [&mut t.position_m, &mut t.velocity_mps, &mut t.euler_rad, &mut t.euler_rate_radps];
+                *a.into_iter().nth(k / 3).unwrap().get_mut(k % 3).unwrap() = bad;
+                assert!(!t.is_finite(), "component {k} = {bad}");
+            }
+        }
+    }
 }

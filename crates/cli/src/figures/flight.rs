@@ -23,7 +23,7 @@ pub fn reference_log(trajectory: &dyn rotorlab::trajectory::Trajectory, duration
         log.push(rotorlab::sim::Sample {
             t,
             state: Default::default(),
-            reference: trajectory.reference(t),
+            reference: (&trajectory.reference(t)).into(),
             command: Default::default(),
             delivered: None,
             rotor_speeds_radps: None,

@@ -7,12 +7,29 @@ use crate::state::{Command, VehicleState};
 use crate::trajectory::Reference;
 use serde::Serialize;
 
+/// The reference as a sample keeps it: position, velocity and acceleration (`pos[0..3]`, as in
+/// `Reference::pos`) and the heading (`yaw[0]`). What the metrics, the files and the figures use;
+/// the controller saw the whole `Reference` (up to the snap). Half its size: the log is written
+/// once per control period and its memory is a fifth of a logged flight's cost.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct LoggedReference {
+    pub pos: [[f64; 3]; 3],
+    pub yaw: [f64; 1],
+}
+
+impl From<&Reference> for LoggedReference {
+    #[inline]
+    fn from(r: &Reference) -> Self {
+        LoggedReference { pos: [r.pos[0], r.pos[1], r.pos[2]], yaw: [r.yaw[0]] }
+    }
+}
+
 /// One control sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Sample {
     pub t: f64,
     pub state: VehicleState,
-    pub reference: Reference,
+    pub reference: LoggedReference,
     /// The command computed at t and held until the next sample (what the actuators received).
     pub command: Command,
     /// The wrench the rotors deliver at the sample, at their actual speeds (rigid body only).

@@ -5,7 +5,7 @@
 pub mod log;
 
 pub use crate::ode::{Solver, SolverConfig, SolverStats};
-pub use log::{FlightLog, Recorder, Sample, Thinned};
+pub use log::{FlightLog, LoggedReference, Recorder, Sample, Thinned};
 
 use crate::control::{Controller, MAX_DIAGNOSTICS};
 use crate::disturbance::{Disturbance, Environment};
@@ -198,7 +198,7 @@ pub fn fly_with<R: Recorder + ?Sized>(
         let sample = Sample {
             t,
             state,
-            reference,
+            reference: (&reference).into(),
             command: cmd,
             delivered: plant.delivered(),
             rotor_speeds_radps: plant.rotor_speeds_radps(),
