@@ -166,25 +166,23 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     let t0 = Instant::now();
     let r = rotorlab::run::fly_on(&sc, &tr).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
     let wall = t0.elapsed();
-    rotorlab_experiment::write_run_as(&out, &sc, &r, format)
-        .with_context(|| format!("writing results into `{}`", out.display()))?;
+    // Writing the log (most of it: formatting 100,001 rows) and drawing the figures both only
+    // read the flight: they run side by side on two cores.
     let t1 = Instant::now();
-    let figures = if a.no_figures {
-        // Figures of an earlier run beside this run's CSV would not be of this run.
-        let old = out.join("figures");
-        if old.is_dir() {
-            std::fs::remove_dir_all(&old).with_context(|| format!("removing the stale `{}`", old.display()))?;
-            if !a.quiet {
-                eprintln!("removed {} (figures of an earlier run; --no-figures draws none)", old.display());
-            }
+    let (written, figures) = std::thread::scope(|scope| {
+        let writer = scope.spawn(|| rotorlab_experiment::write_run_as(&out, &sc, &r, format));
+        let figures = draw(&a, &out, &sc, &r, &tr);
+        (writer.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)), figures)
+    });
+    if let Err(e) = written {
+        // No figures beside a log that could not be written: they would not match the folder.
+        if figures.as_ref().is_ok_and(|n| *n > 0) {
+            let _ = std::fs::remove_dir_all(out.join("figures"));
+            let _ = std::fs::remove_file(out.join("report.html"));
         }
-        0
-    } else {
-        let events = crate::figures::events(&sc.disturbance);
-        let n = crate::figures::write_flight(&out, &sc.name, &r.flight.log, &tr, sc.duration_s, &events)?.len();
-        write_report(&out, &sc, &r, &tr)?;
-        n + 1
-    };
+        return Err(anyhow::Error::new(e).context(format!("writing results into `{}`", out.display())));
+    }
+    let figures = figures?;
     let fig_wall = t1.elapsed();
     if !a.quiet {
         println!(
@@ -198,13 +196,14 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         );
         println!("{}", report::metrics_table(&r.metrics));
         println!(
-            "flown in {:.3} s; wrote {}/timeseries.csv, metrics.json, scenario.toml",
+            "flown in {:.3} s; wrote {}/{}, metrics.json, scenario.toml",
             wall.as_secs_f64(),
-            out.display()
+            out.display(),
+            format.file_name()
         );
         if figures > 0 {
             println!(
-                "drew {} figure files into {}/figures and report.html in {:.2} s",
+                "drew {} figure files into {}/figures and report.html (while writing the log) in {:.2} s",
                 figures - 1,
                 out.display(),
                 fig_wall.as_secs_f64()
@@ -246,4 +245,30 @@ fn write_report(
     let page = html::html(&sc.name, &md, &sc.to_toml_string(), &[], Some(&explore::data_json(&[group])), &stems)?;
     rotorlab_experiment::fs::write_text(&out.join("report.html"), &page).context("writing report.html")?;
     Ok(())
+}
+
+/// The figures and report.html of a flown run (the number of files), or, with --no-figures, the
+/// removal of an earlier run's figures (0).
+fn draw(
+    a: &RunArgs,
+    out: &std::path::Path,
+    sc: &Scenario,
+    r: &rotorlab::RunResult,
+    tr: &rotorlab::trajectory::BuiltTrajectory,
+) -> Result<usize> {
+    if a.no_figures {
+        // Figures of an earlier run beside this run's log would not be of this run.
+        let old = out.join("figures");
+        if old.is_dir() {
+            std::fs::remove_dir_all(&old).with_context(|| format!("removing the stale `{}`", old.display()))?;
+            if !a.quiet {
+                eprintln!("removed {} (figures of an earlier run; --no-figures draws none)", old.display());
+            }
+        }
+        return Ok(0);
+    }
+    let events = crate::figures::events(&sc.disturbance);
+    let n = crate::figures::write_flight(out, &sc.name, &r.flight.log, tr, sc.duration_s, &events)?.len();
+    write_report(out, sc, r, tr)?;
+    Ok(n + 1)
 }

@@ -54,40 +54,74 @@ pub fn header(log: &FlightLog) -> Vec<String> {
 }
 
 /// Every n-th sample (and always the last one) as CSV. Numbers in the shortest round-trip form
-/// of `zmij` (Schubfach-based; every value reads back to the same bits), written straight into
-/// one reused line buffer: formatting the floats is most of what `rotorlab run` spends its time
-/// on; zmij took 0.6 of ryu's time here and ryu a fraction of `Display`'s (docs/performance.md).
+/// of `zmij` (Schubfach-based; every value reads back to the same bits), formatted straight into
+/// a byte buffer: formatting the floats is most of what `rotorlab run` spends on its files; zmij
+/// took 0.8 of ryu's time here and ryu a fraction of `Display`'s (docs/performance.md). A long
+/// log is formatted in two halves on two threads and written in order (the bytes are the same).
 /// Nothing in the file ever needs quoting.
 pub fn write_csv<W: Write>(log: &FlightLog, mut w: W, every: usize) -> std::io::Result<()> {
     let every = every.max(1);
+    let mut head = header(log).join(",").into_bytes();
+    head.push(b'\n');
+    w.write_all(&head)?;
+    let n = log.samples.len();
+    let threads =
+        if n / every >= PARALLEL_ROWS { std::thread::available_parallelism().map_or(1, |p| p.get().min(2)) } else { 1 };
+    if threads == 1 {
+        format_rows(log, 0..n, every, &mut w)?;
+    } else {
+        // The first half streams into `w` here while the second is formatted into memory on
+        // another thread; split at a kept sample so that each half starts on a row.
+        let mid = (n / 2) / every * every;
+        let second = std::thread::scope(|s| {
+            let h = s.spawn(|| {
+                let mut buf = Vec::with_capacity((n - mid).div_ceil(every) * 24 * ROW_MAX);
+                format_rows(log, mid..n, every, &mut buf).map(|_| buf)
+            });
+            let first = format_rows(log, 0..mid, every, &mut w);
+            let second = h.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+            first.and(second)
+        })?;
+        w.write_all(&second)?;
+    }
+    w.flush()
+}
+
+/// Logs with at least this many written rows are formatted on two threads.
+const PARALLEL_ROWS: usize = 20_000;
+
+/// Writes the CSV rows of the samples `range` (every n-th of the whole log, and its last one),
+/// through one reused line buffer.
+fn format_rows<W: Write>(
+    log: &FlightLog,
+    range: std::ops::Range<usize>,
+    every: usize,
+    w: &mut W,
+) -> std::io::Result<()> {
     let rotors = log.has_rotors();
-    let header = header(log);
-    let mut line: Vec<u8> = Vec::with_capacity(1024);
-    line.extend_from_slice(header.join(",").as_bytes());
-    line.push(b'\n');
-    w.write_all(&line)?;
     let nd = log.diagnostic_names.len();
     let last = log.samples.len().saturating_sub(1);
+    let mut out: Vec<u8> = Vec::with_capacity(1024);
     let mut num = zmij::Buffer::new();
     let mut vals = [0.0; ROW_MAX];
-    for (k, s) in log.samples.iter().enumerate() {
+    for k in range {
         if k % every != 0 && k != last {
             continue;
         }
-        line.clear();
-        let n = row(s, nd, rotors, &mut vals);
+        out.clear();
+        let n = row(&log.samples[k], nd, rotors, &mut vals);
         for (i, v) in vals[..n].iter().enumerate() {
             if i > 0 {
-                line.push(b',');
+                out.push(b',');
             }
             // zmij writes NaN and inf as Display does: "NaN", "inf", "-inf".
             let text = if v.is_finite() { num.format_finite(*v) } else { num.format(*v) };
-            line.extend_from_slice(text.as_bytes());
+            out.extend_from_slice(text.as_bytes());
         }
-        line.push(b'\n');
-        w.write_all(&line)?;
+        out.push(b'\n');
+        w.write_all(&out)?;
     }
-    w.flush()
+    Ok(())
 }
 
 /// The most columns of a row: the state columns, the diagnostics, the accelerations, the rotors.
