@@ -432,6 +432,7 @@ impl Backstepping {
     }
 
     /// Thrust as a jet: u_s = m (g + u_z) / (cos phi cos theta), eq (30), with u_z's jet.
+    #[cfg(test)] // the oracle's; `lateral` and `update` compute the same inline
     fn thrust_jet(&self, uz: Jet, phi: Jet, theta: Jet) -> Jet {
         let m = self.nominal.mass_kg;
         let c = (phi.cos() * theta.cos()).guard_away_from_zero(self.limits.min_cos);
@@ -494,6 +495,7 @@ impl Backstepping {
         LateralAffine {
             u3x,
             u3y,
+            cos_product: c.v,
             z3,
             z3y,
             phi1: phi1.v,
@@ -513,6 +515,8 @@ impl Backstepping {
 struct LateralAffine {
     u3x: Aff,
     u3y: Aff,
+    /// cos phi cos theta, guarded away from zero (the thrust's divisor).
+    cos_product: f64,
     z3: f64,
     z3y: f64,
     phi1: f64,
@@ -609,14 +613,19 @@ impl Controller for Backstepping {
         let tau_theta = (u3x - b.b3 * dphi * dpsi) / b.b4; // (1/B4)[...], the printed 0.5 B4 |.| is a typo
         let tau_phi = (u3y - b.b5 * dtheta * dpsi) / b.b6; // eq (70)
 
-        // ---- thrust, eq (30) ----
-        let phi = Jet::new(s.euler_rad[0], dphi, ddphi);
-        let theta = Jet::new(s.euler_rad[1], dtheta, ddtheta);
+        // ---- thrust, eq (30): u_s = m (g + u_z) / (cos phi cos theta), the chains' guarded
+        // cosine product reused (the same operations as `thrust_jet`'s value, bit for bit) ----
         let w = self.nominal.weight_n();
-        let thrust = self
-            .thrust_jet(uz, phi, theta)
-            .v
-            .clamp(self.limits.min_thrust_weights * w, self.limits.max_thrust_weights * w);
+        let us = ((uz.v + self.nominal.gravity_mps2) * self.nominal.mass_kg) / lat.cos_product;
+        let floor = self.limits.min_thrust_weights * w;
+        let us = if us.abs() >= floor {
+            us
+        } else if us < 0.0 {
+            -floor
+        } else {
+            floor
+        };
+        let thrust = us.clamp(self.limits.min_thrust_weights * w, self.limits.max_thrust_weights * w);
 
         let mut internals = sol.internals;
         internals.surfaces[0] = s_z;
