@@ -1,36 +1,38 @@
-//! Writing a 100 s flight at 1 ms (100,001 samples, rigid body with rotors) as timeseries.csv, into
-//! memory. `cargo bench -p rotorlab-experiment --bench write`.
+//! Writing a 100 s flight at 1 ms (100,001 samples, rigid body with rotors) as timeseries.csv and
+//! (with `--features arrow`) as timeseries.arrow, into memory.
+//! `cargo bench -p rotorlab-experiment --bench write [--features arrow]`.
 
 use rotorlab::scenario::PlantKind;
-use rotorlab::{fly_scenario, Scenario};
+use rotorlab::{fly_scenario, RunResult, Scenario};
 
 fn main() {
     divan::main();
 }
 
-#[divan::bench(sample_count = 10)]
-fn timeseries_csv_100001_samples(b: divan::Bencher) {
+fn flown() -> RunResult {
     let mut sc = Scenario::paper_default();
     sc.plant.model = PlantKind::RigidBody;
-    let r = fly_scenario(&sc).unwrap();
+    fly_scenario(&sc).unwrap()
+}
+
+/// Times `write` into one reused 64 MiB buffer.
+fn into_memory(b: divan::Bencher, write: fn(&rotorlab::sim::FlightLog, &mut Vec<u8>) -> std::io::Result<()>) {
+    let r = flown();
     let mut buf = Vec::with_capacity(64 << 20);
     b.bench_local(|| {
         buf.clear();
-        rotorlab_experiment::timeseries::write_csv(&r.flight.log, &mut buf, 1).unwrap();
+        write(&r.flight.log, &mut buf).unwrap();
         buf.len()
     });
+}
+
+#[divan::bench(sample_count = 10)]
+fn timeseries_csv_100001_samples(b: divan::Bencher) {
+    into_memory(b, |log, buf| rotorlab_experiment::timeseries::write_csv(log, buf, 1));
 }
 
 #[cfg(feature = "arrow")]
 #[divan::bench(sample_count = 10)]
 fn timeseries_arrow_100001_samples(b: divan::Bencher) {
-    let mut sc = Scenario::paper_default();
-    sc.plant.model = PlantKind::RigidBody;
-    let r = fly_scenario(&sc).unwrap();
-    let mut buf = Vec::with_capacity(64 << 20);
-    b.bench_local(|| {
-        buf.clear();
-        rotorlab_experiment::timeseries::write_arrow(&r.flight.log, &mut buf, 1).unwrap();
-        buf.len()
-    });
+    into_memory(b, |log, buf| rotorlab_experiment::timeseries::write_arrow(log, buf, 1));
 }
