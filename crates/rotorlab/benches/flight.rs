@@ -139,3 +139,21 @@ fn metrics_finish_100001_samples(b: divan::Bencher) {
     }
     b.bench(|| acc.finish());
 }
+
+/// The 100 s helix under the paper's disturbance (1.5 sin t on the four channels) and, on the
+/// rigid body, a 3 m/s wind with Dryden turbulence: BSC, log off. The loads are evaluated per
+/// integrator stage.
+#[divan::bench(args = [PlantKind::Paper, PlantKind::RigidBody], sample_count = 10)]
+fn fly_helix_100s_disturbed(plant: PlantKind) -> f64 {
+    let mut sc = scenario(plant);
+    sc.disturbance = rotorlab::disturbance::Disturbance::paper();
+    if plant == PlantKind::RigidBody {
+        sc.disturbance.wind = vec![rotorlab::disturbance::WindConfig::Dryden {
+            mean_mps: [3.0, 0.0, 0.0],
+            w20_mps: 3.0,
+            altitude_m: 10.0,
+            start_s: 0.0,
+        }];
+    }
+    fly_scenario_logging(&sc, Logging::Off).unwrap().metrics.iae_xyz()
+}

@@ -124,6 +124,42 @@ pub trait Loads {
 /// Calm air, no payload, healthy rotors.
 impl Loads for () {}
 
+/// The time-varying loads at the last stage time asked, kept: RK4's two midpoint stages share
+/// their time (and Dormand-Prince's last stage is the next step's first), so a step evaluates the
+/// paper's sine and the wind three times instead of four. The same values, bit for bit.
+pub(crate) struct StageLoads<'a> {
+    loads: &'a dyn Loads,
+    wind: bool,
+    t: f64,
+    accel: [f64; 4],
+    wind_mps: [f64; 3],
+}
+
+impl<'a> StageLoads<'a> {
+    pub(crate) fn new(loads: &'a dyn Loads) -> Self {
+        Self { loads, wind: loads.has_wind(), t: f64::NAN, accel: [0.0; 4], wind_mps: [0.0; 3] }
+    }
+
+    /// External accelerations and wind at stage time `t`.
+    #[inline]
+    pub(crate) fn at(&mut self, t: f64) -> ([f64; 4], [f64; 3]) {
+        if t != self.t {
+            self.t = t;
+            self.accel = self.loads.external_accel(t);
+            if self.wind {
+                self.wind_mps = self.loads.wind_mps(t);
+            }
+        }
+        (self.accel, self.wind_mps)
+    }
+
+    /// Whether there is wind at all.
+    #[inline]
+    pub(crate) fn has_wind(&self) -> bool {
+        self.wind
+    }
+}
+
 /// A simulated vehicle. `advance` integrates with the command held (zero-order hold).
 pub trait Plant: Send {
     /// Short name for logs ("paper", "rigid_body").

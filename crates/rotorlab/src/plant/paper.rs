@@ -1,9 +1,9 @@
 //! The paper's design model, spec section 1 (eqs 3-8 corrected, 27, 31, 38, 61).
 
-use super::{Command, Loads, Plant, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
+use super::{Command, Loads, Plant, StageLoads, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
 use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
 use crate::plant::rotor::{Mixer, RotorParams};
-use crate::vehicle::VehicleParams;
+use crate::vehicle::{BCoeffs, VehicleParams};
 
 /// State layout: (x, y, z, phi, theta, psi, x', y', z', phi', theta', psi').
 pub const N: usize = 12;
@@ -40,7 +40,20 @@ impl PaperModel {
     /// The time derivative of the state for a held command; `delta` = (z, phi, theta, psi) channels.
     #[inline]
     pub fn derivative(p: &VehicleParams, x: &[f64; N], cmd: &Command, delta: [f64; 4], dx: &mut [f64; N]) {
-        let b = p.b_coeffs();
+        Self::derivative_with(p, &p.b_coeffs(), x, cmd, delta, dx)
+    }
+
+    /// `derivative` with the B coefficients of `p` computed once by the caller (per interval,
+    /// not per stage).
+    #[inline(always)]
+    fn derivative_with(
+        p: &VehicleParams,
+        b: &BCoeffs,
+        x: &[f64; N],
+        cmd: &Command,
+        delta: [f64; 4],
+        dx: &mut [f64; N],
+    ) {
         let (phi, theta) = (x[3], x[4]);
         let (dphi, dtheta, dpsi) = (x[9], x[10], x[11]);
         let a = cmd.thrust_n / p.mass_kg;
@@ -78,11 +91,13 @@ impl Plant for PaperModel {
             let f = self.mixer.command_to_forces(cmd);
             self.mixer.forces_to_command(&std::array::from_fn(|i| f[i] * eta[i]))
         };
-        let (d, wind) = (self.wind_drag_nspm, loads.has_wind());
+        let d = self.wind_drag_nspm;
+        let b = p.b_coeffs();
+        let mut at = StageLoads::new(loads);
         let mut f = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
-            PaperModel::derivative(&p, x, &cmd, loads.external_accel(t), dx);
-            if wind {
-                let w = loads.wind_mps(t);
+            let (accel, w) = at.at(t);
+            PaperModel::derivative_with(&p, &b, x, &cmd, accel, dx);
+            if at.has_wind() {
                 for i in 0..3 {
                     dx[6 + i] += d[i] * w[i] / p.mass_kg;
                 }

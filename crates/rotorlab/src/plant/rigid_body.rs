@@ -5,7 +5,7 @@
 //! with the Z-X-Y sequence R = Rz(psi) Rx(a) Ry(b), phi = -a and theta = -b.
 
 use super::rotor::{Frame, Mixer, RotorParams, SPIN};
-use super::{Command, Loads, Payload, Plant, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
+use super::{Command, Loads, Payload, Plant, StageLoads, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
 use crate::error::{FieldError, Within};
 use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
 pub use crate::state::{attitude_from_paper_euler, body_rates_from_paper, paper_euler};
@@ -293,10 +293,11 @@ impl RigidBody {
         let w_cmd = w_cmd.map(|w| w.clamp(wmin, wmax));
         let mut x = self.x;
         let mut solver = self.solver.clone();
-        let has_wind = loads.has_wind();
+        let mut at = StageLoads::new(loads);
         let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| {
-            let wind = if has_wind { Vector3::from(loads.wind_mps(t)) } else { Vector3::zeros() };
-            self.derivative(s, &w_cmd, loads.external_accel(t), wind, ds)
+            let (accel, wind) = at.at(t);
+            let wind = if at.has_wind() { Vector3::from(wind) } else { Vector3::zeros() };
+            self.derivative(s, &w_cmd, accel, wind, ds)
         };
         let mut post = |s: &mut [f64; N]| {
             let n = s[QUAT].iter().map(|v| v * v).sum::<f64>().sqrt();
