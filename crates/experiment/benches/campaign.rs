@@ -6,8 +6,15 @@
 //! - `sweep_1000_flights_30s`: 1,000 flights of 30 s at 1 ms on the rigid body, BSC, the
 //!   vehicle's mass sampled (normal, 0.8 kg, sd 0.04), metrics only, on 1 and on 2 threads (a
 //!   rayon pool of that size): what `rotorlab sweep` does per flight, without its CSV.
+//! - `cost_per_simulated_second`: one 10 s flight of the paper helix, design model, BSC, log off,
+//!   at control rates 100 Hz to 2 kHz (the RK4 step is the control period up to 1 ms, 1 ms above);
+//!   divide the median by 10 s.
+//! - `flights_of_10s`: N = 1 to 10,000 such flights at 1 kHz on the 2 cores (rayon): the cost per
+//!   flight as N grows (fixed costs per flight: building the scenario, trajectory, plant,
+//!   controller and the metrics' buffers; the FFT plans are per thread).
 
 use rayon::prelude::*;
+use rotorlab::{fly_scenario_logging, Logging, Scenario};
 use rotorlab_experiment::montecarlo::{fly_row, SweepSpec};
 use rotorlab_experiment::paper::{self, PaperSettings};
 
@@ -40,4 +47,31 @@ fn sweep_1000_flights_30s(threads: usize) -> usize {
     let spec = SweepSpec::from_toml_str(SPEC, std::path::Path::new(".")).unwrap();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| (0..1000).into_par_iter().map(|k| fly_row(&spec, k, "bsc")).filter(|r| r.flight > 0).count())
+}
+
+fn ten_seconds(rate_hz: f64) -> Scenario {
+    let mut sc = Scenario::paper_default();
+    sc.duration_s = 10.0;
+    sc.metrics.settle_time_s = 5.0;
+    sc.control_period_s = 1.0 / rate_hz;
+    sc.solver = rotorlab::ode::SolverConfig::Rk4 { step_s: sc.control_period_s.min(1e-3) };
+    sc
+}
+
+#[divan::bench(args = [100.0, 250.0, 500.0, 1000.0, 2000.0], sample_count = 10)]
+fn cost_per_simulated_second(rate_hz: f64) -> f64 {
+    fly_scenario_logging(&ten_seconds(rate_hz), Logging::Off).unwrap().metrics.iae_xyz()
+}
+
+#[divan::bench(args = [1, 10, 100, 1000, 10000], sample_count = 3)]
+fn flights_of_10s(n: usize) -> f64 {
+    let sc = ten_seconds(1000.0);
+    (0..n)
+        .into_par_iter()
+        .map(|k| {
+            let mut s = sc.clone();
+            s.vehicle.mass_kg = 0.8 + 1e-6 * k as f64;
+            fly_scenario_logging(&s, Logging::Off).unwrap().metrics.iae_xyz()
+        })
+        .sum()
 }
