@@ -184,7 +184,9 @@ impl LogFormat {
 }
 
 /// Every n-th sample (and the last one) as an Arrow IPC file: the columns of `header`, float64,
-/// no nulls, one record batch. pandas reads it with `read_feather`, polars with `read_ipc`.
+/// no nulls, in record batches of `ARROW_BATCH_ROWS` rows (small column buffers the allocator
+/// reuses from batch to batch, instead of one 30 MB transpose in fresh memory). pandas reads it
+/// with `read_feather`, polars with `read_ipc`.
 #[cfg(feature = "arrow")]
 pub fn write_arrow<W: Write>(log: &FlightLog, w: W, every: usize) -> std::io::Result<()> {
     use arrow_array::{ArrayRef, Float64Array, RecordBatch};
@@ -195,29 +197,35 @@ pub fn write_arrow<W: Write>(log: &FlightLog, w: W, every: usize) -> std::io::Re
     let nd = log.diagnostic_names.len();
     let names = header(log);
     let last = log.samples.len().saturating_sub(1);
-    let kept = log.samples.iter().enumerate().filter(|(k, _)| k % every == 0 || *k == last).count();
-    let mut cols: Vec<Vec<f64>> = names.iter().map(|_| Vec::with_capacity(kept)).collect();
-    let mut vals = [0.0; ROW_MAX];
-    for (k, s) in log.samples.iter().enumerate() {
-        if k % every != 0 && k != last {
-            continue;
-        }
-        let n = row(s, nd, rotors, &mut vals);
-        for (c, v) in cols.iter_mut().zip(&vals[..n]) {
-            c.push(*v);
-        }
-    }
     let schema = Arc::new(Schema::new(
         names.iter().map(|n| Field::new(n.as_str(), DataType::Float64, false)).collect::<Vec<_>>(),
     ));
-    let arrays: Vec<ArrayRef> = cols.into_iter().map(|c| Arc::new(Float64Array::from(c)) as ArrayRef).collect();
-    let batch = RecordBatch::try_new(schema.clone(), arrays).map_err(std::io::Error::other)?;
     let mut fw = arrow_ipc::writer::FileWriter::try_new(w, &schema).map_err(std::io::Error::other)?;
-    fw.write(&batch).map_err(std::io::Error::other)?;
+    let mut vals = [0.0; ROW_MAX];
+    let mut kept = log.samples.iter().enumerate().filter(|(k, _)| k % every == 0 || *k == last).map(|(_, s)| s);
+    loop {
+        let mut cols: Vec<Vec<f64>> = names.iter().map(|_| Vec::with_capacity(ARROW_BATCH_ROWS)).collect();
+        for s in kept.by_ref().take(ARROW_BATCH_ROWS) {
+            let n = row(s, nd, rotors, &mut vals);
+            for (c, v) in cols.iter_mut().zip(&vals[..n]) {
+                c.push(*v);
+            }
+        }
+        if cols.iter().all(|c| c.is_empty()) {
+            break;
+        }
+        let arrays: Vec<ArrayRef> = cols.into_iter().map(|c| Arc::new(Float64Array::from(c)) as ArrayRef).collect();
+        let batch = RecordBatch::try_new(schema.clone(), arrays).map_err(std::io::Error::other)?;
+        fw.write(&batch).map_err(std::io::Error::other)?;
+    }
     fw.finish().map_err(std::io::Error::other)?;
     let mut w = fw.into_inner().map_err(std::io::Error::other)?;
     w.flush()
 }
+
+/// Rows per record batch of timeseries.arrow.
+#[cfg(feature = "arrow")]
+pub const ARROW_BATCH_ROWS: usize = 8192;
 
 /// Reads a log written by `write_csv` (the references' higher derivatives are not stored: only
 /// what the metrics and figures need comes back). `path` names the file in errors.

@@ -9,9 +9,10 @@ use rotorlab_experiment::timeseries;
 
 #[test]
 fn the_arrow_log_reads_back_bit_for_bit() {
+    // 20,001 rows: three record batches; 286 rows: one.
     for (plant, every) in [(PlantKind::RigidBody, 1), (PlantKind::Paper, 7)] {
         let mut sc = Scenario::paper_default();
-        sc.duration_s = 2.0;
+        sc.duration_s = if every == 1 { 20.0 } else { 2.0 };
         sc.metrics.settle_time_s = 1.0;
         sc.plant.model = plant;
         let r = fly_scenario(&sc).unwrap();
@@ -21,6 +22,8 @@ fn the_arrow_log_reads_back_bit_for_bit() {
         let names: Vec<String> = reader.schema().fields().iter().map(|f| f.name().clone()).collect();
         assert_eq!(names, timeseries::header(&r.flight.log));
         let batches: Vec<_> = reader.map(|b| b.unwrap()).collect();
+        let want_batches = r.flight.log.decimated(every).samples.len().div_ceil(timeseries::ARROW_BATCH_ROWS);
+        assert_eq!(batches.len(), want_batches);
         let want = r.flight.log.decimated(every);
         let rows: usize = batches.iter().map(|b| b.num_rows()).sum();
         assert_eq!(rows, want.samples.len());
