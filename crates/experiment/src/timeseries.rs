@@ -100,14 +100,10 @@ fn format_rows<W: Write>(
 ) -> std::io::Result<()> {
     let rotors = log.has_rotors();
     let nd = log.diagnostic_names.len();
-    let last = log.samples.len().saturating_sub(1);
     let mut out: Vec<u8> = Vec::with_capacity(1024);
     let mut num = zmij::Buffer::new();
     let mut vals = [0.0; ROW_MAX];
-    for k in range {
-        if k % every != 0 && k != last {
-            continue;
-        }
+    for k in range.filter(|&k| log.keeps(k, every)) {
         out.clear();
         let n = row(&log.samples[k], nd, rotors, &mut vals);
         for (i, v) in vals[..n].iter().enumerate() {
@@ -196,13 +192,12 @@ pub fn write_arrow<W: Write>(log: &FlightLog, w: W, every: usize) -> std::io::Re
     let rotors = log.has_rotors();
     let nd = log.diagnostic_names.len();
     let names = header(log);
-    let last = log.samples.len().saturating_sub(1);
     let schema = Arc::new(Schema::new(
         names.iter().map(|n| Field::new(n.as_str(), DataType::Float64, false)).collect::<Vec<_>>(),
     ));
     let mut fw = arrow_ipc::writer::FileWriter::try_new(w, &schema).map_err(std::io::Error::other)?;
     let mut vals = [0.0; ROW_MAX];
-    let mut kept = log.samples.iter().enumerate().filter(|(k, _)| k % every == 0 || *k == last).map(|(_, s)| s);
+    let mut kept = log.samples.iter().enumerate().filter(|(k, _)| log.keeps(*k, every)).map(|(_, s)| s);
     loop {
         let mut cols: Vec<Vec<f64>> = names.iter().map(|_| Vec::with_capacity(ARROW_BATCH_ROWS)).collect();
         for s in kept.by_ref().take(ARROW_BATCH_ROWS) {

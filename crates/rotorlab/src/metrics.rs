@@ -227,17 +227,10 @@ fn error_stats(t: &[f64], e: &[f64], from: f64) -> ErrorStats {
 /// Share of power above `cutoff_hz` of a uniformly sampled signal (mean removed, zero-padded to
 /// a power of two). 0 for a constant signal.
 pub fn high_freq_power_share(u: &[f64], dt: f64, cutoff_hz: f64) -> f64 {
-    if u.len() < 4 {
-        return 0.0;
-    }
-    let n = u.len().next_power_of_two();
-    let mut fft = Spectrum::default();
-    let mut input = vec![0.0; n];
-    let mean = u.iter().sum::<f64>() / u.len() as f64;
-    for (r, v) in input.iter_mut().zip(u) {
-        *r = v - mean;
-    }
-    fft.power_share(&mut input, dt, cutoff_hz)
+    SPECTRUM.with(|cell| {
+        let (spectrum, buf) = &mut *cell.borrow_mut();
+        spectrum.share_of(u, buf, dt, cutoff_hz)
+    })
 }
 
 /// A real-input FFT (`realfft`, over `rustfft`) with its plan and buffers kept, so that the
@@ -250,6 +243,18 @@ struct Spectrum {
 }
 
 impl Spectrum {
+    /// `high_freq_power_share` of `u`, with `buf` as the padded work buffer.
+    fn share_of(&mut self, u: &[f64], buf: &mut Vec<f64>, dt: f64, cutoff_hz: f64) -> f64 {
+        if u.len() < 4 {
+            return 0.0;
+        }
+        let mean = u.iter().sum::<f64>() / u.len() as f64;
+        buf.clear();
+        buf.extend(u.iter().map(|v| v - mean));
+        buf.resize(u.len().next_power_of_two(), 0.0);
+        self.power_share(buf, dt, cutoff_hz)
+    }
+
     /// The share of `x`'s power (x: mean removed and zero-padded, power-of-two length; used as
     /// scratch) above `cutoff_hz`, bins 1..=n/2 (the mean bin excluded).
     fn power_share(&mut self, x: &mut [f64], dt: f64, cutoff_hz: f64) -> f64 {
@@ -390,17 +395,7 @@ impl MetricsAccumulator {
         let channel = |c: usize| ChannelMetrics { whole: self.whole[c].finish(), after_settle: self.after[c].finish() };
         let shares: [f64; 4] = SPECTRUM.with(|cell| {
             let (spectrum, buf) = &mut *cell.borrow_mut();
-            std::array::from_fn(|c| {
-                let u = &self.inputs[c];
-                if u.len() < 4 {
-                    return 0.0;
-                }
-                let mean = u.iter().sum::<f64>() / u.len() as f64;
-                buf.clear();
-                buf.extend(u.iter().map(|v| v - mean));
-                buf.resize(u.len().next_power_of_two(), 0.0);
-                spectrum.power_share(buf, self.dt_s, self.cfg.hf_cutoff_hz)
-            })
+            std::array::from_fn(|c| spectrum.share_of(&self.inputs[c], buf, self.dt_s, self.cfg.hf_cutoff_hz))
         });
         let input = |c: usize| InputMetrics {
             energy: self.energy[c],
@@ -442,17 +437,6 @@ pub fn compute(log: &FlightLog, cfg: &MetricsConfig) -> Metrics {
         acc.push(s);
     }
     acc.finish()
-}
-
-/// The earliest sample time after which the position error stays within `tol_m`.
-pub fn settling_time(log: &FlightLog, tol_m: f64) -> Option<f64> {
-    let s = &log.samples;
-    let err = |x: &Sample| (0..3).map(|i| (x.state.position_m[i] - x.reference.pos[0][i]).powi(2)).sum::<f64>().sqrt();
-    match s.iter().rposition(|x| err(x) > tol_m) {
-        None => s.first().map(|x| x.t),
-        Some(k) if k + 1 < s.len() => Some(s[k + 1].t),
-        Some(_) => None,
-    }
 }
 
 #[cfg(test)]

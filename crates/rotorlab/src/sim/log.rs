@@ -72,12 +72,17 @@ impl FlightLog {
         self.samples.push(s);
     }
 
+    /// Whether sample `k` is among those `decimated(every)` keeps: every n-th and the last one
+    /// (the one rule the thinned log, the CSV and the Arrow writers follow).
+    #[inline]
+    pub fn keeps(&self, k: usize, every: usize) -> bool {
+        on_stride(k, every) || k + 1 == self.samples.len()
+    }
+
     /// Every n-th sample and the last one (for figures and files of long flights).
     pub fn decimated(&self, every: usize) -> FlightLog {
         let every = every.max(1);
-        let last = self.samples.len().saturating_sub(1);
-        let samples =
-            self.samples.iter().enumerate().filter(|(k, _)| k % every == 0 || *k == last).map(|(_, s)| *s).collect();
+        let samples = self.samples.iter().enumerate().filter(|(k, _)| self.keeps(*k, every)).map(|(_, s)| *s).collect();
         FlightLog { samples, control_period_s: self.control_period_s * every as f64, ..self.clone_header() }
     }
 
@@ -114,24 +119,30 @@ impl Recorder for FlightLog {
     }
 }
 
-/// Keeps every `every`-th sample and the last one: the same samples `FlightLog::decimated`
-/// keeps, without holding the full-rate log first.
+/// Keeps every `every`-th sample and the last one while the vehicle flies: the samples
+/// `FlightLog::keeps` names, without holding the full-rate log first (tested equal to `decimated`).
 pub struct Thinned<'a> {
     pub log: &'a mut FlightLog,
     pub every: usize,
 }
 
+/// Sample `k` falls on the stride of every `every`-th sample.
 // `is_multiple_of` would need Rust 1.87; the workspace promises 1.80.
 #[allow(clippy::manual_is_multiple_of)]
+#[inline]
+fn on_stride(k: usize, every: usize) -> bool {
+    k % every.max(1) == 0
+}
+
 impl Recorder for Thinned<'_> {
     #[inline]
     fn record(&mut self, k: usize, s: &Sample) {
-        if k % self.every.max(1) == 0 {
+        if on_stride(k, self.every) {
             self.log.push(*s);
         }
     }
     fn finish(&mut self, k: usize, last: &Sample) {
-        if k % self.every.max(1) != 0 {
+        if !on_stride(k, self.every) {
             self.log.push(*last);
         }
     }
