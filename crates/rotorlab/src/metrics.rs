@@ -169,12 +169,17 @@ pub struct MetricsConfig {
     pub settling_tolerance_m: f64,
 }
 
-/// One window's error integrals, fed sample by sample (trapezoidal rule).
+/// One window's error integrals of the four channels, fed sample by sample (trapezoidal rule).
+/// The channels are lanes of arrays: the same arithmetic per channel as one channel alone, in
+/// a shape the compiler vectorises; the window bookkeeping depends on t only and is shared.
 #[derive(Debug, Clone, Copy)]
 struct ErrorWindow {
     /// Samples before this time are outside the window, s.
     from: f64,
-    stats: ErrorStats,
+    iae: [f64; 4],
+    ise: [f64; 4],
+    itae: [f64; 4],
+    max_abs: [f64; 4],
     t0: Option<f64>,
     t_end: f64,
     /// The previous sample was inside the window.
@@ -183,23 +188,25 @@ struct ErrorWindow {
 
 impl ErrorWindow {
     fn new(from: f64) -> Self {
-        Self { from, stats: ErrorStats::default(), t0: None, t_end: 0.0, inside: false }
+        Self { from, iae: [0.0; 4], ise: [0.0; 4], itae: [0.0; 4], max_abs: [0.0; 4], t0: None, t_end: 0.0, inside: false }
     }
 
-    /// Sample (t, e); `prev` is the previous sample (t, e), if any.
-    #[inline]
-    fn push(&mut self, prev: Option<(f64, f64)>, t: f64, e: f64) {
-        let s = &mut self.stats;
-        if let (true, Some((tp, ep))) = (self.inside, prev) {
+    /// Sample (t, |e|); `prev` is the previous sample (t, |e|), if any.
+    #[inline(always)]
+    fn push(&mut self, prev: Option<(f64, &[f64; 4])>, t: f64, b: &[f64; 4]) {
+        if let (true, Some((tp, a))) = (self.inside, prev) {
             let h = t - tp;
-            let (a, b) = (ep.abs(), e.abs());
-            s.iae += 0.5 * h * (a + b);
-            s.ise += 0.5 * h * (a * a + b * b);
-            s.itae += 0.5 * h * (tp * a + t * b);
+            for c in 0..4 {
+                self.iae[c] += 0.5 * h * (a[c] + b[c]);
+                self.ise[c] += 0.5 * h * (a[c] * a[c] + b[c] * b[c]);
+                self.itae[c] += 0.5 * h * (tp * a[c] + t * b[c]);
+            }
         }
         self.inside = t + 1e-12 >= self.from;
         if self.inside {
-            s.max_abs = s.max_abs.max(e.abs());
+            for c in 0..4 {
+                self.max_abs[c] = self.max_abs[c].max(b[c]);
+            }
             if self.t0.is_none() {
                 self.t0 = Some(t);
             }
@@ -207,21 +214,29 @@ impl ErrorWindow {
         }
     }
 
-    fn finish(&self) -> ErrorStats {
-        let mut s = self.stats;
+    /// Channel `c`'s statistics.
+    fn finish(&self, c: usize) -> ErrorStats {
         let len = self.t_end - self.t0.unwrap_or(self.t_end);
-        s.rmse = if len > 0.0 { (s.ise / len).sqrt() } else { 0.0 };
-        s
+        let ise = self.ise[c];
+        ErrorStats {
+            iae: self.iae[c],
+            ise,
+            itae: self.itae[c],
+            rmse: if len > 0.0 { (ise / len).sqrt() } else { 0.0 },
+            max_abs: self.max_abs[c],
+        }
     }
 }
 
 #[cfg(test)]
 fn error_stats(t: &[f64], e: &[f64], from: f64) -> ErrorStats {
     let mut w = ErrorWindow::new(from);
+    let lanes = |k: usize| [e[k].abs(); 4];
     for k in 0..t.len() {
-        w.push((k > 0).then(|| (t[k - 1], e[k - 1])), t[k], e[k]);
+        let prev = (k > 0).then(|| (t[k - 1], lanes(k - 1)));
+        w.push(prev.as_ref().map(|(tp, a)| (*tp, a)), t[k], &lanes(k));
     }
-    w.finish()
+    w.finish(0)
 }
 
 /// Share of power above `cutoff_hz` of a uniformly sampled signal (mean removed, zero-padded to
@@ -266,13 +281,27 @@ impl Spectrum {
             return f64::NAN;
         }
         let df = 1.0 / (n as f64 * dt);
+        // The bins above the cutoff are a suffix: find its first bin (the same test per bin as
+        // summing with a branch), then sum both parts in bin order.
+        let above = |k: usize| k as f64 * df > cutoff_hz;
+        let last = self.out.len() - 1;
+        let guess = if cutoff_hz.is_finite() && df > 0.0 { ((cutoff_hz / df).max(0.0) as usize).clamp(1, last + 1) } else { 1 };
+        let mut first = guess;
+        while first > 1 && above(first - 1) {
+            first -= 1;
+        }
+        while first <= last && !above(first) {
+            first += 1;
+        }
+        let power = |c: &realfft::num_complex::Complex<f64>| c.re * c.re + c.im * c.im;
         let (mut total, mut high) = (0.0, 0.0);
-        for (k, c) in self.out.iter().enumerate().skip(1) {
-            let p = c.re * c.re + c.im * c.im;
+        for c in &self.out[1..first] {
+            total += power(c);
+        }
+        for c in &self.out[first..] {
+            let p = power(c);
             total += p;
-            if k as f64 * df > cutoff_hz {
-                high += p;
-            }
+            high += p;
         }
         if total > 0.0 {
             high / total
@@ -299,10 +328,11 @@ pub struct MetricsAccumulator {
     n: usize,
     t_first: f64,
     prev: Option<PrevSample>,
-    whole: [ErrorWindow; 4],
-    after: [ErrorWindow; 4],
+    whole: ErrorWindow,
+    after: ErrorWindow,
     energy: [f64; 4],
     tv: [f64; 4],
+    /// The inputs, kept for their spectra.
     inputs: [Vec<f64>; 4],
     rotors: Option<bool>,
     rotor_energy: f64,
@@ -314,25 +344,33 @@ pub struct MetricsAccumulator {
 #[derive(Debug, Clone, Copy)]
 struct PrevSample {
     t: f64,
-    e: [f64; 4],
+    /// |e| of the four channels.
+    e_abs: [f64; 4],
     u: [f64; 4],
     p: f64,
 }
 
 impl MetricsAccumulator {
-    /// For samples `dt_s` apart, with room for `capacity` of them.
+    /// For samples `dt_s` apart, with room for `capacity` of them. The input columns come from
+    /// the thread's pool (an accumulator dropped returns them), so that the flights of a
+    /// campaign allocate, and fault in fresh pages, once per thread rather than once per flight.
     pub fn new(cfg: &MetricsConfig, dt_s: f64, capacity: usize) -> Self {
+        let mut inputs = INPUT_COLUMNS.with(|cell| std::mem::take(&mut *cell.borrow_mut()));
+        for c in &mut inputs {
+            c.clear();
+            c.reserve(capacity);
+        }
         Self {
             cfg: *cfg,
             dt_s,
             n: 0,
             t_first: 0.0,
             prev: None,
-            whole: [ErrorWindow::new(f64::NEG_INFINITY); 4],
-            after: [ErrorWindow::new(cfg.settle_time_s); 4],
+            whole: ErrorWindow::new(f64::NEG_INFINITY),
+            after: ErrorWindow::new(cfg.settle_time_s),
             energy: [0.0; 4],
             tv: [0.0; 4],
-            inputs: std::array::from_fn(|_| Vec::with_capacity(capacity)),
+            inputs,
             rotors: None,
             rotor_energy: 0.0,
             last_violation: None,
@@ -350,28 +388,29 @@ impl MetricsAccumulator {
             x.state.position_m[2] - x.reference.pos[0][2],
             wrap_pi(x.state.euler_rad[2] - x.reference.yaw[0]),
         ];
+        let e_abs = e.map(f64::abs);
         let u = x.command.as_array();
         let rotors = *self.rotors.get_or_insert(x.rotor_speeds_radps.is_some());
         let p = match (self.cfg.rotor_torque_constant, rotors) {
             (Some(km), true) => x.rotor_speeds_radps.map(|w| w.iter().map(|w| km * w.powi(3)).sum()).unwrap_or(0.0),
             _ => 0.0,
         };
-        let prev = self.prev.map(|q| (q.t, q.e));
-        for c in 0..4 {
-            let pc = prev.map(|(tp, ep)| (tp, ep[c]));
-            self.whole[c].push(pc, t, e[c]);
-            self.after[c].push(pc, t, e[c]);
-            self.inputs[c].push(u[c]);
+        let prev = self.prev.as_ref().map(|q| (q.t, &q.e_abs));
+        self.whole.push(prev, t, &e_abs);
+        self.after.push(prev, t, &e_abs);
+        for (column, v) in self.inputs.iter_mut().zip(u) {
+            column.push(v);
         }
         match self.prev {
             None => self.t_first = t,
             Some(q) => {
                 let h = t - q.t;
-                for (c, (&now, &before)) in u.iter().zip(&q.u).enumerate() {
-                    let offset = if c == 0 { self.cfg.weight_n } else { 0.0 };
-                    let (a, b) = (before - offset, now - offset);
+                // u_s's energy is of its deviation from the nominal weight.
+                let offset = [self.cfg.weight_n, 0.0, 0.0, 0.0];
+                for c in 0..4 {
+                    let (a, b) = (q.u[c] - offset[c], u[c] - offset[c]);
                     self.energy[c] += 0.5 * h * (a * a + b * b);
-                    self.tv[c] += (now - before).abs();
+                    self.tv[c] += (u[c] - q.u[c]).abs();
                 }
                 self.rotor_energy += 0.5 * h * (q.p + p);
                 if self.last_violation == Some(self.n - 1) {
@@ -379,24 +418,24 @@ impl MetricsAccumulator {
                 }
             }
         }
-        let err = (0..3).map(|i| (x.state.position_m[i] - x.reference.pos[0][i]).powi(2)).sum::<f64>().sqrt();
+        let err = (0..3).map(|i| e[i].powi(2)).sum::<f64>().sqrt();
         if err > self.cfg.settling_tolerance_m {
             self.last_violation = Some(self.n);
             self.t_after_violation = None;
         }
-        self.prev = Some(PrevSample { t, e, u, p });
+        self.prev = Some(PrevSample { t, e_abs, u, p });
         self.n += 1;
     }
 
     /// The metrics of the samples folded in so far.
     pub fn finish(&self) -> Metrics {
-        let t_last = self.prev.map(|q| q.t).unwrap_or(0.0);
-        let duration = if self.n > 0 { t_last - self.t_first } else { 0.0 };
-        let channel = |c: usize| ChannelMetrics { whole: self.whole[c].finish(), after_settle: self.after[c].finish() };
         let shares: [f64; 4] = SPECTRUM.with(|cell| {
             let (spectrum, buf) = &mut *cell.borrow_mut();
             std::array::from_fn(|c| spectrum.share_of(&self.inputs[c], buf, self.dt_s, self.cfg.hf_cutoff_hz))
         });
+        let t_last = self.prev.map(|q| q.t).unwrap_or(0.0);
+        let duration = if self.n > 0 { t_last - self.t_first } else { 0.0 };
+        let channel = |c: usize| ChannelMetrics { whole: self.whole.finish(c), after_settle: self.after.finish(c) };
         let input = |c: usize| InputMetrics {
             energy: self.energy[c],
             total_variation: self.tv[c],
@@ -428,6 +467,31 @@ impl Recorder for MetricsAccumulator {
     fn record(&mut self, _k: usize, s: &Sample) {
         self.push(s);
     }
+}
+
+impl Drop for MetricsAccumulator {
+    /// Returns the input columns to the thread's pool (unless they are larger than
+    /// `POOLED_SAMPLES_MAX`, or the pool holds larger ones).
+    fn drop(&mut self) {
+        let cap = self.inputs[0].capacity();
+        if cap <= POOLED_SAMPLES_MAX {
+            INPUT_COLUMNS.with(|cell| {
+                let mut pool = cell.borrow_mut();
+                if pool[0].capacity() < cap {
+                    *pool = std::mem::take(&mut self.inputs);
+                }
+            });
+        }
+    }
+}
+
+/// Longest input columns a thread keeps for its next flight: 2^21 samples (35 min at 1 kHz,
+/// 64 MiB for the four).
+const POOLED_SAMPLES_MAX: usize = 1 << 21;
+
+thread_local! {
+    /// The input columns of the thread's last accumulator, for its next one.
+    static INPUT_COLUMNS: std::cell::RefCell<[Vec<f64>; 4]> = std::cell::RefCell::new(Default::default());
 }
 
 /// Computes every metric from a log (the same arithmetic as the streaming `MetricsAccumulator`).
