@@ -188,7 +188,16 @@ struct ErrorWindow {
 
 impl ErrorWindow {
     fn new(from: f64) -> Self {
-        Self { from, iae: [0.0; 4], ise: [0.0; 4], itae: [0.0; 4], max_abs: [0.0; 4], t0: None, t_end: 0.0, inside: false }
+        Self {
+            from,
+            iae: [0.0; 4],
+            ise: [0.0; 4],
+            itae: [0.0; 4],
+            max_abs: [0.0; 4],
+            t0: None,
+            t_end: 0.0,
+            inside: false,
+        }
     }
 
     /// Sample (t, |e|); `prev` is the previous sample (t, |e|), if any.
@@ -285,7 +294,8 @@ impl Spectrum {
         // summing with a branch), then sum both parts in bin order.
         let above = |k: usize| k as f64 * df > cutoff_hz;
         let last = self.out.len() - 1;
-        let guess = if cutoff_hz.is_finite() && df > 0.0 { ((cutoff_hz / df).max(0.0) as usize).clamp(1, last + 1) } else { 1 };
+        let guess =
+            if cutoff_hz.is_finite() && df > 0.0 { ((cutoff_hz / df).max(0.0) as usize).clamp(1, last + 1) } else { 1 };
         let mut first = guess;
         while first > 1 && above(first - 1) {
             first -= 1;

@@ -117,6 +117,118 @@ fn inertia_tensor(v: &VehicleParams, p: &[f64; 3]) -> Matrix3<f64> {
     Matrix3::new(v.ixx, -ixy, -ixz, -ixy, v.iyy, -iyz, -ixz, -iyz, v.izz)
 }
 
+/// What the state derivative needs that is fixed over one control interval (the payload, the
+/// rotors' effectiveness, the airframe): gathered once per `advance`, not once per stage.
+#[derive(Debug, Clone, Copy)]
+struct Interval {
+    mass_kg: f64,
+    gravity_mps2: f64,
+    motor_time_constant_s: f64,
+    rotor_inertia_kgm2: f64,
+    /// eta_i k_f: rotor i's thrust per w^2, N s^2.
+    thrust_per_w2: [f64; 4],
+    /// -s_i eta_i k_m: rotor i's drag torque about z_b per w^2, N m s^2.
+    yaw_per_w2: [f64; 4],
+    arm_m: f64,
+    offsets_m: [f64; 2],
+    com_offset_m: [f64; 3],
+    inertia: Matrix3<f64>,
+    inertia_inv: Matrix3<f64>,
+    /// No products of inertia: J w and J^-1 tau as three products (the same values: the
+    /// off-diagonal terms are zeros).
+    diagonal: bool,
+    drag_coeffs_nspm: [f64; 3],
+    mixer: Mixer,
+}
+
+impl Interval {
+    fn of(rb: &RigidBody) -> Self {
+        let (kf, km) = (rb.mixer.kf, rb.mixer.km);
+        Self {
+            mass_kg: rb.vehicle.mass_kg * rb.payload.mass_scale,
+            gravity_mps2: rb.vehicle.gravity_mps2,
+            motor_time_constant_s: rb.params.rotor.motor_time_constant_s,
+            rotor_inertia_kgm2: rb.params.rotor.rotor_inertia_kgm2,
+            thrust_per_w2: std::array::from_fn(|i| rb.eta[i] * kf),
+            yaw_per_w2: std::array::from_fn(|i| -SPIN[i] * rb.eta[i] * km),
+            arm_m: rb.vehicle.arm_m,
+            offsets_m: rb.params.offsets_m(rb.vehicle.arm_m),
+            com_offset_m: rb.payload.com_offset_m,
+            inertia: rb.inertia,
+            inertia_inv: rb.inertia_inv,
+            diagonal: rb.params.products_of_inertia == [0.0; 3],
+            drag_coeffs_nspm: rb.params.drag_coeffs_nspm,
+            mixer: rb.mixer,
+        }
+    }
+
+    /// J w.
+    #[inline(always)]
+    fn inertia_times(&self, w: &Vector3<f64>) -> Vector3<f64> {
+        if self.diagonal {
+            let j = &self.inertia;
+            Vector3::new(j[(0, 0)] * w.x, j[(1, 1)] * w.y, j[(2, 2)] * w.z)
+        } else {
+            self.inertia * w
+        }
+    }
+
+    /// J^-1 m.
+    #[inline(always)]
+    fn inverse_inertia_times(&self, m: &Vector3<f64>) -> Vector3<f64> {
+        if self.diagonal {
+            let j = &self.inertia_inv;
+            Vector3::new(j[(0, 0)] * m.x, j[(1, 1)] * m.y, j[(2, 2)] * m.z)
+        } else {
+            self.inertia_inv * m
+        }
+    }
+
+    /// The state derivative for held rotor speed commands `w_cmd`, channel disturbance `delta`
+    /// and `wind`, world frame.
+    #[inline(always)]
+    fn derivative(&self, x: &[f64; N], w_cmd: &[f64; 4], delta: [f64; 4], wind: Vector3<f64>, dx: &mut [f64; N]) {
+        let v = Vector3::from_column_slice(&x[VEL]);
+        let [qw, qi, qj, qk] = [0, 1, 2, 3].map(|n| x[QUAT.start + n]);
+        let q = UnitQuaternion::new_unchecked(Quaternion::new(qw, qi, qj, qk));
+        let w = Vector3::from_column_slice(&x[RATES]);
+        let speeds: [f64; 4] = std::array::from_fn(|i| x[ROTORS.start + i]);
+        let dspeeds: [f64; 4] = std::array::from_fn(|i| (w_cmd[i] - speeds[i]) / self.motor_time_constant_s); // motor lag
+                                                                                                              // T_i = eta_i k_f w_i^2; the rotors' drag torques -s_i eta_i k_m w_i^2 about z_b.
+        let forces: [f64; 4] = std::array::from_fn(|i| self.thrust_per_w2[i] * speeds[i] * speeds[i]);
+        let yaw: [f64; 4] = std::array::from_fn(|i| self.yaw_per_w2[i] * speeds[i] * speeds[i]);
+        let thrust = forces[0] + forces[1] + forces[2] + forces[3];
+        let drag_yaw = yaw[0] + yaw[1] + yaw[2] + yaw[3];
+        // A shifted centre of mass r leaves the thrust acting at -r from it: moment (-r) x F.
+        let r = self.com_offset_m;
+        let com_moment = Vector3::new(-r[0], -r[1], -r[2]).cross(&Vector3::new(0.0, 0.0, thrust));
+        let (tau_x, tau_y) = self.mixer.roll_pitch_torques(&forces, self.arm_m, self.offsets_m);
+        let tau = Vector3::new(tau_x, tau_y, drag_yaw) + com_moment;
+        // Rotor angular momentum along z_b and its rate (reaction torque of spinning the rotors up).
+        let jr = self.rotor_inertia_kgm2;
+        let h_rotor = (SPIN[0] * speeds[0] + SPIN[1] * speeds[1] + SPIN[2] * speeds[2] + SPIN[3] * speeds[3]) * jr;
+        let dh_rotor = (SPIN[0] * dspeeds[0] + SPIN[1] * dspeeds[1] + SPIN[2] * dspeeds[2] + SPIN[3] * dspeeds[3]) * jr;
+        let h = self.inertia_times(&w) + Vector3::new(0.0, 0.0, h_rotor);
+        // Euler's equation for airframe + rotors: J w' = tau - w x (J w + h_r) - h_r'.
+        // The paper's channel disturbances act as angular accelerations (signs: conventions.md).
+        let dw = self.inverse_inertia_times(&(tau - w.cross(&h) - Vector3::new(0.0, 0.0, dh_rotor)))
+            + Vector3::new(-delta[1], -delta[2], delta[3]);
+        // Translation: thrust along z_b, linear drag on the air-relative velocity, gravity.
+        let v_air_body = q.inverse_transform_vector(&(v - wind));
+        let d = &self.drag_coeffs_nspm;
+        let drag_body = Vector3::new(-d[0] * v_air_body.x, -d[1] * v_air_body.y, -d[2] * v_air_body.z);
+        let f_world = q.transform_vector(&(Vector3::new(0.0, 0.0, thrust) + drag_body));
+        let acc = f_world / self.mass_kg + Vector3::new(0.0, 0.0, -self.gravity_mps2 + delta[0]);
+        // q' = q (0, w) / 2
+        let dq = q.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
+        dx[POS].copy_from_slice(v.as_slice());
+        dx[VEL].copy_from_slice(acc.as_slice());
+        dx[QUAT].copy_from_slice(&[dq.w, dq.i, dq.j, dq.k]);
+        dx[RATES].copy_from_slice(dw.as_slice());
+        dx[ROTORS].copy_from_slice(&dspeeds);
+    }
+}
+
 /// The rigid-body plant.
 #[derive(Debug, Clone)]
 pub struct RigidBody {
@@ -231,53 +343,8 @@ impl RigidBody {
     /// State derivative for held rotor speed commands `w_cmd` and channel disturbance `delta`.
     #[inline]
     fn derivative(&self, x: &[f64; N], w_cmd: &[f64; 4], delta: [f64; 4], wind: Vector3<f64>, dx: &mut [f64; N]) {
-        let mass = self.vehicle.mass_kg * self.payload.mass_scale;
-        let eta = self.eta;
-        let v = Vector3::from_column_slice(&x[VEL]);
-        let [qw, qi, qj, qk] = [0, 1, 2, 3].map(|n| x[QUAT.start + n]);
-        let q = UnitQuaternion::new_unchecked(Quaternion::new(qw, qi, qj, qk));
-        let w = Vector3::from_column_slice(&x[RATES]);
-        let rp = &self.params.rotor;
-        let mut speeds = [0.0; 4];
-        let mut dspeeds = [0.0; 4];
-        let mut forces = [0.0; 4];
-        for i in 0..4 {
-            speeds[i] = x[ROTORS.start + i];
-            dspeeds[i] = (w_cmd[i] - speeds[i]) / rp.motor_time_constant_s; // motor lag
-            forces[i] = eta[i] * self.mixer.kf * speeds[i] * speeds[i]; // T = k_f w^2, times the rotor's effectiveness
-        }
-        let thrust: f64 = forces.iter().sum();
-        // Moments of the rotor forces and the rotors' drag torques (-s_i k_m w_i^2 about z_b).
-        let drag_yaw: f64 = (0..4).map(|i| -SPIN[i] * eta[i] * self.mixer.km * speeds[i] * speeds[i]).sum();
-        // A shifted centre of mass r leaves the thrust acting at -r from it: moment (-r) x F.
-        let r = self.payload.com_offset_m;
-        let com_moment = Vector3::new(-r[0], -r[1], -r[2]).cross(&Vector3::new(0.0, 0.0, thrust));
-        let (tau_x, tau_y) =
-            self.mixer.roll_pitch_torques(&forces, self.vehicle.arm_m, self.params.offsets_m(self.vehicle.arm_m));
-        let tau = Vector3::new(tau_x, tau_y, drag_yaw) + com_moment;
-        // Rotor angular momentum along z_b and its rate (reaction torque of spinning the rotors up).
-        let h_rotor: f64 = (0..4).map(|i| SPIN[i] * speeds[i]).sum::<f64>() * rp.rotor_inertia_kgm2;
-        let dh_rotor: f64 = (0..4).map(|i| SPIN[i] * dspeeds[i]).sum::<f64>() * rp.rotor_inertia_kgm2;
-        let h = self.inertia * w + Vector3::new(0.0, 0.0, h_rotor);
-        // Euler's equation for airframe + rotors: J w' = tau - w x (J w + h_r) - h_r'.
-        // The paper's channel disturbances act as angular accelerations (signs: conventions.md).
-        let dw = self.inertia_inv * (tau - w.cross(&h) - Vector3::new(0.0, 0.0, dh_rotor))
-            + Vector3::new(-delta[1], -delta[2], delta[3]);
-        // Translation: thrust along z_b, linear drag on the air-relative velocity, gravity.
-        let v_air_body = q.inverse_transform_vector(&(v - wind));
-        let d = &self.params.drag_coeffs_nspm;
-        let drag_body = Vector3::new(-d[0] * v_air_body.x, -d[1] * v_air_body.y, -d[2] * v_air_body.z);
-        let f_world = q.transform_vector(&(Vector3::new(0.0, 0.0, thrust) + drag_body));
-        let acc = f_world / mass + Vector3::new(0.0, 0.0, -self.vehicle.gravity_mps2 + delta[0]);
-        // q' = q (0, w) / 2
-        let dq = q.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
-        dx[POS].copy_from_slice(v.as_slice());
-        dx[VEL].copy_from_slice(acc.as_slice());
-        dx[QUAT].copy_from_slice(&[dq.w, dq.i, dq.j, dq.k]);
-        dx[RATES].copy_from_slice(dw.as_slice());
-        dx[ROTORS].copy_from_slice(&dspeeds);
+        Interval::of(self).derivative(x, w_cmd, delta, wind, dx)
     }
-
     /// Integrates with the rotor speed commands held. A command outside the rotors' speed range
     /// is clamped first: a motor cannot be asked to lag toward a speed it cannot reach.
     pub fn advance_with_speed_commands(
@@ -294,10 +361,11 @@ impl RigidBody {
         let mut x = self.x;
         let mut solver = self.solver.clone();
         let mut at = StageLoads::new(loads);
+        let interval = Interval::of(self);
         let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| {
             let (accel, wind) = at.at(t);
             let wind = if at.has_wind() { Vector3::from(wind) } else { Vector3::zeros() };
-            self.derivative(s, &w_cmd, accel, wind, ds)
+            interval.derivative(s, &w_cmd, accel, wind, ds)
         };
         let mut post = |s: &mut [f64; N]| {
             let n = s[QUAT].iter().map(|v| v * v).sum::<f64>().sqrt();

@@ -64,7 +64,7 @@ impl FlightLog {
             controller: controller.into(),
             diagnostic_names: diagnostic_names.iter().map(|s| s.to_string()).collect(),
             control_period_s,
-            samples: Vec::with_capacity(n),
+            samples: prefaulted(n),
         }
     }
 
@@ -175,4 +175,44 @@ impl<R: Recorder + ?Sized> Recorder for &mut R {
     fn finish(&mut self, k: usize, last: &Sample) {
         (**self).finish(k, last);
     }
+}
+
+/// A vector with room for `n` items whose memory the kernel maps ahead of the flight that fills
+/// it. A long log is tens of MB of fresh pages; faulting them in one by one as the samples land
+/// costs the flight about half its time (a trap per 4 KiB page, in a VM an exit too). On Linux a
+/// helper thread asks for them all at once (`madvise(MADV_POPULATE_WRITE)`, which maps the
+/// pages without touching their contents, so the flight writing into them meanwhile is not a
+/// data race); the pages it has not reached yet fault in as before. Elsewhere, or for a small
+/// log, a plain `Vec::with_capacity`.
+pub(crate) fn prefaulted<T>(n: usize) -> Vec<T> {
+    let v = Vec::with_capacity(n);
+    #[cfg(target_os = "linux")]
+    populate_async(v.as_ptr() as usize, v.capacity() * std::mem::size_of::<T>());
+    v
+}
+
+/// Logs smaller than this fault in cheaply enough (and may reuse the heap's pages).
+#[cfg(target_os = "linux")]
+const PREFAULT_MIN_BYTES: usize = 4 << 20;
+
+#[cfg(target_os = "linux")]
+fn populate_async(start: usize, bytes: usize) {
+    const PAGE: usize = 4096;
+    if bytes < PREFAULT_MIN_BYTES {
+        return;
+    }
+    let (a, e) = ((start + PAGE - 1) & !(PAGE - 1), (start + bytes) & !(PAGE - 1));
+    if e <= a {
+        return;
+    }
+    // A thread that cannot start leaves the pages to fault in as the log fills.
+    let _ = std::thread::Builder::new().name("rotorlab-prefault".into()).spawn(move || {
+        // SAFETY: MADV_POPULATE_WRITE only maps pages of the range (zero-filled where none was
+        // mapped, untouched where one was); it reads and writes no memory of the program. If
+        // the log was freed meanwhile the call fails harmlessly (ENOMEM) or maps pages of
+        // whatever now lives there, contents unchanged. The result is advice: ignored.
+        unsafe {
+            libc::madvise(a as *mut libc::c_void, e - a, libc::MADV_POPULATE_WRITE);
+        }
+    });
 }
