@@ -213,8 +213,8 @@ impl ErrorWindow {
         }
         self.inside = t + 1e-12 >= self.from;
         if self.inside {
-            for c in 0..4 {
-                self.max_abs[c] = self.max_abs[c].max(b[c]);
+            for (m, b) in self.max_abs.iter_mut().zip(b) {
+                *m = m.max(*b);
             }
             if self.t0.is_none() {
                 self.t0 = Some(t);
