@@ -185,10 +185,17 @@ impl<R: Recorder + ?Sized> Recorder for &mut R {
 /// data race); the pages it has not reached yet fault in as before. Elsewhere, or for a small
 /// log, a plain `Vec::with_capacity`.
 pub(crate) fn prefaulted<T>(n: usize) -> Vec<T> {
+    prefaulted_with_helper(n).0
+}
+
+/// `prefaulted`, and the helper thread if one was started.
+fn prefaulted_with_helper<T>(n: usize) -> (Vec<T>, Option<std::thread::JoinHandle<()>>) {
     let v = Vec::with_capacity(n);
     #[cfg(target_os = "linux")]
-    populate_async(v.as_ptr() as usize, v.capacity() * std::mem::size_of::<T>());
-    v
+    let helper = populate_async(v.as_ptr() as usize, v.capacity() * std::mem::size_of::<T>());
+    #[cfg(not(target_os = "linux"))]
+    let helper = None;
+    (v, helper)
 }
 
 /// Logs smaller than this fault in cheaply enough (and may reuse the heap's pages).
@@ -196,23 +203,50 @@ pub(crate) fn prefaulted<T>(n: usize) -> Vec<T> {
 const PREFAULT_MIN_BYTES: usize = 4 << 20;
 
 #[cfg(target_os = "linux")]
-fn populate_async(start: usize, bytes: usize) {
+fn populate_async(start: usize, bytes: usize) -> Option<std::thread::JoinHandle<()>> {
     const PAGE: usize = 4096;
     if bytes < PREFAULT_MIN_BYTES {
-        return;
+        return None;
     }
     let (a, e) = ((start + PAGE - 1) & !(PAGE - 1), (start + bytes) & !(PAGE - 1));
     if e <= a {
-        return;
+        return None;
     }
     // A thread that cannot start leaves the pages to fault in as the log fills.
-    let _ = std::thread::Builder::new().name("rotorlab-prefault".into()).spawn(move || {
-        // SAFETY: MADV_POPULATE_WRITE only maps pages of the range (zero-filled where none was
-        // mapped, untouched where one was); it reads and writes no memory of the program. If
-        // the log was freed meanwhile the call fails harmlessly (ENOMEM) or maps pages of
-        // whatever now lives there, contents unchanged. The result is advice: ignored.
-        unsafe {
-            libc::madvise(a as *mut libc::c_void, e - a, libc::MADV_POPULATE_WRITE);
+    std::thread::Builder::new()
+        .name("rotorlab-prefault".into())
+        .spawn(move || {
+            // SAFETY: MADV_POPULATE_WRITE only maps pages of the range (zero-filled where none was
+            // mapped, untouched where one was); it reads and writes no memory of the program. If
+            // the log was freed meanwhile the call fails harmlessly (ENOMEM) or maps pages of
+            // whatever now lives there, contents unchanged. The result is advice: ignored.
+            unsafe {
+                libc::madvise(a as *mut libc::c_void, e - a, libc::MADV_POPULATE_WRITE);
+            }
+        })
+        .ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_log_filled_while_its_pages_are_mapped_keeps_every_value() {
+        // 16 MiB: above the threshold, so a helper maps the pages while this thread writes.
+        let n = (16 << 20) / std::mem::size_of::<[f64; 4]>();
+        let (mut v, helper) = prefaulted_with_helper::<[f64; 4]>(n);
+        assert!(v.capacity() >= n);
+        #[cfg(target_os = "linux")]
+        assert!(helper.is_some(), "a large log is mapped ahead");
+        for k in 0..n {
+            v.push([k as f64, -(k as f64), 0.5, 1.0]);
         }
-    });
+        if let Some(h) = helper {
+            h.join().unwrap();
+        }
+        assert!(v.iter().enumerate().all(|(k, s)| *s == [k as f64, -(k as f64), 0.5, 1.0]));
+        let (small, none) = prefaulted_with_helper::<u8>(1000);
+        assert!(small.capacity() >= 1000 && none.is_none());
+    }
 }
