@@ -3,6 +3,9 @@
 //! - `paper_matrix_100s_no_figures`: the 48 cells of the paper matrix at 100 s on all cores with
 //!   thinned logs, as `rotorlab paper --no-figures` flies them (the beyond-the-paper and tuned
 //!   flights and the writing excluded).
+//! - `paper_matrix_and_beyond_100s_no_figures`: those 48 cells and the 28 beyond-the-paper
+//!   rigid-body flights together (`beyond::run_with_matrix`: 64 distinct flights), thinned logs,
+//!   nothing written.
 //! - `sweep_1000_flights_30s`: 1,000 flights of 30 s at 1 ms on the rigid body, BSC, the
 //!   vehicle's mass sampled (normal, 0.8 kg, sd 0.04), metrics only, on 1 and on 2 threads (a
 //!   rayon pool of that size): what `rotorlab sweep` does per flight, without its CSV.
@@ -26,6 +29,21 @@ fn main() {
 fn paper_matrix_100s_no_figures() -> usize {
     let s = PaperSettings { thin_logs: true, ..PaperSettings::default() };
     paper::run_cases(&paper::matrix(), &s, |_, _| Ok(())).unwrap().len()
+}
+
+#[divan::bench(sample_count = 3)]
+fn paper_matrix_and_beyond_100s_no_figures() -> usize {
+    let s = PaperSettings { thin_logs: true, ..PaperSettings::default() };
+    let contenders = rotorlab_experiment::contenders::defaults();
+    let (cases, rows) = rotorlab_experiment::beyond::run_with_matrix(
+        &paper::matrix(),
+        &contenders,
+        &s,
+        |_, _| Ok(()),
+        |_, _, _| Ok(()),
+    )
+    .unwrap();
+    cases.len() + rows.len()
 }
 
 const SPEC: &str = r#"

@@ -100,6 +100,108 @@ where
         .collect()
 }
 
+/// Whether two scenarios fly the same flight: equal but for their name, their description and
+/// the controller's label where that label is what the controller would be called anyway (it
+/// names the log's controller column, nothing else).
+pub fn same_flight(a: &Scenario, b: &Scenario) -> bool {
+    let norm = |s: &Scenario| {
+        let mut s = s.clone();
+        s.name.clear();
+        s.description.clear();
+        let label = s.controller.label();
+        s.controller.set_name(&label);
+        s
+    };
+    norm(a) == norm(b)
+}
+
+/// Who asked for a flight: a case of the matrix or a job beyond it (indices into their lists).
+#[derive(Debug, Clone, Copy)]
+enum Asker {
+    Matrix(usize),
+    Beyond(usize),
+}
+
+/// The paper matrix (`paper::run_cases`) and the flights beyond it (`run`) on all cores at once,
+/// with each callback seeing each of its runs. A flight both ask for (the rigid-body cells at
+/// 1 ms of the contenders that are also the paper's: BSC, BSC-sat, FBSC, when their settings are
+/// the built-ins) is flown once and handed to both while it is in memory: the same results as
+/// the two calls in turn, with 12 of the 76 flights not flown twice and no wait between them.
+pub fn run_with_matrix<F, G>(
+    cases: &[PaperCase],
+    contenders: &[Contender],
+    settings: &PaperSettings,
+    each_case: F,
+    each_beyond: G,
+) -> Result<(Vec<crate::paper::CaseResult>, Vec<BeyondRow>), RunError>
+where
+    F: Fn(&crate::paper::CaseResult, &RunResult) -> Result<(), RunError> + Sync,
+    G: Fn(&BeyondRow, &Scenario, &RunResult) -> Result<(), RunError> + Sync,
+{
+    let matrix: Vec<Scenario> = cases.iter().map(|c| c.scenario(settings)).collect();
+    let jobs: Vec<(BeyondCell, &Contender)> =
+        cells().into_iter().flat_map(|cell| contenders.iter().map(move |c| (cell, c))).collect();
+    let beyond: Vec<Scenario> = jobs.iter().map(|(cell, c)| scenario(*cell, c, settings)).collect();
+    // The distinct flights, each with everyone who asked for it (in the order asked).
+    let mut flights: Vec<(&Scenario, Vec<Asker>)> = Vec::new();
+    let asked = matrix.iter().enumerate().map(|(i, sc)| (sc, Asker::Matrix(i)));
+    for (sc, who) in asked.chain(beyond.iter().enumerate().map(|(j, sc)| (sc, Asker::Beyond(j)))) {
+        match flights.iter_mut().find(|(flown, _)| same_flight(flown, sc)) {
+            Some((_, askers)) => askers.push(who),
+            None => flights.push((sc, vec![who])),
+        }
+    }
+    // 76 values, each moved once: their size does not matter.
+    #[allow(clippy::large_enum_variant)]
+    enum Done {
+        Case(usize, crate::paper::CaseResult),
+        Row(usize, BeyondRow),
+    }
+    let done: Vec<Vec<Done>> = flights
+        .par_iter()
+        .map(|(sc, askers)| {
+            let r = fly_scenario(sc)?;
+            askers
+                .iter()
+                .map(|who| match *who {
+                    Asker::Matrix(i) => {
+                        let cr = crate::paper::CaseResult {
+                            case: cases[i],
+                            outcome: r.flight.outcome,
+                            metrics: r.metrics.clone(),
+                            samples: r.flight.samples,
+                            scenario: matrix[i].clone(),
+                        };
+                        each_case(&cr, &r)?;
+                        Ok(Done::Case(i, cr))
+                    }
+                    Asker::Beyond(j) => {
+                        let (cell, c) = jobs[j];
+                        let row = BeyondRow {
+                            cell,
+                            contender: c.label.clone(),
+                            outcome: r.flight.outcome,
+                            metrics: r.metrics.clone(),
+                        };
+                        each_beyond(&row, &beyond[j], &r)?;
+                        Ok(Done::Row(j, row))
+                    }
+                })
+                .collect()
+        })
+        .collect::<Result<_, RunError>>()?;
+    let mut results: Vec<Option<crate::paper::CaseResult>> = (0..cases.len()).map(|_| None).collect();
+    let mut rows: Vec<Option<BeyondRow>> = (0..jobs.len()).map(|_| None).collect();
+    for d in done.into_iter().flatten() {
+        match d {
+            Done::Case(i, cr) => results[i] = Some(cr),
+            Done::Row(j, row) => rows[j] = Some(row),
+        }
+    }
+    // Every case and job was asked for exactly once above.
+    Ok((results.into_iter().flatten().collect(), rows.into_iter().flatten().collect()))
+}
+
 /// A contender's standing over the cells: ranks by IAE of x + y + z (1 best; a diverged flight
 /// ranks below every flight that flew, ties among diverged flights by how long they flew).
 #[derive(Debug, Clone, PartialEq)]

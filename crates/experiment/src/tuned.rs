@@ -66,33 +66,36 @@ pub fn run() -> Result<Vec<TunedRow>, RunError> {
             jobs.push((label.to_string(), true, t.clone()));
         }
     }
-    jobs.par_iter()
-        .map(|(label, is_tuned, c)| {
-            let mut costs = Vec::new();
-            let mut iae = Vec::new();
-            let mut tv = Vec::new();
-            let mut diverged = 0;
-            for base in &flights {
-                let mut sc = base.clone();
-                sc.controller = c.config(sc.control_period_s);
-                let r = fly_scenario_logging(&sc, Logging::Off)?;
-                costs.push(flight_cost(&COST, PENALTY, &r.flight.outcome, &r.metrics, sc.duration_s));
-                if r.flight.outcome.diverged() {
-                    diverged += 1;
-                } else {
-                    iae.push(r.metrics.iae_xyz());
-                    tv.push(r.metrics.tv_per_s_total());
-                }
-            }
-            Ok(TunedRow {
+    // Every (contender, flight) pair is one task, so that the two cores stay busy to the end
+    // (a contender whose flights diverge early finishes long before one whose flights fly).
+    let pairs: Vec<(usize, usize)> = (0..jobs.len()).flat_map(|j| (0..flights.len()).map(move |f| (j, f))).collect();
+    let flown: Vec<(f64, Option<(f64, f64)>)> = pairs
+        .par_iter()
+        .map(|&(j, f)| {
+            let mut sc = flights[f].clone();
+            sc.controller = jobs[j].2.config(sc.control_period_s);
+            let r = fly_scenario_logging(&sc, Logging::Off)?;
+            let cost = flight_cost(&COST, PENALTY, &r.flight.outcome, &r.metrics, sc.duration_s);
+            let flew = (!r.flight.outcome.diverged()).then(|| (r.metrics.iae_xyz(), r.metrics.tv_per_s_total()));
+            Ok((cost, flew))
+        })
+        .collect::<Result<_, RunError>>()?;
+    Ok(jobs
+        .iter()
+        .zip(flown.chunks(flights.len().max(1)))
+        .map(|((label, is_tuned, _), results)| {
+            let costs: Vec<f64> = results.iter().map(|r| r.0).collect();
+            let iae: Vec<f64> = results.iter().filter_map(|r| r.1.map(|f| f.0)).collect();
+            let tv: Vec<f64> = results.iter().filter_map(|r| r.1.map(|f| f.1)).collect();
+            TunedRow {
                 contender: label.clone(),
                 tuned: *is_tuned,
                 mean_cost: crate::stats::mean(&costs),
                 mean_iae_flown: crate::stats::mean(&iae),
-                diverged,
+                diverged: results.len() - iae.len(),
                 flights: flights.len(),
                 median_tv: crate::stats::median(&tv),
-            })
+            }
         })
-        .collect()
+        .collect())
 }

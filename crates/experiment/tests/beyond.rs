@@ -1,0 +1,74 @@
+//! The matrix and the flights beyond it flown together (`beyond::run_with_matrix`) give what the
+//! two calls in turn give, flying each shared flight once.
+
+use rotorlab_experiment::beyond;
+use rotorlab_experiment::contenders;
+use rotorlab_experiment::paper::{self, PaperSettings};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+#[test]
+fn flying_the_matrix_and_beyond_together_changes_no_result() {
+    let settings = PaperSettings { duration_s: 2.0, ..PaperSettings::default() };
+    let cases = paper::matrix();
+    let contenders = contenders::defaults();
+    let apart = paper::run_cases(&cases, &settings, |_, _| Ok(())).unwrap();
+    let rows_apart = beyond::run(&contenders, &settings, |_, _, _| Ok(())).unwrap();
+    let (seen_cases, seen_rows) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let (together, rows_together) = beyond::run_with_matrix(
+        &cases,
+        &contenders,
+        &settings,
+        |cr, r| {
+            assert_eq!(cr.samples, r.flight.samples);
+            seen_cases.fetch_add(1, Ordering::Relaxed);
+            Ok(())
+        },
+        |row, sc, _| {
+            assert_eq!(sc.name, row.id());
+            seen_rows.fetch_add(1, Ordering::Relaxed);
+            Ok(())
+        },
+    )
+    .unwrap();
+    assert_eq!(seen_cases.into_inner(), cases.len());
+    assert_eq!(seen_rows.into_inner(), rows_apart.len());
+    assert_eq!(together.len(), apart.len());
+    for (a, b) in apart.iter().zip(&together) {
+        assert_eq!(a.case, b.case);
+        assert_eq!(a.scenario, b.scenario);
+        assert_eq!((a.outcome, a.samples), (b.outcome, b.samples), "{}", a.case.id());
+        assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "{}", a.case.id());
+    }
+    assert_eq!(rows_together.len(), rows_apart.len());
+    for (a, b) in rows_apart.iter().zip(&rows_together) {
+        assert_eq!((a.id(), a.outcome), (b.id(), b.outcome));
+        assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "{}", a.id());
+    }
+}
+
+#[test]
+fn the_built_in_paper_contenders_fly_the_matrix_flights_at_1_ms_on_the_rigid_body() {
+    let settings = PaperSettings::default();
+    let contenders = contenders::defaults();
+    let matrix: Vec<_> = paper::matrix().iter().map(|c| c.scenario(&settings)).collect();
+    let mut shared = Vec::new();
+    for cell in beyond::cells() {
+        for c in &contenders {
+            let sc = beyond::scenario(cell, c, &settings);
+            if matrix.iter().any(|m| beyond::same_flight(m, &sc)) {
+                shared.push(c.label.clone());
+            }
+        }
+    }
+    shared.sort();
+    shared.dedup_by(|a, b| a == b);
+    assert_eq!(shared, ["bsc", "bsc_sat", "fbsc"]);
+    // A different name or description is still the same flight; a different gain is not.
+    let mut renamed = matrix[0].clone();
+    renamed.name = "other".into();
+    renamed.description = "other".into();
+    assert!(beyond::same_flight(&matrix[0], &renamed));
+    let mut longer = matrix[0].clone();
+    longer.duration_s += 1.0;
+    assert!(!beyond::same_flight(&matrix[0], &longer));
+}
