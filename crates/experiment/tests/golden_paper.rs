@@ -1,8 +1,13 @@
 //! The paper matrix against recorded outputs of `rotorlab paper --duration 3`.
 //!
+//! - `golden/paper_3s_summary_v3.csv`: written after the rigid body's readout took its Euler
+//!   rates' sines and cosines off the rotation matrix and its stages multiply by 1/m and 1/tau
+//!   (issue 12, second pass). Every cell must parse to the same bits: any change to the
+//!   arithmetic of the reproduction shows here.
 //! - `golden/paper_3s_summary_v2.csv`: written after the one-pass controller (affine jets) and
-//!   the streaming metrics with a real-input FFT (issue 12). Every cell must parse to the same
-//!   bits: any change to the arithmetic of the reproduction shows here.
+//!   the streaming metrics with a real-input FFT (issue 12). The design-model cells still agree
+//!   bit for bit (the v3 changes are the rigid body's); the rigid-body BSC cells to 1e-9; every
+//!   cell keeps its outcome (the chaotic rigid-body cells, as below, only that).
 //! - `golden/paper_3s_summary_v1.csv`: written before the architecture redesign (commit 97ec9ec).
 //!   Against it the design-model cells agree to rounding (measured worst: 1.1e-11 relative) and
 //!   every cell keeps its outcome. The rigid-body cells whose flights are chaotic (BSC-sat and FBSC
@@ -31,7 +36,7 @@ fn now() -> Vec<Vec<String>> {
 #[test]
 fn every_number_of_the_paper_matrix_is_unchanged() {
     let now = now();
-    let golden = cells(include_str!("golden/paper_3s_summary_v2.csv"));
+    let golden = cells(include_str!("golden/paper_3s_summary_v3.csv"));
     assert_eq!(now.len(), golden.len());
     assert_eq!(now[0], golden[0], "header");
     for (a, b) in now.iter().zip(&golden).skip(1) {
@@ -43,6 +48,43 @@ fn every_number_of_the_paper_matrix_is_unchanged() {
             }
         }
     }
+}
+
+#[test]
+fn the_design_model_cells_are_those_of_v2_bit_for_bit_and_every_cell_keeps_its_outcome() {
+    let now = now();
+    let v2 = cells(include_str!("golden/paper_3s_summary_v2.csv"));
+    assert_eq!(now[0], v2[0], "header");
+    let col = |name: &str| now[0].iter().position(|h| h == name).unwrap();
+    let (plant, outcome, at, controller, reason) =
+        (col("plant"), col("outcome"), col("diverged_at_s"), col("controller"), col("reason"));
+    let mut worst_bsc = 0.0f64;
+    for (a, b) in now.iter().zip(&v2).skip(1) {
+        assert_eq!(a[0], b[0]);
+        assert_eq!(a[outcome], b[outcome], "{}: outcome", a[0]);
+        if let (Ok(x), Ok(y)) = (a[at].parse::<f64>(), b[at].parse::<f64>()) {
+            assert!((x - y).abs() <= 0.0055, "{}: diverged at {x} s, in v2 at {y} s", a[0]);
+        }
+        let (bit_exact, bsc) = (a[plant] == "paper", a[controller] == "bsc");
+        if !(bit_exact || bsc) {
+            continue;
+        }
+        for (k, (x, y)) in a.iter().zip(b).enumerate() {
+            match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(x), Ok(y)) if bit_exact => {
+                    assert!(x.to_bits() == y.to_bits(), "{} {}: {x} vs {y}", a[0], now[0][k])
+                }
+                (Ok(x), Ok(y)) => {
+                    let rel = if x == y { 0.0 } else { (x - y).abs() / x.abs().max(y.abs()) };
+                    worst_bsc = worst_bsc.max(rel);
+                    assert!(rel <= 1e-9, "{} {}: {x} vs {y} (relative {rel:e})", a[0], now[0][k]);
+                }
+                _ if k == reason => {}
+                _ => assert_eq!(x, y, "{} {}", a[0], now[0][k]),
+            }
+        }
+    }
+    println!("rigid-body BSC: worst relative change against v2 {worst_bsc:e}");
 }
 
 #[test]

@@ -80,11 +80,20 @@ pub fn paper_euler(q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> ([f64; 3], [f64
     let a = r[(2, 1)].clamp(-1.0, 1.0).asin(); // Rx angle
     let b = (-r[(2, 0)]).atan2(r[(2, 2)]); // Ry angle
     let psi = (-r[(0, 1)]).atan2(r[(1, 1)]);
-    // omega_b = (cb a' - sb ca psi', b' + sa psi', sb a' + cb ca psi')
-    let (sa, ca) = a.sin_cos();
-    let (sb, cb) = b.sin_cos();
-    let da = cb * w.x + sb * w.z;
-    let dpsi = (-sb * w.x + cb * w.z) / ca;
+    // omega_b = (cb a' - sb ca psi', b' + sa psi', sb a' + cb ca psi'). The third row of R is
+    // (-ca sb, sa, ca cb): the sines and cosines are read off it rather than computed again
+    // (the same values to rounding), except at gimbal lock (ca = 0), where they are computed.
+    let (r20, r22) = (r[(2, 0)], r[(2, 2)]);
+    let ca2 = r20 * r20 + r22 * r22;
+    let sa = r[(2, 1)].clamp(-1.0, 1.0);
+    let (da, dpsi) = if ca2 > 1e-300 {
+        let ca = ca2.sqrt();
+        ((r22 * w.x - r20 * w.z) / ca, (r20 * w.x + r22 * w.z) / ca2)
+    } else {
+        let ca = a.cos();
+        let (sb, cb) = b.sin_cos();
+        (cb * w.x + sb * w.z, (-sb * w.x + cb * w.z) / ca)
+    };
     let db = w.y - sa * dpsi;
     ([-a, -b, psi], [-da, -db, dpsi])
 }

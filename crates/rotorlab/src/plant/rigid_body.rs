@@ -121,9 +121,11 @@ fn inertia_tensor(v: &VehicleParams, p: &[f64; 3]) -> Matrix3<f64> {
 /// rotors' effectiveness, the airframe): gathered once per `advance`, not once per stage.
 #[derive(Debug, Clone, Copy)]
 struct Interval {
-    mass_kg: f64,
+    /// 1 / m, 1/kg: the stages multiply where they would divide.
+    inv_mass: f64,
     gravity_mps2: f64,
-    motor_time_constant_s: f64,
+    /// 1 / tau of the motor lag, 1/s.
+    inv_motor_time_constant: f64,
     rotor_inertia_kgm2: f64,
     /// eta_i k_f: rotor i's thrust per w^2, N s^2.
     thrust_per_w2: [f64; 4],
@@ -145,9 +147,9 @@ impl Interval {
     fn of(rb: &RigidBody) -> Self {
         let (kf, km) = (rb.mixer.kf, rb.mixer.km);
         Self {
-            mass_kg: rb.vehicle.mass_kg * rb.payload.mass_scale,
+            inv_mass: 1.0 / (rb.vehicle.mass_kg * rb.payload.mass_scale),
             gravity_mps2: rb.vehicle.gravity_mps2,
-            motor_time_constant_s: rb.params.rotor.motor_time_constant_s,
+            inv_motor_time_constant: 1.0 / rb.params.rotor.motor_time_constant_s,
             rotor_inertia_kgm2: rb.params.rotor.rotor_inertia_kgm2,
             thrust_per_w2: std::array::from_fn(|i| rb.eta[i] * kf),
             yaw_per_w2: std::array::from_fn(|i| -SPIN[i] * rb.eta[i] * km),
@@ -193,8 +195,8 @@ impl Interval {
         let q = UnitQuaternion::new_unchecked(Quaternion::new(qw, qi, qj, qk));
         let w = Vector3::from_column_slice(&x[RATES]);
         let speeds: [f64; 4] = std::array::from_fn(|i| x[ROTORS.start + i]);
-        let dspeeds: [f64; 4] = std::array::from_fn(|i| (w_cmd[i] - speeds[i]) / self.motor_time_constant_s); // motor lag
-                                                                                                              // T_i = eta_i k_f w_i^2; the rotors' drag torques -s_i eta_i k_m w_i^2 about z_b.
+        let dspeeds: [f64; 4] = std::array::from_fn(|i| (w_cmd[i] - speeds[i]) * self.inv_motor_time_constant); // motor lag
+                                                                                                                // T_i = eta_i k_f w_i^2; the rotors' drag torques -s_i eta_i k_m w_i^2 about z_b.
         let forces: [f64; 4] = std::array::from_fn(|i| self.thrust_per_w2[i] * speeds[i] * speeds[i]);
         let yaw: [f64; 4] = std::array::from_fn(|i| self.yaw_per_w2[i] * speeds[i] * speeds[i]);
         let thrust = forces[0] + forces[1] + forces[2] + forces[3];
@@ -218,7 +220,7 @@ impl Interval {
         let d = &self.drag_coeffs_nspm;
         let drag_body = Vector3::new(-d[0] * v_air_body.x, -d[1] * v_air_body.y, -d[2] * v_air_body.z);
         let f_world = q.transform_vector(&(Vector3::new(0.0, 0.0, thrust) + drag_body));
-        let acc = f_world / self.mass_kg + Vector3::new(0.0, 0.0, -self.gravity_mps2 + delta[0]);
+        let acc = f_world * self.inv_mass + Vector3::new(0.0, 0.0, -self.gravity_mps2 + delta[0]);
         // q' = q (0, w) / 2
         let dq = q.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
         dx[POS].copy_from_slice(v.as_slice());
