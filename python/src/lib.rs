@@ -398,11 +398,20 @@ impl Controller for PyController {
 
 /// Flies a scenario; with `controller`, a Python object whose `update(t, state, reference)`
 /// returns (u_s, tau_phi, tau_theta, tau_psi) flies instead of the scenario's controller (slower:
-/// one Python call per control sample).
+/// one Python call per control sample). `log_every = n` keeps every n-th sample (and the last)
+/// in the returned log, as the scenario key `output.log_every` does; the metrics use them all.
 #[pyfunction]
-#[pyo3(signature = (scenario, controller=None))]
-fn fly(py: Python<'_>, scenario: &PyScenario, controller: Option<Py<PyAny>>) -> PyResult<PyFlight> {
-    let sc = scenario.inner.clone();
+#[pyo3(signature = (scenario, controller=None, log_every=None))]
+fn fly(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    controller: Option<Py<PyAny>>,
+    log_every: Option<usize>,
+) -> PyResult<PyFlight> {
+    let mut sc = scenario.inner.clone();
+    if let Some(n) = log_every {
+        sc.output.log_every = n;
+    }
     match controller {
         None => {
             let r = py.allow_threads(|| rotorlab::fly_scenario(&sc)).map_err(value_error)?;
@@ -420,11 +429,14 @@ fn fly(py: Python<'_>, scenario: &PyScenario, controller: Option<Py<PyAny>>) -> 
                 control_period_s: sc.control_period_s,
                 limits: sc.limits,
             };
-            let f = rotorlab::sim::fly(plant.as_mut(), &mut c, &trajectory, &sc.disturbance, &cfg);
+            let mut f = rotorlab::sim::fly(plant.as_mut(), &mut c, &trajectory, &sc.disturbance, &cfg);
             if let Some(e) = c.error.take() {
                 return Err(e);
             }
             let metrics = rotorlab::metrics::compute(&f.log, &rotorlab::run::metrics_config(&sc));
+            if sc.output.log_every > 1 {
+                f.log = f.log.decimated(sc.output.log_every);
+            }
             flight(rotorlab::RunResult { flight: f, metrics, warnings: trajectory.warnings })
         }
     }

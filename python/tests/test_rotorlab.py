@@ -76,6 +76,27 @@ def test_the_python_flight_equals_the_cli_flight_bit_for_bit(plant, tmp_path):
     assert m == f.metrics
 
 
+def test_log_every_thins_the_log_and_keeps_the_metrics():
+    sc = short()
+    full = rotorlab.fly(sc)
+    thin = rotorlab.fly(sc, log_every=10)
+    assert len(full) == 3001 and len(thin) == 301
+    assert np.array_equal(thin.t, full.t[::10])
+    assert np.array_equal(thin.position, full.position[::10])
+    assert thin.metrics == full.metrics
+    # A Python controller's flight is thinned after its metrics too.
+    hover = rotorlab.Scenario.default()
+    hover.set("trajectory", {"kind": "hover", "position_m": [0.0, 0.0, 1.0]})
+    hover.set("duration_s", 1.0)
+    hover.set("metrics.settle_time_s", 0.5)
+    a = rotorlab.fly(hover, controller=HoverPD())
+    b = rotorlab.fly(hover, controller=HoverPD(), log_every=7)
+    assert len(b) == len(range(0, len(a), 7)) + (0 if (len(a) - 1) % 7 == 0 else 1)
+    assert b.t[-1] == a.t[-1] and b.metrics == a.metrics
+    with pytest.raises(ValueError, match="output.log_every"):
+        rotorlab.fly(sc, log_every=0)
+
+
 def test_errors_name_the_key():
     sc = rotorlab.Scenario.default()
     with pytest.raises(ValueError, match="controller.gains.k_z"):
