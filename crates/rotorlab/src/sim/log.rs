@@ -201,6 +201,11 @@ fn prefaulted_with_helper<T>(n: usize) -> (Vec<T>, Option<std::thread::JoinHandl
 /// Logs smaller than this fault in cheaply enough (and may reuse the heap's pages).
 #[cfg(target_os = "linux")]
 const PREFAULT_MIN_BYTES: usize = 4 << 20;
+/// At most this much of a log is mapped ahead (a 25-minute flight at 1 ms): a flight that
+/// diverges early should not have committed gigabytes it never wrote; the rest faults in as it
+/// fills.
+#[cfg(target_os = "linux")]
+const PREFAULT_MAX_BYTES: usize = 512 << 20;
 
 #[cfg(target_os = "linux")]
 fn populate_async(start: usize, bytes: usize) -> Option<std::thread::JoinHandle<()>> {
@@ -208,7 +213,7 @@ fn populate_async(start: usize, bytes: usize) -> Option<std::thread::JoinHandle<
     if bytes < PREFAULT_MIN_BYTES {
         return None;
     }
-    let (a, e) = ((start + PAGE - 1) & !(PAGE - 1), (start + bytes) & !(PAGE - 1));
+    let (a, e) = ((start + PAGE - 1) & !(PAGE - 1), (start + bytes.min(PREFAULT_MAX_BYTES)) & !(PAGE - 1));
     if e <= a {
         return None;
     }
