@@ -27,6 +27,18 @@ fn cells(text: &str) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// Row `a` of `header`'s table flies as row `b` of an older table did: the same cell, the same
+/// outcome, a divergence within 5.5 ms of the older one.
+fn assert_same_outcome(header: &[String], a: &[String], b: &[String], older: &str) {
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (outcome, at) = (col("outcome"), col("diverged_at_s"));
+    assert_eq!(a[0], b[0]);
+    assert_eq!(a[outcome], b[outcome], "{}: outcome", a[0]);
+    if let (Ok(x), Ok(y)) = (a[at].parse::<f64>(), b[at].parse::<f64>()) {
+        assert!((x - y).abs() <= 0.0055, "{}: diverged at {x} s, in {older} at {y} s", a[0]);
+    }
+}
+
 fn now() -> Vec<Vec<String>> {
     let settings = PaperSettings { duration_s: 3.0, ..PaperSettings::default() };
     let results = paper::run_cases(&paper::matrix(), &settings, |_, _| Ok(())).unwrap();
@@ -56,15 +68,10 @@ fn the_design_model_cells_are_those_of_v2_bit_for_bit_and_every_cell_keeps_its_o
     let v2 = cells(include_str!("golden/paper_3s_summary_v2.csv"));
     assert_eq!(now[0], v2[0], "header");
     let col = |name: &str| now[0].iter().position(|h| h == name).unwrap();
-    let (plant, outcome, at, controller, reason) =
-        (col("plant"), col("outcome"), col("diverged_at_s"), col("controller"), col("reason"));
+    let (plant, controller, reason) = (col("plant"), col("controller"), col("reason"));
     let mut worst_bsc = 0.0f64;
     for (a, b) in now.iter().zip(&v2).skip(1) {
-        assert_eq!(a[0], b[0]);
-        assert_eq!(a[outcome], b[outcome], "{}: outcome", a[0]);
-        if let (Ok(x), Ok(y)) = (a[at].parse::<f64>(), b[at].parse::<f64>()) {
-            assert!((x - y).abs() <= 0.0055, "{}: diverged at {x} s, in v2 at {y} s", a[0]);
-        }
+        assert_same_outcome(&now[0], a, b, "v2");
         let (bit_exact, bsc) = (a[plant] == "paper", a[controller] == "bsc");
         if !(bit_exact || bsc) {
             continue;
@@ -93,14 +100,10 @@ fn the_design_model_cells_match_the_pre_redesign_numbers_to_rounding() {
     let old = cells(include_str!("golden/paper_3s_summary_v1.csv"));
     assert_eq!(now[0], old[0], "header");
     let col = |name: &str| now[0].iter().position(|h| h == name).unwrap();
-    let (plant, outcome, at) = (col("plant"), col("outcome"), col("diverged_at_s"));
+    let plant = col("plant");
     let mut worst = 0.0f64;
     for (a, b) in now.iter().zip(&old).skip(1) {
-        assert_eq!(a[0], b[0]);
-        assert_eq!(a[outcome], b[outcome], "{}: outcome", a[0]);
-        if let (Ok(x), Ok(y)) = (a[at].parse::<f64>(), b[at].parse::<f64>()) {
-            assert!((x - y).abs() <= 0.0055, "{}: diverged at {x} s, before at {y} s", a[0]);
-        }
+        assert_same_outcome(&now[0], a, b, "v1");
         if a[plant] != "paper" {
             continue;
         }

@@ -164,25 +164,13 @@ impl Interval {
         }
     }
 
-    /// J w.
+    /// m v for m = J or J^-1: three products when the inertia is diagonal.
     #[inline(always)]
-    fn inertia_times(&self, w: &Vector3<f64>) -> Vector3<f64> {
+    fn times(&self, m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
         if self.diagonal {
-            let j = &self.inertia;
-            Vector3::new(j[(0, 0)] * w.x, j[(1, 1)] * w.y, j[(2, 2)] * w.z)
+            Vector3::new(m[(0, 0)] * v.x, m[(1, 1)] * v.y, m[(2, 2)] * v.z)
         } else {
-            self.inertia * w
-        }
-    }
-
-    /// J^-1 m.
-    #[inline(always)]
-    fn inverse_inertia_times(&self, m: &Vector3<f64>) -> Vector3<f64> {
-        if self.diagonal {
-            let j = &self.inertia_inv;
-            Vector3::new(j[(0, 0)] * m.x, j[(1, 1)] * m.y, j[(2, 2)] * m.z)
-        } else {
-            self.inertia_inv * m
+            m * v
         }
     }
 
@@ -210,10 +198,10 @@ impl Interval {
         let jr = self.rotor_inertia_kgm2;
         let h_rotor = (SPIN[0] * speeds[0] + SPIN[1] * speeds[1] + SPIN[2] * speeds[2] + SPIN[3] * speeds[3]) * jr;
         let dh_rotor = (SPIN[0] * dspeeds[0] + SPIN[1] * dspeeds[1] + SPIN[2] * dspeeds[2] + SPIN[3] * dspeeds[3]) * jr;
-        let h = self.inertia_times(&w) + Vector3::new(0.0, 0.0, h_rotor);
+        let h = self.times(&self.inertia, &w) + Vector3::new(0.0, 0.0, h_rotor);
         // Euler's equation for airframe + rotors: J w' = tau - w x (J w + h_r) - h_r'.
         // The paper's channel disturbances act as angular accelerations (signs: conventions.md).
-        let dw = self.inverse_inertia_times(&(tau - w.cross(&h) - Vector3::new(0.0, 0.0, dh_rotor)))
+        let dw = self.times(&self.inertia_inv, &(tau - w.cross(&h) - Vector3::new(0.0, 0.0, dh_rotor)))
             + Vector3::new(-delta[1], -delta[2], delta[3]);
         // Translation: thrust along z_b, linear drag on the air-relative velocity, gravity.
         let v_air_body = q.inverse_transform_vector(&(v - wind));
