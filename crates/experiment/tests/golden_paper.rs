@@ -1,13 +1,15 @@
 //! The paper matrix against recorded outputs of `rotorlab paper --duration 3`.
 //!
+//! - `golden/paper_3s_summary_v4.csv`: written after the design model's stages took their sines
+//!   and cosines from the step's start by angle addition (`rotorlab::trig`) and the helix and
+//!   circle their x and y from one sine and cosine (issue 12, third pass). Every cell must parse
+//!   to the same bits: any change to the arithmetic of the reproduction shows here.
 //! - `golden/paper_3s_summary_v3.csv`: written after the rigid body's readout took its Euler
-//!   rates' sines and cosines off the rotation matrix and its stages multiply by 1/m and 1/tau
-//!   (issue 12, second pass). Every cell must parse to the same bits: any change to the
-//!   arithmetic of the reproduction shows here.
-//! - `golden/paper_3s_summary_v2.csv`: written after the one-pass controller (affine jets) and
-//!   the streaming metrics with a real-input FFT (issue 12). The design-model cells still agree
-//!   bit for bit (the v3 changes are the rigid body's); the rigid-body BSC cells to 1e-9; every
-//!   cell keeps its outcome (the chaotic rigid-body cells, as below, only that).
+//!   rates' sines and cosines off the rotation matrix (issue 12, second pass; its design-model
+//!   cells were those of the one-pass controller and the streaming metrics bit for bit). Against
+//!   it the design-model and rigid-body BSC cells agree to 1e-9 (measured worst: 3.5e-12 and
+//!   1.5e-11 relative) and every cell keeps its outcome (the chaotic rigid-body cells, as below,
+//!   only that).
 //! - `golden/paper_3s_summary_v1.csv`: written before the architecture redesign (commit 97ec9ec).
 //!   Against it the design-model cells agree to rounding (measured worst: 1.1e-11 relative) and
 //!   every cell keeps its outcome. The rigid-body cells whose flights are chaotic (BSC-sat and FBSC
@@ -48,7 +50,7 @@ fn now() -> Vec<Vec<String>> {
 #[test]
 fn every_number_of_the_paper_matrix_is_unchanged() {
     let now = now();
-    let golden = cells(include_str!("golden/paper_3s_summary_v3.csv"));
+    let golden = cells(include_str!("golden/paper_3s_summary_v4.csv"));
     assert_eq!(now.len(), golden.len());
     assert_eq!(now[0], golden[0], "header");
     for (a, b) in now.iter().zip(&golden).skip(1) {
@@ -63,27 +65,25 @@ fn every_number_of_the_paper_matrix_is_unchanged() {
 }
 
 #[test]
-fn the_design_model_cells_are_those_of_v2_bit_for_bit_and_every_cell_keeps_its_outcome() {
+fn the_design_model_and_rigid_bsc_cells_match_v3_to_rounding_and_every_cell_keeps_its_outcome() {
     let now = now();
-    let v2 = cells(include_str!("golden/paper_3s_summary_v2.csv"));
-    assert_eq!(now[0], v2[0], "header");
+    let v3 = cells(include_str!("golden/paper_3s_summary_v3.csv"));
+    assert_eq!(now[0], v3[0], "header");
     let col = |name: &str| now[0].iter().position(|h| h == name).unwrap();
     let (plant, controller, reason) = (col("plant"), col("controller"), col("reason"));
-    let mut worst_bsc = 0.0f64;
-    for (a, b) in now.iter().zip(&v2).skip(1) {
-        assert_same_outcome(&now[0], a, b, "v2");
-        let (bit_exact, bsc) = (a[plant] == "paper", a[controller] == "bsc");
-        if !(bit_exact || bsc) {
+    let mut worst = [0.0f64; 2];
+    for (a, b) in now.iter().zip(&v3).skip(1) {
+        assert_same_outcome(&now[0], a, b, "v3");
+        let (design, bsc) = (a[plant] == "paper", a[controller] == "bsc");
+        if !(design || bsc) {
             continue;
         }
         for (k, (x, y)) in a.iter().zip(b).enumerate() {
             match (x.parse::<f64>(), y.parse::<f64>()) {
-                (Ok(x), Ok(y)) if bit_exact => {
-                    assert!(x.to_bits() == y.to_bits(), "{} {}: {x} vs {y}", a[0], now[0][k])
-                }
                 (Ok(x), Ok(y)) => {
                     let rel = if x == y { 0.0 } else { (x - y).abs() / x.abs().max(y.abs()) };
-                    worst_bsc = worst_bsc.max(rel);
+                    let w = &mut worst[usize::from(!design)];
+                    *w = w.max(rel);
                     assert!(rel <= 1e-9, "{} {}: {x} vs {y} (relative {rel:e})", a[0], now[0][k]);
                 }
                 _ if k == reason => {}
@@ -91,7 +91,7 @@ fn the_design_model_cells_are_those_of_v2_bit_for_bit_and_every_cell_keeps_its_o
             }
         }
     }
-    println!("rigid-body BSC: worst relative change against v2 {worst_bsc:e}");
+    println!("worst relative change against v3: design model {:e}, rigid-body BSC {:e}", worst[0], worst[1]);
 }
 
 #[test]

@@ -21,6 +21,7 @@ pub mod scenario;
 pub mod sim;
 pub mod state;
 pub mod trajectory;
+pub(crate) mod trig;
 pub mod vehicle;
 
 pub use error::FieldError;

@@ -3,6 +3,7 @@
 use super::{Command, Loads, Plant, StageLoads, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
 use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
 use crate::plant::rotor::{Mixer, RotorParams};
+use crate::trig::SinCosNear;
 use crate::vehicle::{BCoeffs, VehicleParams};
 
 /// State layout: (x, y, z, phi, theta, psi, x', y', z', phi', theta', psi').
@@ -40,27 +41,29 @@ impl PaperModel {
     /// The time derivative of the state for a held command; `delta` = (z, phi, theta, psi) channels.
     #[inline]
     pub fn derivative(p: &VehicleParams, x: &[f64; N], cmd: &Command, delta: [f64; 4], dx: &mut [f64; N]) {
-        Self::derivative_with(p, &p.b_coeffs(), x, cmd, delta, dx)
+        let trig = [x[3].sin_cos(), x[4].sin_cos()];
+        Self::derivative_with(p, &p.b_coeffs(), x, trig, cmd, delta, dx)
     }
 
     /// `derivative` with the B coefficients of `p` computed once by the caller (per interval,
-    /// not per stage).
+    /// not per stage) and the sines and cosines of phi and theta, `trig`, given.
     #[inline(always)]
     fn derivative_with(
         p: &VehicleParams,
         b: &BCoeffs,
         x: &[f64; N],
+        trig: [(f64, f64); 2],
         cmd: &Command,
         delta: [f64; 4],
         dx: &mut [f64; N],
     ) {
-        let (phi, theta) = (x[3], x[4]);
+        let [(s_phi, c_phi), (s_theta, c_theta)] = trig;
         let (dphi, dtheta, dpsi) = (x[9], x[10], x[11]);
         let a = cmd.thrust_n / p.mass_kg;
         dx[..6].copy_from_slice(&x[6..]);
-        dx[6] = -a * theta.sin(); // x''
-        dx[7] = a * theta.cos() * phi.sin(); // y''
-        dx[8] = a * theta.cos() * phi.cos() - p.gravity_mps2 + delta[0]; // z'', eq (27)
+        dx[6] = -a * s_theta; // x''
+        dx[7] = a * c_theta * s_phi; // y''
+        dx[8] = a * c_theta * c_phi - p.gravity_mps2 + delta[0]; // z'', eq (27)
         dx[9] = dtheta * dpsi * b.b5 + b.b6 * cmd.tau_phi_n + delta[1]; // phi'', eq (61)
         dx[10] = dphi * dpsi * b.b3 + b.b4 * cmd.tau_theta_n + delta[2]; // theta'', eq (38) corrected
         dx[11] = dphi * dtheta * b.b1 + b.b2 * cmd.tau_psi_nm + delta[3]; // psi'', eq (31)
@@ -94,9 +97,13 @@ impl Plant for PaperModel {
         let d = self.wind_drag_nspm;
         let b = p.b_coeffs();
         let mut at = StageLoads::new(loads);
+        // The stages stay within milliradians of the interval's start: their trigonometry comes
+        // from its (rounding-level, crate::trig).
+        let (phi0, theta0) = (SinCosNear::new(self.x[3]), SinCosNear::new(self.x[4]));
         let mut f = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
             let (accel, w) = at.at(t);
-            PaperModel::derivative_with(&p, &b, x, &cmd, accel, dx);
+            let trig = [phi0.at(x[3]), theta0.at(x[4])];
+            PaperModel::derivative_with(&p, &b, x, trig, &cmd, accel, dx);
             if at.has_wind() {
                 for i in 0..3 {
                     dx[6 + i] += d[i] * w[i] / p.mass_kg;

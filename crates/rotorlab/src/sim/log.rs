@@ -64,7 +64,7 @@ impl FlightLog {
             controller: controller.into(),
             diagnostic_names: diagnostic_names.iter().map(|s| s.to_string()).collect(),
             control_period_s,
-            samples: prefaulted(n),
+            samples: sample_memory(n),
         }
     }
 
@@ -82,8 +82,10 @@ impl FlightLog {
     /// Every n-th sample and the last one (for figures and files of long flights).
     pub fn decimated(&self, every: usize) -> FlightLog {
         let every = every.max(1);
-        let samples = self.samples.iter().enumerate().filter(|(k, _)| self.keeps(*k, every)).map(|(_, s)| *s).collect();
-        FlightLog { samples, control_period_s: self.control_period_s * every as f64, ..self.clone_header() }
+        let mut log = self.clone_header();
+        log.samples = self.samples.iter().enumerate().filter(|(k, _)| self.keeps(*k, every)).map(|(_, s)| *s).collect();
+        log.control_period_s = self.control_period_s * every as f64;
+        log
     }
 
     /// Everything but the samples.
@@ -100,6 +102,57 @@ impl FlightLog {
     pub fn has_rotors(&self) -> bool {
         self.samples.first().is_some_and(|s| s.rotor_speeds_radps.is_some())
     }
+}
+
+impl Drop for FlightLog {
+    /// A long log's memory goes back to its thread for the next flight's log (`sample_memory`).
+    fn drop(&mut self) {
+        let cap = self.samples.capacity();
+        if !(POOLED_MIN_SAMPLES..=POOLED_MAX_SAMPLES).contains(&cap) {
+            return;
+        }
+        // During the thread's teardown, or if the pool is busy, the memory is simply freed.
+        let _ = SAMPLE_MEMORY.try_with(|cell| {
+            if let Ok(mut pool) = cell.try_borrow_mut() {
+                if pool.capacity() < cap {
+                    self.samples.clear();
+                    *pool = std::mem::take(&mut self.samples);
+                }
+            }
+        });
+    }
+}
+
+/// A log shorter than this (4 MiB of samples) allocates afresh: the heap's reuse and the few
+/// page faults cost little.
+const POOLED_MIN_SAMPLES: usize = (4 << 20) / std::mem::size_of::<Sample>();
+/// A thread keeps at most this much log memory for its next flight (256 MiB: a 12-minute flight
+/// at 1 kHz).
+const POOLED_MAX_SAMPLES: usize = (256 << 20) / std::mem::size_of::<Sample>();
+
+thread_local! {
+    /// The sample memory of the longest log the thread has dropped, for its next log.
+    static SAMPLE_MEMORY: std::cell::RefCell<Vec<Sample>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Room for `n` samples. A thread's earlier log (of at least `n` samples, dropped since) lends
+/// its memory, already mapped: the page faults of a fresh 36 MB log were a quarter of a logged
+/// flight on the design model, paid again by every flight of a loop, a Monte Carlo batch or a
+/// benchmark. Otherwise fresh memory, mapped ahead (`prefaulted`).
+fn sample_memory(n: usize) -> Vec<Sample> {
+    if n >= POOLED_MIN_SAMPLES {
+        let reused = SAMPLE_MEMORY
+            .try_with(|cell| {
+                let mut pool = cell.try_borrow_mut().ok()?;
+                (pool.capacity() >= n).then(|| std::mem::take(&mut *pool))
+            })
+            .ok()
+            .flatten();
+        if let Some(v) = reused {
+            return v;
+        }
+    }
+    prefaulted(n)
 }
 
 /// Where the control loop puts each sample. Implementations must not allocate per sample (the
@@ -253,5 +306,51 @@ mod tests {
         assert!(v.iter().enumerate().all(|(k, s)| *s == [k as f64, -(k as f64), 0.5, 1.0]));
         let (small, none) = prefaulted_with_helper::<u8>(1000);
         assert!(small.capacity() >= 1000 && none.is_none());
+    }
+
+    fn log_of(n: usize) -> FlightLog {
+        FlightLog::with_capacity("paper", "bsc", &[], 1e-3, n)
+    }
+
+    fn sample(k: usize) -> Sample {
+        Sample {
+            t: k as f64,
+            state: VehicleState::at_rest([k as f64, 0.0, 1.0]),
+            reference: LoggedReference::default(),
+            command: Command::default(),
+            delivered: None,
+            rotor_speeds_radps: Some([k as f64; 4]),
+            diagnostics: [0.5; MAX_DIAGNOSTICS],
+        }
+    }
+
+    #[test]
+    fn a_long_logs_memory_serves_the_threads_next_log_and_starts_empty() {
+        std::thread::spawn(|| {
+            let n = POOLED_MIN_SAMPLES + 10;
+            let mut first = log_of(n);
+            for k in 0..n {
+                first.push(sample(k));
+            }
+            let at = first.samples.as_ptr();
+            drop(first);
+            let mut second = log_of(n - 5);
+            assert_eq!(second.samples.as_ptr(), at, "the dropped log's memory is reused");
+            assert!(second.samples.is_empty() && second.samples.capacity() >= n);
+            for k in 0..n {
+                second.push(sample(2 * k));
+            }
+            assert!(second.samples.iter().enumerate().all(|(k, s)| *s == sample(2 * k)));
+            // A log needing more than the pool holds gets fresh memory; a short one never takes it.
+            drop(second);
+            let longer = log_of(2 * n);
+            assert_ne!(longer.samples.as_ptr(), at);
+            let short = log_of(100);
+            assert_ne!(short.samples.as_ptr(), at);
+            let again = log_of(n);
+            assert_eq!(again.samples.as_ptr(), at, "still pooled");
+        })
+        .join()
+        .unwrap();
     }
 }

@@ -112,6 +112,15 @@ fn sin_derivs(a: f64, w: f64, t: f64, p: f64) -> [f64; 5] {
     [a * s, a * w * c, -a * w2 * s, -a * w3 * c, a * w4 * s]
 }
 
+/// The derivatives of (r cos(w t), r sin(w t)) from one sine and cosine.
+#[inline]
+fn circle_derivs(r: f64, w: f64, t: f64) -> ([f64; 5], [f64; 5]) {
+    let (s, c) = (w * t).sin_cos();
+    let (rw, rw2) = (r * w, r * w * w);
+    let (rw3, rw4) = (rw2 * w, rw2 * w * w);
+    ([r * c, -rw * s, -rw2 * c, rw3 * s, rw4 * c], [r * s, rw * c, -rw2 * s, -rw3 * c, rw4 * s])
+}
+
 impl TrajectoryConfig {
     pub fn name(&self) -> &'static str {
         match self {
@@ -216,13 +225,15 @@ impl TrajectoryConfig {
                 r.yaw[0] = yaw_rad;
             }
             TrajectoryConfig::Helix { radius_m, angular_rate_radps: w, climb_rate_mps, start_altitude_m } => {
-                set(0, sin_derivs(radius_m, w, t, std::f64::consts::FRAC_PI_2)); // R cos(w t)
-                set(1, sin_derivs(radius_m, w, t, 0.0));
+                let (x, y) = circle_derivs(radius_m, w, t);
+                set(0, x);
+                set(1, y);
                 set(2, [start_altitude_m + climb_rate_mps * t, climb_rate_mps, 0.0, 0.0, 0.0]);
             }
             TrajectoryConfig::Circle { radius_m, angular_rate_radps: w, altitude_m } => {
-                set(0, sin_derivs(radius_m, w, t, std::f64::consts::FRAC_PI_2));
-                set(1, sin_derivs(radius_m, w, t, 0.0));
+                let (x, y) = circle_derivs(radius_m, w, t);
+                set(0, x);
+                set(1, y);
                 set(2, [altitude_m, 0.0, 0.0, 0.0, 0.0]);
             }
             TrajectoryConfig::FigureEight { amplitude_m, angular_rate_radps: w, altitude_m } => {
