@@ -252,7 +252,7 @@ impl Solver {
                 continue;
             }
             // Step-size controller: safety 0.9, factor bounded to [0.2, 5] (ode45 uses similar bounds).
-            let fac = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+            let fac = || if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
             if err <= 1.0 {
                 t = if last { t1 } else { t + hs };
                 *x = ynew;
@@ -267,15 +267,27 @@ impl Solver {
                     self.stats.evaluations += 1;
                 }
                 self.stats.steps += 1;
-                let proposed = (hs * fac).min(hmax);
-                // A truncated last step says little about the natural step: keep the larger.
-                h = if last { proposed.max(h.min(hmax)) } else { proposed };
+                // A truncated last step says little about the natural step: keep the larger. Where
+                // even the largest factor could not make it larger (a step cut short to the end of
+                // a control period well inside the natural step: every period of a smooth flight),
+                // the `powf` is skipped; the result is the same.
+                let kept = h.min(hmax);
+                h = if last && hs * 5.0 <= kept {
+                    kept
+                } else {
+                    let proposed = (hs * fac()).min(hmax);
+                    if last {
+                        proposed.max(kept)
+                    } else {
+                        proposed
+                    }
+                };
                 if last {
                     break;
                 }
             } else {
                 self.stats.rejected += 1;
-                h = hs * fac.min(1.0);
+                h = hs * fac().min(1.0);
             }
         }
         self.h_next = Some(h);
