@@ -19,6 +19,7 @@ pub mod plant;
 pub mod run;
 pub mod scenario;
 pub mod sim;
+pub(crate) mod spare;
 pub mod state;
 pub mod trajectory;
 pub(crate) mod trig;

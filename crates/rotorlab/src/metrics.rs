@@ -365,7 +365,7 @@ impl MetricsAccumulator {
     /// the thread's pool (an accumulator dropped returns them), so that the flights of a
     /// campaign allocate, and fault in fresh pages, once per thread rather than once per flight.
     pub fn new(cfg: &MetricsConfig, dt_s: f64, capacity: usize) -> Self {
-        let mut inputs = INPUT_COLUMNS.with(|cell| std::mem::take(&mut *cell.borrow_mut()));
+        let mut inputs = crate::spare::take(&INPUT_COLUMNS, |_| true).unwrap_or_default();
         for c in &mut inputs {
             c.clear();
             c.reserve(capacity);
@@ -483,14 +483,8 @@ impl Drop for MetricsAccumulator {
     /// Returns the input columns to the thread's pool (unless they are larger than
     /// `POOLED_SAMPLES_MAX`, or the pool holds larger ones).
     fn drop(&mut self) {
-        let cap = self.inputs[0].capacity();
-        if cap <= POOLED_SAMPLES_MAX {
-            INPUT_COLUMNS.with(|cell| {
-                let mut pool = cell.borrow_mut();
-                if pool[0].capacity() < cap {
-                    *pool = std::mem::take(&mut self.inputs);
-                }
-            });
+        if self.inputs[0].capacity() <= POOLED_SAMPLES_MAX {
+            crate::spare::give_back(&INPUT_COLUMNS, std::mem::take(&mut self.inputs), |c| c[0].capacity());
         }
     }
 }
@@ -500,7 +494,7 @@ impl Drop for MetricsAccumulator {
 const POOLED_SAMPLES_MAX: usize = 1 << 21;
 
 thread_local! {
-    /// The input columns of the thread's last accumulator, for its next one.
+    /// The input columns of the thread's longest accumulator dropped, for its next one (`crate::spare`).
     static INPUT_COLUMNS: std::cell::RefCell<[Vec<f64>; 4]> = std::cell::RefCell::new(Default::default());
 }
 

@@ -3,6 +3,7 @@
 //! log to disk (CSV, Arrow) is the experiment crate's business.
 
 use crate::control::MAX_DIAGNOSTICS;
+use crate::spare;
 use crate::state::{Command, VehicleState};
 use crate::trajectory::Reference;
 use serde::Serialize;
@@ -107,19 +108,10 @@ impl FlightLog {
 impl Drop for FlightLog {
     /// A long log's memory goes back to its thread for the next flight's log (`sample_memory`).
     fn drop(&mut self) {
-        let cap = self.samples.capacity();
-        if !(POOLED_MIN_SAMPLES..=POOLED_MAX_SAMPLES).contains(&cap) {
-            return;
+        if (POOLED_MIN_SAMPLES..=POOLED_MAX_SAMPLES).contains(&self.samples.capacity()) {
+            self.samples.clear();
+            spare::give_back(&SAMPLE_MEMORY, std::mem::take(&mut self.samples), Vec::capacity);
         }
-        // During the thread's teardown, or if the pool is busy, the memory is simply freed.
-        let _ = SAMPLE_MEMORY.try_with(|cell| {
-            if let Ok(mut pool) = cell.try_borrow_mut() {
-                if pool.capacity() < cap {
-                    self.samples.clear();
-                    *pool = std::mem::take(&mut self.samples);
-                }
-            }
-        });
     }
 }
 
@@ -131,7 +123,7 @@ const POOLED_MIN_SAMPLES: usize = (4 << 20) / std::mem::size_of::<Sample>();
 const POOLED_MAX_SAMPLES: usize = (256 << 20) / std::mem::size_of::<Sample>();
 
 thread_local! {
-    /// The sample memory of the longest log the thread has dropped, for its next log.
+    /// The memory of the longest log the thread has dropped, for its next log (`crate::spare`).
     static SAMPLE_MEMORY: std::cell::RefCell<Vec<Sample>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
@@ -140,19 +132,10 @@ thread_local! {
 /// flight on the design model, paid again by every flight of a loop, a Monte Carlo batch or a
 /// benchmark. Otherwise fresh memory, mapped ahead (`prefaulted`).
 fn sample_memory(n: usize) -> Vec<Sample> {
-    if n >= POOLED_MIN_SAMPLES {
-        let reused = SAMPLE_MEMORY
-            .try_with(|cell| {
-                let mut pool = cell.try_borrow_mut().ok()?;
-                (pool.capacity() >= n).then(|| std::mem::take(&mut *pool))
-            })
-            .ok()
-            .flatten();
-        if let Some(v) = reused {
-            return v;
-        }
-    }
-    prefaulted(n)
+    (n >= POOLED_MIN_SAMPLES)
+        .then(|| spare::take(&SAMPLE_MEMORY, |v| v.capacity() >= n))
+        .flatten()
+        .unwrap_or_else(|| prefaulted(n))
 }
 
 /// Where the control loop puts each sample. Implementations must not allocate per sample (the
