@@ -63,56 +63,63 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     // The matrix and, beyond the paper, every contender on the rigid body (under beyond/), on
     // all cores at once; a flight both ask for is flown once.
     let beyond_logs = std::sync::Mutex::new(std::collections::HashMap::new());
-    let (results, rows) = beyond::run_with_matrix(
-        &cases,
-        &contenders,
-        &settings,
-        |cr, r| {
-            write_run(&out.join(cr.case.id()), &cr.scenario, r)?;
-            if keep {
-                let thin = r.flight.log.decimated(paper::log_every(cr.case.control_period_s));
-                let data = crate::figures::explore::RunData::from_log(&r.flight.log, cr.scenario.duration_s);
-                let env = crate::figures::flight::InputEnvelope::from_log(
-                    &r.flight.log,
-                    crate::figures::flight::MAX_POINTS / 2,
-                );
-                // A poisoned lock means another flight panicked: rayon re-raises that panic anyway.
-                if let Ok(mut l) = logs.lock() {
-                    l.insert(cr.case.id(), thin);
-                }
-                if let Ok(mut e) = envelopes.lock() {
-                    e.insert(cr.case.id(), env);
-                }
-                if let Ok(mut b) = binned.lock() {
-                    b.insert(cr.case.id(), data);
-                }
-            }
-            progress.inc(&format!("{} {}", cr.case.id(), cr.outcome));
-            Ok(())
-        },
-        |row, sc, r| {
-            write_run(&out.join("beyond").join(row.id()), sc, r)?;
-            if keep {
-                if let Ok(mut l) = beyond_logs.lock() {
-                    l.insert(row.id(), r.flight.log.decimated(paper::log_every(beyond::PERIOD_S)));
-                }
-                // A flight the matrix flew too (same id, same samples) is binned there already.
-                let binned_already = binned.lock().map(|b| b.contains_key(&row.id())).unwrap_or(false);
-                if !binned_already {
-                    let data = crate::figures::explore::RunData::from_log(&r.flight.log, sc.duration_s);
-                    if let Ok(mut b) = binned.lock() {
-                        b.insert(row.id(), data);
+    // Tuned on equal budget (the committed tuned contenders and their defaults on the test
+    // flights) beside them in the same pool: no core waits for the matrix's last flight.
+    let (matrix_and_beyond, tuned_rows) = rayon::join(
+        || {
+            beyond::run_with_matrix(
+                &cases,
+                &contenders,
+                &settings,
+                |cr, r| {
+                    write_run(&out.join(cr.case.id()), &cr.scenario, r)?;
+                    if keep {
+                        let thin = r.flight.log.decimated(paper::log_every(cr.case.control_period_s));
+                        let data = crate::figures::explore::RunData::from_log(&r.flight.log, cr.scenario.duration_s);
+                        let env = crate::figures::flight::InputEnvelope::from_log(
+                            &r.flight.log,
+                            crate::figures::flight::MAX_POINTS / 2,
+                        );
+                        // A poisoned lock means another flight panicked: rayon re-raises that panic anyway.
+                        if let Ok(mut l) = logs.lock() {
+                            l.insert(cr.case.id(), thin);
+                        }
+                        if let Ok(mut e) = envelopes.lock() {
+                            e.insert(cr.case.id(), env);
+                        }
+                        if let Ok(mut b) = binned.lock() {
+                            b.insert(cr.case.id(), data);
+                        }
                     }
-                }
-            }
-            progress.inc(&format!("{} {}", row.id(), row.outcome));
-            Ok(())
+                    progress.inc(&format!("{} {}", cr.case.id(), cr.outcome));
+                    Ok(())
+                },
+                |row, sc, r| {
+                    write_run(&out.join("beyond").join(row.id()), sc, r)?;
+                    if keep {
+                        if let Ok(mut l) = beyond_logs.lock() {
+                            l.insert(row.id(), r.flight.log.decimated(paper::log_every(beyond::PERIOD_S)));
+                        }
+                        // A flight the matrix flew too (same id, same samples) is binned there already.
+                        let binned_already = binned.lock().map(|b| b.contains_key(&row.id())).unwrap_or(false);
+                        if !binned_already {
+                            let data = crate::figures::explore::RunData::from_log(&r.flight.log, sc.duration_s);
+                            if let Ok(mut b) = binned.lock() {
+                                b.insert(row.id(), data);
+                            }
+                        }
+                    }
+                    progress.inc(&format!("{} {}", row.id(), row.outcome));
+                    Ok(())
+                },
+            )
         },
-    )?;
+        rotorlab_experiment::tuned::run,
+    );
+    let (results, rows) = matrix_and_beyond?;
+    let tuned_rows = tuned_rows?;
     progress.finish();
     let standings = beyond::standings(&rows, &contenders);
-    // Tuned on equal budget: the committed tuned contenders and their defaults on the test flights.
-    let tuned_rows = rotorlab_experiment::tuned::run()?;
     let wall = t0.elapsed().as_secs_f64();
     let verdicts = paper::verdicts(&results);
     let sat = paper::fbsc_vs_sat(&results);

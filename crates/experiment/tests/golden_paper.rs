@@ -1,15 +1,16 @@
 //! The paper matrix against recorded outputs of `rotorlab paper --duration 3`.
 //!
+//! - `golden/paper_3s_summary_v5.csv`: written after the backstepping laws took the sines and
+//!   cosines of the measured phi and theta near the last step's (`rotorlab::trig::SinCosFollow`)
+//!   and FBSC's boundary layer multiplied by reciprocals where it divided (issue 12, fourth pass).
+//!   Every cell must parse to the same bits: any change to the arithmetic of the reproduction
+//!   shows here.
 //! - `golden/paper_3s_summary_v4.csv`: written after the design model's stages took their sines
-//!   and cosines from the step's start by angle addition (`rotorlab::trig`) and the helix and
-//!   circle their x and y from one sine and cosine (issue 12, third pass). Every cell must parse
-//!   to the same bits: any change to the arithmetic of the reproduction shows here.
-//! - `golden/paper_3s_summary_v3.csv`: written after the rigid body's readout took its Euler
-//!   rates' sines and cosines off the rotation matrix (issue 12, second pass; its design-model
-//!   cells were those of the one-pass controller and the streaming metrics bit for bit). Against
-//!   it the design-model and rigid-body BSC cells agree to 1e-9 (measured worst: 3.5e-12 and
-//!   1.5e-11 relative) and every cell keeps its outcome (the chaotic rigid-body cells, as below,
-//!   only that).
+//!   and cosines from the step's start by angle addition (`rotorlab::trig::SinCosNear`) and the
+//!   helix and circle their x and y from one sine and cosine (issue 12, third pass). Against it the
+//!   design-model and rigid-body BSC cells agree to 1e-9 and every cell keeps its outcome (the
+//!   chaotic rigid-body cells, as below, only that). v3 (the second pass) was held the same way
+//!   by v4 and is gone.
 //! - `golden/paper_3s_summary_v1.csv`: written before the architecture redesign (commit 97ec9ec).
 //!   Against it the design-model cells agree to rounding (measured worst: 1.1e-11 relative) and
 //!   every cell keeps its outcome. The rigid-body cells whose flights are chaotic (BSC-sat and FBSC
@@ -50,7 +51,7 @@ fn now() -> Vec<Vec<String>> {
 #[test]
 fn every_number_of_the_paper_matrix_is_unchanged() {
     let now = now();
-    let golden = cells(include_str!("golden/paper_3s_summary_v4.csv"));
+    let golden = cells(include_str!("golden/paper_3s_summary_v5.csv"));
     assert_eq!(now.len(), golden.len());
     assert_eq!(now[0], golden[0], "header");
     for (a, b) in now.iter().zip(&golden).skip(1) {
@@ -65,15 +66,15 @@ fn every_number_of_the_paper_matrix_is_unchanged() {
 }
 
 #[test]
-fn the_design_model_and_rigid_bsc_cells_match_v3_to_rounding_and_every_cell_keeps_its_outcome() {
+fn the_design_model_and_rigid_bsc_cells_match_v4_to_rounding_and_every_cell_keeps_its_outcome() {
     let now = now();
-    let v3 = cells(include_str!("golden/paper_3s_summary_v3.csv"));
-    assert_eq!(now[0], v3[0], "header");
+    let v4 = cells(include_str!("golden/paper_3s_summary_v4.csv"));
+    assert_eq!(now[0], v4[0], "header");
     let col = |name: &str| now[0].iter().position(|h| h == name).unwrap();
     let (plant, controller, reason) = (col("plant"), col("controller"), col("reason"));
     let mut worst = [0.0f64; 2];
-    for (a, b) in now.iter().zip(&v3).skip(1) {
-        assert_same_outcome(&now[0], a, b, "v3");
+    for (a, b) in now.iter().zip(&v4).skip(1) {
+        assert_same_outcome(&now[0], a, b, "v4");
         let (design, bsc) = (a[plant] == "paper", a[controller] == "bsc");
         if !(design || bsc) {
             continue;
@@ -91,7 +92,7 @@ fn the_design_model_and_rigid_bsc_cells_match_v3_to_rounding_and_every_cell_keep
             }
         }
     }
-    println!("worst relative change against v3: design model {:e}, rigid-body BSC {:e}", worst[0], worst[1]);
+    println!("worst relative change against v4: design model {:e}, rigid-body BSC {:e}", worst[0], worst[1]);
 }
 
 #[test]

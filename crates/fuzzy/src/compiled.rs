@@ -99,7 +99,7 @@ impl Axis {
     }
 
     /// The active terms and their degrees at x.
-    #[inline]
+    #[inline(always)]
     fn eval(&self, x: f64) -> (Active, [f64; 2]) {
         let bp = &self.bp;
         let n = bp.len();
@@ -116,7 +116,9 @@ impl Axis {
         let s = match self.uniform_inv {
             Some(inv) => {
                 // Computed index, corrected by one where rounding put it across a breakpoint.
-                let mut s = (((x - bp[0]) * inv) as usize).min(n - 2);
+                // x > bp[0] here, so the quotient is >= 0 (and finite): i64's conversion is
+                // one instruction where usize's needs an unsigned fix-up.
+                let mut s = ((((x - bp[0]) * inv) as i64) as usize).min(n - 2);
                 if x < bp[s] {
                     s -= 1;
                 } else if x >= bp[s + 1] {

@@ -1,4 +1,4 @@
-//! A flight to profile: `cargo run --release -p rotorlab --example profile_flight -- [paper|rigid_body] [bsc|fbsc|se3] [log|nolog] [flights]`,
+//! A flight to profile: `cargo run --release -p rotorlab --example profile_flight -- [paper|rigid_body] [bsc|fbsc|se3] [log|nolog] [flights] [duration_s]`,
 //! under `perf record -g` (docs/performance.md). Prints the median wall time per flight.
 
 use rotorlab::control::{BacksteppingConfig, ControllerConfig, Se3Config, SwitchingConfig};
@@ -28,6 +28,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let logging = if arg(2, "nolog") == "log" { Logging::Scenario } else { Logging::Off };
     let flights: usize = arg(3, "20").parse()?;
+    sc.duration_s = arg(4, "100").parse()?;
     let mut times = Vec::with_capacity(flights);
     for _ in 0..flights {
         let t = Instant::now();

@@ -49,6 +49,36 @@ impl SinCosNear {
     }
 }
 
+/// sin and cos of an angle that moves little between calls (a measured attitude angle, one
+/// control period apart): answered near the last angle libm was asked for, and libm is asked
+/// again (and the base moved there) once the angle has wandered past `MAX_OFFSET_RAD`. The base
+/// is always a libm value, so the answers never drift: each is within rounding of libm's.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SinCosFollow {
+    near: SinCosNear,
+}
+
+impl Default for SinCosFollow {
+    fn default() -> Self {
+        // A base no finite angle is near: the first call asks libm.
+        Self { near: SinCosNear { a0: f64::INFINITY, s0: f64::NAN, c0: f64::NAN } }
+    }
+}
+
+impl SinCosFollow {
+    /// (sin a, cos a).
+    #[inline(always)]
+    pub(crate) fn at(&mut self, a: f64) -> (f64, f64) {
+        // Also false for a NaN a or base: libm answers (NaN) and the next call rebases.
+        if (a - self.near.a0).abs() <= MAX_OFFSET_RAD {
+            self.near.at(a)
+        } else {
+            self.near = SinCosNear::new(a);
+            (self.near.s0, self.near.c0)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,6 +108,33 @@ mod tests {
             let n = SinCosNear::new(a0);
             assert_eq!(n.at(a0), (a0.sin(), a0.cos()));
         }
+    }
+
+    #[test]
+    fn a_follower_stays_within_rounding_of_libm_and_rebases_past_the_cut_over() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let mut f = SinCosFollow::default();
+        // The first call asks libm.
+        assert_eq!(f.at(0.4), (0.4f64.sin(), 0.4f64.cos()));
+        let (mut a, mut worst, mut rebased) = (0.4f64, 0.0f64, 0);
+        for k in 0..100_000 {
+            // A measured angle: small moves a control period apart, now and then a jump.
+            a += if k % 5000 == 4999 { rng.random_range(-1.0..1.0) } else { rng.random_range(-2e-3..2e-3) };
+            let base = f.near.a0;
+            let (s, c) = f.at(a);
+            if f.near.a0 != base {
+                rebased += 1;
+                assert_eq!((s, c), (a.sin(), a.cos()), "a rebase answers with libm's values");
+                assert!((a - base).abs() > MAX_OFFSET_RAD);
+            }
+            worst = worst.max((s - a.sin()).abs()).max((c - a.cos()).abs());
+        }
+        assert!(worst < 4.5e-16, "largest difference {worst:e}");
+        // Every jump and every 1/16 rad of drift rebases; most calls do not.
+        assert!((20..5000).contains(&rebased), "{rebased} rebases");
+        // A NaN answers NaN, and the next finite angle is libm's again.
+        assert!(f.at(f64::NAN).0.is_nan());
+        assert_eq!(f.at(1.0), (1.0f64.sin(), 1.0f64.cos()));
     }
 
     #[test]

@@ -24,6 +24,7 @@ use super::Controller;
 use crate::error::{FieldError, Within};
 use crate::state::{wrap_pi, Command, VehicleState};
 use crate::trajectory::Reference;
+use crate::trig::SinCosFollow;
 use crate::vehicle::{BCoeffs, VehicleParams};
 use serde::{Deserialize, Serialize};
 
@@ -403,6 +404,8 @@ pub struct Backstepping {
     pub limits: BscLimits,
     switching: Box<dyn Switching>,
     pub last: BscInternals,
+    /// sin and cos of the measured phi and theta, near the last step's (`trig::SinCosFollow`).
+    trig: [SinCosFollow; 2],
 }
 
 /// Outputs of the x-theta and y-phi chains for given (phi'', theta''), switching terms excluded.
@@ -428,6 +431,7 @@ impl Backstepping {
             limits,
             switching,
             last: BscInternals::default(),
+            trig: [SinCosFollow::default(); 2],
         }
     }
 
@@ -442,14 +446,15 @@ impl Backstepping {
 
     /// The x-theta (37)-(59) and y-phi (60)-(79) chains in one pass, as affine functions of the
     /// angular accelerations (phi'', theta'') they are evaluated for (`AJet`).
-    fn lateral(&self, s: &VehicleState, r: &Reference, uz: Jet) -> LateralAffine {
+    /// `sc`: (sin, cos) of the measured phi and theta.
+    fn lateral(&self, s: &VehicleState, r: &Reference, uz: Jet, sc: [(f64, f64); 2]) -> LateralAffine {
         let g = &self.gains;
         let m = self.nominal.mass_kg;
         let mc = self.limits.min_cos;
         let phi = AJet::new(s.euler_rad[0], s.euler_rate_radps[0], Aff([0.0, 1.0, 0.0]));
         let theta = AJet::new(s.euler_rad[1], s.euler_rate_radps[1], Aff([0.0, 0.0, 1.0]));
-        let (sth, cth) = theta.sin_cos();
-        let (sph, cph) = phi.sin_cos();
+        let (sth, cth) = theta.sin_cos_with(sc[1]);
+        let (sph, cph) = phi.sin_cos_with(sc[0]);
         // Thrust as a jet: u_s = m (g + u_z) / (cos phi cos theta), eq (30).
         let c = (cph * cth).guard_away_from_zero(mc);
         let us = (AJet::from(uz + self.nominal.gravity_mps2) * m) / c;
@@ -596,7 +601,8 @@ impl Controller for Backstepping {
         // The laws are affine in (phi'', theta''); the design model closes the loop with
         // phi'' = u3y, theta'' = u3x (switching-free). Solve the 2x2 system (I - J) a = f0, with
         // f0 and J the affine chains' constant terms and coefficients (one pass, `AJet`).
-        let lat = self.lateral(s, r, uz_eq);
+        let sc = [self.trig[0].at(s.euler_rad[0]), self.trig[1].at(s.euler_rad[1])];
+        let lat = self.lateral(s, r, uz_eq, sc);
         let ([f0y, j11, j12], [f0x, j21, j22]) = (lat.u3y.0, lat.u3x.0);
         let (a11, a12, a21, a22) = (1.0 - j11, -j12, -j21, 1.0 - j22);
         let det = a11 * a22 - a12 * a21;
@@ -781,7 +787,7 @@ mod tests {
             };
             let r = traj.reference(u(50.0).abs());
             let uz = Jet::new(u(5.0), u(20.0), u(100.0));
-            let lat = c.lateral(&s, &r, uz);
+            let lat = c.lateral(&s, &r, uz, [s.euler_rad[0].sin_cos(), s.euler_rad[1].sin_cos()]);
             for (a, b) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (u(40.0), u(40.0))] {
                 let (want, got) = (c.lateral_reference(&s, &r, uz, a, b), lat.at(a, b));
                 let pairs = [

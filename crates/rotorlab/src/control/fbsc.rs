@@ -29,9 +29,11 @@ enum Map {
 pub struct FuzzyBoundaryLayer {
     map: Map,
     in_scale: [f64; 2],
-    out_scale: f64,
-    boundary: [f64; 4],
-    rate_scale_s: [f64; 4],
+    /// 1 / Phi and tau_d / Phi per channel (Phi the boundary-layer width, tau_d the rate scale),
+    /// 1 / U_out: the per-step divisions as products.
+    inv_boundary: [f64; 4],
+    rate_per_boundary_s: [f64; 4],
+    inv_out_scale: f64,
     prev: [Option<f64>; 4],
     /// Low-pass time constant on s', s (0: none), and the filtered rates.
     rate_filter_s: f64,
@@ -76,9 +78,9 @@ impl FuzzyBoundaryLayer {
         Ok(Self {
             map,
             in_scale,
-            out_scale,
-            boundary,
-            rate_scale_s,
+            inv_boundary: boundary.map(|p| 1.0 / p),
+            rate_per_boundary_s: std::array::from_fn(|c| rate_scale_s[c] / boundary[c]),
+            inv_out_scale: 1.0 / out_scale,
             prev: [None; 4],
             rate_filter_s: 0.0,
             rate: [0.0; 4],
@@ -98,14 +100,13 @@ impl FuzzyBoundaryLayer {
 
     /// F(U sat(s / Phi), U sat(tau_d s_dot / Phi)) / U_out for channel `ch`, without state.
     pub fn eval(&mut self, ch: usize, s: f64, s_dot: f64) -> f64 {
-        let phi = self.boundary[ch];
-        let a = self.in_scale[0] * (s / phi).clamp(-1.0, 1.0);
-        let b = self.in_scale[1] * (self.rate_scale_s[ch] * s_dot / phi).clamp(-1.0, 1.0);
+        let a = self.in_scale[0] * (s * self.inv_boundary[ch]).clamp(-1.0, 1.0);
+        let b = self.in_scale[1] * (s_dot * self.rate_per_boundary_s[ch]).clamp(-1.0, 1.0);
         let f = match &mut self.map {
             Map::Compiled(c) => c.eval(a, b),
             Map::General(e) => e.evaluate1(&[a, b]).unwrap_or(f64::NAN),
         };
-        (f / self.out_scale).clamp(-1.0, 1.0)
+        (f * self.inv_out_scale).clamp(-1.0, 1.0)
     }
 }
 

@@ -190,7 +190,11 @@ impl AJet {
     /// sin and cos of the signal together (one `sin_cos`).
     #[inline]
     pub fn sin_cos(self) -> (AJet, AJet) {
-        let (s, c) = self.v.sin_cos();
+        self.sin_cos_with(self.v.sin_cos())
+    }
+    /// sin and cos of the signal given (sin v, cos v) of its value.
+    #[inline]
+    pub fn sin_cos_with(self, (s, c): (f64, f64)) -> (AJet, AJet) {
         let dd = self.d1 * self.d1;
         (
             AJet { v: s, d1: c * self.d1, d2: self.d2 * c + (-s * dd) },

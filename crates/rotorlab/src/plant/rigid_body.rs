@@ -348,8 +348,6 @@ impl RigidBody {
         self.eta = loads.rotor_effectiveness();
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
         let w_cmd = w_cmd.map(|w| w.clamp(wmin, wmax));
-        let mut x = self.x;
-        let mut solver = self.solver.clone();
         let mut at = StageLoads::new(loads);
         let interval = Interval::of(self);
         let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| {
@@ -366,10 +364,7 @@ impl RigidBody {
                 *v = v.clamp(wmin, wmax);
             }
         };
-        let r = solver.advance(&mut f, &mut post, t0, t1, &mut x);
-        self.x = x;
-        self.solver = solver;
-        r
+        self.solver.advance(&mut f, &mut post, t0, t1, &mut self.x)
     }
 }
 
