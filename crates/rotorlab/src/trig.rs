@@ -4,8 +4,11 @@
 //! milliradians at 1 ms. There sin(a0 + d) = s0 cos d + c0 sin d, with cos d and sin d from their
 //! Taylor series: a dozen multiply-adds instead of a call to libm's sincos (two of which per stage
 //! were a quarter of a design-model flight). The result differs from libm's by rounding only (a few
-//! 1e-17 absolute, `tests::near_a_known_angle_agrees_with_libm`); at d = 0 it is s0, c0 exactly, so
-//! the first stage of every step sees libm's values.
+//! 1e-17 absolute, `tests::near_a_known_angle_agrees_with_libm`); at d = 0 it is s0, c0 exactly.
+//!
+//! A measured or integrated attitude angle moves milliradians per control period, so the base
+//! need not be the step's own: `SinCosFollow` keeps one libm base until the angle has wandered
+//! past the series' range (the design model's stages and the backstepping laws' angles ask it).
 
 /// Past this |d| libm is asked instead (every step of a flight that tumbles or a long step). Here
 /// the first neglected terms, d^11/11! and d^12/12!, are below 2^-80.
@@ -69,13 +72,20 @@ impl SinCosFollow {
     /// (sin a, cos a).
     #[inline(always)]
     pub(crate) fn at(&mut self, a: f64) -> (f64, f64) {
-        // Also false for a NaN a or base: libm answers (NaN) and the next call rebases.
-        if (a - self.near.a0).abs() <= MAX_OFFSET_RAD {
-            self.near.at(a)
-        } else {
+        self.base_near(a).at(a)
+    }
+
+    /// The libm base that answers for `a` (moved to `a` when `a` is past the cut-over): the
+    /// stages of a step that starts at `a` ask it for theirs.
+    #[inline(always)]
+    pub(crate) fn base_near(&mut self, a: f64) -> SinCosNear {
+        // Written so that a NaN a or base rebases too: libm answers (NaN) for a NaN, and the
+        // next finite angle rebases again.
+        let near = (a - self.near.a0).abs() <= MAX_OFFSET_RAD;
+        if !near {
             self.near = SinCosNear::new(a);
-            (self.near.s0, self.near.c0)
         }
+        self.near
     }
 }
 

@@ -3,7 +3,7 @@
 use super::{Command, Loads, Plant, StageLoads, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
 use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
 use crate::plant::rotor::{Mixer, RotorParams};
-use crate::trig::SinCosNear;
+use crate::trig::SinCosFollow;
 use crate::vehicle::{BCoeffs, VehicleParams};
 
 /// State layout: (x, y, z, phi, theta, psi, x', y', z', phi', theta', psi').
@@ -24,6 +24,8 @@ pub struct PaperModel {
     x: [f64; N],
     solver: Solver,
     mixer: Mixer,
+    /// The libm bases of sin and cos of phi and theta (`trig::SinCosFollow`).
+    trig: [SinCosFollow; 2],
 }
 
 impl PaperModel {
@@ -35,7 +37,14 @@ impl PaperModel {
         x[9..12].copy_from_slice(&initial.euler_rate_radps);
         let mixer =
             Mixer { min_force_n: f64::NEG_INFINITY, max_force_n: f64::INFINITY, ..Mixer::new(&RotorParams::default()) };
-        Self { params, wind_drag_nspm: DEFAULT_DRAG_COEFFS_NSPM, x, solver: Solver::new(solver), mixer }
+        Self {
+            params,
+            wind_drag_nspm: DEFAULT_DRAG_COEFFS_NSPM,
+            x,
+            solver: Solver::new(solver),
+            mixer,
+            trig: [SinCosFollow::default(); 2],
+        }
     }
 
     /// The time derivative of the state for a held command; `delta` = (z, phi, theta, psi) channels.
@@ -97,9 +106,10 @@ impl Plant for PaperModel {
         let d = self.wind_drag_nspm;
         let b = p.b_coeffs();
         let mut at = StageLoads::new(loads);
-        // The stages stay within milliradians of the interval's start: their trigonometry comes
-        // from its (rounding-level, crate::trig).
-        let (phi0, theta0) = (SinCosNear::new(self.x[3]), SinCosNear::new(self.x[4]));
+        // The stages stay within milliradians of the interval's start, and it within 1/16 rad of
+        // a base libm was asked for at some earlier interval: their trigonometry comes from it
+        // (rounding-level, crate::trig).
+        let (phi0, theta0) = (self.trig[0].base_near(self.x[3]), self.trig[1].base_near(self.x[4]));
         let mut f = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
             let (accel, w) = at.at(t);
             let trig = [phi0.at(x[3]), theta0.at(x[4])];
