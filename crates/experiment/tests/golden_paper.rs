@@ -1,8 +1,9 @@
 //! The paper matrix against recorded outputs of `rotorlab paper --duration 3`.
 //!
-//! - `golden/paper_3s_summary_v5.csv`: written after the backstepping laws took the sines and
-//!   cosines of the measured phi and theta near the last step's (`rotorlab::trig::SinCosFollow`)
-//!   and FBSC's boundary layer multiplied by reciprocals where it divided (issue 12, fourth pass).
+//! - `golden/paper_3s_summary_v5.csv`: written after the backstepping laws and the design
+//!   model's stages took the sines and cosines of phi and theta from a libm base kept across
+//!   steps (`rotorlab::trig::SinCosFollow`) and FBSC's boundary layer multiplied by reciprocals
+//!   where it divided (issue 12, fourth pass).
 //!   Every cell must parse to the same bits: any change to the arithmetic of the reproduction
 //!   shows here.
 //! - `golden/paper_3s_summary_v4.csv`: written after the design model's stages took their sines
