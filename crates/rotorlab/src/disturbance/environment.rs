@@ -134,6 +134,10 @@ impl Loads for Environment {
         self.cfg.channel_accel(t)
     }
 
+    fn has_external_accel(&self) -> bool {
+        !self.cfg.sine.is_empty()
+    }
+
     fn payload(&self) -> Payload {
         self.payload_now
     }

@@ -111,6 +111,10 @@ pub trait Loads {
     fn external_accel(&self, _t: f64) -> [f64; 4] {
         [0.0; 4]
     }
+    /// False when `external_accel` is zero at every t (a plant may then skip asking for it).
+    fn has_external_accel(&self) -> bool {
+        true
+    }
     /// The payload on board now.
     fn payload(&self) -> Payload {
         Payload::default()
@@ -122,7 +126,11 @@ pub trait Loads {
 }
 
 /// Calm air, no payload, healthy rotors.
-impl Loads for () {}
+impl Loads for () {
+    fn has_external_accel(&self) -> bool {
+        false
+    }
+}
 
 /// The time-varying loads at the last stage time asked, kept: RK4's two midpoint stages share
 /// their time (and Dormand-Prince's last stage is the next step's first), so a step evaluates the
@@ -130,27 +138,37 @@ impl Loads for () {}
 pub(crate) struct StageLoads<'a> {
     loads: &'a dyn Loads,
     wind: bool,
+    accel: bool,
     t: f64,
-    accel: [f64; 4],
+    accel_now: [f64; 4],
     wind_mps: [f64; 3],
 }
 
 impl<'a> StageLoads<'a> {
     pub(crate) fn new(loads: &'a dyn Loads) -> Self {
-        Self { loads, wind: loads.has_wind(), t: f64::NAN, accel: [0.0; 4], wind_mps: [0.0; 3] }
+        Self {
+            loads,
+            wind: loads.has_wind(),
+            accel: loads.has_external_accel(),
+            t: f64::NAN,
+            accel_now: [0.0; 4],
+            wind_mps: [0.0; 3],
+        }
     }
 
     /// External accelerations and wind at stage time `t`.
     #[inline]
     pub(crate) fn at(&mut self, t: f64) -> ([f64; 4], [f64; 3]) {
-        if t != self.t {
+        if t != self.t && (self.accel || self.wind) {
             self.t = t;
-            self.accel = self.loads.external_accel(t);
+            if self.accel {
+                self.accel_now = self.loads.external_accel(t);
+            }
             if self.wind {
                 self.wind_mps = self.loads.wind_mps(t);
             }
         }
-        (self.accel, self.wind_mps)
+        (self.accel_now, self.wind_mps)
     }
 
     /// Whether there is wind at all.
