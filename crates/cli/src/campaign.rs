@@ -174,7 +174,10 @@ pub struct MergeArgs {
 
 pub fn merge_cmd(a: MergeArgs) -> Result<ExitCode> {
     let (merged, meta) = sweep::merge::merged(&a.inputs)?;
-    write_text(&a.out.join("sweep.json"), &serde_json::to_string_pretty(&meta).unwrap_or_default())?;
+    rotorlab_experiment::fs::write_text_durable(
+        &a.out.join("sweep.json"),
+        &serde_json::to_string_pretty(&meta).unwrap_or_default(),
+    )?;
     write_text(&a.out.join("sweep.csv"), &merged).context("writing sweep.csv")?;
     write_summary(&a.out, &merged)?;
     println!("merged {} files into {}/sweep.csv, summary.md, summary.csv", a.inputs.len(), a.out.display());

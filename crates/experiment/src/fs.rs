@@ -3,10 +3,32 @@
 use crate::RunError;
 use std::path::Path;
 
-/// Writes `path` through a temporary file in the same folder, synced, then renamed over it.
+/// Writes `path` through a temporary file in the same folder, then renamed over it: a killed
+/// process leaves the old file or the new one, never half of one (the kernel keeps what was
+/// written). Not synced to the disk: after a power loss a file written in the last seconds may
+/// be lost (docs/reliability.md). Outputs (logs, metrics, figures, reports) go this way; what a
+/// resumed run relies on goes through `write_atomic_durable`.
 pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> Result<(), RunError> {
+    write_through_temporary(path, write, false)
+}
+
+/// `write_atomic`, with the file synced to the disk before the rename (a power loss too leaves
+/// the old file or the new one): for the state a resumed run reads (a sweep's `sweep.json` and
+/// header, the tuning checkpoint).
+pub fn write_atomic_durable(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> Result<(), RunError> {
+    write_through_temporary(path, write, true)
+}
+
+fn write_through_temporary(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+    sync: bool,
 ) -> Result<(), RunError> {
     let io = |source| RunError::io(path, source);
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
@@ -23,7 +45,9 @@ pub fn write_atomic(
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         write(&mut f)?;
-        f.sync_all()?;
+        if sync {
+            f.sync_all()?;
+        }
         std::fs::rename(&tmp, path)
     })();
     if let Err(e) = result {
@@ -47,6 +71,11 @@ pub fn fingerprint(text: &str) -> String {
 /// `write_atomic` of a whole string.
 pub fn write_text(path: &Path, text: &str) -> Result<(), RunError> {
     write_atomic(path, |f| std::io::Write::write_all(f, text.as_bytes()))
+}
+
+/// `write_atomic_durable` of a whole string.
+pub fn write_text_durable(path: &Path, text: &str) -> Result<(), RunError> {
+    write_atomic_durable(path, |f| std::io::Write::write_all(f, text.as_bytes()))
 }
 
 /// Removes `.{name}.tmp<pid>` files in `dir` left by a process that no longer runs (a kill

@@ -180,8 +180,8 @@ pub fn run_sweep(
                 dir.display()
             )));
         }
-        crate::fs::write_text(&meta_path, &serde_json::to_string_pretty(&meta).unwrap_or_default())?;
-        crate::fs::write_text(&path, &header)?;
+        crate::fs::write_text_durable(&meta_path, &serde_json::to_string_pretty(&meta).unwrap_or_default())?;
+        crate::fs::write_text_durable(&path, &header)?;
     }
     let end = opts.stop_after.map(|n| (start + n).min(range.end)).unwrap_or(range.end);
     let total = range.end - range.start;

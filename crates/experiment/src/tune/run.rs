@@ -4,7 +4,7 @@
 
 use super::cmaes::{CmaesSettings, CmaesState};
 use super::spec::{Combine, CostWeights, TuneSpec};
-use crate::fs::write_text;
+use crate::fs::write_text_durable;
 use crate::RunError;
 use rayon::prelude::*;
 use rotorlab::metrics::Metrics;
@@ -174,7 +174,7 @@ pub fn tune_until(
         st.tell(&xs, &costs);
         let ck = Checkpoint { fingerprint: fingerprint.to_string(), state: st.clone(), history: history.clone() };
         let json = serde_json::to_string(&ck).map_err(|e| RunError::io(&ck_path, std::io::Error::other(e)))?;
-        write_text(&ck_path, &json)?;
+        write_text_durable(&ck_path, &json)?;
         progress(&GenerationReport {
             restart,
             generation,
