@@ -52,7 +52,8 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let t0 = Instant::now();
     let n = cases.len();
     let beyond_n = beyond::cells().len() * contenders.len();
-    let progress = crate::progress::Progress::new("paper", (n + beyond_n) as u64, a.quiet);
+    let tuned_n = rotorlab_experiment::tuned::flight_count()?;
+    let progress = crate::progress::Progress::new("paper", (n + beyond_n + tuned_n) as u64, a.quiet);
     let out = a.out.clone();
     // Logs thinned to 10 ms for the comparison figures (the metrics use every sample).
     let logs = std::sync::Mutex::new(std::collections::HashMap::new());
@@ -114,7 +115,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
                 },
             )
         },
-        rotorlab_experiment::tuned::run,
+        || rotorlab_experiment::tuned::run_each(|label| progress.inc(&format!("tuned {label}"))),
     );
     let (results, rows) = matrix_and_beyond?;
     let tuned_rows = tuned_rows?;
@@ -149,7 +150,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         println!("{}", report::fbsc_rank_md(&standings));
         println!("{}", tuned_md.lines().last().unwrap_or(""));
         println!(
-            "{n} runs of the matrix and {} beyond it in {wall:.1} s; wrote {}/summary.md, summary.csv, summary_beyond.csv, one folder per run (beyond/ for the contenders)",
+            "{n} runs of the matrix, {} beyond it and {tuned_n} test flights of the tuned contenders in {wall:.1} s; wrote {}/summary.md, summary.csv, summary_beyond.csv, summary_tuned.csv, one folder per run (beyond/ for the contenders)",
             rows.len(),
             a.out.display()
         );

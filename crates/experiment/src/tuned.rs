@@ -53,6 +53,26 @@ pub struct TunedRow {
 
 /// Flies every tuned contender and its default on every test flight.
 pub fn run() -> Result<Vec<TunedRow>, RunError> {
+    run_each(|_| {})
+}
+
+/// How many flights `run` flies (the tuned contenders and their defaults, on every test flight).
+pub fn flight_count() -> Result<usize, RunError> {
+    let tuned = contenders::parse(TUNED_CONTENDERS)
+        .map_err(|e| RunError::Input(format!("examples/tuned/contenders.toml: {e}")))?;
+    let defaults = contenders::defaults();
+    let jobs = TUNED
+        .iter()
+        .map(|l| {
+            usize::from(contenders::find(&defaults, l).is_some())
+                + usize::from(contenders::find(&tuned, &format!("{l}-tuned")).is_some())
+        })
+        .sum::<usize>();
+    Ok(jobs * test_flights()?.len())
+}
+
+/// `run`, calling `each` with the contender's label as each flight lands (from any thread).
+pub fn run_each(each: impl Fn(&str) + Sync) -> Result<Vec<TunedRow>, RunError> {
     let tuned = contenders::parse(TUNED_CONTENDERS)
         .map_err(|e| RunError::Input(format!("examples/tuned/contenders.toml: {e}")))?;
     let defaults = contenders::defaults();
@@ -77,6 +97,7 @@ pub fn run() -> Result<Vec<TunedRow>, RunError> {
             let r = fly_scenario_logging(&sc, Logging::Off)?;
             let cost = flight_cost(&COST, PENALTY, &r.flight.outcome, &r.metrics, sc.duration_s);
             let flew = (!r.flight.outcome.diverged()).then(|| (r.metrics.iae_xyz(), r.metrics.tv_per_s_total()));
+            each(&jobs[j].0);
             Ok((cost, flew))
         })
         .collect::<Result<_, RunError>>()?;
