@@ -58,26 +58,15 @@ pub fn run() -> Result<Vec<TunedRow>, RunError> {
 
 /// How many flights `run` flies (the tuned contenders and their defaults, on every test flight).
 pub fn flight_count() -> Result<usize, RunError> {
-    let tuned = contenders::parse(TUNED_CONTENDERS)
-        .map_err(|e| RunError::Input(format!("examples/tuned/contenders.toml: {e}")))?;
-    let defaults = contenders::defaults();
-    let jobs = TUNED
-        .iter()
-        .map(|l| {
-            usize::from(contenders::find(&defaults, l).is_some())
-                + usize::from(contenders::find(&tuned, &format!("{l}-tuned")).is_some())
-        })
-        .sum::<usize>();
-    Ok(jobs * test_flights()?.len())
+    Ok(jobs()?.len() * test_flights()?.len())
 }
 
-/// `run`, calling `each` with the contender's label as each flight lands (from any thread).
-pub fn run_each(each: impl Fn(&str) + Sync) -> Result<Vec<TunedRow>, RunError> {
+/// Each tuned contender's default and tuned version: (label, tuned, contender), in `TUNED`'s order.
+fn jobs() -> Result<Vec<(String, bool, Contender)>, RunError> {
     let tuned = contenders::parse(TUNED_CONTENDERS)
         .map_err(|e| RunError::Input(format!("examples/tuned/contenders.toml: {e}")))?;
     let defaults = contenders::defaults();
-    let flights = test_flights()?;
-    let mut jobs: Vec<(String, bool, Contender)> = Vec::new();
+    let mut jobs = Vec::new();
     for label in TUNED {
         if let Some(d) = contenders::find(&defaults, label) {
             jobs.push((label.to_string(), false, d.clone()));
@@ -86,6 +75,13 @@ pub fn run_each(each: impl Fn(&str) + Sync) -> Result<Vec<TunedRow>, RunError> {
             jobs.push((label.to_string(), true, t.clone()));
         }
     }
+    Ok(jobs)
+}
+
+/// `run`, calling `each` with the contender's label as each flight lands (from any thread).
+pub fn run_each(each: impl Fn(&str) + Sync) -> Result<Vec<TunedRow>, RunError> {
+    let flights = test_flights()?;
+    let jobs = jobs()?;
     // Every (contender, flight) pair is one task, so that the two cores stay busy to the end
     // (a contender whose flights diverge early finishes long before one whose flights fly).
     let pairs: Vec<(usize, usize)> = (0..jobs.len()).flat_map(|j| (0..flights.len()).map(move |f| (j, f))).collect();
