@@ -252,6 +252,12 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// A point as drawn: clamped to +-AXIS_LIMIT like the axis range, so that no pixel coordinate
+/// lies so far off the chart that plotters' arithmetic on it overflows.
+fn shown((x, y): (f64, f64)) -> (f64, f64) {
+    (x.clamp(-AXIS_LIMIT, AXIS_LIMIT), y.clamp(-AXIS_LIMIT, AXIS_LIMIT))
+}
+
 fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("drawing failed: {e:?}")
 }
@@ -341,6 +347,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                         .filter(|&j| j < n)
                         .map(|j| s.points[j])
                         .filter(|p| p.0.is_finite() && p.1.is_finite())
+                        .map(shown)
                         .collect();
                     match k % 4 {
                         0 => chart.draw_series(picks.iter().map(|p| Circle::new(*p, 4, c.filled()))).map(|_| ()),
@@ -363,9 +370,11 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 let style = ShapeStyle { color: s.color.to_rgba(), filled: false, stroke_width: 1 };
                 // Dashes cost one SVG element each: long dashed series are drawn solid and thin.
                 let anno = if s.dashed && s.points.len() <= 400 {
-                    chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6, 4, style)).map_err(err)?
+                    chart
+                        .draw_series(DashedLineSeries::new(s.points.iter().copied().map(shown), 6, 4, style))
+                        .map_err(err)?
                 } else {
-                    chart.draw_series(LineSeries::new(s.points.iter().copied(), style)).map_err(err)?
+                    chart.draw_series(LineSeries::new(s.points.iter().copied().map(shown), style)).map_err(err)?
                 };
                 let c = s.color;
                 let label = match rank {
