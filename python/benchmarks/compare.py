@@ -27,12 +27,21 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def best_of(f, n=3):
+    return timed(f, n)[1]
+
+
+def timed(f, n=7):
+    """(the first call's time, the median of the n calls after it). The first call of a process
+    pays once for what later calls reuse (FFT plans, the log's pages); both are reported."""
+    t0 = time.perf_counter()
+    f()
+    first = time.perf_counter() - t0
     ts = []
     for _ in range(n):
         t0 = time.perf_counter()
         f()
         ts.append(time.perf_counter() - t0)
-    return sorted(ts)[len(ts) // 2]
+    return first, sorted(ts)[len(ts) // 2]
 
 
 def flights():
@@ -41,8 +50,9 @@ def flights():
     sc.set("controller", {"kind": "se3"})
     sc.set("duration_s", 20.0)
     steps = 20000
-    t = best_of(lambda: rotorlab.fly(sc))
-    print(f"rotorlab fly, SE(3) on the rigid body, 20 s at 1 ms: {t * 1e3:.1f} ms (median of 3), {steps / t:,.0f} steps/s")
+    first, t = timed(lambda: rotorlab.fly(sc), 9)
+    print(f"rotorlab fly, SE(3) on the rigid body, 20 s at 1 ms, log and metrics: {t * 1e3:.1f} ms (median of 9 after a "
+          f"first call of {first * 1e3:.1f} ms), {steps / t:,.0f} steps/s")
     try:
         from rotorpy.controllers.quadrotor_control import SE3Control
         from rotorpy.environments import Environment
@@ -61,7 +71,7 @@ def flights():
     tr = time.perf_counter() - t0
     rp = 2000 / tr
     print(f"RotorPy Environment.run, SE3Control on the Hummingbird, 2 s at 1 ms: {tr:.2f} s, {rp:,.0f} steps/s")
-    print(f"  rotorlab / RotorPy per control step: {(steps / t) / rp:,.0f}x")
+    print(f"  rotorlab / RotorPy per control step: {(steps / t) / rp:,.0f}x (the first call alone: {(steps / first) / rp:,.0f}x)")
     return steps / t
 
 

@@ -1,7 +1,8 @@
 //! What flows between plant, controller and log: the vehicle's state as sensors report it and the
 //! four inputs of the paper. Plain data, SI units, the paper's convention (docs/conventions.md).
 
-use nalgebra::{UnitQuaternion, Vector3};
+use crate::trig::SinCosFollow;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::Serialize;
 
 /// The vehicle's state as sensors report it, in the paper's convention. SI units.
@@ -101,10 +102,43 @@ pub fn paper_euler(q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> ([f64; 3], [f64
 /// Body rates from paper Euler angles and rates (inverse of `paper_euler`).
 pub fn body_rates_from_paper(euler: [f64; 3], rates: [f64; 3]) -> Vector3<f64> {
     let (a, b) = (-euler[0], -euler[1]);
+    rates_with([a.sin_cos(), b.sin_cos()], rates)
+}
+
+/// omega_b = (cb a' - sb ca psi', b' + sa psi', sb a' + cb ca psi') for a = -phi, b = -theta,
+/// given (sin, cos) of a and b.
+#[inline(always)]
+fn rates_with([(sa, ca), (sb, cb)]: [(f64, f64); 2], rates: [f64; 3]) -> Vector3<f64> {
     let (da, db, dpsi) = (-rates[0], -rates[1], rates[2]);
-    let (sa, ca) = a.sin_cos();
-    let (sb, cb) = b.sin_cos();
     Vector3::new(cb * da - sb * ca * dpsi, db + sa * dpsi, sb * da + cb * ca * dpsi)
+}
+
+/// A controller's view of the measured attitude, with the sines and cosines of its angles kept
+/// across control periods (`trig::SinCosFollow`): `measure` gives what `VehicleState::attitude`
+/// and `VehicleState::body_rates` give, within rounding, without their five libm sin_cos a step
+/// (none in steady flight). State of one controller, built with it.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct AttitudeFollow {
+    /// The quaternion's half angles psi/2, -phi/2, -theta/2.
+    half: [SinCosFollow; 3],
+}
+
+impl AttitudeFollow {
+    /// The attitude R = Rz(psi) Rx(-phi) Ry(-theta) as a unit quaternion
+    /// (`attitude_from_paper_euler`) and the body rates, rad/s (`body_rates_from_paper`).
+    #[inline]
+    pub(crate) fn measure(&mut self, s: &VehicleState) -> (UnitQuaternion<f64>, Vector3<f64>) {
+        let [phi, theta, psi] = s.euler_rad;
+        let (sz, cz) = self.half[0].at(psi * 0.5);
+        let (sx, cx) = self.half[1].at(-phi * 0.5);
+        let (sy, cy) = self.half[2].at(-theta * 0.5);
+        let q =
+            Quaternion::new(cz, 0.0, 0.0, sz) * Quaternion::new(cx, sx, 0.0, 0.0) * Quaternion::new(cy, 0.0, sy, 0.0);
+        // The rate transform's a = -phi, b = -theta from the half angles: sin 2h = 2 s c,
+        // cos 2h = 1 - 2 s^2.
+        let full = |s: f64, c: f64| (2.0 * s * c, 1.0 - 2.0 * s * s);
+        (UnitQuaternion::new_unchecked(q), rates_with([full(sx, cx), full(sy, cy)], s.euler_rate_radps))
+    }
 }
 
 impl VehicleState {
@@ -146,5 +180,37 @@ mod tests {
                 assert!(!t.is_finite(), "component {k} = {bad}");
             }
         }
+    }
+
+    #[test]
+    fn a_followed_attitude_agrees_with_the_direct_one_within_rounding() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let mut f = AttitudeFollow::default();
+        let (mut e, mut worst_q, mut worst_w) = ([0.1, -0.2, 3.0], 0.0f64, 0.0f64);
+        for step in 0..100_000 {
+            // Milliradians a step, as a flown attitude moves, with a jump now and then (a rebase),
+            // and the yaw through +-pi.
+            for a in &mut e {
+                *a += rng.random_range(-3e-3..3e-3);
+                if rng.random_range(0..500) == 0 {
+                    *a = rng.random_range(-3.5..3.5);
+                }
+            }
+            let rates = [0, 1, 2].map(|_| rng.random_range(-5.0..5.0));
+            let s = VehicleState { euler_rad: e, euler_rate_radps: rates, ..VehicleState::default() };
+            let ((q, w), qe, we) = (f.measure(&s), s.attitude(), s.body_rates());
+            worst_q = worst_q.max((q.coords - qe.coords).amax());
+            worst_w = worst_w.max((w - we).amax() / 5.0);
+            assert!((q.norm() - 1.0).abs() < 1e-15, "step {step}: |q| = {}", q.norm());
+        }
+        // The rates: a few ulps of their scale (the full angles are derived from the half angles).
+        assert!(worst_q < 1e-15 && worst_w < 4e-15, "largest differences {worst_q:e}, {worst_w:e}");
+        assert!(worst_q > 0.0, "the series were never used");
+        let at = |e| VehicleState { euler_rad: e, euler_rate_radps: [1.0; 3], ..VehicleState::default() };
+        let (nan, _) = f.measure(&at([f64::NAN, 0.0, 0.0]));
+        assert!(nan.coords.iter().any(|v| v.is_nan()));
+        let (level, w) = f.measure(&at([0.0; 3]));
+        assert_eq!((level, w), (attitude_from_paper_euler([0.0; 3]), body_rates_from_paper([0.0; 3], [1.0; 3])));
     }
 }

@@ -20,9 +20,15 @@ pub fn torque_of_command(c: &Command, arm_m: f64) -> Vector3<f64> {
 /// Limits the angle between `force` and world z to `max_tilt_rad` by shrinking its horizontal
 /// part (the vertical part, which holds the altitude, is kept). A downward force is turned up.
 pub fn limit_tilt(force: Vector3<f64>, max_tilt_rad: f64) -> Vector3<f64> {
+    limit_tilt_tan(force, max_tilt_rad.tan())
+}
+
+/// `limit_tilt` with tan(max tilt) given (a controller computes it once, at its construction).
+#[inline]
+pub fn limit_tilt_tan(force: Vector3<f64>, tan_max_tilt: f64) -> Vector3<f64> {
     let fz = force.z.max(1e-6);
     let h = Vector3::new(force.x, force.y, 0.0);
-    let hmax = fz * max_tilt_rad.tan();
+    let hmax = fz * tan_max_tilt;
     let hn = h.norm();
     let h = if hn > hmax { h * (hmax / hn) } else { h };
     Vector3::new(h.x, h.y, fz)

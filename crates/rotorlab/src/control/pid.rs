@@ -5,10 +5,10 @@
 //! with yaw's priority lowered (PX4's MC_YAW_WEIGHT) -> body-rate PID with the derivative on the
 //! low-passed measurement -> torque J alpha + w x J w.
 
-use super::geometry::{attitude_from_thrust, command_from_wrench, limit_tilt, thrust_and_tilt};
+use super::geometry::{attitude_from_thrust, command_from_wrench, limit_tilt_tan, thrust_and_tilt};
 use super::Controller;
 use crate::error::{non_negative, non_negative_each, positive, positive_each, FieldError, Within};
-use crate::state::{Command, VehicleState};
+use crate::state::{AttitudeFollow, Command, VehicleState};
 use crate::trajectory::Reference;
 use crate::vehicle::VehicleParams;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
@@ -126,6 +126,8 @@ impl PidConfig {
             rate_filtered_prev: Vector3::zeros(),
             accel: None,
             vel_prev: Vector3::zeros(),
+            tan_max_tilt: self.max_tilt_rad.tan(),
+            att: AttitudeFollow::default(),
         }
     }
 }
@@ -142,6 +144,10 @@ pub struct Pid {
     /// Low-passed acceleration estimate (velocity D term) and the previous velocity.
     accel: Option<Vector3<f64>>,
     vel_prev: Vector3<f64>,
+    /// tan(max_tilt_rad).
+    tan_max_tilt: f64,
+    /// The measured attitude's sines and cosines, near the last update's.
+    att: AttitudeFollow,
 }
 
 const DIAGNOSTICS: [&str; 6] = ["vel_int_x", "vel_int_y", "vel_int_z", "rate_int_x", "rate_int_y", "rate_int_z"];
@@ -215,7 +221,7 @@ impl Controller for Pid {
         // ---- thrust vector with the tilt limit ----
         let m = p.mass_kg;
         let w = p.weight_n();
-        let f_des = limit_tilt((acc_sp + g) * m, c.max_tilt_rad);
+        let f_des = limit_tilt_tan((acc_sp + g) * m, self.tan_max_tilt);
         let f_norm = f_des.norm();
         let saturated = f_norm > c.max_thrust_weights * w || (acc_sp + g) * m != f_des;
         // Anti-windup: integrate only while the thrust vector is not limited (PX4 freezes the
@@ -224,7 +230,7 @@ impl Controller for Pid {
             let step = Vector3::from(c.vel_i).component_mul(&e_v) * dt_s;
             self.vel_int = (self.vel_int + step).map(|x| x.clamp(-c.vel_i_limit_mps2, c.vel_i_limit_mps2));
         }
-        let q = s.attitude();
+        let (q, omega) = self.att.measure(s);
         let b3 = q * Vector3::z();
         let thrust = f_des.dot(&b3).clamp(c.min_thrust_weights * w, c.max_thrust_weights * w);
         // ---- attitude P on the quaternion error, yaw weighted ----
@@ -237,7 +243,6 @@ impl Controller for Pid {
             rate_sp[i] = rate_sp[i].clamp(-c.max_rate_radps[i], c.max_rate_radps[i]);
         }
         // ---- body-rate PID, derivative on the low-passed measurement ----
-        let omega = s.body_rates();
         let filt = match self.rate_filtered {
             None => omega,
             Some(f) => f + (omega - f) * a_lp,

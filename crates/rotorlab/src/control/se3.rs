@@ -7,10 +7,12 @@
 //! 2011), give the torque M = J (-K_R e_R - K_w e_w) + w x J w - J (w^ R^T R_d w_d).
 //! (The angular-acceleration feed-forward R^T R_d w_d' is left out, as in RotorPy.)
 
-use super::geometry::{attitude_from_thrust, command_from_wrench, flatness_rates, limit_tilt, thrust_and_tilt, vee};
+use super::geometry::{
+    attitude_from_thrust, command_from_wrench, flatness_rates, limit_tilt_tan, thrust_and_tilt, vee,
+};
 use super::Controller;
 use crate::error::{positive_each, FieldError, Within};
-use crate::state::{Command, VehicleState};
+use crate::state::{AttitudeFollow, Command, VehicleState};
 use crate::trajectory::Reference;
 use crate::vehicle::VehicleParams;
 use nalgebra::{Matrix3, Vector3};
@@ -85,7 +87,14 @@ impl Se3Config {
     }
 
     pub fn build(&self, nominal: VehicleParams) -> Se3 {
-        Se3 { cfg: self.clone(), label: self.label(), nominal, e_r: [0.0; 3] }
+        Se3 {
+            tan_max_tilt: self.max_tilt_rad.tan(),
+            cfg: self.clone(),
+            label: self.label(),
+            nominal,
+            e_r: [0.0; 3],
+            att: AttitudeFollow::default(),
+        }
     }
 }
 
@@ -94,8 +103,12 @@ pub struct Se3 {
     cfg: Se3Config,
     label: String,
     nominal: VehicleParams,
+    /// tan(max_tilt_rad).
+    tan_max_tilt: f64,
     /// Attitude error of the last update.
     e_r: [f64; 3],
+    /// The measured attitude's sines and cosines, near the last update's.
+    att: AttitudeFollow,
 }
 
 const DIAGNOSTICS: [&str; 3] = ["e_R_x", "e_R_y", "e_R_z"];
@@ -124,21 +137,22 @@ impl Controller for Se3 {
         let kd = Vector3::from(c.kd_pos);
         // Desired force, eq. (11) of Lee et al. with gains per unit mass.
         let a_cmd = -kp.component_mul(&e_p) - kd.component_mul(&e_v) + v3(r.pos[2]);
-        let f_des = limit_tilt((a_cmd + Vector3::new(0.0, 0.0, p.gravity_mps2)) * m, c.max_tilt_rad);
-        let q = s.attitude();
+        let f_des = limit_tilt_tan((a_cmd + Vector3::new(0.0, 0.0, p.gravity_mps2)) * m, self.tan_max_tilt);
+        let (q, omega) = self.att.measure(s);
         let rot = q.to_rotation_matrix();
         let b3 = rot * Vector3::z();
         let w = p.weight_n();
         let thrust = f_des.dot(&b3).clamp(c.min_thrust_weights * w, c.max_thrust_weights * w);
         let rd = attitude_from_thrust(f_des, r.yaw[0]);
-        let e_r = 0.5 * vee(&(rd.matrix().transpose() * rot.matrix() - rot.matrix().transpose() * rd.matrix()));
-        let omega = s.body_rates();
+        // R^T R_d is (R_d^T R)^T: one product serves e_R and the rate error.
+        let rt_rd = rot.matrix().transpose() * rd.matrix();
+        let e_r = 0.5 * vee(&(rt_rd.transpose() - rt_rd));
         let omega_d = if c.rate_feedforward {
             flatness_rates(&rd, v3(r.pos[3]), r.yaw[1], m, f_des.norm())
         } else {
             Vector3::zeros()
         };
-        let omega_d_body = rot.matrix().transpose() * rd.matrix() * omega_d;
+        let omega_d_body = rt_rd * omega_d;
         let e_w = omega - omega_d_body;
         let j = Matrix3::from_diagonal(&Vector3::new(p.ixx, p.iyy, p.izz));
         let alpha = -Vector3::from(c.k_att).component_mul(&e_r) - Vector3::from(c.k_rate).component_mul(&e_w);

@@ -132,6 +132,7 @@ impl SlidingModeConfig {
             s: [0.0; 6],
             tilt_d: None,
             tilt_rate_d: [0.0; 2],
+            tan_max_tilt: self.max_tilt_rad.tan(),
         }
     }
 }
@@ -149,6 +150,8 @@ pub struct SlidingMode {
     /// Desired (phi, theta) of the last update and their filtered rates.
     tilt_d: Option<[f64; 2]>,
     tilt_rate_d: [f64; 2],
+    /// tan(max_tilt_rad).
+    tan_max_tilt: f64,
 }
 
 const DIAGNOSTICS: [&str; 6] = ["s_x", "s_y", "s_z", "s_phi", "s_theta", "s_psi"];
@@ -203,9 +206,9 @@ impl Controller for SlidingMode {
         });
         // ---- thrust and desired tilt: (u_s / m) R e3 = acc + g e3, limited in tilt ----
         let psi = st.euler_rad[2];
-        let f = super::geometry::limit_tilt(
+        let f = super::geometry::limit_tilt_tan(
             Vector3::new(acc[0], acc[1], acc[2] + p.gravity_mps2) * p.mass_kg,
-            c.max_tilt_rad,
+            self.tan_max_tilt,
         );
         let (phi_d, theta_d) = paper_tilt_from_force(f, psi);
         let (phi, theta) = (st.euler_rad[0], st.euler_rad[1]);
