@@ -13,7 +13,9 @@ cd "$(dirname "$0")/../.."
 here=$(pwd)
 
 # The flights: 100 s helix at 1 ms, no log (the sweep's and Monte Carlo's case).
-flights=("paper bsc" "paper fbsc" "rigid_body bsc" "rigid_body fbsc")
+# Also the rigid body under SE(3) and PID: the peers' flight (python/benchmarks/compare.py) and
+# the tuned table's baselines.
+flights=("paper bsc" "paper fbsc" "rigid_body bsc" "rigid_body fbsc" "rigid_body se3" "rigid_body pid")
 steps=100000
 
 build() { # $1: source tree, $2: target dir
@@ -22,7 +24,9 @@ build() { # $1: source tree, $2: target dir
 
 count() { # $1: binary, $2...: profile_flight arguments; prints the instruction count
   local out
-  out=$(valgrind --tool=callgrind --callgrind-out-file=/dev/null "$1" "${@:2}" 2>&1 >/dev/null)
+  # A revision whose profile_flight does not know a flight (pid before 2026-12-17) prints n/a.
+  out=$(valgrind --tool=callgrind --callgrind-out-file=/dev/null --error-exitcode=0 "$1" "${@:2}" 2>&1 >/dev/null) || true
+  echo "$out" | grep -q '^Error' && return 0
   echo "$out" | sed -n 's/.*refs: *\([0-9,]*\).*/\1/p' | tr -d ,
 }
 
@@ -46,6 +50,7 @@ for f in "${flights[@]}"; do
   for t in "${trees[@]}"; do
     # One flight; its fixed costs (scenario, FFT plans, spectra) are ~1-4 % of the count.
     n=$(count "${t##*|}/release/examples/profile_flight" $f nolog 1)
+    if [ -z "$n" ]; then printf ' %22s' "n/a"; continue; fi
     printf ' %22s' "$(awk -v n="$n" -v s="$steps" 'BEGIN { printf "%d (%.1fM)", n / s, n / 1e6 }')"
   done
   echo

@@ -1,7 +1,7 @@
-//! A flight to profile: `cargo run --release -p rotorlab --example profile_flight -- [paper|rigid_body] [bsc|fbsc|se3] [log|nolog] [flights] [duration_s]`,
+//! A flight to profile: `cargo run --release -p rotorlab --example profile_flight -- [paper|rigid_body] [bsc|fbsc|se3|pid] [log|nolog] [flights] [duration_s]`,
 //! under `perf record -g` (docs/performance.md). Prints the median wall time per flight.
 
-use rotorlab::control::{BacksteppingConfig, ControllerConfig, Se3Config, SwitchingConfig};
+use rotorlab::control::{BacksteppingConfig, ControllerConfig, PidConfig, Se3Config, SwitchingConfig};
 use rotorlab::scenario::PlantKind;
 use rotorlab::{fly_scenario_logging, Logging, Scenario};
 use std::time::Instant;
@@ -24,7 +24,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             rate_filter_s: 0.0,
         })),
         "se3" => ControllerConfig::Se3(Se3Config::default()),
-        other => return Err(format!("controller {other:?}: use bsc, fbsc or se3").into()),
+        "pid" => ControllerConfig::Pid(PidConfig::default()),
+        other => return Err(format!("controller {other:?}: use bsc, fbsc, se3 or pid").into()),
     };
     let logging = if arg(2, "nolog") == "log" { Logging::Scenario } else { Logging::Off };
     let flights: usize = arg(3, "20").parse()?;

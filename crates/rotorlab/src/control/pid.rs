@@ -152,12 +152,25 @@ pub struct Pid {
 
 const DIAGNOSTICS: [&str; 6] = ["vel_int_x", "vel_int_y", "vel_int_z", "rate_int_x", "rate_int_y", "rate_int_z"];
 
+/// The shortest rotation taking unit vector `a` to unit vector `b`, as PX4's `Quatf(a, b)`
+/// builds it: the quaternion (1 + a.b, a x b) normalised, whose axis is a x b and whose angle is
+/// the one between them (cos(t/2) and sin(t/2) from the half-way vector, no trigonometry). None
+/// when the two are (nearly) opposite, where the axis is undetermined.
+fn shortest_rotation(a: &Vector3<f64>, b: &Vector3<f64>) -> Option<UnitQuaternion<f64>> {
+    let w = 1.0 + a.dot(b);
+    if w < 1e-12 {
+        return None;
+    }
+    let v = a.cross(b);
+    Some(UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, v.x, v.y, v.z)))
+}
+
 /// PX4's attitude error with yaw's weight lowered (AttitudeControl::update): the shortest tilt
 /// first, then a fraction `yaw_weight` of the remaining rotation about the new body z.
 fn attitude_error(q: &UnitQuaternion<f64>, qd: &UnitQuaternion<f64>, yaw_weight: f64) -> Vector3<f64> {
     let e_z = q * Vector3::z();
     let e_z_d = qd * Vector3::z();
-    let tilt = UnitQuaternion::rotation_between(&e_z, &e_z_d).unwrap_or_else(|| {
+    let tilt = shortest_rotation(&e_z, &e_z_d).unwrap_or_else(|| {
         // Opposite: turn about the body x axis.
         UnitQuaternion::from_axis_angle(&(q * Vector3::x_axis()), std::f64::consts::PI)
     });
@@ -262,5 +275,41 @@ impl Controller for Pid {
         let j = Matrix3::from_diagonal(&Vector3::new(p.ixx, p.iyy, p.izz));
         let torque = j * alpha + omega.cross(&(j * omega));
         command_from_wrench(thrust, torque, p.arm_m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn the_half_way_rotation_is_nalgebras_rotation_between_within_rounding() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let unit = |rng: &mut rand::rngs::StdRng| {
+            Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+                .normalize()
+        };
+        let (mut worst, mut worst_map) = ([0.0f64; 3], [0.0f64; 3]);
+        for k in 0..20_000 {
+            let a = unit(&mut rng);
+            // Near each other (a flown attitude's tilt error), anywhere, and nearly opposite.
+            let b = match k % 3 {
+                0 => (a + unit(&mut rng) * 1e-3).normalize(),
+                1 => unit(&mut rng),
+                _ => (-a + unit(&mut rng) * 1e-3).normalize(),
+            };
+            let (q, e) = (shortest_rotation(&a, &b).unwrap(), UnitQuaternion::rotation_between(&a, &b).unwrap());
+            let class = k % 3;
+            worst_map[class] = worst_map[class].max(((q * a) - b).amax());
+            worst[class] = worst[class].max((q.coords - e.coords).amax());
+        }
+        // It maps a onto b to rounding, and where the two are close (a flown tilt error) more
+        // closely than nalgebra's rotation_between, whose acos of a.b near 1 is off by ~1e-11;
+        // nearly opposite, both lose digits to the cancellation in 1 + a.b.
+        assert!(worst_map[0] < 1e-15 && worst_map[1] < 1e-13 && worst_map[2] < 1e-10, "{worst_map:?}");
+        assert!(worst.iter().all(|&w| w < 1e-10), "largest differences from nalgebra {worst:?}");
+        assert!(shortest_rotation(&Vector3::z(), &-Vector3::z()).is_none());
+        assert_eq!(shortest_rotation(&Vector3::z(), &Vector3::z()), Some(UnitQuaternion::identity()));
     }
 }
