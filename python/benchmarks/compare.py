@@ -30,18 +30,26 @@ def best_of(f, n=3):
     return timed(f, n)[1]
 
 
+def samples(f, n):
+    ts = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        f()
+        ts.append(time.perf_counter() - t0)
+    return ts
+
+
+def median(ts):
+    return sorted(ts)[len(ts) // 2]
+
+
 def timed(f, n=7):
     """(the first call's time, the median of the n calls after it). The first call of a process
     pays once for what later calls reuse (FFT plans, the log's pages); both are reported."""
     t0 = time.perf_counter()
     f()
     first = time.perf_counter() - t0
-    ts = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t0)
-    return first, sorted(ts)[len(ts) // 2]
+    return first, (median(samples(f, n)) if n else first)
 
 
 def flights():
@@ -50,9 +58,11 @@ def flights():
     sc.set("controller", {"kind": "se3"})
     sc.set("duration_s", 20.0)
     steps = 20000
-    first, t = timed(lambda: rotorlab.fly(sc), 9)
-    print(f"rotorlab fly, SE(3) on the rigid body, 20 s at 1 ms, log and metrics: {t * 1e3:.1f} ms (median of 9 after a "
-          f"first call of {first * 1e3:.1f} ms), {steps / t:,.0f} steps/s")
+    # This host's speed swings within seconds: ours is timed nine times before RotorPy's run and
+    # nine times after it, and the median of the eighteen is compared with RotorPy's one run of
+    # about ten seconds (which averages over the swings itself).
+    first, _ = timed(lambda: rotorlab.fly(sc), 0)
+    ours = samples(lambda: rotorlab.fly(sc), 9)
     try:
         from rotorpy.controllers.quadrotor_control import SE3Control
         from rotorpy.environments import Environment
@@ -60,6 +70,8 @@ def flights():
         from rotorpy.vehicles.hummingbird_params import quad_params
         from rotorpy.vehicles.multirotor import Multirotor
     except ImportError:
+        t = median(ours)
+        print(f"rotorlab fly, SE(3) on the rigid body, 20 s at 1 ms, log and metrics: {t * 1e3:.1f} ms (median of 9)")
         print("RotorPy not installed: skipped")
         return steps / t
     x0 = {"x": np.array([1.0, 0.0, 0.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
@@ -69,6 +81,11 @@ def flights():
     t0 = time.perf_counter()
     env.run(t_final=2.0, use_mocap=False, terminate=False, plot=False, animate_bool=False, verbose=False)
     tr = time.perf_counter() - t0
+    ours += samples(lambda: rotorlab.fly(sc), 9)
+    t = median(ours)
+    print(f"rotorlab fly, SE(3) on the rigid body, 20 s at 1 ms, log and metrics: {t * 1e3:.1f} ms (median of 18, nine before "
+          f"and nine after RotorPy's run; {min(ours) * 1e3:.1f} to {max(ours) * 1e3:.1f} ms; the process's first call "
+          f"{first * 1e3:.1f} ms), {steps / t:,.0f} steps/s")
     rp = 2000 / tr
     print(f"RotorPy Environment.run, SE3Control on the Hummingbird, 2 s at 1 ms: {tr:.2f} s, {rp:,.0f} steps/s")
     print(f"  rotorlab / RotorPy per control step: {(steps / t) / rp:,.0f}x (the first call alone: {(steps / first) / rp:,.0f}x)")
