@@ -155,14 +155,14 @@ const DIAGNOSTICS: [&str; 6] = ["vel_int_x", "vel_int_y", "vel_int_z", "rate_int
 /// The shortest rotation taking unit vector `a` to unit vector `b`, as PX4's `Quatf(a, b)`
 /// builds it: the quaternion (1 + a.b, a x b) normalised, whose axis is a x b and whose angle is
 /// the one between them (cos(t/2) and sin(t/2) from the half-way vector, no trigonometry). None
-/// when the two are (nearly) opposite, where the axis is undetermined.
+/// where PX4 takes its 180-degree branch: |a x b| < 1e-5 with a.b < 0 (nearly opposite, the axis
+/// undetermined).
 fn shortest_rotation(a: &Vector3<f64>, b: &Vector3<f64>) -> Option<UnitQuaternion<f64>> {
-    let w = 1.0 + a.dot(b);
-    if w < 1e-12 {
+    let (d, v) = (a.dot(b), a.cross(b));
+    if d < 0.0 && v.norm_squared() < 1e-10 {
         return None;
     }
-    let v = a.cross(b);
-    Some(UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, v.x, v.y, v.z)))
+    Some(UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(1.0 + d, v.x, v.y, v.z)))
 }
 
 /// PX4's attitude error with yaw's weight lowered (AttitudeControl::update): the shortest tilt
@@ -310,6 +310,11 @@ mod tests {
         assert!(worst_map[0] < 1e-15 && worst_map[1] < 1e-13 && worst_map[2] < 1e-10, "{worst_map:?}");
         assert!(worst.iter().all(|&w| w < 1e-10), "largest differences from nalgebra {worst:?}");
         assert!(shortest_rotation(&Vector3::z(), &-Vector3::z()).is_none());
+        // PX4's switch: within 1e-5 rad of opposite, its 180-degree branch; just past it, a rotation.
+        let near = |delta: f64| Vector3::new(delta.sin(), 0.0, -delta.cos());
+        assert!(shortest_rotation(&Vector3::z(), &near(0.9e-5)).is_none());
+        let q = shortest_rotation(&Vector3::z(), &near(1.1e-5)).unwrap();
+        assert!((q * Vector3::z() - near(1.1e-5)).amax() < 1e-9);
         assert_eq!(shortest_rotation(&Vector3::z(), &Vector3::z()), Some(UnitQuaternion::identity()));
     }
 }
