@@ -1,7 +1,9 @@
-//! A flight to profile: `cargo run --release -p rotorlab --example profile_flight -- [paper|rigid_body] [bsc|fbsc|se3|pid] [log|nolog] [flights] [duration_s]`,
+//! A flight to profile: `cargo run --release -p rotorlab --example profile_flight -- [paper|rigid_body] [bsc|fbsc|se3|pid|smc] [log|nolog] [flights] [duration_s]`,
 //! under `perf record -g` (docs/performance.md). Prints the median wall time per flight.
 
-use rotorlab::control::{BacksteppingConfig, ControllerConfig, PidConfig, Se3Config, SwitchingConfig};
+use rotorlab::control::{
+    BacksteppingConfig, ControllerConfig, PidConfig, Se3Config, SlidingModeConfig, SwitchingConfig,
+};
 use rotorlab::scenario::PlantKind;
 use rotorlab::{fly_scenario_logging, Logging, Scenario};
 use std::time::Instant;
@@ -25,7 +27,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         })),
         "se3" => ControllerConfig::Se3(Se3Config::default()),
         "pid" => ControllerConfig::Pid(PidConfig::default()),
-        other => return Err(format!("controller {other:?}: use bsc, fbsc, se3 or pid").into()),
+        "smc" => ControllerConfig::SlidingMode(SlidingModeConfig::default()),
+        other => return Err(format!("controller {other:?}: use bsc, fbsc, se3, pid or smc").into()),
     };
     let logging = if arg(2, "nolog") == "log" { Logging::Scenario } else { Logging::Off };
     let flights: usize = arg(3, "20").parse()?;

@@ -70,7 +70,12 @@ pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
 /// The paper's (phi, theta) that point the thrust along `force` at heading `psi`: with
 /// Rz(-psi) force / |force| = (-sin theta, cos theta sin phi, cos theta cos phi).
 pub fn paper_tilt_from_force(force: Vector3<f64>, psi: f64) -> (f64, f64) {
-    let (s, c) = psi.sin_cos();
+    paper_tilt_from_force_sc(force, psi.sin_cos())
+}
+
+/// `paper_tilt_from_force` with (sin psi, cos psi) given.
+#[inline]
+pub fn paper_tilt_from_force_sc(force: Vector3<f64>, (s, c): (f64, f64)) -> (f64, f64) {
     let b = Vector3::new(c * force.x + s * force.y, -s * force.x + c * force.y, force.z);
     let d = b / b.norm().max(1e-12);
     let theta = (-d.x).clamp(-1.0, 1.0).asin();

@@ -9,11 +9,12 @@
 //! k1 = 1.5 sqrt(L), k2 = 1.1 L for a disturbance derivative bounded by L): second order, so the
 //! command is continuous without a boundary layer, the chattering-free answer FBSC competes with.
 
-use super::geometry::paper_tilt_from_force;
+use super::geometry::paper_tilt_from_force_sc;
 use super::Controller;
 use crate::error::{positive, FieldError, Within};
 use crate::state::{wrap_pi, Command, VehicleState};
 use crate::trajectory::Reference;
+use crate::trig::SinCosFollow;
 use crate::vehicle::{BCoeffs, VehicleParams};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -133,6 +134,7 @@ impl SlidingModeConfig {
             tilt_d: None,
             tilt_rate_d: [0.0; 2],
             tan_max_tilt: self.max_tilt_rad.tan(),
+            trig: [SinCosFollow::default(); 3],
         }
     }
 }
@@ -152,6 +154,8 @@ pub struct SlidingMode {
     tilt_rate_d: [f64; 2],
     /// tan(max_tilt_rad).
     tan_max_tilt: f64,
+    /// sin and cos of the measured phi, theta and psi, near the last update's (`trig::SinCosFollow`).
+    trig: [SinCosFollow; 3],
 }
 
 const DIAGNOSTICS: [&str; 6] = ["s_x", "s_y", "s_z", "s_phi", "s_theta", "s_psi"];
@@ -210,11 +214,11 @@ impl Controller for SlidingMode {
             Vector3::new(acc[0], acc[1], acc[2] + p.gravity_mps2) * p.mass_kg,
             self.tan_max_tilt,
         );
-        let (phi_d, theta_d) = paper_tilt_from_force(f, psi);
+        let (phi_d, theta_d) = paper_tilt_from_force_sc(f, self.trig[2].at(psi));
         let (phi, theta) = (st.euler_rad[0], st.euler_rad[1]);
         // eq. (30) form: the vertical component needs u_s cos(phi) cos(theta) = m (g + a_z).
         let w = p.weight_n();
-        let cc = (phi.cos() * theta.cos()).max(0.17);
+        let cc = (self.trig[0].at(phi).1 * self.trig[1].at(theta).1).max(0.17);
         let thrust = (f.z / cc).clamp(c.min_thrust_weights * w, c.max_thrust_weights * w);
         // ---- desired tilt rates: filtered backward difference ----
         let rate_d = match self.tilt_d {
