@@ -111,6 +111,19 @@ fn preflight(sc: &Scenario, tr: &rotorlab::trajectory::BuiltTrajectory) -> Prefl
     Preflight { warnings: tr.warnings.clone(), feasibility, note }
 }
 
+/// Prints a preflight's warnings (stderr).
+fn say(p: &Preflight) {
+    for w in &p.warnings {
+        eprintln!("warning: {w}");
+    }
+    if !p.feasibility.ok() {
+        eprintln!("warning: the feasibility check (rotorlab check) finds:\n{}", p.feasibility);
+    }
+    if let Some(n) = &p.note {
+        eprintln!("warning: {n}");
+    }
+}
+
 /// `rotorlab check FILE`: validation, the trajectory's warnings, the feasibility report.
 pub fn check(file: &std::path::Path) -> Result<ExitCode> {
     let sc = load_scenario(Some(&file.to_path_buf()))?;
@@ -149,29 +162,38 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         .clone()
         .or_else(|| sc.output.dir.as_ref().map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
-    // Build the trajectory once (a CSV is read and fitted, waypoints solved) and say before flying
-    // what the reference asks that the vehicle may not have.
+    // Build the trajectory once (a CSV is read and fitted, waypoints solved).
     let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
-    let p = preflight(&sc, &tr);
-    for w in &p.warnings {
-        eprintln!("warning: {w}");
-    }
-    if !p.feasibility.ok() {
-        eprintln!("warning: the feasibility check (rotorlab check) finds:\n{}", p.feasibility);
-    }
-    if let Some(n) = &p.note {
-        eprintln!("warning: {n}");
-    }
     guard_output(&out, &sc, a.force)?;
-    let t0 = Instant::now();
-    let r = rotorlab::run::fly_on(&sc, &tr).map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
-    let wall = t0.elapsed();
-    // Writing the log (most of it: formatting 100,001 rows) and drawing the figures both only
-    // read the flight: they run side by side on two cores.
+    // The log's CSV rows are formatted on another core while the vehicle flies, as the log
+    // keeps them (most of what a run's files cost: 100,001 rows of 30 numbers by default).
+    let csv = (format == rotorlab_experiment::timeseries::LogFormat::Csv).then(|| {
+        let samples = (sc.duration_s / sc.control_period_s).round() as usize + 1;
+        rotorlab_experiment::timeseries::CsvStream::new(sc.output.every, samples.div_ceil(sc.output.log_every.max(1)))
+    });
+    let (r, wall, csv) = std::thread::scope(|scope| {
+        // What the reference asks that the vehicle may not have: checked beside the flight (it
+        // reads only the reference) and said as soon as it is known, before the flight's summary.
+        scope.spawn(|| say(&preflight(&sc, &tr)));
+        let t0 = Instant::now();
+        let mut csv = csv;
+        let r = match csv.as_mut() {
+            Some(stream) => rotorlab::run::fly_on_tapped(&sc, &tr, &mut |log, s| stream.push(log, s)),
+            None => rotorlab::run::fly_on(&sc, &tr),
+        };
+        (r, t0.elapsed(), csv)
+    });
+    let r = r.map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
+    // Writing the log (the rest of its rows) and drawing the figures both only read the
+    // flight: they run side by side on two cores.
     let t1 = Instant::now();
     let (written, figures) = std::thread::scope(|scope| {
-        let writer = scope.spawn(|| rotorlab_experiment::write_run_as(&out, &sc, &r, format));
-        let figures = draw(&a, &out, &sc, &r, &tr);
+        let (out, sc, r) = (&out, &sc, &r);
+        let writer = scope.spawn(move || match csv {
+            Some(stream) => rotorlab_experiment::write_run_streamed(out, sc, r, stream),
+            None => rotorlab_experiment::write_run_as(out, sc, r, format),
+        });
+        let figures = draw(&a, out, sc, r, &tr);
         (writer.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)), figures)
     });
     if let Err(e) = written {

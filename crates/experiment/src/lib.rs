@@ -21,4 +21,4 @@ pub mod tune;
 pub mod tuned;
 
 pub use error::RunError;
-pub use run_folder::{read_run, write_run, write_run_as};
+pub use run_folder::{read_run, write_run, write_run_as, write_run_streamed};

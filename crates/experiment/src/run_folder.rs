@@ -2,7 +2,7 @@
 //! scenario.toml (the scenario as flown), each written atomically; and reading one back.
 
 use crate::fs::{write_atomic, write_text};
-use crate::timeseries::{self, LogFormat};
+use crate::timeseries::{self, CsvStream, LogFormat};
 use crate::RunError;
 use rotorlab::metrics::Metrics;
 use rotorlab::sim::{FlightLog, Outcome, SolverStats};
@@ -52,6 +52,31 @@ pub fn write_run_as(dir: &Path, sc: &Scenario, r: &RunResult, format: LogFormat)
             ))
         }
     }
+    write_beside_log(dir, sc, r, format)
+}
+
+/// `write_run` with timeseries.csv's rows from `csv`, a stream fed while the vehicle flew
+/// (`rotorlab::run::fly_on_tapped`): the same files, to the byte, with most of the formatting
+/// done by then. A stream of another stride than `output.every` is not used (the log is
+/// formatted from scratch).
+pub fn write_run_streamed(dir: &Path, sc: &Scenario, r: &RunResult, csv: CsvStream) -> Result<(), RunError> {
+    let every = sc.output.every.max(1);
+    let path = dir.join(LogFormat::Csv.file_name());
+    write_atomic(&path, |f| {
+        let w = std::io::BufWriter::with_capacity(1 << 20, f);
+        if csv.every() == every {
+            csv.finish_into(&r.flight.log, w)
+        } else {
+            timeseries::write_csv(&r.flight.log, w, every)
+        }
+    })?;
+    write_beside_log(dir, sc, r, LogFormat::Csv)
+}
+
+/// What a run folder holds beside its log (`format`): metrics.json and scenario.toml, and no
+/// log of the other format.
+fn write_beside_log(dir: &Path, sc: &Scenario, r: &RunResult, format: LogFormat) -> Result<(), RunError> {
+    let every = sc.output.every.max(1);
     // A log of the other format from an earlier run in this folder would no longer match.
     for other in [LogFormat::Csv, LogFormat::Arrow] {
         let stale = dir.join(other.file_name());

@@ -98,26 +98,156 @@ fn format_rows<W: Write>(
     every: usize,
     w: &mut W,
 ) -> std::io::Result<()> {
-    let rotors = log.has_rotors();
-    let nd = log.diagnostic_names.len();
-    let mut out: Vec<u8> = Vec::with_capacity(1024);
-    let mut num = zmij::Buffer::new();
-    let mut vals = [0.0; ROW_MAX];
+    let mut rows = RowFormatter::new(log.diagnostic_names.len(), log.has_rotors());
     for k in range.filter(|&k| log.keeps(k, every)) {
-        out.clear();
-        let n = row(&log.samples[k], nd, rotors, &mut vals);
-        for (i, v) in vals[..n].iter().enumerate() {
-            if i > 0 {
-                out.push(b',');
-            }
-            // zmij writes NaN and inf as Display does: "NaN", "inf", "-inf".
-            let text = if v.is_finite() { num.format_finite(*v) } else { num.format(*v) };
-            out.extend_from_slice(text.as_bytes());
-        }
-        out.push(b'\n');
-        w.write_all(&out)?;
+        w.write_all(rows.line(&log.samples[k]))?;
     }
     Ok(())
+}
+
+/// One CSV line at a time, with its buffers kept: the one formatting of a row every writer of
+/// the CSV goes through (`write_csv`, `CsvStream`), so that their bytes are the same.
+struct RowFormatter {
+    nd: usize,
+    rotors: bool,
+    out: Vec<u8>,
+    num: zmij::Buffer,
+    vals: [f64; ROW_MAX],
+}
+
+impl RowFormatter {
+    fn new(nd: usize, rotors: bool) -> Self {
+        Self { nd, rotors, out: Vec::with_capacity(1024), num: zmij::Buffer::new(), vals: [0.0; ROW_MAX] }
+    }
+
+    /// The row of `s`, with its newline.
+    fn line(&mut self, s: &Sample) -> &[u8] {
+        self.out.clear();
+        let n = row(s, self.nd, self.rotors, &mut self.vals);
+        for (i, v) in self.vals[..n].iter().enumerate() {
+            if i > 0 {
+                self.out.push(b',');
+            }
+            // zmij writes NaN and inf as Display does: "NaN", "inf", "-inf".
+            let text = if v.is_finite() { self.num.format_finite(*v) } else { self.num.format(*v) };
+            self.out.extend_from_slice(text.as_bytes());
+        }
+        self.out.push(b'\n');
+        &self.out
+    }
+}
+
+/// The CSV of a log formatted while the vehicle still flies: fed each sample the log keeps as
+/// it keeps it (`rotorlab::run::fly_on_tapped`), it formats the rows on a thread of its own,
+/// a chunk of samples at a time, so that a single flight's file costs little after the flight.
+/// `finish` gives the bytes `write_csv` writes for the finished log, the same to the byte
+/// (tested); a stream that saw other samples than the log holds falls back to `write_csv`.
+pub struct CsvStream {
+    every: usize,
+    /// Samples seen, and those waiting for the next chunk.
+    seen: usize,
+    chunk: Vec<Sample>,
+    /// Set by the first sample: the rows' shape.
+    shape: Option<(usize, bool)>,
+    /// Samples the flight is expected to keep (room for their rows is reserved once).
+    expected: usize,
+    tx: Option<std::sync::mpsc::Sender<Vec<Sample>>>,
+    worker: Option<std::thread::JoinHandle<Vec<u8>>>,
+}
+
+/// Samples per message to the formatting thread (92 KB).
+const STREAM_CHUNK: usize = 256;
+
+impl CsvStream {
+    /// A stream for the CSV of every `every`-th sample (and the last one), as `write_csv`, of a
+    /// log expected to keep about `expected_samples` samples (a hint for the memory reserved).
+    pub fn new(every: usize, expected_samples: usize) -> Self {
+        let every = every.max(1);
+        Self { every, seen: 0, chunk: Vec::new(), shape: None, expected: expected_samples, tx: None, worker: None }
+    }
+
+    /// The stride of the rows it keeps.
+    pub fn every(&self) -> usize {
+        self.every
+    }
+
+    /// The next sample the log kept; `log` is the log so far (for its header).
+    pub fn push(&mut self, log: &FlightLog, s: &Sample) {
+        if self.shape.is_none() {
+            let shape = (log.diagnostic_names.len(), s.rotor_speeds_radps.is_some());
+            self.shape = Some(shape);
+            let (tx, rx) = std::sync::mpsc::channel::<Vec<Sample>>();
+            let (every, rows_expected) = (self.every, self.expected.div_ceil(self.every) + 1);
+            // The worker keeps rows on the stride only; the last sample's row, if off it, is
+            // added by `finish`, when it is known to be the last.
+            self.worker = Some(std::thread::spawn(move || {
+                let mut rows = RowFormatter::new(shape.0, shape.1);
+                let mut bytes = Vec::new();
+                let mut k = 0usize;
+                for chunk in rx {
+                    for s in &chunk {
+                        if k % every == 0 {
+                            bytes.extend_from_slice(rows.line(s));
+                            if k == 64 * every {
+                                // Room for every row at 1.25 times the first rows' length, once
+                                // (a file that outgrows it grows as a Vec does).
+                                let per_row = bytes.len() / 65 + 1;
+                                bytes.reserve((rows_expected * per_row * 5 / 4).saturating_sub(bytes.len()));
+                            }
+                        }
+                        k += 1;
+                    }
+                }
+                bytes
+            }));
+            self.tx = Some(tx);
+            self.chunk.reserve_exact(STREAM_CHUNK);
+        }
+        self.chunk.push(*s);
+        self.seen += 1;
+        if self.chunk.len() == STREAM_CHUNK {
+            self.send();
+        }
+    }
+
+    fn send(&mut self) {
+        let chunk = std::mem::replace(&mut self.chunk, Vec::with_capacity(STREAM_CHUNK));
+        if let Some(tx) = &self.tx {
+            // A worker that has gone (it panicked) is reported by `finish`.
+            let _ = tx.send(chunk);
+        }
+    }
+
+    /// Writes the whole file for `log` (header and rows) into `w`: `write_csv(log, w, every)`'s
+    /// bytes.
+    pub fn finish_into<W: Write>(mut self, log: &FlightLog, mut w: W) -> std::io::Result<()> {
+        if !self.chunk.is_empty() {
+            self.send();
+        }
+        self.tx = None; // ends the worker's loop
+        let rows = self.worker.take().map(|w| w.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+        let n = log.samples.len();
+        let same_shape = match self.shape {
+            None => true,
+            Some(s) => s == (log.diagnostic_names.len(), log.has_rotors()),
+        };
+        match rows {
+            Some(rows) if self.seen == n && same_shape => {
+                let mut head = header(log).join(",").into_bytes();
+                head.push(b'\n');
+                w.write_all(&head)?;
+                w.write_all(&rows)?;
+                drop(rows);
+                if n > 0 && (n - 1) % self.every != 0 {
+                    let mut last = RowFormatter::new(log.diagnostic_names.len(), log.has_rotors());
+                    w.write_all(last.line(&log.samples[n - 1]))?;
+                }
+                w.flush()
+            }
+            // Not the samples of this log (or none): the file from the log itself.
+            _ => write_csv(log, w, self.every),
+        }
+    }
 }
 
 /// The most columns of a row: the state columns, the diagnostics, the accelerations, the rotors.

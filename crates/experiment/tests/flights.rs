@@ -176,3 +176,59 @@ fn initial_state_is_respected() {
         }
     }
 }
+
+/// The CSV formatted while the vehicle flies (`fly_on_tapped` + `CsvStream`, what `rotorlab run`
+/// writes) is the CSV of the finished log, to the byte: on both plants (with and without the
+/// rotor columns), a completed and a diverged flight (its last sample off the stride), every row
+/// and every 7th, a log thinned in memory too, and the flight itself unchanged by the tap.
+#[test]
+fn the_csv_streamed_during_the_flight_is_the_finished_logs_csv() {
+    let mut cases = Vec::new();
+    for (model, period, log_every) in
+        [(PlantKind::Paper, 0.001, 1), (PlantKind::RigidBody, 0.001, 3), (PlantKind::RigidBody, 0.01, 1)]
+    {
+        let mut sc = Scenario::paper_default();
+        sc.duration_s = 12.0;
+        sc.metrics.settle_time_s = sc.metrics.settle_time_s.min(sc.duration_s / 2.0);
+        sc.plant.model = model;
+        sc.control_period_s = period;
+        sc.output.log_every = log_every;
+        cases.push(sc);
+    }
+    let mut flew_to_the_end = false;
+    let mut diverged = false;
+    for sc in &cases {
+        let tr = sc.build_trajectory().unwrap();
+        let plain = rotorlab::run::fly_on(sc, &tr).unwrap();
+        flew_to_the_end |= !plain.flight.outcome.diverged();
+        diverged |= plain.flight.outcome.diverged();
+        for every in [1, 7] {
+            let mut stream = timeseries::CsvStream::new(every, 1000);
+            let mut taps = 0usize;
+            let tapped = rotorlab::run::fly_on_tapped(sc, &tr, &mut |log, s| {
+                taps += 1;
+                assert_eq!(log.samples.len(), taps, "the tap sees each kept sample as it is kept");
+                stream.push(log, s)
+            })
+            .unwrap();
+            assert_eq!(tapped.metrics, plain.metrics);
+            assert_eq!(tapped.flight.outcome, plain.flight.outcome);
+            assert_eq!(tapped.flight.log.samples.len(), plain.flight.log.samples.len());
+            let mut want = Vec::new();
+            timeseries::write_csv(&plain.flight.log, &mut want, every).unwrap();
+            let mut got = Vec::new();
+            stream.finish_into(&tapped.flight.log, &mut got).unwrap();
+            assert!(got == want, "{:?} every {every}: the streamed CSV differs", sc.plant.model);
+        }
+    }
+    assert!(flew_to_the_end && diverged, "the cases cover a completed and a diverged flight");
+    // A stream of samples that are not the log's is not trusted: the file comes from the log.
+    let sc = &cases[0];
+    let r = fly_scenario(sc).unwrap();
+    let mut stream = timeseries::CsvStream::new(1, 10);
+    stream.push(&r.flight.log, &r.flight.log.samples[0]);
+    let (mut got, mut want) = (Vec::new(), Vec::new());
+    stream.finish_into(&r.flight.log, &mut got).unwrap();
+    timeseries::write_csv(&r.flight.log, &mut want, 1).unwrap();
+    assert!(got == want);
+}

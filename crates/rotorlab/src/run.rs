@@ -6,7 +6,7 @@ use crate::error::{FieldError, Within};
 use crate::metrics::{Metrics, MetricsAccumulator, MetricsConfig};
 use crate::plant::Plant;
 use crate::scenario::Scenario;
-use crate::sim::{self, Flight, LoopConfig, Thinned};
+use crate::sim::{self, Flight, FlightLog, LoopConfig, Recorder, Sample, Thinned};
 use crate::trajectory::{BuiltTrajectory, Trajectory};
 
 /// The plant a scenario asks for, with the plant's true parameters, at the scenario's start on
@@ -73,8 +73,57 @@ pub fn fly_on(sc: &Scenario, trajectory: &BuiltTrajectory) -> Result<RunResult, 
     fly_on_logging(sc, trajectory, Logging::Scenario)
 }
 
+/// `fly_on`, handing `tap` each sample the log keeps at the moment it keeps it (in the log's
+/// order, with the log so far beside it for its header): a caller can start on what it makes
+/// of the log (`rotorlab run` formats the CSV rows on another core) while the vehicle still
+/// flies. The flight, its log and its metrics are those of `fly_on`, bit for bit.
+pub fn fly_on_tapped(
+    sc: &Scenario,
+    trajectory: &BuiltTrajectory,
+    tap: &mut dyn FnMut(&FlightLog, &Sample),
+) -> Result<RunResult, FieldError> {
+    fly_kept(sc, trajectory, Logging::Scenario, Some(tap))
+}
+
 /// `fly_on` with the log's content chosen by the caller.
 pub fn fly_on_logging(sc: &Scenario, trajectory: &BuiltTrajectory, logging: Logging) -> Result<RunResult, FieldError> {
+    fly_kept(sc, trajectory, logging, None)
+}
+
+/// Hands the log's newly kept sample to a tap after `Thinned` keeps it.
+struct Tapped<'a, 't> {
+    thinned: Thinned<'a>,
+    tap: &'t mut dyn FnMut(&FlightLog, &Sample),
+}
+
+impl Tapped<'_, '_> {
+    fn pass_on(&mut self, before: usize) {
+        let log = &*self.thinned.log;
+        if let (true, Some(s)) = (log.samples.len() > before, log.samples.last()) {
+            (self.tap)(log, s);
+        }
+    }
+}
+
+impl Recorder for Tapped<'_, '_> {
+    fn record(&mut self, k: usize, s: &Sample) {
+        let before = self.thinned.log.samples.len();
+        self.thinned.record(k, s);
+        self.pass_on(before);
+    }
+    fn finish(&mut self, k: usize, last: &Sample) {
+        let before = self.thinned.log.samples.len();
+        self.thinned.finish(k, last);
+        self.pass_on(before);
+    }
+}
+
+fn fly_kept(
+    sc: &Scenario,
+    trajectory: &BuiltTrajectory,
+    logging: Logging,
+    tap: Option<&mut dyn FnMut(&FlightLog, &Sample)>,
+) -> Result<RunResult, FieldError> {
     let mut plant = build_plant(sc, trajectory);
     let mut controller = build_controller(sc)?;
     let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
@@ -89,8 +138,18 @@ pub fn fly_on_logging(sc: &Scenario, trajectory: &BuiltTrajectory, logging: Logg
         Logging::Scenario => {
             let every = sc.output.log_every.max(1);
             let mut log = sim::new_log(plant.as_ref(), controller.as_ref(), &cfg, every);
-            let mut rec = (Thinned { log: &mut log, every }, &mut acc);
-            let f = sim::fly_with(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, &cfg, &mut rec);
+            let thinned = Thinned { log: &mut log, every };
+            // Without a tap the loop records as it always did (no check per sample).
+            let f = match tap {
+                None => {
+                    let mut rec = (thinned, &mut acc);
+                    sim::fly_with(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, &cfg, &mut rec)
+                }
+                Some(tap) => {
+                    let mut rec = (Tapped { thinned, tap }, &mut acc);
+                    sim::fly_with(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, &cfg, &mut rec)
+                }
+            };
             (log, f)
         }
     };
