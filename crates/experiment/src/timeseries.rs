@@ -172,6 +172,8 @@ impl CsvStream {
     }
 
     /// The next sample the log kept; `log` is the log so far (for its header).
+    // `is_multiple_of` would need Rust 1.87; the workspace promises 1.80.
+    #[allow(clippy::manual_is_multiple_of)]
     pub fn push(&mut self, log: &FlightLog, s: &Sample) {
         if self.shape.is_none() {
             let shape = (log.diagnostic_names.len(), s.rotor_speeds_radps.is_some());
@@ -220,6 +222,7 @@ impl CsvStream {
 
     /// Writes the whole file for `log` (header and rows) into `w`: `write_csv(log, w, every)`'s
     /// bytes.
+    #[allow(clippy::manual_is_multiple_of)] // as `push`
     pub fn finish_into<W: Write>(mut self, log: &FlightLog, mut w: W) -> std::io::Result<()> {
         if !self.chunk.is_empty() {
             self.send();

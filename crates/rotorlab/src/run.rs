@@ -90,10 +90,13 @@ pub fn fly_on_logging(sc: &Scenario, trajectory: &BuiltTrajectory, logging: Logg
     fly_kept(sc, trajectory, logging, None)
 }
 
+/// What `fly_on_tapped` hands each kept sample to.
+type Tap<'t> = &'t mut dyn FnMut(&FlightLog, &Sample);
+
 /// Hands the log's newly kept sample to a tap after `Thinned` keeps it.
 struct Tapped<'a, 't> {
     thinned: Thinned<'a>,
-    tap: &'t mut dyn FnMut(&FlightLog, &Sample),
+    tap: Tap<'t>,
 }
 
 impl Tapped<'_, '_> {
@@ -122,7 +125,7 @@ fn fly_kept(
     sc: &Scenario,
     trajectory: &BuiltTrajectory,
     logging: Logging,
-    tap: Option<&mut dyn FnMut(&FlightLog, &Sample)>,
+    tap: Option<Tap<'_>>,
 ) -> Result<RunResult, FieldError> {
     let mut plant = build_plant(sc, trajectory);
     let mut controller = build_controller(sc)?;
