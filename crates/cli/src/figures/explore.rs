@@ -47,31 +47,39 @@ impl RunData {
                 .collect();
             channels.push((name, b64_f32(&v)));
         }
-        for (name, get) in ENVELOPED {
-            let mut v = Vec::with_capacity(2 * BINS);
-            for k in 0..BINS {
-                let b = bin(log, k, duration_s);
-                if b.is_empty() {
+        // The enveloped channels of a bin together: one pass over the log for all of them.
+        let mut env: Vec<Vec<f64>> = ENVELOPED.iter().map(|_| Vec::with_capacity(2 * BINS)).collect();
+        for k in 0..BINS {
+            let b = bin(log, k, duration_s);
+            if b.is_empty() {
+                for v in &mut env {
                     v.extend([f64::NAN, f64::NAN]);
-                    continue;
                 }
-                let (mut lo, mut hi) = ((0, f64::INFINITY), (0, f64::NEG_INFINITY));
-                for (i, s) in b.iter().enumerate() {
+                continue;
+            }
+            let mut lo = [(0, f64::INFINITY); ENVELOPED.len()];
+            let mut hi = [(0, f64::NEG_INFINITY); ENVELOPED.len()];
+            for (i, s) in b.iter().enumerate() {
+                for (c, (_, get)) in ENVELOPED.iter().enumerate() {
                     let x = get(s);
-                    if x < lo.1 {
-                        lo = (i, x);
+                    if x < lo[c].1 {
+                        lo[c] = (i, x);
                     }
-                    if x > hi.1 {
-                        hi = (i, x);
+                    if x > hi[c].1 {
+                        hi[c] = (i, x);
                     }
-                }
-                if lo.0 <= hi.0 {
-                    v.extend([lo.1, hi.1]);
-                } else {
-                    v.extend([hi.1, lo.1]);
                 }
             }
-            channels.push((name, b64_f32(&v)));
+            for (c, v) in env.iter_mut().enumerate() {
+                if lo[c].0 <= hi[c].0 {
+                    v.extend([lo[c].1, hi[c].1]);
+                } else {
+                    v.extend([hi[c].1, lo[c].1]);
+                }
+            }
+        }
+        for ((name, _), v) in ENVELOPED.iter().zip(&env) {
+            channels.push((*name, b64_f32(v)));
         }
         Self { channels }
     }

@@ -2,15 +2,56 @@
 
 use super::plot::{envelope, Figure, Panel, Series, PALETTE, REFERENCE};
 use plotters::style::RGBColor;
-use rotorlab::sim::FlightLog;
+use rotorlab::sim::{FlightLog, Sample};
 
 /// Points per plotted series (min/max envelope beyond that) of the figure files.
 pub const MAX_POINTS: usize = 2400;
 /// Points per series of the figures inlined in report.html (smaller, to keep it a few MB).
 pub const REPORT_POINTS: usize = 240;
 
-fn ts(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> f64, points: usize) -> Vec<(f64, f64)> {
-    envelope(&log.samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>(), points.max(16))
+/// Several quantities of a log as plotted series (`envelope` beyond `points`), in one pass.
+fn ts(log: &FlightLog, get: &[&dyn Fn(&Sample) -> f64], points: usize) -> Vec<Vec<(f64, f64)>> {
+    envelopes(&log.samples, get, points.max(16))
+}
+
+/// `envelope` of the series (t, get(s)) of each getter over `samples`, all in one pass over
+/// them: the same points as `envelope` of each series alone. A 100 s log at 1 ms is 36 MB, and
+/// a figure wants a dozen of its quantities: one pass instead of one per quantity (each of which
+/// also built the whole series first).
+pub fn envelopes(samples: &[Sample], get: &[&dyn Fn(&Sample) -> f64], max: usize) -> Vec<Vec<(f64, f64)>> {
+    let n = samples.len();
+    if n <= max || max < 4 {
+        return get.iter().map(|g| samples.iter().map(|s| (s.t, g(s))).collect()).collect();
+    }
+    let per = n.div_ceil(max / 2);
+    let mut out: Vec<Vec<(f64, f64)>> = get.iter().map(|_| Vec::with_capacity(max + 2)).collect();
+    let mut lo = vec![(0.0, 0.0); get.len()];
+    let mut hi = lo.clone();
+    for chunk in samples.chunks(per) {
+        for (c, g) in get.iter().enumerate() {
+            lo[c] = (chunk[0].t, g(&chunk[0]));
+            hi[c] = lo[c];
+        }
+        for s in chunk {
+            for (c, g) in get.iter().enumerate() {
+                let p = (s.t, g(s));
+                if p.1 < lo[c].1 {
+                    lo[c] = p;
+                }
+                if p.1 > hi[c].1 {
+                    hi[c] = p;
+                }
+            }
+        }
+        for (c, o) in out.iter_mut().enumerate() {
+            if lo[c].0 <= hi[c].0 {
+                o.extend([lo[c], hi[c]]);
+            } else {
+                o.extend([hi[c], lo[c]]);
+            }
+        }
+    }
+    out
 }
 
 /// The reference alone over a whole flight, sampled every `dt_s` from the trajectory itself:
@@ -165,16 +206,22 @@ pub fn overlay(
     quantities: &[(&str, &str, Getter, Option<Getter>)],
     points: usize,
 ) -> Figure {
+    // Each log is read once for all its quantities.
+    let refs: Vec<&dyn Fn(&Sample) -> f64> = quantities.iter().filter_map(|q| q.3.as_ref()).map(|g| g as _).collect();
+    let mut reference_series = ts(reference, &refs, points).into_iter();
+    let gets: Vec<&dyn Fn(&Sample) -> f64> = quantities.iter().map(|q| &q.2 as _).collect();
+    let mut run_series: Vec<_> = runs.iter().map(|(_, log)| ts(log, &gets, points).into_iter()).collect();
     let panels = quantities
         .iter()
-        .map(|(name, unit, get, reference_of)| {
+        .map(|(name, unit, _, reference_of)| {
             let mut series = Vec::new();
-            if let Some(r) = reference_of {
-                series.push(Series::new("reference", REFERENCE, ts(reference, r, points)).dashed());
+            if reference_of.is_some() {
+                let r = reference_series.next().unwrap_or_default();
+                series.push(Series::new("reference", REFERENCE, r).dashed());
             }
-            for (k, (label, log)) in runs.iter().enumerate() {
+            for (k, ((label, log), points)) in runs.iter().zip(&mut run_series).enumerate() {
                 series.push(
-                    Series::new(*label, PALETTE[k % PALETTE.len()], ts(log, get, points))
+                    Series::new(*label, PALETTE[k % PALETTE.len()], points.next().unwrap_or_default())
                         .ending(ending(log, reference)),
                 );
             }
@@ -301,9 +348,10 @@ pub struct InputEnvelope {
 
 impl InputEnvelope {
     pub fn from_log(log: &FlightLog, bins: usize) -> Self {
-        let get: [fn(&rotorlab::sim::Sample) -> f64; 4] =
-            [|s| s.command.thrust_n, |s| s.command.tau_phi_n, |s| s.command.tau_theta_n, |s| s.command.tau_psi_nm];
-        let channels = get.map(|g| envelope(&log.samples.iter().map(|s| (s.t, g(s))).collect::<Vec<_>>(), 2 * bins));
+        let get: [&dyn Fn(&Sample) -> f64; 4] =
+            [&|s| s.command.thrust_n, &|s| s.command.tau_phi_n, &|s| s.command.tau_theta_n, &|s| s.command.tau_psi_nm];
+        let mut env = envelopes(&log.samples, &get, 2 * bins).into_iter();
+        let channels = std::array::from_fn(|_| env.next().unwrap_or_default());
         Self { channels, end_s: log.samples.last().map_or(0.0, |s| s.t) }
     }
 }
@@ -340,8 +388,17 @@ pub fn rotors(title: &str, log: &FlightLog, points: usize) -> Option<Figure> {
     if !log.has_rotors() {
         return None;
     }
-    let w = |i: usize| ts(log, move |s| s.rotor_speeds_radps.map(|w| w[i]).unwrap_or(f64::NAN), points);
-    let series = (0..4).map(|i| Series::new(format!("rotor {}", i + 1), PALETTE[i], w(i))).collect();
+    let w: [&dyn Fn(&Sample) -> f64; 4] = [
+        &|s| s.rotor_speeds_radps.map_or(f64::NAN, |w| w[0]),
+        &|s| s.rotor_speeds_radps.map_or(f64::NAN, |w| w[1]),
+        &|s| s.rotor_speeds_radps.map_or(f64::NAN, |w| w[2]),
+        &|s| s.rotor_speeds_radps.map_or(f64::NAN, |w| w[3]),
+    ];
+    let series = ts(log, &w, points)
+        .into_iter()
+        .enumerate()
+        .map(|(i, p)| Series::new(format!("rotor {}", i + 1), PALETTE[i], p))
+        .collect();
     Some(Figure::new(title, 1, vec![Panel::lines("rotor speeds", "t (s)", "w (rad/s)", series)]))
 }
 
@@ -369,6 +426,33 @@ pub fn all(name: &str, log: &FlightLog, reference: &FlightLog) -> Vec<(String, F
 mod tests {
     use super::*;
     use crate::figures::plot::Body;
+
+    /// One pass for many quantities gives each quantity's `envelope`, point for point: below and
+    /// above the point budget, with NaNs, ties and an uneven last chunk.
+    #[test]
+    fn envelopes_of_many_quantities_are_each_ones_envelope() {
+        let mut log = FlightLog::with_capacity("paper", "bsc", &[], 0.001, 10_001);
+        for k in 0..=10_000usize {
+            let mut s = reference_log(&Still, 0.0, 1.0).samples[0];
+            s.t = k as f64 * 0.001;
+            s.command.thrust_n = ((k * 7919) % 1000) as f64 - 500.0;
+            s.command.tau_phi_n = if k % 97 == 0 { f64::NAN } else { (k as f64 * 0.37).sin() };
+            s.command.tau_theta_n = (k / 500) as f64; // ties within a chunk
+            log.push(s);
+        }
+        let get: [&dyn Fn(&Sample) -> f64; 3] =
+            [&|s| s.command.thrust_n, &|s| s.command.tau_phi_n, &|s| s.command.tau_theta_n];
+        for max in [2, 16, 333, 2400, 10_001, 20_000] {
+            let many = envelopes(&log.samples, &get, max);
+            for (c, g) in get.iter().enumerate() {
+                let one = envelope(&log.samples.iter().map(|s| (s.t, g(s))).collect::<Vec<_>>(), max);
+                assert_eq!(many[c].len(), one.len(), "max {max}, quantity {c}");
+                for (a, b) in many[c].iter().zip(&one) {
+                    assert!(a.0 == b.0 && a.1.to_bits() == b.1.to_bits(), "max {max}, quantity {c}: {a:?} vs {b:?}");
+                }
+            }
+        }
+    }
 
     /// An input that flips sign every sample (sgn chattering): the log thinned to every 10th
     /// sample sees one sign only; the envelope taken from the full log keeps both.
