@@ -167,10 +167,8 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     guard_output(&out, &sc, a.force)?;
     // The log's CSV rows are formatted on another core while the vehicle flies, as the log
     // keeps them (most of what a run's files cost: 100,001 rows of 30 numbers by default).
-    let csv = (format == rotorlab_experiment::timeseries::LogFormat::Csv).then(|| {
-        let samples = (sc.duration_s / sc.control_period_s).round() as usize + 1;
-        rotorlab_experiment::timeseries::CsvStream::new(sc.output.every, samples.div_ceil(sc.output.log_every.max(1)))
-    });
+    let csv = (format == rotorlab_experiment::timeseries::LogFormat::Csv)
+        .then(|| rotorlab_experiment::timeseries::CsvStream::new(sc.output.every));
     let (r, wall, csv) = std::thread::scope(|scope| {
         // What the reference asks that the vehicle may not have: checked beside the flight (it
         // reads only the reference) and said as soon as it is known, before the flight's summary.

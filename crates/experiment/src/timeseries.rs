@@ -138,32 +138,65 @@ impl RowFormatter {
 }
 
 /// The CSV of a log formatted while the vehicle still flies: fed each sample the log keeps as
-/// it keeps it (`rotorlab::run::fly_on_tapped`), it formats the rows on a thread of its own,
-/// a chunk of samples at a time, so that a single flight's file costs little after the flight.
-/// `finish` gives the bytes `write_csv` writes for the finished log, the same to the byte
-/// (tested); a stream that saw other samples than the log holds falls back to `write_csv`.
+/// it keeps it (`rotorlab::run::fly_on_tapped`), it formats the rows on a thread of its own, a
+/// chunk of samples at a time, and on a second one too once the flight is over (`finish_into`),
+/// so that a single flight's file costs little after the flight. `finish_into` writes the bytes
+/// `write_csv` writes for the finished log, the same to the byte (tested); a stream that saw other
+/// samples than the log holds falls back to `write_csv`.
 pub struct CsvStream {
     every: usize,
     /// Samples seen, and those waiting for the next chunk.
     seen: usize,
     chunk: Vec<Sample>,
-    /// Set by the first sample: the rows' shape.
+    /// Chunks sent so far (the next chunk's index).
+    sent: usize,
+    /// Set by the first sample: the rows' shape (diagnostics, rotor columns).
     shape: Option<(usize, bool)>,
-    /// Samples the flight is expected to keep (room for their rows is reserved once).
-    expected: usize,
-    tx: Option<std::sync::mpsc::Sender<Vec<Sample>>>,
-    worker: Option<std::thread::JoinHandle<Vec<u8>>>,
+    tx: Option<std::sync::mpsc::Sender<(usize, Vec<Sample>)>>,
+    rx: Option<Chunks>,
+    worker: Option<std::thread::JoinHandle<Formatted>>,
 }
 
-/// Samples per message to the formatting thread (92 KB).
+/// A formatting thread's chunks: (chunk index, its rows' bytes).
+type Formatted = Vec<(usize, Vec<u8>)>;
+
+/// The chunks waiting to be formatted, shared by the formatting threads.
+type Chunks = std::sync::Arc<std::sync::Mutex<std::sync::mpsc::Receiver<(usize, Vec<Sample>)>>>;
+
+/// Samples per chunk (92 KB): every chunk but the last holds this many.
 const STREAM_CHUNK: usize = 256;
 
+/// Formats chunks (index, samples) until the stream closes: rows on the stride `every` of the
+/// whole log (sample k = index * STREAM_CHUNK + position), one byte buffer per chunk.
+// `is_multiple_of` would need Rust 1.87; the workspace promises 1.80.
+#[allow(clippy::manual_is_multiple_of)]
+fn format_chunks(chunks: Chunks, shape: (usize, bool), every: usize) -> Formatted {
+    let mut rows = RowFormatter::new(shape.0, shape.1);
+    let mut done = Vec::new();
+    let mut row_bytes = 64 * ROW_MAX;
+    loop {
+        // The lock is held only while waiting for the next chunk.
+        let next = match chunks.lock() {
+            Ok(rx) => rx.recv(),
+            Err(_) => break,
+        };
+        let Ok((index, samples)) = next else { break };
+        let mut bytes = Vec::with_capacity(samples.len() * row_bytes);
+        for (i, s) in samples.iter().enumerate() {
+            if (index * STREAM_CHUNK + i) % every == 0 {
+                bytes.extend_from_slice(rows.line(s));
+            }
+        }
+        row_bytes = bytes.len() / samples.len().max(1) + 64;
+        done.push((index, bytes));
+    }
+    done
+}
+
 impl CsvStream {
-    /// A stream for the CSV of every `every`-th sample (and the last one), as `write_csv`, of a
-    /// log expected to keep about `expected_samples` samples (a hint for the memory reserved).
-    pub fn new(every: usize, expected_samples: usize) -> Self {
-        let every = every.max(1);
-        Self { every, seen: 0, chunk: Vec::new(), shape: None, expected: expected_samples, tx: None, worker: None }
+    /// A stream for the CSV of every `every`-th sample (and the last one), as `write_csv`.
+    pub fn new(every: usize) -> Self {
+        Self { every: every.max(1), seen: 0, chunk: Vec::new(), sent: 0, shape: None, tx: None, rx: None, worker: None }
     }
 
     /// The stride of the rows it keeps.
@@ -172,37 +205,16 @@ impl CsvStream {
     }
 
     /// The next sample the log kept; `log` is the log so far (for its header).
-    // `is_multiple_of` would need Rust 1.87; the workspace promises 1.80.
-    #[allow(clippy::manual_is_multiple_of)]
     pub fn push(&mut self, log: &FlightLog, s: &Sample) {
         if self.shape.is_none() {
             let shape = (log.diagnostic_names.len(), s.rotor_speeds_radps.is_some());
             self.shape = Some(shape);
-            let (tx, rx) = std::sync::mpsc::channel::<Vec<Sample>>();
-            let (every, rows_expected) = (self.every, self.expected.div_ceil(self.every) + 1);
-            // The worker keeps rows on the stride only; the last sample's row, if off it, is
-            // added by `finish`, when it is known to be the last.
-            self.worker = Some(std::thread::spawn(move || {
-                let mut rows = RowFormatter::new(shape.0, shape.1);
-                let mut bytes = Vec::new();
-                let mut k = 0usize;
-                for chunk in rx {
-                    for s in &chunk {
-                        if k % every == 0 {
-                            bytes.extend_from_slice(rows.line(s));
-                            if k == 64 * every {
-                                // Room for every row at 1.25 times the first rows' length, once
-                                // (a file that outgrows it grows as a Vec does).
-                                let per_row = bytes.len() / 65 + 1;
-                                bytes.reserve((rows_expected * per_row * 5 / 4).saturating_sub(bytes.len()));
-                            }
-                        }
-                        k += 1;
-                    }
-                }
-                bytes
-            }));
+            let (tx, rx) = std::sync::mpsc::channel();
+            let rx: Chunks = std::sync::Arc::new(std::sync::Mutex::new(rx));
+            let (every, chunks) = (self.every, rx.clone());
+            self.worker = Some(std::thread::spawn(move || format_chunks(chunks, shape, every)));
             self.tx = Some(tx);
+            self.rx = Some(rx);
             self.chunk.reserve_exact(STREAM_CHUNK);
         }
         self.chunk.push(*s);
@@ -215,41 +227,54 @@ impl CsvStream {
     fn send(&mut self) {
         let chunk = std::mem::replace(&mut self.chunk, Vec::with_capacity(STREAM_CHUNK));
         if let Some(tx) = &self.tx {
-            // A worker that has gone (it panicked) is reported by `finish`.
-            let _ = tx.send(chunk);
+            // A worker that has gone (it panicked) is reported by `finish_into`.
+            let _ = tx.send((self.sent, chunk));
         }
+        self.sent += 1;
     }
 
     /// Writes the whole file for `log` (header and rows) into `w`: `write_csv(log, w, every)`'s
-    /// bytes.
-    #[allow(clippy::manual_is_multiple_of)] // as `push`
+    /// bytes. The rows not formatted yet are formatted on two threads.
+    #[allow(clippy::manual_is_multiple_of)] // as `format_chunks`
     pub fn finish_into<W: Write>(mut self, log: &FlightLog, mut w: W) -> std::io::Result<()> {
         if !self.chunk.is_empty() {
             self.send();
         }
-        self.tx = None; // ends the worker's loop
-        let rows = self.worker.take().map(|w| w.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+        self.tx = None; // the workers stop once the queue is empty
+        let helper = match (&self.rx, self.shape) {
+            (Some(rx), Some(shape)) => {
+                let (chunks, every) = (rx.clone(), self.every);
+                Some(std::thread::spawn(move || format_chunks(chunks, shape, every)))
+            }
+            _ => None,
+        };
+        let join = |h: std::thread::JoinHandle<Formatted>| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+        let mut parts: Formatted = Vec::new();
+        for h in [self.worker.take(), helper].into_iter().flatten() {
+            parts.extend(join(h));
+        }
+        parts.sort_unstable_by_key(|p| p.0);
         let n = log.samples.len();
         let same_shape = match self.shape {
             None => true,
             Some(s) => s == (log.diagnostic_names.len(), log.has_rotors()),
         };
-        match rows {
-            Some(rows) if self.seen == n && same_shape => {
-                let mut head = header(log).join(",").into_bytes();
-                head.push(b'\n');
-                w.write_all(&head)?;
-                w.write_all(&rows)?;
-                drop(rows);
-                if n > 0 && (n - 1) % self.every != 0 {
-                    let mut last = RowFormatter::new(log.diagnostic_names.len(), log.has_rotors());
-                    w.write_all(last.line(&log.samples[n - 1]))?;
-                }
-                w.flush()
-            }
+        let complete = parts.len() == self.sent && parts.iter().enumerate().all(|(i, p)| p.0 == i);
+        if !(self.seen == n && n > 0 && same_shape && complete) {
             // Not the samples of this log (or none): the file from the log itself.
-            _ => write_csv(log, w, self.every),
+            return write_csv(log, w, self.every);
         }
+        let mut head = header(log).join(",").into_bytes();
+        head.push(b'\n');
+        w.write_all(&head)?;
+        for (_, bytes) in parts {
+            w.write_all(&bytes)?;
+        }
+        if (n - 1) % self.every != 0 {
+            let mut last = RowFormatter::new(log.diagnostic_names.len(), log.has_rotors());
+            w.write_all(last.line(&log.samples[n - 1]))?;
+        }
+        w.flush()
     }
 }
 

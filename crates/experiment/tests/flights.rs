@@ -203,7 +203,7 @@ fn the_csv_streamed_during_the_flight_is_the_finished_logs_csv() {
         flew_to_the_end |= !plain.flight.outcome.diverged();
         diverged |= plain.flight.outcome.diverged();
         for every in [1, 7] {
-            let mut stream = timeseries::CsvStream::new(every, 1000);
+            let mut stream = timeseries::CsvStream::new(every);
             let mut taps = 0usize;
             let tapped = rotorlab::run::fly_on_tapped(sc, &tr, &mut |log, s| {
                 taps += 1;
@@ -225,7 +225,7 @@ fn the_csv_streamed_during_the_flight_is_the_finished_logs_csv() {
     // A stream of samples that are not the log's is not trusted: the file comes from the log.
     let sc = &cases[0];
     let r = fly_scenario(sc).unwrap();
-    let mut stream = timeseries::CsvStream::new(1, 10);
+    let mut stream = timeseries::CsvStream::new(1);
     stream.push(&r.flight.log, &r.flight.log.samples[0]);
     let (mut got, mut want) = (Vec::new(), Vec::new());
     stream.finish_into(&r.flight.log, &mut got).unwrap();
