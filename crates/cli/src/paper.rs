@@ -184,51 +184,53 @@ fn write_figures(
         ("fuzzy-memberships".to_string(), fuzzy::memberships(&sys)),
     ];
     let dir = out.join("figures");
-    let written: Vec<usize> = figs
-        .par_iter()
-        .chain(fuzzy_figs.par_iter())
-        .map(|(stem, f)| plot::save(f, &dir, stem).map(|v| v.len()))
-        .collect::<Result<_>>()?;
-    // The report inlines the summary figures as SVG; the flights themselves are its interactive
-    // views, their data embedded once (figures/explore.rs).
-    let figs = compare::all(results, logs, envelopes, flight::REPORT_POINTS);
-    let bars: Vec<_> = figs.into_iter().filter(|(s, _)| !s.starts_with("cmp-")).collect();
-    let beyond_bars: Vec<_> = compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::REPORT_POINTS)
-        .into_iter()
-        .filter(|(s, _)| s == "beyond-bars")
-        .collect();
-    let sections = vec![
-        ("Figures: IAE and chattering per controller".to_string(), bars),
-        ("Figures: beyond the paper, every contender on the rigid body".to_string(), beyond_bars),
-        (
-            "Figures: the paper's fuzzy system".to_string(),
-            vec![("fuzzy-surface".to_string(), fuzzy::surface(&sys, 60)?), fuzzy_figs[1].clone()],
-        ),
-    ];
-    let json = explore_json(results, binned, (beyond.0, beyond.1))?;
-    let mut stems: Vec<String> = figs_stems(&dir);
+    // The stems of this run's figure files, as the report lists them (not whatever else an
+    // earlier run left in figures/).
+    let mut stems: Vec<String> = figs.iter().chain(&fuzzy_figs).map(|(s, _)| s.clone()).collect();
     stems.sort();
-    let html = report::html(
-        "rotorlab: Abro et al. (2022) reproduced",
-        md,
-        rotorlab::scenario::PAPER_HELIX_TOML,
-        &sections,
-        Some(&json),
-        &stems,
-    )?;
+    stems.dedup();
+    // The figure files on all cores, and beside them the report (its inlined SVGs and the
+    // interactive views' data): it was a fifth of this stage, alone on one core.
+    let (written, html) = rayon::join(
+        || {
+            figs.par_iter()
+                .chain(fuzzy_figs.par_iter())
+                .map(|(stem, f)| plot::save(f, &dir, stem).map(|v| v.len()))
+                .collect::<Result<Vec<usize>>>()
+        },
+        || -> Result<String> {
+            // The report inlines the summary figures as SVG; the flights themselves are its
+            // interactive views, their data embedded once (figures/explore.rs).
+            let figs = compare::all(results, logs, envelopes, flight::REPORT_POINTS);
+            let bars: Vec<_> = figs.into_iter().filter(|(s, _)| !s.starts_with("cmp-")).collect();
+            let beyond_bars: Vec<_> = compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::REPORT_POINTS)
+                .into_iter()
+                .filter(|(s, _)| s == "beyond-bars")
+                .collect();
+            let sections = vec![
+                ("Figures: IAE and chattering per controller".to_string(), bars),
+                ("Figures: beyond the paper, every contender on the rigid body".to_string(), beyond_bars),
+                (
+                    "Figures: the paper's fuzzy system".to_string(),
+                    vec![("fuzzy-surface".to_string(), fuzzy::surface(&sys, 60)?), fuzzy_figs[1].clone()],
+                ),
+            ];
+            let json = explore_json(results, binned, (beyond.0, beyond.1))?;
+            report::html(
+                "rotorlab: Abro et al. (2022) reproduced",
+                md,
+                rotorlab::scenario::PAPER_HELIX_TOML,
+                &sections,
+                Some(&json),
+                &stems,
+            )
+        },
+    );
+    let written = written?;
+    // Written after the figure files it lists, as before.
+    let html = html?;
     write_text(&out.join("report.html"), &html).context("writing report.html")?;
     Ok(written.iter().sum::<usize>() + 1)
-}
-
-/// The stems of the figure files written into `dir`.
-fn figs_stems(dir: &std::path::Path) -> Vec<String> {
-    std::fs::read_dir(dir)
-        .map(|rd| {
-            rd.flatten()
-                .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_suffix(".svg")).map(str::to_string))
-                .collect()
-        })
-        .unwrap_or_default()
 }
 
 /// A comparison group: id, title, duration, t_s, its trajectory, its (run id, label) members.
