@@ -36,3 +36,30 @@ fn timeseries_csv_100001_samples(b: divan::Bencher) {
 fn timeseries_arrow_100001_samples(b: divan::Bencher) {
     into_memory(b, |log, buf| rotorlab_experiment::timeseries::write_arrow(log, buf, 1));
 }
+
+/// The default run's flight (the paper helix, design model, BSC, 100 s at 1 ms) and its CSV, as
+/// `rotorlab run` makes them: flown and then formatted (`fly_on` + `write_csv`, the CSV on two
+/// threads), or formatted while it flies (`fly_on_tapped` + `CsvStream`: one thread beside the
+/// flight, two after it). The same bytes; the difference is what the second core does while the
+/// vehicle flies.
+#[divan::bench(args = ["flown_then_written", "written_while_flying"], sample_count = 10)]
+fn flight_and_csv_100s(b: divan::Bencher, how: &str) {
+    let sc = Scenario::paper_default();
+    let tr = sc.build_trajectory().unwrap();
+    let mut buf = Vec::with_capacity(64 << 20);
+    b.bench_local(|| {
+        buf.clear();
+        match how {
+            "flown_then_written" => {
+                let r = rotorlab::run::fly_on(&sc, &tr).unwrap();
+                rotorlab_experiment::timeseries::write_csv(&r.flight.log, &mut buf, 1).unwrap();
+            }
+            _ => {
+                let mut stream = rotorlab_experiment::timeseries::CsvStream::new(1);
+                let r = rotorlab::run::fly_on_tapped(&sc, &tr, &mut |log, s| stream.push(log, s)).unwrap();
+                stream.finish_into(&r.flight.log, &mut buf).unwrap();
+            }
+        }
+        buf.len()
+    });
+}
