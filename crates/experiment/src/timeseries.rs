@@ -145,8 +145,9 @@ impl RowFormatter {
 /// samples than the log holds falls back to `write_csv`.
 pub struct CsvStream {
     every: usize,
-    /// Samples seen, and those waiting for the next chunk.
+    /// Samples pushed so far.
     seen: usize,
+    /// Those not yet sent to the formatting threads.
     chunk: Vec<Sample>,
     /// Chunks sent so far (the next chunk's index).
     sent: usize,
