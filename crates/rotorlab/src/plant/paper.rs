@@ -51,15 +51,18 @@ impl PaperModel {
     #[inline]
     pub fn derivative(p: &VehicleParams, x: &[f64; N], cmd: &Command, delta: [f64; 4], dx: &mut [f64; N]) {
         let trig = [x[3].sin_cos(), x[4].sin_cos()];
-        Self::derivative_with(p, &p.b_coeffs(), x, trig, cmd, delta, dx)
+        Self::derivative_with(p, &p.b_coeffs(), cmd.thrust_n / p.mass_kg, x, trig, cmd, delta, dx)
     }
 
-    /// `derivative` with the B coefficients of `p` computed once by the caller (per interval,
-    /// not per stage) and the sines and cosines of phi and theta, `trig`, given.
+    /// `derivative` with the B coefficients of `p` and the thrust acceleration `a` = u_s / m,
+    /// m/s^2, computed once by the caller (per interval, not per stage: the division sat on
+    /// every stage's chain) and the sines and cosines of phi and theta, `trig`, given.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn derivative_with(
         p: &VehicleParams,
         b: &BCoeffs,
+        a: f64,
         x: &[f64; N],
         trig: [(f64, f64); 2],
         cmd: &Command,
@@ -68,7 +71,6 @@ impl PaperModel {
     ) {
         let [(s_phi, c_phi), (s_theta, c_theta)] = trig;
         let (dphi, dtheta, dpsi) = (x[9], x[10], x[11]);
-        let a = cmd.thrust_n / p.mass_kg;
         dx[..6].copy_from_slice(&x[6..]);
         dx[6] = -a * s_theta; // x''
         dx[7] = a * c_theta * s_phi; // y''
@@ -105,6 +107,7 @@ impl Plant for PaperModel {
         };
         let d = self.wind_drag_nspm;
         let b = p.b_coeffs();
+        let a = cmd.thrust_n / p.mass_kg;
         let mut at = StageLoads::new(loads);
         // The stages stay within milliradians of the interval's start, and it within 1/16 rad of
         // a base libm was asked for at some earlier interval: their trigonometry comes from it
@@ -113,7 +116,7 @@ impl Plant for PaperModel {
         let mut f = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
             let (accel, w) = at.at(t);
             let trig = [phi0.at(x[3]), theta0.at(x[4])];
-            PaperModel::derivative_with(&p, &b, x, trig, &cmd, accel, dx);
+            PaperModel::derivative_with(&p, &b, a, x, trig, &cmd, accel, dx);
             if at.has_wind() {
                 for i in 0..3 {
                     dx[6 + i] += d[i] * w[i] / p.mass_kg;
