@@ -83,6 +83,15 @@ fn along_velocity_yaw_1000_evaluations(b: divan::Bencher) {
     b.bench(|| (0..1000).map(|k| tr.reference(0.1 * k as f64).yaw[2]).sum::<f64>());
 }
 
+/// The default scenario's check (`rotorlab run`): the design model, no actuator limits, so no
+/// torques to check and one reference sample per instant instead of three.
+#[divan::bench(sample_count = 20)]
+fn feasibility_check_design_model_helix_100s(b: divan::Bencher) {
+    let sc = Scenario::paper_default();
+    let tr = sc.build_trajectory().unwrap();
+    b.bench(|| rotorlab::feasibility::check(&sc, &tr).peaks.thrust_n);
+}
+
 #[divan::bench(sample_count = 20)]
 fn feasibility_check_paper_helix_100s(b: divan::Bencher) {
     let mut sc = Scenario::paper_default();

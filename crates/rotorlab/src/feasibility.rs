@@ -139,6 +139,20 @@ fn flat(r: &Reference, m: f64, g: f64) -> Demand0 {
     Demand0 { thrust_n: thrust, f_z: f.z, tilt_rad: tilt, rates }
 }
 
+/// A limit of `disturbance.actuation`: `None` for 0, which sets none.
+fn set_limit(max: f64) -> Option<f64> {
+    (max > 0.0).then_some(max)
+}
+
+/// The collective thrust the vehicle has, N: the rotors' together (rigid body) and the
+/// actuators' saturation where set, the tighter of the two; `None` when neither bounds it.
+fn thrust_limit_n(sc: &Scenario) -> Option<f64> {
+    let rotors =
+        (sc.plant.model == PlantKind::RigidBody).then(|| 4.0 * sc.plant.rigid_body.mixer(sc.vehicle.arm_m).max_force_n);
+    let actuators = sc.disturbance.actuation.and_then(|a| set_limit(a.max_thrust_n));
+    [rotors, actuators].into_iter().flatten().reduce(f64::min)
+}
+
 /// Checks `sc` flying `trajectory` (its built trajectory).
 pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
     let v = sc.vehicle;
@@ -146,6 +160,12 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
     let j = Matrix3::from_diagonal(&Vector3::new(v.ixx, v.iyy, v.izz));
     let mixer: Option<Mixer> = (sc.plant.model == PlantKind::RigidBody).then(|| sc.plant.rigid_body.mixer(v.arm_m));
     let act = sc.disturbance.actuation;
+    // The actuators' saturation where a field sets one: 0 is no limit, as `Actuation::apply`
+    // reads it (a check that compared with 0 flagged every instant of a flight it did not limit).
+    let torque_limits: Option<[Option<f64>; 3]> = act
+        .map(|a| [a.max_tau_phi_n, a.max_tau_theta_n, a.max_tau_psi_nm].map(set_limit))
+        .filter(|l| l.iter().any(Option::is_some));
+    let thrust_max = thrust_limit_n(sc);
     let mut limits_known = vec![format!("tilt {:.1} deg (limits.max_tilt_rad)", sc.limits.max_tilt_rad.to_degrees())];
     if let Some(mx) = &mixer {
         let rp = &sc.plant.rigid_body.rotor;
@@ -157,7 +177,21 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
         limits_known.push("no rotors (the paper's design model): thrust and torques are unbounded".into());
     }
     if let Some(a) = act {
-        limits_known.push(format!("actuator saturation: thrust {} N (disturbance.actuation)", a.max_thrust_n));
+        let set: Vec<String> = [
+            ("thrust", a.max_thrust_n, "N"),
+            ("roll torque", a.max_tau_phi_n, "N"),
+            ("pitch torque", a.max_tau_theta_n, "N"),
+            ("yaw torque", a.max_tau_psi_nm, "N m"),
+        ]
+        .iter()
+        .filter(|(_, max, _)| *max > 0.0)
+        .map(|(what, max, unit)| format!("{what} {max} {unit}"))
+        .collect();
+        limits_known.push(if set.is_empty() {
+            "actuator saturation: none (every field of disturbance.actuation is 0, no limit)".into()
+        } else {
+            format!("actuator saturation: {} (disturbance.actuation)", set.join(", "))
+        });
     }
     let dt = SAMPLE_S.min(sc.control_period_s);
     let n = (sc.duration_s / dt).round() as usize;
@@ -194,6 +228,15 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
         if d.tilt_rad > sc.limits.max_tilt_rad {
             note(Demand::Tilt, t, d.tilt_rad.to_degrees(), sc.limits.max_tilt_rad.to_degrees());
         }
+        // The tighter of the actuators' and the rotors' collective thrust, noted once an instant.
+        if let Some(max) = thrust_max.filter(|&max| d.thrust_n > max) {
+            note(Demand::Thrust, t, d.thrust_n, max);
+        }
+        // The torques matter only against a limit: an actuator saturation or the rotors. Without
+        // either (the design model's default) the two extra samples below would go unread.
+        if torque_limits.is_none() && mixer.is_none() {
+            continue;
+        }
         // Angular acceleration by a central difference of the flatness rates.
         // Inside the flight only: after it a reference may hold still (a jump nobody flies).
         let (t_lo, t_hi) = ((t - h).max(0.0), (t + h).min(sc.duration_s));
@@ -202,17 +245,10 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
         let dw = (hi.rates - lo.rates) / span;
         let torque = j * dw + d.rates.cross(&(j * d.rates));
         let cmd = command_from_wrench(d.thrust_n, torque, v.arm_m);
-        if let Some(a) = act {
-            if d.thrust_n > a.max_thrust_n {
-                note(Demand::Thrust, t, d.thrust_n, a.max_thrust_n);
-            }
-            let over = [
-                (cmd.tau_phi_n.abs(), a.max_tau_phi_n),
-                (cmd.tau_theta_n.abs(), a.max_tau_theta_n),
-                (cmd.tau_psi_nm.abs(), a.max_tau_psi_nm),
-            ]
-            .into_iter()
-            .find(|(req, max)| req > max);
+        if let Some([phi, theta, psi]) = torque_limits {
+            let over = [(cmd.tau_phi_n.abs(), phi), (cmd.tau_theta_n.abs(), theta), (cmd.tau_psi_nm.abs(), psi)]
+                .into_iter()
+                .find_map(|(req, max)| max.filter(|&max| req > max).map(|max| (req, max)));
             if let Some((req, max)) = over {
                 note(Demand::Torque, t, req, max);
             }
@@ -224,7 +260,7 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
             peaks.rotor_speed_radps = Some(peaks.rotor_speed_radps.unwrap_or(0.0).max(speed(fmax)));
             let rp = &sc.plant.rigid_body.rotor;
             if d.thrust_n > 4.0 * mx.max_force_n {
-                note(Demand::Thrust, t, d.thrust_n, 4.0 * mx.max_force_n);
+                // Beyond the rotors together: noted above as thrust, not per rotor.
             } else if fmax > mx.max_force_n || fmin < mx.min_force_n {
                 let no_yaw = mx.command_to_forces(&crate::state::Command { tau_psi_nm: 0.0, ..cmd });
                 let fits = no_yaw.iter().all(|x| (mx.min_force_n..=mx.max_force_n).contains(x));
@@ -299,10 +335,7 @@ fn start_check(sc: &Scenario, trajectory: &dyn Trajectory) -> Start {
         return Start { position_gap_m, velocity_gap_mps, join_s: Some(0.0), ok: true };
     }
     let (m, g) = (sc.vehicle.mass_kg, sc.vehicle.gravity_mps2);
-    let max_thrust = match sc.plant.model {
-        PlantKind::RigidBody => 4.0 * sc.plant.rigid_body.mixer(sc.vehicle.arm_m).max_force_n,
-        PlantKind::Paper => sc.disturbance.actuation.map_or(f64::INFINITY, |a| a.max_thrust_n),
-    };
+    let max_thrust = thrust_limit_n(sc).unwrap_or(f64::INFINITY);
     let join_s = (1..=200).map(|k| k as f64 * 0.05).find(|&tj| join_fits(tj, &x0, trajectory, m, g, max_thrust));
     Start { position_gap_m, velocity_gap_mps, join_s, ok: join_s.is_some_and(|t| t <= JOIN_MAX_S) }
 }
@@ -402,6 +435,43 @@ mod tests {
         // Started on the reference, the circle passes.
         circle.initial = crate::scenario::Initial::OnReference;
         assert!(check(&circle, &tr).ok());
+    }
+
+    /// A field of `disturbance.actuation` left at 0 is no limit, as the flight reads it: a
+    /// saturation of roll and pitch alone leaves the paper's helix feasible (its start included:
+    /// the join had been searched under a thrust limit of 0), and each limit that is set and
+    /// exceeded is flagged against its own value.
+    #[test]
+    fn actuator_limits_left_at_zero_are_no_limits() {
+        use crate::disturbance::Actuation;
+        let helix = scenario("");
+        let tr = helix.build_trajectory().unwrap();
+        let free = check(&helix, &tr);
+        let mut sc = helix.clone();
+        sc.disturbance.actuation = Some(Actuation { max_tau_phi_n: 2.0, max_tau_theta_n: 2.0, ..Actuation::default() });
+        let f = check(&sc, &tr);
+        assert!(f.ok(), "{f}");
+        assert_eq!((f.peaks, f.start), (free.peaks, free.start));
+        assert!(f.to_string().contains("actuator saturation: roll torque 2 N, pitch torque 2 N"), "{f}");
+        sc.disturbance.actuation = Some(Actuation::default());
+        assert!(check(&sc, &tr).ok());
+
+        // A fast circle on the reference: 1 m at 3 rad/s (9 m/s^2 inward), a thrust limit below
+        // what it needs and a roll torque limit below what turning into it needs.
+        sc.initial = crate::scenario::Initial::OnReference;
+        sc.trajectory =
+            crate::trajectory::TrajectoryConfig::Circle { radius_m: 1.0, angular_rate_radps: 3.0, altitude_m: 1.0 };
+        let tr = sc.build_trajectory().unwrap();
+        let weight = sc.vehicle.weight_n();
+        sc.disturbance.actuation =
+            Some(Actuation { max_thrust_n: 1.2 * weight, max_tau_phi_n: 1e-6, ..Actuation::default() });
+        let f = check(&sc, &tr);
+        let thrust = f.shortfalls.iter().find(|s| s.demand == Demand::Thrust).unwrap_or_else(|| panic!("{f}"));
+        assert_eq!(thrust.available, 1.2 * weight);
+        assert!((thrust.duration_s - sc.duration_s).abs() < 0.01, "{f}");
+        let torque = f.shortfalls.iter().find(|s| s.demand == Demand::Torque).unwrap_or_else(|| panic!("{f}"));
+        assert_eq!(torque.available, 1e-6);
+        assert!(torque.required > 1e-6);
     }
 
     #[test]
