@@ -1,9 +1,9 @@
 //! Can this vehicle follow this reference? Answered before flight from the reference's
 //! differential flatness (Mellinger and Kumar 2011): along it the thrust is f = m (a + g e3),
 //! the attitude is the one that points the thrust along f with the heading psi_d, the body
-//! rates follow from the jerk and the angular accelerations from the snap (here by a central
-//! difference of the rates), the torque is J w' + w x J w, and the mixer turns thrust and
-//! torques into rotor forces. Each is compared with what the vehicle has: rotor speeds (rigid
+//! rates follow from the jerk and the angular accelerations from the snap (the rates'
+//! derivative along the reference, `flat_rate_derivative`), the torque is J w' + w x J w, and
+//! the mixer turns thrust and torques into rotor forces. Each is compared with what the vehicle has: rotor speeds (rigid
 //! body), an actuator saturation (`disturbance.actuation`), the tilt bound of `[limits]`.
 //!
 //! The start is checked apart: a vehicle that does not start on its reference must first join
@@ -139,6 +139,45 @@ fn flat(r: &Reference, m: f64, g: f64) -> Demand0 {
     Demand0 { thrust_n: thrust, f_z: f.z, tilt_rad: tilt, rates }
 }
 
+/// The time derivative of `flat`'s body rates, rad/s^2, from the reference's snap and yaw
+/// acceleration: `flatness_rates` differentiated along the reference, with the desired attitude
+/// built as `attitude_from_thrust` builds it. With F = m (a + g e3), f = |F|, z = F / f, jerk j and
+/// snap s (Mellinger and Kumar 2011, differentiated once more):
+///   z' = (m / f) (j - (z.j) z) = h,   f' = m z.j,
+///   h' = -(f'/f) h + (m / f) (s - (h.j + z.s) z - (z.j) h),
+///   c = z x b1c (b1c = (cos psi, sin psi, 0)), y = c / |c|, y' = (c' - (y.c') y) / |c|,
+///   x = y x z, x' = y' x z + y x h,
+///   (p, q, r) = (-h.y, h.x, psi' z_z): p' = -(h'.y + h.y'), q' = h'.x + h.x', r' = psi'' z_z + psi' h_z.
+/// `None` where the construction is degenerate (thrust along the heading, |c| <= 1e-9, where
+/// `attitude_from_thrust` picks another axis; or no thrust).
+fn flat_rate_derivative(r: &Reference, m: f64, g: f64) -> Option<Vector3<f64>> {
+    let f_vec = m * (Vector3::from(r.pos[2]) + Vector3::new(0.0, 0.0, g));
+    let f = f_vec.norm();
+    if f <= 1e-9 {
+        return None;
+    }
+    let (j, snap) = (Vector3::from(r.pos[3]), Vector3::from(r.pos[4]));
+    let (psi, dpsi, ddpsi) = (r.yaw[0], r.yaw[1], r.yaw[2]);
+    let z = f_vec / f;
+    let zj = z.dot(&j);
+    let h = (j - z * zj) * (m / f);
+    let df = m * zj;
+    let dh = -h * (df / f) + (snap - z * (h.dot(&j) + z.dot(&snap)) - h * zj) * (m / f);
+    let (sp, cp) = psi.sin_cos();
+    let (b1c, db1c) = (Vector3::new(cp, sp, 0.0), Vector3::new(-sp, cp, 0.0) * dpsi);
+    let c = z.cross(&b1c);
+    let nc = c.norm();
+    if nc <= 1e-9 {
+        return None;
+    }
+    let dc = h.cross(&b1c) + z.cross(&db1c);
+    let y = c / nc;
+    let dy = (dc - y * y.dot(&dc)) / nc;
+    let x = y.cross(&z);
+    let dx = dy.cross(&z) + y.cross(&h);
+    Some(Vector3::new(-(dh.dot(&y) + h.dot(&dy)), dh.dot(&x) + h.dot(&dx), ddpsi * z.z + dpsi * h.z))
+}
+
 /// A limit of `disturbance.actuation`: `None` for 0, which sets none.
 fn set_limit(max: f64) -> Option<f64> {
     (max > 0.0).then_some(max)
@@ -233,16 +272,18 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
             note(Demand::Thrust, t, d.thrust_n, max);
         }
         // The torques matter only against a limit: an actuator saturation or the rotors. Without
-        // either (the design model's default) the two extra samples below would go unread.
+        // either (the design model's default) they are not computed.
         if torque_limits.is_none() && mixer.is_none() {
             continue;
         }
-        // Angular acceleration by a central difference of the flatness rates.
-        // Inside the flight only: after it a reference may hold still (a jump nobody flies).
-        let (t_lo, t_hi) = ((t - h).max(0.0), (t + h).min(sc.duration_s));
-        let (lo, hi) = (flat(&trajectory.reference(t_lo), m, g), flat(&trajectory.reference(t_hi), m, g));
-        let span = t_hi - t_lo;
-        let dw = (hi.rates - lo.rates) / span;
+        // The angular acceleration from the snap; where that construction is degenerate, by a
+        // central difference of the flatness rates, inside the flight only (after it a reference
+        // may hold still: a jump nobody flies).
+        let dw = flat_rate_derivative(&r, m, g).unwrap_or_else(|| {
+            let (t_lo, t_hi) = ((t - h).max(0.0), (t + h).min(sc.duration_s));
+            let (lo, hi) = (flat(&trajectory.reference(t_lo), m, g), flat(&trajectory.reference(t_hi), m, g));
+            (hi.rates - lo.rates) / (t_hi - t_lo)
+        });
         let torque = j * dw + d.rates.cross(&(j * d.rates));
         let cmd = command_from_wrench(d.thrust_n, torque, v.arm_m);
         if let Some([phi, theta, psi]) = torque_limits {
@@ -472,6 +513,57 @@ mod tests {
         let torque = f.shortfalls.iter().find(|s| s.demand == Demand::Torque).unwrap_or_else(|| panic!("{f}"));
         assert_eq!(torque.available, 1e-6);
         assert!(torque.required > 1e-6);
+    }
+
+    /// The rates' derivative from the snap is the central difference of the rates (h = 1e-4 s,
+    /// error ~h^2) on every kind of reference: analytic paths, a heading along the velocity, a
+    /// turning heading, a minimum-snap mission, and a tilt near 90 degrees.
+    #[test]
+    fn the_rates_derivative_from_the_snap_is_the_rates_difference() {
+        use crate::trajectory::{TrajectoryConfig, YawConfig};
+        let (m, g, h) = (0.65, 9.81, 1e-4);
+        let mut cases: Vec<(String, crate::trajectory::BuiltTrajectory)> = Vec::new();
+        for (cfg, yaw) in [
+            (TrajectoryConfig::default(), None),
+            (TrajectoryConfig::Circle { radius_m: 1.0, angular_rate_radps: 3.0, altitude_m: 1.0 }, None),
+            (
+                TrajectoryConfig::FigureEight { amplitude_m: 1.5, angular_rate_radps: 1.2, altitude_m: 1.0 },
+                Some(YawConfig::AlongVelocity { min_speed_mps: 0.1, offset_rad: 0.3 }),
+            ),
+            (
+                TrajectoryConfig::Lissajous {
+                    amplitude_m: [1.0, 0.5, 0.2],
+                    angular_rate_radps: [0.6, 1.1, 0.3],
+                    phase_rad: [0.0, 0.4, 1.0],
+                    center_m: [0.0, 0.0, 1.0],
+                },
+                Some(YawConfig::Rate { start_rad: 0.2, rate_radps: 0.8 }),
+            ),
+            // 9 m/s^2 sideways at 3.2 rad/s: 45 degrees of tilt and a fast turn.
+            (TrajectoryConfig::Circle { radius_m: 0.88, angular_rate_radps: 3.2, altitude_m: 1.0 }, None),
+        ] {
+            cases.push((cfg.name().to_string(), cfg.build(yaw.as_ref(), 10.0).unwrap()));
+        }
+        let mission = TrajectoryConfig::Waypoints(crate::trajectory::min_snap::WaypointsConfig {
+            points_m: vec![[0.0, 0.0, 1.0], [2.0, 1.0, 1.5], [3.0, -1.0, 1.0], [0.0, -2.0, 2.0]],
+            times_s: Some(vec![0.0, 2.0, 4.0, 6.0]),
+            mean_speed_mps: 1.0,
+            max_speed_mps: None,
+            max_accel_mps2: None,
+            corridor_m: None,
+        });
+        cases.push(("waypoints".into(), mission.build(None, 6.0).unwrap()));
+        for (name, tr) in &cases {
+            for k in 1..60 {
+                let t = k as f64 * 0.0973;
+                let r = tr.reference(t);
+                let exact = flat_rate_derivative(&r, m, g).unwrap_or_else(|| panic!("{name} t={t}: degenerate"));
+                let (lo, hi) = (flat(&tr.reference(t - h), m, g), flat(&tr.reference(t + h), m, g));
+                let diff = (hi.rates - lo.rates) / (2.0 * h);
+                let scale = exact.norm().max(1.0);
+                assert!((exact - diff).norm() < 1e-5 * scale, "{name} t={t}: {exact:?} vs {diff:?}");
+            }
+        }
     }
 
     #[test]
