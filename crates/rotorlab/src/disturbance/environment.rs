@@ -10,6 +10,7 @@ use crate::state::{Command, VehicleState};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
+use std::cell::Cell;
 use std::collections::VecDeque;
 
 /// One flight's disturbance runtime.
@@ -23,6 +24,10 @@ pub struct Environment {
     /// State of the current control period (set by `begin_sample`).
     payload_now: Payload,
     rotors_now: [f64; 4],
+    /// The sine entries' accelerations at the last time asked: a pure function of t, and an RK4
+    /// step's last stage is the next step's first (t0 + (t1 - t0) is t1 exactly), so one sine in
+    /// three a step is a lookup. Bit for bit what `channel_accel` gives.
+    accel_memo: Cell<(f64, [f64; 4])>,
 }
 
 impl Environment {
@@ -47,6 +52,7 @@ impl Environment {
             delay_samples,
             payload_now: Payload::default(),
             rotors_now: [1.0; 4],
+            accel_memo: Cell::new((f64::NAN, [0.0; 4])),
         };
         env.begin_sample(0.0);
         env
@@ -131,7 +137,13 @@ impl Loads for Environment {
 
     #[inline]
     fn external_accel(&self, t: f64) -> [f64; 4] {
-        self.cfg.channel_accel(t)
+        let (at, a) = self.accel_memo.get();
+        if t == at {
+            return a;
+        }
+        let a = self.cfg.channel_accel(t);
+        self.accel_memo.set((t, a));
+        a
     }
 
     fn has_external_accel(&self) -> bool {
