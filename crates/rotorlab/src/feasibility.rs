@@ -178,17 +178,12 @@ fn flat_rate_derivative(r: &Reference, m: f64, g: f64) -> Option<Vector3<f64>> {
     Some(Vector3::new(-(dh.dot(&y) + h.dot(&dy)), dh.dot(&x) + h.dot(&dx), ddpsi * z.z + dpsi * h.z))
 }
 
-/// A limit of `disturbance.actuation`: `None` for 0, which sets none.
-fn set_limit(max: f64) -> Option<f64> {
-    (max > 0.0).then_some(max)
-}
-
 /// The collective thrust the vehicle has, N: the rotors' together (rigid body) and the
 /// actuators' saturation where set, the tighter of the two; `None` when neither bounds it.
 fn thrust_limit_n(sc: &Scenario) -> Option<f64> {
     let rotors =
         (sc.plant.model == PlantKind::RigidBody).then(|| 4.0 * sc.plant.rigid_body.mixer(sc.vehicle.arm_m).max_force_n);
-    let actuators = sc.disturbance.actuation.and_then(|a| set_limit(a.max_thrust_n));
+    let actuators = sc.disturbance.actuation.and_then(|a| a.limits()[0]);
     [rotors, actuators].into_iter().flatten().reduce(f64::min)
 }
 
@@ -199,11 +194,10 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
     let j = Matrix3::from_diagonal(&Vector3::new(v.ixx, v.iyy, v.izz));
     let mixer: Option<Mixer> = (sc.plant.model == PlantKind::RigidBody).then(|| sc.plant.rigid_body.mixer(v.arm_m));
     let act = sc.disturbance.actuation;
-    // The actuators' saturation where a field sets one: 0 is no limit, as `Actuation::apply`
-    // reads it (a check that compared with 0 flagged every instant of a flight it did not limit).
-    let torque_limits: Option<[Option<f64>; 3]> = act
-        .map(|a| [a.max_tau_phi_n, a.max_tau_theta_n, a.max_tau_psi_nm].map(set_limit))
-        .filter(|l| l.iter().any(Option::is_some));
+    // The actuators' saturation where a field sets one, as the flight reads it (`Actuation::
+    // limits`: 0 is none; a check that compared with 0 flagged every instant it did not limit).
+    let torque_limits: Option<[Option<f64>; 3]> =
+        act.map(|a| a.limits()).map(|[_, phi, theta, psi]| [phi, theta, psi]).filter(|l| l.iter().any(Option::is_some));
     let thrust_max = thrust_limit_n(sc);
     let mut limits_known = vec![format!("tilt {:.1} deg (limits.max_tilt_rad)", sc.limits.max_tilt_rad.to_degrees())];
     if let Some(mx) = &mixer {
@@ -216,16 +210,11 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
         limits_known.push("no rotors (the paper's design model): thrust and torques are unbounded".into());
     }
     if let Some(a) = act {
-        let set: Vec<String> = [
-            ("thrust", a.max_thrust_n, "N"),
-            ("roll torque", a.max_tau_phi_n, "N"),
-            ("pitch torque", a.max_tau_theta_n, "N"),
-            ("yaw torque", a.max_tau_psi_nm, "N m"),
-        ]
-        .iter()
-        .filter(|(_, max, _)| *max > 0.0)
-        .map(|(what, max, unit)| format!("{what} {max} {unit}"))
-        .collect();
+        let set: Vec<String> = [("thrust", "N"), ("roll torque", "N"), ("pitch torque", "N"), ("yaw torque", "N m")]
+            .iter()
+            .zip(a.limits())
+            .filter_map(|((what, unit), max)| max.map(|max| format!("{what} {max} {unit}")))
+            .collect();
         limits_known.push(if set.is_empty() {
             "actuator saturation: none (every field of disturbance.actuation is 0, no limit)".into()
         } else {

@@ -253,14 +253,22 @@ impl Actuation {
         Ok(())
     }
 
+    /// The limits that are set, as (thrust N, tau_phi N, tau_theta N, tau_psi N m): a field of
+    /// 0 sets none. What the flight (`apply`) and the feasibility check both read.
+    pub fn limits(&self) -> [Option<f64>; 4] {
+        [self.max_thrust_n, self.max_tau_phi_n, self.max_tau_theta_n, self.max_tau_psi_nm]
+            .map(|m| (m > 0.0).then_some(m))
+    }
+
     /// The command after these limits (0: no limit; thrust never below 0 when limited).
     pub fn apply(&self, c: Command) -> Command {
-        let lim = |v: f64, m: f64| if m > 0.0 { v.clamp(-m, m) } else { v };
+        let [thrust, phi, theta, psi] = self.limits();
+        let lim = |v: f64, m: Option<f64>| m.map_or(v, |m| v.clamp(-m, m));
         Command {
-            thrust_n: if self.max_thrust_n > 0.0 { c.thrust_n.clamp(0.0, self.max_thrust_n) } else { c.thrust_n },
-            tau_phi_n: lim(c.tau_phi_n, self.max_tau_phi_n),
-            tau_theta_n: lim(c.tau_theta_n, self.max_tau_theta_n),
-            tau_psi_nm: lim(c.tau_psi_nm, self.max_tau_psi_nm),
+            thrust_n: thrust.map_or(c.thrust_n, |m| c.thrust_n.clamp(0.0, m)),
+            tau_phi_n: lim(c.tau_phi_n, phi),
+            tau_theta_n: lim(c.tau_theta_n, theta),
+            tau_psi_nm: lim(c.tau_psi_nm, psi),
         }
     }
 }
