@@ -8,7 +8,8 @@
 //!   nothing written.
 //! - `sweep_1000_flights_30s`: 1,000 flights of 30 s at 1 ms on the rigid body, BSC, the
 //!   vehicle's mass sampled (normal, 0.8 kg, sd 0.04), metrics only, on 1 and on 2 threads (a
-//!   rayon pool of that size): what `rotorlab sweep` does per flight, without its CSV.
+//!   rayon pool of that size): one flight at a time (`fly_row`); `..._in_lanes`: four at a time
+//!   side by side (`fly_rows`, what `rotorlab sweep` does), without its CSV.
 //! - `cost_per_simulated_second`: one 10 s flight of the paper helix, design model, BSC, log off,
 //!   at control rates 100 Hz to 2 kHz (the RK4 step is the control period up to 1 ms, 1 ms above);
 //!   divide the median by 10 s.
@@ -18,7 +19,7 @@
 
 use rayon::prelude::*;
 use rotorlab::{fly_scenario_logging, Logging, Scenario};
-use rotorlab_experiment::montecarlo::{fly_row, SweepSpec};
+use rotorlab_experiment::montecarlo::{fly_row, fly_rows, SweepSpec};
 use rotorlab_experiment::paper::{self, PaperSettings};
 
 fn main() {
@@ -60,11 +61,28 @@ mean = 0.8
 std = 0.04
 "#;
 
+/// Each flight on its own (`fly_row`), as the sweep flew before lanes.
 #[divan::bench(args = [1, 2], sample_count = 3)]
 fn sweep_1000_flights_30s(threads: usize) -> usize {
     let spec = SweepSpec::from_toml_str(SPEC, std::path::Path::new(".")).unwrap();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| (0..1000).into_par_iter().map(|k| fly_row(&spec, k, "bsc")).filter(|r| r.flight > 0).count())
+}
+
+/// The same 1,000 flights four at a time side by side in lanes (`fly_rows`, what `rotorlab
+/// sweep` does now): the same rows, bit for bit.
+#[divan::bench(args = [1, 2], sample_count = 3)]
+fn sweep_1000_flights_30s_in_lanes(threads: usize) -> usize {
+    let spec = SweepSpec::from_toml_str(SPEC, std::path::Path::new(".")).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let lanes = rotorlab::sim::LANES;
+    pool.install(|| {
+        (0..1000 / lanes)
+            .into_par_iter()
+            .flat_map_iter(|g| fly_rows(&spec, g * lanes..(g + 1) * lanes, "bsc"))
+            .filter(|r| r.flight > 0)
+            .count()
+    })
 }
 
 fn ten_seconds(rate_hz: f64) -> Scenario {

@@ -180,3 +180,66 @@ fn resume_and_merge_refuse_rows_of_another_spec_corrupt_rows_and_gaps() {
     parts.insert(1, od.join("sweep.csv"));
     assert!(sweep::merge(&parts).unwrap_err().to_string().contains("another spec"));
 }
+
+/// Rigid bodies, sampled vehicles (some of them invalid: a negative mass), wind, a rotor loss.
+const RIGID: &str = r#"
+flights = 42
+seed = 5
+controllers = ["bsc", "fbsc"]
+
+[set]
+"plant.model" = "rigid_body"
+duration_s = 3.0
+"metrics.settle_time_s" = 1.0
+"disturbance.wind" = [{ kind = "dryden", mean_mps = [2.0, 0.0, 0.0], w20_mps = 3.0 }]
+"disturbance.rotor_loss" = [{ rotor = 1, effectiveness = 1.0, time_s = 1.5 }]
+
+[[vary]]
+field = "vehicle.mass_kg"
+dist = "normal"
+mean = 0.5
+std = 0.35
+
+[[vary]]
+field = "disturbance.rotor_loss[0].effectiveness"
+dist = "uniform"
+min = 0.6
+max = 1.0
+"#;
+
+#[test]
+fn flights_flown_in_lanes_give_the_rows_of_flights_flown_alone() {
+    let s = SweepSpec::from_toml_str(RIGID, Path::new(".")).unwrap();
+    let line = |r: &sweep::FlightRow| report::csv_line(&report::sweep_record(r));
+    let mut invalid = 0;
+    for c in ["bsc", "fbsc"] {
+        // Groups of every size, at every offset.
+        for (start, len) in [(0, 4), (4, 4), (8, 3), (11, 1), (12, 9), (21, 21)] {
+            let together = sweep::fly_rows(&s, start..start + len, c);
+            assert_eq!(together.len(), len);
+            for (i, row) in together.iter().enumerate() {
+                let alone = sweep::fly_row(&s, start + i, c);
+                assert_eq!(line(row), line(&alone), "flight {} {c}", start + i);
+                invalid += usize::from(matches!(alone.result, sweep::FlightResult::Invalid(_)));
+            }
+        }
+    }
+    assert!(invalid >= 4, "the test's premise: some sampled vehicles are invalid ({invalid})");
+
+    // The whole sweep, on one and two threads, and cut mid-group then resumed: one file.
+    let d = tmp("lanes");
+    let run = |dir: &Path, threads: usize, opts: &SweepOptions| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| sweep::run_sweep(&s, dir, opts, &|_, _| {})).unwrap();
+        std::fs::read_to_string(dir.join("sweep.csv")).unwrap()
+    };
+    let one = run(&d.join("one"), 1, &SweepOptions::default());
+    let two = run(&d.join("two"), 2, &SweepOptions { chunk: Some(10), ..Default::default() });
+    assert!(one == two, "1 and 2 threads differ");
+    let expect: String = (0..42).flat_map(|k| ["bsc", "fbsc"].map(|c| line(&sweep::fly_row(&s, k, c)))).collect();
+    assert!(one.ends_with(&expect), "the sweep's rows are not the flights flown alone");
+    let cut = d.join("cut");
+    run(&cut, 2, &SweepOptions { stop_after: Some(13), ..Default::default() });
+    let resumed = run(&cut, 2, &SweepOptions { resume: true, ..Default::default() });
+    assert!(resumed == one, "a cut and resumed sweep differs");
+}

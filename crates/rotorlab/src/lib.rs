@@ -13,6 +13,7 @@ pub mod control;
 pub mod disturbance;
 pub mod error;
 pub mod feasibility;
+pub mod lanes;
 pub mod metrics;
 pub mod ode;
 pub mod plant;
@@ -26,5 +27,5 @@ pub(crate) mod trig;
 pub mod vehicle;
 
 pub use error::FieldError;
-pub use run::{fly_scenario, fly_scenario_logging, Logging, RunResult};
+pub use run::{fly_many_off, fly_scenario, fly_scenario_logging, Logging, RunResult};
 pub use scenario::{Scenario, ScenarioError};

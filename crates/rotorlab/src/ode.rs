@@ -5,6 +5,7 @@
 //! does across the output points of one integration.
 
 use crate::error::FieldError;
+use crate::lanes::Real;
 use serde::{Deserialize, Serialize};
 
 /// Which integrator, with its settings. Scenario key `[solver]`.
@@ -97,12 +98,13 @@ pub enum SolverFailure {
 pub const MAX_ATTEMPTS_PER_INTERVAL: u64 = 1_000_000;
 
 // Always inlined: called out of line (it was, for N = 12 and 17) it cost about a tenth of a step.
+// Generic over `Real`: the same sums on one vehicle (f64) or several in lanes.
 #[inline(always)]
-fn axpy<const N: usize>(out: &mut [f64; N], x: &[f64; N], terms: &[(f64, &[f64; N])]) {
+fn axpy<T: Real, const N: usize>(out: &mut [T; N], x: &[T; N], terms: &[(f64, &[T; N])]) {
     for i in 0..N {
         let mut acc = x[i];
         for (c, k) in terms {
-            acc += c * k[i];
+            acc += T::splat(*c) * k[i];
         }
         out[i] = acc;
     }
@@ -295,23 +297,41 @@ impl Solver {
     }
 }
 
-/// One classical RK4 step of size h.
+/// The right-hand side of x' = f(t, x): any closure, or a type whose `eval` is
+/// `#[inline(always)]` where the closure would not be inlined (a closure's body is compiled for
+/// the function it is written in: the rigid body's lanes need theirs inlined into the function
+/// compiled for AVX).
+pub trait Rhs<T, const N: usize> {
+    fn eval(&mut self, t: f64, x: &[T; N], dx: &mut [T; N]);
+}
+
+impl<T, const N: usize, F: FnMut(f64, &[T; N], &mut [T; N])> Rhs<T, N> for F {
+    #[inline(always)]
+    fn eval(&mut self, t: f64, x: &[T; N], dx: &mut [T; N]) {
+        self(t, x, dx)
+    }
+}
+
+/// One classical RK4 step of size h, on one state (`T = f64`) or on several flights' states in
+/// lanes (`T = Lanes<L>`, each lane the scalar step's numbers bit for bit).
 #[inline(always)]
-pub fn rk4_step<const N: usize>(f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]), t: f64, h: f64, x: &mut [f64; N]) {
-    let mut k1 = [0.0; N];
-    let mut k2 = [0.0; N];
-    let mut k3 = [0.0; N];
-    let mut k4 = [0.0; N];
-    let mut y = [0.0; N];
-    f(t, x, &mut k1);
+pub fn rk4_step<T: Real, const N: usize>(f: &mut impl Rhs<T, N>, t: f64, h: f64, x: &mut [T; N]) {
+    let zero = T::splat(0.0);
+    let mut k1 = [zero; N];
+    let mut k2 = [zero; N];
+    let mut k3 = [zero; N];
+    let mut k4 = [zero; N];
+    let mut y = [zero; N];
+    f.eval(t, x, &mut k1);
     axpy(&mut y, x, &[(0.5 * h, &k1)]);
-    f(t + 0.5 * h, &y, &mut k2);
+    f.eval(t + 0.5 * h, &y, &mut k2);
     axpy(&mut y, x, &[(0.5 * h, &k2)]);
-    f(t + 0.5 * h, &y, &mut k3);
+    f.eval(t + 0.5 * h, &y, &mut k3);
     axpy(&mut y, x, &[(h, &k3)]);
-    f(t + h, &y, &mut k4);
+    f.eval(t + h, &y, &mut k4);
+    let (h6, two) = (T::splat(h / 6.0), T::splat(2.0));
     for i in 0..N {
-        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        x[i] += h6 * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
     }
 }
 

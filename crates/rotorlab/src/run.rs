@@ -4,9 +4,9 @@
 use crate::control::Controller;
 use crate::error::{FieldError, Within};
 use crate::metrics::{Metrics, MetricsAccumulator, MetricsConfig};
-use crate::plant::Plant;
+use crate::plant::{LanePlant, Plant, PlantKind, RigidBody};
 use crate::scenario::Scenario;
-use crate::sim::{self, Flight, FlightLog, LoopConfig, Recorder, Sample, Thinned};
+use crate::sim::{self, Flight, FlightLog, LoopConfig, Recorder, Sample, Thinned, LANES};
 use crate::trajectory::{BuiltTrajectory, Trajectory};
 
 /// The plant a scenario asks for, with the plant's true parameters, at the scenario's start on
@@ -159,4 +159,58 @@ fn fly_kept(
     let metrics = acc.finish();
     let flight = Flight { log, outcome: flown.outcome, solver: flown.solver, samples: flown.samples };
     Ok(RunResult { flight, metrics, warnings: trajectory.warnings.clone() })
+}
+
+/// Flies validated scenarios on one built trajectory for their outcome and metrics only: result i is
+/// `fly_on_logging(&scs[i], trajectory, Logging::Off)`'s, bit for bit. Consecutive groups of
+/// `sim::LANES` rigid bodies on one loop timing and RK4 step fly side by side
+/// (`sim::fly_lanes`: their plants integrated in lanes, the reference read once for the
+/// group); every other scenario, and a group's remainder, flies on its own. What Monte Carlo
+/// and tuning call for many flights of one design.
+pub fn fly_many_off(scs: &[Scenario], trajectory: &BuiltTrajectory) -> Vec<Result<RunResult, FieldError>> {
+    let mut out = Vec::with_capacity(scs.len());
+    for group in scs.chunks(LANES) {
+        match fly_group_in_lanes(group, trajectory) {
+            Some(rs) => out.extend(rs),
+            None => out.extend(group.iter().map(|sc| fly_on_logging(sc, trajectory, Logging::Off))),
+        }
+    }
+    out
+}
+
+fn loop_config(sc: &Scenario) -> LoopConfig {
+    LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits }
+}
+
+/// A group of `LANES` scenarios flown in lanes, or None where they cannot be (another plant,
+/// timing or solver; a controller that does not build: each then flies, or fails, alone).
+fn fly_group_in_lanes(group: &[Scenario], trajectory: &BuiltTrajectory) -> Option<Vec<Result<RunResult, FieldError>>> {
+    let group: &[Scenario; LANES] = group.try_into().ok()?;
+    let cfg = loop_config(&group[0]);
+    if group.iter().any(|sc| sc.plant.model != PlantKind::RigidBody || loop_config(sc) != cfg) {
+        return None;
+    }
+    let mut plants: [RigidBody; LANES] = std::array::from_fn(|l| {
+        let sc = &group[l];
+        RigidBody::new(sc.vehicle, sc.plant.rigid_body, sc.initial_state(trajectory), sc.solver)
+    });
+    if !plants.iter().all(|p| p.lanes_with(&plants[0])) {
+        return None;
+    }
+    let built: Vec<Box<dyn crate::control::Controller>> =
+        group.iter().map(build_controller).collect::<Result<_, _>>().ok()?;
+    let mut controllers: [Box<dyn crate::control::Controller>; LANES] = built.try_into().ok()?;
+    let empty = LoopConfig { duration_s: 0.0, ..cfg };
+    let logs: [FlightLog; LANES] =
+        std::array::from_fn(|l| sim::new_log(&plants[l], controllers[l].as_ref(), &empty, 1));
+    let n = sim::steps(&cfg) + 1;
+    let mut accs: [MetricsAccumulator; LANES] =
+        std::array::from_fn(|l| MetricsAccumulator::new(&metrics_config(&group[l]), cfg.control_period_s, n));
+    let disturbances = std::array::from_fn(|l| &group[l].disturbance);
+    let flown = sim::fly_lanes(&mut plants, &mut controllers, trajectory, disturbances, &cfg, &mut accs);
+    let results = logs.into_iter().zip(accs).zip(flown).map(|((log, acc), f)| {
+        let flight = Flight { log, outcome: f.outcome, solver: f.solver, samples: f.samples };
+        Ok(RunResult { flight, metrics: acc.finish(), warnings: trajectory.warnings.clone() })
+    });
+    Some(results.collect())
 }

@@ -12,7 +12,7 @@ pub mod spec;
 pub mod summary;
 
 pub use merge::merge;
-pub use run::{fly_row, run_sweep, shard_range, SweepOptions};
+pub use run::{fly_row, fly_rows, run_sweep, shard_range, SweepOptions};
 pub use spec::{Dist, SweepSpec, Vary, BASE};
 pub use summary::{summarize, ControllerSummary};
 

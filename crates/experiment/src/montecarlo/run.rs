@@ -6,7 +6,7 @@ use super::{FlightResult, FlightRow, FlownNumbers, SweepSpec};
 use crate::report::{csv_line, sweep_header, sweep_record};
 use crate::RunError;
 use rayon::prelude::*;
-use rotorlab::{fly_scenario_logging, Logging};
+use rotorlab::{fly_many_off, fly_scenario_logging, Logging, RunResult, Scenario};
 use std::io::Write;
 use std::path::Path;
 
@@ -20,6 +20,41 @@ pub fn fly_row(spec: &SweepSpec, k: usize, controller: &str) -> FlightRow {
         Ok(r) => FlightResult::Flown(FlownNumbers::new(r.flight.outcome, &r.metrics)),
     };
     FlightRow { flight: k, controller: controller.to_string(), sampled: spec.sample(k), result }
+}
+
+/// Flies flights `ks` with one controller: row i is `fly_row(spec, ks.start + i, controller)`'s,
+/// bit for bit. Valid flights that share a trajectory (the same `trajectory`, `yaw` and
+/// `duration_s`: one build serves them) go to `rotorlab::fly_many_off`, which flies rigid
+/// bodies side by side in lanes; the others fly one by one.
+pub fn fly_rows(spec: &SweepSpec, ks: std::ops::Range<usize>, controller: &str) -> Vec<FlightRow> {
+    let built: Vec<Result<Scenario, String>> = ks
+        .clone()
+        .map(|k| spec.scenario(k, controller).and_then(|sc| sc.validate().map(|_| sc).map_err(|e| e.to_string())))
+        .collect();
+    let valid: Vec<&Scenario> = built.iter().filter_map(|b| b.as_ref().ok()).collect();
+    let shared = valid.first().filter(|first| {
+        valid
+            .iter()
+            .all(|sc| sc.trajectory == first.trajectory && sc.yaw == first.yaw && sc.duration_s == first.duration_s)
+    });
+    let mut flown: std::collections::VecDeque<Result<RunResult, String>> = match shared.map(|sc| sc.build_trajectory())
+    {
+        Some(Ok(trajectory)) => {
+            let scs: Vec<Scenario> = valid.iter().map(|sc| (*sc).clone()).collect();
+            fly_many_off(&scs, &trajectory).into_iter().map(|r| r.map_err(|e| e.to_string())).collect()
+        }
+        // Each builds (or fails to build) its own.
+        _ => valid.iter().map(|sc| fly_scenario_logging(sc, Logging::Off).map_err(|e| e.to_string())).collect(),
+    };
+    ks.zip(built)
+        .map(|(k, b)| {
+            let result = match b.and_then(|_| flown.pop_front().unwrap_or_else(|| Err("not flown".into()))) {
+                Err(why) => FlightResult::Invalid(why),
+                Ok(r) => FlightResult::Flown(FlownNumbers::new(r.flight.outcome, &r.metrics)),
+            };
+            FlightRow { flight: k, controller: controller.to_string(), sampled: spec.sample(k), result }
+        })
+        .collect()
 }
 
 /// Options of one sweep run.
@@ -193,12 +228,19 @@ pub fn run_sweep(
     let mut k0 = start;
     while k0 < end {
         let k1 = (k0 + chunk).min(end);
+        // Groups of `LANES` consecutive flights per controller (`fly_rows`: side by side in lanes
+        // where they can be), the groups on all cores; each flight's rows in controller order.
+        let lanes = rotorlab::sim::LANES;
         let rows: Vec<String> = (k0..k1)
+            .step_by(lanes)
+            .collect::<Vec<_>>()
             .into_par_iter()
-            .map(|k| {
+            .map(|g| {
+                let ks = g..(g + lanes).min(k1);
+                let per: Vec<Vec<FlightRow>> = spec.controllers.iter().map(|c| fly_rows(spec, ks.clone(), c)).collect();
                 let text: String =
-                    spec.controllers.iter().map(|c| csv_line(&sweep_record(&fly_row(spec, k, c)))).collect();
-                let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    (0..ks.len()).flat_map(|i| per.iter().map(move |rows| csv_line(&sweep_record(&rows[i])))).collect();
+                let d = done.fetch_add(ks.len(), std::sync::atomic::Ordering::Relaxed) + ks.len();
                 progress(d, total);
                 text
             })

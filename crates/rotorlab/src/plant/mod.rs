@@ -176,6 +176,12 @@ impl<'a> StageLoads<'a> {
     pub(crate) fn has_wind(&self) -> bool {
         self.wind
     }
+
+    /// Whether anything here changes with time (else `at` gives zeros at every t).
+    #[inline]
+    pub(crate) fn varies(&self) -> bool {
+        self.wind || self.accel
+    }
 }
 
 /// A simulated vehicle. `advance` integrates with the command held (zero-order hold).
@@ -196,4 +202,25 @@ pub trait Plant: Send {
     }
     /// Integrator counters.
     fn solver_stats(&self) -> SolverStats;
+}
+
+/// A plant of which several flights can be integrated at once, side by side in lanes
+/// (`crate::lanes`; `sim::fly_lanes` flies them): what Monte Carlo and tuning need many of.
+pub trait LanePlant: Plant + Sized {
+    /// `Plant::advance` of the plants with `active[l]`, each ending where its own
+    /// `advance(t0, t1, &cmds[l], loads[l])` would, bit for bit, with the same result and solver
+    /// counters; the inactive ones do not move. After a failure a plant's state is unspecified
+    /// (its flight ends there).
+    fn advance_lanes<const L: usize>(
+        plants: &mut [Self; L],
+        t0: f64,
+        t1: f64,
+        cmds: &[Command; L],
+        loads: [&dyn Loads; L],
+        active: [bool; L],
+    ) -> [Result<(), SolverFailure>; L];
+
+    /// Whether `advance_lanes` can put these two side by side (else it advances each alone:
+    /// the same results, no gain).
+    fn lanes_with(&self, other: &Self) -> bool;
 }

@@ -4,10 +4,11 @@
 //! z up), world frame z up. The paper's Euler angles are read off the attitude (conventions.md):
 //! with the Z-X-Y sequence R = Rz(psi) Rx(a) Ry(b), phi = -a and theta = -b.
 
-use super::rotor::{Frame, Mixer, RotorParams, SPIN};
-use super::{Command, Loads, Payload, Plant, StageLoads, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
+use super::rotor::{roll_pitch_torques, Frame, Mixer, RotorParams, SPIN};
+use super::{Command, LanePlant, Loads, Payload, Plant, StageLoads, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
 use crate::error::{FieldError, Within};
-use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
+use crate::lanes::{Lane, Lanes, Real};
+use crate::ode::{rk4_step, Solver, SolverConfig, SolverFailure, SolverStats};
 pub use crate::state::{attitude_from_paper_euler, body_rates_from_paper, paper_euler};
 use crate::vehicle::VehicleParams;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -118,32 +119,40 @@ fn inertia_tensor(v: &VehicleParams, p: &[f64; 3]) -> Matrix3<f64> {
 }
 
 /// What the state derivative needs that is fixed over one control interval (the payload, the
-/// rotors' effectiveness, the airframe): gathered once per `advance`, not once per stage.
+/// rotors' effectiveness, the airframe): gathered once per `advance`, not once per stage. On
+/// `f64` for one vehicle, on `Lanes<L>` for L vehicles integrated side by side
+/// (`advance_lanes`): the same formula, each lane that vehicle's numbers bit for bit.
 #[derive(Debug, Clone, Copy)]
-struct Interval {
+struct Interval<T: Real = f64> {
     /// 1 / m, 1/kg: the stages multiply where they would divide.
-    inv_mass: f64,
-    gravity_mps2: f64,
+    inv_mass: T,
+    gravity_mps2: T,
     /// 1 / tau of the motor lag, 1/s.
-    inv_motor_time_constant: f64,
-    rotor_inertia_kgm2: f64,
+    inv_motor_time_constant: T,
+    rotor_inertia_kgm2: T,
     /// eta_i k_f: rotor i's thrust per w^2, N s^2.
-    thrust_per_w2: [f64; 4],
+    thrust_per_w2: [T; 4],
     /// -s_i eta_i k_m: rotor i's drag torque about z_b per w^2, N m s^2.
-    yaw_per_w2: [f64; 4],
-    arm_m: f64,
-    offsets_m: [f64; 2],
-    com_offset_m: [f64; 3],
-    inertia: Matrix3<f64>,
-    inertia_inv: Matrix3<f64>,
+    yaw_per_w2: [T; 4],
+    arm_m: T,
+    offsets_m: [T; 2],
+    com_offset_m: [T; 3],
+    /// J and J^-1, kg m^2 and its inverse, row by row.
+    inertia: [[T; 3]; 3],
+    inertia_inv: [[T; 3]; 3],
     /// No products of inertia: J w and J^-1 tau as three products (the same values: the
     /// off-diagonal terms are zeros).
     diagonal: bool,
-    drag_coeffs_nspm: [f64; 3],
-    mixer: Mixer,
+    drag_coeffs_nspm: [T; 3],
+    frame: Frame,
+}
+
+fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
 }
 
 impl Interval {
+    #[inline(always)]
     fn of(rb: &RigidBody) -> Self {
         let (kf, km) = (rb.mixer.kf, rb.mixer.km);
         Self {
@@ -156,66 +165,157 @@ impl Interval {
             arm_m: rb.vehicle.arm_m,
             offsets_m: rb.params.offsets_m(rb.vehicle.arm_m),
             com_offset_m: rb.payload.com_offset_m,
-            inertia: rb.inertia,
-            inertia_inv: rb.inertia_inv,
+            inertia: rows(&rb.inertia),
+            inertia_inv: rows(&rb.inertia_inv),
             diagonal: rb.params.products_of_inertia == [0.0; 3],
             drag_coeffs_nspm: rb.params.drag_coeffs_nspm,
-            mixer: rb.mixer,
+            frame: rb.mixer.frame,
         }
     }
+}
 
-    /// m v for m = J or J^-1: three products when the inertia is diagonal.
+impl<V: Real> Interval<V> {
+    /// The intervals of L vehicles side by side; all of one frame and one inertia shape
+    /// (`RigidBody::lanes_with`).
     #[inline(always)]
-    fn times(&self, m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    fn gather<const L: usize>(iv: &[Interval; L]) -> Self
+    where
+        V: Lane<L>,
+    {
+        macro_rules! lanes {
+            ($($f:tt)+) => {
+                V::from_fn(|l| iv[l].$($f)+)
+            };
+        }
+        Self {
+            inv_mass: lanes!(inv_mass),
+            gravity_mps2: lanes!(gravity_mps2),
+            inv_motor_time_constant: lanes!(inv_motor_time_constant),
+            rotor_inertia_kgm2: lanes!(rotor_inertia_kgm2),
+            thrust_per_w2: std::array::from_fn(|i| lanes!(thrust_per_w2[i])),
+            yaw_per_w2: std::array::from_fn(|i| lanes!(yaw_per_w2[i])),
+            arm_m: lanes!(arm_m),
+            offsets_m: std::array::from_fn(|i| lanes!(offsets_m[i])),
+            com_offset_m: std::array::from_fn(|i| lanes!(com_offset_m[i])),
+            inertia: std::array::from_fn(|r| std::array::from_fn(|c| lanes!(inertia[r][c]))),
+            inertia_inv: std::array::from_fn(|r| std::array::from_fn(|c| lanes!(inertia_inv[r][c]))),
+            diagonal: iv[0].diagonal,
+            drag_coeffs_nspm: std::array::from_fn(|i| lanes!(drag_coeffs_nspm[i])),
+            frame: iv[0].frame,
+        }
+    }
+}
+
+/// a x b, in nalgebra's order of operations (`Vector3::cross`).
+#[inline(always)]
+fn cross<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+#[inline(always)]
+fn add3<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+#[inline(always)]
+fn sub3<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// v rotated by the unit quaternion (w, u), as nalgebra's `UnitQuaternion * Vector3`:
+/// t = 2 u x v, v' = w t + u x t + v.
+#[inline(always)]
+fn rotate<T: Real>(w: T, u: [T; 3], v: [T; 3]) -> [T; 3] {
+    let two = T::splat(2.0);
+    let t = cross(u, v).map(|c| c * two);
+    let c = cross(u, t);
+    add3(add3(t.map(|ti| ti * w), c), v)
+}
+
+impl<T: Real> Interval<T> {
+    /// m v for m = J or J^-1: three products when the inertia is diagonal; otherwise in
+    /// nalgebra's order (column by column, as `Matrix3 * Vector3`).
+    #[inline(always)]
+    fn times(&self, m: &[[T; 3]; 3], v: [T; 3]) -> [T; 3] {
         if self.diagonal {
-            Vector3::new(m[(0, 0)] * v.x, m[(1, 1)] * v.y, m[(2, 2)] * v.z)
+            [m[0][0] * v[0], m[1][1] * v[1], m[2][2] * v[2]]
         } else {
-            m * v
+            std::array::from_fn(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
         }
     }
 
     /// The state derivative for held rotor speed commands `w_cmd`, channel disturbance `delta`
-    /// and `wind`, world frame.
+    /// and `wind`, world frame. Every operation is the one nalgebra's vector and quaternion
+    /// types performed here before (their zeros included), so `f64` keeps its numbers bit for
+    /// bit (test `the_derivative_is_nalgebras_bit_for_bit`).
     #[inline(always)]
-    fn derivative(&self, x: &[f64; N], w_cmd: &[f64; 4], delta: [f64; 4], wind: Vector3<f64>, dx: &mut [f64; N]) {
-        let v = Vector3::from_column_slice(&x[VEL]);
+    fn derivative(&self, x: &[T; N], w_cmd: &[T; 4], delta: [T; 4], wind: [T; 3], dx: &mut [T; N]) {
+        let zero = T::splat(0.0);
+        let v = [x[VEL.start], x[VEL.start + 1], x[VEL.start + 2]];
         let [qw, qi, qj, qk] = [0, 1, 2, 3].map(|n| x[QUAT.start + n]);
-        let q = UnitQuaternion::new_unchecked(Quaternion::new(qw, qi, qj, qk));
-        let w = Vector3::from_column_slice(&x[RATES]);
-        let speeds: [f64; 4] = std::array::from_fn(|i| x[ROTORS.start + i]);
-        let dspeeds: [f64; 4] = std::array::from_fn(|i| (w_cmd[i] - speeds[i]) * self.inv_motor_time_constant); // motor lag
-                                                                                                                // T_i = eta_i k_f w_i^2; the rotors' drag torques -s_i eta_i k_m w_i^2 about z_b.
-        let forces: [f64; 4] = std::array::from_fn(|i| self.thrust_per_w2[i] * speeds[i] * speeds[i]);
-        let yaw: [f64; 4] = std::array::from_fn(|i| self.yaw_per_w2[i] * speeds[i] * speeds[i]);
+        let w = [x[RATES.start], x[RATES.start + 1], x[RATES.start + 2]];
+        let speeds: [T; 4] = std::array::from_fn(|i| x[ROTORS.start + i]);
+        let dspeeds: [T; 4] = std::array::from_fn(|i| (w_cmd[i] - speeds[i]) * self.inv_motor_time_constant); // motor lag
+                                                                                                              // T_i = eta_i k_f w_i^2; the rotors' drag torques -s_i eta_i k_m w_i^2 about z_b.
+        let forces: [T; 4] = std::array::from_fn(|i| self.thrust_per_w2[i] * speeds[i] * speeds[i]);
+        let yaw: [T; 4] = std::array::from_fn(|i| self.yaw_per_w2[i] * speeds[i] * speeds[i]);
         let thrust = forces[0] + forces[1] + forces[2] + forces[3];
         let drag_yaw = yaw[0] + yaw[1] + yaw[2] + yaw[3];
         // A shifted centre of mass r leaves the thrust acting at -r from it: moment (-r) x F.
         let r = self.com_offset_m;
-        let com_moment = Vector3::new(-r[0], -r[1], -r[2]).cross(&Vector3::new(0.0, 0.0, thrust));
-        let (tau_x, tau_y) = self.mixer.roll_pitch_torques(&forces, self.arm_m, self.offsets_m);
-        let tau = Vector3::new(tau_x, tau_y, drag_yaw) + com_moment;
+        let com_moment = cross([-r[0], -r[1], -r[2]], [zero, zero, thrust]);
+        let (tau_x, tau_y) = roll_pitch_torques(self.frame, &forces, self.arm_m, self.offsets_m);
+        let tau = add3([tau_x, tau_y, drag_yaw], com_moment);
         // Rotor angular momentum along z_b and its rate (reaction torque of spinning the rotors up).
         let jr = self.rotor_inertia_kgm2;
-        let h_rotor = (SPIN[0] * speeds[0] + SPIN[1] * speeds[1] + SPIN[2] * speeds[2] + SPIN[3] * speeds[3]) * jr;
-        let dh_rotor = (SPIN[0] * dspeeds[0] + SPIN[1] * dspeeds[1] + SPIN[2] * dspeeds[2] + SPIN[3] * dspeeds[3]) * jr;
-        let h = self.times(&self.inertia, &w) + Vector3::new(0.0, 0.0, h_rotor);
+        let s = SPIN.map(T::splat);
+        let h_rotor = (s[0] * speeds[0] + s[1] * speeds[1] + s[2] * speeds[2] + s[3] * speeds[3]) * jr;
+        let dh_rotor = (s[0] * dspeeds[0] + s[1] * dspeeds[1] + s[2] * dspeeds[2] + s[3] * dspeeds[3]) * jr;
+        let h = add3(self.times(&self.inertia, w), [zero, zero, h_rotor]);
         // Euler's equation for airframe + rotors: J w' = tau - w x (J w + h_r) - h_r'.
         // The paper's channel disturbances act as angular accelerations (signs: conventions.md).
-        let dw = self.times(&self.inertia_inv, &(tau - w.cross(&h) - Vector3::new(0.0, 0.0, dh_rotor)))
-            + Vector3::new(-delta[1], -delta[2], delta[3]);
+        let dw = add3(
+            self.times(&self.inertia_inv, sub3(sub3(tau, cross(w, h)), [zero, zero, dh_rotor])),
+            [-delta[1], -delta[2], delta[3]],
+        );
         // Translation: thrust along z_b, linear drag on the air-relative velocity, gravity.
-        let v_air_body = q.inverse_transform_vector(&(v - wind));
+        let v_air_body = rotate(qw, [-qi, -qj, -qk], sub3(v, wind)); // q^-1 (v - wind)
         let d = &self.drag_coeffs_nspm;
-        let drag_body = Vector3::new(-d[0] * v_air_body.x, -d[1] * v_air_body.y, -d[2] * v_air_body.z);
-        let f_world = q.transform_vector(&(Vector3::new(0.0, 0.0, thrust) + drag_body));
-        let acc = f_world * self.inv_mass + Vector3::new(0.0, 0.0, -self.gravity_mps2 + delta[0]);
-        // q' = q (0, w) / 2
-        let dq = q.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
-        dx[POS].copy_from_slice(v.as_slice());
-        dx[VEL].copy_from_slice(acc.as_slice());
-        dx[QUAT].copy_from_slice(&[dq.w, dq.i, dq.j, dq.k]);
-        dx[RATES].copy_from_slice(dw.as_slice());
-        dx[ROTORS].copy_from_slice(&dspeeds);
+        let drag_body = [-d[0] * v_air_body[0], -d[1] * v_air_body[1], -d[2] * v_air_body[2]];
+        let f_world = rotate(qw, [qi, qj, qk], add3([zero, zero, thrust], drag_body));
+        let acc = add3(f_world.map(|f| f * self.inv_mass), [zero, zero, -self.gravity_mps2 + delta[0]]);
+        // q' = q (0, w) / 2, in nalgebra's order (`Quaternion * Quaternion`, then `* 0.5`).
+        let half = T::splat(0.5);
+        let dq = [
+            qw * zero - qi * w[0] - qj * w[1] - qk * w[2],
+            qw * w[0] + qi * zero + qj * w[2] - qk * w[1],
+            qw * w[1] - qi * w[2] + qj * zero + qk * w[0],
+            qw * w[2] + qi * w[1] - qj * w[0] + qk * zero,
+        ]
+        .map(|c| c * half);
+        dx[POS.start..POS.end].copy_from_slice(&v);
+        dx[VEL.start..VEL.end].copy_from_slice(&acc);
+        dx[QUAT.start..QUAT.end].copy_from_slice(&dq);
+        dx[RATES.start..RATES.end].copy_from_slice(&dw);
+        dx[ROTORS.start..ROTORS.end].copy_from_slice(&dspeeds);
+    }
+}
+
+/// After every accepted step: the quaternion renormalised, the rotor speeds clamped to their
+/// range (`wmin`, `wmax`). On one state or on lanes of states (the same numbers lane by lane).
+#[inline(always)]
+fn renormalise<T: Real>(s: &mut [T; N], wmin: T, wmax: T) {
+    // As `iter().sum()` adds (from -0.0, left to right).
+    let mut sq = T::splat(-0.0);
+    for v in &s[QUAT] {
+        sq += *v * *v;
+    }
+    let n = sq.sqrt();
+    for v in &mut s[QUAT] {
+        *v = *v / n;
+    }
+    for v in &mut s[ROTORS] {
+        *v = v.clamp_to(wmin, wmax);
     }
 }
 
@@ -281,7 +381,7 @@ impl RigidBody {
     pub fn derivative_now(&self, wind: [f64; 3]) -> [f64; N] {
         let w = self.rotor_speeds();
         let mut dx = [0.0; N];
-        self.derivative(&self.x, &w, [0.0; 4], Vector3::from(wind), &mut dx);
+        Interval::of(self).derivative(&self.x, &w, [0.0; 4], wind, &mut dx);
         dx
     }
 
@@ -330,13 +430,19 @@ impl RigidBody {
         self.attitude() * (self.inertia * self.body_rates())
     }
 
-    /// State derivative for held rotor speed commands `w_cmd` and channel disturbance `delta`.
-    #[inline]
-    fn derivative(&self, x: &[f64; N], w_cmd: &[f64; 4], delta: [f64; 4], wind: Vector3<f64>, dx: &mut [f64; N]) {
-        Interval::of(self).derivative(x, w_cmd, delta, wind, dx)
+    /// Applies the loads' payload and rotor health for the interval ahead and clamps the rotor
+    /// speed commands to the rotors' range (a motor cannot be asked to lag toward a speed it
+    /// cannot reach): what every integration of one control interval starts from.
+    #[inline(always)]
+    fn begin_interval(&mut self, w_cmd: [f64; 4], loads: &dyn Loads) -> ([f64; 4], Interval) {
+        self.set_payload(loads.payload());
+        self.eta = loads.rotor_effectiveness();
+        let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
+        (w_cmd.map(|w| w.clamp(wmin, wmax)), Interval::of(self))
     }
+
     /// Integrates with the rotor speed commands held. A command outside the rotors' speed range
-    /// is clamped first: a motor cannot be asked to lag toward a speed it cannot reach.
+    /// is clamped first.
     pub fn advance_with_speed_commands(
         &mut self,
         t0: f64,
@@ -344,28 +450,197 @@ impl RigidBody {
         w_cmd: [f64; 4],
         loads: &dyn Loads,
     ) -> Result<(), SolverFailure> {
-        self.set_payload(loads.payload());
-        self.eta = loads.rotor_effectiveness();
+        let (w_cmd, interval) = self.begin_interval(w_cmd, loads);
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
-        let w_cmd = w_cmd.map(|w| w.clamp(wmin, wmax));
         let mut at = StageLoads::new(loads);
-        let interval = Interval::of(self);
         let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| {
-            let (accel, wind) = at.at(t);
-            let wind = if at.has_wind() { Vector3::from(wind) } else { Vector3::zeros() };
+            let (accel, wind) = at.at(t); // zeros without wind
             interval.derivative(s, &w_cmd, accel, wind, ds)
         };
-        let mut post = |s: &mut [f64; N]| {
-            let n = s[QUAT].iter().map(|v| v * v).sum::<f64>().sqrt();
-            for v in &mut s[QUAT] {
-                *v /= n;
-            }
-            for v in &mut s[ROTORS] {
-                *v = v.clamp(wmin, wmax);
-            }
-        };
+        let mut post = |s: &mut [f64; N]| renormalise(s, wmin, wmax);
         self.solver.advance(&mut f, &mut post, t0, t1, &mut self.x)
     }
+
+    /// The rotor speed commands of a command, through the mixer (allocation, then speed for force).
+    fn speed_commands(&self, cmd: &Command) -> [f64; 4] {
+        self.mixer.allocate(cmd).map(|f| self.mixer.speed_for_force(f))
+    }
+}
+
+impl LanePlant for RigidBody {
+    /// Whether these rigid bodies can be integrated side by side by `advance_lanes`: each on
+    /// RK4 with one step size, of one frame, all with or all without products of inertia.
+    fn lanes_with(&self, other: &RigidBody) -> bool {
+        let rk4 = |b: &RigidBody| match b.solver.config {
+            SolverConfig::Rk4 { step_s } => Some(step_s.to_bits()),
+            SolverConfig::Dopri5 { .. } => None,
+        };
+        rk4(self).is_some()
+            && rk4(self) == rk4(other)
+            && self.mixer.frame == other.mixer.frame
+            && (self.params.products_of_inertia == [0.0; 3]) == (other.params.products_of_inertia == [0.0; 3])
+    }
+
+    /// `Plant::advance` of L rigid bodies at once, their states in lanes (`crate::lanes`): body
+    /// l ends where its own `advance(t0, t1, &cmds[l], loads[l])` would, bit for bit, with the
+    /// same solver counters (test `tests/lanes.rs`). Only the bodies with `active[l]` move; an
+    /// inactive lane computes a copy of an active one and is thrown away. Every pair must be
+    /// `lanes_with` each other (else each body is advanced on its own, the same result).
+    /// A body whose integration fails (a non-finite state) gets the error its own `advance`
+    /// returns; its state after it is unspecified (a flight ends there).
+    fn advance_lanes<const L: usize>(
+        bodies: &mut [RigidBody; L],
+        t0: f64,
+        t1: f64,
+        cmds: &[Command; L],
+        loads: [&dyn Loads; L],
+        active: [bool; L],
+    ) -> [Result<(), SolverFailure>; L] {
+        let mut out = [Ok(()); L];
+        let Some(first) = active.iter().position(|a| *a) else { return out };
+        if !bodies.iter().all(|b| b.lanes_with(&bodies[first])) {
+            for l in (0..L).filter(|l| active[*l]) {
+                out[l] = bodies[l].advance(t0, t1, &cmds[l], loads[l]);
+            }
+            return out;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if L == 4 && std::arch::is_x86_feature_detected!("avx") {
+            if let (Ok(b4), Ok(c4), Ok(l4), Ok(a4)) = (
+                <&mut [RigidBody; 4]>::try_from(&mut bodies[..]),
+                <&[Command; 4]>::try_from(&cmds[..]),
+                <[&dyn Loads; 4]>::try_from(&loads[..]),
+                <[bool; 4]>::try_from(&active[..]),
+            ) {
+                // SAFETY: the CPU has AVX (checked just above).
+                let r = unsafe { advance_lanes_avx(b4, t0, t1, c4, l4, a4, first) };
+                return std::array::from_fn(|l| r[l]);
+            }
+        }
+        advance_lanes_with::<Lanes<L>, L>(bodies, t0, t1, cmds, loads, active, first)
+    }
+}
+
+/// The lanes' right-hand side: each lane's loads at the stage time (asked lane by lane, where
+/// any lane has loads that vary), then the derivative on the lanes. A type, not a closure, so
+/// that it is inlined into `advance_lanes_avx` and compiled for AVX with it.
+struct LaneStages<'a, V: Real, const L: usize> {
+    loads: Option<[StageLoads<'a>; L]>,
+    interval: Interval<V>,
+    w_cmd: [V; 4],
+}
+
+impl<V: Lane<L>, const L: usize> crate::ode::Rhs<V, N> for LaneStages<'_, V, L> {
+    #[inline(always)]
+    fn eval(&mut self, t: f64, s: &[V; N], ds: &mut [V; N]) {
+        let zero = V::splat(0.0);
+        let (mut accel, mut wind) = ([zero; 4], [zero; 3]);
+        if let Some(at) = &mut self.loads {
+            let mut a = [[0.0; L]; 4];
+            let mut w = [[0.0; L]; 3];
+            for (l, at) in at.iter_mut().enumerate() {
+                let (al, wl) = at.at(t);
+                for i in 0..4 {
+                    a[i][l] = al[i];
+                }
+                for i in 0..3 {
+                    w[i][l] = wl[i];
+                }
+            }
+            accel = a.map(V::from_lanes);
+            wind = w.map(V::from_lanes);
+        }
+        self.interval.derivative(s, &self.w_cmd, accel, wind, ds)
+    }
+}
+
+/// `advance_lanes` of four bodies compiled for AVX, on `lanes::F64x4`: each lanes operation
+/// one 256-bit instruction (the same IEEE operations, so the same numbers).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn advance_lanes_avx(
+    bodies: &mut [RigidBody; 4],
+    t0: f64,
+    t1: f64,
+    cmds: &[Command; 4],
+    loads: [&dyn Loads; 4],
+    active: [bool; 4],
+    first: usize,
+) -> [Result<(), SolverFailure>; 4] {
+    advance_lanes_with::<crate::lanes::F64x4, 4>(bodies, t0, t1, cmds, loads, active, first)
+}
+
+/// The body of `advance_lanes`: the per-vehicle set-up of `advance` in each lane (mixer,
+/// payload, rotor health, clamps), then `Solver::advance`'s RK4 loop on the lanes.
+#[inline(always)]
+fn advance_lanes_with<V: Lane<L>, const L: usize>(
+    bodies: &mut [RigidBody; L],
+    t0: f64,
+    t1: f64,
+    cmds: &[Command; L],
+    loads: [&dyn Loads; L],
+    active: [bool; L],
+    first: usize,
+) -> [Result<(), SolverFailure>; L] {
+    // An inactive lane flies a copy of lane `first`: finite numbers, thrown away.
+    let src: [usize; L] = std::array::from_fn(|l| if active[l] { l } else { first });
+    let mut w_cmd = [[0.0; 4]; L];
+    let ivs: [Interval; L] = std::array::from_fn(|l| {
+        if active[l] {
+            let w = bodies[l].speed_commands(&cmds[l]);
+            let (w, iv) = bodies[l].begin_interval(w, loads[l]);
+            w_cmd[l] = w;
+            iv
+        } else {
+            Interval::of(&bodies[first])
+        }
+    });
+    let interval = Interval::<V>::gather(&ivs);
+    let w_cmd: [V; 4] = std::array::from_fn(|i| V::from_fn(|l| w_cmd[src[l]][i]));
+    let range = |b: &RigidBody| (b.params.rotor.min_speed_radps, b.params.rotor.max_speed_radps);
+    let wmin = V::from_fn(|l| range(&bodies[src[l]]).0);
+    let wmax = V::from_fn(|l| range(&bodies[src[l]]).1);
+    let mut x: [V; N] = std::array::from_fn(|i| V::from_fn(|l| bodies[src[l]].x[i]));
+    let at: [StageLoads<'_>; L] = std::array::from_fn(|l| StageLoads::new(loads[src[l]]));
+    let mut f = LaneStages { loads: at.iter().any(StageLoads::varies).then_some(at), interval, w_cmd };
+    let SolverConfig::Rk4 { step_s } = bodies[first].solver.config else { unreachable!("lanes_with admits RK4 only") };
+    // As `Solver::advance` cuts the interval.
+    let n = ((t1 - t0) / step_s - 1e-9).ceil().max(1.0) as u64;
+    let h = (t1 - t0) / n as f64;
+    let mut out = [Ok(()); L];
+    let mut running = active;
+    for i in 0..n {
+        let t = t0 + i as f64 * h;
+        rk4_step(&mut f, t, h, &mut x);
+        renormalise(&mut x, wmin, wmax);
+        // x * 0 is 0 for a finite x, NaN otherwise: one sum per lane says whether all are finite.
+        let mut zero_if_finite = V::splat(0.0);
+        for v in &x {
+            zero_if_finite += *v * V::splat(0.0);
+        }
+        let finite = zero_if_finite.to_lanes();
+        for l in 0..L {
+            if !running[l] {
+                continue;
+            }
+            let stats = &mut bodies[l].solver.stats;
+            stats.steps += 1;
+            stats.evaluations += 4;
+            if finite[l] != 0.0 || finite[l].is_nan() {
+                out[l] = Err(SolverFailure::NonFinite { t: t + h });
+                running[l] = false;
+            }
+        }
+    }
+    for (i, v) in x.iter().enumerate() {
+        let v = v.to_lanes();
+        for l in 0..L {
+            if active[l] {
+                bodies[l].x[i] = v[l];
+            }
+        }
+    }
+    out
 }
 
 impl Plant for RigidBody {
@@ -384,8 +659,7 @@ impl Plant for RigidBody {
     }
 
     fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, loads: &dyn Loads) -> Result<(), SolverFailure> {
-        let w_cmd = self.mixer.allocate(cmd).map(|f| self.mixer.speed_for_force(f));
-        self.advance_with_speed_commands(t0, t1, w_cmd, loads)
+        self.advance_with_speed_commands(t0, t1, self.speed_commands(cmd), loads)
     }
 
     fn rotor_speeds_radps(&self) -> Option<[f64; 4]> {
@@ -489,7 +763,7 @@ mod tests {
             let mut x = rb.x;
             x[ROTORS].copy_from_slice(&w);
             let mut dx = [0.0; N];
-            rb.derivative(&x, &w, [0.0; 4], Vector3::zeros(), &mut dx);
+            Interval::of(&rb).derivative(&x, &w, [0.0; 4], [0.0; 3], &mut dx);
             let mut xp = [0.0; crate::plant::paper::N];
             xp[3] = phi;
             xp[4] = theta;
@@ -512,7 +786,7 @@ mod tests {
         let mut x = rb.x;
         x[ROTORS].copy_from_slice(&w);
         let mut dx = [0.0; N];
-        rb.derivative(&x, &w, [0.0; 4], Vector3::zeros(), &mut dx);
+        Interval::of(&rb).derivative(&x, &w, [0.0; 4], [0.0; 3], &mut dx);
         let mut dxp = [0.0; crate::plant::paper::N];
         PaperModel::derivative(&v, &[0.0; 12], &cmd, [0.0; 4], &mut dxp);
         // Paper rates: phi' = -w_x, theta' = -w_y, psi' = w_z at level attitude.
@@ -569,5 +843,124 @@ mod tests {
         // 1100 would give 982 rad/s.
         assert!((got - want).abs() < 1e-3, "w(35 ms) = {got}, want {want}");
         assert!(got < 1000.0);
+    }
+
+    /// The derivative as it was written on nalgebra's types (before it ran on lanes too): the
+    /// oracle the generic one must equal bit for bit.
+    fn nalgebra_derivative(
+        iv: &Interval,
+        x: &[f64; N],
+        w_cmd: &[f64; 4],
+        delta: [f64; 4],
+        wind: Vector3<f64>,
+    ) -> [f64; N] {
+        let m = |a: &[[f64; 3]; 3]| Matrix3::from_fn(|r, c| a[r][c]);
+        let times = |a: &[[f64; 3]; 3], v: &Vector3<f64>| {
+            if iv.diagonal {
+                Vector3::new(a[0][0] * v.x, a[1][1] * v.y, a[2][2] * v.z)
+            } else {
+                m(a) * v
+            }
+        };
+        let v = Vector3::from_column_slice(&x[VEL]);
+        let [qw, qi, qj, qk] = [0, 1, 2, 3].map(|n| x[QUAT.start + n]);
+        let q = UnitQuaternion::new_unchecked(Quaternion::new(qw, qi, qj, qk));
+        let w = Vector3::from_column_slice(&x[RATES]);
+        let speeds: [f64; 4] = std::array::from_fn(|i| x[ROTORS.start + i]);
+        let dspeeds: [f64; 4] = std::array::from_fn(|i| (w_cmd[i] - speeds[i]) * iv.inv_motor_time_constant);
+        let forces: [f64; 4] = std::array::from_fn(|i| iv.thrust_per_w2[i] * speeds[i] * speeds[i]);
+        let yaw: [f64; 4] = std::array::from_fn(|i| iv.yaw_per_w2[i] * speeds[i] * speeds[i]);
+        let thrust = forces[0] + forces[1] + forces[2] + forces[3];
+        let drag_yaw = yaw[0] + yaw[1] + yaw[2] + yaw[3];
+        let r = iv.com_offset_m;
+        let com_moment = Vector3::new(-r[0], -r[1], -r[2]).cross(&Vector3::new(0.0, 0.0, thrust));
+        let mixer = Mixer { frame: iv.frame, ..Mixer::new(&RotorParams::default()) };
+        let (tau_x, tau_y) = mixer.roll_pitch_torques(&forces, iv.arm_m, iv.offsets_m);
+        let tau = Vector3::new(tau_x, tau_y, drag_yaw) + com_moment;
+        let jr = iv.rotor_inertia_kgm2;
+        let h_rotor = (SPIN[0] * speeds[0] + SPIN[1] * speeds[1] + SPIN[2] * speeds[2] + SPIN[3] * speeds[3]) * jr;
+        let dh_rotor = (SPIN[0] * dspeeds[0] + SPIN[1] * dspeeds[1] + SPIN[2] * dspeeds[2] + SPIN[3] * dspeeds[3]) * jr;
+        let h = times(&iv.inertia, &w) + Vector3::new(0.0, 0.0, h_rotor);
+        let dw = times(&iv.inertia_inv, &(tau - w.cross(&h) - Vector3::new(0.0, 0.0, dh_rotor)))
+            + Vector3::new(-delta[1], -delta[2], delta[3]);
+        let v_air_body = q.inverse_transform_vector(&(v - wind));
+        let d = &iv.drag_coeffs_nspm;
+        let drag_body = Vector3::new(-d[0] * v_air_body.x, -d[1] * v_air_body.y, -d[2] * v_air_body.z);
+        let f_world = q.transform_vector(&(Vector3::new(0.0, 0.0, thrust) + drag_body));
+        let acc = f_world * iv.inv_mass + Vector3::new(0.0, 0.0, -iv.gravity_mps2 + delta[0]);
+        let dq = q.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
+        let mut dx = [0.0; N];
+        dx[POS].copy_from_slice(v.as_slice());
+        dx[VEL].copy_from_slice(acc.as_slice());
+        dx[QUAT].copy_from_slice(&[dq.w, dq.i, dq.j, dq.k]);
+        dx[RATES].copy_from_slice(dw.as_slice());
+        dx[ROTORS].copy_from_slice(&dspeeds);
+        dx
+    }
+
+    /// The generic derivative (on f64 and in lanes) is the nalgebra formula's, bit for bit, on
+    /// both frames, with and without products of inertia, a shifted centre of mass, wind,
+    /// channel disturbances, a weakened rotor, and states from ordinary to extreme (signed
+    /// zeros, 1e150, infinities).
+    #[test]
+    fn the_derivative_is_nalgebras_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let v = VehicleParams::default();
+        let mut checked = 0;
+        for frame in [Frame::Plus, Frame::X] {
+            for products in [[0.0; 3], [1e-4, -2e-4, 3e-5]] {
+                let params = RigidBodyParams {
+                    frame,
+                    products_of_inertia: products,
+                    rotor_offsets_m: (frame == Frame::X).then_some([0.17, 0.21]),
+                    ..RigidBodyParams::default()
+                };
+                let mut rb = RigidBody::new(v, params, VehicleState::default(), SolverConfig::default());
+                rb.eta = [1.0, 0.7, 1.0, 0.95];
+                rb.payload = Payload { mass_scale: 1.3, inertia_scale: 1.0, com_offset_m: [0.01, -0.02, 0.005] };
+                let iv = Interval::of(&rb);
+                let mut lanes_in = Vec::new();
+                for trial in 0..400 {
+                    let scale = [1.0, 1e-3, 1e3, 1e150][trial % 4];
+                    let mut x: [f64; N] = std::array::from_fn(|_| rng.random_range(-1.0..1.0) * scale);
+                    if trial % 7 == 0 {
+                        x[1] = -0.0;
+                        x[11] = 0.0;
+                    }
+                    if trial % 53 == 0 {
+                        x[4] = f64::INFINITY;
+                    }
+                    let w_cmd: [f64; 4] = std::array::from_fn(|_| rng.random_range(0.0..900.0));
+                    let delta: [f64; 4] = std::array::from_fn(|_| rng.random_range(-2.0..2.0));
+                    let wind: [f64; 3] =
+                        if trial % 2 == 0 { [0.0; 3] } else { std::array::from_fn(|_| rng.random_range(-5.0..5.0)) };
+                    let want = nalgebra_derivative(&iv, &x, &w_cmd, delta, Vector3::from(wind));
+                    let mut got = [0.0; N];
+                    iv.derivative(&x, &w_cmd, delta, wind, &mut got);
+                    assert_eq!(
+                        got.map(f64::to_bits),
+                        want.map(f64::to_bits),
+                        "{frame:?} {products:?} trial {trial}: {x:?}"
+                    );
+                    lanes_in.push((x, w_cmd, delta, wind, want));
+                    checked += 1;
+                }
+                // Four at a time in lanes: each lane the scalar numbers.
+                for c in lanes_in.chunks_exact(4) {
+                    let ivl = Interval::<Lanes<4>>::gather(&[iv; 4]);
+                    let x: [Lanes<4>; N] = std::array::from_fn(|i| Lanes::from_fn(|l| c[l].0[i]));
+                    let w_cmd: [Lanes<4>; 4] = std::array::from_fn(|i| Lanes::from_fn(|l| c[l].1[i]));
+                    let delta: [Lanes<4>; 4] = std::array::from_fn(|i| Lanes::from_fn(|l| c[l].2[i]));
+                    let wind: [Lanes<4>; 3] = std::array::from_fn(|i| Lanes::from_fn(|l| c[l].3[i]));
+                    let mut dx = [Lanes::splat(0.0); N];
+                    ivl.derivative(&x, &w_cmd, delta, wind, &mut dx);
+                    for (l, lane) in c.iter().enumerate() {
+                        assert_eq!(dx.map(|d| d.0[l].to_bits()), lane.4.map(f64::to_bits));
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 1600);
     }
 }

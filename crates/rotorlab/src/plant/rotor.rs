@@ -4,6 +4,7 @@
 
 use super::Command;
 use crate::error::{FieldError, Within};
+use crate::lanes::Real;
 use crate::vehicle::RotorAero;
 use serde::{Deserialize, Serialize};
 
@@ -157,13 +158,7 @@ impl Mixer {
     /// and X-frame offsets `offsets_m`: sum of r_i x (0, 0, F_i).
     #[inline]
     pub fn roll_pitch_torques(&self, f: &[f64; 4], arm_m: f64, offsets_m: [f64; 2]) -> (f64, f64) {
-        match self.frame {
-            Frame::Plus => (arm_m * (f[1] - f[3]), arm_m * (f[2] - f[0])),
-            Frame::X => {
-                let [ax, ay] = offsets_m;
-                (ay * (f[0] + f[1] - f[2] - f[3]), -ax * (f[0] - f[1] - f[2] + f[3]))
-            }
-        }
+        roll_pitch_torques(self.frame, f, arm_m, offsets_m)
     }
 
     /// c = k_m / k_f, m.
@@ -232,6 +227,19 @@ impl Mixer {
     /// Rotor speed that gives force f, rad/s.
     pub fn speed_for_force(&self, f: f64) -> f64 {
         (f.max(0.0) / self.kf).sqrt()
+    }
+}
+
+/// `Mixer::roll_pitch_torques` of a `frame`, on one vehicle (`f64`) or on several in lanes (the
+/// rigid body's derivative runs on both).
+#[inline(always)]
+pub(crate) fn roll_pitch_torques<T: Real>(frame: Frame, f: &[T; 4], arm_m: T, offsets_m: [T; 2]) -> (T, T) {
+    match frame {
+        Frame::Plus => (arm_m * (f[1] - f[3]), arm_m * (f[2] - f[0])),
+        Frame::X => {
+            let [ax, ay] = offsets_m;
+            (ay * (f[0] + f[1] - f[2] - f[3]), -ax * (f[0] - f[1] - f[2] + f[3]))
+        }
     }
 }
 

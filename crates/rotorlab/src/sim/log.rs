@@ -26,7 +26,7 @@ impl From<&Reference> for LoggedReference {
 }
 
 /// One control sample.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Sample {
     pub t: f64,
     pub state: VehicleState,

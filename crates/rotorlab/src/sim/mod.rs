@@ -9,8 +9,9 @@ pub use log::{FlightLog, LoggedReference, Recorder, Sample, Thinned};
 
 use crate::control::{Controller, MAX_DIAGNOSTICS};
 use crate::disturbance::{Disturbance, Environment};
-use crate::plant::Plant;
-use crate::trajectory::Trajectory;
+use crate::plant::{LanePlant, Loads, Plant};
+use crate::state::Command;
+use crate::trajectory::{Reference, Trajectory};
 use serde::{Deserialize, Serialize};
 
 /// Bounds past which a flight is declared diverged.
@@ -180,60 +181,145 @@ pub fn fly_with<R: Recorder + ?Sized>(
     let dt = cfg.control_period_s;
     let n = steps(cfg);
     let n_diag = controller.diagnostic_names().len().min(MAX_DIAGNOSTICS);
-    let mut outcome = Outcome::Completed;
     let mut env = Environment::new(disturbance, dt);
     let mut k = 0;
-    loop {
+    let mut sample = Sample::default();
+    let outcome = loop {
         let t = k as f64 * dt;
         if k > 0 {
             env.begin_sample(t);
         }
-        let state = plant.state();
         let reference = trajectory.reference(t);
-        // The controller sees the sensors' view; the plant and the log keep the truth.
-        let measured = env.measure(&state);
-        let cmd = env.saturate(controller.update(t, dt, &measured, &reference));
-        let mut diagnostics = [0.0; MAX_DIAGNOSTICS];
-        controller.diagnostics(&mut diagnostics[..n_diag]);
-        let sample = Sample {
-            t,
-            state,
-            reference: (&reference).into(),
-            command: cmd,
-            delivered: plant.delivered(),
-            rotor_speeds_radps: plant.rotor_speeds_radps(),
-            diagnostics,
-        };
-        recorder.record(k, &sample);
-        let why = if !state.is_finite() || !cmd.is_finite() {
-            Some(Divergence::NonFinite)
-        } else {
-            let tilt = state.euler_rad[0].abs().max(state.euler_rad[1].abs());
-            let err = (0..3).map(|i| (state.position_m[i] - reference.pos[0][i]).powi(2)).sum::<f64>().sqrt();
-            if tilt > cfg.limits.max_tilt_rad {
-                Some(Divergence::Attitude { tilt_rad: tilt })
-            } else if err > cfg.limits.max_position_error_m {
-                Some(Divergence::Position { error_m: err })
-            } else {
-                None
-            }
-        };
-        if let Some(why) = why {
-            outcome = Outcome::Diverged { t_s: t, why };
-            recorder.finish(k, &sample);
-            break;
+        if let Some(ended) =
+            control_sample(k, t, n, n_diag, &*plant, controller, &reference, &mut env, cfg, recorder, &mut sample)
+        {
+            break ended;
         }
-        if k == n {
-            recorder.finish(k, &sample);
-            break;
-        }
-        if plant.advance(t, t + dt, &cmd, &env).is_err() {
+        if plant.advance(t, t + dt, &sample.command, &env).is_err() {
             // Log what the plant reached; the solver's last state may be non-finite.
-            outcome = Outcome::Diverged { t_s: t + dt, why: Divergence::Solver };
             recorder.finish(k, &sample);
-            break;
+            break Outcome::Diverged { t_s: t + dt, why: Divergence::Solver };
+        }
+        k += 1;
+    };
+    Flown { outcome, solver: plant.solver_stats(), samples: k + 1 }
+}
+
+/// One control sample of a flight at t = k T: the plant's state read, the controller's command
+/// (after the actuator limits) into `sample` with everything the log keeps, the sample recorded,
+/// the flight's end decided. Returns how the flight ended, if it ends here (the sample then went
+/// to `Recorder::finish` too); otherwise the sample's command is to be held over the next
+/// period. The one body of `fly_with` and `fly_lanes`. (An out-parameter: a returned sample
+/// was copied, 64 instructions a step.)
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn control_sample<R: Recorder + ?Sized>(
+    k: usize,
+    t: f64,
+    n: usize,
+    n_diag: usize,
+    plant: &dyn Plant,
+    controller: &mut dyn Controller,
+    reference: &Reference,
+    env: &mut Environment,
+    cfg: &LoopConfig,
+    recorder: &mut R,
+    sample: &mut Sample,
+) -> Option<Outcome> {
+    let state = plant.state();
+    // The controller sees the sensors' view; the plant and the log keep the truth.
+    let measured = env.measure(&state);
+    let dt = cfg.control_period_s;
+    let cmd = env.saturate(controller.update(t, dt, &measured, reference));
+    let mut diagnostics = [0.0; MAX_DIAGNOSTICS];
+    controller.diagnostics(&mut diagnostics[..n_diag]);
+    *sample = Sample {
+        t,
+        state,
+        reference: reference.into(),
+        command: cmd,
+        delivered: plant.delivered(),
+        rotor_speeds_radps: plant.rotor_speeds_radps(),
+        diagnostics,
+    };
+    recorder.record(k, sample);
+    let why = if !state.is_finite() || !cmd.is_finite() {
+        Some(Divergence::NonFinite)
+    } else {
+        let tilt = state.euler_rad[0].abs().max(state.euler_rad[1].abs());
+        let err = (0..3).map(|i| (state.position_m[i] - reference.pos[0][i]).powi(2)).sum::<f64>().sqrt();
+        if tilt > cfg.limits.max_tilt_rad {
+            Some(Divergence::Attitude { tilt_rad: tilt })
+        } else if err > cfg.limits.max_position_error_m {
+            Some(Divergence::Position { error_m: err })
+        } else {
+            None
+        }
+    };
+    if let Some(why) = why {
+        recorder.finish(k, sample);
+        return Some(Outcome::Diverged { t_s: t, why });
+    }
+    if k == n {
+        recorder.finish(k, sample);
+        return Some(Outcome::Completed);
+    }
+    None
+}
+
+/// The number of flights `fly_lanes` flies side by side: four f64 fill a 256-bit register.
+pub const LANES: usize = 4;
+
+/// `fly_with` for L flights side by side, their plants integrated in lanes
+/// (`LanePlant::advance_lanes`) and the reference read once per sample for all of them: flight
+/// l's samples, recorder calls and `Flown` are those `fly_with(plants[l], controllers[l],
+/// trajectory, disturbances[l], cfg, recorders[l])` gives, bit for bit (tests/lanes.rs). Each
+/// flight ends on its own terms; the others fly on.
+pub fn fly_lanes<P: LanePlant, const L: usize, R: Recorder>(
+    plants: &mut [P; L],
+    controllers: &mut [Box<dyn Controller>; L],
+    trajectory: &dyn Trajectory,
+    disturbances: [&Disturbance; L],
+    cfg: &LoopConfig,
+    recorders: &mut [R; L],
+) -> [Flown; L] {
+    let dt = cfg.control_period_s;
+    let n = steps(cfg);
+    let n_diag: [usize; L] = std::array::from_fn(|l| controllers[l].diagnostic_names().len().min(MAX_DIAGNOSTICS));
+    let mut env: [Environment; L] = std::array::from_fn(|l| Environment::new(disturbances[l], dt));
+    let mut ended: [Option<Flown>; L] = [None; L];
+    let mut samples = [Sample::default(); L];
+    let mut k = 0;
+    while ended.iter().any(Option::is_none) {
+        let t = k as f64 * dt;
+        let reference = trajectory.reference(t);
+        for l in 0..L {
+            if ended[l].is_some() {
+                continue;
+            }
+            if k > 0 {
+                env[l].begin_sample(t);
+            }
+            let (plant, controller) = (&plants[l], controllers[l].as_mut());
+            let (env, rec, sample) = (&mut env[l], &mut recorders[l], &mut samples[l]);
+            if let Some(outcome) =
+                control_sample(k, t, n, n_diag[l], plant, controller, &reference, env, cfg, rec, sample)
+            {
+                ended[l] = Some(Flown { outcome, solver: plants[l].solver_stats(), samples: k + 1 });
+            }
+        }
+        let active: [bool; L] = std::array::from_fn(|l| ended[l].is_none());
+        let cmds: [Command; L] = std::array::from_fn(|l| samples[l].command);
+        let loads: [&dyn Loads; L] = std::array::from_fn(|l| &env[l] as &dyn Loads);
+        let results = P::advance_lanes(plants, t, t + dt, &cmds, loads, active);
+        for l in 0..L {
+            if active[l] && results[l].is_err() {
+                recorders[l].finish(k, &samples[l]);
+                let outcome = Outcome::Diverged { t_s: t + dt, why: Divergence::Solver };
+                ended[l] = Some(Flown { outcome, solver: plants[l].solver_stats(), samples: k + 1 });
+            }
         }
         k += 1;
     }
-    Flown { outcome, solver: plant.solver_stats(), samples: k + 1 }
+    ended.map(|f| f.expect("every lane's flight has ended"))
 }

@@ -1,0 +1,293 @@
+//! Several flights' numbers side by side. `Lanes<L>` holds L `f64`s that add, subtract,
+//! multiply, divide and take square roots lane by lane, each lane's result the scalar
+//! operation's bit for bit (IEEE 754 basic operations; Rust never fuses a multiply and an add on
+//! its own). A formula written once over `Real` therefore computes one vehicle on `f64` and L
+//! vehicles at once on `Lanes<L>`, lane l exactly what `f64` gives for vehicle l: the compiler
+//! turns the lanes' loops into vector instructions (AVX on x86-64 where the CPU has it, see
+//! `plant::rigid_body::advance_lanes`).
+//!
+//! Only basic arithmetic lives here: a libm function (sin, atan2) rounds in its own way and is
+//! called per lane by whoever needs it, so lanes stay bit for bit the scalar flight.
+
+use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
+
+/// A number the plant's equations can run on: `f64` (one vehicle) or `Lanes<L>` (L vehicles).
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + std::fmt::Debug
+    + 'static
+{
+    /// `v` in every lane.
+    fn splat(v: f64) -> Self;
+    /// Square root, lane by lane.
+    fn sqrt(self) -> Self;
+    /// `f64::clamp` lane by lane (NaN stays NaN); `lo <= hi` in every lane.
+    fn clamp_to(self, lo: Self, hi: Self) -> Self;
+}
+
+impl Real for f64 {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn clamp_to(self, lo: Self, hi: Self) -> Self {
+        self.clamp(lo, hi)
+    }
+}
+
+/// L numbers, one per flight; aligned for 256-bit vector loads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+pub struct Lanes<const L: usize>(pub [f64; L]);
+
+impl<const L: usize> Lanes<L> {
+    /// Lane `i` of each.
+    #[inline(always)]
+    pub fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        Lanes(std::array::from_fn(f))
+    }
+    /// True in the lanes holding a finite number.
+    #[inline(always)]
+    pub fn finite(&self) -> [bool; L] {
+        self.0.map(f64::is_finite)
+    }
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const L: usize> $tr for Lanes<L> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, rhs: Self) -> Self {
+                Lanes(std::array::from_fn(|i| self.0[i] $op rhs.0[i]))
+            }
+        }
+    };
+}
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl<const L: usize> Neg for Lanes<L> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Lanes(self.0.map(|v| -v))
+    }
+}
+
+impl<const L: usize> AddAssign for Lanes<L> {
+    #[inline(always)]
+    fn add_assign(&mut self, rhs: Self) {
+        *self = *self + rhs;
+    }
+}
+
+impl<const L: usize> Real for Lanes<L> {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Lanes([v; L])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Lanes(self.0.map(f64::sqrt))
+    }
+    #[inline(always)]
+    fn clamp_to(self, lo: Self, hi: Self) -> Self {
+        // f64::clamp without its assertion (lo <= hi holds: the rotors' validated speed range).
+        Lanes(std::array::from_fn(|i| {
+            let mut x = self.0[i];
+            if x < lo.0[i] {
+                x = lo.0[i];
+            }
+            if x > hi.0[i] {
+                x = hi.0[i];
+            }
+            x
+        }))
+    }
+}
+
+/// What a plant integrating lanes needs of a lane type besides arithmetic: L numbers in and out.
+pub trait Lane<const L: usize>: Real {
+    fn from_lanes(a: [f64; L]) -> Self;
+    fn to_lanes(self) -> [f64; L];
+    /// Lane `i` of each.
+    #[inline(always)]
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        Self::from_lanes(std::array::from_fn(f))
+    }
+}
+
+impl<const L: usize> Lane<L> for Lanes<L> {
+    #[inline(always)]
+    fn from_lanes(a: [f64; L]) -> Self {
+        Lanes(a)
+    }
+    #[inline(always)]
+    fn to_lanes(self) -> [f64; L] {
+        self.0
+    }
+}
+
+/// Four lanes in one AVX register, each operation one AVX instruction (`Lanes<4>` leaves the
+/// vectorising to the compiler, which lays the vectors across the wrong dimension of an
+/// unrolled formula: three times the instructions). The same IEEE operations lane by lane as
+/// `f64`, so the same numbers (test `avx_lanes_are_the_scalar_operations`).
+///
+/// Crate-private, and only for code that runs inside a `#[target_feature(enable = "avx")]`
+/// function entered after `is_x86_feature_detected!("avx")` (`plant::rigid_body`'s lanes):
+/// elsewhere its instructions could be missing from the CPU.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+#[repr(transparent)]
+pub(crate) struct F64x4(std::arch::x86_64::__m256d);
+
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use super::{F64x4, Lane, Real};
+    use std::arch::x86_64::*;
+    use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
+
+    // SAFETY (every `unsafe` below): an `F64x4` exists only where the CPU has AVX (see the type).
+    macro_rules! avx_op {
+        ($tr:ident, $f:ident, $intr:ident) => {
+            impl $tr for F64x4 {
+                type Output = Self;
+                #[inline(always)]
+                fn $f(self, rhs: Self) -> Self {
+                    F64x4(unsafe { $intr(self.0, rhs.0) })
+                }
+            }
+        };
+    }
+    avx_op!(Add, add, _mm256_add_pd);
+    avx_op!(Sub, sub, _mm256_sub_pd);
+    avx_op!(Mul, mul, _mm256_mul_pd);
+    avx_op!(Div, div, _mm256_div_pd);
+
+    impl Neg for F64x4 {
+        type Output = Self;
+        /// The sign bit flipped, as `-x` on an f64 (NaN included).
+        #[inline(always)]
+        fn neg(self) -> Self {
+            F64x4(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
+        }
+    }
+
+    impl AddAssign for F64x4 {
+        #[inline(always)]
+        fn add_assign(&mut self, rhs: Self) {
+            *self = *self + rhs;
+        }
+    }
+
+    impl Real for F64x4 {
+        #[inline(always)]
+        fn splat(v: f64) -> Self {
+            F64x4(unsafe { _mm256_set1_pd(v) })
+        }
+        /// Correctly rounded, as `f64::sqrt`.
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            F64x4(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        /// `f64::clamp`: below `lo` becomes `lo`, then above `hi` becomes `hi` (ordered
+        /// comparisons: NaN stays NaN).
+        #[inline(always)]
+        fn clamp_to(self, lo: Self, hi: Self) -> Self {
+            unsafe {
+                let x = _mm256_blendv_pd(self.0, lo.0, _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, lo.0));
+                F64x4(_mm256_blendv_pd(x, hi.0, _mm256_cmp_pd::<_CMP_GT_OQ>(x, hi.0)))
+            }
+        }
+    }
+
+    impl Lane<4> for F64x4 {
+        #[inline(always)]
+        fn from_lanes(a: [f64; 4]) -> Self {
+            F64x4(unsafe { _mm256_loadu_pd(a.as_ptr()) })
+        }
+        #[inline(always)]
+        fn to_lanes(self) -> [f64; 4] {
+            let mut a = [0.0; 4];
+            unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) };
+            a
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn number() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            any::<f64>(),
+            -1e3..1e3f64,
+            Just(0.0),
+            Just(-0.0),
+            Just(f64::INFINITY),
+            Just(f64::NAN),
+            Just(f64::MIN_POSITIVE / 4.0)
+        ]
+    }
+
+    proptest! {
+        /// Every lane of every operation is the scalar operation, bit for bit.
+        #[test]
+        fn each_lane_is_the_scalar_operation(a in prop::array::uniform4(number()), b in prop::array::uniform4(number())) {
+            let (x, y) = (Lanes(a), Lanes(b));
+            let bits = |v: Lanes<4>| v.0.map(f64::to_bits);
+            let want = |f: fn(f64, f64) -> f64| std::array::from_fn::<u64, 4, _>(|i| f(a[i], b[i]).to_bits());
+            prop_assert_eq!(bits(x + y), want(|p, q| p + q));
+            prop_assert_eq!(bits(x - y), want(|p, q| p - q));
+            prop_assert_eq!(bits(x * y), want(|p, q| p * q));
+            prop_assert_eq!(bits(x / y), want(|p, q| p / q));
+            prop_assert_eq!(bits(-x), want(|p, _| -p));
+            prop_assert_eq!(bits(Real::sqrt(x)), want(|p, _| p.sqrt()));
+            let mut z = x;
+            z += y;
+            prop_assert_eq!(bits(z), want(|p, q| p + q));
+            let (lo, hi) = (Lanes::<4>::splat(-2.5), Lanes::<4>::splat(7.0));
+            prop_assert_eq!(bits(x.clamp_to(lo, hi)), want(|p, _| p.clamp(-2.5, 7.0)));
+            prop_assert_eq!(x.finite(), a.map(f64::is_finite));
+        }
+
+        /// The AVX lanes too (where this CPU has AVX).
+        #[test]
+        fn avx_lanes_are_the_scalar_operations(a in prop::array::uniform4(number()), b in prop::array::uniform4(number())) {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx") {
+                let (x, y) = (F64x4::from_lanes(a), F64x4::from_lanes(b));
+                let bits = |v: F64x4| v.to_lanes().map(f64::to_bits);
+                let want = |f: fn(f64, f64) -> f64| std::array::from_fn::<u64, 4, _>(|i| f(a[i], b[i]).to_bits());
+                prop_assert_eq!(bits(x + y), want(|p, q| p + q));
+                prop_assert_eq!(bits(x - y), want(|p, q| p - q));
+                prop_assert_eq!(bits(x * y), want(|p, q| p * q));
+                prop_assert_eq!(bits(x / y), want(|p, q| p / q));
+                prop_assert_eq!(bits(-x), want(|p, _| -p));
+                prop_assert_eq!(bits(Real::sqrt(x)), want(|p, _| p.sqrt()));
+                let mut z = x;
+                z += y;
+                prop_assert_eq!(bits(z), want(|p, q| p + q));
+                let (lo, hi) = (F64x4::splat(-2.5), F64x4::splat(7.0));
+                prop_assert_eq!(bits(x.clamp_to(lo, hi)), want(|p, _| p.clamp(-2.5, 7.0)));
+                prop_assert_eq!(bits(F64x4::splat(a[0])), [a[0].to_bits(); 4]);
+            }
+        }
+    }
+}

@@ -1,0 +1,182 @@
+//! Flights side by side in lanes (`rotorlab::fly_many_off`, `sim::fly_lanes`,
+//! `RigidBody::advance_lanes`) are the flights flown one by one, bit for bit: outcome, samples,
+//! solver counters and every metric, whatever each lane's vehicle, disturbances, controller and
+//! end.
+
+use rotorlab::run::{fly_on_logging, Logging, RunResult};
+use rotorlab::{fly_many_off, Scenario};
+
+/// The rigid-body helix with wind and a rotor loss (examples/), shortened, with `extra` TOML
+/// appended (its tables replace nothing already there: only new keys).
+fn scenario(name: &str, edit: impl FnOnce(&mut toml::Table)) -> Scenario {
+    let src = include_str!("../../../examples/rigid_helix_wind_rotor_loss.toml");
+    let mut t: toml::Table = src.parse().expect("the example parses");
+    t.insert("duration_s".into(), 12.0.into());
+    t.insert("name".into(), name.into());
+    if let Some(toml::Value::Table(rl)) =
+        t.get_mut("disturbance").and_then(|d| d.get_mut("rotor_loss")).and_then(|r| r.get_mut(0))
+    {
+        rl.insert("time_s".into(), 4.0.into());
+    }
+    edit(&mut t);
+    let sc =
+        Scenario::from_toml_str(&toml::to_string(&t).expect("serialises")).unwrap_or_else(|e| panic!("{name}: {e}"));
+    sc.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+    sc
+}
+
+fn table(src: &str) -> toml::Value {
+    toml::Value::Table(src.parse().expect("valid TOML"))
+}
+
+/// Every number of a result (`Debug` prints each f64 as its shortest round trip, -0.0 and NaN
+/// included), for exact comparison.
+fn fingerprint(r: &RunResult) -> String {
+    format!("{:?} {:?} {} {:?}", r.flight.outcome, r.flight.solver, r.flight.samples, r.metrics)
+}
+
+fn assert_lanes_are_one_by_one(scs: &[Scenario]) {
+    let trajectory = scs[0].build_trajectory().expect("the helix builds");
+    let together = fly_many_off(scs, &trajectory);
+    assert_eq!(together.len(), scs.len());
+    for (sc, got) in scs.iter().zip(together) {
+        let want = fly_on_logging(sc, &trajectory, Logging::Off).expect("flies");
+        let got = got.expect("flies");
+        assert_eq!(got.flight.log.samples.len(), 0);
+        assert_eq!(got.flight.log.controller, want.flight.log.controller, "{}", sc.name);
+        assert_eq!(fingerprint(&got), fingerprint(&want), "{}", sc.name);
+    }
+}
+
+#[test]
+fn four_different_vehicles_in_lanes_are_their_own_flights() {
+    let mass = |m: f64| {
+        move |t: &mut toml::Table| {
+            t["vehicle"].as_table_mut().expect("vehicle table").insert("mass_kg".into(), m.into());
+        }
+    };
+    let scs = [
+        scenario("light", mass(0.72)),
+        scenario("heavy, gusty", |t| {
+            mass(0.9)(t);
+            t["disturbance"]["wind"][0].as_table_mut().expect("wind").insert("w20_mps".into(), 6.0.into());
+        }),
+        scenario("calm, payload, noise, limits", |t| {
+            let d = t["disturbance"].as_table_mut().expect("disturbance");
+            d.remove("wind");
+            d.insert(
+                "payload".into(),
+                toml::Value::Array(vec![table("time_s = 6.0\nmass_fraction = 0.3\ncom_offset_m = [0.01, 0.0, -0.01]")]),
+            );
+            d.insert("sensing".into(), table("position_noise_m = 0.01\nrate_noise_radps = 0.02\ndelay_s = 0.002"));
+            d.insert("actuation".into(), table("max_tau_phi_n = 2.0\nmax_tau_theta_n = 2.0"));
+        }),
+        scenario("paper sine, slower motors", |t| {
+            t["disturbance"]
+                .as_table_mut()
+                .expect("disturbance")
+                .insert("sine".into(), toml::Value::Array(vec![table("amplitude = 1.5")]));
+            t["plant"]
+                .as_table_mut()
+                .expect("plant")
+                .insert("rigid_body".into(), table("rotor = { motor_time_constant_s = 0.04 }"));
+        }),
+    ];
+    assert_lanes_are_one_by_one(&scs);
+}
+
+#[test]
+fn lanes_whose_flights_end_early_leave_the_others_flying() {
+    // Lane 1 starts past the tilt bound (it ends at its first sample); lane 3's rotors cannot
+    // lift it (it falls out of the 50 m bound); lanes 0 and 2 fly the whole way.
+    let scs = [
+        scenario("fine", |_| {}),
+        scenario("tilted past the bound", |t| {
+            t["initial"]
+                .as_table_mut()
+                .expect("initial")
+                .insert("euler_rad".into(), toml::Value::Array(vec![1.5.into(), 0.0.into(), 0.0.into()]));
+        }),
+        scenario("fine, another seed", |t| {
+            t["disturbance"].as_table_mut().expect("disturbance").insert("seed".into(), 99.into());
+        }),
+        scenario("too weak to hover", |t| {
+            t["plant"]
+                .as_table_mut()
+                .expect("plant")
+                .insert("rigid_body".into(), table("rotor = { max_speed_radps = 250.0 }"));
+        }),
+    ];
+    let trajectory = scs[0].build_trajectory().expect("builds");
+    let alone: Vec<_> = scs.iter().map(|sc| fly_on_logging(sc, &trajectory, Logging::Off).expect("flies")).collect();
+    let ended: Vec<bool> = alone.iter().map(|r| r.flight.outcome.diverged()).collect();
+    assert_eq!(
+        ended,
+        [false, true, false, true],
+        "the test's premise: {:?}",
+        alone.iter().map(|r| r.flight.outcome).collect::<Vec<_>>()
+    );
+    assert_eq!(alone[1].flight.samples, 1);
+    assert!(alone[3].flight.samples > 1 && alone[3].flight.samples < alone[0].flight.samples);
+    assert_lanes_are_one_by_one(&scs);
+}
+
+#[test]
+fn every_controller_and_both_frames_fly_in_lanes_as_alone() {
+    for controller in [
+        "kind = \"backstepping\"\nswitching = { kind = \"fuzzy\" }",
+        "kind = \"se3\"",
+        "kind = \"pid\"",
+        "kind = \"sliding_mode\"",
+    ] {
+        for frame in ["plus", "x"] {
+            let scs: Vec<Scenario> = (0..4)
+                .map(|i| {
+                    scenario(&format!("{controller} {frame} {i}"), |t| {
+                        t.insert("controller".into(), table(controller));
+                        t["plant"]
+                            .as_table_mut()
+                            .expect("plant")
+                            .insert("rigid_body".into(), table(&format!("frame = \"{frame}\"")));
+                        t["vehicle"]
+                            .as_table_mut()
+                            .expect("vehicle")
+                            .insert("mass_kg".into(), (0.76 + 0.03 * i as f64).into());
+                        t["initial"].as_table_mut().expect("initial").insert(
+                            "position_m".into(),
+                            toml::Value::Array(vec![0.0.into(), (0.05 * i as f64).into(), 0.0.into()]),
+                        );
+                    })
+                })
+                .collect();
+            assert_lanes_are_one_by_one(&scs);
+        }
+    }
+}
+
+#[test]
+fn groups_that_cannot_share_lanes_fly_one_by_one_with_the_same_results() {
+    // Products of inertia on one vehicle only, the design model, Dormand-Prince, a remainder of two.
+    let scs = [
+        scenario("diagonal", |_| {}),
+        scenario("products", |t| {
+            t["plant"]
+                .as_table_mut()
+                .expect("plant")
+                .insert("rigid_body".into(), table("products_of_inertia = [1e-4, 0.0, 0.0]"));
+        }),
+        scenario("diagonal 2", |_| {}),
+        scenario("diagonal 3", |_| {}),
+        scenario("design model", |t| {
+            t["plant"].as_table_mut().expect("plant").insert("model".into(), "paper".into());
+        }),
+        scenario("dopri", |t| {
+            t.insert("solver".into(), table("method = \"dopri5\""));
+        }),
+        scenario("d", |_| {}),
+        scenario("e", |_| {}),
+        scenario("remainder 1", |_| {}),
+        scenario("remainder 2", |_| {}),
+    ];
+    assert_lanes_are_one_by_one(&scs);
+}
