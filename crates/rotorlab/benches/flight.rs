@@ -4,6 +4,8 @@
 //!   states and references recorded along the first second of a BSC flight of the paper helix,
 //!   rigid body; per call = median / 1000.
 //! - `plant_step`: one control period (1 ms) of each plant and solver with a hover command held.
+//! - `rigid_step_1000_four_bodies`: 1,000 periods of four rigid bodies, one after another or side
+//!   by side in lanes.
 //! - `fly_helix_100s`: a whole 100 s flight of the paper helix at 1 ms (100,001 samples), BSC and
 //!   FBSC on each plant, logging every sample as `rotorlab run` does (and the streaming metrics),
 //!   and with the log off (metrics only, as the campaigns fly).
@@ -96,6 +98,38 @@ fn plant_step_1000(b: divan::Bencher, which: &str) {
             p.advance(t, t + 1e-3, &cmd, &()).unwrap();
         }
         p.state().position_m[2]
+    });
+}
+
+/// Four rigid bodies (masses 0.78-0.84 kg) for 1,000 control periods with a hover command held:
+/// one after another (`Plant::advance`) or side by side in lanes (`LanePlant::advance_lanes`, the
+/// same numbers). Per body-step = median / 4,000.
+#[divan::bench(args = ["alone", "lanes"], sample_count = 50)]
+fn rigid_step_1000_four_bodies(b: divan::Bencher, how: &str) {
+    use rotorlab::plant::{LanePlant, Loads, RigidBody};
+    let sc = scenario(PlantKind::RigidBody);
+    let tr = sc.build_trajectory().unwrap();
+    let bodies: [RigidBody; 4] = std::array::from_fn(|l| {
+        let mut v = sc.vehicle;
+        v.mass_kg = 0.78 + 0.02 * l as f64;
+        RigidBody::new(v, sc.plant.rigid_body, sc.initial_state(&tr), sc.solver)
+    });
+    let cmd = [Command::hover(sc.vehicle.weight_n()); 4];
+    let calm: [&dyn Loads; 4] = [&(); 4];
+    b.bench_local(|| {
+        let mut p = bodies.clone();
+        for k in 0..1000 {
+            let t = k as f64 * 1e-3;
+            if how == "lanes" {
+                let r = RigidBody::advance_lanes(&mut p, t, t + 1e-3, &cmd, calm, [true; 4]);
+                assert!(r.iter().all(Result::is_ok));
+            } else {
+                for (body, c) in p.iter_mut().zip(&cmd) {
+                    body.advance(t, t + 1e-3, c, &()).unwrap();
+                }
+            }
+        }
+        p.iter().map(|b| b.state().position_m[2]).sum::<f64>()
     });
 }
 

@@ -216,9 +216,12 @@ mod avx {
     }
 
     impl Lane<4> for F64x4 {
+        /// Built in registers (`_mm256_setr_pd`), not loaded from the array: a 256-bit load of
+        /// four 64-bit values just stored one by one cannot be forwarded from the stores and
+        /// waits for them to reach the cache (the first version spent a third of its time so).
         #[inline(always)]
         fn from_lanes(a: [f64; 4]) -> Self {
-            F64x4(unsafe { _mm256_loadu_pd(a.as_ptr()) })
+            F64x4(unsafe { _mm256_setr_pd(a[0], a[1], a[2], a[3]) })
         }
         #[inline(always)]
         fn to_lanes(self) -> [f64; 4] {

@@ -142,3 +142,50 @@ fn a_flight_allocates_nothing_per_step() {
     }
     assert_eq!(checked, 42);
 }
+
+/// Allocations made by `sim::fly_lanes` for four rigid bodies (masses 0.78-0.84 kg) with the
+/// streaming metrics, everything built before the count starts.
+fn lane_allocations(sc: &Scenario) -> u64 {
+    use rotorlab::plant::RigidBody;
+    let tr = sc.build_trajectory().unwrap();
+    let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
+    let mut plants: [RigidBody; 4] = std::array::from_fn(|l| {
+        let mut v = sc.vehicle;
+        v.mass_kg = 0.78 + 0.02 * l as f64;
+        RigidBody::new(v, sc.plant.rigid_body, sc.initial_state(&tr), sc.solver)
+    });
+    let mut controllers: [Box<dyn Controller>; 4] =
+        std::array::from_fn(|_| rotorlab::run::build_controller(sc).unwrap());
+    let mut accs: [MetricsAccumulator; 4] = std::array::from_fn(|_| {
+        MetricsAccumulator::new(&rotorlab::run::metrics_config(sc), sc.control_period_s, sim::steps(&cfg) + 1)
+    });
+    let disturbances = [&sc.disturbance; 4];
+    COUNT.with(|c| c.set(0));
+    ON.with(|o| o.set(true));
+    let flown = sim::fly_lanes(&mut plants, &mut controllers, &tr, disturbances, &cfg, &mut accs);
+    ON.with(|o| o.set(false));
+    assert!(flown.iter().all(|f| !f.outcome.diverged()), "{}: {:?}", sc.name, flown.map(|f| f.outcome));
+    COUNT.with(Cell::get)
+}
+
+#[test]
+fn flights_in_lanes_allocate_nothing_per_step() {
+    let mut disturbed = Disturbance::paper();
+    disturbed.seed = 7;
+    disturbed.wind =
+        vec![WindConfig::Dryden { mean_mps: [1.0, 0.0, 0.0], w20_mps: 1.0, altitude_m: 10.0, start_s: 0.0 }];
+    disturbed.rotor_loss = vec![RotorLoss { rotor: 1, effectiveness: 0.95, time_s: 0.1 }];
+    disturbed.sensing = Some(Sensing { delay_s: 0.003, ..Sensing::default() });
+    for disturbance in [Disturbance::none(), disturbed] {
+        let mut sc = Scenario::paper_default();
+        sc.plant.model = PlantKind::RigidBody;
+        sc.disturbance = disturbance;
+        sc.initial = rotorlab::scenario::Initial::OnReference;
+        sc.metrics.settle_time_s = 0.1;
+        sc.duration_s = 0.25;
+        let short = lane_allocations(&sc);
+        sc.duration_s = 0.5;
+        let long = lane_allocations(&sc);
+        assert_eq!(short, long, "{short} allocations for 250 steps in lanes, {long} for 500");
+    }
+}
