@@ -9,7 +9,6 @@ use rotorlab::disturbance::*;
 use rotorlab::metrics::Metrics;
 use rotorlab::scenario::{PlantKind, Scenario};
 use rotorlab::sim::Outcome;
-use rotorlab::{fly_scenario_logging, Logging};
 
 /// One factor at one severity.
 #[derive(Debug, Clone, PartialEq)]
@@ -189,20 +188,36 @@ pub fn run_all(
     each: impl Fn(&RobustnessResult) + Sync,
 ) -> Result<(Vec<RobustnessCase>, Vec<RobustnessResult>), RunError> {
     let cs = cases();
-    let jobs: Vec<(usize, &Contender)> = (0..cs.len()).flat_map(|i| contenders.iter().map(move |c| (i, c))).collect();
-    let res = jobs
+    // Each contender's cases in groups of `LANES` (one trajectory, the rigid body: they fly side
+    // by side in lanes, `rotorlab::fly_all_off`), the groups on all cores.
+    let lanes = rotorlab::sim::LANES;
+    let jobs: Vec<(usize, usize)> =
+        (0..contenders.len()).flat_map(|c| (0..cs.len()).step_by(lanes).map(move |i| (c, i))).collect();
+    let groups = jobs
         .par_iter()
-        .map(|&(i, c)| {
-            let r = fly_scenario_logging(&scenario(&cs[i], c, duration_s), Logging::Off)?;
-            let rr = RobustnessResult {
-                case: i,
-                controller: c.label.clone(),
-                outcome: r.flight.outcome,
-                metrics: r.metrics,
-            };
-            each(&rr);
-            Ok(rr)
+        .map(|&(ci, i0)| {
+            let c = &contenders[ci];
+            let ids: Vec<usize> = (i0..(i0 + lanes).min(cs.len())).collect();
+            let scs: Vec<Scenario> = ids.iter().map(|&i| scenario(&cs[i], c, duration_s)).collect();
+            let flown = rotorlab::fly_all_off(&scs);
+            ids.into_iter()
+                .zip(flown)
+                .map(|(i, r)| {
+                    let r = r?;
+                    let rr = RobustnessResult {
+                        case: i,
+                        controller: c.label.clone(),
+                        outcome: r.flight.outcome,
+                        metrics: r.metrics,
+                    };
+                    each(&rr);
+                    Ok((i, ci, rr))
+                })
+                .collect::<Result<Vec<_>, RunError>>()
         })
         .collect::<Result<Vec<_>, RunError>>()?;
-    Ok((cs, res))
+    let mut res: Vec<(usize, usize, RobustnessResult)> = groups.into_iter().flatten().collect();
+    // Case order, contenders in their order within a case.
+    res.sort_by_key(|&(i, ci, _)| (i, ci));
+    Ok((cs, res.into_iter().map(|(_, _, r)| r).collect()))
 }

@@ -178,6 +178,37 @@ pub fn fly_many_off(scs: &[Scenario], trajectory: &BuiltTrajectory) -> Vec<Resul
     out
 }
 
+/// Validates and flies scenarios for their outcome and metrics only: result i is
+/// `fly_scenario_logging(&scs[i], Logging::Off)`'s, bit for bit (its error too). A run of
+/// consecutive valid scenarios with one trajectory (the same `trajectory`, `yaw` and
+/// `duration_s`) builds it once and flies through `fly_many_off`: rigid bodies side by side in
+/// lanes. What a campaign calls for the flights of one design (Monte Carlo's vehicles, a
+/// tuning candidate's training flights).
+pub fn fly_all_off(scs: &[Scenario]) -> Vec<Result<RunResult, FieldError>> {
+    let mut out: Vec<Result<RunResult, FieldError>> = Vec::with_capacity(scs.len());
+    let same_path =
+        |a: &Scenario, b: &Scenario| a.trajectory == b.trajectory && a.yaw == b.yaw && a.duration_s == b.duration_s;
+    let mut i = 0;
+    while i < scs.len() {
+        if let Err(e) = scs[i].validate() {
+            out.push(Err(e));
+            i += 1;
+            continue;
+        }
+        // The valid scenarios from i on that share scs[i]'s trajectory.
+        let mut j = i + 1;
+        while j < scs.len() && same_path(&scs[i], &scs[j]) && scs[j].validate().is_ok() {
+            j += 1;
+        }
+        match scs[i].build_trajectory() {
+            Ok(trajectory) => out.extend(fly_many_off(&scs[i..j], &trajectory)),
+            Err(e) => out.extend(std::iter::repeat_n(Err(e), j - i)),
+        }
+        i = j;
+    }
+    out
+}
+
 fn loop_config(sc: &Scenario) -> LoopConfig {
     LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits }
 }

@@ -180,3 +180,43 @@ fn groups_that_cannot_share_lanes_fly_one_by_one_with_the_same_results() {
     ];
     assert_lanes_are_one_by_one(&scs);
 }
+
+#[test]
+fn fly_all_off_is_fly_scenario_logging_off_for_each_whatever_the_mix() {
+    use rotorlab::{fly_all_off, fly_scenario_logging};
+    let circle = |t: &mut toml::Table| {
+        t.insert(
+            "trajectory".into(),
+            table("kind = \"circle\"\nradius_m = 1.0\nangular_rate_radps = 0.5\naltitude_m = 1.0"),
+        );
+    };
+    let mut bad = scenario("invalid: negative mass later", |_| {});
+    bad.vehicle.mass_kg = -1.0;
+    let scs = vec![
+        scenario("helix a", |_| {}),
+        scenario("helix b", |t| {
+            t["vehicle"].as_table_mut().expect("vehicle").insert("mass_kg".into(), 0.85.into());
+        }),
+        bad,
+        scenario("helix c", |_| {}),
+        scenario("helix d", |_| {}),
+        scenario("helix e", |_| {}),
+        scenario("helix f", |_| {}),
+        scenario("circle a", circle),
+        scenario("circle b", circle),
+        scenario("design model", |t| {
+            t["plant"].as_table_mut().expect("plant").insert("model".into(), "paper".into());
+        }),
+    ];
+    let got = fly_all_off(&scs);
+    assert_eq!(got.len(), scs.len());
+    for (sc, got) in scs.iter().zip(got) {
+        match (got, fly_scenario_logging(sc, Logging::Off)) {
+            (Ok(g), Ok(w)) => assert_eq!(fingerprint(&g), fingerprint(&w), "{}", sc.name),
+            (Err(g), Err(w)) => assert_eq!(g.to_string(), w.to_string(), "{}", sc.name),
+            (g, w) => {
+                panic!("{}: {:?} against {:?}", sc.name, g.map(|r| r.flight.outcome), w.map(|r| r.flight.outcome))
+            }
+        }
+    }
+}

@@ -6,7 +6,7 @@ use super::{FlightResult, FlightRow, FlownNumbers, SweepSpec};
 use crate::report::{csv_line, sweep_header, sweep_record};
 use crate::RunError;
 use rayon::prelude::*;
-use rotorlab::{fly_many_off, fly_scenario_logging, Logging, RunResult, Scenario};
+use rotorlab::{fly_all_off, fly_scenario_logging, Logging, Scenario};
 use std::io::Write;
 use std::path::Path;
 
@@ -23,32 +23,19 @@ pub fn fly_row(spec: &SweepSpec, k: usize, controller: &str) -> FlightRow {
 }
 
 /// Flies flights `ks` with one controller: row i is `fly_row(spec, ks.start + i, controller)`'s,
-/// bit for bit. Valid flights that share a trajectory (the same `trajectory`, `yaw` and
-/// `duration_s`: one build serves them) go to `rotorlab::fly_many_off`, which flies rigid
-/// bodies side by side in lanes; the others fly one by one.
+/// bit for bit. The flights go to `rotorlab::fly_all_off` together: rigid bodies that share a
+/// trajectory (a sweep's usually do) fly side by side in lanes.
 pub fn fly_rows(spec: &SweepSpec, ks: std::ops::Range<usize>, controller: &str) -> Vec<FlightRow> {
-    let built: Vec<Result<Scenario, String>> = ks
-        .clone()
-        .map(|k| spec.scenario(k, controller).and_then(|sc| sc.validate().map(|_| sc).map_err(|e| e.to_string())))
-        .collect();
-    let valid: Vec<&Scenario> = built.iter().filter_map(|b| b.as_ref().ok()).collect();
-    let shared = valid.first().filter(|first| {
-        valid
-            .iter()
-            .all(|sc| sc.trajectory == first.trajectory && sc.yaw == first.yaw && sc.duration_s == first.duration_s)
-    });
-    let mut flown: std::collections::VecDeque<Result<RunResult, String>> = match shared.map(|sc| sc.build_trajectory())
-    {
-        Some(Ok(trajectory)) => {
-            let scs: Vec<Scenario> = valid.iter().map(|sc| (*sc).clone()).collect();
-            fly_many_off(&scs, &trajectory).into_iter().map(|r| r.map_err(|e| e.to_string())).collect()
-        }
-        // Each builds (or fails to build) its own.
-        _ => valid.iter().map(|sc| fly_scenario_logging(sc, Logging::Off).map_err(|e| e.to_string())).collect(),
-    };
+    let built: Vec<Result<Scenario, String>> = ks.clone().map(|k| spec.scenario(k, controller)).collect();
+    let scs: Vec<Scenario> = built.iter().filter_map(|b| b.as_ref().ok().cloned()).collect();
+    let mut flown = fly_all_off(&scs).into_iter();
     ks.zip(built)
         .map(|(k, b)| {
-            let result = match b.and_then(|_| flown.pop_front().unwrap_or_else(|| Err("not flown".into()))) {
+            let flew = b.and_then(|_| match flown.next() {
+                Some(r) => r.map_err(|e| e.to_string()),
+                None => Err("not flown".to_string()),
+            });
+            let result = match flew {
                 Err(why) => FlightResult::Invalid(why),
                 Ok(r) => FlightResult::Flown(FlownNumbers::new(r.flight.outcome, &r.metrics)),
             };

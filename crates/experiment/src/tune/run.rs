@@ -48,15 +48,19 @@ pub fn combine(c: Combine, costs: &[f64]) -> f64 {
 }
 
 /// The cost of a point on a set of flights: (combined, per flight).
+/// The flights go to `rotorlab::fly_all_off` together (rigid bodies on one trajectory side by
+/// side in lanes; the same numbers as one by one).
 pub fn evaluate(spec: &TuneSpec, flights: &[Scenario], x: &[f64]) -> (f64, Vec<f64>) {
-    let per: Vec<f64> = flights
+    let built: Vec<Option<Scenario>> = flights.iter().map(|base| spec.scenario(base, x).ok()).collect();
+    let scs: Vec<Scenario> = built.iter().flatten().cloned().collect();
+    let mut flown = rotorlab::fly_all_off(&scs).into_iter();
+    let per: Vec<f64> = built
         .iter()
-        .map(|base| match spec.scenario(base, x) {
-            Err(_) => 2.0 * spec.divergence_penalty,
-            Ok(sc) => match fly_scenario_logging(&sc, Logging::Off) {
-                Err(_) => 2.0 * spec.divergence_penalty,
-                Ok(r) => flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s),
-            },
+        .map(|b| match (b, b.as_ref().and_then(|_| flown.next())) {
+            (Some(sc), Some(Ok(r))) => {
+                flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s)
+            }
+            _ => 2.0 * spec.divergence_penalty,
         })
         .collect();
     (combine(spec.combine, &per), per)
