@@ -131,6 +131,18 @@ pub trait Lane<const L: usize>: Real {
     }
 }
 
+/// One vehicle is one lane: the scalar flight runs the lanes' code on `f64`.
+impl Lane<1> for f64 {
+    #[inline(always)]
+    fn from_lanes(a: [f64; 1]) -> Self {
+        a[0]
+    }
+    #[inline(always)]
+    fn to_lanes(self) -> [f64; 1] {
+        [self]
+    }
+}
+
 impl<const L: usize> Lane<L> for Lanes<L> {
     #[inline(always)]
     fn from_lanes(a: [f64; L]) -> Self {

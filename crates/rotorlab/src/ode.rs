@@ -119,7 +119,7 @@ impl Solver {
     /// (the rigid body renormalises its quaternion there).
     pub fn advance<const N: usize>(
         &mut self,
-        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]),
+        f: &mut impl Rhs<f64, N>,
         post: &mut impl FnMut(&mut [f64; N]),
         t0: f64,
         t1: f64,
@@ -148,7 +148,7 @@ impl Solver {
     #[allow(clippy::too_many_arguments)]
     fn dopri5<const N: usize>(
         &mut self,
-        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]),
+        f: &mut impl Rhs<f64, N>,
         post: &mut impl FnMut(&mut [f64; N]),
         t0: f64,
         t1: f64,
@@ -206,7 +206,7 @@ impl Solver {
         let mut k7 = [0.0; N];
         let mut y = [0.0; N];
         let mut ynew = [0.0; N];
-        f(t, x, &mut k1);
+        f.eval(t, x, &mut k1);
         self.stats.evaluations += 1;
         let mut attempts = 0u64;
         loop {
@@ -225,17 +225,17 @@ impl Solver {
                 return Err(SolverFailure::StepTooSmall { t });
             }
             axpy(&mut y, x, &[(hs * A21, &k1)]);
-            f(t + C2 * hs, &y, &mut k2);
+            f.eval(t + C2 * hs, &y, &mut k2);
             axpy(&mut y, x, &[(hs * A31, &k1), (hs * A32, &k2)]);
-            f(t + C3 * hs, &y, &mut k3);
+            f.eval(t + C3 * hs, &y, &mut k3);
             axpy(&mut y, x, &[(hs * A41, &k1), (hs * A42, &k2), (hs * A43, &k3)]);
-            f(t + C4 * hs, &y, &mut k4);
+            f.eval(t + C4 * hs, &y, &mut k4);
             axpy(&mut y, x, &[(hs * A51, &k1), (hs * A52, &k2), (hs * A53, &k3), (hs * A54, &k4)]);
-            f(t + C5 * hs, &y, &mut k5);
+            f.eval(t + C5 * hs, &y, &mut k5);
             axpy(&mut y, x, &[(hs * A61, &k1), (hs * A62, &k2), (hs * A63, &k3), (hs * A64, &k4), (hs * A65, &k5)]);
-            f(t + hs, &y, &mut k6);
+            f.eval(t + hs, &y, &mut k6);
             axpy(&mut ynew, x, &[(hs * A71, &k1), (hs * A73, &k3), (hs * A74, &k4), (hs * A75, &k5), (hs * A76, &k6)]);
-            f(t + hs, &ynew, &mut k7);
+            f.eval(t + hs, &ynew, &mut k7);
             self.stats.evaluations += 6;
             let mut err2 = 0.0;
             for i in 0..N {
@@ -265,7 +265,7 @@ impl Solver {
                 if x.iter().zip(&ynew).all(|(a, b)| a.to_bits() == b.to_bits()) {
                     k1 = k7;
                 } else {
-                    f(t, x, &mut k1);
+                    f.eval(t, x, &mut k1);
                     self.stats.evaluations += 1;
                 }
                 self.stats.steps += 1;

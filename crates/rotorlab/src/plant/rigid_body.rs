@@ -137,7 +137,7 @@ struct Interval<T: Real = f64> {
     arm_m: T,
     offsets_m: [T; 2],
     com_offset_m: [T; 3],
-    /// J and J^-1, kg m^2 and its inverse, row by row.
+    /// J and J^-1, kg m^2 and its inverse, column by column (nalgebra's storage: `m[c][r]`).
     inertia: [[T; 3]; 3],
     inertia_inv: [[T; 3]; 3],
     /// No products of inertia: J w and J^-1 tau as three products (the same values: the
@@ -145,10 +145,6 @@ struct Interval<T: Real = f64> {
     diagonal: bool,
     drag_coeffs_nspm: [T; 3],
     frame: Frame,
-}
-
-fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
-    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
 }
 
 impl Interval {
@@ -165,8 +161,8 @@ impl Interval {
             arm_m: rb.vehicle.arm_m,
             offsets_m: rb.params.offsets_m(rb.vehicle.arm_m),
             com_offset_m: rb.payload.com_offset_m,
-            inertia: rows(&rb.inertia),
-            inertia_inv: rows(&rb.inertia_inv),
+            inertia: rb.inertia.data.0,
+            inertia_inv: rb.inertia_inv.data.0,
             diagonal: rb.params.products_of_inertia == [0.0; 3],
             drag_coeffs_nspm: rb.params.drag_coeffs_nspm,
             frame: rb.mixer.frame,
@@ -197,8 +193,8 @@ impl<V: Real> Interval<V> {
             arm_m: lanes!(arm_m),
             offsets_m: std::array::from_fn(|i| lanes!(offsets_m[i])),
             com_offset_m: std::array::from_fn(|i| lanes!(com_offset_m[i])),
-            inertia: std::array::from_fn(|r| std::array::from_fn(|c| lanes!(inertia[r][c]))),
-            inertia_inv: std::array::from_fn(|r| std::array::from_fn(|c| lanes!(inertia_inv[r][c]))),
+            inertia: std::array::from_fn(|c| std::array::from_fn(|r| lanes!(inertia[c][r]))),
+            inertia_inv: std::array::from_fn(|c| std::array::from_fn(|r| lanes!(inertia_inv[c][r]))),
             diagonal: iv[0].diagonal,
             drag_coeffs_nspm: std::array::from_fn(|i| lanes!(drag_coeffs_nspm[i])),
             frame: iv[0].frame,
@@ -240,7 +236,7 @@ impl<T: Real> Interval<T> {
         if self.diagonal {
             [m[0][0] * v[0], m[1][1] * v[1], m[2][2] * v[2]]
         } else {
-            std::array::from_fn(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
+            std::array::from_fn(|r| m[0][r] * v[0] + m[1][r] * v[1] + m[2][r] * v[2])
         }
     }
 
@@ -452,11 +448,10 @@ impl RigidBody {
     ) -> Result<(), SolverFailure> {
         let (w_cmd, interval) = self.begin_interval(w_cmd, loads);
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
-        let mut at = StageLoads::new(loads);
-        let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| {
-            let (accel, wind) = at.at(t); // zeros without wind
-            interval.derivative(s, &w_cmd, accel, wind, ds)
-        };
+        let mut stages = Stages::new([loads], interval, w_cmd);
+        // A closure around the stages: the solver calls it out of line (inlining the derivative
+        // into each of RK4's and Dormand-Prince's stages measured 2 % more instructions a step).
+        let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| crate::ode::Rhs::eval(&mut stages, t, s, ds);
         let mut post = |s: &mut [f64; N]| renormalise(s, wmin, wmax);
         self.solver.advance(&mut f, &mut post, t0, t1, &mut self.x)
     }
@@ -521,21 +516,34 @@ impl LanePlant for RigidBody {
     }
 }
 
-/// The lanes' right-hand side: each lane's loads at the stage time (asked lane by lane, where
-/// any lane has loads that vary), then the derivative on the lanes. A type, not a closure, so
-/// that it is inlined into `advance_lanes_avx` and compiled for AVX with it.
-struct LaneStages<'a, V: Real, const L: usize> {
-    loads: Option<[StageLoads<'a>; L]>,
+/// The right-hand side of one control interval, of one body (`V = f64`, L = 1) or of L in lanes:
+/// each lane's loads at the stage time (asked lane by lane, where any lane has loads that vary),
+/// then the derivative. A type, not a closure, so that its `eval` is inlined where it is called
+/// (into `advance_lanes_avx`, compiled for AVX with it; into the solver's stages).
+struct Stages<'a, V: Real, const L: usize> {
+    loads: [StageLoads<'a>; L],
+    /// Whether any lane's loads vary (else they are zeros at every stage, not asked).
+    varies: bool,
     interval: Interval<V>,
     w_cmd: [V; 4],
 }
 
-impl<V: Lane<L>, const L: usize> crate::ode::Rhs<V, N> for LaneStages<'_, V, L> {
+impl<'a, V: Lane<L>, const L: usize> Stages<'a, V, L> {
+    #[inline(always)]
+    fn new(loads: [&'a dyn Loads; L], interval: Interval<V>, w_cmd: [V; 4]) -> Self {
+        let loads = loads.map(StageLoads::new);
+        let varies = loads.iter().any(StageLoads::varies);
+        Stages { loads, varies, interval, w_cmd }
+    }
+}
+
+impl<V: Lane<L>, const L: usize> crate::ode::Rhs<V, N> for Stages<'_, V, L> {
     #[inline(always)]
     fn eval(&mut self, t: f64, s: &[V; N], ds: &mut [V; N]) {
         let zero = V::splat(0.0);
         let (mut accel, mut wind) = ([zero; 4], [zero; 3]);
-        if let Some(at) = &mut self.loads {
+        if self.varies {
+            let at = &mut self.loads;
             let mut a = [[0.0; L]; 4];
             let mut w = [[0.0; L]; 3];
             for (l, at) in at.iter_mut().enumerate() {
@@ -601,8 +609,7 @@ fn advance_lanes_with<V: Lane<L>, const L: usize>(
     let wmin = V::from_fn(|l| range(&bodies[src[l]]).0);
     let wmax = V::from_fn(|l| range(&bodies[src[l]]).1);
     let mut x: [V; N] = std::array::from_fn(|i| V::from_fn(|l| bodies[src[l]].x[i]));
-    let at: [StageLoads<'_>; L] = std::array::from_fn(|l| StageLoads::new(loads[src[l]]));
-    let mut f = LaneStages { loads: at.iter().any(StageLoads::varies).then_some(at), interval, w_cmd };
+    let mut f = Stages::new(std::array::from_fn(|l| loads[src[l]]), interval, w_cmd);
     let SolverConfig::Rk4 { step_s } = bodies[first].solver.config else { unreachable!("lanes_with admits RK4 only") };
     // As `Solver::advance` cuts the interval.
     let n = ((t1 - t0) / step_s - 1e-9).ceil().max(1.0) as u64;
@@ -854,7 +861,7 @@ mod tests {
         delta: [f64; 4],
         wind: Vector3<f64>,
     ) -> [f64; N] {
-        let m = |a: &[[f64; 3]; 3]| Matrix3::from_fn(|r, c| a[r][c]);
+        let m = |a: &[[f64; 3]; 3]| Matrix3::from_fn(|r, c| a[c][r]);
         let times = |a: &[[f64; 3]; 3], v: &Vector3<f64>| {
             if iv.diagonal {
                 Vector3::new(a[0][0] * v.x, a[1][1] * v.y, a[2][2] * v.z)
