@@ -220,3 +220,50 @@ fn fly_all_off_is_fly_scenario_logging_off_for_each_whatever_the_mix() {
         }
     }
 }
+
+/// Lane counts other than four take the portable `Lanes<L>` path (what a CPU without AVX flies):
+/// the same states, bit for bit, as each body alone; an inactive lane does not move.
+#[test]
+fn three_and_five_lanes_are_each_body_alone() {
+    use rotorlab::plant::{LanePlant, Loads, Plant, RigidBody};
+    use rotorlab::state::Command;
+    fn check<const L: usize>() {
+        let sc = scenario("lanes", |_| {});
+        let tr = sc.build_trajectory().expect("builds");
+        let bodies: [RigidBody; L] = std::array::from_fn(|l| {
+            let mut v = sc.vehicle;
+            v.mass_kg = 0.75 + 0.03 * l as f64;
+            RigidBody::new(v, sc.plant.rigid_body, sc.initial_state(&tr), sc.solver)
+        });
+        let (mut together, mut alone) = (bodies.clone(), bodies);
+        let calm: [&dyn Loads; L] = [&(); L];
+        let mut active = [true; L];
+        for k in 0..400 {
+            let t = k as f64 * 1e-3;
+            if k == 200 {
+                active[L - 1] = false;
+            }
+            let cmds: [Command; L] = std::array::from_fn(|l| Command {
+                thrust_n: 7.6 + 0.1 * l as f64,
+                tau_phi_n: 0.01 * (t * 7.0).sin(),
+                tau_theta_n: -0.02,
+                tau_psi_nm: 0.001,
+            });
+            let r = RigidBody::advance_lanes(&mut together, t, t + 1e-3, &cmds, calm, active);
+            for l in 0..L {
+                if active[l] {
+                    alone[l].advance(t, t + 1e-3, &cmds[l], &()).expect("flies");
+                    assert!(r[l].is_ok());
+                }
+            }
+        }
+        for l in 0..L {
+            assert_eq!(format!("{:?}", together[l].state()), format!("{:?}", alone[l].state()), "lane {l} of {L}");
+            assert_eq!(together[l].rotor_speeds(), alone[l].rotor_speeds(), "lane {l} of {L}");
+            assert_eq!(together[l].solver_stats(), alone[l].solver_stats(), "lane {l} of {L}");
+        }
+    }
+    check::<3>();
+    check::<4>();
+    check::<5>();
+}
