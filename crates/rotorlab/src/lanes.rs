@@ -261,25 +261,33 @@ mod tests {
         ]
     }
 
+    /// Every operation of lane type `V` on lanes `a` and `b` against the scalar operation, bit
+    /// for bit (NaN payloads included).
+    fn lanes_are_the_scalar_operations<V: Lane<4>>(a: [f64; 4], b: [f64; 4]) -> Result<(), TestCaseError> {
+        let (x, y) = (V::from_lanes(a), V::from_lanes(b));
+        let bits = |v: V| v.to_lanes().map(f64::to_bits);
+        let want = |f: fn(f64, f64) -> f64| std::array::from_fn::<u64, 4, _>(|i| f(a[i], b[i]).to_bits());
+        prop_assert_eq!(bits(x + y), want(|p, q| p + q));
+        prop_assert_eq!(bits(x - y), want(|p, q| p - q));
+        prop_assert_eq!(bits(x * y), want(|p, q| p * q));
+        prop_assert_eq!(bits(x / y), want(|p, q| p / q));
+        prop_assert_eq!(bits(-x), want(|p, _| -p));
+        prop_assert_eq!(bits(Real::sqrt(x)), want(|p, _| p.sqrt()));
+        let mut z = x;
+        z += y;
+        prop_assert_eq!(bits(z), want(|p, q| p + q));
+        let (lo, hi) = (V::splat(-2.5), V::splat(7.0));
+        prop_assert_eq!(bits(x.clamp_to(lo, hi)), want(|p, _| p.clamp(-2.5, 7.0)));
+        prop_assert_eq!(bits(V::splat(a[0])), [a[0].to_bits(); 4]);
+        Ok(())
+    }
+
     proptest! {
         /// Every lane of every operation is the scalar operation, bit for bit.
         #[test]
         fn each_lane_is_the_scalar_operation(a in prop::array::uniform4(number()), b in prop::array::uniform4(number())) {
-            let (x, y) = (Lanes(a), Lanes(b));
-            let bits = |v: Lanes<4>| v.0.map(f64::to_bits);
-            let want = |f: fn(f64, f64) -> f64| std::array::from_fn::<u64, 4, _>(|i| f(a[i], b[i]).to_bits());
-            prop_assert_eq!(bits(x + y), want(|p, q| p + q));
-            prop_assert_eq!(bits(x - y), want(|p, q| p - q));
-            prop_assert_eq!(bits(x * y), want(|p, q| p * q));
-            prop_assert_eq!(bits(x / y), want(|p, q| p / q));
-            prop_assert_eq!(bits(-x), want(|p, _| -p));
-            prop_assert_eq!(bits(Real::sqrt(x)), want(|p, _| p.sqrt()));
-            let mut z = x;
-            z += y;
-            prop_assert_eq!(bits(z), want(|p, q| p + q));
-            let (lo, hi) = (Lanes::<4>::splat(-2.5), Lanes::<4>::splat(7.0));
-            prop_assert_eq!(bits(x.clamp_to(lo, hi)), want(|p, _| p.clamp(-2.5, 7.0)));
-            prop_assert_eq!(x.finite(), a.map(f64::is_finite));
+            lanes_are_the_scalar_operations::<Lanes<4>>(a, b)?;
+            prop_assert_eq!(Lanes(a).finite(), a.map(f64::is_finite));
         }
 
         /// The AVX lanes too (where this CPU has AVX).
@@ -287,21 +295,7 @@ mod tests {
         fn avx_lanes_are_the_scalar_operations(a in prop::array::uniform4(number()), b in prop::array::uniform4(number())) {
             #[cfg(target_arch = "x86_64")]
             if std::arch::is_x86_feature_detected!("avx") {
-                let (x, y) = (F64x4::from_lanes(a), F64x4::from_lanes(b));
-                let bits = |v: F64x4| v.to_lanes().map(f64::to_bits);
-                let want = |f: fn(f64, f64) -> f64| std::array::from_fn::<u64, 4, _>(|i| f(a[i], b[i]).to_bits());
-                prop_assert_eq!(bits(x + y), want(|p, q| p + q));
-                prop_assert_eq!(bits(x - y), want(|p, q| p - q));
-                prop_assert_eq!(bits(x * y), want(|p, q| p * q));
-                prop_assert_eq!(bits(x / y), want(|p, q| p / q));
-                prop_assert_eq!(bits(-x), want(|p, _| -p));
-                prop_assert_eq!(bits(Real::sqrt(x)), want(|p, _| p.sqrt()));
-                let mut z = x;
-                z += y;
-                prop_assert_eq!(bits(z), want(|p, q| p + q));
-                let (lo, hi) = (F64x4::splat(-2.5), F64x4::splat(7.0));
-                prop_assert_eq!(bits(x.clamp_to(lo, hi)), want(|p, _| p.clamp(-2.5, 7.0)));
-                prop_assert_eq!(bits(F64x4::splat(a[0])), [a[0].to_bits(); 4]);
+                lanes_are_the_scalar_operations::<F64x4>(a, b)?;
             }
         }
     }

@@ -77,6 +77,18 @@ fn allocations(sc: &Scenario) -> u64 {
     streamed * 1000 + COUNT.with(Cell::get)
 }
 
+/// The disturbances that keep state: Dryden turbulence, a sensing delay line, a rotor loss, the
+/// paper's sine.
+fn disturbed() -> Disturbance {
+    let mut disturbed = Disturbance::paper();
+    disturbed.seed = 7;
+    disturbed.wind =
+        vec![WindConfig::Dryden { mean_mps: [1.0, 0.0, 0.0], w20_mps: 1.0, altitude_m: 10.0, start_s: 0.0 }];
+    disturbed.rotor_loss = vec![RotorLoss { rotor: 1, effectiveness: 0.95, time_s: 0.1 }];
+    disturbed.sensing = Some(Sensing { delay_s: 0.003, ..Sensing::default() });
+    disturbed
+}
+
 #[test]
 fn a_flight_allocates_nothing_per_step() {
     let controllers = vec![
@@ -107,12 +119,7 @@ fn a_flight_allocates_nothing_per_step() {
             }),
         ),
     ];
-    let mut disturbed = Disturbance::paper();
-    disturbed.seed = 7;
-    disturbed.wind =
-        vec![WindConfig::Dryden { mean_mps: [1.0, 0.0, 0.0], w20_mps: 1.0, altitude_m: 10.0, start_s: 0.0 }];
-    disturbed.rotor_loss = vec![RotorLoss { rotor: 1, effectiveness: 0.95, time_s: 0.1 }];
-    disturbed.sensing = Some(Sensing { delay_s: 0.003, ..Sensing::default() });
+    let disturbed = disturbed();
     let mut checked = 0;
     for (label, c) in &controllers {
         for plant in [PlantKind::Paper, PlantKind::RigidBody] {
@@ -170,12 +177,7 @@ fn lane_allocations(sc: &Scenario) -> u64 {
 
 #[test]
 fn flights_in_lanes_allocate_nothing_per_step() {
-    let mut disturbed = Disturbance::paper();
-    disturbed.seed = 7;
-    disturbed.wind =
-        vec![WindConfig::Dryden { mean_mps: [1.0, 0.0, 0.0], w20_mps: 1.0, altitude_m: 10.0, start_s: 0.0 }];
-    disturbed.rotor_loss = vec![RotorLoss { rotor: 1, effectiveness: 0.95, time_s: 0.1 }];
-    disturbed.sensing = Some(Sensing { delay_s: 0.003, ..Sensing::default() });
+    let disturbed = disturbed();
     for disturbance in [Disturbance::none(), disturbed] {
         let mut sc = Scenario::paper_default();
         sc.plant.model = PlantKind::RigidBody;

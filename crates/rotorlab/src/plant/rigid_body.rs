@@ -507,13 +507,26 @@ impl LanePlant for RigidBody {
                 <[&dyn Loads; 4]>::try_from(&loads[..]),
                 <[bool; 4]>::try_from(&active[..]),
             ) {
+                let step = LaneStep { t0, t1, cmds: c4, loads: l4, active: a4, first };
                 // SAFETY: the CPU has AVX (checked just above).
-                let r = unsafe { advance_lanes_avx(b4, t0, t1, c4, l4, a4, first) };
+                let r = unsafe { advance_lanes_avx(b4, step) };
                 return std::array::from_fn(|l| r[l]);
             }
         }
-        advance_lanes_with::<Lanes<L>, L>(bodies, t0, t1, cmds, loads, active, first)
+        advance_lanes_with::<Lanes<L>, L>(bodies, LaneStep { t0, t1, cmds, loads, active, first })
     }
+}
+
+/// One control interval of L bodies side by side: from `t0` to `t1`, each active body's command
+/// and loads; `first` is the first active lane.
+#[derive(Clone, Copy)]
+struct LaneStep<'a, const L: usize> {
+    t0: f64,
+    t1: f64,
+    cmds: &'a [Command; L],
+    loads: [&'a dyn Loads; L],
+    active: [bool; L],
+    first: usize,
 }
 
 /// The right-hand side of one control interval, of one body (`V = f64`, L = 1) or of L in lanes:
@@ -566,16 +579,8 @@ impl<V: Lane<L>, const L: usize> crate::ode::Rhs<V, N> for Stages<'_, V, L> {
 /// one 256-bit instruction (the same IEEE operations, so the same numbers).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-unsafe fn advance_lanes_avx(
-    bodies: &mut [RigidBody; 4],
-    t0: f64,
-    t1: f64,
-    cmds: &[Command; 4],
-    loads: [&dyn Loads; 4],
-    active: [bool; 4],
-    first: usize,
-) -> [Result<(), SolverFailure>; 4] {
-    advance_lanes_with::<crate::lanes::F64x4, 4>(bodies, t0, t1, cmds, loads, active, first)
+unsafe fn advance_lanes_avx(bodies: &mut [RigidBody; 4], step: LaneStep<'_, 4>) -> [Result<(), SolverFailure>; 4] {
+    advance_lanes_with::<crate::lanes::F64x4, 4>(bodies, step)
 }
 
 /// The body of `advance_lanes`: the per-vehicle set-up of `advance` in each lane (mixer,
@@ -583,13 +588,9 @@ unsafe fn advance_lanes_avx(
 #[inline(always)]
 fn advance_lanes_with<V: Lane<L>, const L: usize>(
     bodies: &mut [RigidBody; L],
-    t0: f64,
-    t1: f64,
-    cmds: &[Command; L],
-    loads: [&dyn Loads; L],
-    active: [bool; L],
-    first: usize,
+    step: LaneStep<'_, L>,
 ) -> [Result<(), SolverFailure>; L] {
+    let LaneStep { t0, t1, cmds, loads, active, first } = step;
     // An inactive lane flies a copy of lane `first`: finite numbers, thrown away.
     let src: [usize; L] = std::array::from_fn(|l| if active[l] { l } else { first });
     let mut w_cmd = [[0.0; 4]; L];
