@@ -78,6 +78,9 @@ fn jobs() -> Result<Vec<(String, bool, Contender)>, RunError> {
     Ok(jobs)
 }
 
+/// One test flight's cost, and its (IAE, TV/s) where it flew.
+type Score = (f64, Option<(f64, f64)>);
+
 /// `run`, calling `each` with the contender's label as each flight lands (from any thread).
 pub fn run_each(each: impl Fn(&str) + Sync) -> Result<Vec<TunedRow>, RunError> {
     let flights = test_flights()?;
@@ -89,7 +92,7 @@ pub fn run_each(each: impl Fn(&str) + Sync) -> Result<Vec<TunedRow>, RunError> {
     let lanes = rotorlab::sim::LANES;
     let tasks: Vec<(usize, usize)> =
         (0..jobs.len()).flat_map(|j| (0..flights.len()).step_by(lanes).map(move |f| (j, f))).collect();
-    let flown: Vec<Vec<(f64, Option<(f64, f64)>)>> = tasks
+    let flown: Vec<Vec<Score>> = tasks
         .par_iter()
         .map(|&(j, f0)| {
             let scs: Vec<Scenario> = flights[f0..(f0 + lanes).min(flights.len())]
@@ -115,7 +118,7 @@ pub fn run_each(each: impl Fn(&str) + Sync) -> Result<Vec<TunedRow>, RunError> {
         })
         .collect::<Result<_, RunError>>()?;
     // In (contender, flight) order: the tasks were.
-    let flown: Vec<(f64, Option<(f64, f64)>)> = flown.into_iter().flatten().collect();
+    let flown: Vec<Score> = flown.into_iter().flatten().collect();
     Ok(jobs
         .iter()
         .zip(flown.chunks(flights.len().max(1)))
