@@ -52,11 +52,6 @@ impl Real for f64 {
 pub struct Lanes<const L: usize>(pub [f64; L]);
 
 impl<const L: usize> Lanes<L> {
-    /// Lane `i` of each.
-    #[inline(always)]
-    pub fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
-        Lanes(std::array::from_fn(f))
-    }
     /// True in the lanes holding a finite number.
     #[inline(always)]
     pub fn finite(&self) -> [bool; L] {
