@@ -157,37 +157,50 @@ where
         Case(usize, crate::paper::CaseResult),
         Row(usize, BeyondRow),
     }
-    let done: Vec<Vec<Done>> = flights
-        .par_iter()
-        .map(|(sc, askers)| {
-            let r = fly_scenario(sc)?;
-            askers
-                .iter()
-                .map(|who| match *who {
-                    Asker::Matrix(i) => {
-                        let cr = crate::paper::CaseResult {
-                            case: cases[i],
-                            outcome: r.flight.outcome,
-                            metrics: r.metrics.clone(),
-                            samples: r.flight.samples,
-                            scenario: matrix[i].clone(),
-                        };
-                        each_case(&cr, &r)?;
-                        Ok(Done::Case(i, cr))
-                    }
-                    Asker::Beyond(j) => {
-                        let (cell, c) = jobs[j];
-                        let row = BeyondRow {
-                            cell,
-                            contender: c.label.clone(),
-                            outcome: r.flight.outcome,
-                            metrics: r.metrics.clone(),
-                        };
-                        each_beyond(&row, &beyond[j], &r)?;
-                        Ok(Done::Row(j, row))
-                    }
-                })
-                .collect()
+    // Flights that may share lanes (one plant, path and timing) go side by side, four at a time
+    // (`rotorlab::fly_all`; each result is its flight's alone, bit for bit); the groups, largest
+    // first, go to whichever core is free.
+    let scs: Vec<&Scenario> = flights.iter().map(|(sc, _)| *sc).collect();
+    let mut groups = rotorlab::run::lane_groups(&scs);
+    let work = |g: &Vec<usize>| -> f64 { g.iter().map(|&i| scs[i].duration_s / scs[i].control_period_s).sum() };
+    groups.sort_by(|a, b| work(b).total_cmp(&work(a)));
+    let done: Vec<Vec<Done>> = groups
+        .iter()
+        .par_bridge()
+        .map(|g| {
+            let group: Vec<Scenario> = g.iter().map(|&i| scs[i].clone()).collect();
+            let flown = rotorlab::fly_all(&group, rotorlab::Logging::Scenario);
+            let mut out = Vec::new();
+            for (&f, r) in g.iter().zip(flown) {
+                let r = r?;
+                for who in &flights[f].1 {
+                    out.push(match *who {
+                        Asker::Matrix(i) => {
+                            let cr = crate::paper::CaseResult {
+                                case: cases[i],
+                                outcome: r.flight.outcome,
+                                metrics: r.metrics.clone(),
+                                samples: r.flight.samples,
+                                scenario: matrix[i].clone(),
+                            };
+                            each_case(&cr, &r)?;
+                            Done::Case(i, cr)
+                        }
+                        Asker::Beyond(j) => {
+                            let (cell, c) = jobs[j];
+                            let row = BeyondRow {
+                                cell,
+                                contender: c.label.clone(),
+                                outcome: r.flight.outcome,
+                                metrics: r.metrics.clone(),
+                            };
+                            each_beyond(&row, &beyond[j], &r)?;
+                            Done::Row(j, row)
+                        }
+                    });
+                }
+            }
+            Ok(out)
         })
         .collect::<Result<_, RunError>>()?;
     let mut results: Vec<Option<crate::paper::CaseResult>> = (0..cases.len()).map(|_| None).collect();

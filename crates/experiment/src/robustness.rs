@@ -188,25 +188,22 @@ pub fn run_all(
     each: impl Fn(&RobustnessResult) + Sync,
 ) -> Result<(Vec<RobustnessCase>, Vec<RobustnessResult>), RunError> {
     let cs = cases();
-    // Each contender's cases in groups of `LANES` (one trajectory, the rigid body: they fly side
-    // by side in lanes, `rotorlab::fly_all_off`), the groups on all cores.
-    let lanes = rotorlab::sim::LANES;
-    let jobs: Vec<(usize, usize)> =
-        (0..contenders.len()).flat_map(|c| (0..cs.len()).step_by(lanes).map(move |i| (c, i))).collect();
-    let groups = jobs
+    // Every (contender, case); those on one path side by side in lanes whatever their contender
+    // (`rotorlab::run::lane_groups`, `rotorlab::fly_all_off`), the groups on all cores.
+    let jobs: Vec<(usize, usize)> = (0..contenders.len()).flat_map(|c| (0..cs.len()).map(move |i| (c, i))).collect();
+    let scs: Vec<Scenario> = jobs.iter().map(|&(ci, i)| scenario(&cs[i], &contenders[ci], duration_s)).collect();
+    let refs: Vec<&Scenario> = scs.iter().collect();
+    let groups = rotorlab::run::lane_groups(&refs)
         .par_iter()
-        .map(|&(ci, i0)| {
-            let c = &contenders[ci];
-            let ids: Vec<usize> = (i0..(i0 + lanes).min(cs.len())).collect();
-            let scs: Vec<Scenario> = ids.iter().map(|&i| scenario(&cs[i], c, duration_s)).collect();
-            let flown = rotorlab::fly_all_off(&scs);
-            ids.into_iter()
-                .zip(flown)
-                .map(|(i, r)| {
-                    let r = r?;
+        .map(|g| {
+            let group: Vec<Scenario> = g.iter().map(|&k| scs[k].clone()).collect();
+            g.iter()
+                .zip(rotorlab::fly_all_off(&group))
+                .map(|(&k, r)| {
+                    let ((ci, i), r) = (jobs[k], r?);
                     let rr = RobustnessResult {
                         case: i,
-                        controller: c.label.clone(),
+                        controller: contenders[ci].label.clone(),
                         outcome: r.flight.outcome,
                         metrics: r.metrics,
                     };

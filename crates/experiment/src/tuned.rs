@@ -85,40 +85,44 @@ type Score = (f64, Option<(f64, f64)>);
 pub fn run_each(each: impl Fn(&str) + Sync) -> Result<Vec<TunedRow>, RunError> {
     let flights = test_flights()?;
     let jobs = jobs()?;
-    // Each contender's flights in groups of `LANES` (side by side in lanes where they share a
-    // trajectory, `rotorlab::fly_all_off`), every (contender, group) one task, so that the two
-    // cores stay busy to the end (a contender whose flights diverge early finishes long before
-    // one whose flights fly).
-    let lanes = rotorlab::sim::LANES;
-    let tasks: Vec<(usize, usize)> =
-        (0..jobs.len()).flat_map(|j| (0..flights.len()).step_by(lanes).map(move |f| (j, f))).collect();
-    let flown: Vec<Vec<Score>> = tasks
+    // Every (contender, test flight) in (contender, flight) order. Flights on one path fly side
+    // by side in lanes whatever their contender (`rotorlab::run::lane_groups`, `fly_all_off`),
+    // every group of four one task, so that the two cores stay busy to the end (a contender
+    // whose flights diverge early finishes long before one whose flights fly).
+    let scs: Vec<Scenario> = jobs
+        .iter()
+        .flat_map(|(_, _, c)| {
+            flights.iter().map(move |f| {
+                let mut sc = f.clone();
+                sc.controller = c.config(sc.control_period_s);
+                sc
+            })
+        })
+        .collect();
+    let refs: Vec<&Scenario> = scs.iter().collect();
+    let groups = rotorlab::run::lane_groups(&refs);
+    let per_group: Vec<Vec<(usize, Score)>> = groups
         .par_iter()
-        .map(|&(j, f0)| {
-            let scs: Vec<Scenario> = flights[f0..(f0 + lanes).min(flights.len())]
-                .iter()
-                .map(|f| {
-                    let mut sc = f.clone();
-                    sc.controller = jobs[j].2.config(sc.control_period_s);
-                    sc
-                })
-                .collect();
-            let rs = rotorlab::fly_all_off(&scs);
-            scs.iter()
-                .zip(rs)
-                .map(|(sc, r)| {
-                    let r = r?;
+        .map(|g| {
+            let group: Vec<Scenario> = g.iter().map(|&i| scs[i].clone()).collect();
+            g.iter()
+                .zip(rotorlab::fly_all_off(&group))
+                .map(|(&i, r)| {
+                    let (sc, r) = (&scs[i], r?);
                     let cost = flight_cost(&COST, PENALTY, &r.flight.outcome, &r.metrics, sc.duration_s);
                     let flew =
                         (!r.flight.outcome.diverged()).then(|| (r.metrics.iae_xyz(), r.metrics.tv_per_s_total()));
-                    each(&jobs[j].0);
-                    Ok((cost, flew))
+                    each(&jobs[i / flights.len()].0);
+                    Ok((i, (cost, flew)))
                 })
                 .collect::<Result<Vec<_>, RunError>>()
         })
         .collect::<Result<_, RunError>>()?;
-    // In (contender, flight) order: the tasks were.
-    let flown: Vec<Score> = flown.into_iter().flatten().collect();
+    // Back in (contender, flight) order.
+    let mut flown: Vec<Score> = vec![(0.0, None); scs.len()];
+    for (i, score) in per_group.into_iter().flatten() {
+        flown[i] = score;
+    }
     Ok(jobs
         .iter()
         .zip(flown.chunks(flights.len().max(1)))

@@ -4,15 +4,32 @@
 use rotorlab_experiment::beyond;
 use rotorlab_experiment::contenders;
 use rotorlab_experiment::paper::{self, PaperSettings};
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 #[test]
 fn flying_the_matrix_and_beyond_together_changes_no_result() {
+    // Together, the flights that share a path fly side by side in lanes (rigid bodies, with their
+    // logs): every log handed to the callbacks is the one flown alone, to the bit.
     let settings = PaperSettings { duration_s: 2.0, ..PaperSettings::default() };
     let cases = paper::matrix();
     let contenders = contenders::defaults();
-    let apart = paper::run_cases(&cases, &settings, |_, _| Ok(())).unwrap();
-    let rows_apart = beyond::run(&contenders, &settings, |_, _, _| Ok(())).unwrap();
+    let log_of = |r: &rotorlab::RunResult| format!("{:?}", r.flight.log);
+    let (logs_apart, logs_together) = (Mutex::new(HashMap::new()), Mutex::new(HashMap::new()));
+    let keep = |logs: &Mutex<HashMap<String, String>>, id: String, log: String| {
+        logs.lock().expect("no test thread panicked").insert(id, log);
+    };
+    let apart = paper::run_cases(&cases, &settings, |cr, r| {
+        keep(&logs_apart, format!("case {}", cr.case.id()), log_of(r));
+        Ok(())
+    })
+    .unwrap();
+    let rows_apart = beyond::run(&contenders, &settings, |row, _, r| {
+        keep(&logs_apart, format!("row {}", row.id()), log_of(r));
+        Ok(())
+    })
+    .unwrap();
     let (seen_cases, seen_rows) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let (together, rows_together) = beyond::run_with_matrix(
         &cases,
@@ -20,11 +37,13 @@ fn flying_the_matrix_and_beyond_together_changes_no_result() {
         &settings,
         |cr, r| {
             assert_eq!(cr.samples, r.flight.samples);
+            keep(&logs_together, format!("case {}", cr.case.id()), log_of(r));
             seen_cases.fetch_add(1, Ordering::Relaxed);
             Ok(())
         },
-        |row, sc, _| {
+        |row, sc, r| {
             assert_eq!(sc.name, row.id());
+            keep(&logs_together, format!("row {}", row.id()), log_of(r));
             seen_rows.fetch_add(1, Ordering::Relaxed);
             Ok(())
         },
@@ -43,6 +62,12 @@ fn flying_the_matrix_and_beyond_together_changes_no_result() {
     for (a, b) in rows_apart.iter().zip(&rows_together) {
         assert_eq!((a.id(), a.outcome), (b.id(), b.outcome));
         assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "{}", a.id());
+    }
+    let (apart, together) = (logs_apart.into_inner().unwrap(), logs_together.into_inner().unwrap());
+    assert_eq!(apart.len(), cases.len() + rows_apart.len());
+    assert_eq!(apart.len(), together.len());
+    for (id, log) in &apart {
+        assert!(together.get(id) == Some(log), "{id}: the log flown together differs");
     }
 }
 

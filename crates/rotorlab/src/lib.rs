@@ -27,5 +27,5 @@ pub(crate) mod trig;
 pub mod vehicle;
 
 pub use error::FieldError;
-pub use run::{fly_all_off, fly_many_off, fly_scenario, fly_scenario_logging, Logging, RunResult};
+pub use run::{fly_all, fly_all_off, fly_many, fly_many_off, fly_scenario, fly_scenario_logging, Logging, RunResult};
 pub use scenario::{Scenario, ScenarioError};

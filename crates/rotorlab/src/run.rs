@@ -161,33 +161,35 @@ fn fly_kept(
     Ok(RunResult { flight, metrics, warnings: trajectory.warnings.clone() })
 }
 
-/// Flies validated scenarios on one built trajectory for their outcome and metrics only: result i is
-/// `fly_on_logging(&scs[i], trajectory, Logging::Off)`'s, bit for bit. Consecutive groups of
-/// `sim::LANES` rigid bodies on one loop timing and RK4 step fly side by side
-/// (`sim::fly_lanes`: their plants integrated in lanes, the reference read once for the
-/// group); every other scenario, and a group's remainder, flies on its own. What Monte Carlo
-/// and tuning call for many flights of one design.
-pub fn fly_many_off(scs: &[Scenario], trajectory: &BuiltTrajectory) -> Vec<Result<RunResult, FieldError>> {
+/// Flies validated scenarios on one built trajectory: result i is `fly_on_logging(&scs[i],
+/// trajectory, logging)`'s, bit for bit. Consecutive groups of `sim::LANES` rigid bodies on one
+/// loop timing and RK4 step fly side by side (`sim::fly_lanes`: their plants integrated in
+/// lanes, the reference read once for the group), and so does a last group of
+/// `MIN_LIVE_LANES` or more (its empty lanes padding); every other scenario flies on its own.
+/// What campaigns call for many flights on one path.
+pub fn fly_many(scs: &[Scenario], trajectory: &BuiltTrajectory, logging: Logging) -> Vec<Result<RunResult, FieldError>> {
     let mut out = Vec::with_capacity(scs.len());
     for group in scs.chunks(LANES) {
-        match fly_group_in_lanes(group, trajectory) {
+        match fly_group_in_lanes(group, trajectory, logging) {
             Some(rs) => out.extend(rs),
-            None => out.extend(group.iter().map(|sc| fly_on_logging(sc, trajectory, Logging::Off))),
+            None => out.extend(group.iter().map(|sc| fly_on_logging(sc, trajectory, logging))),
         }
     }
     out
 }
 
-/// Validates and flies scenarios for their outcome and metrics only: result i is
-/// `fly_scenario_logging(&scs[i], Logging::Off)`'s, bit for bit (its error too). A run of
-/// consecutive valid scenarios with one trajectory (the same `trajectory`, `yaw` and
-/// `duration_s`) builds it once and flies through `fly_many_off`: rigid bodies side by side in
-/// lanes. What a campaign calls for the flights of one design (Monte Carlo's vehicles, a
-/// tuning candidate's training flights).
-pub fn fly_all_off(scs: &[Scenario]) -> Vec<Result<RunResult, FieldError>> {
+/// `fly_many` for outcome and metrics only (`Logging::Off`): what Monte Carlo and tuning call.
+pub fn fly_many_off(scs: &[Scenario], trajectory: &BuiltTrajectory) -> Vec<Result<RunResult, FieldError>> {
+    fly_many(scs, trajectory, Logging::Off)
+}
+
+/// Validates and flies scenarios: result i is `fly_scenario_logging(&scs[i], logging)`'s, bit
+/// for bit (its error too). A run of consecutive valid scenarios with one trajectory (the same
+/// `trajectory`, `yaw` and `duration_s`) builds it once and flies through `fly_many`: rigid
+/// bodies side by side in lanes. What a campaign calls for the flights of one path (Monte
+/// Carlo's vehicles, a tuning candidate's training flights, a cell's contenders).
+pub fn fly_all(scs: &[Scenario], logging: Logging) -> Vec<Result<RunResult, FieldError>> {
     let mut out: Vec<Result<RunResult, FieldError>> = Vec::with_capacity(scs.len());
-    let same_path =
-        |a: &Scenario, b: &Scenario| a.trajectory == b.trajectory && a.yaw == b.yaw && a.duration_s == b.duration_s;
     let mut i = 0;
     while i < scs.len() {
         if let Err(e) = scs[i].validate() {
@@ -201,7 +203,7 @@ pub fn fly_all_off(scs: &[Scenario]) -> Vec<Result<RunResult, FieldError>> {
             j += 1;
         }
         match scs[i].build_trajectory() {
-            Ok(trajectory) => out.extend(fly_many_off(&scs[i..j], &trajectory)),
+            Ok(trajectory) => out.extend(fly_many(&scs[i..j], &trajectory, logging)),
             Err(e) => out.extend(std::iter::repeat_n(Err(e), j - i)),
         }
         i = j;
@@ -209,37 +211,101 @@ pub fn fly_all_off(scs: &[Scenario]) -> Vec<Result<RunResult, FieldError>> {
     out
 }
 
+/// `fly_all` for outcome and metrics only (`Logging::Off`).
+pub fn fly_all_off(scs: &[Scenario]) -> Vec<Result<RunResult, FieldError>> {
+    fly_all(scs, Logging::Off)
+}
+
+/// Whether two scenarios fly one built trajectory (what `fly_all` builds once for a run of them).
+pub fn same_path(a: &Scenario, b: &Scenario) -> bool {
+    a.trajectory == b.trajectory && a.yaw == b.yaw && a.duration_s == b.duration_s
+}
+
+/// Whether two scenarios can fly side by side in lanes, as far as the scenario tells (the plants
+/// built must still agree, `LanePlant::lanes_with`): one path, one plant kind, one loop timing.
+/// A campaign orders its flights by this to fill the lanes.
+pub fn may_share_lanes(a: &Scenario, b: &Scenario) -> bool {
+    same_path(a, b) && a.plant.model == b.plant.model && loop_config(a) == loop_config(b)
+}
+
+/// The scenarios' indices in groups that `fly_all` flies side by side in lanes: the scenarios
+/// that may share lanes with each other (`may_share_lanes`) in order of first appearance, each
+/// such class cut into groups of `LANES` (its last group shorter). A campaign that flies its
+/// flights in any order (each result is its own flight's) hands `fly_all` one group at a time.
+pub fn lane_groups(scs: &[&Scenario]) -> Vec<Vec<usize>> {
+    let mut classes: Vec<Vec<usize>> = Vec::new();
+    for (i, sc) in scs.iter().enumerate() {
+        match classes.iter_mut().find(|c| may_share_lanes(scs[c[0]], sc)) {
+            Some(c) => c.push(i),
+            None => classes.push(vec![i]),
+        }
+    }
+    classes.iter().flat_map(|c| c.chunks(LANES).map(<[usize]>::to_vec)).collect()
+}
+
+/// The smallest group flown in lanes: fewer flights gain nothing over flying alone (measured:
+/// docs/performance.md, eighth pass).
+pub const MIN_LIVE_LANES: usize = 3;
+
 fn loop_config(sc: &Scenario) -> LoopConfig {
     LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits }
 }
 
-/// A group of `LANES` scenarios flown in lanes, or None where they cannot be (another plant,
-/// timing or solver; a controller that does not build: each then flies, or fails, alone).
-fn fly_group_in_lanes(group: &[Scenario], trajectory: &BuiltTrajectory) -> Option<Vec<Result<RunResult, FieldError>>> {
-    let group: &[Scenario; LANES] = group.try_into().ok()?;
+/// A group of up to `LANES` scenarios flown in lanes, or None where they cannot be (fewer than
+/// `MIN_LIVE_LANES`; another plant, timing or solver; a controller that does not build: each then
+/// flies, or fails, alone). The lanes past the group's end are padding: copies of its first
+/// flight that never move.
+fn fly_group_in_lanes(
+    group: &[Scenario],
+    trajectory: &BuiltTrajectory,
+    logging: Logging,
+) -> Option<Vec<Result<RunResult, FieldError>>> {
+    let live = group.len();
+    if !(MIN_LIVE_LANES..=LANES).contains(&live) {
+        return None;
+    }
     let cfg = loop_config(&group[0]);
     if group.iter().any(|sc| sc.plant.model != PlantKind::RigidBody || loop_config(sc) != cfg) {
         return None;
     }
+    // Lane l flies group[l]; a padding lane holds group[0] again.
+    let sc_of = |l: usize| &group[if l < live { l } else { 0 }];
     let mut plants: [RigidBody; LANES] = std::array::from_fn(|l| {
-        let sc = &group[l];
+        let sc = sc_of(l);
         RigidBody::new(sc.vehicle, sc.plant.rigid_body, sc.initial_state(trajectory), sc.solver)
     });
     if !plants.iter().all(|p| p.lanes_with(&plants[0])) {
         return None;
     }
-    let built: Vec<Box<dyn crate::control::Controller>> =
-        group.iter().map(build_controller).collect::<Result<_, _>>().ok()?;
-    let mut controllers: [Box<dyn crate::control::Controller>; LANES] = built.try_into().ok()?;
-    let empty = LoopConfig { duration_s: 0.0, ..cfg };
-    let logs: [FlightLog; LANES] =
-        std::array::from_fn(|l| sim::new_log(&plants[l], controllers[l].as_ref(), &empty, 1));
+    let built: Vec<Box<dyn Controller>> = (0..LANES).map(|l| build_controller(sc_of(l))).collect::<Result<_, _>>().ok()?;
+    let mut controllers: [Box<dyn Controller>; LANES] = built.try_into().ok()?;
+    let every: [usize; LANES] = std::array::from_fn(|l| sc_of(l).output.log_every.max(1));
+    let mut logs: [FlightLog; LANES] = std::array::from_fn(|l| {
+        // As `fly_kept` makes them: room for the kept samples, or an empty log at the loop's rate.
+        match logging {
+            Logging::Scenario if l < live => sim::new_log(&plants[l], controllers[l].as_ref(), &cfg, every[l]),
+            _ => sim::new_log(&plants[l], controllers[l].as_ref(), &LoopConfig { duration_s: 0.0, ..cfg }, 1),
+        }
+    });
     let n = sim::steps(&cfg) + 1;
-    let mut accs: [MetricsAccumulator; LANES] =
-        std::array::from_fn(|l| MetricsAccumulator::new(&metrics_config(&group[l]), cfg.control_period_s, n));
-    let disturbances = std::array::from_fn(|l| &group[l].disturbance);
-    let flown = sim::fly_lanes(&mut plants, &mut controllers, trajectory, disturbances, &cfg, &mut accs);
-    let results = logs.into_iter().zip(accs).zip(flown).map(|((log, acc), f)| {
+    let mut accs: [MetricsAccumulator; LANES] = std::array::from_fn(|l| {
+        let capacity = if l < live { n } else { 0 };
+        MetricsAccumulator::new(&metrics_config(sc_of(l)), cfg.control_period_s, capacity)
+    });
+    let disturbances = std::array::from_fn(|l| &sc_of(l).disturbance);
+    let flown = match logging {
+        Logging::Off => sim::fly_lanes_live(&mut plants, &mut controllers, trajectory, disturbances, &cfg, &mut accs, live),
+        Logging::Scenario => {
+            let (mut logs_each, mut accs_each) = (logs.each_mut().into_iter(), accs.each_mut().into_iter());
+            let mut recorders: [(Thinned<'_>, &mut MetricsAccumulator); LANES] = std::array::from_fn(|l| {
+                let log = logs_each.next().expect("one log per lane");
+                (Thinned { log, every: every[l] }, accs_each.next().expect("one accumulator per lane"))
+            });
+            sim::fly_lanes_live(&mut plants, &mut controllers, trajectory, disturbances, &cfg, &mut recorders, live)
+        }
+    };
+    let results = logs.into_iter().zip(accs).zip(flown).take(live).map(|((log, acc), f)| {
+        let f = f.expect("a live lane has flown");
         let flight = Flight { log, outcome: f.outcome, solver: f.solver, samples: f.samples };
         Ok(RunResult { flight, metrics: acc.finish(), warnings: trajectory.warnings.clone() })
     });

@@ -1,10 +1,10 @@
-//! Flights side by side in lanes (`rotorlab::fly_many_off`, `sim::fly_lanes`,
+//! Flights side by side in lanes (`rotorlab::fly_many`, `sim::fly_lanes`,
 //! `RigidBody::advance_lanes`) are the flights flown one by one, bit for bit: outcome, samples,
 //! solver counters and every metric, whatever each lane's vehicle, disturbances, controller and
 //! end.
 
 use rotorlab::run::{fly_on_logging, Logging, RunResult};
-use rotorlab::{fly_many_off, Scenario};
+use rotorlab::{fly_many, Scenario};
 
 /// The rigid-body helix with wind and a rotor loss (examples/), shortened, with `extra` TOML
 /// appended (its tables replace nothing already there: only new keys).
@@ -36,14 +36,22 @@ fn fingerprint(r: &RunResult) -> String {
 }
 
 fn assert_lanes_are_one_by_one(scs: &[Scenario]) {
+    assert_lanes_are_one_by_one_logging(scs, Logging::Off);
+}
+
+/// `fly_many` with `logging` against each scenario flown alone: the whole log (its header and
+/// every kept sample, each number to the bit) and everything else of the result.
+fn assert_lanes_are_one_by_one_logging(scs: &[Scenario], logging: Logging) {
     let trajectory = scs[0].build_trajectory().expect("the helix builds");
-    let together = fly_many_off(scs, &trajectory);
+    let together = fly_many(scs, &trajectory, logging);
     assert_eq!(together.len(), scs.len());
     for (sc, got) in scs.iter().zip(together) {
-        let want = fly_on_logging(sc, &trajectory, Logging::Off).expect("flies");
+        let want = fly_on_logging(sc, &trajectory, logging).expect("flies");
         let got = got.expect("flies");
-        assert_eq!(got.flight.log.samples.len(), 0);
-        assert_eq!(got.flight.log.controller, want.flight.log.controller, "{}", sc.name);
+        if logging == Logging::Off {
+            assert_eq!(got.flight.log.samples.len(), 0);
+        }
+        assert_eq!(format!("{:?}", got.flight.log), format!("{:?}", want.flight.log), "{}", sc.name);
         assert_eq!(fingerprint(&got), fingerprint(&want), "{}", sc.name);
     }
 }
@@ -266,4 +274,34 @@ fn three_and_five_lanes_are_each_body_alone() {
     check::<3>();
     check::<4>();
     check::<5>();
+}
+
+/// Groups shorter than four (padding lanes) and logged flights: every group size at the end of a
+/// run (remainders 0 to 3), logs thinned differently in one group, a flight that diverges.
+#[test]
+fn logged_flights_and_short_groups_in_lanes_are_their_own_flights() {
+    let flight = |i: usize| {
+        scenario(&format!("flight {i}"), |t| {
+            t["vehicle"].as_table_mut().expect("vehicle").insert("mass_kg".into(), (0.74 + 0.02 * i as f64).into());
+            t.insert("duration_s".into(), 6.0.into());
+            t.insert("metrics".into(), table("settle_time_s = 3.0"));
+            let every = [1, 7, 10, 1, 3][i % 5];
+            t.insert("output".into(), table(&format!("log_every = {every}")));
+            if i == 5 {
+                // Falls out of the bound part-way (its rotors cannot lift it).
+                t["plant"]
+                    .as_table_mut()
+                    .expect("plant")
+                    .insert("rigid_body".into(), table("rotor = { max_speed_radps = 250.0 }"));
+            }
+        })
+    };
+    let weak = flight(5);
+    let alone = fly_on_logging(&weak, &weak.build_trajectory().expect("builds"), Logging::Off).expect("flies");
+    assert!(alone.flight.outcome.diverged(), "the test's premise: flight 5 falls");
+    for n in [2, 3, 5, 6, 7] {
+        let scs: Vec<Scenario> = (0..n).map(flight).collect();
+        assert_lanes_are_one_by_one_logging(&scs, Logging::Scenario);
+        assert_lanes_are_one_by_one_logging(&scs, Logging::Off);
+    }
 }

@@ -283,11 +283,30 @@ pub fn fly_lanes<P: LanePlant, const L: usize, R: Recorder>(
     cfg: &LoopConfig,
     recorders: &mut [R; L],
 ) -> [Flown; L] {
+    fly_lanes_live(plants, controllers, trajectory, disturbances, cfg, recorders, L)
+        .map(|f| f.expect("every lane is live"))
+}
+
+/// `fly_lanes` where only the first `live` lanes fly: the others are padding (a group of fewer
+/// than L flights in registers of L lanes). A padding lane's plant never moves, its controller
+/// is never asked and its recorder never called; it needs only to be a plant that lanes with
+/// lane 0 (a clone of it will do). Returns `Some` for the live lanes, in order, `None` after.
+pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
+    plants: &mut [P; L],
+    controllers: &mut [Box<dyn Controller>; L],
+    trajectory: &dyn Trajectory,
+    disturbances: [&Disturbance; L],
+    cfg: &LoopConfig,
+    recorders: &mut [R; L],
+    live: usize,
+) -> [Option<Flown>; L] {
     let dt = cfg.control_period_s;
     let n = steps(cfg);
     let n_diag: [usize; L] = std::array::from_fn(|l| controllers[l].diagnostic_names().len().min(MAX_DIAGNOSTICS));
     let mut env: [Environment; L] = std::array::from_fn(|l| Environment::new(disturbances[l], dt));
-    let mut ended: [Option<Flown>; L] = [None; L];
+    // A padding lane starts as ended (its placeholder is dropped at the end).
+    let padding = Flown { outcome: Outcome::Completed, solver: SolverStats::default(), samples: 0 };
+    let mut ended: [Option<Flown>; L] = std::array::from_fn(|l| (l >= live).then_some(padding));
     let mut samples = [Sample::default(); L];
     let mut k = 0;
     while ended.iter().any(Option::is_none) {
@@ -321,5 +340,13 @@ pub fn fly_lanes<P: LanePlant, const L: usize, R: Recorder>(
         }
         k += 1;
     }
-    ended.map(|f| f.expect("every lane's flight has ended"))
+    let mut l = 0;
+    ended.map(|f| {
+        l += 1;
+        if l > live {
+            None
+        } else {
+            f
+        }
+    })
 }
