@@ -5,11 +5,10 @@
 use crate::contenders::Contender;
 use crate::paper::{PaperCase, PaperController, PaperSettings, PaperTrajectory, DISTURBED, TRAJECTORIES};
 use crate::RunError;
-use rayon::prelude::*;
 use rotorlab::metrics::Metrics;
 use rotorlab::scenario::{PlantKind, Scenario};
 use rotorlab::sim::Outcome;
-use rotorlab::{fly_scenario, RunResult};
+use rotorlab::{Logging, RunResult};
 
 /// Control period of the comparison, s.
 pub const PERIOD_S: f64 = 0.001;
@@ -77,27 +76,21 @@ pub fn scenario(cell: BeyondCell, c: &Contender, settings: &PaperSettings) -> Sc
     sc
 }
 
-/// Flies every cell with every contender on all cores; `each` sees each run (to write it).
+/// Flies every cell with every contender on all cores (side by side in lanes, `crate::flights`);
+/// `each` sees each run (to write it).
 pub fn run<F>(contenders: &[Contender], settings: &PaperSettings, each: F) -> Result<Vec<BeyondRow>, RunError>
 where
     F: Fn(&BeyondRow, &Scenario, &RunResult) -> Result<(), RunError> + Sync,
 {
     let jobs: Vec<(BeyondCell, &Contender)> =
         cells().into_iter().flat_map(|cell| contenders.iter().map(move |c| (cell, c))).collect();
-    jobs.par_iter()
-        .map(|(cell, c)| {
-            let sc = scenario(*cell, c, settings);
-            let r = fly_scenario(&sc)?;
-            let row = BeyondRow {
-                cell: *cell,
-                contender: c.label.clone(),
-                outcome: r.flight.outcome,
-                metrics: r.metrics.clone(),
-            };
-            each(&row, &sc, &r)?;
-            Ok(row)
-        })
-        .collect()
+    let scs: Vec<Scenario> = jobs.iter().map(|(cell, c)| scenario(*cell, c, settings)).collect();
+    crate::flights::fly_each(&scs, Logging::Scenario, |i, r| {
+        let (cell, c) = jobs[i];
+        let row = BeyondRow { cell, contender: c.label.clone(), outcome: r.flight.outcome, metrics: r.metrics.clone() };
+        each(&row, &scs[i], &r)?;
+        Ok(row)
+    })
 }
 
 /// Whether two scenarios fly the same flight: equal but for their name, their description and
@@ -157,52 +150,34 @@ where
         Case(usize, crate::paper::CaseResult),
         Row(usize, BeyondRow),
     }
-    // Flights that may share lanes (one plant, path and timing) go side by side, four at a time
-    // (`rotorlab::fly_all`; each result is its flight's alone, bit for bit); the groups, largest
-    // first, go to whichever core is free.
-    let scs: Vec<&Scenario> = flights.iter().map(|(sc, _)| *sc).collect();
-    let mut groups = rotorlab::run::lane_groups(&scs);
-    let work = |g: &Vec<usize>| -> f64 { g.iter().map(|&i| scs[i].duration_s / scs[i].control_period_s).sum() };
-    groups.sort_by(|a, b| work(b).total_cmp(&work(a)));
-    let done: Vec<Vec<Done>> = groups
-        .iter()
-        .par_bridge()
-        .map(|g| {
-            let group: Vec<Scenario> = g.iter().map(|&i| scs[i].clone()).collect();
-            let flown = rotorlab::fly_all(&group, rotorlab::Logging::Scenario);
-            let mut out = Vec::new();
-            for (&f, r) in g.iter().zip(flown) {
-                let r = r?;
-                for who in &flights[f].1 {
-                    out.push(match *who {
-                        Asker::Matrix(i) => {
-                            let cr = crate::paper::CaseResult {
-                                case: cases[i],
-                                outcome: r.flight.outcome,
-                                metrics: r.metrics.clone(),
-                                samples: r.flight.samples,
-                                scenario: matrix[i].clone(),
-                            };
-                            each_case(&cr, &r)?;
-                            Done::Case(i, cr)
-                        }
-                        Asker::Beyond(j) => {
-                            let (cell, c) = jobs[j];
-                            let row = BeyondRow {
-                                cell,
-                                contender: c.label.clone(),
-                                outcome: r.flight.outcome,
-                                metrics: r.metrics.clone(),
-                            };
-                            each_beyond(&row, &beyond[j], &r)?;
-                            Done::Row(j, row)
-                        }
-                    });
+    // Side by side in lanes where they may share them (`crate::flights`).
+    let distinct: Vec<Scenario> = flights.iter().map(|(sc, _)| (*sc).clone()).collect();
+    let done: Vec<Vec<Done>> = crate::flights::fly_each(&distinct, Logging::Scenario, |f, r| {
+        flights[f]
+            .1
+            .iter()
+            .map(|who| match *who {
+                Asker::Matrix(i) => {
+                    let cr = crate::paper::CaseResult {
+                        case: cases[i],
+                        outcome: r.flight.outcome,
+                        metrics: r.metrics.clone(),
+                        samples: r.flight.samples,
+                        scenario: matrix[i].clone(),
+                    };
+                    each_case(&cr, &r)?;
+                    Ok(Done::Case(i, cr))
                 }
-            }
-            Ok(out)
-        })
-        .collect::<Result<_, RunError>>()?;
+                Asker::Beyond(j) => {
+                    let (cell, c) = jobs[j];
+                    let row =
+                        BeyondRow { cell, contender: c.label.clone(), outcome: r.flight.outcome, metrics: r.metrics.clone() };
+                    each_beyond(&row, &beyond[j], &r)?;
+                    Ok(Done::Row(j, row))
+                }
+            })
+            .collect()
+    })?;
     let mut results: Vec<Option<crate::paper::CaseResult>> = (0..cases.len()).map(|_| None).collect();
     let mut rows: Vec<Option<BeyondRow>> = (0..jobs.len()).map(|_| None).collect();
     for d in done.into_iter().flatten() {

@@ -1,5 +1,6 @@
 //! rotorlab-experiment: campaigns over the simulation library. Contenders (`contenders`: named
-//! controller configurations, from one place), the comparison beyond the paper (`beyond`). Run folders (`run_folder`,
+//! controller configurations, from one place), the comparison beyond the paper (`beyond`), many
+//! flights on all cores in lanes (`flights`). Run folders (`run_folder`,
 //! `timeseries`, `fs`), the paper matrix and its verdicts (`paper`), the FBSC design sweep
 //! (`fbsc_sweep`), robustness to each unmodelled factor (`robustness`), Monte Carlo sweeps
 //! (`montecarlo`), statistics (`stats`), and the one place that renders results as Markdown and
@@ -9,6 +10,7 @@ pub mod beyond;
 pub mod contenders;
 pub mod error;
 pub mod fbsc_sweep;
+pub mod flights;
 pub mod fs;
 pub mod montecarlo;
 pub mod paper;

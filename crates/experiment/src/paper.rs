@@ -4,14 +4,13 @@
 
 use crate::stats::{geomean, median};
 use crate::RunError;
-use rayon::prelude::*;
 use rotorlab::control::{fbsc, BacksteppingConfig, BscGains, ControllerConfig, SwitchingConfig};
 use rotorlab::disturbance::Disturbance;
 use rotorlab::metrics::Metrics;
 use rotorlab::scenario::{Initial, PlantKind, Scenario};
 use rotorlab::sim::Outcome;
 use rotorlab::trajectory::TrajectoryConfig;
-use rotorlab::{fly_scenario, RunResult};
+use rotorlab::{Logging, RunResult};
 use serde::Serialize;
 
 /// The three controllers compared.
@@ -231,28 +230,25 @@ pub struct CaseResult {
     pub samples: usize,
 }
 
-/// Flies the cells on all cores; `each` sees every finished run (in completion order) with its
+/// Flies the cells on all cores, side by side in lanes where they share a plant, a path and a
+/// timing (`crate::flights`); `each` sees every finished run (in completion order) with its
 /// full result, to write it and report progress. The returned results are in the cells' order.
 pub fn run_cases<F>(cases: &[PaperCase], s: &PaperSettings, each: F) -> Result<Vec<CaseResult>, RunError>
 where
     F: Fn(&CaseResult, &RunResult) -> Result<(), RunError> + Sync,
 {
-    cases
-        .par_iter()
-        .map(|c| {
-            let sc = c.scenario(s);
-            let r = fly_scenario(&sc)?;
-            let cr = CaseResult {
-                case: *c,
-                outcome: r.flight.outcome,
-                metrics: r.metrics.clone(),
-                samples: r.flight.samples,
-                scenario: sc,
-            };
-            each(&cr, &r)?;
-            Ok(cr)
-        })
-        .collect()
+    let scs: Vec<Scenario> = cases.iter().map(|c| c.scenario(s)).collect();
+    crate::flights::fly_each(&scs, Logging::Scenario, |i, r| {
+        let cr = CaseResult {
+            case: cases[i],
+            outcome: r.flight.outcome,
+            metrics: r.metrics.clone(),
+            samples: r.flight.samples,
+            scenario: scs[i].clone(),
+        };
+        each(&cr, &r)?;
+        Ok(cr)
+    })
 }
 
 /// The result of `case` among `rs`.

@@ -3,7 +3,6 @@
 
 use crate::contenders::Contender;
 use crate::RunError;
-use rayon::prelude::*;
 use rotorlab::control::SwitchingConfig;
 use rotorlab::disturbance::*;
 use rotorlab::metrics::Metrics;
@@ -189,31 +188,16 @@ pub fn run_all(
 ) -> Result<(Vec<RobustnessCase>, Vec<RobustnessResult>), RunError> {
     let cs = cases();
     // Every (contender, case); those on one path side by side in lanes whatever their contender
-    // (`rotorlab::run::lane_groups`, `rotorlab::fly_all_off`), the groups on all cores.
+    // (`crate::flights`).
     let jobs: Vec<(usize, usize)> = (0..contenders.len()).flat_map(|c| (0..cs.len()).map(move |i| (c, i))).collect();
     let scs: Vec<Scenario> = jobs.iter().map(|&(ci, i)| scenario(&cs[i], &contenders[ci], duration_s)).collect();
-    let refs: Vec<&Scenario> = scs.iter().collect();
-    let groups = rotorlab::run::lane_groups(&refs)
-        .par_iter()
-        .map(|g| {
-            let group: Vec<Scenario> = g.iter().map(|&k| scs[k].clone()).collect();
-            g.iter()
-                .zip(rotorlab::fly_all_off(&group))
-                .map(|(&k, r)| {
-                    let ((ci, i), r) = (jobs[k], r?);
-                    let rr = RobustnessResult {
-                        case: i,
-                        controller: contenders[ci].label.clone(),
-                        outcome: r.flight.outcome,
-                        metrics: r.metrics,
-                    };
-                    each(&rr);
-                    Ok((i, ci, rr))
-                })
-                .collect::<Result<Vec<_>, RunError>>()
-        })
-        .collect::<Result<Vec<_>, RunError>>()?;
-    let mut res: Vec<(usize, usize, RobustnessResult)> = groups.into_iter().flatten().collect();
+    let mut res = crate::flights::fly_each(&scs, rotorlab::Logging::Off, |k, r| {
+        let (ci, i) = jobs[k];
+        let rr =
+            RobustnessResult { case: i, controller: contenders[ci].label.clone(), outcome: r.flight.outcome, metrics: r.metrics };
+        each(&rr);
+        Ok((i, ci, rr))
+    })?;
     // Case order, contenders in their order within a case.
     res.sort_by_key(|&(i, ci, _)| (i, ci));
     Ok((cs, res.into_iter().map(|(_, _, r)| r).collect()))

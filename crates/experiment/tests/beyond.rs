@@ -1,5 +1,6 @@
-//! The matrix and the flights beyond it flown together (`beyond::run_with_matrix`) give what the
-//! two calls in turn give, flying each shared flight once.
+//! The matrix and the flights beyond it flown together (`beyond::run_with_matrix`) and apart
+//! (`paper::run_cases`, `beyond::run`), side by side in lanes, give what each flight flown alone
+//! gives, flying each shared flight once.
 
 use rotorlab_experiment::beyond;
 use rotorlab_experiment::contenders;
@@ -20,16 +21,29 @@ fn flying_the_matrix_and_beyond_together_changes_no_result() {
     let keep = |logs: &Mutex<HashMap<String, String>>, id: String, log: String| {
         logs.lock().expect("no test thread panicked").insert(id, log);
     };
-    let apart = paper::run_cases(&cases, &settings, |cr, r| {
-        keep(&logs_apart, format!("case {}", cr.case.id()), log_of(r));
-        Ok(())
-    })
-    .unwrap();
-    let rows_apart = beyond::run(&contenders, &settings, |row, _, r| {
-        keep(&logs_apart, format!("row {}", row.id()), log_of(r));
-        Ok(())
-    })
-    .unwrap();
+    // The oracle: each flight flown alone, in turn.
+    let apart: Vec<_> = cases
+        .iter()
+        .map(|c| {
+            let sc = c.scenario(&settings);
+            let r = rotorlab::fly_scenario(&sc).expect("flies");
+            keep(&logs_apart, format!("case {}", c.id()), log_of(&r));
+            (*c, sc, r)
+        })
+        .collect();
+    let rows_apart: Vec<_> = beyond::cells()
+        .into_iter()
+        .flat_map(|cell| contenders.iter().map(move |c| (cell, c)))
+        .map(|(cell, c)| {
+            let sc = beyond::scenario(cell, c, &settings);
+            let r = rotorlab::fly_scenario(&sc).expect("flies");
+            keep(&logs_apart, format!("row {}", sc.name), log_of(&r));
+            (sc.name.clone(), r)
+        })
+        .collect();
+    // And the same flights through the campaign's own two calls (side by side in lanes).
+    let cases_alone = paper::run_cases(&cases, &settings, |_, _| Ok(())).unwrap();
+    let rows_alone = beyond::run(&contenders, &settings, |_, _, _| Ok(())).unwrap();
     let (seen_cases, seen_rows) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let (together, rows_together) = beyond::run_with_matrix(
         &cases,
@@ -52,16 +66,20 @@ fn flying_the_matrix_and_beyond_together_changes_no_result() {
     assert_eq!(seen_cases.into_inner(), cases.len());
     assert_eq!(seen_rows.into_inner(), rows_apart.len());
     assert_eq!(together.len(), apart.len());
-    for (a, b) in apart.iter().zip(&together) {
-        assert_eq!(a.case, b.case);
-        assert_eq!(a.scenario, b.scenario);
-        assert_eq!((a.outcome, a.samples), (b.outcome, b.samples), "{}", a.case.id());
-        assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "{}", a.case.id());
+    for (((case, sc, a), b), c) in apart.iter().zip(&together).zip(&cases_alone) {
+        for b in [b, c] {
+            assert_eq!(*case, b.case);
+            assert_eq!(*sc, b.scenario);
+            assert_eq!((a.flight.outcome, a.flight.samples), (b.outcome, b.samples), "{}", case.id());
+            assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "{}", case.id());
+        }
     }
     assert_eq!(rows_together.len(), rows_apart.len());
-    for (a, b) in rows_apart.iter().zip(&rows_together) {
-        assert_eq!((a.id(), a.outcome), (b.id(), b.outcome));
-        assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "{}", a.id());
+    for (((id, a), b), c) in rows_apart.iter().zip(&rows_together).zip(&rows_alone) {
+        for b in [b, c] {
+            assert_eq!((id.clone(), a.flight.outcome), (b.id(), b.outcome));
+            assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics), "{id}");
+        }
     }
     let (apart, together) = (logs_apart.into_inner().unwrap(), logs_together.into_inner().unwrap());
     assert_eq!(apart.len(), cases.len() + rows_apart.len());
