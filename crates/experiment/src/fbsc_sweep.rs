@@ -4,11 +4,10 @@
 
 use crate::paper::{PaperCase, PaperController, PaperSettings, PaperTrajectory};
 use crate::RunError;
-use rayon::prelude::*;
 use rotorlab::metrics::{InputMetrics, Metrics};
-use rotorlab::scenario::PlantKind;
+use rotorlab::scenario::{PlantKind, Scenario};
 use rotorlab::sim::Outcome;
-use rotorlab::{fly_scenario_logging, Logging};
+use rotorlab::Logging;
 use serde::Serialize;
 
 /// The grid of `rotorlab fbsc-sweep`.
@@ -68,20 +67,10 @@ impl SweepGrid {
     }
 }
 
-/// Flies the grid on all cores; points in grid order (period, kappa, rho). `each` is told of
-/// every finished flight (for progress).
+/// Flies the grid on all cores, side by side in lanes (`crate::flights`); points in grid order
+/// (period, kappa, rho). `each` is told of every finished flight (for progress).
 pub fn run(duration_s: f64, grid: &SweepGrid, each: &(dyn Fn(&str) + Sync)) -> Result<Vec<SweepPoint>, RunError> {
     let base = PaperSettings { duration_s, ..PaperSettings::default() };
-    let bsc: Vec<Metrics> = grid
-        .periods_s
-        .iter()
-        .map(|&t| {
-            let r =
-                fly_scenario_logging(&cell(PaperController::Bsc, t).scenario(&base), Logging::Off).map(|r| r.metrics);
-            each(&format!("bsc at {} ms", t * 1e3));
-            r
-        })
-        .collect::<Result<_, _>>()?;
     let mut points = Vec::new();
     for (pi, &t) in grid.periods_s.iter().enumerate() {
         for &kappa in &grid.layer_numbers {
@@ -90,23 +79,43 @@ pub fn run(duration_s: f64, grid: &SweepGrid, each: &(dyn Fn(&str) + Sync)) -> R
             }
         }
     }
-    points
-        .par_iter()
-        .map(|&(pi, t, kappa, rho)| {
+    // The BSC baseline of each period, then every point's FBSC flight.
+    let baselines = grid.periods_s.len();
+    let scs: Vec<Scenario> = grid
+        .periods_s
+        .iter()
+        .map(|&t| cell(PaperController::Bsc, t).scenario(&base))
+        .chain(points.iter().map(|&(_, t, kappa, rho)| {
             let s = PaperSettings { layer_number: kappa, rate_fraction: rho, ..base.clone() };
-            let r = fly_scenario_logging(&cell(PaperController::Fbsc, t).scenario(&s), Logging::Off)?;
-            each(&format!("fbsc kappa {kappa} rho {rho} at {} ms: {}", t * 1e3, r.flight.outcome));
-            let (m, b) = (&r.metrics, &bsc[pi]);
-            Ok(SweepPoint {
+            cell(PaperController::Fbsc, t).scenario(&s)
+        }))
+        .collect();
+    let flown = crate::flights::fly_each(&scs, Logging::Off, |i, r| {
+        match i.checked_sub(baselines) {
+            None => each(&format!("bsc at {} ms", grid.periods_s[i] * 1e3)),
+            Some(j) => {
+                let (_, t, kappa, rho) = points[j];
+                each(&format!("fbsc kappa {kappa} rho {rho} at {} ms: {}", t * 1e3, r.flight.outcome));
+            }
+        }
+        Ok((r.flight.outcome, r.metrics))
+    })?;
+    let (bsc, fbsc) = flown.split_at(baselines);
+    Ok(points
+        .iter()
+        .zip(fbsc)
+        .map(|(&(pi, t, kappa, rho), (outcome, m))| {
+            let b = &bsc[pi].1;
+            SweepPoint {
                 control_period_s: t,
                 layer_number: kappa,
                 rate_fraction: rho,
-                outcome: r.flight.outcome,
+                outcome: *outcome,
                 iae_xyz_after_settle: m.iae_xyz_after_settle(),
                 worst_rmse_after_settle_m: m.worst_rmse_after_settle_m(),
                 chattering_vs_bsc: ratio_sum(m, b, |i| i.total_variation_per_s),
                 energy_vs_bsc: ratio_sum(m, b, |i| i.energy),
-            })
+            }
         })
-        .collect()
+        .collect())
 }

@@ -1,6 +1,6 @@
 //! Flights side by side in lanes against the same flights one by one, to profile:
-//! `cargo run --release -p rotorlab --example profile_lanes -- [lanes|alone] [flights] [duration_s] [bsc|fbsc]`
-//! (rigid body, the paper helix, the vehicle's mass varied per flight). Prints the wall time
+//! `cargo run --release -p rotorlab --example profile_lanes -- [lanes|alone] [flights] [duration_s] [bsc|fbsc] [rigid_body|paper]`
+//! (the paper helix on the rigid body or the design model, the vehicle's mass varied per flight). Prints the wall time
 //! per flight; under `valgrind --tool=callgrind` the instructions per flight (docs/performance.md).
 
 use rotorlab::control::{BacksteppingConfig, ControllerConfig, SwitchingConfig};
@@ -19,7 +19,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let flights: usize = arg(1, "8").parse()?;
     let mut base = Scenario::paper_default();
-    base.plant.model = PlantKind::RigidBody;
+    base.plant.model = match arg(4, "rigid_body").as_str() {
+        "rigid_body" => PlantKind::RigidBody,
+        "paper" => PlantKind::Paper,
+        other => return Err(format!("{other:?}: use rigid_body or paper").into()),
+    };
     base.duration_s = arg(2, "30").parse()?;
     if arg(3, "bsc") == "fbsc" {
         base.controller = ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Fuzzy {

@@ -4,7 +4,7 @@
 use crate::control::Controller;
 use crate::error::{FieldError, Within};
 use crate::metrics::{Metrics, MetricsAccumulator, MetricsConfig};
-use crate::plant::{LanePlant, Plant, PlantKind, RigidBody};
+use crate::plant::{LanePlant, PaperModel, Plant, PlantKind, RigidBody};
 use crate::scenario::Scenario;
 use crate::sim::{self, Flight, FlightLog, LoopConfig, Recorder, Sample, Thinned, LANES};
 use crate::trajectory::{BuiltTrajectory, Trajectory};
@@ -162,10 +162,11 @@ fn fly_kept(
 }
 
 /// Flies validated scenarios on one built trajectory: result i is `fly_on_logging(&scs[i],
-/// trajectory, logging)`'s, bit for bit. Consecutive groups of `sim::LANES` rigid bodies on one
-/// loop timing and RK4 step fly side by side (`sim::fly_lanes`: their plants integrated in
-/// lanes, the reference read once for the group), and so does a last group of
-/// `MIN_LIVE_LANES` or more (its empty lanes padding); every other scenario flies on its own.
+/// trajectory, logging)`'s, bit for bit. Consecutive groups of `sim::LANES` plants of one kind
+/// (rigid bodies or design models) on one loop timing and RK4 step fly side by side
+/// (`sim::fly_lanes`: their plants integrated in lanes, the reference read once for the
+/// group), and so does a last group of `MIN_LIVE_LANES` or more (its empty lanes padding);
+/// every other scenario flies on its own.
 /// What campaigns call for many flights on one path.
 pub fn fly_many(scs: &[Scenario], trajectory: &BuiltTrajectory, logging: Logging) -> Vec<Result<RunResult, FieldError>> {
     let mut out = Vec::with_capacity(scs.len());
@@ -185,8 +186,8 @@ pub fn fly_many_off(scs: &[Scenario], trajectory: &BuiltTrajectory) -> Vec<Resul
 
 /// Validates and flies scenarios: result i is `fly_scenario_logging(&scs[i], logging)`'s, bit
 /// for bit (its error too). A run of consecutive valid scenarios with one trajectory (the same
-/// `trajectory`, `yaw` and `duration_s`) builds it once and flies through `fly_many`: rigid
-/// bodies side by side in lanes. What a campaign calls for the flights of one path (Monte
+/// `trajectory`, `yaw` and `duration_s`) builds it once and flies through `fly_many`: plants of
+/// one kind side by side in lanes. What a campaign calls for the flights of one path (Monte
 /// Carlo's vehicles, a tuning candidate's training flights, a cell's contenders).
 pub fn fly_all(scs: &[Scenario], logging: Logging) -> Vec<Result<RunResult, FieldError>> {
     let mut out: Vec<Result<RunResult, FieldError>> = Vec::with_capacity(scs.len());
@@ -260,20 +261,38 @@ fn fly_group_in_lanes(
     trajectory: &BuiltTrajectory,
     logging: Logging,
 ) -> Option<Vec<Result<RunResult, FieldError>>> {
+    let first = group.first()?;
+    if group.iter().any(|sc| sc.plant.model != first.plant.model) {
+        return None;
+    }
+    match first.plant.model {
+        PlantKind::RigidBody => fly_group_of(group, trajectory, logging, |sc| {
+            RigidBody::new(sc.vehicle, sc.plant.rigid_body, sc.initial_state(trajectory), sc.solver)
+        }),
+        PlantKind::Paper => {
+            fly_group_of(group, trajectory, logging, |sc| PaperModel::new(sc.vehicle, sc.initial_state(trajectory), sc.solver))
+        }
+    }
+}
+
+/// `fly_group_in_lanes` on plants of one kind, `build` making each (as `PlantConfig::build` does).
+fn fly_group_of<P: LanePlant>(
+    group: &[Scenario],
+    trajectory: &BuiltTrajectory,
+    logging: Logging,
+    build: impl Fn(&Scenario) -> P,
+) -> Option<Vec<Result<RunResult, FieldError>>> {
     let live = group.len();
     if !(MIN_LIVE_LANES..=LANES).contains(&live) {
         return None;
     }
     let cfg = loop_config(&group[0]);
-    if group.iter().any(|sc| sc.plant.model != PlantKind::RigidBody || loop_config(sc) != cfg) {
+    if group.iter().any(|sc| loop_config(sc) != cfg) {
         return None;
     }
     // Lane l flies group[l]; a padding lane holds group[0] again.
     let sc_of = |l: usize| &group[if l < live { l } else { 0 }];
-    let mut plants: [RigidBody; LANES] = std::array::from_fn(|l| {
-        let sc = sc_of(l);
-        RigidBody::new(sc.vehicle, sc.plant.rigid_body, sc.initial_state(trajectory), sc.solver)
-    });
+    let mut plants: [P; LANES] = std::array::from_fn(|l| build(sc_of(l)));
     if !plants.iter().all(|p| p.lanes_with(&plants[0])) {
         return None;
     }

@@ -14,6 +14,8 @@
 /// the first neglected terms, d^11/11! and d^12/12!, are below 2^-80.
 const MAX_OFFSET_RAD: f64 = 1.0 / 16.0;
 
+use crate::lanes::{Lane, Real};
+
 /// sin and cos of `a0`, and a cheap way to both near it.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SinCosNear {
@@ -39,16 +41,67 @@ impl SinCosNear {
         if d.abs() > MAX_OFFSET_RAD {
             return a.sin_cos();
         }
-        let d2 = d * d;
-        // sin d = d - d^3/3! + ... + d^9/9!, cos d = 1 - d^2/2! + ... + d^10/10! in Horner form
-        // with the coefficients as constants (a division in the chain would cost as much as libm);
-        // the error of each is below its first neglected term.
-        const S: [f64; 4] = [-1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362_880.0];
-        const C: [f64; 5] = [-0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40_320.0, -1.0 / 3_628_800.0];
-        let sd = d + d * d2 * (S[0] + d2 * (S[1] + d2 * (S[2] + d2 * S[3])));
-        let cd = 1.0 + d2 * (C[0] + d2 * (C[1] + d2 * (C[2] + d2 * (C[3] + d2 * C[4]))));
-        // The angle-addition formulas.
-        (self.s0 * cd + self.c0 * sd, self.c0 * cd - self.s0 * sd)
+        near(self.s0, self.c0, d)
+    }
+}
+
+/// (sin, cos) of a0 + d from (sin a0, cos a0) = (s0, c0), for 0 < |d| <= `MAX_OFFSET_RAD`: the
+/// one formula of `SinCosNear::at`, on one angle or on lanes of them (the same IEEE operations,
+/// so each lane is the scalar result bit for bit).
+#[inline(always)]
+fn near<T: Real>(s0: T, c0: T, d: T) -> (T, T) {
+    let k = T::splat;
+    let d2 = d * d;
+    // sin d = d - d^3/3! + ... + d^9/9!, cos d = 1 - d^2/2! + ... + d^10/10! in Horner form
+    // with the coefficients as constants (a division in the chain would cost as much as libm);
+    // the error of each is below its first neglected term.
+    const S: [f64; 4] = [-1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362_880.0];
+    const C: [f64; 5] = [-0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40_320.0, -1.0 / 3_628_800.0];
+    let sd = d + d * d2 * (k(S[0]) + d2 * (k(S[1]) + d2 * (k(S[2]) + d2 * k(S[3]))));
+    let cd = k(1.0) + d2 * (k(C[0]) + d2 * (k(C[1]) + d2 * (k(C[2]) + d2 * (k(C[3]) + d2 * k(C[4])))));
+    // The angle-addition formulas.
+    (s0 * cd + c0 * sd, c0 * cd - s0 * sd)
+}
+
+/// `SinCosNear` of L angles side by side (one base per lane): `at` gives in lane l what
+/// `near[l].at(a[l])` gives, bit for bit. Where a lane sits on its base or past the cut-over
+/// (rare: a rebase, a tumble) that lane is answered by its scalar `at`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SinCosNearLanes<V, const L: usize> {
+    near: [SinCosNear; L],
+    a0: V,
+    s0: V,
+    c0: V,
+}
+
+impl<V: Lane<L>, const L: usize> SinCosNearLanes<V, L> {
+    #[inline(always)]
+    pub(crate) fn new(near: [SinCosNear; L]) -> Self {
+        Self {
+            near,
+            a0: V::from_fn(|l| near[l].a0),
+            s0: V::from_fn(|l| near[l].s0),
+            c0: V::from_fn(|l| near[l].c0),
+        }
+    }
+
+    /// (sin a, cos a), lane by lane.
+    #[inline(always)]
+    pub(crate) fn at(&self, a: V) -> (V, V) {
+        let d = a - self.a0;
+        let (s, c) = near(self.s0, self.c0, d);
+        let dl = d.to_lanes();
+        // NaN fails the test too: its lane goes to the scalar `at`, as it would alone.
+        if dl.iter().all(|d| *d != 0.0 && d.abs() <= MAX_OFFSET_RAD) {
+            return (s, c);
+        }
+        let (mut sl, mut cl, al) = (s.to_lanes(), c.to_lanes(), a.to_lanes());
+        for l in 0..L {
+            if !(dl[l] != 0.0 && dl[l].abs() <= MAX_OFFSET_RAD) {
+                (sl[l], cl[l]) = self.near[l].at(al[l]);
+            }
+        }
+        (V::from_lanes(sl), V::from_lanes(cl))
     }
 }
 

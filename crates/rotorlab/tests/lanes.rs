@@ -305,3 +305,165 @@ fn logged_flights_and_short_groups_in_lanes_are_their_own_flights() {
         assert_lanes_are_one_by_one_logging(&scs, Logging::Off);
     }
 }
+
+/// The design model's flight of `scenario`'s helix, with `edit` after the plant is set.
+fn design(name: &str, edit: impl FnOnce(&mut toml::Table)) -> Scenario {
+    scenario(name, |t| {
+        t["plant"].as_table_mut().expect("plant").insert("model".into(), "paper".into());
+        edit(t);
+    })
+}
+
+fn design_variants(period_s: f64) -> Vec<Scenario> {
+    let period = move |t: &mut toml::Table| {
+        t.insert("control_period_s".into(), period_s.into());
+    };
+    let mass = move |m: f64| {
+        move |t: &mut toml::Table| {
+            period(t);
+            t["vehicle"].as_table_mut().expect("vehicle table").insert("mass_kg".into(), m.into());
+        }
+    };
+    vec![
+        // Dryden wind and a rotor loss (the example's).
+        design("wind, rotor loss", mass(0.8)),
+        // Calm air (no wind term at all) beside lanes with wind; the paper's sine.
+        design("calm, paper sine", |t| {
+            mass(0.76)(t);
+            let d = t["disturbance"].as_table_mut().expect("disturbance");
+            d.remove("wind");
+            d.insert("sine".into(), toml::Value::Array(vec![table("amplitude = 1.5")]));
+        }),
+        design("payload, noise, delay", |t| {
+            mass(0.84)(t);
+            let d = t["disturbance"].as_table_mut().expect("disturbance");
+            d.insert(
+                "payload".into(),
+                toml::Value::Array(vec![table("time_s = 6.0\nmass_fraction = 0.3\ncom_offset_m = [0.01, 0.0, -0.01]")]),
+            );
+            d.insert("sensing".into(), table("position_noise_m = 0.01\nrate_noise_radps = 0.02\ndelay_s = 0.002"));
+        }),
+        // Spun up hard: its angles leave the trigonometry's bases within a step (libm answers
+        // for that lane) until it falls out of the bound.
+        design("tumbling", |t| {
+            mass(0.8)(t);
+            t["initial"].as_table_mut().expect("initial").insert(
+                "euler_rate_radps".into(),
+                toml::Value::Array(vec![40.0.into(), (-25.0).into(), 60.0.into()]),
+            );
+        }),
+        design("heavy, gusty", |t| {
+            mass(0.9)(t);
+            t["disturbance"]["wind"][0].as_table_mut().expect("wind").insert("w20_mps".into(), 6.0.into());
+        }),
+        design("light", mass(0.7)),
+        design("sine and wind", |t| {
+            mass(0.78)(t);
+            t["disturbance"]
+                .as_table_mut()
+                .expect("disturbance")
+                .insert("sine".into(), toml::Value::Array(vec![table("amplitude = 1.0\nphase_rad = 0.4")]));
+        }),
+    ]
+}
+
+/// Design models in lanes (`PaperModel::advance_lanes`) are each flown alone, bit for bit: with
+/// and without wind side by side, payload, sensor noise, a tumble past the trigonometry's range,
+/// at 1 ms and at 10 ms (ten RK4 steps an interval), logged and not, groups of 3 to 7.
+#[test]
+fn design_models_in_lanes_are_their_own_flights() {
+    for period_s in [0.001, 0.01] {
+        let scs = design_variants(period_s);
+        let tumbling = &scs[3];
+        let alone = fly_on_logging(tumbling, &tumbling.build_trajectory().expect("builds"), Logging::Off).expect("flies");
+        assert!(alone.flight.samples > 2, "the test's premise: the tumbling model flies a while");
+        for n in [3, 4, 5, 7] {
+            assert_lanes_are_one_by_one_logging(&scs[..n], Logging::Scenario);
+            assert_lanes_are_one_by_one_logging(&scs[..n], Logging::Off);
+        }
+    }
+}
+
+/// The design model on the portable lanes (3 and 5) and on AVX (4): each model's state, solver
+/// counters and flight the same as alone, an inactive lane unmoved, angles fast enough to leave
+/// the trigonometry's bases mid-step in one lane.
+#[test]
+fn design_models_on_three_four_and_five_lanes_are_each_model_alone() {
+    use rotorlab::plant::{LanePlant, Loads, PaperModel, Plant};
+    use rotorlab::state::{Command, VehicleState};
+    fn check<const L: usize>() {
+        let sc = design("lanes", |_| {});
+        let models: [PaperModel; L] = std::array::from_fn(|l| {
+            let mut v = sc.vehicle;
+            v.mass_kg = 0.75 + 0.03 * l as f64;
+            let mut s = VehicleState::at_rest([0.1 * l as f64, 0.0, 1.0]);
+            if l == 1 {
+                s.euler_rate_radps = [30.0, -20.0, 5.0];
+            }
+            PaperModel::new(v, s, sc.solver)
+        });
+        let (mut together, mut alone) = (models.clone(), models);
+        let calm: [&dyn Loads; L] = [&(); L];
+        let mut active = [true; L];
+        for k in 0..400 {
+            let t = k as f64 * 2e-3;
+            if k == 200 {
+                active[L - 1] = false;
+            }
+            let cmds: [Command; L] = std::array::from_fn(|l| Command {
+                thrust_n: 7.6 + 0.1 * l as f64,
+                tau_phi_n: 0.01 * (t * 7.0).sin(),
+                tau_theta_n: -0.002,
+                tau_psi_nm: 0.001,
+            });
+            let r = PaperModel::advance_lanes(&mut together, t, t + 2e-3, &cmds, calm, active);
+            for l in 0..L {
+                if active[l] {
+                    alone[l].advance(t, t + 2e-3, &cmds[l], &()).expect("flies");
+                    assert!(r[l].is_ok());
+                }
+            }
+        }
+        for l in 0..L {
+            assert_eq!(format!("{:?}", together[l].state()), format!("{:?}", alone[l].state()), "lane {l} of {L}");
+            assert_eq!(together[l].solver_stats(), alone[l].solver_stats(), "lane {l} of {L}");
+        }
+    }
+    check::<3>();
+    check::<4>();
+    check::<5>();
+}
+
+/// A lane without wind adds no wind term, not even a zero: at rest with a velocity of -0.0 and
+/// no tilt (x'' = -a sin 0 = -0.0), a model alone keeps -0.0; beside a lane with (still) air it
+/// must too.
+#[test]
+fn a_design_model_without_wind_keeps_its_signed_zeros_beside_one_with_wind() {
+    use rotorlab::plant::{LanePlant, Loads, PaperModel, Plant};
+    use rotorlab::state::{Command, VehicleState};
+    struct StillAir;
+    impl Loads for StillAir {
+        fn has_wind(&self) -> bool {
+            true
+        }
+    }
+    let sc = design("signed zeros", |_| {});
+    let mut at_rest = VehicleState::at_rest([0.0, 0.0, 1.0]);
+    at_rest.velocity_mps = [-0.0, -0.0, 0.0];
+    let models: [PaperModel; 4] = std::array::from_fn(|_| PaperModel::new(sc.vehicle, at_rest, sc.solver));
+    let (mut together, mut alone) = (models.clone(), models);
+    let loads: [&dyn Loads; 4] = [&(), &StillAir, &(), &StillAir];
+    let hover = [Command::hover(sc.vehicle.weight_n()); 4];
+    for k in 0..10 {
+        let t = k as f64 * 1e-3;
+        let _ = PaperModel::advance_lanes(&mut together, t, t + 1e-3, &hover, loads, [true; 4]);
+        for l in 0..4 {
+            alone[l].advance(t, t + 1e-3, &hover[l], loads[l]).expect("flies");
+        }
+    }
+    assert!(alone[0].state().velocity_mps[0].is_sign_negative(), "the test's premise: -0.0 kept alone");
+    assert!(alone[1].state().velocity_mps[0].is_sign_positive(), "the test's premise: still air adds +0.0");
+    for l in 0..4 {
+        assert_eq!(format!("{:?}", together[l].state()), format!("{:?}", alone[l].state()), "lane {l}");
+    }
+}

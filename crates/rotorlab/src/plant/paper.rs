@@ -1,10 +1,11 @@
 //! The paper's design model, spec section 1 (eqs 3-8 corrected, 27, 31, 38, 61).
 
-use super::{Command, Loads, Plant, StageLoads, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
-use crate::ode::{Solver, SolverConfig, SolverFailure, SolverStats};
+use super::{Command, LanePlant, Loads, Plant, StageLoads, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
+use crate::lanes::{Lane, Lanes, Real};
+use crate::ode::{rk4_step, Solver, SolverConfig, SolverFailure, SolverStats};
 use crate::plant::rotor::{Mixer, RotorParams};
-use crate::trig::SinCosFollow;
-use crate::vehicle::{BCoeffs, VehicleParams};
+use crate::trig::{SinCosFollow, SinCosNear, SinCosNearLanes};
+use crate::vehicle::VehicleParams;
 
 /// State layout: (x, y, z, phi, theta, psi, x', y', z', phi', theta', psi').
 pub const N: usize = 12;
@@ -51,33 +52,98 @@ impl PaperModel {
     #[inline]
     pub fn derivative(p: &VehicleParams, x: &[f64; N], cmd: &Command, delta: [f64; 4], dx: &mut [f64; N]) {
         let trig = [x[3].sin_cos(), x[4].sin_cos()];
-        Self::derivative_with(p, &p.b_coeffs(), cmd.thrust_n / p.mass_kg, x, trig, cmd, delta, dx)
+        Interval::new(p, cmd, [0.0; 3]).derivative(x, trig, delta, dx);
     }
 
-    /// `derivative` with the B coefficients of `p` and the thrust acceleration `a` = u_s / m,
-    /// m/s^2, computed once by the caller (per interval, not per stage: the division sat on
-    /// every stage's chain) and the sines and cosines of phi and theta, `trig`, given.
-    #[allow(clippy::too_many_arguments)]
+    /// The set-up of one control interval: the payload's and the rotors' effect on the command,
+    /// the interval's constants, and the trigonometry bases of phi and theta. The stages stay
+    /// within milliradians of the interval's start, and it within 1/16 rad of a base libm was
+    /// asked for at some earlier interval: their trigonometry comes from it (rounding-level,
+    /// crate::trig).
     #[inline(always)]
-    fn derivative_with(
-        p: &VehicleParams,
-        b: &BCoeffs,
-        a: f64,
-        x: &[f64; N],
-        trig: [(f64, f64); 2],
-        cmd: &Command,
-        delta: [f64; 4],
-        dx: &mut [f64; N],
-    ) {
+    fn begin_interval(&mut self, cmd: &Command, loads: &dyn Loads) -> (Interval, [SinCosNear; 2]) {
+        let p = loads.payload().apply_to(&self.params);
+        let eta = loads.rotor_effectiveness();
+        let cmd = if eta == [1.0; 4] {
+            *cmd
+        } else {
+            let f = self.mixer.command_to_forces(cmd);
+            self.mixer.forces_to_command(&std::array::from_fn(|i| f[i] * eta[i]))
+        };
+        let bases = [self.trig[0].base_near(self.x[3]), self.trig[1].base_near(self.x[4])];
+        (Interval::new(&p, &cmd, self.wind_drag_nspm), bases)
+    }
+}
+
+/// What the derivative of one control interval needs, of one vehicle (`T = f64`) or of L side by
+/// side in lanes (`T: Lane<L>`, each lane the scalar numbers bit for bit).
+#[derive(Debug, Clone, Copy)]
+struct Interval<T = f64> {
+    /// The thrust acceleration u_s / m, m/s^2, computed once per interval (the division sat on
+    /// every stage's chain).
+    accel_mps2: T,
+    gravity_mps2: T,
+    /// B1..B6 (spec section 1).
+    b: [T; 6],
+    /// (tau_phi, tau_theta, tau_psi) held, N m.
+    tau_nm: [T; 3],
+    /// Equivalent drag of the wind force, N s/m, and the mass it accelerates, kg.
+    wind_drag_nspm: [T; 3],
+    mass_kg: T,
+}
+
+impl Interval {
+    fn new(p: &VehicleParams, cmd: &Command, wind_drag_nspm: [f64; 3]) -> Self {
+        let b = p.b_coeffs();
+        Self {
+            accel_mps2: cmd.thrust_n / p.mass_kg,
+            gravity_mps2: p.gravity_mps2,
+            b: [b.b1, b.b2, b.b3, b.b4, b.b5, b.b6],
+            tau_nm: [cmd.tau_phi_n, cmd.tau_theta_n, cmd.tau_psi_nm],
+            wind_drag_nspm,
+            mass_kg: p.mass_kg,
+        }
+    }
+}
+
+impl<T: Real> Interval<T> {
+    /// L intervals side by side.
+    #[inline(always)]
+    fn gather<const L: usize>(iv: &[Interval; L]) -> Self
+    where
+        T: Lane<L>,
+    {
+        Self {
+            accel_mps2: T::from_fn(|l| iv[l].accel_mps2),
+            gravity_mps2: T::from_fn(|l| iv[l].gravity_mps2),
+            b: std::array::from_fn(|i| T::from_fn(|l| iv[l].b[i])),
+            tau_nm: std::array::from_fn(|i| T::from_fn(|l| iv[l].tau_nm[i])),
+            wind_drag_nspm: std::array::from_fn(|i| T::from_fn(|l| iv[l].wind_drag_nspm[i])),
+            mass_kg: T::from_fn(|l| iv[l].mass_kg),
+        }
+    }
+
+    /// The time derivative with the sines and cosines of phi and theta, `trig`, given.
+    #[inline(always)]
+    fn derivative(&self, x: &[T; N], trig: [(T, T); 2], delta: [T; 4], dx: &mut [T; N]) {
         let [(s_phi, c_phi), (s_theta, c_theta)] = trig;
         let (dphi, dtheta, dpsi) = (x[9], x[10], x[11]);
+        let (a, b, tau) = (self.accel_mps2, &self.b, &self.tau_nm);
         dx[..6].copy_from_slice(&x[6..]);
         dx[6] = -a * s_theta; // x''
         dx[7] = a * c_theta * s_phi; // y''
-        dx[8] = a * c_theta * c_phi - p.gravity_mps2 + delta[0]; // z'', eq (27)
-        dx[9] = dtheta * dpsi * b.b5 + b.b6 * cmd.tau_phi_n + delta[1]; // phi'', eq (61)
-        dx[10] = dphi * dpsi * b.b3 + b.b4 * cmd.tau_theta_n + delta[2]; // theta'', eq (38) corrected
-        dx[11] = dphi * dtheta * b.b1 + b.b2 * cmd.tau_psi_nm + delta[3]; // psi'', eq (31)
+        dx[8] = a * c_theta * c_phi - self.gravity_mps2 + delta[0]; // z'', eq (27)
+        dx[9] = dtheta * dpsi * b[4] + b[5] * tau[0] + delta[1]; // phi'', eq (61)
+        dx[10] = dphi * dpsi * b[2] + b[3] * tau[1] + delta[2]; // theta'', eq (38) corrected
+        dx[11] = dphi * dtheta * b[0] + b[1] * tau[2] + delta[3]; // psi'', eq (31)
+    }
+
+    /// The wind's drag acceleration D w / m on x'', y'', z''.
+    #[inline(always)]
+    fn add_wind(&self, wind_mps: [T; 3], dx: &mut [T; N]) {
+        for i in 0..3 {
+            dx[6 + i] += self.wind_drag_nspm[i] * wind_mps[i] / self.mass_kg;
+        }
     }
 }
 
@@ -97,30 +163,14 @@ impl Plant for PaperModel {
     }
 
     fn advance(&mut self, t0: f64, t1: f64, cmd: &Command, loads: &dyn Loads) -> Result<(), SolverFailure> {
-        let p = loads.payload().apply_to(&self.params);
-        let eta = loads.rotor_effectiveness();
-        let cmd = if eta == [1.0; 4] {
-            *cmd
-        } else {
-            let f = self.mixer.command_to_forces(cmd);
-            self.mixer.forces_to_command(&std::array::from_fn(|i| f[i] * eta[i]))
-        };
-        let d = self.wind_drag_nspm;
-        let b = p.b_coeffs();
-        let a = cmd.thrust_n / p.mass_kg;
+        let (iv, [phi0, theta0]) = self.begin_interval(cmd, loads);
         let mut at = StageLoads::new(loads);
-        // The stages stay within milliradians of the interval's start, and it within 1/16 rad of
-        // a base libm was asked for at some earlier interval: their trigonometry comes from it
-        // (rounding-level, crate::trig).
-        let (phi0, theta0) = (self.trig[0].base_near(self.x[3]), self.trig[1].base_near(self.x[4]));
         let mut f = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
             let (accel, w) = at.at(t);
             let trig = [phi0.at(x[3]), theta0.at(x[4])];
-            PaperModel::derivative_with(&p, &b, a, x, trig, &cmd, accel, dx);
+            iv.derivative(x, trig, accel, dx);
             if at.has_wind() {
-                for i in 0..3 {
-                    dx[6 + i] += d[i] * w[i] / p.mass_kg;
-                }
+                iv.add_wind(w, dx);
             }
         };
         self.solver.advance(&mut f, &mut |_| {}, t0, t1, &mut self.x)
@@ -129,6 +179,185 @@ impl Plant for PaperModel {
     fn solver_stats(&self) -> SolverStats {
         self.solver.stats
     }
+}
+
+impl LanePlant for PaperModel {
+    /// Whether these design models can be integrated side by side: both on RK4 with one step.
+    fn lanes_with(&self, other: &PaperModel) -> bool {
+        let rk4 = |m: &PaperModel| match m.solver.config {
+            SolverConfig::Rk4 { step_s } => Some(step_s.to_bits()),
+            SolverConfig::Dopri5 { .. } => None,
+        };
+        rk4(self).is_some() && rk4(self) == rk4(other)
+    }
+
+    /// `Plant::advance` of L design models at once, their states in lanes (`crate::lanes`):
+    /// model l ends where its own `advance(t0, t1, &cmds[l], loads[l])` would, bit for bit, with
+    /// the same solver counters and trigonometry bases (test `tests/lanes.rs`). Only the models
+    /// with `active[l]` move. Models that are not `lanes_with` each other are advanced one by one.
+    fn advance_lanes<const L: usize>(
+        models: &mut [PaperModel; L],
+        t0: f64,
+        t1: f64,
+        cmds: &[Command; L],
+        loads: [&dyn Loads; L],
+        active: [bool; L],
+    ) -> [Result<(), SolverFailure>; L] {
+        let mut out = [Ok(()); L];
+        let Some(first) = active.iter().position(|a| *a) else { return out };
+        if !models.iter().all(|m| m.lanes_with(&models[first])) {
+            for l in (0..L).filter(|l| active[*l]) {
+                out[l] = models[l].advance(t0, t1, &cmds[l], loads[l]);
+            }
+            return out;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if L == 4 && std::arch::is_x86_feature_detected!("avx") {
+            if let (Ok(m4), Ok(c4), Ok(l4), Ok(a4)) = (
+                <&mut [PaperModel; 4]>::try_from(&mut models[..]),
+                <&[Command; 4]>::try_from(&cmds[..]),
+                <[&dyn Loads; 4]>::try_from(&loads[..]),
+                <[bool; 4]>::try_from(&active[..]),
+            ) {
+                // SAFETY: the CPU has AVX (checked just above).
+                let r = unsafe { advance_lanes_avx(m4, t0, t1, c4, l4, a4, first) };
+                return std::array::from_fn(|l| r[l]);
+            }
+        }
+        advance_lanes_with::<Lanes<L>, L>(models, t0, t1, cmds, loads, active, first)
+    }
+}
+
+/// `advance_lanes` of four models compiled for AVX, on `lanes::F64x4`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn advance_lanes_avx(
+    models: &mut [PaperModel; 4],
+    t0: f64,
+    t1: f64,
+    cmds: &[Command; 4],
+    loads: [&dyn Loads; 4],
+    active: [bool; 4],
+    first: usize,
+) -> [Result<(), SolverFailure>; 4] {
+    advance_lanes_with::<crate::lanes::F64x4, 4>(models, t0, t1, cmds, loads, active, first)
+}
+
+/// The right-hand side of one control interval of L models in lanes: each lane's loads at the
+/// stage time (asked lane by lane, where any lane's loads vary), the trigonometry near each
+/// lane's bases, the derivative, and the wind's drag in the lanes that have wind (a lane without
+/// wind adds nothing, as its model alone adds nothing: not even a zero, which would turn a -0.0
+/// into a +0.0).
+struct Stages<'a, V: Real, const L: usize> {
+    loads: [StageLoads<'a>; L],
+    varies: bool,
+    wind: [bool; L],
+    interval: Interval<V>,
+    trig: [SinCosNearLanes<V, L>; 2],
+}
+
+impl<V: Lane<L>, const L: usize> crate::ode::Rhs<V, N> for Stages<'_, V, L> {
+    #[inline(always)]
+    fn eval(&mut self, t: f64, x: &[V; N], dx: &mut [V; N]) {
+        let zero = V::splat(0.0);
+        let (mut accel, mut wind) = ([zero; 4], [zero; 3]);
+        if self.varies {
+            let mut a = [[0.0; L]; 4];
+            let mut w = [[0.0; L]; 3];
+            for (l, at) in self.loads.iter_mut().enumerate() {
+                let (al, wl) = at.at(t);
+                for i in 0..4 {
+                    a[i][l] = al[i];
+                }
+                for i in 0..3 {
+                    w[i][l] = wl[i];
+                }
+            }
+            accel = a.map(V::from_lanes);
+            wind = w.map(V::from_lanes);
+        }
+        let trig = [self.trig[0].at(x[3]), self.trig[1].at(x[4])];
+        self.interval.derivative(x, trig, accel, dx);
+        if self.wind.iter().all(|w| *w) {
+            self.interval.add_wind(wind, dx);
+        } else if self.wind.iter().any(|w| *w) {
+            let mut with = *dx;
+            self.interval.add_wind(wind, &mut with);
+            for i in 6..9 {
+                let (w, d) = (with[i].to_lanes(), dx[i].to_lanes());
+                dx[i] = V::from_fn(|l| if self.wind[l] { w[l] } else { d[l] });
+            }
+        }
+    }
+}
+
+/// The body of `advance_lanes`: each lane's set-up of `advance`, then `Solver::advance`'s RK4
+/// loop on the lanes.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn advance_lanes_with<V: Lane<L>, const L: usize>(
+    models: &mut [PaperModel; L],
+    t0: f64,
+    t1: f64,
+    cmds: &[Command; L],
+    loads: [&dyn Loads; L],
+    active: [bool; L],
+    first: usize,
+) -> [Result<(), SolverFailure>; L] {
+    // An inactive lane flies a copy of lane `first` (finite numbers, thrown away); its model's
+    // trigonometry bases are not moved.
+    let src: [usize; L] = std::array::from_fn(|l| if active[l] { l } else { first });
+    let mut set_up: [Option<(Interval, [SinCosNear; 2])>; L] = [None; L];
+    for l in (0..L).filter(|l| active[*l]) {
+        set_up[l] = Some(models[l].begin_interval(&cmds[l], loads[l]));
+    }
+    let set_up: [(Interval, [SinCosNear; 2]); L] =
+        std::array::from_fn(|l| set_up[src[l]].expect("an active lane was set up"));
+    let interval = Interval::<V>::gather(&std::array::from_fn(|l| set_up[l].0));
+    let trig = [0, 1].map(|a| SinCosNearLanes::new(std::array::from_fn(|l| set_up[l].1[a])));
+    let stage_loads: [StageLoads<'_>; L] = std::array::from_fn(|l| StageLoads::new(loads[src[l]]));
+    let varies = stage_loads.iter().any(StageLoads::varies);
+    let wind = std::array::from_fn(|l| stage_loads[l].has_wind());
+    let mut f = Stages { loads: stage_loads, varies, wind, interval, trig };
+    let mut x: [V; N] = std::array::from_fn(|i| V::from_fn(|l| models[src[l]].x[i]));
+    let SolverConfig::Rk4 { step_s } = models[first].solver.config else { unreachable!("lanes_with admits RK4 only") };
+    // As `Solver::advance` cuts the interval.
+    let n = ((t1 - t0) / step_s - 1e-9).ceil().max(1.0) as u64;
+    let h = (t1 - t0) / n as f64;
+    let mut out = [Ok(()); L];
+    let mut running = active;
+    for i in 0..n {
+        let t = t0 + i as f64 * h;
+        rk4_step(&mut f, t, h, &mut x);
+        // x * 0 is 0 for a finite x, NaN otherwise: one sum per lane says whether all are finite.
+        let mut zero_if_finite = V::splat(0.0);
+        for v in &x {
+            zero_if_finite += *v * V::splat(0.0);
+        }
+        let finite = zero_if_finite.to_lanes();
+        for l in 0..L {
+            if !running[l] {
+                continue;
+            }
+            let stats = &mut models[l].solver.stats;
+            stats.steps += 1;
+            stats.evaluations += 4;
+            if finite[l] != 0.0 || finite[l].is_nan() {
+                out[l] = Err(SolverFailure::NonFinite { t: t + h });
+                running[l] = false;
+            }
+        }
+    }
+    for (i, v) in x.iter().enumerate() {
+        let v = v.to_lanes();
+        for l in 0..L {
+            if active[l] {
+                models[l].x[i] = v[l];
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]
