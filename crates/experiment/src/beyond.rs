@@ -170,8 +170,12 @@ where
                 }
                 Asker::Beyond(j) => {
                     let (cell, c) = jobs[j];
-                    let row =
-                        BeyondRow { cell, contender: c.label.clone(), outcome: r.flight.outcome, metrics: r.metrics.clone() };
+                    let row = BeyondRow {
+                        cell,
+                        contender: c.label.clone(),
+                        outcome: r.flight.outcome,
+                        metrics: r.metrics.clone(),
+                    };
                     each_beyond(&row, &beyond[j], &r)?;
                     Ok(Done::Row(j, row))
                 }

@@ -193,8 +193,12 @@ pub fn run_all(
     let scs: Vec<Scenario> = jobs.iter().map(|&(ci, i)| scenario(&cs[i], &contenders[ci], duration_s)).collect();
     let mut res = crate::flights::fly_each(&scs, rotorlab::Logging::Off, |k, r| {
         let (ci, i) = jobs[k];
-        let rr =
-            RobustnessResult { case: i, controller: contenders[ci].label.clone(), outcome: r.flight.outcome, metrics: r.metrics };
+        let rr = RobustnessResult {
+            case: i,
+            controller: contenders[ci].label.clone(),
+            outcome: r.flight.outcome,
+            metrics: r.metrics,
+        };
         each(&rr);
         Ok((i, ci, rr))
     })?;

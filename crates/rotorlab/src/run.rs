@@ -168,7 +168,11 @@ fn fly_kept(
 /// group), and so does a last group of `MIN_LIVE_LANES` or more (its empty lanes padding);
 /// every other scenario flies on its own.
 /// What campaigns call for many flights on one path.
-pub fn fly_many(scs: &[Scenario], trajectory: &BuiltTrajectory, logging: Logging) -> Vec<Result<RunResult, FieldError>> {
+pub fn fly_many(
+    scs: &[Scenario],
+    trajectory: &BuiltTrajectory,
+    logging: Logging,
+) -> Vec<Result<RunResult, FieldError>> {
     let mut out = Vec::with_capacity(scs.len());
     for group in scs.chunks(LANES) {
         match fly_group_in_lanes(group, trajectory, logging) {
@@ -269,9 +273,9 @@ fn fly_group_in_lanes(
         PlantKind::RigidBody => fly_group_of(group, trajectory, logging, |sc| {
             RigidBody::new(sc.vehicle, sc.plant.rigid_body, sc.initial_state(trajectory), sc.solver)
         }),
-        PlantKind::Paper => {
-            fly_group_of(group, trajectory, logging, |sc| PaperModel::new(sc.vehicle, sc.initial_state(trajectory), sc.solver))
-        }
+        PlantKind::Paper => fly_group_of(group, trajectory, logging, |sc| {
+            PaperModel::new(sc.vehicle, sc.initial_state(trajectory), sc.solver)
+        }),
     }
 }
 
@@ -296,7 +300,8 @@ fn fly_group_of<P: LanePlant>(
     if !plants.iter().all(|p| p.lanes_with(&plants[0])) {
         return None;
     }
-    let built: Vec<Box<dyn Controller>> = (0..LANES).map(|l| build_controller(sc_of(l))).collect::<Result<_, _>>().ok()?;
+    let built: Vec<Box<dyn Controller>> =
+        (0..LANES).map(|l| build_controller(sc_of(l))).collect::<Result<_, _>>().ok()?;
     let mut controllers: [Box<dyn Controller>; LANES] = built.try_into().ok()?;
     let every: [usize; LANES] = std::array::from_fn(|l| sc_of(l).output.log_every.max(1));
     let mut logs: [FlightLog; LANES] = std::array::from_fn(|l| {
@@ -313,7 +318,9 @@ fn fly_group_of<P: LanePlant>(
     });
     let disturbances = std::array::from_fn(|l| &sc_of(l).disturbance);
     let flown = match logging {
-        Logging::Off => sim::fly_lanes_live(&mut plants, &mut controllers, trajectory, disturbances, &cfg, &mut accs, live),
+        Logging::Off => {
+            sim::fly_lanes_live(&mut plants, &mut controllers, trajectory, disturbances, &cfg, &mut accs, live)
+        }
         Logging::Scenario => {
             let (mut logs_each, mut accs_each) = (logs.each_mut().into_iter(), accs.each_mut().into_iter());
             let mut recorders: [(Thinned<'_>, &mut MetricsAccumulator); LANES] = std::array::from_fn(|l| {

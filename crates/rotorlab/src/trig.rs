@@ -77,12 +77,7 @@ pub(crate) struct SinCosNearLanes<V, const L: usize> {
 impl<V: Lane<L>, const L: usize> SinCosNearLanes<V, L> {
     #[inline(always)]
     pub(crate) fn new(near: [SinCosNear; L]) -> Self {
-        Self {
-            near,
-            a0: V::from_fn(|l| near[l].a0),
-            s0: V::from_fn(|l| near[l].s0),
-            c0: V::from_fn(|l| near[l].c0),
-        }
+        Self { near, a0: V::from_fn(|l| near[l].a0), s0: V::from_fn(|l| near[l].s0), c0: V::from_fn(|l| near[l].c0) }
     }
 
     /// (sin a, cos a), lane by lane.

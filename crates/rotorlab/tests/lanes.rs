@@ -347,10 +347,10 @@ fn design_variants(period_s: f64) -> Vec<Scenario> {
         // for that lane) until it falls out of the bound.
         design("tumbling", |t| {
             mass(0.8)(t);
-            t["initial"].as_table_mut().expect("initial").insert(
-                "euler_rate_radps".into(),
-                toml::Value::Array(vec![40.0.into(), (-25.0).into(), 60.0.into()]),
-            );
+            t["initial"]
+                .as_table_mut()
+                .expect("initial")
+                .insert("euler_rate_radps".into(), toml::Value::Array(vec![40.0.into(), (-25.0).into(), 60.0.into()]));
         }),
         design("heavy, gusty", |t| {
             mass(0.9)(t);
@@ -375,7 +375,8 @@ fn design_models_in_lanes_are_their_own_flights() {
     for period_s in [0.001, 0.01] {
         let scs = design_variants(period_s);
         let tumbling = &scs[3];
-        let alone = fly_on_logging(tumbling, &tumbling.build_trajectory().expect("builds"), Logging::Off).expect("flies");
+        let alone =
+            fly_on_logging(tumbling, &tumbling.build_trajectory().expect("builds"), Logging::Off).expect("flies");
         assert!(alone.flight.samples > 2, "the test's premise: the tumbling model flies a while");
         for n in [3, 4, 5, 7] {
             assert_lanes_are_one_by_one_logging(&scs[..n], Logging::Scenario);
