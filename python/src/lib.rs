@@ -449,15 +449,17 @@ fn pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
-/// Flies many scenarios in parallel with the GIL released; the results are identical to flying
-/// them one by one, for any `threads`.
+/// Flies many scenarios in parallel with the GIL released, those that share a plant kind, a
+/// path and a timing side by side in lanes (`rotorlab_experiment::flights`); the results are
+/// identical to flying them one by one, for any `threads`.
 #[pyfunction]
 #[pyo3(signature = (scenarios, threads=None))]
 fn fly_many(py: Python<'_>, scenarios: Vec<PyScenario>, threads: Option<usize>) -> PyResult<Vec<PyFlight>> {
-    use rayon::prelude::*;
+    use rotorlab_experiment::flights::fly_each_result;
     let p = pool(threads)?;
     let scs: Vec<Scenario> = scenarios.into_iter().map(|s| s.inner).collect();
-    let results = py.allow_threads(|| p.install(|| scs.par_iter().map(rotorlab::fly_scenario).collect::<Vec<_>>()));
+    let results = py.allow_threads(|| p.install(|| fly_each_result(&scs, rotorlab::Logging::Scenario, |_, r| Ok(r))));
+    let results = results.map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     results.into_iter().map(|r| flight(r.map_err(value_error)?)).collect()
 }
 

@@ -6,6 +6,7 @@
 
 use crate::RunError;
 use rayon::prelude::*;
+use rotorlab::error::FieldError;
 use rotorlab::{Logging, RunResult, Scenario};
 
 /// Flies `scs` keeping what `logging` asks for, and hands each result with its index to `each`
@@ -15,6 +16,16 @@ pub fn fly_each<T: Send>(
     scs: &[Scenario],
     logging: Logging,
     each: impl Fn(usize, RunResult) -> Result<T, RunError> + Sync,
+) -> Result<Vec<T>, RunError> {
+    fly_each_result(scs, logging, |i, r| each(i, r?))
+}
+
+/// `fly_each` handing `each` every flight's result, a scenario's error too (result i is
+/// `rotorlab::fly_scenario_logging(&scs[i], logging)`'s); only `each`'s own error ends it.
+pub fn fly_each_result<T: Send>(
+    scs: &[Scenario],
+    logging: Logging,
+    each: impl Fn(usize, Result<RunResult, FieldError>) -> Result<T, RunError> + Sync,
 ) -> Result<Vec<T>, RunError> {
     let refs: Vec<&Scenario> = scs.iter().collect();
     let mut groups = rotorlab::run::lane_groups(&refs);
@@ -28,7 +39,7 @@ pub fn fly_each<T: Send>(
             let group: Vec<Scenario> = g.iter().map(|&i| scs[i].clone()).collect();
             g.iter()
                 .zip(rotorlab::fly_all(&group, logging))
-                .map(|(&i, r)| Ok((i, each(i, r?)?)))
+                .map(|(&i, r)| Ok((i, each(i, r)?)))
                 .collect::<Result<Vec<_>, RunError>>()
         })
         .collect::<Result<_, RunError>>()?;
