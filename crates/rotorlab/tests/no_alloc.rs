@@ -150,44 +150,53 @@ fn a_flight_allocates_nothing_per_step() {
     assert_eq!(checked, 42);
 }
 
-/// Allocations made by `sim::fly_lanes` for four rigid bodies (masses 0.78-0.84 kg) with the
-/// streaming metrics, everything built before the count starts.
+/// Allocations made by `sim::fly_lanes` for four plants of `sc`'s kind (masses 0.78-0.84 kg)
+/// with the streaming metrics, everything built before the count starts.
 fn lane_allocations(sc: &Scenario) -> u64 {
-    use rotorlab::plant::RigidBody;
-    let tr = sc.build_trajectory().unwrap();
-    let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
-    let mut plants: [RigidBody; 4] = std::array::from_fn(|l| {
-        let mut v = sc.vehicle;
-        v.mass_kg = 0.78 + 0.02 * l as f64;
-        RigidBody::new(v, sc.plant.rigid_body, sc.initial_state(&tr), sc.solver)
-    });
-    let mut controllers: [Box<dyn Controller>; 4] =
-        std::array::from_fn(|_| rotorlab::run::build_controller(sc).unwrap());
-    let mut accs: [MetricsAccumulator; 4] = std::array::from_fn(|_| {
-        MetricsAccumulator::new(&rotorlab::run::metrics_config(sc), sc.control_period_s, sim::steps(&cfg) + 1)
-    });
-    let disturbances = [&sc.disturbance; 4];
-    COUNT.with(|c| c.set(0));
-    ON.with(|o| o.set(true));
-    let flown = sim::fly_lanes(&mut plants, &mut controllers, &tr, disturbances, &cfg, &mut accs);
-    ON.with(|o| o.set(false));
-    assert!(flown.iter().all(|f| !f.outcome.diverged()), "{}: {:?}", sc.name, flown.map(|f| f.outcome));
-    COUNT.with(Cell::get)
+    use rotorlab::plant::{LanePlant, PaperModel, RigidBody};
+    fn count<P: LanePlant>(sc: &Scenario, build: impl Fn(rotorlab::vehicle::VehicleParams) -> P) -> u64 {
+        let tr = sc.build_trajectory().unwrap();
+        let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
+        let mut plants: [P; 4] = std::array::from_fn(|l| {
+            let mut v = sc.vehicle;
+            v.mass_kg = 0.78 + 0.02 * l as f64;
+            build(v)
+        });
+        let mut controllers: [Box<dyn Controller>; 4] =
+            std::array::from_fn(|_| rotorlab::run::build_controller(sc).unwrap());
+        let mut accs: [MetricsAccumulator; 4] = std::array::from_fn(|_| {
+            MetricsAccumulator::new(&rotorlab::run::metrics_config(sc), sc.control_period_s, sim::steps(&cfg) + 1)
+        });
+        let disturbances = [&sc.disturbance; 4];
+        COUNT.with(|c| c.set(0));
+        ON.with(|o| o.set(true));
+        let flown = sim::fly_lanes(&mut plants, &mut controllers, &tr, disturbances, &cfg, &mut accs);
+        ON.with(|o| o.set(false));
+        assert!(flown.iter().all(|f| !f.outcome.diverged()), "{}: {:?}", sc.name, flown.map(|f| f.outcome));
+        COUNT.with(Cell::get)
+    }
+    let start = sc.initial_state(&sc.build_trajectory().unwrap());
+    match sc.plant.model {
+        PlantKind::RigidBody => count(sc, |v| RigidBody::new(v, sc.plant.rigid_body, start, sc.solver)),
+        PlantKind::Paper => count(sc, |v| PaperModel::new(v, start, sc.solver)),
+    }
 }
 
 #[test]
 fn flights_in_lanes_allocate_nothing_per_step() {
     let disturbed = disturbed();
-    for disturbance in [Disturbance::none(), disturbed] {
-        let mut sc = Scenario::paper_default();
-        sc.plant.model = PlantKind::RigidBody;
-        sc.disturbance = disturbance;
-        sc.initial = rotorlab::scenario::Initial::OnReference;
-        sc.metrics.settle_time_s = 0.1;
-        sc.duration_s = 0.25;
-        let short = lane_allocations(&sc);
-        sc.duration_s = 0.5;
-        let long = lane_allocations(&sc);
-        assert_eq!(short, long, "{short} allocations for 250 steps in lanes, {long} for 500");
+    for model in [PlantKind::RigidBody, PlantKind::Paper] {
+        for disturbance in [Disturbance::none(), disturbed.clone()] {
+            let mut sc = Scenario::paper_default();
+            sc.plant.model = model;
+            sc.disturbance = disturbance;
+            sc.initial = rotorlab::scenario::Initial::OnReference;
+            sc.metrics.settle_time_s = 0.1;
+            sc.duration_s = 0.25;
+            let short = lane_allocations(&sc);
+            sc.duration_s = 0.5;
+            let long = lane_allocations(&sc);
+            assert_eq!(short, long, "{model:?}: {short} allocations for 250 steps in lanes, {long} for 500");
+        }
     }
 }
