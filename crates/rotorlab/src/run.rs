@@ -237,16 +237,23 @@ pub fn may_share_lanes(a: &Scenario, b: &Scenario) -> bool {
 /// that may share lanes with each other (`may_share_lanes`) in order of first appearance, each
 /// such class cut into groups of `LANES` (its last group shorter). A campaign that flies its
 /// flights in any order (each result is its own flight's) hands `fly_all` one group at a time.
+/// A scenario is looked for among the `LANE_CLASSES_SEARCHED` classes seen last (so that many
+/// scenarios on as many paths cost no quadratic time; one whose class is older starts a new one:
+/// fewer shared lanes, the same results).
 pub fn lane_groups(scs: &[&Scenario]) -> Vec<Vec<usize>> {
     let mut classes: Vec<Vec<usize>> = Vec::new();
     for (i, sc) in scs.iter().enumerate() {
-        match classes.iter_mut().find(|c| may_share_lanes(scs[c[0]], sc)) {
+        let recent = classes.len().saturating_sub(LANE_CLASSES_SEARCHED);
+        match classes[recent..].iter_mut().rev().find(|c| may_share_lanes(scs[c[0]], sc)) {
             Some(c) => c.push(i),
             None => classes.push(vec![i]),
         }
     }
     classes.iter().flat_map(|c| c.chunks(LANES).map(<[usize]>::to_vec)).collect()
 }
+
+/// How many of the latest classes `lane_groups` looks a scenario up in.
+pub const LANE_CLASSES_SEARCHED: usize = 32;
 
 /// The smallest group flown in lanes: fewer flights gain nothing over flying alone (measured:
 /// docs/performance.md, eighth pass).

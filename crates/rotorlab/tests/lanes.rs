@@ -468,3 +468,40 @@ fn a_design_model_without_wind_keeps_its_signed_zeros_beside_one_with_wind() {
         assert_eq!(format!("{:?}", together[l].state()), format!("{:?}", alone[l].state()), "lane {l}");
     }
 }
+
+/// `lane_groups`: classes of one plant kind, path and timing in order of first appearance,
+/// whatever the controllers, cut into fours.
+#[test]
+fn lane_groups_are_classes_of_plant_path_and_timing_cut_into_fours() {
+    use rotorlab::run::lane_groups;
+    let rigid = |i: usize| {
+        scenario(&format!("rigid {i}"), |t| {
+            if i % 2 == 1 {
+                t.insert("controller".into(), table("kind = \"se3\""));
+            }
+        })
+    };
+    let circle = scenario("circle", |t| {
+        t.insert(
+            "trajectory".into(),
+            table("kind = \"circle\"\nradius_m = 1.0\nangular_rate_radps = 0.5\naltitude_m = 1.0"),
+        );
+    });
+    let paper = design("design", |_| {});
+    let slow = scenario("10 ms", |t| {
+        t.insert("control_period_s".into(), 0.01.into());
+    });
+    let scs = [rigid(0), rigid(1), circle.clone(), paper.clone(), rigid(2), slow, rigid(3), rigid(4), paper, circle];
+    let refs: Vec<&Scenario> = scs.iter().collect();
+    assert_eq!(lane_groups(&refs), vec![vec![0, 1, 4, 6], vec![7], vec![2, 9], vec![3, 8], vec![5]]);
+    // Many scenarios on as many paths: each its own group, in order.
+    let many: Vec<Scenario> = (0..100)
+        .map(|i| {
+            let mut sc = rigid(0);
+            sc.duration_s = 5.0 + i as f64 * 0.01;
+            sc
+        })
+        .collect();
+    let refs: Vec<&Scenario> = many.iter().collect();
+    assert_eq!(lane_groups(&refs), (0..100).map(|i| vec![i]).collect::<Vec<_>>());
+}
