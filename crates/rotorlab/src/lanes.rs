@@ -126,6 +126,29 @@ pub trait Lane<const L: usize>: Real {
     }
 }
 
+/// L states side by side: element i of lane l is `xs[l][i]`.
+#[inline(always)]
+pub(crate) fn gather<V: Lane<L>, const L: usize, const N: usize>(xs: [&[f64; N]; L]) -> [V; N] {
+    std::array::from_fn(|i| V::from_fn(|l| xs[l][i]))
+}
+
+/// Lane l of `x` into `into[l]`, for the lanes with `active[l]` (the others are left as they were).
+#[inline(always)]
+pub(crate) fn scatter<V: Lane<L>, const L: usize, const N: usize>(
+    x: &[V; N],
+    active: [bool; L],
+    into: [&mut [f64; N]; L],
+) {
+    for (i, v) in x.iter().enumerate() {
+        let v = v.to_lanes();
+        for l in 0..L {
+            if active[l] {
+                into[l][i] = v[l];
+            }
+        }
+    }
+}
+
 /// One vehicle is one lane: the scalar flight runs the lanes' code on `f64`.
 impl Lane<1> for f64 {
     #[inline(always)]
@@ -155,7 +178,7 @@ impl<const L: usize> Lane<L> for Lanes<L> {
 /// `f64`, so the same numbers (test `avx_lanes_are_the_scalar_operations`).
 ///
 /// Crate-private, and only for code that runs inside a `#[target_feature(enable = "avx")]`
-/// function entered after `is_x86_feature_detected!("avx")` (`plant::rigid_body`'s lanes):
+/// function entered after `is_x86_feature_detected!("avx")` (the plants' lanes):
 /// elsewhere its instructions could be missing from the CPU.
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy, Debug)]

@@ -335,6 +335,53 @@ pub fn rk4_step<T: Real, const N: usize>(f: &mut impl Rhs<T, N>, t: f64, h: f64,
     }
 }
 
+/// `Solver::advance`'s RK4 on L states side by side in lanes (`crate::lanes`): [t0, t1] cut as
+/// it cuts it into steps of at most `step_s`, `post` after each step, and each lane with
+/// `active[l]` counted in `stats[l]` as its own `advance` counts it, its first non-finite state
+/// its failure (later steps of that lane are computed and not counted: its flight ends there).
+/// The lanes whose `active` is false are neither counted nor fail.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn rk4_lanes<V: crate::lanes::Lane<L>, const L: usize, const N: usize>(
+    f: &mut impl Rhs<V, N>,
+    mut post: impl FnMut(&mut [V; N]),
+    x: &mut [V; N],
+    t0: f64,
+    t1: f64,
+    step_s: f64,
+    active: [bool; L],
+    stats: [&mut SolverStats; L],
+) -> [Result<(), SolverFailure>; L] {
+    // As `Solver::advance` cuts the interval.
+    let n = ((t1 - t0) / step_s - 1e-9).ceil().max(1.0) as u64;
+    let h = (t1 - t0) / n as f64;
+    let mut out = [Ok(()); L];
+    let mut running = active;
+    for i in 0..n {
+        let t = t0 + i as f64 * h;
+        rk4_step(f, t, h, x);
+        post(x);
+        // x * 0 is 0 for a finite x, NaN otherwise: one sum per lane says whether all are finite.
+        let mut zero_if_finite = V::splat(0.0);
+        for v in x.iter() {
+            zero_if_finite += *v * V::splat(0.0);
+        }
+        let finite = zero_if_finite.to_lanes();
+        for l in 0..L {
+            if !running[l] {
+                continue;
+            }
+            stats[l].steps += 1;
+            stats[l].evaluations += 4;
+            if finite[l] != 0.0 || finite[l].is_nan() {
+                out[l] = Err(SolverFailure::NonFinite { t: t + h });
+                running[l] = false;
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

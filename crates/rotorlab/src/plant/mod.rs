@@ -204,6 +204,61 @@ pub trait Plant: Send {
     fn solver_stats(&self) -> SolverStats;
 }
 
+/// One control interval of L plants side by side: from `t0` to `t1`, each active plant's command
+/// and loads; `first` is the first active lane (an inactive lane computes a copy of it).
+#[derive(Clone, Copy)]
+pub(crate) struct LaneStep<'a, const L: usize> {
+    pub t0: f64,
+    pub t1: f64,
+    pub cmds: &'a [Command; L],
+    pub loads: [&'a dyn Loads; L],
+    pub active: [bool; L],
+    pub first: usize,
+}
+
+/// Each lane's `Plant::advance` result.
+pub(crate) type LaneResults<const L: usize> = [Result<(), SolverFailure>; L];
+
+/// What every `LanePlant::advance_lanes` does around its lanes: nothing without an active lane;
+/// each active plant alone (`Plant::advance`) where they are not all `lanes_with` the first;
+/// four plants through `avx` (a function compiled for AVX, on `lanes::F64x4`) on a CPU that has
+/// it; otherwise `portable` (on `lanes::Lanes<L>`). The same numbers on every path.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn advance_lanes_by<P: LanePlant, const L: usize>(
+    plants: &mut [P; L],
+    t0: f64,
+    t1: f64,
+    cmds: &[Command; L],
+    loads: [&dyn Loads; L],
+    active: [bool; L],
+    #[cfg(target_arch = "x86_64")] avx: unsafe fn(&mut [P; 4], LaneStep<'_, 4>) -> LaneResults<4>,
+    portable: fn(&mut [P; L], LaneStep<'_, L>) -> LaneResults<L>,
+) -> LaneResults<L> {
+    let mut out = [Ok(()); L];
+    let Some(first) = active.iter().position(|a| *a) else { return out };
+    if !plants.iter().all(|p| p.lanes_with(&plants[first])) {
+        for l in (0..L).filter(|l| active[*l]) {
+            out[l] = plants[l].advance(t0, t1, &cmds[l], loads[l]);
+        }
+        return out;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if L == 4 && std::arch::is_x86_feature_detected!("avx") {
+        if let (Ok(p4), Ok(c4), Ok(l4), Ok(a4)) = (
+            <&mut [P; 4]>::try_from(&mut plants[..]),
+            <&[Command; 4]>::try_from(&cmds[..]),
+            <[&dyn Loads; 4]>::try_from(&loads[..]),
+            <[bool; 4]>::try_from(&active[..]),
+        ) {
+            let step = LaneStep { t0, t1, cmds: c4, loads: l4, active: a4, first };
+            // SAFETY: the CPU has AVX (checked just above), all `avx` asks of it.
+            let r = unsafe { avx(p4, step) };
+            return std::array::from_fn(|l| r[l]);
+        }
+    }
+    portable(plants, LaneStep { t0, t1, cmds, loads, active, first })
+}
+
 /// A plant of which several flights can be integrated at once, side by side in lanes
 /// (`crate::lanes`; `sim::fly_lanes` flies them): what Monte Carlo and tuning need many of.
 pub trait LanePlant: Plant + Sized {

@@ -1,8 +1,9 @@
 //! The paper's design model, spec section 1 (eqs 3-8 corrected, 27, 31, 38, 61).
 
-use super::{Command, LanePlant, Loads, Plant, StageLoads, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
-use crate::lanes::{Lane, Lanes, Real};
-use crate::ode::{rk4_step, Solver, SolverConfig, SolverFailure, SolverStats};
+use super::DEFAULT_DRAG_COEFFS_NSPM;
+use super::{advance_lanes_by, Command, LanePlant, LaneStep, Loads, Plant, StageLoads, VehicleState};
+use crate::lanes::{gather, scatter, Lane, Lanes, Real};
+use crate::ode::{rk4_lanes, Solver, SolverConfig, SolverFailure, SolverStats};
 use crate::plant::rotor::{Mixer, RotorParams};
 use crate::trig::{SinCosFollow, SinCosNear, SinCosNearLanes};
 use crate::vehicle::VehicleParams;
@@ -203,45 +204,25 @@ impl LanePlant for PaperModel {
         loads: [&dyn Loads; L],
         active: [bool; L],
     ) -> [Result<(), SolverFailure>; L] {
-        let mut out = [Ok(()); L];
-        let Some(first) = active.iter().position(|a| *a) else { return out };
-        if !models.iter().all(|m| m.lanes_with(&models[first])) {
-            for l in (0..L).filter(|l| active[*l]) {
-                out[l] = models[l].advance(t0, t1, &cmds[l], loads[l]);
-            }
-            return out;
-        }
-        #[cfg(target_arch = "x86_64")]
-        if L == 4 && std::arch::is_x86_feature_detected!("avx") {
-            if let (Ok(m4), Ok(c4), Ok(l4), Ok(a4)) = (
-                <&mut [PaperModel; 4]>::try_from(&mut models[..]),
-                <&[Command; 4]>::try_from(&cmds[..]),
-                <[&dyn Loads; 4]>::try_from(&loads[..]),
-                <[bool; 4]>::try_from(&active[..]),
-            ) {
-                // SAFETY: the CPU has AVX (checked just above).
-                let r = unsafe { advance_lanes_avx(m4, t0, t1, c4, l4, a4, first) };
-                return std::array::from_fn(|l| r[l]);
-            }
-        }
-        advance_lanes_with::<Lanes<L>, L>(models, t0, t1, cmds, loads, active, first)
+        advance_lanes_by(
+            models,
+            t0,
+            t1,
+            cmds,
+            loads,
+            active,
+            #[cfg(target_arch = "x86_64")]
+            advance_lanes_avx,
+            advance_lanes_with::<Lanes<L>, L>,
+        )
     }
 }
 
 /// `advance_lanes` of four models compiled for AVX, on `lanes::F64x4`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn advance_lanes_avx(
-    models: &mut [PaperModel; 4],
-    t0: f64,
-    t1: f64,
-    cmds: &[Command; 4],
-    loads: [&dyn Loads; 4],
-    active: [bool; 4],
-    first: usize,
-) -> [Result<(), SolverFailure>; 4] {
-    advance_lanes_with::<crate::lanes::F64x4, 4>(models, t0, t1, cmds, loads, active, first)
+unsafe fn advance_lanes_avx(models: &mut [PaperModel; 4], step: LaneStep<'_, 4>) -> [Result<(), SolverFailure>; 4] {
+    advance_lanes_with::<crate::lanes::F64x4, 4>(models, step)
 }
 
 /// The right-hand side of one control interval of L models in lanes: each lane's loads at the
@@ -295,16 +276,11 @@ impl<V: Lane<L>, const L: usize> crate::ode::Rhs<V, N> for Stages<'_, V, L> {
 /// The body of `advance_lanes`: each lane's set-up of `advance`, then `Solver::advance`'s RK4
 /// loop on the lanes.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn advance_lanes_with<V: Lane<L>, const L: usize>(
     models: &mut [PaperModel; L],
-    t0: f64,
-    t1: f64,
-    cmds: &[Command; L],
-    loads: [&dyn Loads; L],
-    active: [bool; L],
-    first: usize,
+    step: LaneStep<'_, L>,
 ) -> [Result<(), SolverFailure>; L] {
+    let LaneStep { t0, t1, cmds, loads, active, first } = step;
     // An inactive lane flies a copy of lane `first` (finite numbers, thrown away); its model's
     // trigonometry bases are not moved.
     let src: [usize; L] = std::array::from_fn(|l| if active[l] { l } else { first });
@@ -320,43 +296,11 @@ fn advance_lanes_with<V: Lane<L>, const L: usize>(
     let varies = stage_loads.iter().any(StageLoads::varies);
     let wind = std::array::from_fn(|l| stage_loads[l].has_wind());
     let mut f = Stages { loads: stage_loads, varies, wind, interval, trig };
-    let mut x: [V; N] = std::array::from_fn(|i| V::from_fn(|l| models[src[l]].x[i]));
+    let mut x: [V; N] = gather(std::array::from_fn(|l| &models[src[l]].x));
     let SolverConfig::Rk4 { step_s } = models[first].solver.config else { unreachable!("lanes_with admits RK4 only") };
-    // As `Solver::advance` cuts the interval.
-    let n = ((t1 - t0) / step_s - 1e-9).ceil().max(1.0) as u64;
-    let h = (t1 - t0) / n as f64;
-    let mut out = [Ok(()); L];
-    let mut running = active;
-    for i in 0..n {
-        let t = t0 + i as f64 * h;
-        rk4_step(&mut f, t, h, &mut x);
-        // x * 0 is 0 for a finite x, NaN otherwise: one sum per lane says whether all are finite.
-        let mut zero_if_finite = V::splat(0.0);
-        for v in &x {
-            zero_if_finite += *v * V::splat(0.0);
-        }
-        let finite = zero_if_finite.to_lanes();
-        for l in 0..L {
-            if !running[l] {
-                continue;
-            }
-            let stats = &mut models[l].solver.stats;
-            stats.steps += 1;
-            stats.evaluations += 4;
-            if finite[l] != 0.0 || finite[l].is_nan() {
-                out[l] = Err(SolverFailure::NonFinite { t: t + h });
-                running[l] = false;
-            }
-        }
-    }
-    for (i, v) in x.iter().enumerate() {
-        let v = v.to_lanes();
-        for l in 0..L {
-            if active[l] {
-                models[l].x[i] = v[l];
-            }
-        }
-    }
+    let stats = models.each_mut().map(|m| &mut m.solver.stats);
+    let out = rk4_lanes(&mut f, |_| {}, &mut x, t0, t1, step_s, active, stats);
+    scatter(&x, active, models.each_mut().map(|m| &mut m.x));
     out
 }
 

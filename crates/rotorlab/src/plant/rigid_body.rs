@@ -5,10 +5,11 @@
 //! with the Z-X-Y sequence R = Rz(psi) Rx(a) Ry(b), phi = -a and theta = -b.
 
 use super::rotor::{roll_pitch_torques, Frame, Mixer, RotorParams, SPIN};
-use super::{Command, LanePlant, Loads, Payload, Plant, StageLoads, VehicleState, DEFAULT_DRAG_COEFFS_NSPM};
+use super::DEFAULT_DRAG_COEFFS_NSPM;
+use super::{advance_lanes_by, Command, LanePlant, LaneStep, Loads, Payload, Plant, StageLoads, VehicleState};
 use crate::error::{FieldError, Within};
-use crate::lanes::{Lane, Lanes, Real};
-use crate::ode::{rk4_step, Solver, SolverConfig, SolverFailure, SolverStats};
+use crate::lanes::{gather, scatter, Lane, Lanes, Real};
+use crate::ode::{rk4_lanes, Solver, SolverConfig, SolverFailure, SolverStats};
 pub use crate::state::{attitude_from_paper_euler, body_rates_from_paper, paper_euler};
 use crate::vehicle::VehicleParams;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -491,42 +492,18 @@ impl LanePlant for RigidBody {
         loads: [&dyn Loads; L],
         active: [bool; L],
     ) -> [Result<(), SolverFailure>; L] {
-        let mut out = [Ok(()); L];
-        let Some(first) = active.iter().position(|a| *a) else { return out };
-        if !bodies.iter().all(|b| b.lanes_with(&bodies[first])) {
-            for l in (0..L).filter(|l| active[*l]) {
-                out[l] = bodies[l].advance(t0, t1, &cmds[l], loads[l]);
-            }
-            return out;
-        }
-        #[cfg(target_arch = "x86_64")]
-        if L == 4 && std::arch::is_x86_feature_detected!("avx") {
-            if let (Ok(b4), Ok(c4), Ok(l4), Ok(a4)) = (
-                <&mut [RigidBody; 4]>::try_from(&mut bodies[..]),
-                <&[Command; 4]>::try_from(&cmds[..]),
-                <[&dyn Loads; 4]>::try_from(&loads[..]),
-                <[bool; 4]>::try_from(&active[..]),
-            ) {
-                let step = LaneStep { t0, t1, cmds: c4, loads: l4, active: a4, first };
-                // SAFETY: the CPU has AVX (checked just above).
-                let r = unsafe { advance_lanes_avx(b4, step) };
-                return std::array::from_fn(|l| r[l]);
-            }
-        }
-        advance_lanes_with::<Lanes<L>, L>(bodies, LaneStep { t0, t1, cmds, loads, active, first })
+        advance_lanes_by(
+            bodies,
+            t0,
+            t1,
+            cmds,
+            loads,
+            active,
+            #[cfg(target_arch = "x86_64")]
+            advance_lanes_avx,
+            advance_lanes_with::<Lanes<L>, L>,
+        )
     }
-}
-
-/// One control interval of L bodies side by side: from `t0` to `t1`, each active body's command
-/// and loads; `first` is the first active lane.
-#[derive(Clone, Copy)]
-struct LaneStep<'a, const L: usize> {
-    t0: f64,
-    t1: f64,
-    cmds: &'a [Command; L],
-    loads: [&'a dyn Loads; L],
-    active: [bool; L],
-    first: usize,
 }
 
 /// The right-hand side of one control interval, of one body (`V = f64`, L = 1) or of L in lanes:
@@ -609,45 +586,12 @@ fn advance_lanes_with<V: Lane<L>, const L: usize>(
     let range = |b: &RigidBody| (b.params.rotor.min_speed_radps, b.params.rotor.max_speed_radps);
     let wmin = V::from_fn(|l| range(&bodies[src[l]]).0);
     let wmax = V::from_fn(|l| range(&bodies[src[l]]).1);
-    let mut x: [V; N] = std::array::from_fn(|i| V::from_fn(|l| bodies[src[l]].x[i]));
+    let mut x: [V; N] = gather(std::array::from_fn(|l| &bodies[src[l]].x));
     let mut f = Stages::new(std::array::from_fn(|l| loads[src[l]]), interval, w_cmd);
     let SolverConfig::Rk4 { step_s } = bodies[first].solver.config else { unreachable!("lanes_with admits RK4 only") };
-    // As `Solver::advance` cuts the interval.
-    let n = ((t1 - t0) / step_s - 1e-9).ceil().max(1.0) as u64;
-    let h = (t1 - t0) / n as f64;
-    let mut out = [Ok(()); L];
-    let mut running = active;
-    for i in 0..n {
-        let t = t0 + i as f64 * h;
-        rk4_step(&mut f, t, h, &mut x);
-        renormalise(&mut x, wmin, wmax);
-        // x * 0 is 0 for a finite x, NaN otherwise: one sum per lane says whether all are finite.
-        let mut zero_if_finite = V::splat(0.0);
-        for v in &x {
-            zero_if_finite += *v * V::splat(0.0);
-        }
-        let finite = zero_if_finite.to_lanes();
-        for l in 0..L {
-            if !running[l] {
-                continue;
-            }
-            let stats = &mut bodies[l].solver.stats;
-            stats.steps += 1;
-            stats.evaluations += 4;
-            if finite[l] != 0.0 || finite[l].is_nan() {
-                out[l] = Err(SolverFailure::NonFinite { t: t + h });
-                running[l] = false;
-            }
-        }
-    }
-    for (i, v) in x.iter().enumerate() {
-        let v = v.to_lanes();
-        for l in 0..L {
-            if active[l] {
-                bodies[l].x[i] = v[l];
-            }
-        }
-    }
+    let stats = bodies.each_mut().map(|b| &mut b.solver.stats);
+    let out = rk4_lanes(&mut f, |x| renormalise(x, wmin, wmax), &mut x, t0, t1, step_s, active, stats);
+    scatter(&x, active, bodies.each_mut().map(|b| &mut b.x));
     out
 }
 
