@@ -66,6 +66,17 @@ impl SolverConfig {
     }
 }
 
+impl SolverConfig {
+    /// Whether flights on these two solvers can be integrated side by side in lanes: both RK4
+    /// with one step (Dormand-Prince's step sizes are each flight's own).
+    pub fn lanes_with(&self, other: &SolverConfig) -> bool {
+        match (self, other) {
+            (SolverConfig::Rk4 { step_s: a }, SolverConfig::Rk4 { step_s: b }) => a.to_bits() == b.to_bits(),
+            _ => false,
+        }
+    }
+}
+
 /// Counters for what the integrator did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct SolverStats {

@@ -16,6 +16,7 @@ pub use rotor::{Frame, Mixer, RotorParams};
 
 pub use crate::state::{Command, VehicleState};
 
+use crate::lanes::Lane;
 use crate::ode::{SolverConfig, SolverFailure, SolverStats};
 use crate::vehicle::VehicleParams;
 use serde::{Deserialize, Serialize};
@@ -169,6 +170,31 @@ impl<'a> StageLoads<'a> {
             }
         }
         (self.accel_now, self.wind_mps)
+    }
+
+    /// The external accelerations and wind of L lanes at stage time `t`, asked lane by lane
+    /// where `varies` (any lane's loads vary), else zeros (no lane's do).
+    #[inline(always)]
+    pub(crate) fn lanes_at<V: Lane<L>, const L: usize>(
+        loads: &mut [StageLoads<'_>; L],
+        varies: bool,
+        t: f64,
+    ) -> ([V; 4], [V; 3]) {
+        if !varies {
+            return ([V::splat(0.0); 4], [V::splat(0.0); 3]);
+        }
+        let mut a = [[0.0; L]; 4];
+        let mut w = [[0.0; L]; 3];
+        for (l, at) in loads.iter_mut().enumerate() {
+            let (al, wl) = at.at(t);
+            for i in 0..4 {
+                a[i][l] = al[i];
+            }
+            for i in 0..3 {
+                w[i][l] = wl[i];
+            }
+        }
+        (a.map(V::from_lanes), w.map(V::from_lanes))
     }
 
     /// Whether there is wind at all.

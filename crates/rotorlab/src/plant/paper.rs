@@ -185,11 +185,7 @@ impl Plant for PaperModel {
 impl LanePlant for PaperModel {
     /// Whether these design models can be integrated side by side: both on RK4 with one step.
     fn lanes_with(&self, other: &PaperModel) -> bool {
-        let rk4 = |m: &PaperModel| match m.solver.config {
-            SolverConfig::Rk4 { step_s } => Some(step_s.to_bits()),
-            SolverConfig::Dopri5 { .. } => None,
-        };
-        rk4(self).is_some() && rk4(self) == rk4(other)
+        self.solver.config.lanes_with(&other.solver.config)
     }
 
     /// `Plant::advance` of L design models at once, their states in lanes (`crate::lanes`):
@@ -241,23 +237,7 @@ struct Stages<'a, V: Real, const L: usize> {
 impl<V: Lane<L>, const L: usize> crate::ode::Rhs<V, N> for Stages<'_, V, L> {
     #[inline(always)]
     fn eval(&mut self, t: f64, x: &[V; N], dx: &mut [V; N]) {
-        let zero = V::splat(0.0);
-        let (mut accel, mut wind) = ([zero; 4], [zero; 3]);
-        if self.varies {
-            let mut a = [[0.0; L]; 4];
-            let mut w = [[0.0; L]; 3];
-            for (l, at) in self.loads.iter_mut().enumerate() {
-                let (al, wl) = at.at(t);
-                for i in 0..4 {
-                    a[i][l] = al[i];
-                }
-                for i in 0..3 {
-                    w[i][l] = wl[i];
-                }
-            }
-            accel = a.map(V::from_lanes);
-            wind = w.map(V::from_lanes);
-        }
+        let (accel, wind) = StageLoads::lanes_at(&mut self.loads, self.varies, t);
         let trig = [self.trig[0].at(x[3]), self.trig[1].at(x[4])];
         self.interval.derivative(x, trig, accel, dx);
         if self.wind.iter().all(|w| *w) {

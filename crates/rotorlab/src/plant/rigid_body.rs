@@ -467,12 +467,7 @@ impl LanePlant for RigidBody {
     /// Whether these rigid bodies can be integrated side by side by `advance_lanes`: each on
     /// RK4 with one step size, of one frame, all with or all without products of inertia.
     fn lanes_with(&self, other: &RigidBody) -> bool {
-        let rk4 = |b: &RigidBody| match b.solver.config {
-            SolverConfig::Rk4 { step_s } => Some(step_s.to_bits()),
-            SolverConfig::Dopri5 { .. } => None,
-        };
-        rk4(self).is_some()
-            && rk4(self) == rk4(other)
+        self.solver.config.lanes_with(&other.solver.config)
             && self.mixer.frame == other.mixer.frame
             && (self.params.products_of_inertia == [0.0; 3]) == (other.params.products_of_inertia == [0.0; 3])
     }
@@ -530,24 +525,7 @@ impl<'a, V: Lane<L>, const L: usize> Stages<'a, V, L> {
 impl<V: Lane<L>, const L: usize> crate::ode::Rhs<V, N> for Stages<'_, V, L> {
     #[inline(always)]
     fn eval(&mut self, t: f64, s: &[V; N], ds: &mut [V; N]) {
-        let zero = V::splat(0.0);
-        let (mut accel, mut wind) = ([zero; 4], [zero; 3]);
-        if self.varies {
-            let at = &mut self.loads;
-            let mut a = [[0.0; L]; 4];
-            let mut w = [[0.0; L]; 3];
-            for (l, at) in at.iter_mut().enumerate() {
-                let (al, wl) = at.at(t);
-                for i in 0..4 {
-                    a[i][l] = al[i];
-                }
-                for i in 0..3 {
-                    w[i][l] = wl[i];
-                }
-            }
-            accel = a.map(V::from_lanes);
-            wind = w.map(V::from_lanes);
-        }
+        let (accel, wind) = StageLoads::lanes_at(&mut self.loads, self.varies, t);
         self.interval.derivative(s, &self.w_cmd, accel, wind, ds)
     }
 }
