@@ -158,13 +158,7 @@ where
             .iter()
             .map(|who| match *who {
                 Asker::Matrix(i) => {
-                    let cr = crate::paper::CaseResult {
-                        case: cases[i],
-                        outcome: r.flight.outcome,
-                        metrics: r.metrics.clone(),
-                        samples: r.flight.samples,
-                        scenario: matrix[i].clone(),
-                    };
+                    let cr = crate::paper::CaseResult::of(cases[i], &matrix[i], &r);
                     each_case(&cr, &r)?;
                     Ok(Done::Case(i, cr))
                 }

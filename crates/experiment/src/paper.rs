@@ -230,6 +230,19 @@ pub struct CaseResult {
     pub samples: usize,
 }
 
+impl CaseResult {
+    /// Cell `case`, flown as `scenario`, with result `r`.
+    pub fn of(case: PaperCase, scenario: &Scenario, r: &RunResult) -> Self {
+        CaseResult {
+            case,
+            outcome: r.flight.outcome,
+            metrics: r.metrics.clone(),
+            samples: r.flight.samples,
+            scenario: scenario.clone(),
+        }
+    }
+}
+
 /// Flies the cells on all cores, side by side in lanes where they share a plant, a path and a
 /// timing (`crate::flights`); `each` sees every finished run (in completion order) with its
 /// full result, to write it and report progress. The returned results are in the cells' order.
@@ -239,13 +252,7 @@ where
 {
     let scs: Vec<Scenario> = cases.iter().map(|c| c.scenario(s)).collect();
     crate::flights::fly_each(&scs, Logging::Scenario, |i, r| {
-        let cr = CaseResult {
-            case: cases[i],
-            outcome: r.flight.outcome,
-            metrics: r.metrics.clone(),
-            samples: r.flight.samples,
-            scenario: scs[i].clone(),
-        };
+        let cr = CaseResult::of(cases[i], &scs[i], &r);
         each(&cr, &r)?;
         Ok(cr)
     })
