@@ -78,3 +78,69 @@ fn bad_specs_name_the_field() {
         assert!(e.key.starts_with(key), "expected `{key}`, got `{e}`");
     }
 }
+
+/// The oracle: point x's cost on `flights`, each flight built and flown alone.
+fn alone(spec: &TuneSpec, flights: &[Scenario], x: &[f64]) -> (f64, Vec<f64>) {
+    use rotorlab_experiment::tune::run::{combine, flight_cost};
+    let per: Vec<f64> = flights
+        .iter()
+        .map(|base| {
+            let flown =
+                spec.scenario(base, x).ok().map(|sc| (rotorlab::fly_scenario_logging(&sc, rotorlab::Logging::Off), sc));
+            match flown {
+                Some((Ok(r), sc)) => {
+                    flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s)
+                }
+                _ => 2.0 * spec.divergence_penalty,
+            }
+        })
+        .collect();
+    (combine(spec.combine, &per), per)
+}
+
+fn bits(c: &(f64, Vec<f64>)) -> (u64, Vec<u64>) {
+    (c.0.to_bits(), c.1.iter().map(|v| v.to_bits()).collect())
+}
+
+/// A generation evaluated together (its candidates' flights side by side in lanes, on all cores)
+/// costs what each point's flights flown alone cost, flight by flight: the step example's
+/// training and test flights, and the tuned PID's rigid-body flights (three per path: lanes
+/// across candidates).
+#[test]
+fn a_generation_evaluated_together_costs_what_each_point_does_alone() {
+    use rotorlab_experiment::tune::run::{evaluate, evaluate_all};
+    let (s, _) = spec(10);
+    let n = s.parameters.len();
+    // Points in the unit box; one far outside it.
+    let xs: Vec<Vec<f64>> = (0..7)
+        .map(|j| (0..n).map(|i| if j == 6 { 3.0 } else { ((j * 7 + i * 3) % 10) as f64 / 9.0 }).collect())
+        .collect();
+    for flights in [&s.train, &s.test] {
+        let together = evaluate_all(&s, flights, &xs);
+        assert_eq!(together.len(), xs.len());
+        for (x, c) in xs.iter().zip(&together) {
+            assert_eq!(bits(c), bits(&alone(&s, flights, x)), "{x:?}");
+            assert_eq!(bits(c), bits(&evaluate(&s, flights, x)), "{x:?}");
+        }
+    }
+    let text = std::fs::read_to_string(examples().join("tuned/pid.toml")).unwrap();
+    let spec = TuneSpec::from_toml_str(&text, &examples().join("tuned"), &contenders::defaults()).unwrap();
+    let m = spec.parameters.len();
+    let xs: Vec<Vec<f64>> = (0..5).map(|j| (0..m).map(|i| ((j + 2 * i) % 5) as f64 / 4.0).collect()).collect();
+    let short: Vec<Scenario> = spec
+        .train
+        .iter()
+        .map(|sc| {
+            let mut sc = sc.clone();
+            sc.duration_s = 3.0;
+            sc.metrics.settle_time_s = sc.metrics.settle_time_s.min(1.5);
+            sc
+        })
+        .collect();
+    assert!(short.len() >= 6 && short[0].plant.model == rotorlab::scenario::PlantKind::RigidBody, "the premise");
+    let together = evaluate_all(&spec, &short, &xs);
+    assert_eq!(together.len(), xs.len());
+    for (x, c) in xs.iter().zip(&together) {
+        assert_eq!(bits(c), bits(&alone(&spec, &short, x)), "{x:?}");
+    }
+}

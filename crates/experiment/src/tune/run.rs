@@ -6,7 +6,6 @@ use super::cmaes::{CmaesSettings, CmaesState};
 use super::spec::{Combine, CostWeights, TuneSpec};
 use crate::fs::write_text_durable;
 use crate::RunError;
-use rayon::prelude::*;
 use rotorlab::metrics::Metrics;
 use rotorlab::sim::Outcome;
 use rotorlab::{fly_scenario_logging, Logging, Scenario};
@@ -47,23 +46,41 @@ pub fn combine(c: Combine, costs: &[f64]) -> f64 {
     }
 }
 
-/// The cost of a point on a set of flights: (combined, per flight).
-/// The flights go to `rotorlab::fly_all_off` together (rigid bodies on one trajectory side by
-/// side in lanes; the same numbers as one by one).
+/// The cost of a point on a set of flights: (combined, per flight). The flights go to
+/// `evaluate_all` (side by side in lanes on all cores; the same numbers as one by one).
 pub fn evaluate(spec: &TuneSpec, flights: &[Scenario], x: &[f64]) -> (f64, Vec<f64>) {
-    let built: Vec<Option<Scenario>> = flights.iter().map(|base| spec.scenario(base, x).ok()).collect();
+    let mut one = evaluate_all(spec, flights, &[x.to_vec()]);
+    one.pop().unwrap_or_else(|| (combine(spec.combine, &[]), Vec::new()))
+}
+
+/// The costs of points on a set of flights: for each point (combined, per flight), flight k's
+/// cost that of `spec.scenario(&flights[k], x)` flown alone (`flight_cost`; a flight that cannot
+/// be built or flown costs twice the divergence penalty). The points' flights on one path fly
+/// side by side in lanes whatever the point, on all cores (`crate::flights`): a generation of
+/// candidates fills the lanes that one candidate's three flights per path could not.
+pub fn evaluate_all(spec: &TuneSpec, flights: &[Scenario], xs: &[Vec<f64>]) -> Vec<(f64, Vec<f64>)> {
+    if flights.is_empty() {
+        return xs.iter().map(|_| (combine(spec.combine, &[]), Vec::new())).collect();
+    }
+    let built: Vec<Option<Scenario>> =
+        xs.iter().flat_map(|x| flights.iter().map(move |base| spec.scenario(base, x).ok())).collect();
     let scs: Vec<Scenario> = built.iter().flatten().cloned().collect();
-    let mut flown = rotorlab::fly_all_off(&scs).into_iter();
+    let cost = |sc: &Scenario, r: Result<rotorlab::RunResult, _>| match r {
+        Ok(r) => flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s),
+        Err(_) => 2.0 * spec.divergence_penalty,
+    };
+    // `each` returns no error: every flight gets its cost.
+    let flown = crate::flights::fly_each_result(&scs, rotorlab::Logging::Off, |i, r| Ok(cost(&scs[i], r)))
+        .unwrap_or_else(|_| vec![2.0 * spec.divergence_penalty; scs.len()]);
+    let mut flown = flown.into_iter();
     let per: Vec<f64> = built
         .iter()
-        .map(|b| match (b, b.as_ref().and_then(|_| flown.next())) {
-            (Some(sc), Some(Ok(r))) => {
-                flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s)
-            }
-            _ => 2.0 * spec.divergence_penalty,
+        .map(|b| match b.as_ref().and(flown.next()) {
+            Some(c) => c,
+            None => 2.0 * spec.divergence_penalty,
         })
         .collect();
-    (combine(spec.combine, &per), per)
+    per.chunks(flights.len()).map(|p| (combine(spec.combine, p), p.to_vec())).collect()
 }
 
 /// One evaluation, as history.csv records it.
@@ -164,7 +181,7 @@ pub fn tune_until(
         }
         generations += 1;
         let (xs, _) = st.ask();
-        let costs: Vec<f64> = xs.par_iter().map(|x| evaluate(spec, &spec.train, x).0).collect();
+        let costs: Vec<f64> = evaluate_all(spec, &spec.train, &xs).into_iter().map(|(c, _)| c).collect();
         for (x, c) in xs.iter().zip(&costs) {
             history.push(Evaluation {
                 index: history.len(),
