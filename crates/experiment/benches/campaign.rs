@@ -2,7 +2,9 @@
 //!
 //! - `paper_matrix_100s_no_figures`: the 48 cells of the paper matrix at 100 s on all cores with
 //!   thinned logs, as `rotorlab paper --no-figures` flies them (the beyond-the-paper and tuned
-//!   flights and the writing excluded).
+//!   flights and the writing excluded), side by side in lanes where they share a path
+//!   (`flights::fly_each`); `..._one_by_one`: the same cells each flown alone on all cores (what
+//!   `run_cases` did before the eighth pass of issue 12).
 //! - `paper_matrix_and_beyond_100s_no_figures`: those 48 cells and the 28 beyond-the-paper
 //!   rigid-body flights together (`beyond::run_with_matrix`: 64 distinct flights), thinned logs,
 //!   nothing written.
@@ -30,6 +32,13 @@ fn main() {
 fn paper_matrix_100s_no_figures() -> usize {
     let s = PaperSettings { thin_logs: true, ..PaperSettings::default() };
     paper::run_cases(&paper::matrix(), &s, |_, _| Ok(())).unwrap().len()
+}
+
+#[divan::bench(sample_count = 3)]
+fn paper_matrix_100s_no_figures_one_by_one() -> usize {
+    let s = PaperSettings { thin_logs: true, ..PaperSettings::default() };
+    let scs: Vec<Scenario> = paper::matrix().iter().map(|c| c.scenario(&s)).collect();
+    scs.par_iter().map(|sc| rotorlab::fly_scenario(sc).unwrap().flight.samples).count()
 }
 
 #[divan::bench(sample_count = 3)]
