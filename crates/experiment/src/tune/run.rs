@@ -49,8 +49,7 @@ pub fn combine(c: Combine, costs: &[f64]) -> f64 {
 /// The cost of a point on a set of flights: (combined, per flight). The flights go to
 /// `evaluate_all` (side by side in lanes on all cores; the same numbers as one by one).
 pub fn evaluate(spec: &TuneSpec, flights: &[Scenario], x: &[f64]) -> (f64, Vec<f64>) {
-    let mut one = evaluate_all(spec, flights, &[x.to_vec()]);
-    one.pop().unwrap_or_else(|| (combine(spec.combine, &[]), Vec::new()))
+    evaluate_all(spec, flights, &[x.to_vec()]).pop().expect("one result per point")
 }
 
 /// The costs of points on a set of flights: for each point (combined, per flight), flight k's
@@ -69,10 +68,9 @@ pub fn evaluate_all(spec: &TuneSpec, flights: &[Scenario], xs: &[Vec<f64>]) -> V
         Ok(r) => flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s),
         Err(_) => 2.0 * spec.divergence_penalty,
     };
-    // `each` returns no error: every flight gets its cost.
-    let flown = crate::flights::fly_each_result(&scs, rotorlab::Logging::Off, |i, r| Ok(cost(&scs[i], r)))
-        .unwrap_or_else(|_| vec![2.0 * spec.divergence_penalty; scs.len()]);
-    let mut flown = flown.into_iter();
+    let mut flown = crate::flights::fly_each_result(&scs, rotorlab::Logging::Off, |i, r| Ok(cost(&scs[i], r)))
+        .expect("`each` returns no error: every flight gets its cost")
+        .into_iter();
     let per: Vec<f64> = built
         .iter()
         .map(|b| match b.as_ref().and(flown.next()) {

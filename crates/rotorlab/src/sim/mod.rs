@@ -340,13 +340,5 @@ pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
         }
         k += 1;
     }
-    let mut l = 0;
-    ended.map(|f| {
-        l += 1;
-        if l > live {
-            None
-        } else {
-            f
-        }
-    })
+    std::array::from_fn(|l| if l < live { ended[l] } else { None })
 }
