@@ -166,9 +166,16 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
     guard_output(&out, &sc, a.force)?;
     // The log's CSV rows are formatted on another core while the vehicle flies, as the log
-    // keeps them (most of what a run's files cost: 100,001 rows of 30 numbers by default).
-    let csv = (format == rotorlab_experiment::timeseries::LogFormat::Csv)
-        .then(|| rotorlab_experiment::timeseries::CsvStream::new(sc.output.every));
+    // keeps them, and written into the run folder's temporary (most of what a run's files cost:
+    // 100,001 rows of 30 numbers by default).
+    let folder_was_there = out.exists();
+    let csv = match format {
+        rotorlab_experiment::timeseries::LogFormat::Csv => Some(
+            rotorlab_experiment::stream_csv(&out, sc.output.every)
+                .map_err(|e| anyhow::Error::new(e).context(format!("writing results into `{}`", out.display())))?,
+        ),
+        _ => None,
+    };
     let (r, wall, csv) = std::thread::scope(|scope| {
         // What the reference asks that the vehicle may not have: checked beside the flight (it
         // reads only the reference) and said as soon as it is known, before the flight's summary.
@@ -181,7 +188,17 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         };
         (r, t0.elapsed(), csv)
     });
-    let r = r.map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
+    let r = match r {
+        Ok(r) => r,
+        Err(e) => {
+            // No temporary (dropped here) and no empty folder left by a flight that did not fly.
+            drop(csv);
+            if !folder_was_there {
+                let _ = std::fs::remove_dir(&out);
+            }
+            return Err(BadInput(format!("{}: {e}", sc.name)).into());
+        }
+    };
     // Writing the log (the rest of its rows) and drawing the figures both only read the
     // flight: they run side by side on two cores.
     let t1 = Instant::now();

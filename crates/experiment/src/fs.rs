@@ -30,31 +30,61 @@ fn write_through_temporary(
     write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
     sync: bool,
 ) -> Result<(), RunError> {
-    let io = |source| RunError::io(path, source);
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
-        return Err(RunError::Input(format!(
-            "`{}` is a file, not a folder: choose another output folder",
-            file.display()
-        )));
-    }
-    std::fs::create_dir_all(dir).map_err(io)?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    remove_stale_temporaries(dir, &name);
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        write(&mut f)?;
-        if sync {
-            f.sync_all()?;
+    let (tmp, mut f) = Temporary::create(path)?;
+    write(&mut f).map_err(|e| RunError::io(path, e))?;
+    tmp.commit(f, sync)
+}
+
+/// A file being written under a temporary name in its folder (`.NAME.tmpPID`): `commit` renames
+/// it over its path; dropped before that (an error, a panic), the temporary is removed. What
+/// `write_atomic` writes through, and what a file written while the vehicle flies (a run's CSV,
+/// `run_folder::stream_csv`) is held in until the flight is over.
+#[derive(Debug)]
+pub struct Temporary {
+    path: std::path::PathBuf,
+    tmp: std::path::PathBuf,
+    committed: bool,
+}
+
+impl Temporary {
+    /// Creates the temporary for `path` (and `path`'s folder if need be), and opens it.
+    pub fn create(path: &Path) -> Result<(Self, std::fs::File), RunError> {
+        let io = |source| RunError::io(path, source);
+        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
+            return Err(RunError::Input(format!(
+                "`{}` is a file, not a folder: choose another output folder",
+                file.display()
+            )));
         }
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(e));
+        std::fs::create_dir_all(dir).map_err(io)?;
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        remove_stale_temporaries(dir, &name);
+        let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+        let file = std::fs::File::create(&tmp).map_err(io)?;
+        Ok((Self { path: path.to_path_buf(), tmp, committed: false }, file))
     }
-    Ok(())
+
+    /// Closes `file` (the temporary's, synced to the disk first where `sync`) and renames it over
+    /// the path.
+    pub fn commit(mut self, file: std::fs::File, sync: bool) -> Result<(), RunError> {
+        let io = |source| RunError::io(&self.path, source);
+        if sync {
+            file.sync_all().map_err(io)?;
+        }
+        drop(file);
+        std::fs::rename(&self.tmp, &self.path).map_err(io)?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for Temporary {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// A short fingerprint of a text (64-bit FNV-1a, hex): what sweep.json and the tuning

@@ -23,4 +23,4 @@ pub mod tune;
 pub mod tuned;
 
 pub use error::RunError;
-pub use run_folder::{read_run, write_run, write_run_as, write_run_streamed};
+pub use run_folder::{read_run, stream_csv, write_run, write_run_as, write_run_streamed, StreamedCsv};

@@ -5,7 +5,7 @@ use crate::fs::{write_atomic, write_text};
 use crate::timeseries::{self, CsvStream, LogFormat};
 use crate::RunError;
 use rotorlab::metrics::Metrics;
-use rotorlab::sim::{FlightLog, Outcome, SolverStats};
+use rotorlab::sim::{FlightLog, Outcome, Sample, SolverStats};
 use rotorlab::{RunResult, Scenario};
 use serde::Serialize;
 use std::path::Path;
@@ -55,21 +55,35 @@ pub fn write_run_as(dir: &Path, sc: &Scenario, r: &RunResult, format: LogFormat)
     write_beside_log(dir, sc, r, format)
 }
 
-/// `write_run` with timeseries.csv's rows from `csv`, a stream fed while the vehicle flew
-/// (`rotorlab::run::fly_on_tapped`): the same files, to the byte, with most of the formatting
-/// done by then. A stream of another stride than `output.every` is not used (the log is
-/// formatted from scratch).
-pub fn write_run_streamed(dir: &Path, sc: &Scenario, r: &RunResult, csv: CsvStream) -> Result<(), RunError> {
-    let every = sc.output.every.max(1);
+/// A run's timeseries.csv written while the vehicle flies (`stream_csv`): its rows go into a
+/// temporary file in the run folder as they are formatted, and take the file's name once the
+/// flight is over (`write_run_streamed`); dropped before, the temporary is removed.
+pub struct StreamedCsv {
+    stream: CsvStream<std::fs::File>,
+    file: crate::fs::Temporary,
+}
+
+impl StreamedCsv {
+    /// The next sample the log kept (`rotorlab::run::fly_on_tapped`'s tap).
+    pub fn push(&mut self, log: &FlightLog, s: &Sample) {
+        self.stream.push(log, s)
+    }
+}
+
+/// Opens timeseries.csv of a run about to fly into `dir`, every `every`-th sample: an output
+/// folder that cannot hold it is reported now, before the flight.
+pub fn stream_csv(dir: &Path, every: usize) -> Result<StreamedCsv, RunError> {
+    let (file, f) = crate::fs::Temporary::create(&dir.join(LogFormat::Csv.file_name()))?;
+    Ok(StreamedCsv { stream: CsvStream::new(every, f), file })
+}
+
+/// `write_run` with timeseries.csv from `csv`, a stream fed while the vehicle flew
+/// (`rotorlab::run::fly_on_tapped`): the same files, to the byte, with most of the log written
+/// by then. A stream of another stride than `output.every` is started over from the log.
+pub fn write_run_streamed(dir: &Path, sc: &Scenario, r: &RunResult, csv: StreamedCsv) -> Result<(), RunError> {
     let path = dir.join(LogFormat::Csv.file_name());
-    write_atomic(&path, |f| {
-        let w = std::io::BufWriter::with_capacity(1 << 20, f);
-        if csv.every() == every {
-            csv.finish_into(&r.flight.log, w)
-        } else {
-            timeseries::write_csv(&r.flight.log, w, every)
-        }
-    })?;
+    let f = csv.stream.finish(&r.flight.log, sc.output.every).map_err(|e| RunError::io(&path, e))?;
+    csv.file.commit(f, false)?;
     write_beside_log(dir, sc, r, LogFormat::Csv)
 }
 

@@ -139,11 +139,13 @@ impl RowFormatter {
 
 /// The CSV of a log formatted while the vehicle still flies: fed each sample the log keeps as
 /// it keeps it (`rotorlab::run::fly_on_tapped`), it formats the rows on a thread of its own, a
-/// chunk of samples at a time, and on a second one too once the flight is over (`finish_into`),
-/// so that a single flight's file costs little after the flight. `finish_into` writes the bytes
-/// `write_csv` writes for the finished log, the same to the byte (tested); a stream that saw other
-/// samples than the log holds falls back to `write_csv`.
-pub struct CsvStream {
+/// chunk of samples at a time, and on a second one too once the flight is over (`finish`), and
+/// writes each chunk into its sink as soon as the chunks before it are written: a single
+/// flight's file costs little after the flight, and its text never waits whole in memory (the
+/// default run's is 49 MB). `finish` leaves in the sink the bytes `write_csv` writes for the
+/// finished log, the same to the byte (tested); a stream that saw other samples than the log
+/// holds, or kept another stride, starts the sink over with `write_csv`.
+pub struct CsvStream<W: CsvSink = Vec<u8>> {
     every: usize,
     /// Samples pushed so far.
     seen: usize,
@@ -151,53 +153,123 @@ pub struct CsvStream {
     chunk: Vec<Sample>,
     /// Chunks sent so far (the next chunk's index).
     sent: usize,
-    /// Set by the first sample: the rows' shape (diagnostics, rotor columns).
-    shape: Option<(usize, bool)>,
+    /// The sink until the first sample; then it is in `shared`.
+    sink: Option<W>,
+    /// Set by the first sample: the rows' shape (diagnostics, rotor columns) and the header.
+    shape: Option<((usize, bool), Vec<u8>)>,
     tx: Option<std::sync::mpsc::Sender<(usize, Vec<Sample>)>>,
-    rx: Option<Chunks>,
-    worker: Option<std::thread::JoinHandle<Formatted>>,
+    shared: Option<std::sync::Arc<Shared<W>>>,
+    worker: Option<std::thread::JoinHandle<()>>,
 }
 
-/// A formatting thread's chunks: (chunk index, its rows' bytes).
-type Formatted = Vec<(usize, Vec<u8>)>;
+/// Where a `CsvStream` writes: memory or a file, which it can empty to start over.
+pub trait CsvSink: Write + Send + 'static {
+    /// Empties the sink: the next byte written is its first.
+    fn start_over(&mut self) -> std::io::Result<()>;
+}
 
-/// The chunks waiting to be formatted, shared by the formatting threads.
-type Chunks = std::sync::Arc<std::sync::Mutex<std::sync::mpsc::Receiver<(usize, Vec<Sample>)>>>;
+impl CsvSink for Vec<u8> {
+    fn start_over(&mut self) -> std::io::Result<()> {
+        self.clear();
+        Ok(())
+    }
+}
+
+impl CsvSink for std::fs::File {
+    fn start_over(&mut self) -> std::io::Result<()> {
+        self.set_len(0)?;
+        std::io::Seek::seek(self, std::io::SeekFrom::Start(0)).map(|_| ())
+    }
+}
+
+/// What the formatting threads share: the chunks waiting to be formatted, the sink, and the
+/// formatted chunks' sample buffers for the stream's next chunks.
+struct Shared<W> {
+    chunks: std::sync::Mutex<std::sync::mpsc::Receiver<(usize, Vec<Sample>)>>,
+    out: std::sync::Mutex<Ordered<W>>,
+    /// Reused rather than freed: a 92 KB buffer freed on another thread goes back to the system
+    /// (the heap's top is trimmed) and the next one is faulted in again, a page at a time (half
+    /// of `rotorlab run`'s page faults before they were kept).
+    spare_samples: std::sync::Mutex<Vec<Vec<Sample>>>,
+}
+
+/// The sink and the formatted chunks that wait for the ones before them.
+struct Ordered<W> {
+    sink: W,
+    /// The index of the next chunk to write.
+    next: usize,
+    waiting: std::collections::BTreeMap<usize, Vec<u8>>,
+    /// Written chunks' buffers, for the next chunks (their memory is touched once).
+    spare: Vec<Vec<u8>>,
+    /// The first write that failed; nothing is written after it.
+    error: Option<std::io::Error>,
+}
+
+impl<W: Write> Ordered<W> {
+    /// Takes chunk `index`'s bytes; writes it and every waiting chunk that follows it in order.
+    fn accept(&mut self, index: usize, bytes: Vec<u8>) {
+        self.waiting.insert(index, bytes);
+        while let Some(mut bytes) = self.waiting.remove(&self.next) {
+            if self.error.is_none() {
+                self.error = self.sink.write_all(&bytes).err();
+            }
+            self.next += 1;
+            bytes.clear();
+            self.spare.push(bytes);
+        }
+    }
+}
 
 /// Samples per chunk (92 KB): every chunk but the last holds this many.
 const STREAM_CHUNK: usize = 256;
 
+/// Locks a mutex whose holder may have panicked: the panic itself reaches `finish` through the
+/// thread's join, so the data is still the one to report from.
+fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 /// Formats chunks (index, samples) until the stream closes: rows on the stride `every` of the
-/// whole log (sample k = index * STREAM_CHUNK + position), one byte buffer per chunk.
+/// whole log (sample k = index * STREAM_CHUNK + position), one byte buffer per chunk, handed to
+/// the sink in order.
 // `is_multiple_of` would need Rust 1.87; the workspace promises 1.80.
 #[allow(clippy::manual_is_multiple_of)]
-fn format_chunks(chunks: Chunks, shape: (usize, bool), every: usize) -> Formatted {
+fn format_chunks<W: Write>(shared: &Shared<W>, shape: (usize, bool), every: usize) {
     let mut rows = RowFormatter::new(shape.0, shape.1);
-    let mut done = Vec::new();
     let mut row_bytes = 64 * ROW_MAX;
     loop {
         // The lock is held only while waiting for the next chunk.
-        let next = match chunks.lock() {
-            Ok(rx) => rx.recv(),
-            Err(_) => break,
-        };
-        let Ok((index, samples)) = next else { break };
-        let mut bytes = Vec::with_capacity(samples.len() * row_bytes);
+        let Ok((index, samples)) = lock(&shared.chunks).recv() else { break };
+        let mut bytes = lock(&shared.out).spare.pop().unwrap_or_default();
+        bytes.reserve(samples.len() * row_bytes);
         for (i, s) in samples.iter().enumerate() {
             if (index * STREAM_CHUNK + i) % every == 0 {
                 bytes.extend_from_slice(rows.line(s));
             }
         }
         row_bytes = bytes.len() / samples.len().max(1) + 64;
-        done.push((index, bytes));
+        lock(&shared.out).accept(index, bytes);
+        let mut samples = samples;
+        samples.clear();
+        lock(&shared.spare_samples).push(samples);
     }
-    done
 }
 
-impl CsvStream {
-    /// A stream for the CSV of every `every`-th sample (and the last one), as `write_csv`.
-    pub fn new(every: usize) -> Self {
-        Self { every: every.max(1), seen: 0, chunk: Vec::new(), sent: 0, shape: None, tx: None, rx: None, worker: None }
+impl<W: CsvSink> CsvStream<W> {
+    /// A stream for the CSV of every `every`-th sample (and the last one), as `write_csv`,
+    /// into `sink`.
+    pub fn new(every: usize, sink: W) -> Self {
+        Self {
+            every: every.max(1),
+            seen: 0,
+            chunk: Vec::new(),
+            sent: 0,
+            sink: Some(sink),
+            shape: None,
+            tx: None,
+            shared: None,
+            worker: None,
+        }
     }
 
     /// The stride of the rows it keeps.
@@ -207,15 +279,23 @@ impl CsvStream {
 
     /// The next sample the log kept; `log` is the log so far (for its header).
     pub fn push(&mut self, log: &FlightLog, s: &Sample) {
-        if self.shape.is_none() {
+        if let Some(mut sink) = self.sink.take() {
             let shape = (log.diagnostic_names.len(), s.rotor_speeds_radps.is_some());
-            self.shape = Some(shape);
+            let mut head = header(log).join(",").into_bytes();
+            head.push(b'\n');
+            let error = sink.write_all(&head).err();
+            self.shape = Some((shape, head));
             let (tx, rx) = std::sync::mpsc::channel();
-            let rx: Chunks = std::sync::Arc::new(std::sync::Mutex::new(rx));
-            let (every, chunks) = (self.every, rx.clone());
-            self.worker = Some(std::thread::spawn(move || format_chunks(chunks, shape, every)));
+            let out = Ordered { sink, next: 0, waiting: Default::default(), spare: Vec::new(), error };
+            let shared = std::sync::Arc::new(Shared {
+                chunks: std::sync::Mutex::new(rx),
+                out: std::sync::Mutex::new(out),
+                spare_samples: std::sync::Mutex::new(Vec::new()),
+            });
+            let (every, theirs) = (self.every, shared.clone());
+            self.worker = Some(std::thread::spawn(move || format_chunks(&theirs, shape, every)));
             self.tx = Some(tx);
-            self.rx = Some(rx);
+            self.shared = Some(shared);
             self.chunk.reserve_exact(STREAM_CHUNK);
         }
         self.chunk.push(*s);
@@ -226,56 +306,68 @@ impl CsvStream {
     }
 
     fn send(&mut self) {
-        let chunk = std::mem::replace(&mut self.chunk, Vec::with_capacity(STREAM_CHUNK));
+        let spare = self.shared.as_ref().and_then(|sh| lock(&sh.spare_samples).pop());
+        let chunk = std::mem::replace(&mut self.chunk, spare.unwrap_or_else(|| Vec::with_capacity(STREAM_CHUNK)));
         if let Some(tx) = &self.tx {
-            // A worker that has gone (it panicked) is reported by `finish_into`.
+            // A worker that has gone (it panicked) is reported by `finish`.
             let _ = tx.send((self.sent, chunk));
         }
         self.sent += 1;
     }
 
-    /// Writes the whole file for `log` (header and rows) into `w`: `write_csv(log, w, every)`'s
-    /// bytes. The rows not formatted yet are formatted on two threads.
+    /// Completes the file for `log` kept on the stride `every` (header and rows) and gives the
+    /// sink back: it then holds `write_csv(log, _, every)`'s bytes. The rows not formatted yet are
+    /// formatted on two threads.
     #[allow(clippy::manual_is_multiple_of)] // as `format_chunks`
-    pub fn finish_into<W: Write>(mut self, log: &FlightLog, mut w: W) -> std::io::Result<()> {
+    pub fn finish(mut self, log: &FlightLog, every: usize) -> std::io::Result<W> {
         if !self.chunk.is_empty() {
             self.send();
         }
         self.tx = None; // the workers stop once the queue is empty
-        let helper = match (&self.rx, self.shape) {
-            (Some(rx), Some(shape)) => {
-                let (chunks, every) = (rx.clone(), self.every);
-                Some(std::thread::spawn(move || format_chunks(chunks, shape, every)))
+        let helper = match (&self.shared, &self.shape) {
+            (Some(shared), Some((shape, _))) => {
+                let (theirs, shape, every) = (shared.clone(), *shape, self.every);
+                Some(std::thread::spawn(move || format_chunks(&theirs, shape, every)))
             }
             _ => None,
         };
-        let join = |h: std::thread::JoinHandle<Formatted>| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
-        let mut parts: Formatted = Vec::new();
         for h in [self.worker.take(), helper].into_iter().flatten() {
-            parts.extend(join(h));
+            h.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
         }
-        parts.sort_unstable_by_key(|p| p.0);
-        let n = log.samples.len();
-        let same_shape = match self.shape {
-            None => true,
-            Some(s) => s == (log.diagnostic_names.len(), log.has_rotors()),
+        let (mut sink, written) = match (self.sink.take(), self.shared.take()) {
+            (Some(sink), _) => (sink, None),
+            (None, Some(shared)) => {
+                let shared = std::sync::Arc::into_inner(shared)
+                    .ok_or_else(|| std::io::Error::other("a CSV formatting thread still holds the file"))?;
+                let out = shared.out.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner());
+                if let Some(e) = out.error {
+                    return Err(e);
+                }
+                let complete = out.next == self.sent && out.waiting.is_empty();
+                (out.sink, Some(complete))
+            }
+            (None, None) => unreachable!("the sink is in the stream until the first sample, then shared"),
         };
-        let complete = parts.len() == self.sent && parts.iter().enumerate().all(|(i, p)| p.0 == i);
-        if !(self.seen == n && n > 0 && same_shape && complete) {
-            // Not the samples of this log (or none): the file from the log itself.
-            return write_csv(log, w, self.every);
-        }
-        let mut head = header(log).join(",").into_bytes();
-        head.push(b'\n');
-        w.write_all(&head)?;
-        for (_, bytes) in parts {
-            w.write_all(&bytes)?;
+        let n = log.samples.len();
+        let same_shape = match &self.shape {
+            None => true,
+            Some((s, head)) => {
+                *s == (log.diagnostic_names.len(), log.has_rotors())
+                    && *head == [header(log).join(",").as_bytes(), b"\n"].concat()
+            }
+        };
+        if !(written == Some(true) && self.seen == n && n > 0 && same_shape && every.max(1) == self.every) {
+            // Not the samples of this log (or none), or another stride: the file from the log itself.
+            sink.start_over()?;
+            write_csv(log, &mut sink, every)?;
+            return Ok(sink);
         }
         if (n - 1) % self.every != 0 {
             let mut last = RowFormatter::new(log.diagnostic_names.len(), log.has_rotors());
-            w.write_all(last.line(&log.samples[n - 1]))?;
+            sink.write_all(last.line(&log.samples[n - 1]))?;
         }
-        w.flush()
+        sink.flush()?;
+        Ok(sink)
     }
 }
 
@@ -445,4 +537,25 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
         });
     }
     Ok(log)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Chunks formatted out of order (two threads after the flight) reach the sink in order, and
+    /// each written chunk's buffer is kept for reuse.
+    #[test]
+    fn chunks_reach_the_sink_in_their_order() {
+        let mut o = Ordered { sink: Vec::new(), next: 0, waiting: Default::default(), spare: Vec::new(), error: None };
+        o.accept(2, b"c".to_vec());
+        o.accept(1, b"b".to_vec());
+        assert!(o.sink.is_empty(), "nothing before chunk 0");
+        o.accept(0, b"a".to_vec());
+        assert_eq!(o.sink, b"abc");
+        o.accept(4, b"e".to_vec());
+        o.accept(3, b"d".to_vec());
+        assert_eq!((o.sink.as_slice(), o.next, o.waiting.len(), o.spare.len()), (&b"abcde"[..], 5, 0, 5));
+        assert!(o.spare.iter().all(|b| b.is_empty()));
+    }
 }

@@ -203,7 +203,7 @@ fn the_csv_streamed_during_the_flight_is_the_finished_logs_csv() {
         flew_to_the_end |= !plain.flight.outcome.diverged();
         diverged |= plain.flight.outcome.diverged();
         for every in [1, 7] {
-            let mut stream = timeseries::CsvStream::new(every);
+            let mut stream = timeseries::CsvStream::new(every, Vec::new());
             let mut taps = 0usize;
             let tapped = rotorlab::run::fly_on_tapped(sc, &tr, &mut |log, s| {
                 taps += 1;
@@ -216,8 +216,7 @@ fn the_csv_streamed_during_the_flight_is_the_finished_logs_csv() {
             assert_eq!(tapped.flight.log.samples.len(), plain.flight.log.samples.len());
             let mut want = Vec::new();
             timeseries::write_csv(&plain.flight.log, &mut want, every).unwrap();
-            let mut got = Vec::new();
-            stream.finish_into(&tapped.flight.log, &mut got).unwrap();
+            let got = stream.finish(&tapped.flight.log, every).unwrap();
             assert!(got == want, "{:?} every {every}: the streamed CSV differs", sc.plant.model);
         }
     }
@@ -225,10 +224,95 @@ fn the_csv_streamed_during_the_flight_is_the_finished_logs_csv() {
     // A stream of samples that are not the log's is not trusted: the file comes from the log.
     let sc = &cases[0];
     let r = fly_scenario(sc).unwrap();
-    let mut stream = timeseries::CsvStream::new(1);
+    let mut stream = timeseries::CsvStream::new(1, Vec::new());
     stream.push(&r.flight.log, &r.flight.log.samples[0]);
-    let (mut got, mut want) = (Vec::new(), Vec::new());
-    stream.finish_into(&r.flight.log, &mut got).unwrap();
+    let got = stream.finish(&r.flight.log, 1).unwrap();
+    let mut want = Vec::new();
     timeseries::write_csv(&r.flight.log, &mut want, 1).unwrap();
     assert!(got == want);
+}
+
+/// `rotorlab run`'s way to its folder (`stream_csv` before the flight, `write_run_streamed`
+/// after it) writes the files `write_run` writes, to the byte, and leaves no temporary; a stream
+/// dropped before it is finished (a flight that failed) leaves neither the temporary nor a
+/// timeseries.csv.
+#[test]
+fn a_run_folder_written_while_flying_is_the_one_written_after() {
+    let base = std::env::temp_dir().join(format!("rotorlab-streamed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let mut sc = Scenario::paper_default();
+    sc.duration_s = 9.0;
+    sc.metrics.settle_time_s = 4.0;
+    sc.output.log_every = 2;
+    let tr = sc.build_trajectory().unwrap();
+    let (streamed, written) = (base.join("streamed"), base.join("written"));
+    let mut csv = rotorlab_experiment::stream_csv(&streamed, sc.output.every).unwrap();
+    let r = rotorlab::run::fly_on_tapped(&sc, &tr, &mut |log, s| csv.push(log, s)).unwrap();
+    rotorlab_experiment::write_run_streamed(&streamed, &sc, &r, csv).unwrap();
+    rotorlab_experiment::write_run(&written, &sc, &r).unwrap();
+    let names = |d: &std::path::Path| {
+        let mut n: Vec<_> = std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name()).collect();
+        n.sort();
+        n
+    };
+    assert_eq!(names(&streamed), names(&written), "the same files and no temporary");
+    for name in names(&written) {
+        let (a, b) = (std::fs::read(streamed.join(&name)).unwrap(), std::fs::read(written.join(&name)).unwrap());
+        assert!(a == b, "{name:?} differs");
+    }
+    // Dropped before the flight is over: nothing of it stays.
+    let dropped = base.join("dropped");
+    let mut csv = rotorlab_experiment::stream_csv(&dropped, 1).unwrap();
+    for s in r.flight.log.samples.iter().take(1000) {
+        csv.push(&r.flight.log, s);
+    }
+    drop(csv);
+    assert!(names(&dropped).is_empty(), "left {:?}", names(&dropped));
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// A sink that fails part of the way through: `finish` reports its error (no file is claimed to
+/// be whole), whichever chunk it failed on.
+#[test]
+fn a_csv_stream_whose_sink_fails_reports_it() {
+    struct Failing {
+        left: usize,
+    }
+    impl std::io::Write for Failing {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if buf.len() > self.left {
+                return Err(std::io::Error::other("disk full"));
+            }
+            self.left -= buf.len();
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    impl timeseries::CsvSink for Failing {
+        fn start_over(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let mut sc = Scenario::paper_default();
+    sc.duration_s = 3.0;
+    sc.metrics.settle_time_s = 1.0;
+    let r = fly_scenario(&sc).unwrap();
+    let mut whole = Vec::new();
+    timeseries::write_csv(&r.flight.log, &mut whole, 1).unwrap();
+    for left in [10, 200_000, whole.len() - 10] {
+        let mut stream = timeseries::CsvStream::new(1, Failing { left });
+        for s in &r.flight.log.samples {
+            stream.push(&r.flight.log, s);
+        }
+        let e = stream.finish(&r.flight.log, 1).err().expect("the sink failed");
+        assert_eq!(e.to_string(), "disk full", "with {left} bytes of room");
+    }
+    // With room for all of it, it is whole.
+    let mut stream = timeseries::CsvStream::new(1, Failing { left: whole.len() });
+    for s in &r.flight.log.samples {
+        stream.push(&r.flight.log, s);
+    }
+    assert!(stream.finish(&r.flight.log, 1).is_ok());
 }
