@@ -1,5 +1,5 @@
 //! kill -9 at moments spread over a run (seeded, so the test is repeatable in what it tries):
-//! `paper` never leaves a final file half-written, and `sweep` killed and resumed again and again
+//! `paper` and `run` never leave a final file half-written, and `sweep` killed and resumed again and again
 //! never loses a finished flight and ends equal to an uninterrupted sweep.
 
 use std::path::{Path, PathBuf};
@@ -77,6 +77,30 @@ fn a_killed_paper_run_leaves_no_half_written_file() {
         kill_after(&["paper", "--duration", "20", "-q", "--out", o], ms);
         assert_whole(&out);
     }
+}
+
+/// `run` writes timeseries.csv while the vehicle flies, into a temporary: killed at moments from
+/// the flight to the figures, it leaves no half-written final file; the next run removes a killed
+/// run's temporary (one is planted, so that this does not hang on when the kills land) and leaves
+/// the whole folder with no temporary.
+#[test]
+fn a_killed_run_leaves_no_half_written_file_and_the_next_run_clears_its_temporary() {
+    let d = tmp("run");
+    let out = d.join("run");
+    let o = out.to_str().unwrap();
+    for ms in [20, 60, 120, 200] {
+        kill_after(&["run", "-q", "--out", o], ms);
+        assert_whole(&out);
+    }
+    // A pid above the kernel's pid_max (4194304) never runs: a killed run's temporary.
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join(".timeseries.csv.tmp4999999"), "t,x\n0.0,1").unwrap();
+    assert!(rotorlab(&["run", "-q", "--out", o]).status().unwrap().success());
+    assert_whole(&out);
+    let hidden = |p: &PathBuf| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.'));
+    let left: Vec<_> = walk(&out).into_iter().filter(hidden).collect();
+    assert!(left.is_empty(), "temporaries left: {left:?}");
+    assert!(out.join("timeseries.csv").exists() && out.join("report.html").exists());
 }
 
 #[test]
