@@ -365,7 +365,8 @@ impl MetricsAccumulator {
     /// the thread's pool (an accumulator dropped returns them), so that the flights of a
     /// campaign allocate, and fault in fresh pages, once per thread rather than once per flight.
     pub fn new(cfg: &MetricsConfig, dt_s: f64, capacity: usize) -> Self {
-        let mut inputs = crate::spare::take(&INPUT_COLUMNS, |_| true).unwrap_or_default();
+        let mut inputs = crate::spare::take(&INPUT_COLUMNS, |c| c[0].capacity() >= capacity, |c| c[0].capacity())
+            .unwrap_or_default();
         for c in &mut inputs {
             c.clear();
             c.reserve(capacity);
@@ -494,8 +495,8 @@ impl Drop for MetricsAccumulator {
 const POOLED_SAMPLES_MAX: usize = 1 << 21;
 
 thread_local! {
-    /// The input columns of the thread's longest accumulator dropped, for its next one (`crate::spare`).
-    static INPUT_COLUMNS: std::cell::RefCell<[Vec<f64>; 4]> = std::cell::RefCell::new(Default::default());
+    /// The input columns of the thread's longest accumulators dropped, for its next ones (`crate::spare`).
+    static INPUT_COLUMNS: std::cell::RefCell<Vec<[Vec<f64>; 4]>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Computes every metric from a log (the same arithmetic as the streaming `MetricsAccumulator`).

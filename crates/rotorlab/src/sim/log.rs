@@ -115,16 +115,17 @@ impl Drop for FlightLog {
     }
 }
 
-/// A log shorter than this (4 MiB of samples) allocates afresh: the heap's reuse and the few
-/// page faults cost little.
-const POOLED_MIN_SAMPLES: usize = (4 << 20) / std::mem::size_of::<Sample>();
-/// A thread keeps at most this much log memory for its next flight (256 MiB: a 12-minute flight
-/// at 1 kHz).
-const POOLED_MAX_SAMPLES: usize = (256 << 20) / std::mem::size_of::<Sample>();
+/// A log shorter than this (1 MiB of samples) allocates afresh: the heap's reuse and the few
+/// page faults cost little. (At 4 MiB the paper's logs thinned to 10 ms, 10,001 samples of
+/// 4.08 MB, fell just below it and were faulted in afresh for every flight.)
+const POOLED_MIN_SAMPLES: usize = (1 << 20) / std::mem::size_of::<Sample>();
+/// A thread keeps logs of at most this much memory for its next flights (64 MiB: a 2.7-minute
+/// flight at 1 kHz; with `spare::SPARES_PER_THREAD` of them, 256 MiB per thread at most).
+const POOLED_MAX_SAMPLES: usize = (64 << 20) / std::mem::size_of::<Sample>();
 
 thread_local! {
-    /// The memory of the longest log the thread has dropped, for its next log (`crate::spare`).
-    static SAMPLE_MEMORY: std::cell::RefCell<Vec<Sample>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// The memory of the longest logs the thread has dropped, for its next logs (`crate::spare`).
+    static SAMPLE_MEMORY: std::cell::RefCell<Vec<Vec<Sample>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Room for `n` samples. A thread's earlier log (of at least `n` samples, dropped since) lends
@@ -133,7 +134,7 @@ thread_local! {
 /// benchmark. Otherwise fresh memory, mapped ahead (`prefaulted`).
 fn sample_memory(n: usize) -> Vec<Sample> {
     (n >= POOLED_MIN_SAMPLES)
-        .then(|| spare::take(&SAMPLE_MEMORY, |v| v.capacity() >= n))
+        .then(|| spare::take(&SAMPLE_MEMORY, |v| v.capacity() >= n, Vec::capacity))
         .flatten()
         .unwrap_or_else(|| prefaulted(n))
 }
