@@ -230,6 +230,15 @@ fn the_csv_streamed_during_the_flight_is_the_finished_logs_csv() {
     let mut want = Vec::new();
     timeseries::write_csv(&r.flight.log, &mut want, 1).unwrap();
     assert!(got == want);
+    // Nor a stream of another stride than the file's: the sink is started over from the log.
+    let mut stream = timeseries::CsvStream::new(1, Vec::new());
+    for s in &r.flight.log.samples {
+        stream.push(&r.flight.log, s);
+    }
+    let got = stream.finish(&r.flight.log, 3).unwrap();
+    let mut want = Vec::new();
+    timeseries::write_csv(&r.flight.log, &mut want, 3).unwrap();
+    assert!(got == want, "the stride of the file asked for");
 }
 
 /// `rotorlab run`'s way to its folder (`stream_csv` before the flight, `write_run_streamed`
