@@ -187,9 +187,10 @@ impl CsvSink for std::fs::File {
 struct Shared<W> {
     chunks: std::sync::Mutex<std::sync::mpsc::Receiver<(usize, Vec<Sample>)>>,
     out: std::sync::Mutex<Ordered<W>>,
-    /// Reused rather than freed: a 92 KB buffer freed on another thread goes back to the system
-    /// (the heap's top is trimmed) and the next one is faulted in again, a page at a time (half
-    /// of `rotorlab run`'s page faults before they were kept).
+    /// Reused rather than freed, so that a stream whose formatting keeps up with the flight
+    /// touches a few chunks' memory instead of one fresh 92 KB buffer per chunk (the chunks'
+    /// copies were half of `rotorlab run`'s page faults; chunks waiting for a thread that lags
+    /// are fresh memory still).
     spare_samples: std::sync::Mutex<Vec<Vec<Sample>>>,
 }
 
