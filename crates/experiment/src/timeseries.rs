@@ -360,7 +360,8 @@ impl<W: CsvSink> CsvStream<W> {
         if !(written == Some(true) && self.seen == n && n > 0 && same_shape && every.max(1) == self.every) {
             // Not the samples of this log (or none), or another stride: the file from the log itself.
             sink.start_over()?;
-            write_csv(log, &mut sink, every)?;
+            // Buffered: `write_csv` hands its sink a row at a time.
+            write_csv(log, std::io::BufWriter::with_capacity(1 << 20, &mut sink), every)?;
             return Ok(sink);
         }
         if (n - 1) % self.every != 0 {
