@@ -53,6 +53,13 @@ pub fn header(log: &FlightLog) -> Vec<String> {
     h
 }
 
+/// The header's line, with its newline.
+fn header_line(log: &FlightLog) -> Vec<u8> {
+    let mut head = header(log).join(",").into_bytes();
+    head.push(b'\n');
+    head
+}
+
 /// Every n-th sample (and always the last one) as CSV. Numbers in the shortest round-trip form
 /// of `zmij` (Schubfach-based; every value reads back to the same bits), formatted straight into
 /// a byte buffer: formatting the floats is most of what `rotorlab run` spends on its files; zmij
@@ -61,9 +68,7 @@ pub fn header(log: &FlightLog) -> Vec<String> {
 /// Nothing in the file ever needs quoting.
 pub fn write_csv<W: Write>(log: &FlightLog, mut w: W, every: usize) -> std::io::Result<()> {
     let every = every.max(1);
-    let mut head = header(log).join(",").into_bytes();
-    head.push(b'\n');
-    w.write_all(&head)?;
+    w.write_all(&header_line(log))?;
     let n = log.samples.len();
     let threads =
         if n / every >= PARALLEL_ROWS { std::thread::available_parallelism().map_or(1, |p| p.get().min(2)) } else { 1 };
@@ -273,17 +278,11 @@ impl<W: CsvSink> CsvStream<W> {
         }
     }
 
-    /// The stride of the rows it keeps.
-    pub fn every(&self) -> usize {
-        self.every
-    }
-
     /// The next sample the log kept; `log` is the log so far (for its header).
     pub fn push(&mut self, log: &FlightLog, s: &Sample) {
         if let Some(mut sink) = self.sink.take() {
             let shape = (log.diagnostic_names.len(), s.rotor_speeds_radps.is_some());
-            let mut head = header(log).join(",").into_bytes();
-            head.push(b'\n');
+            let head = header_line(log);
             let error = sink.write_all(&head).err();
             self.shape = Some((shape, head));
             let (tx, rx) = std::sync::mpsc::channel();
@@ -350,12 +349,10 @@ impl<W: CsvSink> CsvStream<W> {
             (None, None) => unreachable!("the sink is in the stream until the first sample, then shared"),
         };
         let n = log.samples.len();
+        // The header names the diagnostics and, with the rotor columns, the shape of every row.
         let same_shape = match &self.shape {
             None => true,
-            Some((s, head)) => {
-                *s == (log.diagnostic_names.len(), log.has_rotors())
-                    && *head == [header(log).join(",").as_bytes(), b"\n"].concat()
-            }
+            Some((_, head)) => *head == header_line(log),
         };
         if !(written == Some(true) && self.seen == n && n > 0 && same_shape && every.max(1) == self.every) {
             // Not the samples of this log (or none), or another stride: the file from the log itself.

@@ -482,7 +482,7 @@ impl Recorder for MetricsAccumulator {
 
 impl Drop for MetricsAccumulator {
     /// Returns the input columns to the thread's pool (unless they are larger than
-    /// `POOLED_SAMPLES_MAX`, or the pool holds larger ones).
+    /// `POOLED_SAMPLES_MAX`, or the pool's slots all hold larger ones).
     fn drop(&mut self) {
         if self.inputs[0].capacity() <= POOLED_SAMPLES_MAX {
             crate::spare::give_back(&INPUT_COLUMNS, std::mem::take(&mut self.inputs), |c| c[0].capacity());
@@ -490,9 +490,10 @@ impl Drop for MetricsAccumulator {
     }
 }
 
-/// Longest input columns a thread keeps for its next flight: 2^21 samples (35 min at 1 kHz,
-/// 64 MiB for the four).
-const POOLED_SAMPLES_MAX: usize = 1 << 21;
+/// Longest input columns a thread keeps for its next flights: 2^19 samples (8.7 min at 1 kHz,
+/// 16 MiB for the four; with `spare::SPARES_PER_THREAD` sets, 64 MiB per thread at most, the
+/// bound the one set of up to 2^21 samples had).
+const POOLED_SAMPLES_MAX: usize = 1 << 19;
 
 thread_local! {
     /// The input columns of the thread's longest accumulators dropped, for its next ones (`crate::spare`).
