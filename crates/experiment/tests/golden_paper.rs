@@ -1,17 +1,17 @@
 //! The paper matrix against recorded outputs of `rotorlab paper --duration 3`.
 //!
+//! - `golden/paper_3s_summary_v6.csv`: written after the rigid body's readout took its attitude
+//!   angles from atan2 bases kept across steps (`rotorlab::trig::Atan2Follow`), the sine
+//!   disturbance and the circle's and helix's phase their sines from libm bases kept across stages
+//!   and samples (`SinCosFollow`) (issue 12, tenth pass). Every cell must parse to the same bits:
+//!   any change to the arithmetic of the reproduction shows here.
 //! - `golden/paper_3s_summary_v5.csv`: written after the backstepping laws and the design
 //!   model's stages took the sines and cosines of phi and theta from a libm base kept across
-//!   steps (`rotorlab::trig::SinCosFollow`) and FBSC's boundary layer multiplied by reciprocals
-//!   where it divided (issue 12, fourth pass).
-//!   Every cell must parse to the same bits: any change to the arithmetic of the reproduction
-//!   shows here.
-//! - `golden/paper_3s_summary_v4.csv`: written after the design model's stages took their sines
-//!   and cosines from the step's start by angle addition (`rotorlab::trig::SinCosNear`) and the
-//!   helix and circle their x and y from one sine and cosine (issue 12, third pass). Against it the
-//!   design-model and rigid-body BSC cells agree to 1e-9 and every cell keeps its outcome (the
-//!   chaotic rigid-body cells, as below, only that). v3 (the second pass) was held the same way
-//!   by v4 and is gone.
+//!   steps and FBSC's boundary layer multiplied by reciprocals where it divided (issue 12, fourth
+//!   pass). Against it the design-model and rigid-body BSC cells agree to 1e-9 (measured at the
+//!   tenth pass: 8.9e-12 and 3.6e-11 relative) and every cell keeps its outcome (the chaotic
+//!   rigid-body cells, as below, only that). v4 (the third pass) was held the same way by v5 and
+//!   is gone, as v3 and v2 before it.
 //! - `golden/paper_3s_summary_v1.csv`: written before the architecture redesign (commit 97ec9ec).
 //!   Against it the design-model cells agree to rounding (measured worst: 1.1e-11 relative) and
 //!   every cell keeps its outcome. The rigid-body cells whose flights are chaotic (BSC-sat and FBSC
@@ -31,15 +31,21 @@ fn cells(text: &str) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// How far apart two flights of a diverging cell may tip over. The BSC-sat circles on the rigid
+/// body tumble at about 0.67 s, and where exactly is chaotic: moving the start by 1e-12 to 4e-11 m
+/// moved it anywhere in 0.660-0.732 s (nominal) and 0.669-0.680 s (disturbed), measured at the
+/// tenth pass (docs/performance.md).
+const DIVERGENCE_SPREAD_S: f64 = 0.08;
+
 /// Row `a` of `header`'s table flies as row `b` of an older table did: the same cell, the same
-/// outcome, a divergence within 5.5 ms of the older one.
+/// outcome, a divergence within `DIVERGENCE_SPREAD_S` of the older one.
 fn assert_same_outcome(header: &[String], a: &[String], b: &[String], older: &str) {
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     let (outcome, at) = (col("outcome"), col("diverged_at_s"));
     assert_eq!(a[0], b[0]);
     assert_eq!(a[outcome], b[outcome], "{}: outcome", a[0]);
     if let (Ok(x), Ok(y)) = (a[at].parse::<f64>(), b[at].parse::<f64>()) {
-        assert!((x - y).abs() <= 0.0055, "{}: diverged at {x} s, in {older} at {y} s", a[0]);
+        assert!((x - y).abs() <= DIVERGENCE_SPREAD_S, "{}: diverged at {x} s, in {older} at {y} s", a[0]);
     }
 }
 
@@ -52,7 +58,7 @@ fn now() -> Vec<Vec<String>> {
 #[test]
 fn every_number_of_the_paper_matrix_is_unchanged() {
     let now = now();
-    let golden = cells(include_str!("golden/paper_3s_summary_v5.csv"));
+    let golden = cells(include_str!("golden/paper_3s_summary_v6.csv"));
     assert_eq!(now.len(), golden.len());
     assert_eq!(now[0], golden[0], "header");
     for (a, b) in now.iter().zip(&golden).skip(1) {
@@ -67,15 +73,15 @@ fn every_number_of_the_paper_matrix_is_unchanged() {
 }
 
 #[test]
-fn the_design_model_and_rigid_bsc_cells_match_v4_to_rounding_and_every_cell_keeps_its_outcome() {
+fn the_design_model_and_rigid_bsc_cells_match_v5_to_rounding_and_every_cell_keeps_its_outcome() {
     let now = now();
-    let v4 = cells(include_str!("golden/paper_3s_summary_v4.csv"));
-    assert_eq!(now[0], v4[0], "header");
+    let v5 = cells(include_str!("golden/paper_3s_summary_v5.csv"));
+    assert_eq!(now[0], v5[0], "header");
     let col = |name: &str| now[0].iter().position(|h| h == name).unwrap();
     let (plant, controller, reason) = (col("plant"), col("controller"), col("reason"));
     let mut worst = [0.0f64; 2];
-    for (a, b) in now.iter().zip(&v4).skip(1) {
-        assert_same_outcome(&now[0], a, b, "v4");
+    for (a, b) in now.iter().zip(&v5).skip(1) {
+        assert_same_outcome(&now[0], a, b, "v5");
         let (design, bsc) = (a[plant] == "paper", a[controller] == "bsc");
         if !(design || bsc) {
             continue;
@@ -93,7 +99,7 @@ fn the_design_model_and_rigid_bsc_cells_match_v4_to_rounding_and_every_cell_keep
             }
         }
     }
-    println!("worst relative change against v4: design model {:e}, rigid-body BSC {:e}", worst[0], worst[1]);
+    println!("worst relative change against v5: design model {:e}, rigid-body BSC {:e}", worst[0], worst[1]);
 }
 
 #[test]

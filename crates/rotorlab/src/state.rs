@@ -1,7 +1,7 @@
 //! What flows between plant, controller and log: the vehicle's state as sensors report it and the
 //! four inputs of the paper. Plain data, SI units, the paper's convention (docs/conventions.md).
 
-use crate::trig::SinCosFollow;
+use crate::trig::{Atan2Follow, SinCosFollow};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::Serialize;
 
@@ -97,6 +97,38 @@ pub fn paper_euler(q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> ([f64; 3], [f64
     };
     let db = w.y - sa * dpsi;
     ([-a, -b, psi], [-da, -db, dpsi])
+}
+
+/// `paper_euler` with its three angles from bases kept across calls (`trig::Atan2Follow`): a
+/// rigid body's readout, once a control period, without libm's two atan2 and one asin. The roll
+/// angle is atan2(sa, ca) with ca = |(r20, r22)| (asin's value to rounding, better conditioned
+/// near 90 degrees of tilt); at gimbal lock, where ca vanishes, `paper_euler` answers.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct EulerFollow {
+    angles: [Atan2Follow; 3],
+}
+
+impl EulerFollow {
+    /// What `paper_euler(q, w)` gives, within rounding.
+    #[inline]
+    pub(crate) fn read(&mut self, q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> ([f64; 3], [f64; 3]) {
+        let r = q.to_rotation_matrix();
+        let r = r.matrix();
+        let (r20, r22) = (r[(2, 0)], r[(2, 2)]);
+        let ca2 = r20 * r20 + r22 * r22;
+        if !(ca2 > 1e-300) {
+            return paper_euler(q, w);
+        }
+        let ca = ca2.sqrt();
+        let sa = r[(2, 1)].clamp(-1.0, 1.0);
+        let a = self.angles[0].at(sa, ca); // Rx angle
+        let b = self.angles[1].at(-r20, r22); // Ry angle
+        let psi = self.angles[2].at(-r[(0, 1)], r[(1, 1)]);
+        // The rates as `paper_euler` has them, the sines and cosines read off R's third row.
+        let (da, dpsi) = ((r22 * w.x - r20 * w.z) / ca, (r20 * w.x + r22 * w.z) / ca2);
+        let db = w.y - sa * dpsi;
+        ([-a, -b, psi], [-da, -db, dpsi])
+    }
 }
 
 /// Body rates from paper Euler angles and rates (inverse of `paper_euler`).

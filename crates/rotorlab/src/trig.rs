@@ -137,6 +137,63 @@ impl SinCosFollow {
     }
 }
 
+/// Past this |tan d| (d: the angle's offset from its base) `Atan2Follow` asks libm instead. Here
+/// the first neglected term of the arctangent's series, q^15/15, is below 2^-63 of q.
+const MAX_TAN_OFFSET: f64 = 1.0 / 16.0;
+
+/// atan2 of a point whose angle moves little between calls (a rigid body's attitude angles read
+/// off its rotation matrix, one control period apart): the point is turned back by the last
+/// angle libm was asked for, a0, and the small remainder d = atan(y'/x') comes from its series,
+/// a dozen multiply-adds and a division instead of libm's atan2 (a twentieth of a rigid-body
+/// flight). libm is asked again, and the base moved there, once |tan d| passes
+/// `MAX_TAN_OFFSET` or a0 + d would leave [-pi, pi]. The base is always a libm value, so the
+/// answers never drift: each is within rounding of libm's (a few 1e-17 absolute near zero,
+/// `tests::an_atan2_follower_stays_within_rounding_of_libm`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Atan2Follow {
+    a0: f64,
+    s0: f64,
+    c0: f64,
+}
+
+impl Default for Atan2Follow {
+    fn default() -> Self {
+        // NaN fails every test of `at`: the first call asks libm.
+        Self { a0: f64::NAN, s0: f64::NAN, c0: f64::NAN }
+    }
+}
+
+impl Atan2Follow {
+    /// atan2(y, x), in [-pi, pi].
+    #[inline(always)]
+    pub(crate) fn at(&mut self, y: f64, x: f64) -> f64 {
+        // (x', y') = (x, y) turned by -a0: atan2(y, x) = a0 + atan(y' / x') for x' > 0.
+        let yr = y * self.c0 - x * self.s0;
+        let xr = x * self.c0 + y * self.s0;
+        let q = yr / xr;
+        // Written so that a NaN (input or base) fails the tests and asks libm.
+        if xr > 0.0 && q.abs() <= MAX_TAN_OFFSET {
+            let a = self.a0 + atan_small(q);
+            if a.abs() <= std::f64::consts::PI {
+                return a;
+            }
+        }
+        let a = y.atan2(x);
+        (self.s0, self.c0) = a.sin_cos();
+        self.a0 = a;
+        a
+    }
+}
+
+/// atan q for |q| <= `MAX_TAN_OFFSET`: q - q^3/3 + ... + q^13/13 in Horner form.
+#[inline(always)]
+fn atan_small(q: f64) -> f64 {
+    const A: [f64; 6] = [-1.0 / 3.0, 1.0 / 5.0, -1.0 / 7.0, 1.0 / 9.0, -1.0 / 11.0, 1.0 / 13.0];
+    let q2 = q * q;
+    q + q * q2 * (A[0] + q2 * (A[1] + q2 * (A[2] + q2 * (A[3] + q2 * (A[4] + q2 * A[5])))))
+}
+
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -200,6 +257,55 @@ mod tests {
         let n = SinCosNear::new(0.3);
         for a in [0.3 + 0.07, -1.0, 3.0] {
             assert_eq!(n.at(a), (a.sin(), a.cos()));
+        }
+    }
+    #[test]
+    fn an_atan2_follower_stays_within_rounding_of_libm() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(13);
+        let mut f = Atan2Follow::default();
+        assert_eq!(f.at(0.3, 0.8), 0.3f64.atan2(0.8), "the first call asks libm");
+        let (mut a, mut worst, mut worst_small, mut rebased, mut series) = (0.3f64, 0.0f64, 0.0f64, 0, 0);
+        for k in 0..200_000 {
+            // An attitude angle: small moves a control period apart, a jump now and then, and
+            // through +-pi (the yaw of a vehicle turning on a circle).
+            a += if k % 5000 == 4999 { rng.random_range(-2.0..2.0) } else { rng.random_range(-2e-3..2e-3) };
+            if k % 20_000 == 10_000 {
+                a = rng.random_range(-1e-3..1e-3);
+            }
+            // The point's radius varies (a row of a rotation matrix: cos of another angle).
+            let r = rng.random_range(0.05..1.0);
+            let (y, x) = (r * a.sin(), r * a.cos());
+            let base = f.a0;
+            let got = f.at(y, x);
+            let want = y.atan2(x);
+            if f.a0 != base || base.is_nan() {
+                rebased += 1;
+                assert_eq!(got, want, "a rebase answers with libm's value");
+            } else {
+                series += 1;
+            }
+            assert!(got.abs() <= std::f64::consts::PI);
+            worst = worst.max((got - want).abs());
+            if want.abs() < 0.1 {
+                worst_small = worst_small.max((got - want).abs());
+            }
+        }
+        // libm itself is within an ulp (4.4e-16 near pi); measured: 4.4e-16, and 4.2e-17 below 0.1 rad.
+        assert!(worst < 1.0e-15, "largest difference {worst:e}");
+        assert!(worst_small < 1.0e-16, "largest difference near zero {worst_small:e}");
+        assert!(worst > 0.0, "the series were never used");
+        assert!(series > 150_000 && rebased > 40, "{series} from the series, {rebased} rebases");
+        // A NaN answers NaN, and the next finite point is libm's again; so is the origin.
+        assert!(f.at(f64::NAN, 1.0).is_nan());
+        assert_eq!(f.at(0.5, -0.5), 0.5f64.atan2(-0.5));
+        assert_eq!(f.at(0.0, 0.0), 0.0);
+        // Across -pi: the answers stay in [-pi, pi] (libm's range).
+        let mut f = Atan2Follow::default();
+        for k in 0..200 {
+            let a = std::f64::consts::PI - 0.05 + k as f64 * 1e-3;
+            let got = f.at(a.sin(), a.cos());
+            let want = a.sin().atan2(a.cos());
+            assert!((got - want).abs() < 1e-15, "{a}: {got} vs {want}");
         }
     }
 }

@@ -7,6 +7,7 @@
 use super::{wind, Disturbance, WindConfig};
 use crate::plant::{Loads, Payload};
 use crate::state::{Command, VehicleState};
+use crate::trig::SinCosFollow;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -24,10 +25,14 @@ pub struct Environment {
     /// State of the current control period (set by `begin_sample`).
     payload_now: Payload,
     rotors_now: [f64; 4],
-    /// The sine entries' accelerations at the last time asked: a pure function of t, and an RK4
+    /// The sine entries' accelerations at the last time asked: a function of t, and an RK4
     /// step's last stage is the next step's first (t0 + (t1 - t0) is t1 exactly), so one sine in
-    /// three a step is a lookup. Bit for bit what `channel_accel` gives.
+    /// three a step is a lookup.
     accel_memo: Cell<(f64, [f64; 4])>,
+    /// Each sine entry's libm base (`trig::SinCosFollow`): its argument moves frequency x h/2
+    /// between stages, so the sine comes from the series around a base libm was asked for at an
+    /// earlier stage. What `Disturbance::channel_accel` gives, within rounding.
+    sine_trig: Vec<Cell<SinCosFollow>>,
 }
 
 impl Environment {
@@ -53,6 +58,7 @@ impl Environment {
             payload_now: Payload::default(),
             rotors_now: [1.0; 4],
             accel_memo: Cell::new((f64::NAN, [0.0; 4])),
+            sine_trig: vec![Cell::new(SinCosFollow::default()); cfg.sine.len()],
         };
         env.begin_sample(0.0);
         env
@@ -141,7 +147,14 @@ impl Loads for Environment {
         if t == at {
             return a;
         }
-        let a = self.cfg.channel_accel(t);
+        let mut a = [0.0; 4];
+        for (s, trig) in self.cfg.sine.iter().zip(&self.sine_trig) {
+            if let Some(arg) = s.argument_at(t) {
+                let mut follow = trig.get();
+                s.add_value(s.amplitude * follow.at(arg).0, &mut a);
+                trig.set(follow);
+            }
+        }
         self.accel_memo.set((t, a));
         a
     }

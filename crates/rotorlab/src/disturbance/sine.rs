@@ -95,10 +95,23 @@ impl SineDisturbance {
     /// This entry's additive accelerations on (z, phi, theta, psi) at time t.
     #[inline]
     pub fn add_to(&self, t: f64, d: &mut [f64; 4]) {
-        if t < self.start_s || self.end_s.is_some_and(|e| t >= e) {
-            return;
+        if let Some(arg) = self.argument_at(t) {
+            self.add_value(self.amplitude * arg.sin(), d);
         }
-        let v = self.amplitude * (self.frequency_radps * t + self.phase_rad).sin();
+    }
+
+    /// The sine's argument, frequency t + phase, rad, at time t inside the window; `None` outside.
+    #[inline]
+    pub fn argument_at(&self, t: f64) -> Option<f64> {
+        if t < self.start_s || self.end_s.is_some_and(|e| t >= e) {
+            return None;
+        }
+        Some(self.frequency_radps * t + self.phase_rad)
+    }
+
+    /// Adds the value v = amplitude sin(argument) to each listed channel of d.
+    #[inline]
+    pub fn add_value(&self, v: f64, d: &mut [f64; 4]) {
         for c in &self.channels {
             d[c.index()] += v;
         }

@@ -12,6 +12,8 @@ use crate::lanes::{gather, scatter, Lane, Lanes, Real};
 use crate::ode::{rk4_lanes, Solver, SolverConfig, SolverFailure, SolverStats};
 pub use crate::state::{attitude_from_paper_euler, body_rates_from_paper, paper_euler};
 use crate::vehicle::VehicleParams;
+use crate::state::EulerFollow;
+use std::cell::Cell;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -329,6 +331,9 @@ pub struct RigidBody {
     /// The payload the inertia (and its inverse) were last built for.
     payload: Payload,
     eta: [f64; 4],
+    /// The libm bases of the readout's attitude angles (`state::EulerFollow`): a cache that
+    /// `state` moves, so a `Cell` (the state stays a function of `x`, within rounding).
+    readout: Cell<EulerFollow>,
 }
 
 impl RigidBody {
@@ -359,6 +364,7 @@ impl RigidBody {
             solver: Solver::new(solver),
             payload: Payload::default(),
             eta: [1.0; 4],
+            readout: Cell::new(EulerFollow::default()),
         }
     }
 
@@ -579,7 +585,9 @@ impl Plant for RigidBody {
     }
 
     fn state(&self) -> VehicleState {
-        let (euler, rates) = paper_euler(&self.attitude(), &self.body_rates());
+        let mut readout = self.readout.get();
+        let (euler, rates) = readout.read(&self.attitude(), &self.body_rates());
+        self.readout.set(readout);
         VehicleState {
             position_m: [0, 1, 2].map(|n| self.x[POS.start + n]),
             velocity_mps: [0, 1, 2].map(|n| self.x[VEL.start + n]),

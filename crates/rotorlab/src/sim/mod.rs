@@ -11,7 +11,7 @@ use crate::control::{Controller, MAX_DIAGNOSTICS};
 use crate::disturbance::{Disturbance, Environment};
 use crate::plant::{LanePlant, Loads, Plant};
 use crate::state::Command;
-use crate::trajectory::{Reference, Trajectory};
+use crate::trajectory::{PathFollow, Reference, Trajectory};
 use serde::{Deserialize, Serialize};
 
 /// Bounds past which a flight is declared diverged.
@@ -184,12 +184,13 @@ pub fn fly_with<R: Recorder + ?Sized>(
     let mut env = Environment::new(disturbance, dt);
     let mut k = 0;
     let mut sample = Sample::default();
+    let mut path = PathFollow::default();
     let outcome = loop {
         let t = k as f64 * dt;
         if k > 0 {
             env.begin_sample(t);
         }
-        let reference = trajectory.reference(t);
+        let reference = trajectory.reference_following(t, &mut path);
         if let Some(ended) =
             control_sample(k, t, n, n_diag, &*plant, controller, &reference, &mut env, cfg, recorder, &mut sample)
         {
@@ -309,9 +310,11 @@ pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
     let mut ended: [Option<Flown>; L] = std::array::from_fn(|l| (l >= live).then_some(padding));
     let mut samples = [Sample::default(); L];
     let mut k = 0;
+    // One reference a sample for the group, asked as each flight alone asks it.
+    let mut path = PathFollow::default();
     while ended.iter().any(Option::is_none) {
         let t = k as f64 * dt;
-        let reference = trajectory.reference(t);
+        let reference = trajectory.reference_following(t, &mut path);
         for l in 0..L {
             if ended[l].is_some() {
                 continue;

@@ -13,6 +13,7 @@ pub use spline::SplinePath;
 pub use yaw::{Heading, YawConfig};
 
 use crate::error::{FieldError, Within};
+use crate::trig::SinCosFollow;
 use serde::{Deserialize, Serialize};
 
 /// A reference at one instant: `pos[k]` is the k-th time derivative of (x, y, z)_d, SI units;
@@ -26,6 +27,23 @@ pub struct Reference {
 /// Something a vehicle can be asked to follow.
 pub trait Trajectory {
     fn reference(&self, t: f64) -> Reference;
+
+    /// `reference(t)` for a flight, which asks at t = 0, T, 2T, ...: `follow` is the flight's
+    /// own memory of what a path can reuse between such calls (the libm base of a circle's
+    /// phase, `trig::SinCosFollow`). Within rounding of `reference(t)`; a path with nothing to
+    /// reuse answers `reference(t)` itself.
+    fn reference_following(&self, t: f64, follow: &mut PathFollow) -> Reference {
+        let _ = follow;
+        self.reference(t)
+    }
+}
+
+/// What a flight's path keeps between its control samples (`Trajectory::reference_following`):
+/// one per flight (or one per group of flights in lanes that share a reference), so that a
+/// reference never depends on who else asked the path.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PathFollow {
+    phase: SinCosFollow,
 }
 
 /// The trajectories rotorlab knows. Scenario key `[trajectory]` with `kind = "..."`.
@@ -112,10 +130,9 @@ fn sin_derivs(a: f64, w: f64, t: f64, p: f64) -> [f64; 5] {
     [a * s, a * w * c, -a * w2 * s, -a * w3 * c, a * w4 * s]
 }
 
-/// The derivatives of (r cos(w t), r sin(w t)) from one sine and cosine.
+/// The derivatives of (r cos(w t), r sin(w t)) from one sine and cosine, those of w t given.
 #[inline]
-fn circle_derivs(r: f64, w: f64, t: f64) -> ([f64; 5], [f64; 5]) {
-    let (s, c) = (w * t).sin_cos();
+fn circle_derivs(r: f64, w: f64, (s, c): (f64, f64)) -> ([f64; 5], [f64; 5]) {
     let (rw, rw2) = (r * w, r * w * w);
     let (rw3, rw4) = (rw2 * w, rw2 * w * w);
     ([r * c, -rw * s, -rw2 * c, rw3 * s, rw4 * c], [r * s, rw * c, -rw2 * s, -rw3 * c, rw4 * s])
@@ -210,7 +227,12 @@ impl TrajectoryConfig {
     }
 
     /// The reference of an analytic curve (every kind but waypoints and csv, which `build` solves).
-    fn analytic(&self, t: f64) -> Reference {
+    /// The curve at t; the circle's and the helix's phase w t from `phase` (libm's without one).
+    fn analytic(&self, t: f64, phase: Option<&mut SinCosFollow>) -> Reference {
+        let phase_trig = |w: f64| match phase {
+            Some(f) => f.at(w * t),
+            None => (w * t).sin_cos(),
+        };
         let mut r = Reference::default();
         let mut set = |axis: usize, d: [f64; 5]| {
             for (row, v) in r.pos.iter_mut().zip(d) {
@@ -225,13 +247,13 @@ impl TrajectoryConfig {
                 r.yaw[0] = yaw_rad;
             }
             TrajectoryConfig::Helix { radius_m, angular_rate_radps: w, climb_rate_mps, start_altitude_m } => {
-                let (x, y) = circle_derivs(radius_m, w, t);
+                let (x, y) = circle_derivs(radius_m, w, phase_trig(w));
                 set(0, x);
                 set(1, y);
                 set(2, [start_altitude_m + climb_rate_mps * t, climb_rate_mps, 0.0, 0.0, 0.0]);
             }
             TrajectoryConfig::Circle { radius_m, angular_rate_radps: w, altitude_m } => {
-                let (x, y) = circle_derivs(radius_m, w, t);
+                let (x, y) = circle_derivs(radius_m, w, phase_trig(w));
                 set(0, x);
                 set(1, y);
                 set(2, [altitude_m, 0.0, 0.0, 0.0, 0.0]);
@@ -274,9 +296,9 @@ pub struct BuiltTrajectory {
 
 impl BuiltTrajectory {
     /// The path's own reference, before the yaw reference replaces its yaw.
-    fn path_reference(&self, t: f64) -> Reference {
+    fn path_reference(&self, t: f64, phase: Option<&mut SinCosFollow>) -> Reference {
         match &self.path {
-            Path::Analytic(c) => c.analytic(t),
+            Path::Analytic(c) => c.analytic(t, phase),
             Path::MinSnap(m) => m.reference(t),
             Path::Spline(s) => s.reference(t),
         }
@@ -293,7 +315,18 @@ impl BuiltTrajectory {
 
 impl Trajectory for BuiltTrajectory {
     fn reference(&self, t: f64) -> Reference {
-        let mut r = self.path_reference(t);
+        self.with_heading(t, self.path_reference(t, None))
+    }
+
+    fn reference_following(&self, t: f64, follow: &mut PathFollow) -> Reference {
+        self.with_heading(t, self.path_reference(t, Some(&mut follow.phase)))
+    }
+}
+
+impl BuiltTrajectory {
+    /// The path's reference with the yaw reference in place of its own yaw.
+    #[inline]
+    fn with_heading(&self, t: f64, mut r: Reference) -> Reference {
         if let Some(h) = &self.heading {
             r.yaw = h.yaw(t, &r);
         }

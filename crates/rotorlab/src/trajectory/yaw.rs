@@ -66,11 +66,11 @@ impl YawConfig {
                 let slow = 2.0 * min_speed_mps;
                 let n = (duration_s / SCAN_S).ceil().max(1.0) as usize;
                 let speed = |t: f64| {
-                    let v = path.path_reference(t).pos[1];
+                    let v = path.path_reference(t, None).pos[1];
                     v[0].hypot(v[1])
                 };
                 let heading = |t: f64| {
-                    let v = path.path_reference(t).pos[1];
+                    let v = path.path_reference(t, None).pos[1];
                     v[1].atan2(v[0]) + offset_rad
                 };
                 let mut zones = Vec::new();
