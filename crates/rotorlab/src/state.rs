@@ -116,7 +116,8 @@ impl EulerFollow {
         let r = r.matrix();
         let (r20, r22) = (r[(2, 0)], r[(2, 2)]);
         let ca2 = r20 * r20 + r22 * r22;
-        if !(ca2 > 1e-300) {
+        // At gimbal lock (or for a NaN attitude) `paper_euler` answers.
+        if ca2.is_nan() || ca2 <= 1e-300 {
             return paper_euler(q, w);
         }
         let ca = ca2.sqrt();
@@ -195,6 +196,46 @@ pub fn wrap_pi(a: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_euler_follower_reads_what_paper_euler_reads_within_rounding() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(17);
+        let mut f = EulerFollow::default();
+        let (mut e, mut worst_e, mut worst_r, mut moved) = ([0.1, -0.2, 3.0f64], 0.0f64, 0.0f64, 0);
+        for step in 0..100_000 {
+            // A flown attitude: milliradians a step, a jump now and then, yaw round and round
+            // (through +-pi).
+            for a in &mut e {
+                *a += rng.random_range(-3e-3..3e-3);
+                if rng.random_range(0..500) == 0 {
+                    *a = rng.random_range(-1.4..1.4);
+                }
+            }
+            e[2] += 2e-3;
+            // Roll within 70 degrees: nearer 90, asin (`paper_euler`) loses digits as 1 / cos of
+            // it, and the two part by more than rounding (atan2 of the row is the better one).
+            e[0] = e[0].clamp(-1.2, 1.2);
+            let q = attitude_from_paper_euler(e);
+            let w = Vector3::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
+            let (got, got_r) = f.read(&q, &w);
+            let (want, want_r) = paper_euler(&q, &w);
+            for i in 0..3 {
+                worst_e = worst_e.max((got[i] - want[i]).abs());
+                worst_r = worst_r.max((got_r[i] - want_r[i]).abs() / (1.0 + want_r[i].abs()));
+                assert!(got[i].abs() <= std::f64::consts::PI, "step {step}: angle {i} = {}", got[i]);
+            }
+            moved += usize::from(got != want);
+        }
+        // Measured: 1.6e-15 on the angles (asin's 1 / cos 70 degrees = 2.9 times its ulps), and the
+        // rates the same bits (the same formulas on the same row of R).
+        assert!(worst_e < 2e-15 && worst_r < 2e-14, "largest differences {worst_e:e}, {worst_r:e}");
+        assert!(moved > 50_000, "the series answered {moved} times");
+        let nan = UnitQuaternion::new_unchecked(Quaternion::new(f64::NAN, 0.0, 0.0, 0.0));
+        assert!(f.read(&nan, &Vector3::zeros()).0.iter().all(|a| a.is_nan()));
+        let level = UnitQuaternion::identity();
+        assert_eq!(f.read(&level, &Vector3::zeros()), paper_euler(&level, &Vector3::zeros()));
+    }
 
     #[test]
     fn a_state_is_finite_unless_one_component_is_not() {

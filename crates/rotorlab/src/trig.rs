@@ -193,7 +193,6 @@ fn atan_small(q: f64) -> f64 {
     q + q * q2 * (A[0] + q2 * (A[1] + q2 * (A[2] + q2 * (A[3] + q2 * (A[4] + q2 * A[5])))))
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -171,3 +171,44 @@ impl Loads for Environment {
         self.rotors_now
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::disturbance::sine::{Channel, SineDisturbance};
+
+    /// The stages of RK4 steps ask the sines at t, t + h/2 (twice) and t + h; the answers are
+    /// `channel_accel`'s within rounding, outside an entry's window exactly its zero, and a
+    /// time far from the last (a rebase) libm's own.
+    #[test]
+    fn the_stages_sines_are_channel_accels_within_rounding() {
+        let mut d = Disturbance::paper();
+        d.sine.push(SineDisturbance {
+            channels: vec![Channel::Theta],
+            amplitude: 2.0,
+            frequency_radps: 7.0,
+            phase_rad: 0.3,
+            start_s: 5.0,
+            end_s: Some(60.0),
+        });
+        let h = 1e-3;
+        let env = Environment::new(&d, h);
+        let (mut worst, mut exact) = (0.0f64, 0);
+        for k in 0..100_000 {
+            let t0 = k as f64 * h;
+            for t in [t0, t0 + 0.5 * h, t0 + 0.5 * h, t0 + h] {
+                let (got, want) = (env.external_accel(t), d.channel_accel(t));
+                for c in 0..4 {
+                    worst = worst.max((got[c] - want[c]).abs());
+                }
+                exact += usize::from(got == want);
+            }
+        }
+        // Amplitudes up to 3.5 (two entries on theta): a few ulps of it (measured 8.9e-16; 238,126
+        // of the 400,000 answers were the same bits).
+        assert!(worst < 2.0e-15, "largest difference {worst:e}");
+        assert!(worst > 0.0 && exact < 390_000, "the series were used ({exact} of 400,000 answers exact)");
+        assert_eq!(env.external_accel(70.0)[2], d.channel_accel(70.0)[2]);
+        assert_eq!(env.external_accel(1.0), d.channel_accel(1.0), "a jump back asks libm");
+    }
+}

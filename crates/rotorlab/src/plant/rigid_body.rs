@@ -10,12 +10,12 @@ use super::{advance_lanes_by, Command, LanePlant, LaneStep, Loads, Payload, Plan
 use crate::error::{FieldError, Within};
 use crate::lanes::{gather, scatter, Lane, Lanes, Real};
 use crate::ode::{rk4_lanes, Solver, SolverConfig, SolverFailure, SolverStats};
+use crate::state::EulerFollow;
 pub use crate::state::{attitude_from_paper_euler, body_rates_from_paper, paper_euler};
 use crate::vehicle::VehicleParams;
-use crate::state::EulerFollow;
-use std::cell::Cell;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use std::cell::Cell;
 use std::ops::Range;
 
 /// Length of the state vector.

@@ -338,6 +338,41 @@ impl BuiltTrajectory {
 mod tests {
     use super::*;
 
+    /// A flight's references (`reference_following`, asked each period) are `reference`'s within
+    /// rounding on the circle and the helix, and the same bits on every other path.
+    #[test]
+    fn a_flights_references_are_the_references_within_rounding() {
+        let trajs = [
+            TrajectoryConfig::default(),
+            TrajectoryConfig::Circle { radius_m: 2.0, angular_rate_radps: 0.7, altitude_m: 1.5 },
+            TrajectoryConfig::FigureEight { amplitude_m: 1.5, angular_rate_radps: 0.4, altitude_m: 1.0 },
+            TrajectoryConfig::Hover { position_m: [1.0, 2.0, 3.0], yaw_rad: 0.5 },
+        ];
+        for cfg in trajs {
+            let tr = cfg.build(None, 100.0).unwrap();
+            let circular = matches!(cfg, TrajectoryConfig::Helix { .. } | TrajectoryConfig::Circle { .. });
+            let mut follow = PathFollow::default();
+            let (mut worst, mut differ) = (0.0f64, 0);
+            for k in 0..=100_000 {
+                let t = k as f64 * 1e-3;
+                let (got, want) = (tr.reference_following(t, &mut follow), tr.reference(t));
+                if !circular {
+                    assert_eq!(got, want, "{} at {t} s", cfg.name());
+                    continue;
+                }
+                differ += usize::from(got != want);
+                for d in 0..5 {
+                    for i in 0..3 {
+                        worst = worst.max((got.pos[d][i] - want.pos[d][i]).abs() / (1.0 + want.pos[d][i].abs()));
+                    }
+                }
+                assert_eq!(got.yaw, want.yaw);
+            }
+            assert!(worst < 1e-15, "{}: largest difference {worst:e}", cfg.name());
+            assert!(!circular || differ > 1000, "{}: the series were used {differ} times", cfg.name());
+        }
+    }
+
     #[test]
     fn derivatives_match_finite_differences() {
         let h = 1e-4;
