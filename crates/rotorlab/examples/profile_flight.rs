@@ -1,4 +1,4 @@
-//! A flight to profile: `cargo run --release -p rotorlab --example profile_flight -- [paper|rigid_body] [bsc|fbsc|se3|pid|smc] [log|nolog] [flights] [duration_s]`,
+//! A flight to profile: `cargo run --release -p rotorlab --example profile_flight -- [paper|rigid_body] [bsc|fbsc|se3|pid|smc] [log|nolog] [flights] [duration_s] [rk4|dopri5]`,
 //! under `perf record -g` (docs/performance.md). Prints the median wall time per flight.
 
 use rotorlab::control::{
@@ -33,6 +33,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let logging = if arg(2, "nolog") == "log" { Logging::Scenario } else { Logging::Off };
     let flights: usize = arg(3, "20").parse()?;
     sc.duration_s = arg(4, "100").parse()?;
+    // The solver: the scenario's RK4, or Dormand-Prince as `fly_helix_100s_dopri5` flies it.
+    match arg(5, "rk4").as_str() {
+        "rk4" => {}
+        "dopri5" => sc.solver = rotorlab::ode::SolverConfig::Dopri5 { rtol: 1e-6, atol: 1e-9, max_step_s: 0.0 },
+        other => return Err(format!("solver {other:?}: use rk4 or dopri5").into()),
+    }
     let mut times = Vec::with_capacity(flights);
     for _ in 0..flights {
         let t = Instant::now();
