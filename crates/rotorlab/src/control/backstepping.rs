@@ -457,7 +457,7 @@ impl Backstepping {
         let (sph, cph) = phi.sin_cos_with(sc[0]);
         // Thrust as a jet: u_s = m (g + u_z) / (cos phi cos theta), eq (30).
         let c = (cph * cth).guard_away_from_zero(mc);
-        let us = (AJet::from(uz + self.nominal.gravity_mps2) * m) / c;
+        let us = ((uz + self.nominal.gravity_mps2) * m) / c;
         let us = us.guard_away_from_zero(self.limits.min_thrust_weights * self.nominal.weight_n());
 
         // ---- x-theta ----
@@ -465,13 +465,14 @@ impl Backstepping {
         let ax = -(us * sth) * (1.0 / m);
         let ay = (us * cth * sph) * (1.0 / m);
         let xd = |k: usize, i: usize| r.pos[k][i];
-        let jet = |v: f64, d1: f64, d2: f64| AJet::new(v, d1, Aff::constant(d2));
+        // The errors and the reference have second derivatives free of (phi'', theta''): plain jets.
+        let jet = Jet::new;
         let e5 = jet(s.position_m[0] - xd(0, 0), s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0));
         let e6 = jet(s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0), ax.d1 - xd(3, 0));
         let xdd = jet(xd(2, 0), xd(3, 0), xd(4, 0));
         let (d1, d2) = (1.0 + g.alpha5 * g.k5, g.alpha5 + g.k5);
         // eq (46): virtual input for sin(theta)
-        let phi1 = -(AJet::constant(m) / us) * (xdd - d1 * e5 - d2 * e6);
+        let phi1 = -(Jet::constant(m) / us) * (xdd - d1 * e5 - d2 * e6);
         let q1 = sth - phi1;
         // eq (50)/(53): desired theta', with the beta1/beta2 cross-term factor
         let phi2 = (phi1.derivative() + DJet::from((g.beta1 / g.beta2) * (us * (1.0 / m)) * (e6 + g.alpha5 * e5))
@@ -487,7 +488,7 @@ impl Backstepping {
         let ydd = jet(xd(2, 1), xd(3, 1), xd(4, 1));
         let (b1, b2) = (g.k1 * g.alpha1 + 1.0, g.k1 + g.alpha1);
         // eq (66)/(67): virtual input for sin(phi)
-        let phi1y = (AJet::constant(m) / (us * cth.guard_away_from_zero(mc))) * (ydd - b1 * e9 - b2 * e10);
+        let phi1y = (Jet::constant(m) / (us * cth.guard_away_from_zero(mc))) * (ydd - b1 * e9 - b2 * e10);
         let q1y = sph - phi1y;
         // eq (69)
         let phi2y = (phi1y.derivative()

@@ -266,6 +266,32 @@ impl Mul<AJet> for f64 {
     }
 }
 
+/// An `AJet` times a `Jet`: a jet whose second derivative is a plain number, an affine one with
+/// zero coefficients, whose products with them are left out. The same numbers as
+/// `self * AJet::from(o)` (a zero coefficient may keep the other sign).
+impl Mul<Jet> for AJet {
+    type Output = AJet;
+    #[inline]
+    fn mul(self, o: Jet) -> AJet {
+        AJet::new(self.v * o.v, self.d1 * o.v + self.v * o.d1, self.d2 * o.v + o.d2 * self.v + 2.0 * self.d1 * o.d1)
+    }
+}
+
+/// A `Jet` over an `AJet`: the same numbers as `AJet::from(self) / o` (a zero coefficient may
+/// keep the other sign).
+impl Div<AJet> for Jet {
+    type Output = AJet;
+    #[inline]
+    fn div(self, o: AJet) -> AJet {
+        let r = 1.0 / o.v;
+        let h = self.v * r;
+        let h1 = (self.d1 - h * o.d1) * r;
+        // self.d2 - o.d2 h, with self.d2 on the constant term only: o.d2 (-h) + self.d2.
+        let h2 = (o.d2 * -h + self.d2 + (-2.0 * h1 * o.d1)) * r;
+        AJet::new(h, h1, h2)
+    }
+}
+
 /// A first-order jet (value, d/dt) whose derivative is affine in (phi'', theta''): what
 /// `AJet::derivative` gives, and what the chain's second virtual input phi2 is made of.
 #[derive(Debug, Clone, Copy, PartialEq)]
