@@ -108,6 +108,19 @@ pub enum SolverFailure {
 /// The most adaptive step attempts in one call of `advance` (one control period).
 pub const MAX_ATTEMPTS_PER_INTERVAL: u64 = 1_000_000;
 
+/// How many RK4 steps of at most `step_s` cut [t0, t1]: ceil((t1 - t0) / step_s - 1e-9), at least
+/// one. The usual case, one step a control period, skips the `ceil`, a libm call on the x86-64
+/// baseline (the same number: any quotient up to 1 gives one step).
+#[inline]
+fn rk4_steps(t0: f64, t1: f64, step_s: f64) -> u64 {
+    let q = (t1 - t0) / step_s - 1e-9;
+    if q <= 1.0 {
+        1
+    } else {
+        q.ceil().max(1.0) as u64
+    }
+}
+
 // Always inlined: called out of line (it was, for N = 12 and 17) it cost about a tenth of a step.
 // Generic over `Real`: the same sums on one vehicle (f64) or several in lanes.
 #[inline(always)]
@@ -138,7 +151,7 @@ impl Solver {
     ) -> Result<(), SolverFailure> {
         match self.config {
             SolverConfig::Rk4 { step_s } => {
-                let n = ((t1 - t0) / step_s - 1e-9).ceil().max(1.0) as u64;
+                let n = rk4_steps(t0, t1, step_s);
                 let h = (t1 - t0) / n as f64;
                 for i in 0..n {
                     let t = t0 + i as f64 * h;
@@ -364,7 +377,7 @@ pub(crate) fn rk4_lanes<V: crate::lanes::Lane<L>, const L: usize, const N: usize
     stats: [&mut SolverStats; L],
 ) -> [Result<(), SolverFailure>; L] {
     // As `Solver::advance` cuts the interval.
-    let n = ((t1 - t0) / step_s - 1e-9).ceil().max(1.0) as u64;
+    let n = rk4_steps(t0, t1, step_s);
     let h = (t1 - t0) / n as f64;
     let mut out = [Ok(()); L];
     let mut running = active;
@@ -395,6 +408,30 @@ pub(crate) fn rk4_lanes<V: crate::lanes::Lane<L>, const L: usize, const N: usize
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn rk4_steps_is_its_formula() {
+        let formula = |t0: f64, t1: f64, h: f64| ((t1 - t0) / h - 1e-9).ceil().max(1.0) as u64;
+        for (t0, t1, h) in [
+            (0.0, 1e-3, 1e-3),
+            (0.7, 0.701, 1e-3),
+            (99.999, 100.0, 1e-3),
+            (0.0, 0.01, 1e-3),
+            (0.0, 0.01, 2.5e-4),
+            (0.0, 1e-3, 1e-2),
+            (1.0, 1.0, 1e-3),
+            (0.0, 1e-3 * (1.0 + 1e-12), 1e-3),
+            (0.0, 1e-3 * (1.0 + 1e-6), 1e-3),
+            (0.0, f64::NAN, 1e-3),
+        ] {
+            assert_eq!(rk4_steps(t0, t1, h), formula(t0, t1, h), "{t0} {t1} {h}");
+        }
+        for k in 0..100_000 {
+            let t0 = k as f64 * 1e-3;
+            assert_eq!(rk4_steps(t0, t0 + 1e-3, 1e-3), 1);
+            assert_eq!(rk4_steps(t0, (k + 1) as f64 * 1e-2, 1e-3), formula(t0, (k + 1) as f64 * 1e-2, 1e-3));
+        }
+    }
+
     use super::*;
 
     // Oracle: y' = -y + sin(t), y(0) = 1 has y = 1.5 e^-t + (sin t - cos t)/2.

@@ -190,7 +190,13 @@ impl VehicleState {
 #[inline]
 pub fn wrap_pi(a: f64) -> f64 {
     let tau = std::f64::consts::TAU;
-    a - tau * ((a + std::f64::consts::PI) / tau).floor()
+    let turns = (a + std::f64::consts::PI) / tau;
+    // An angle already in range (every sample of a yaw error) skips the `floor`, a libm call on
+    // the x86-64 baseline: its floor is 0 there, and a - tau 0 is the same number.
+    if (0.0..1.0).contains(&turns) {
+        return a - tau * 0.0;
+    }
+    a - tau * turns.floor()
 }
 
 #[cfg(test)]
@@ -235,6 +241,19 @@ mod tests {
         assert!(f.read(&nan, &Vector3::zeros()).0.iter().all(|a| a.is_nan()));
         let level = UnitQuaternion::identity();
         assert_eq!(f.read(&level, &Vector3::zeros()), paper_euler(&level, &Vector3::zeros()));
+    }
+
+    #[test]
+    fn wrap_pi_is_its_formula_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let formula = |a: f64| a - std::f64::consts::TAU * ((a + std::f64::consts::PI) / std::f64::consts::TAU).floor();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(19);
+        let pi = std::f64::consts::PI;
+        let specials = [0.0, -0.0, pi, -pi, 3.0 * pi, -3.0 * pi, 1e-300, -1e-300, 1e300, f64::INFINITY, f64::NAN];
+        let random = (0..200_000).map(|k| rng.random_range(-20.0..20.0) * if k % 2 == 0 { 1.0 } else { 1e-3 });
+        for a in specials.into_iter().chain(random) {
+            assert_eq!(wrap_pi(a).to_bits(), formula(a).to_bits(), "{a}");
+        }
     }
 
     #[test]
