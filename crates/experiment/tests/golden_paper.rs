@@ -33,8 +33,8 @@ fn cells(text: &str) -> Vec<Vec<String>> {
 
 /// How far apart two flights of a diverging cell may tip over. The BSC-sat circles on the rigid
 /// body tumble at about 0.67 s, and where exactly is chaotic: moving the start by 1e-12 to 4e-11 m
-/// moved it anywhere in 0.660-0.732 s (nominal) and 0.669-0.680 s (disturbed), measured at the
-/// tenth pass (docs/performance.md).
+/// moved it anywhere in 0.660-0.733 s (nominal) and 0.669-0.680 s (disturbed), with the binaries
+/// before and after the tenth pass alike (docs/performance.md).
 const DIVERGENCE_SPREAD_S: f64 = 0.08;
 
 /// Row `a` of `header`'s table flies as row `b` of an older table did: the same cell, the same
