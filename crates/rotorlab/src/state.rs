@@ -236,7 +236,7 @@ mod tests {
         // Measured: 1.6e-15 on the angles (asin's 1 / cos 70 degrees = 2.9 times its ulps), and the
         // rates the same bits (the same formulas on the same row of R).
         assert!(worst_e < 2e-15 && worst_r < 2e-14, "largest differences {worst_e:e}, {worst_r:e}");
-        assert!(moved > 50_000, "the series answered {moved} times");
+        assert!(moved > 50_000, "only {moved} answers differ from libm's: were the series used?");
         let nan = UnitQuaternion::new_unchecked(Quaternion::new(f64::NAN, 0.0, 0.0, 0.0));
         assert!(f.read(&nan, &Vector3::zeros()).0.iter().all(|a| a.is_nan()));
         let level = UnitQuaternion::identity();

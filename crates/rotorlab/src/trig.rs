@@ -138,7 +138,7 @@ impl SinCosFollow {
 }
 
 /// Past this |tan d| (d: the angle's offset from its base) `Atan2Follow` asks libm instead. Here
-/// the first neglected term of the arctangent's series, q^15/15, is below 2^-63 of q.
+/// the first neglected term of the arctangent's series, q^15/15, is below 2^-59 of q.
 const MAX_TAN_OFFSET: f64 = 1.0 / 16.0;
 
 /// atan2 of a point whose angle moves little between calls (a rigid body's attitude angles read
