@@ -81,8 +81,8 @@ fn a_killed_paper_run_leaves_no_half_written_file() {
 
 /// `run` writes timeseries.csv while the vehicle flies, into a temporary: killed at moments from
 /// the flight to the figures, it leaves no half-written final file; the next run removes a killed
-/// run's temporary (one is planted, so that this does not hang on when the kills land) and leaves
-/// the whole folder with no temporary.
+/// run's temporaries (a log's and a figure's are planted, so that this does not hang on when the
+/// kills land) and leaves the whole folder with no temporary.
 #[test]
 fn a_killed_run_leaves_no_half_written_file_and_the_next_run_clears_its_temporary() {
     let d = tmp("run");
@@ -92,9 +92,12 @@ fn a_killed_run_leaves_no_half_written_file_and_the_next_run_clears_its_temporar
         kill_after(&["run", "-q", "--out", o], ms);
         assert_whole(&out);
     }
-    // A pid above the kernel's pid_max (4194304) never runs: a killed run's temporary.
-    std::fs::create_dir_all(&out).unwrap();
+    // A pid above the kernel's pid_max (4194304) never runs: a killed run's temporaries, the
+    // log's and a figure's (a kill that lands while the figures are written: on a fast host the
+    // 120 and 200 ms kills do, and a figure's temporary once outlived the next run).
+    std::fs::create_dir_all(out.join("figures")).unwrap();
     std::fs::write(out.join(".timeseries.csv.tmp4999999"), "t,x\n0.0,1").unwrap();
+    std::fs::write(out.join("figures").join(".positions.png.tmp4999999"), "half a png").unwrap();
     assert!(rotorlab(&["run", "-q", "--out", o]).status().unwrap().success());
     assert_whole(&out);
     let hidden = |p: &PathBuf| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.'));

@@ -609,17 +609,15 @@ pub fn save(fig: &Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     init_font();
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let png = dir.join(format!("{stem}.png"));
-    let tmp = dir.join(format!(".{stem}.png.tmp{}.png", std::process::id()));
     let mut rgb = vec![0u8; fig.width as usize * fig.height as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (fig.width, fig.height)).into_drawing_area();
         draw_figure(root, fig)?;
     }
-    let written = encode_png(&tmp, fig.width, fig.height, &rgb).and_then(|_| std::fs::rename(&tmp, &png));
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(anyhow::Error::new(e).context(format!("writing {}", png.display())));
-    }
+    // Through `fs::write_atomic` as every other output: a killed run's temporary is its
+    // `.NAME.tmpPID`, which the next run's write of the same figure removes.
+    rotorlab_experiment::fs::write_atomic(&png, |f| encode_png(f, fig.width, fig.height, &rgb))
+        .with_context(|| format!("writing {}", png.display()))?;
     let svg_text = svg_string(fig)?;
     let svg = dir.join(format!("{stem}.svg"));
     rotorlab_experiment::fs::write_text(&svg, &svg_text)?;
@@ -629,9 +627,9 @@ pub fn save(fig: &Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
 /// An 8-bit RGB image as PNG: fast deflate, as plotters' encoder (through `image`) does, with the
 /// Paeth filter on every row instead of the best of five filters per row: half the encoding's
 /// work for files about 5 % larger (the pixels are the same; docs/performance.md).
-fn encode_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::io::Result<()> {
-    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
-    let mut enc = png::Encoder::new(file, width, height);
+fn encode_png(file: &mut std::fs::File, width: u32, height: u32, rgb: &[u8]) -> std::io::Result<()> {
+    let mut out = std::io::BufWriter::new(file);
+    let mut enc = png::Encoder::new(&mut out, width, height);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     enc.set_compression(png::Compression::Fast);
@@ -639,7 +637,8 @@ fn encode_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::io::Resu
     enc.set_adaptive_filter(png::AdaptiveFilterType::NonAdaptive);
     let mut w = enc.write_header().map_err(std::io::Error::other)?;
     w.write_image_data(rgb).map_err(std::io::Error::other)?;
-    w.finish().map_err(std::io::Error::other)
+    w.finish().map_err(std::io::Error::other)?;
+    std::io::Write::flush(&mut out)
 }
 
 /// The figure as SVG text (for inlining into report.html).
