@@ -408,6 +408,8 @@ pub(crate) fn rk4_lanes<V: crate::lanes::Lane<L>, const L: usize, const N: usize
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn rk4_steps_is_its_formula() {
         let formula = |t0: f64, t1: f64, h: f64| ((t1 - t0) / h - 1e-9).ceil().max(1.0) as u64;
@@ -431,8 +433,6 @@ mod tests {
             assert_eq!(rk4_steps(t0, (k + 1) as f64 * 1e-2, 1e-3), formula(t0, (k + 1) as f64 * 1e-2, 1e-3));
         }
     }
-
-    use super::*;
 
     // Oracle: y' = -y + sin(t), y(0) = 1 has y = 1.5 e^-t + (sin t - cos t)/2.
     fn exact(t: f64) -> f64 {

@@ -87,16 +87,24 @@ pub fn paper_euler(q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> ([f64; 3], [f64
     let (r20, r22) = (r[(2, 0)], r[(2, 2)]);
     let ca2 = r20 * r20 + r22 * r22;
     let sa = r[(2, 1)].clamp(-1.0, 1.0);
-    let (da, dpsi) = if ca2 > 1e-300 {
-        let ca = ca2.sqrt();
-        ((r22 * w.x - r20 * w.z) / ca, (r20 * w.x + r22 * w.z) / ca2)
+    let rates = if ca2 > 1e-300 {
+        rates_off_the_row(r20, r22, sa, ca2.sqrt(), ca2, w)
     } else {
         let ca = a.cos();
         let (sb, cb) = b.sin_cos();
-        (cb * w.x + sb * w.z, (-sb * w.x + cb * w.z) / ca)
+        let (da, dpsi) = (cb * w.x + sb * w.z, (-sb * w.x + cb * w.z) / ca);
+        [-da, -(w.y - sa * dpsi), dpsi]
     };
+    ([-a, -b, psi], rates)
+}
+
+/// The paper's Euler rates (phi', theta', psi') from the body rates, with the sines and cosines
+/// of a and b read off R's third row (-ca sb, sa, ca cb): `ca` = |(r20, r22)| > 0, `ca2` its square.
+#[inline(always)]
+fn rates_off_the_row(r20: f64, r22: f64, sa: f64, ca: f64, ca2: f64, w: &Vector3<f64>) -> [f64; 3] {
+    let (da, dpsi) = ((r22 * w.x - r20 * w.z) / ca, (r20 * w.x + r22 * w.z) / ca2);
     let db = w.y - sa * dpsi;
-    ([-a, -b, psi], [-da, -db, dpsi])
+    [-da, -db, dpsi]
 }
 
 /// `paper_euler` with its three angles from bases kept across calls (`trig::Atan2Follow`): a
@@ -125,10 +133,7 @@ impl EulerFollow {
         let a = self.angles[0].at(sa, ca); // Rx angle
         let b = self.angles[1].at(-r20, r22); // Ry angle
         let psi = self.angles[2].at(-r[(0, 1)], r[(1, 1)]);
-        // The rates as `paper_euler` has them, the sines and cosines read off R's third row.
-        let (da, dpsi) = ((r22 * w.x - r20 * w.z) / ca, (r20 * w.x + r22 * w.z) / ca2);
-        let db = w.y - sa * dpsi;
-        ([-a, -b, psi], [-da, -db, dpsi])
+        ([-a, -b, psi], rates_off_the_row(r20, r22, sa, ca, ca2, w))
     }
 }
 

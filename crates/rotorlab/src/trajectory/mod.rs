@@ -28,12 +28,11 @@ pub struct Reference {
 pub trait Trajectory {
     fn reference(&self, t: f64) -> Reference;
 
-    /// `reference(t)` for a flight, which asks at t = 0, T, 2T, ...: `follow` is the flight's
+    /// `reference(t)` for a flight, which asks at t = 0, T, 2T, ...: `_follow` is the flight's
     /// own memory of what a path can reuse between such calls (the libm base of a circle's
     /// phase, `trig::SinCosFollow`). Within rounding of `reference(t)`; a path with nothing to
     /// reuse answers `reference(t)` itself.
-    fn reference_following(&self, t: f64, follow: &mut PathFollow) -> Reference {
-        let _ = follow;
+    fn reference_following(&self, t: f64, _follow: &mut PathFollow) -> Reference {
         self.reference(t)
     }
 }
