@@ -283,16 +283,21 @@ impl Solver {
                 t = if last { t1 } else { t + hs };
                 *x = ynew;
                 post(x);
+                self.stats.steps += 1;
                 // FSAL: k7 is f(t_new, x_new) only if post() left x alone; where it changed x
                 // (a renormalised quaternion, a clamped rotor speed) the reused stage would be
-                // stale, so the first stage of the next step is evaluated afresh.
-                if x.iter().zip(&ynew).all(|(a, b)| a.to_bits() == b.to_bits()) {
-                    k1 = k7;
-                } else {
-                    f.eval(t, x, &mut k1);
-                    self.stats.evaluations += 1;
+                // stale, so the first stage of the next step is evaluated afresh. Not after the
+                // interval's last step: the next call starts from a new command and evaluates its
+                // own first stage (on the rigid body this was an eighth evaluation every period,
+                // thrown away).
+                if !last {
+                    if x.iter().zip(&ynew).all(|(a, b)| a.to_bits() == b.to_bits()) {
+                        k1 = k7;
+                    } else {
+                        f.eval(t, x, &mut k1);
+                        self.stats.evaluations += 1;
+                    }
                 }
-                self.stats.steps += 1;
                 // A truncated last step says little about the natural step: keep the larger. Where
                 // even the largest factor could not make it larger (a step cut short to the end of
                 // a control period well inside the natural step: every period of a smooth flight),
