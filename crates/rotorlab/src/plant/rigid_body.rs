@@ -244,12 +244,13 @@ impl<T: Real> Interval<T> {
     }
 
     /// The state derivative for held rotor speed commands `w_cmd`, channel disturbance `delta`
-    /// and `wind`, world frame. Every operation is the one nalgebra's vector and quaternion
-    /// types performed here before (their zeros included), so `f64` keeps its numbers bit for
-    /// bit (test `the_derivative_is_nalgebras_bit_for_bit`).
+    /// and `wind`, world frame. The operations are those nalgebra's vector and quaternion types
+    /// performed here before, less their products with zero and the sums with them (an `x * 0`
+    /// added changes a finite sum only in the sign of a zero): on `f64` the same numbers as
+    /// nalgebra's formula wherever that is finite, signed zeros aside (test
+    /// `the_derivative_is_nalgebras_but_for_the_sign_of_zero`).
     #[inline(always)]
     fn derivative(&self, x: &[T; N], w_cmd: &[T; 4], delta: [T; 4], wind: [T; 3], dx: &mut [T; N]) {
-        let zero = T::splat(0.0);
         let v = [x[VEL.start], x[VEL.start + 1], x[VEL.start + 2]];
         let [qw, qi, qj, qk] = [0, 1, 2, 3].map(|n| x[QUAT.start + n]);
         let w = [x[RATES.start], x[RATES.start + 1], x[RATES.start + 2]];
@@ -260,36 +261,35 @@ impl<T: Real> Interval<T> {
         let yaw: [T; 4] = std::array::from_fn(|i| self.yaw_per_w2[i] * speeds[i] * speeds[i]);
         let thrust = forces[0] + forces[1] + forces[2] + forces[3];
         let drag_yaw = yaw[0] + yaw[1] + yaw[2] + yaw[3];
-        // A shifted centre of mass r leaves the thrust acting at -r from it: moment (-r) x F.
+        // A shifted centre of mass r leaves the thrust acting at -r from it: moment
+        // (-r) x (0, 0, T) = (-r_y T, r_x T, 0).
         let r = self.com_offset_m;
-        let com_moment = cross([-r[0], -r[1], -r[2]], [zero, zero, thrust]);
         let (tau_x, tau_y) = roll_pitch_torques(self.frame, &forces, self.arm_m, self.offsets_m);
-        let tau = add3([tau_x, tau_y, drag_yaw], com_moment);
+        let tau = [tau_x + -r[1] * thrust, tau_y - -r[0] * thrust, drag_yaw];
         // Rotor angular momentum along z_b and its rate (reaction torque of spinning the rotors up).
         let jr = self.rotor_inertia_kgm2;
         let s = SPIN.map(T::splat);
         let h_rotor = (s[0] * speeds[0] + s[1] * speeds[1] + s[2] * speeds[2] + s[3] * speeds[3]) * jr;
         let dh_rotor = (s[0] * dspeeds[0] + s[1] * dspeeds[1] + s[2] * dspeeds[2] + s[3] * dspeeds[3]) * jr;
-        let h = add3(self.times(&self.inertia, w), [zero, zero, h_rotor]);
+        let jw = self.times(&self.inertia, w);
+        let h = [jw[0], jw[1], jw[2] + h_rotor];
         // Euler's equation for airframe + rotors: J w' = tau - w x (J w + h_r) - h_r'.
         // The paper's channel disturbances act as angular accelerations (signs: conventions.md).
-        let dw = add3(
-            self.times(&self.inertia_inv, sub3(sub3(tau, cross(w, h)), [zero, zero, dh_rotor])),
-            [-delta[1], -delta[2], delta[3]],
-        );
+        let m = sub3(tau, cross(w, h));
+        let dw = add3(self.times(&self.inertia_inv, [m[0], m[1], m[2] - dh_rotor]), [-delta[1], -delta[2], delta[3]]);
         // Translation: thrust along z_b, linear drag on the air-relative velocity, gravity.
         let v_air_body = rotate(qw, [-qi, -qj, -qk], sub3(v, wind)); // q^-1 (v - wind)
         let d = &self.drag_coeffs_nspm;
-        let drag_body = [-d[0] * v_air_body[0], -d[1] * v_air_body[1], -d[2] * v_air_body[2]];
-        let f_world = rotate(qw, [qi, qj, qk], add3([zero, zero, thrust], drag_body));
-        let acc = add3(f_world.map(|f| f * self.inv_mass), [zero, zero, -self.gravity_mps2 + delta[0]]);
+        let f_world = rotate(qw, [qi, qj, qk], [-d[0] * v_air_body[0], -d[1] * v_air_body[1], thrust + -d[2] * v_air_body[2]]);
+        let inv_mass = self.inv_mass;
+        let acc = [f_world[0] * inv_mass, f_world[1] * inv_mass, f_world[2] * inv_mass + (-self.gravity_mps2 + delta[0])];
         // q' = q (0, w) / 2, in nalgebra's order (`Quaternion * Quaternion`, then `* 0.5`).
         let half = T::splat(0.5);
         let dq = [
-            qw * zero - qi * w[0] - qj * w[1] - qk * w[2],
-            qw * w[0] + qi * zero + qj * w[2] - qk * w[1],
-            qw * w[1] - qi * w[2] + qj * zero + qk * w[0],
-            qw * w[2] + qi * w[1] - qj * w[0] + qk * zero,
+            -(qi * w[0]) - qj * w[1] - qk * w[2],
+            qw * w[0] + qj * w[2] - qk * w[1],
+            qw * w[1] - qi * w[2] + qk * w[0],
+            qw * w[2] + qi * w[1] - qj * w[0],
         ]
         .map(|c| c * half);
         dx[POS.start..POS.end].copy_from_slice(&v);
@@ -836,12 +836,18 @@ mod tests {
         dx
     }
 
-    /// The generic derivative (on f64 and in lanes) is the nalgebra formula's, bit for bit, on
-    /// both frames, with and without products of inertia, a shifted centre of mass, wind,
+    /// Where the nalgebra formula's is finite, ours equals it (`==`: the sign of a zero may
+    /// differ, from its products with zero left out); where that is not finite, neither is ours.
+    fn same_but_zero_signs(got: &[f64; N], want: &[f64; N]) -> bool {
+        got.iter().zip(want).all(|(g, w)| if w.is_finite() { g == w } else { !g.is_finite() })
+    }
+
+    /// The generic derivative is the nalgebra formula's (`same_but_zero_signs`), and in lanes each
+    /// lane the scalar one's bits, on both frames, with and without products of inertia, a shifted centre of mass, wind,
     /// channel disturbances, a weakened rotor, and states from ordinary to extreme (signed
     /// zeros, 1e150, infinities).
     #[test]
-    fn the_derivative_is_nalgebras_bit_for_bit() {
+    fn the_derivative_is_nalgebras_but_for_the_sign_of_zero() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand::rngs::StdRng::seed_from_u64(7);
         let v = VehicleParams::default();
@@ -876,11 +882,7 @@ mod tests {
                     let want = nalgebra_derivative(&iv, &x, &w_cmd, delta, Vector3::from(wind));
                     let mut got = [0.0; N];
                     iv.derivative(&x, &w_cmd, delta, wind, &mut got);
-                    assert_eq!(
-                        got.map(f64::to_bits),
-                        want.map(f64::to_bits),
-                        "{frame:?} {products:?} trial {trial}: {x:?}"
-                    );
+                    assert!(same_but_zero_signs(&got, &want), "{frame:?} {products:?} trial {trial}: {x:?}\n{got:?}\n{want:?}");
                     lanes_in.push((x, w_cmd, delta, wind, want));
                     checked += 1;
                 }
@@ -894,7 +896,9 @@ mod tests {
                     let mut dx = [Lanes::splat(0.0); N];
                     ivl.derivative(&x, &w_cmd, delta, wind, &mut dx);
                     for (l, lane) in c.iter().enumerate() {
-                        assert_eq!(dx.map(|d| d.0[l].to_bits()), lane.4.map(f64::to_bits));
+                        let mut got = [0.0; N];
+                        iv.derivative(&lane.0, &lane.1, lane.2, lane.3, &mut got);
+                        assert_eq!(dx.map(|d| d.0[l].to_bits()), got.map(f64::to_bits), "lane {l}: the scalar bits");
                     }
                 }
             }
