@@ -149,6 +149,39 @@ impl Solver {
         t1: f64,
         x: &mut [f64; N],
     ) -> Result<(), SolverFailure> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX, checked on the line above.
+            return unsafe { self.advance_avx(f, post, t0, t1, x) };
+        }
+        self.advance_here(f, post, t0, t1, x)
+    }
+
+    /// `advance` compiled for AVX: the stages' sums and the error estimate four components to an
+    /// instruction (the same IEEE operations, so the same numbers; `f` and `post` are called as
+    /// they are compiled).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn advance_avx<const N: usize>(
+        &mut self,
+        f: &mut impl Rhs<f64, N>,
+        post: &mut impl FnMut(&mut [f64; N]),
+        t0: f64,
+        t1: f64,
+        x: &mut [f64; N],
+    ) -> Result<(), SolverFailure> {
+        self.advance_here(f, post, t0, t1, x)
+    }
+
+    #[inline(always)]
+    fn advance_here<const N: usize>(
+        &mut self,
+        f: &mut impl Rhs<f64, N>,
+        post: &mut impl FnMut(&mut [f64; N]),
+        t0: f64,
+        t1: f64,
+        x: &mut [f64; N],
+    ) -> Result<(), SolverFailure> {
         match self.config {
             SolverConfig::Rk4 { step_s } => {
                 let n = rk4_steps(t0, t1, step_s);
@@ -170,6 +203,7 @@ impl Solver {
     }
 
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn dopri5<const N: usize>(
         &mut self,
         f: &mut impl Rhs<f64, N>,
@@ -261,11 +295,17 @@ impl Solver {
             axpy(&mut ynew, x, &[(hs * A71, &k1), (hs * A73, &k3), (hs * A74, &k4), (hs * A75, &k5), (hs * A76, &k6)]);
             f.eval(t + hs, &ynew, &mut k7);
             self.stats.evaluations += 6;
-            let mut err2 = 0.0;
+            // The scaled errors component by component (a loop the compiler vectorises), then
+            // their squares summed in order (the same numbers as one loop doing both).
+            let mut scaled = [0.0; N];
             for i in 0..N {
                 let e = hs * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
                 let sc = atol + rtol * x[i].abs().max(ynew[i].abs());
-                err2 += (e / sc) * (e / sc);
+                scaled[i] = e / sc;
+            }
+            let mut err2 = 0.0;
+            for q in scaled {
+                err2 += q * q;
             }
             let err = (err2 / N as f64).sqrt();
             if !err.is_finite() {
