@@ -149,39 +149,6 @@ impl Solver {
         t1: f64,
         x: &mut [f64; N],
     ) -> Result<(), SolverFailure> {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU has AVX, checked on the line above.
-            return unsafe { self.advance_avx(f, post, t0, t1, x) };
-        }
-        self.advance_here(f, post, t0, t1, x)
-    }
-
-    /// `advance` compiled for AVX: the stages' sums and the error estimate four components to an
-    /// instruction (the same IEEE operations, so the same numbers; `f` and `post` are called as
-    /// they are compiled).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    unsafe fn advance_avx<const N: usize>(
-        &mut self,
-        f: &mut impl Rhs<f64, N>,
-        post: &mut impl FnMut(&mut [f64; N]),
-        t0: f64,
-        t1: f64,
-        x: &mut [f64; N],
-    ) -> Result<(), SolverFailure> {
-        self.advance_here(f, post, t0, t1, x)
-    }
-
-    #[inline(always)]
-    fn advance_here<const N: usize>(
-        &mut self,
-        f: &mut impl Rhs<f64, N>,
-        post: &mut impl FnMut(&mut [f64; N]),
-        t0: f64,
-        t1: f64,
-        x: &mut [f64; N],
-    ) -> Result<(), SolverFailure> {
         match self.config {
             SolverConfig::Rk4 { step_s } => {
                 let n = rk4_steps(t0, t1, step_s);
@@ -198,8 +165,36 @@ impl Solver {
                 }
                 Ok(())
             }
-            SolverConfig::Dopri5 { rtol, atol, max_step_s } => self.dopri5(f, post, t0, t1, x, rtol, atol, max_step_s),
+            SolverConfig::Dopri5 { rtol, atol, max_step_s } => {
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx") {
+                    // SAFETY: the CPU has AVX, checked on the line above.
+                    return unsafe { self.dopri5_avx(f, post, t0, t1, x, rtol, atol, max_step_s) };
+                }
+                self.dopri5(f, post, t0, t1, x, rtol, atol, max_step_s)
+            }
         }
+    }
+
+    /// `dopri5` compiled for AVX: its stages' sums and error estimate four components to an
+    /// instruction (the same IEEE operations, so the same numbers; `f` and `post` run as they are
+    /// compiled). RK4, whose sums are a smaller part of a step, measured 3-7 % slower compiled
+    /// so (docs/performance.md, eleventh pass) and is not.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn dopri5_avx<const N: usize>(
+        &mut self,
+        f: &mut impl Rhs<f64, N>,
+        post: &mut impl FnMut(&mut [f64; N]),
+        t0: f64,
+        t1: f64,
+        x: &mut [f64; N],
+        rtol: f64,
+        atol: f64,
+        max_step_s: f64,
+    ) -> Result<(), SolverFailure> {
+        self.dopri5(f, post, t0, t1, x, rtol, atol, max_step_s)
     }
 
     #[allow(clippy::too_many_arguments)]
