@@ -37,8 +37,16 @@ pub fn limit_tilt_tan(force: Vector3<f64>, tan_max_tilt: f64) -> Vector3<f64> {
 /// The attitude whose body z is along `b3` and whose body x points as close to heading `yaw_rad`
 /// as b3 allows (Lee, Leok, McClamroch 2010, eq. 12): b2 = b3 x b1c / |b3 x b1c|, b1 = b2 x b3.
 pub fn attitude_from_thrust(b3: Vector3<f64>, yaw_rad: f64) -> Rotation3<f64> {
+    let (s, c) = yaw_rad.sin_cos();
+    attitude_from_thrust_sc(b3, (s, c))
+}
+
+/// `attitude_from_thrust` with (sin, cos) of the heading given (a controller keeps them across
+/// control periods, `trig::SinCosFollow`).
+#[inline]
+pub fn attitude_from_thrust_sc(b3: Vector3<f64>, (sin_yaw, cos_yaw): (f64, f64)) -> Rotation3<f64> {
     let b3 = b3.normalize();
-    let b1c = Vector3::new(yaw_rad.cos(), yaw_rad.sin(), 0.0);
+    let b1c = Vector3::new(cos_yaw, sin_yaw, 0.0);
     let c = b3.cross(&b1c);
     // b3 horizontal and along b1c: any b2 perpendicular to b3 will do.
     let b2 = if c.norm() > 1e-9 { c.normalize() } else { b3.cross(&Vector3::x()).normalize() };

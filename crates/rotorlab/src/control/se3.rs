@@ -8,14 +8,15 @@
 //! (The angular-acceleration feed-forward R^T R_d w_d' is left out, as in RotorPy.)
 
 use super::geometry::{
-    attitude_from_thrust, command_from_wrench, flatness_rates, limit_tilt_tan, thrust_and_tilt, vee,
+    attitude_from_thrust_sc, command_from_wrench, flatness_rates, limit_tilt_tan, thrust_and_tilt, vee,
 };
 use super::Controller;
 use crate::error::{positive_each, FieldError, Within};
 use crate::state::{AttitudeFollow, Command, VehicleState};
 use crate::trajectory::Reference;
+use crate::trig::SinCosFollow;
 use crate::vehicle::VehicleParams;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// `[controller] kind = "se3"`. Gains are per axis (x, y, z), as accelerations per unit error.
@@ -94,6 +95,7 @@ impl Se3Config {
             nominal,
             e_r: [0.0; 3],
             att: AttitudeFollow::default(),
+            yaw: SinCosFollow::default(),
         }
     }
 }
@@ -109,6 +111,8 @@ pub struct Se3 {
     e_r: [f64; 3],
     /// The measured attitude's sines and cosines, near the last update's.
     att: AttitudeFollow,
+    /// The reference heading's sine and cosine, near the last update's.
+    yaw: SinCosFollow,
 }
 
 const DIAGNOSTICS: [&str; 3] = ["e_R_x", "e_R_y", "e_R_z"];
@@ -140,10 +144,10 @@ impl Controller for Se3 {
         let f_des = limit_tilt_tan((a_cmd + Vector3::new(0.0, 0.0, p.gravity_mps2)) * m, self.tan_max_tilt);
         let (q, omega) = self.att.measure(s);
         let rot = q.to_rotation_matrix();
-        let b3 = rot * Vector3::z();
+        let b3 = rot.matrix().column(2).into_owned(); // R e3
         let w = p.weight_n();
         let thrust = f_des.dot(&b3).clamp(c.min_thrust_weights * w, c.max_thrust_weights * w);
-        let rd = attitude_from_thrust(f_des, r.yaw[0]);
+        let rd = attitude_from_thrust_sc(f_des, self.yaw.at(r.yaw[0]));
         // R^T R_d is (R_d^T R)^T: one product serves e_R and the rate error.
         let rt_rd = rot.matrix().transpose() * rd.matrix();
         let e_r = 0.5 * vee(&(rt_rd.transpose() - rt_rd));
@@ -154,9 +158,11 @@ impl Controller for Se3 {
         };
         let omega_d_body = rt_rd * omega_d;
         let e_w = omega - omega_d_body;
-        let j = Matrix3::from_diagonal(&Vector3::new(p.ixx, p.iyy, p.izz));
+        // J diagonal: J v as three products (what the matrix product gives, signed zeros aside).
+        let j = Vector3::new(p.ixx, p.iyy, p.izz);
         let alpha = -Vector3::from(c.k_att).component_mul(&e_r) - Vector3::from(c.k_rate).component_mul(&e_w);
-        let torque = j * alpha + omega.cross(&(j * omega)) - j * omega.cross(&omega_d_body);
+        let torque = j.component_mul(&alpha) + omega.cross(&j.component_mul(&omega))
+            - j.component_mul(&omega.cross(&omega_d_body));
         self.e_r = [e_r.x, e_r.y, e_r.z];
         command_from_wrench(thrust, torque, p.arm_m)
     }
