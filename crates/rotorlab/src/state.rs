@@ -173,7 +173,8 @@ impl AttitudeFollow {
         // (cz, 0, 0, sz) (cx, sx, 0, 0) (cy, 0, sy, 0), nalgebra's Hamilton products without their
         // products with zero (the same numbers, signed zeros aside).
         let p = [cz * cx, cz * sx, sz * sx, sz * cx];
-        let q = Quaternion::new(p[0] * cy - p[2] * sy, p[1] * cy - p[3] * sy, p[0] * sy + p[2] * cy, p[1] * sy + p[3] * cy);
+        let q =
+            Quaternion::new(p[0] * cy - p[2] * sy, p[1] * cy - p[3] * sy, p[0] * sy + p[2] * cy, p[1] * sy + p[3] * cy);
         // The rate transform's a = -phi, b = -theta from the half angles: sin 2h = 2 s c,
         // cos 2h = 1 - 2 s^2.
         let full = |s: f64, c: f64| (2.0 * s * c, 1.0 - 2.0 * s * s);

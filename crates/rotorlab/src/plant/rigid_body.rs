@@ -280,9 +280,11 @@ impl<T: Real> Interval<T> {
         // Translation: thrust along z_b, linear drag on the air-relative velocity, gravity.
         let v_air_body = rotate(qw, [-qi, -qj, -qk], sub3(v, wind)); // q^-1 (v - wind)
         let d = &self.drag_coeffs_nspm;
-        let f_world = rotate(qw, [qi, qj, qk], [-d[0] * v_air_body[0], -d[1] * v_air_body[1], thrust + -d[2] * v_air_body[2]]);
+        let f_world =
+            rotate(qw, [qi, qj, qk], [-d[0] * v_air_body[0], -d[1] * v_air_body[1], thrust + -d[2] * v_air_body[2]]);
         let inv_mass = self.inv_mass;
-        let acc = [f_world[0] * inv_mass, f_world[1] * inv_mass, f_world[2] * inv_mass + (-self.gravity_mps2 + delta[0])];
+        let acc =
+            [f_world[0] * inv_mass, f_world[1] * inv_mass, f_world[2] * inv_mass + (-self.gravity_mps2 + delta[0])];
         // q' = q (0, w) / 2, in nalgebra's order (`Quaternion * Quaternion`, then `* 0.5`).
         let half = T::splat(0.5);
         let dq = [
@@ -882,7 +884,10 @@ mod tests {
                     let want = nalgebra_derivative(&iv, &x, &w_cmd, delta, Vector3::from(wind));
                     let mut got = [0.0; N];
                     iv.derivative(&x, &w_cmd, delta, wind, &mut got);
-                    assert!(same_but_zero_signs(&got, &want), "{frame:?} {products:?} trial {trial}: {x:?}\n{got:?}\n{want:?}");
+                    assert!(
+                        same_but_zero_signs(&got, &want),
+                        "{frame:?} {products:?} trial {trial}: {x:?}\n{got:?}\n{want:?}"
+                    );
                     lanes_in.push((x, w_cmd, delta, wind, want));
                     checked += 1;
                 }
