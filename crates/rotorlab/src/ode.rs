@@ -538,6 +538,57 @@ mod tests {
     }
 
     #[test]
+    fn dopri5_spends_seven_evaluations_on_an_interval_of_one_step_even_when_post_changes_the_state() {
+        // A post() that moves the state (as the rigid body's renormalisation does) once made the
+        // solver evaluate a first stage for a next step that the interval did not have.
+        let mut s = Solver::new(SolverConfig::Dopri5 { rtol: 1e-6, atol: 1e-9, max_step_s: 0.0 });
+        let mut x = [1.0, 0.5];
+        let mut f = |_t: f64, x: &[f64; 2], dx: &mut [f64; 2]| *dx = [-x[1], x[0]];
+        let mut post = |x: &mut [f64; 2]| {
+            let n = (x[0] * x[0] + x[1] * x[1]).sqrt();
+            *x = x.map(|v| v / n);
+        };
+        for k in 0..50 {
+            let (t0, t1) = (k as f64 * 1e-3, (k + 1) as f64 * 1e-3);
+            let before = s.stats;
+            s.advance(&mut f, &mut post, t0, t1, &mut x).unwrap();
+            let (steps, evaluations) = (s.stats.steps - before.steps, s.stats.evaluations - before.evaluations);
+            // The first stage, six a step, and a fresh first stage between steps (post moved x).
+            assert_eq!(evaluations, 1 + 6 * steps + (steps - 1), "interval {k}: {steps} steps");
+            if k >= 10 {
+                assert_eq!(steps, 1, "interval {k}: the step has grown past the interval");
+            }
+        }
+    }
+
+    /// The solver compiled for AVX gives the baseline build's numbers bit for bit (no fused
+    /// multiply-add, no reordering: the same IEEE operations four at a time).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn dopri5_for_avx_is_the_baseline_bit_for_bit() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return;
+        }
+        let mut f = |t: f64, x: &[f64; 13], dx: &mut [f64; 13]| {
+            for i in 0..13 {
+                dx[i] = -0.3 * x[i] + (t * (i as f64 + 1.0)).sin() * x[(i + 5) % 13] + 0.1 * x[(i + 1) % 13].abs().sqrt();
+            }
+        };
+        let cfg = SolverConfig::Dopri5 { rtol: 1e-7, atol: 1e-10, max_step_s: 0.0 };
+        let (mut a, mut b) = (Solver::new(cfg), Solver::new(cfg));
+        let (mut xa, mut xb) = ([0.7; 13], [0.7; 13]);
+        for k in 0..300 {
+            let (t0, t1) = (k as f64 * 0.01, (k + 1) as f64 * 0.01);
+            a.dopri5(&mut f, &mut |_| {}, t0, t1, &mut xa, 1e-7, 1e-10, 0.0).unwrap();
+            // SAFETY: AVX checked at the top.
+            unsafe { b.dopri5_avx(&mut f, &mut |_| {}, t0, t1, &mut xb, 1e-7, 1e-10, 0.0) }.unwrap();
+            assert_eq!(xa.map(f64::to_bits), xb.map(f64::to_bits), "interval {k}");
+        }
+        assert_eq!((a.stats.steps, a.stats.rejected), (b.stats.steps, b.stats.rejected));
+        assert!(a.stats.steps > 300, "the intervals took several steps: {}", a.stats.steps);
+    }
+
+    #[test]
     fn dopri5_re_evaluates_the_first_stage_after_post_changes_the_state() {
         // x' = -x with post() clamping x to [0.5, 1]: once clamped at 0.5 the true derivative
         // there is -0.5. A stale FSAL stage would carry the unclamped state's derivative.
