@@ -571,7 +571,8 @@ mod tests {
         }
         let mut f = |t: f64, x: &[f64; 13], dx: &mut [f64; 13]| {
             for i in 0..13 {
-                dx[i] = -0.3 * x[i] + (t * (i as f64 + 1.0)).sin() * x[(i + 5) % 13] + 0.1 * x[(i + 1) % 13].abs().sqrt();
+                dx[i] =
+                    -0.3 * x[i] + (t * (i as f64 + 1.0)).sin() * x[(i + 5) % 13] + 0.1 * x[(i + 1) % 13].abs().sqrt();
             }
         };
         let cfg = SolverConfig::Dopri5 { rtol: 1e-7, atol: 1e-10, max_step_s: 0.0 };

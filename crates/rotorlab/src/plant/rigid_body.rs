@@ -845,9 +845,9 @@ mod tests {
     }
 
     /// The generic derivative is the nalgebra formula's (`same_but_zero_signs`), and in lanes each
-    /// lane the scalar one's bits, on both frames, with and without products of inertia, a shifted centre of mass, wind,
-    /// channel disturbances, a weakened rotor, and states from ordinary to extreme (signed
-    /// zeros, 1e150, infinities).
+    /// lane the scalar one's bits, on both frames, with and without products of inertia, a
+    /// shifted centre of mass, wind, channel disturbances, a weakened rotor, and states from
+    /// ordinary to extreme (signed zeros, 1e150, infinities).
     #[test]
     fn the_derivative_is_nalgebras_but_for_the_sign_of_zero() {
         use rand::{Rng, SeedableRng};
@@ -888,7 +888,7 @@ mod tests {
                         same_but_zero_signs(&got, &want),
                         "{frame:?} {products:?} trial {trial}: {x:?}\n{got:?}\n{want:?}"
                     );
-                    lanes_in.push((x, w_cmd, delta, wind, want));
+                    lanes_in.push((x, w_cmd, delta, wind));
                     checked += 1;
                 }
                 // Four at a time in lanes: each lane the scalar numbers.
