@@ -200,9 +200,9 @@ pub fn wrap_pi(a: f64) -> f64 {
     let tau = std::f64::consts::TAU;
     let turns = (a + std::f64::consts::PI) / tau;
     // An angle already in range (every sample of a yaw error) skips the `floor`, a libm call on
-    // the x86-64 baseline: its floor is 0 there, and a - tau 0 is the same number.
+    // the x86-64 baseline: its floor is 0 there, and a - tau 0 is a itself (-0 included).
     if (0.0..1.0).contains(&turns) {
-        return a - tau * 0.0;
+        return a;
     }
     a - tau * turns.floor()
 }

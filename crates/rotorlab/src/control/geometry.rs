@@ -37,8 +37,7 @@ pub fn limit_tilt_tan(force: Vector3<f64>, tan_max_tilt: f64) -> Vector3<f64> {
 /// The attitude whose body z is along `b3` and whose body x points as close to heading `yaw_rad`
 /// as b3 allows (Lee, Leok, McClamroch 2010, eq. 12): b2 = b3 x b1c / |b3 x b1c|, b1 = b2 x b3.
 pub fn attitude_from_thrust(b3: Vector3<f64>, yaw_rad: f64) -> Rotation3<f64> {
-    let (s, c) = yaw_rad.sin_cos();
-    attitude_from_thrust_sc(b3, (s, c))
+    attitude_from_thrust_sc(b3, yaw_rad.sin_cos())
 }
 
 /// `attitude_from_thrust` with (sin, cos) of the heading given (a controller keeps them across

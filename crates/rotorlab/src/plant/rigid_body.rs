@@ -265,7 +265,7 @@ impl<T: Real> Interval<T> {
         // (-r) x (0, 0, T) = (-r_y T, r_x T, 0).
         let r = self.com_offset_m;
         let (tau_x, tau_y) = roll_pitch_torques(self.frame, &forces, self.arm_m, self.offsets_m);
-        let tau = [tau_x + -r[1] * thrust, tau_y - -r[0] * thrust, drag_yaw];
+        let tau = [tau_x - r[1] * thrust, tau_y + r[0] * thrust, drag_yaw];
         // Rotor angular momentum along z_b and its rate (reaction torque of spinning the rotors up).
         let jr = self.rotor_inertia_kgm2;
         let s = SPIN.map(T::splat);
