@@ -82,6 +82,32 @@ fn controller_update_1000(b: divan::Bencher, name: &str) {
     });
 }
 
+/// Four BSC controllers (k5 varied 0.154-0.184) over the same 1,000 recorded (state, reference)
+/// pairs: one after another (`Controller::update`) or side by side (`control::update_lanes`, the
+/// lateral chains in lanes; the same numbers). Per controller-update = median / 4,000.
+#[divan::bench(args = ["alone", "lanes"], sample_count = 50)]
+fn bsc_update_1000_four_controllers(b: divan::Bencher, how: &str) {
+    let sc = Scenario::paper_default();
+    let data = recorded();
+    let mut cs: [Box<dyn rotorlab::control::Controller>; 4] = std::array::from_fn(|l| {
+        let mut cfg = BacksteppingConfig::bsc();
+        cfg.gains.k5 += 0.01 * l as f64;
+        ControllerConfig::Backstepping(cfg).build(sc.vehicle).unwrap()
+    });
+    b.bench_local(|| {
+        let mut acc = 0.0;
+        for (t, s, r) in &data {
+            if how == "lanes" {
+                let out = rotorlab::control::update_lanes(&mut cs, *t, 1e-3, [Some(s); 4], r);
+                acc += out.iter().flatten().map(|c| c.thrust_n).sum::<f64>();
+            } else {
+                acc += cs.iter_mut().map(|c| c.update(*t, 1e-3, s, r).thrust_n).sum::<f64>();
+            }
+        }
+        acc
+    });
+}
+
 #[divan::bench(args = ["paper_rk4", "paper_dopri5", "rigid_rk4", "rigid_dopri5"], sample_count = 50)]
 fn plant_step_1000(b: divan::Bencher, which: &str) {
     let mut sc = Scenario::paper_default();

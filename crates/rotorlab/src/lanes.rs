@@ -29,6 +29,21 @@ pub trait Real:
     fn sqrt(self) -> Self;
     /// `f64::clamp` lane by lane (NaN stays NaN); `lo <= hi` in every lane.
     fn clamp_to(self, lo: Self, hi: Self) -> Self;
+    /// Lane by lane: the number where `|x| >= floor`, else `-floor` where `x < 0`, else `floor`
+    /// (NaN and +-0 become `floor`): a divisor kept away from zero (`control::jet`).
+    fn guard_away_from_zero(self, floor: Self) -> Self;
+}
+
+/// `Real::guard_away_from_zero` of one number.
+#[inline(always)]
+fn guard_one(x: f64, floor: f64) -> f64 {
+    if x.abs() >= floor {
+        x
+    } else if x < 0.0 {
+        -floor
+    } else {
+        floor
+    }
 }
 
 impl Real for f64 {
@@ -43,6 +58,10 @@ impl Real for f64 {
     #[inline(always)]
     fn clamp_to(self, lo: Self, hi: Self) -> Self {
         self.clamp(lo, hi)
+    }
+    #[inline(always)]
+    fn guard_away_from_zero(self, floor: Self) -> Self {
+        guard_one(self, floor)
     }
 }
 
@@ -112,6 +131,10 @@ impl<const L: usize> Real for Lanes<L> {
             }
             x
         }))
+    }
+    #[inline(always)]
+    fn guard_away_from_zero(self, floor: Self) -> Self {
+        Lanes(std::array::from_fn(|i| guard_one(self.0[i], floor.0[i])))
     }
 }
 
@@ -243,6 +266,18 @@ mod avx {
                 F64x4(_mm256_blendv_pd(x, hi.0, _mm256_cmp_pd::<_CMP_GT_OQ>(x, hi.0)))
             }
         }
+        /// `|x| >= floor` (ordered: false for NaN) keeps x; else the floor with x's sign where
+        /// `x < 0` (ordered: false for NaN and -0).
+        #[inline(always)]
+        fn guard_away_from_zero(self, floor: Self) -> Self {
+            unsafe {
+                let sign = _mm256_set1_pd(-0.0);
+                let abs = _mm256_andnot_pd(sign, self.0);
+                let negative = _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, _mm256_setzero_pd());
+                let floored = _mm256_blendv_pd(floor.0, _mm256_xor_pd(floor.0, sign), negative);
+                F64x4(_mm256_blendv_pd(floored, self.0, _mm256_cmp_pd::<_CMP_GE_OQ>(abs, floor.0)))
+            }
+        }
     }
 
     impl Lane<4> for F64x4 {
@@ -296,6 +331,26 @@ mod tests {
         prop_assert_eq!(bits(z), want(|p, q| p + q));
         let (lo, hi) = (V::splat(-2.5), V::splat(7.0));
         prop_assert_eq!(bits(x.clamp_to(lo, hi)), want(|p, _| p.clamp(-2.5, 7.0)));
+        // The floor from b where b is a positive number (as the guards' floors are), else 0.17.
+        fn floor(q: f64) -> f64 {
+            if q.is_finite() && q > 0.0 {
+                q
+            } else {
+                0.17
+            }
+        }
+        fn guarded(p: f64, q: f64) -> f64 {
+            let f = floor(q);
+            if p.abs() >= f {
+                p
+            } else if p < 0.0 {
+                -f
+            } else {
+                f
+            }
+        }
+        prop_assert_eq!(bits(x.guard_away_from_zero(V::from_lanes(b.map(floor)))), want(guarded));
+        prop_assert_eq!(bits(x.guard_away_from_zero(V::splat(0.17))), want(|p, _| guarded(p, 0.17)));
         prop_assert_eq!(bits(V::splat(a[0])), [a[0].to_bits(); 4]);
         Ok(())
     }

@@ -162,6 +162,33 @@ fn every_controller_and_both_frames_fly_in_lanes_as_alone() {
     }
 }
 
+/// Backstepping of every switching law and other gains in one group (their lateral chains side
+/// by side, `control::update_lanes`), and backstepping beside SE(3) in one group (each
+/// controller alone): each flight its own, bit for bit, logs included.
+#[test]
+fn backstepping_laws_side_by_side_and_beside_other_controllers_fly_as_alone() {
+    let with = |name: &str, controller: &str| {
+        scenario(name, |t| {
+            t.insert("controller".into(), table(controller));
+        })
+    };
+    let bsc_gains = "kind = \"backstepping\"\ngains = { k5 = 0.2, alpha1 = 1.3 }";
+    let laws = [
+        with("bsc", "kind = \"backstepping\""),
+        with("bsc_sat", "kind = \"backstepping\"\nswitching = { kind = \"sat\" }"),
+        with("fbsc", "kind = \"backstepping\"\nswitching = { kind = \"fuzzy\" }"),
+        with("bsc other gains", bsc_gains),
+    ];
+    assert_lanes_are_one_by_one_logging(&laws, Logging::Scenario);
+    let mixed = [
+        with("bsc", "kind = \"backstepping\""),
+        with("se3", "kind = \"se3\""),
+        with("fbsc", "kind = \"backstepping\"\nswitching = { kind = \"fuzzy\" }"),
+        with("bsc other gains", bsc_gains),
+    ];
+    assert_lanes_are_one_by_one(&mixed);
+}
+
 #[test]
 fn groups_that_cannot_share_lanes_fly_one_by_one_with_the_same_results() {
     // Products of inertia on one vehicle only, the design model, Dormand-Prince, a remainder of two.

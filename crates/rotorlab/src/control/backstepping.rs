@@ -22,6 +22,7 @@ use super::jet::{AJet, Aff, DJet, Jet};
 use super::switching::{Sat, Sgn, Switching};
 use super::Controller;
 use crate::error::{FieldError, Within};
+use crate::lanes::{Lane, Lanes, Real};
 use crate::state::{wrap_pi, Command, VehicleState};
 use crate::trajectory::Reference;
 use crate::trig::SinCosFollow;
@@ -415,6 +416,223 @@ struct Lateral {
     internals: BscInternals,
 }
 
+/// What the lateral chains read of the controller: gains, nominal mass and gravity, guards. On
+/// `f64` one controller's; on lanes, several controllers' side by side.
+#[derive(Debug, Clone, Copy, Default)]
+struct ChainParams<T> {
+    mass_kg: T,
+    gravity_mps2: T,
+    min_cos: T,
+    /// The smallest |thrust|, N (`min_thrust_weights` m g).
+    thrust_floor_n: T,
+    alpha5: T,
+    k5: T,
+    k6: T,
+    k7: T,
+    beta1: T,
+    beta2: T,
+    alpha1: T,
+    k1: T,
+    k2: T,
+    k3: T,
+    beta3: T,
+    beta4: T,
+}
+
+/// What the lateral chains read of the measured state (x and y, phi and theta).
+#[derive(Debug, Clone, Copy, Default)]
+struct ChainState<T> {
+    position_m: [T; 2],
+    velocity_mps: [T; 2],
+    euler_rad: [T; 2],
+    euler_rate_radps: [T; 2],
+}
+
+impl ChainState<f64> {
+    #[inline(always)]
+    fn of(s: &VehicleState) -> Self {
+        let two = |a: [f64; 3]| [a[0], a[1]];
+        ChainState {
+            position_m: two(s.position_m),
+            velocity_mps: two(s.velocity_mps),
+            euler_rad: two(s.euler_rad),
+            euler_rate_radps: two(s.euler_rate_radps),
+        }
+    }
+}
+
+/// Everything the lateral chains are given, of one controller (`f64`) or of several in lanes.
+#[derive(Debug, Clone, Copy)]
+struct ChainInput<T> {
+    params: ChainParams<T>,
+    state: ChainState<T>,
+    /// The equivalent u_z and its two derivatives.
+    uz: Jet<T>,
+    /// (sin, cos) of the measured phi and theta.
+    sc: [(T, T); 2],
+}
+
+impl Default for ChainInput<f64> {
+    fn default() -> Self {
+        ChainInput {
+            params: ChainParams::default(),
+            state: ChainState::default(),
+            uz: Jet::constant(0.0),
+            sc: [(0.0, 1.0); 2],
+        }
+    }
+}
+
+impl<V: Real> ChainInput<V> {
+    /// L controllers' inputs side by side, lane l from `inputs[l]`.
+    #[inline(always)]
+    fn gather<const L: usize>(inputs: &[ChainInput<f64>; L]) -> Self
+    where
+        V: Lane<L>,
+    {
+        macro_rules! lanes {
+            ($($f:tt)+) => {
+                V::from_fn(|l| inputs[l].$($f)+)
+            };
+        }
+        let pair = |f: fn(&ChainState<f64>) -> &[f64; 2]| -> [V; 2] {
+            std::array::from_fn(|i| V::from_fn(|l| f(&inputs[l].state)[i]))
+        };
+        ChainInput {
+            params: ChainParams {
+                mass_kg: lanes!(params.mass_kg),
+                gravity_mps2: lanes!(params.gravity_mps2),
+                min_cos: lanes!(params.min_cos),
+                thrust_floor_n: lanes!(params.thrust_floor_n),
+                alpha5: lanes!(params.alpha5),
+                k5: lanes!(params.k5),
+                k6: lanes!(params.k6),
+                k7: lanes!(params.k7),
+                beta1: lanes!(params.beta1),
+                beta2: lanes!(params.beta2),
+                alpha1: lanes!(params.alpha1),
+                k1: lanes!(params.k1),
+                k2: lanes!(params.k2),
+                k3: lanes!(params.k3),
+                beta3: lanes!(params.beta3),
+                beta4: lanes!(params.beta4),
+            },
+            state: ChainState {
+                position_m: pair(|s| &s.position_m),
+                velocity_mps: pair(|s| &s.velocity_mps),
+                euler_rad: pair(|s| &s.euler_rad),
+                euler_rate_radps: pair(|s| &s.euler_rate_radps),
+            },
+            uz: Jet::new(lanes!(uz.v), lanes!(uz.d1), lanes!(uz.d2)),
+            sc: [(lanes!(sc[0].0), lanes!(sc[0].1)), (lanes!(sc[1].0), lanes!(sc[1].1))],
+        }
+    }
+}
+
+/// The x-theta (37)-(59) and y-phi (60)-(79) chains in one pass, as affine functions of the
+/// angular accelerations (phi'', theta'') they are evaluated for (`AJet`). One formula for one
+/// controller (`f64`) and for several in lanes: lane l is controller l's `f64` numbers, bit for
+/// bit (the reference is shared).
+#[inline(always)]
+fn chains<T: Real>(input: &ChainInput<T>, r: &Reference) -> LateralAffine<T> {
+    let ChainInput { params: p, state: s, uz, sc } = *input;
+    let (zero, one) = (T::splat(0.0), T::splat(1.0));
+    let m = p.mass_kg;
+    let mc = p.min_cos;
+    let phi = AJet::new(s.euler_rad[0], s.euler_rate_radps[0], Aff([zero, one, zero]));
+    let theta = AJet::new(s.euler_rad[1], s.euler_rate_radps[1], Aff([zero, zero, one]));
+    let (sth, cth) = theta.sin_cos_with(sc[1]);
+    let (sph, cph) = phi.sin_cos_with(sc[0]);
+    // Thrust as a jet: u_s = m (g + u_z) / (cos phi cos theta), eq (30).
+    let c = (cph * cth).guard_away_from_zero(mc);
+    let us = ((uz + p.gravity_mps2) * m) / c;
+    let us = us.guard_away_from_zero(p.thrust_floor_n);
+    let inv_m = one / m;
+
+    // ---- x-theta ----
+    // Design-model accelerations x'' = -(u_s/m) sin theta, y'' = (u_s/m) cos theta sin phi, as jets.
+    let ax = -(us * sth) * inv_m;
+    let ay = (us * cth * sph) * inv_m;
+    let xd = |k: usize, i: usize| T::splat(r.pos[k][i]);
+    // The errors and the reference have second derivatives free of (phi'', theta''): plain jets.
+    let jet = Jet::new;
+    let e5 = jet(s.position_m[0] - xd(0, 0), s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0));
+    let e6 = jet(s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0), ax.d1 - xd(3, 0));
+    let xdd = jet(xd(2, 0), xd(3, 0), xd(4, 0));
+    let (d1, d2) = (one + p.alpha5 * p.k5, p.alpha5 + p.k5);
+    // eq (46): virtual input for sin(theta)
+    let phi1 = -(Jet::constant(m) / us) * (xdd - e5 * d1 - e6 * d2);
+    let q1 = sth - phi1;
+    // eq (50)/(53): desired theta', with the beta1/beta2 cross-term factor
+    let phi2 = (phi1.derivative() + DJet::from((us * inv_m) * (p.beta1 / p.beta2) * (e6 + e5 * p.alpha5))
+        - DJet::from(q1 * p.k6))
+        / cth.guard_away_from_zero(mc);
+    let z3 = s.euler_rate_radps[1] - phi2.v;
+    // eq (54)/(59), without its switching term -Delta_3 sw(z3)
+    let u3x = phi2.d1 + (-p.beta2 * q1.v * cth.v - p.k7 * z3);
+
+    // ---- y-phi ----
+    let e9 = jet(s.position_m[1] - xd(0, 1), s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1));
+    let e10 = jet(s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1), ay.d1 - xd(3, 1));
+    let ydd = jet(xd(2, 1), xd(3, 1), xd(4, 1));
+    let (b1, b2) = (p.k1 * p.alpha1 + one, p.k1 + p.alpha1);
+    // eq (66)/(67): virtual input for sin(phi)
+    let phi1y = (Jet::constant(m) / (us * cth.guard_away_from_zero(mc))) * (ydd - e9 * b1 - e10 * b2);
+    let q1y = sph - phi1y;
+    // eq (69)
+    let phi2y = (phi1y.derivative()
+        - DJet::from((us * cth * inv_m) * (p.beta3 / p.beta4) * (e10 + e9 * p.alpha1))
+        - DJet::from(q1y * p.k2))
+        / cph.guard_away_from_zero(mc);
+    let z3y = s.euler_rate_radps[0] - phi2y.v;
+    // eq (73), without its switching term -Delta_4 sw(z3y)
+    let u3y = phi2y.d1 + (-p.beta4 * q1y.v * cph.v - p.k3 * z3y);
+    LateralAffine {
+        u3x,
+        u3y,
+        cos_product: c.v,
+        z3,
+        z3y,
+        phi1: phi1.v,
+        dphi1: phi1.d1,
+        phi2: phi2.v,
+        dphi2: phi2.d1,
+        phi1y: phi1y.v,
+        dphi1y: phi1y.d1,
+        phi2y: phi2y.v,
+        dphi2y: phi2y.d1,
+    }
+}
+
+/// `chains` of L controllers side by side on lane type `V`, split back into each one's `out`.
+#[inline(always)]
+fn chains_in_lanes<V: Lane<L>, const L: usize>(
+    inputs: &[ChainInput<f64>; L],
+    r: &Reference,
+    out: &mut [LateralAffine; L],
+) {
+    chains(&ChainInput::<V>::gather(inputs), r).split(out)
+}
+
+/// `chains_in_lanes` of four controllers compiled for AVX, on `lanes::F64x4`: each lanes
+/// operation one 256-bit instruction (the same IEEE operations, so the same numbers).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn chains_avx(inputs: &[ChainInput<f64>; 4], r: &Reference, out: &mut [LateralAffine; 4]) {
+    chains_in_lanes::<crate::lanes::F64x4, 4>(inputs, r, out)
+}
+
+/// What precedes the lateral chains in an update: the altitude and yaw laws and the attitude's
+/// sines and cosines.
+#[derive(Debug, Clone, Copy, Default)]
+struct Prelude {
+    /// The applied u_z (with its switching term), m/s^2.
+    uz_applied: f64,
+    s_z: f64,
+    s_psi: f64,
+    tau_psi: f64,
+}
+
 impl Backstepping {
     pub fn new(
         name: impl Into<String>,
@@ -436,7 +654,7 @@ impl Backstepping {
     }
 
     /// Thrust as a jet: u_s = m (g + u_z) / (cos phi cos theta), eq (30), with u_z's jet.
-    #[cfg(test)] // the oracle's; `lateral` and `update` compute the same inline
+    #[cfg(test)] // the oracle's; `chains` and `update` compute the same inline
     fn thrust_jet(&self, uz: Jet, phi: Jet, theta: Jet) -> Jet {
         let m = self.nominal.mass_kg;
         let c = (phi.cos() * theta.cos()).guard_away_from_zero(self.limits.min_cos);
@@ -444,95 +662,272 @@ impl Backstepping {
         us.guard_away_from_zero(self.limits.min_thrust_weights * self.nominal.weight_n())
     }
 
-    /// The x-theta (37)-(59) and y-phi (60)-(79) chains in one pass, as affine functions of the
-    /// angular accelerations (phi'', theta'') they are evaluated for (`AJet`).
-    /// `sc`: (sin, cos) of the measured phi and theta.
-    fn lateral(&self, s: &VehicleState, r: &Reference, uz: Jet, sc: [(f64, f64); 2]) -> LateralAffine {
+    /// The chains' parameters from the gains, the nominal vehicle and the limits (read at every
+    /// update: the fields are public).
+    #[inline(always)]
+    fn chain_params(&self) -> ChainParams<f64> {
         let g = &self.gains;
-        let m = self.nominal.mass_kg;
-        let mc = self.limits.min_cos;
-        let phi = AJet::new(s.euler_rad[0], s.euler_rate_radps[0], Aff([0.0, 1.0, 0.0]));
-        let theta = AJet::new(s.euler_rad[1], s.euler_rate_radps[1], Aff([0.0, 0.0, 1.0]));
-        let (sth, cth) = theta.sin_cos_with(sc[1]);
-        let (sph, cph) = phi.sin_cos_with(sc[0]);
-        // Thrust as a jet: u_s = m (g + u_z) / (cos phi cos theta), eq (30).
-        let c = (cph * cth).guard_away_from_zero(mc);
-        let us = ((uz + self.nominal.gravity_mps2) * m) / c;
-        let us = us.guard_away_from_zero(self.limits.min_thrust_weights * self.nominal.weight_n());
-
-        // ---- x-theta ----
-        // Design-model accelerations x'' = -(u_s/m) sin theta, y'' = (u_s/m) cos theta sin phi, as jets.
-        let ax = -(us * sth) * (1.0 / m);
-        let ay = (us * cth * sph) * (1.0 / m);
-        let xd = |k: usize, i: usize| r.pos[k][i];
-        // The errors and the reference have second derivatives free of (phi'', theta''): plain jets.
-        let jet = Jet::new;
-        let e5 = jet(s.position_m[0] - xd(0, 0), s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0));
-        let e6 = jet(s.velocity_mps[0] - xd(1, 0), ax.v - xd(2, 0), ax.d1 - xd(3, 0));
-        let xdd = jet(xd(2, 0), xd(3, 0), xd(4, 0));
-        let (d1, d2) = (1.0 + g.alpha5 * g.k5, g.alpha5 + g.k5);
-        // eq (46): virtual input for sin(theta)
-        let phi1 = -(Jet::constant(m) / us) * (xdd - d1 * e5 - d2 * e6);
-        let q1 = sth - phi1;
-        // eq (50)/(53): desired theta', with the beta1/beta2 cross-term factor
-        let phi2 = (phi1.derivative() + DJet::from((g.beta1 / g.beta2) * (us * (1.0 / m)) * (e6 + g.alpha5 * e5))
-            - DJet::from(g.k6 * q1))
-            / cth.guard_away_from_zero(mc);
-        let z3 = s.euler_rate_radps[1] - phi2.v;
-        // eq (54)/(59), without its switching term -Delta_3 sw(z3)
-        let u3x = phi2.d1 + (-g.beta2 * q1.v * cth.v - g.k7 * z3);
-
-        // ---- y-phi ----
-        let e9 = jet(s.position_m[1] - xd(0, 1), s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1));
-        let e10 = jet(s.velocity_mps[1] - xd(1, 1), ay.v - xd(2, 1), ay.d1 - xd(3, 1));
-        let ydd = jet(xd(2, 1), xd(3, 1), xd(4, 1));
-        let (b1, b2) = (g.k1 * g.alpha1 + 1.0, g.k1 + g.alpha1);
-        // eq (66)/(67): virtual input for sin(phi)
-        let phi1y = (Jet::constant(m) / (us * cth.guard_away_from_zero(mc))) * (ydd - b1 * e9 - b2 * e10);
-        let q1y = sph - phi1y;
-        // eq (69)
-        let phi2y = (phi1y.derivative()
-            - DJet::from((g.beta3 / g.beta4) * (us * cth * (1.0 / m)) * (e10 + g.alpha1 * e9))
-            - DJet::from(g.k2 * q1y))
-            / cph.guard_away_from_zero(mc);
-        let z3y = s.euler_rate_radps[0] - phi2y.v;
-        // eq (73), without its switching term -Delta_4 sw(z3y)
-        let u3y = phi2y.d1 + (-g.beta4 * q1y.v * cph.v - g.k3 * z3y);
-        LateralAffine {
-            u3x,
-            u3y,
-            cos_product: c.v,
-            z3,
-            z3y,
-            phi1: phi1.v,
-            dphi1: phi1.d1,
-            phi2: phi2.v,
-            dphi2: phi2.d1,
-            phi1y: phi1y.v,
-            dphi1y: phi1y.d1,
-            phi2y: phi2y.v,
-            dphi2y: phi2y.d1,
+        ChainParams {
+            mass_kg: self.nominal.mass_kg,
+            gravity_mps2: self.nominal.gravity_mps2,
+            min_cos: self.limits.min_cos,
+            thrust_floor_n: self.limits.min_thrust_weights * self.nominal.weight_n(),
+            alpha5: g.alpha5,
+            k5: g.k5,
+            k6: g.k6,
+            k7: g.k7,
+            beta1: g.beta1,
+            beta2: g.beta2,
+            alpha1: g.alpha1,
+            k1: g.k1,
+            k2: g.k2,
+            k3: g.k3,
+            beta3: g.beta3,
+            beta4: g.beta4,
         }
     }
+
+    /// The lateral chains of this controller (`chains` on `f64`).
+    /// `sc`: (sin, cos) of the measured phi and theta.
+    #[cfg(test)]
+    fn lateral(&self, s: &VehicleState, r: &Reference, uz: Jet, sc: [(f64, f64); 2]) -> LateralAffine {
+        chains(&ChainInput { params: self.chain_params(), state: ChainState::of(s), uz, sc }, r)
+    }
+
+    /// The altitude (27)-(30) and yaw (31)-(36) laws, their switching terms (channels z, psi)
+    /// asked, and the chains' input into `chains`.
+    #[inline(always)]
+    fn prelude(&mut self, dt_s: f64, s: &VehicleState, r: &Reference, chains: &mut ChainInput<f64>) -> Prelude {
+        let g = self.gains;
+        let b = self.b;
+        let [dphi, dtheta, dpsi] = s.euler_rate_radps;
+
+        // ---- altitude, eqs (27)-(30) ----
+        let e_z = s.position_m[2] - r.pos[0][2];
+        let de_z = s.velocity_mps[2] - r.pos[1][2];
+        let s_z = de_z + g.alpha6 * e_z;
+        let sw_z = self.switching.value(0, s_z, dt_s);
+        let (c1, c2) = (1.0 + g.alpha6 * g.k_z, g.alpha6 + g.k_z);
+        // Equivalent (switching-free) u_z and its derivatives: along that closed loop z'' = u_z,eq,
+        // so e_z'' = u_z,eq - z_d'' and e_z''' = u_z,eq' - z_d'''.
+        let uz_v = r.pos[2][2] - c1 * e_z - c2 * de_z;
+        let dde_z = uz_v - r.pos[2][2];
+        let uz_d1 = r.pos[3][2] - c1 * de_z - c2 * dde_z;
+        let ddde_z = uz_d1 - r.pos[3][2];
+        let uz_d2 = r.pos[4][2] - c1 * dde_z - c2 * ddde_z;
+        let uz_eq = Jet::new(uz_v, uz_d1, uz_d2);
+
+        // ---- yaw, eqs (31)-(36) ----
+        let e_psi = wrap_pi(s.euler_rad[2] - r.yaw[0]);
+        let de_psi = dpsi - r.yaw[1];
+        let s_psi = de_psi + g.alpha7 * e_psi;
+        let sw_psi = self.switching.value(3, s_psi, dt_s);
+        let u_psi =
+            r.yaw[2] - (1.0 + g.alpha7 * g.k_psi) * e_psi - (g.alpha7 + g.k_psi) * de_psi - g.delta_psi * sw_psi;
+        let tau_psi = (u_psi - b.b1 * dphi * dtheta) / b.b2;
+
+        let sc = [self.trig[0].at(s.euler_rad[0]), self.trig[1].at(s.euler_rad[1])];
+        *chains = ChainInput { params: self.chain_params(), state: ChainState::of(s), uz: uz_eq, sc };
+        Prelude {
+            // eq (30): the applied u_z carries the switching term
+            uz_applied: uz_v - g.delta_z * sw_z,
+            s_z,
+            s_psi,
+            tau_psi,
+        }
+    }
+
+    /// After the chains: (phi'', theta'') solved for, the switching terms of channels phi and
+    /// theta asked, the torques and the thrust.
+    #[inline(always)]
+    fn conclude(&mut self, dt_s: f64, s: &VehicleState, pre: &Prelude, lat: &LateralAffine) -> Command {
+        let g = self.gains;
+        let b = self.b;
+        let [dphi, dtheta, dpsi] = s.euler_rate_radps;
+        // The laws are affine in (phi'', theta''); the design model closes the loop with
+        // phi'' = u3y, theta'' = u3x (switching-free). Solve the 2x2 system (I - J) a = f0, with
+        // f0 and J the affine chains' constant terms and coefficients (one pass, `AJet`).
+        let ([f0y, j11, j12], [f0x, j21, j22]) = (lat.u3y.0, lat.u3x.0);
+        let (a11, a12, a21, a22) = (1.0 - j11, -j12, -j21, 1.0 - j22);
+        let det = a11 * a22 - a12 * a21;
+        let (ddphi, ddtheta) = if det.abs() > 1e-6 && det.is_finite() {
+            ((a22 * f0y - a12 * f0x) / det, (a11 * f0x - a21 * f0y) / det)
+        } else {
+            (f0y, f0x)
+        };
+        let sol = lat.at(ddphi, ddtheta);
+        let sw_phi = self.switching.value(1, sol.internals.surfaces[1], dt_s);
+        let sw_theta = self.switching.value(2, sol.internals.surfaces[2], dt_s);
+        let u3x = sol.u3x - g.delta_3 * sw_theta;
+        let u3y = sol.u3y - g.delta_4 * sw_phi;
+        let tau_theta = (u3x - b.b3 * dphi * dpsi) / b.b4; // (1/B4)[...], the printed 0.5 B4 |.| is a typo
+        let tau_phi = (u3y - b.b5 * dtheta * dpsi) / b.b6; // eq (70)
+
+        // ---- thrust, eq (30): u_s = m (g + u_z) / (cos phi cos theta), the chains' guarded
+        // cosine product reused (the same operations as `thrust_jet`'s value, bit for bit) ----
+        let w = self.nominal.weight_n();
+        let us = ((pre.uz_applied + self.nominal.gravity_mps2) * self.nominal.mass_kg) / lat.cos_product;
+        let floor = self.limits.min_thrust_weights * w;
+        let us = if us.abs() >= floor {
+            us
+        } else if us < 0.0 {
+            -floor
+        } else {
+            floor
+        };
+        let thrust = us.clamp(self.limits.min_thrust_weights * w, self.limits.max_thrust_weights * w);
+
+        let mut internals = sol.internals;
+        internals.surfaces[0] = pre.s_z;
+        internals.surfaces[3] = pre.s_psi;
+        self.last = internals;
+        Command { thrust_n: thrust, tau_phi_n: tau_phi, tau_theta_n: tau_theta, tau_psi_nm: pre.tau_psi }
+    }
+
+    /// `Controller::update` of the controllers given (`Some`), each on its own measured state,
+    /// at one time and period along one reference: their lateral chains side by side in lanes
+    /// (`chains` on `lanes::F64x4` for four on a CPU with AVX, else on `lanes::Lanes<L>`), the
+    /// rest each alone. Each controller's command and state afterwards are what its own `update`
+    /// gives, bit for bit (test `lanes_of_controllers_are_each_controller_alone`); a lane given
+    /// `None` is padding (its chains compute a copy of a given one's, thrown away). `None` back
+    /// for those.
+    pub fn update_lanes<const L: usize>(
+        controllers: [Option<&mut Backstepping>; L],
+        dt_s: f64,
+        measured: [&VehicleState; L],
+        r: &Reference,
+    ) -> [Option<Command>; L] {
+        Self::update_lanes_with(controllers, dt_s, measured, r, false)
+    }
+
+    /// `update_lanes` on the portable lanes whatever the CPU (the AVX path's oracle).
+    #[cfg(test)]
+    fn update_lanes_portable<const L: usize>(
+        controllers: [Option<&mut Backstepping>; L],
+        dt_s: f64,
+        measured: [&VehicleState; L],
+        r: &Reference,
+    ) -> [Option<Command>; L] {
+        Self::update_lanes_with(controllers, dt_s, measured, r, true)
+    }
+
+    #[inline(always)]
+    fn update_lanes_with<const L: usize>(
+        mut controllers: [Option<&mut Backstepping>; L],
+        dt_s: f64,
+        measured: [&VehicleState; L],
+        r: &Reference,
+        portable: bool,
+    ) -> [Option<Command>; L] {
+        let Some(first) = controllers.iter().position(Option::is_some) else { return [None; L] };
+        // Plain loops and out-parameters: closures over arrays of these structs were not inlined
+        // and copied them (memcpy was a tenth of a flight's instructions).
+        let mut inputs = [ChainInput::default(); L];
+        let mut pre = [Prelude::default(); L];
+        for l in 0..L {
+            if let Some(c) = controllers[l].as_mut() {
+                pre[l] = c.prelude(dt_s, measured[l], r, &mut inputs[l]);
+            }
+        }
+        for l in 0..L {
+            if controllers[l].is_none() {
+                inputs[l] = inputs[first];
+            }
+        }
+        let mut lat = [LateralAffine::default(); L];
+        if portable {
+            chains_in_lanes::<Lanes<L>, L>(&inputs, r, &mut lat);
+        } else {
+            chains_lanes(&inputs, r, &mut lat);
+        }
+        let mut out = [None; L];
+        for l in 0..L {
+            if let Some(c) = controllers[l].as_mut() {
+                out[l] = Some(c.conclude(dt_s, measured[l], &pre[l], &lat[l]));
+            }
+        }
+        out
+    }
+}
+
+/// `chains` of L controllers into `out`: through AVX for four on a CPU that has it, else
+/// portable lanes.
+#[inline(always)]
+fn chains_lanes<const L: usize>(inputs: &[ChainInput<f64>; L], r: &Reference, out: &mut [LateralAffine; L]) {
+    #[cfg(target_arch = "x86_64")]
+    if L == 4 && std::arch::is_x86_feature_detected!("avx") {
+        if let (Ok(i4), Ok(o4)) =
+            (<&[ChainInput<f64>; 4]>::try_from(&inputs[..]), <&mut [LateralAffine; 4]>::try_from(&mut out[..]))
+        {
+            // SAFETY: the CPU has AVX (checked just above), all `chains_avx` asks of it.
+            unsafe { chains_avx(i4, r, o4) };
+            return;
+        }
+    }
+    chains_in_lanes::<Lanes<L>, L>(inputs, r, out)
 }
 
 /// The lateral chains, switching terms excluded, with what depends on (phi'', theta'') kept
 /// affine in them: u3x, u3y and the virtual inputs' rates phi2', phi2y'.
-struct LateralAffine {
-    u3x: Aff,
-    u3y: Aff,
+#[derive(Debug, Clone, Copy, Default)]
+struct LateralAffine<T = f64> {
+    u3x: Aff<T>,
+    u3y: Aff<T>,
     /// cos phi cos theta, guarded away from zero (the thrust's divisor).
-    cos_product: f64,
-    z3: f64,
-    z3y: f64,
-    phi1: f64,
-    dphi1: f64,
-    phi2: f64,
-    dphi2: Aff,
-    phi1y: f64,
-    dphi1y: f64,
-    phi2y: f64,
-    dphi2y: Aff,
+    cos_product: T,
+    z3: T,
+    z3y: T,
+    phi1: T,
+    dphi1: T,
+    phi2: T,
+    dphi2: Aff<T>,
+    phi1y: T,
+    dphi1y: T,
+    phi2y: T,
+    dphi2y: Aff<T>,
+}
+
+impl<V: Real> LateralAffine<V> {
+    /// Each lane's chains into `out[l]`.
+    #[inline(always)]
+    fn split<const L: usize>(self, out: &mut [LateralAffine; L])
+    where
+        V: Lane<L>,
+    {
+        let one = |v: V| v.to_lanes();
+        let aff = |a: Aff<V>| a.0.map(one);
+        let (u3x, u3y, dphi2, dphi2y) = (aff(self.u3x), aff(self.u3y), aff(self.dphi2), aff(self.dphi2y));
+        let [cos_product, z3, z3y, phi1, dphi1, phi2, phi1y, dphi1y, phi2y] = [
+            self.cos_product,
+            self.z3,
+            self.z3y,
+            self.phi1,
+            self.dphi1,
+            self.phi2,
+            self.phi1y,
+            self.dphi1y,
+            self.phi2y,
+        ]
+        .map(one);
+        let at = |a: &[[f64; L]; 3], l: usize| Aff([a[0][l], a[1][l], a[2][l]]);
+        for (l, o) in out.iter_mut().enumerate() {
+            *o = LateralAffine {
+                u3x: at(&u3x, l),
+                u3y: at(&u3y, l),
+                cos_product: cos_product[l],
+                z3: z3[l],
+                z3y: z3y[l],
+                phi1: phi1[l],
+                dphi1: dphi1[l],
+                phi2: phi2[l],
+                dphi2: at(&dphi2, l),
+                phi1y: phi1y[l],
+                dphi1y: dphi1y[l],
+                phi2y: phi2y[l],
+                dphi2y: at(&dphi2y, l),
+            };
+        }
+    }
 }
 
 impl LateralAffine {
@@ -568,77 +963,14 @@ impl Controller for Backstepping {
     }
 
     fn update(&mut self, _t: f64, dt_s: f64, s: &VehicleState, r: &Reference) -> Command {
-        let g = self.gains;
-        let b = self.b;
-        let [dphi, dtheta, dpsi] = s.euler_rate_radps;
+        let mut input = ChainInput::default();
+        let pre = self.prelude(dt_s, s, r, &mut input);
+        let lat = chains(&input, r);
+        self.conclude(dt_s, s, &pre, &lat)
+    }
 
-        // ---- altitude, eqs (27)-(30) ----
-        let e_z = s.position_m[2] - r.pos[0][2];
-        let de_z = s.velocity_mps[2] - r.pos[1][2];
-        let s_z = de_z + g.alpha6 * e_z;
-        let sw_z = self.switching.value(0, s_z, dt_s);
-        let (c1, c2) = (1.0 + g.alpha6 * g.k_z, g.alpha6 + g.k_z);
-        // Equivalent (switching-free) u_z and its derivatives: along that closed loop z'' = u_z,eq,
-        // so e_z'' = u_z,eq - z_d'' and e_z''' = u_z,eq' - z_d'''.
-        let uz_v = r.pos[2][2] - c1 * e_z - c2 * de_z;
-        let dde_z = uz_v - r.pos[2][2];
-        let uz_d1 = r.pos[3][2] - c1 * de_z - c2 * dde_z;
-        let ddde_z = uz_d1 - r.pos[3][2];
-        let uz_d2 = r.pos[4][2] - c1 * dde_z - c2 * ddde_z;
-        let uz_eq = Jet::new(uz_v, uz_d1, uz_d2);
-        // eq (30): the applied u_z carries the switching term
-        let uz = Jet::new(uz_v - g.delta_z * sw_z, 0.0, 0.0);
-
-        // ---- yaw, eqs (31)-(36) ----
-        let e_psi = wrap_pi(s.euler_rad[2] - r.yaw[0]);
-        let de_psi = dpsi - r.yaw[1];
-        let s_psi = de_psi + g.alpha7 * e_psi;
-        let sw_psi = self.switching.value(3, s_psi, dt_s);
-        let u_psi =
-            r.yaw[2] - (1.0 + g.alpha7 * g.k_psi) * e_psi - (g.alpha7 + g.k_psi) * de_psi - g.delta_psi * sw_psi;
-        let tau_psi = (u_psi - b.b1 * dphi * dtheta) / b.b2;
-
-        // ---- x-theta and y-phi ----
-        // The laws are affine in (phi'', theta''); the design model closes the loop with
-        // phi'' = u3y, theta'' = u3x (switching-free). Solve the 2x2 system (I - J) a = f0, with
-        // f0 and J the affine chains' constant terms and coefficients (one pass, `AJet`).
-        let sc = [self.trig[0].at(s.euler_rad[0]), self.trig[1].at(s.euler_rad[1])];
-        let lat = self.lateral(s, r, uz_eq, sc);
-        let ([f0y, j11, j12], [f0x, j21, j22]) = (lat.u3y.0, lat.u3x.0);
-        let (a11, a12, a21, a22) = (1.0 - j11, -j12, -j21, 1.0 - j22);
-        let det = a11 * a22 - a12 * a21;
-        let (ddphi, ddtheta) = if det.abs() > 1e-6 && det.is_finite() {
-            ((a22 * f0y - a12 * f0x) / det, (a11 * f0x - a21 * f0y) / det)
-        } else {
-            (f0y, f0x)
-        };
-        let sol = lat.at(ddphi, ddtheta);
-        let sw_phi = self.switching.value(1, sol.internals.surfaces[1], dt_s);
-        let sw_theta = self.switching.value(2, sol.internals.surfaces[2], dt_s);
-        let u3x = sol.u3x - g.delta_3 * sw_theta;
-        let u3y = sol.u3y - g.delta_4 * sw_phi;
-        let tau_theta = (u3x - b.b3 * dphi * dpsi) / b.b4; // (1/B4)[...], the printed 0.5 B4 |.| is a typo
-        let tau_phi = (u3y - b.b5 * dtheta * dpsi) / b.b6; // eq (70)
-
-        // ---- thrust, eq (30): u_s = m (g + u_z) / (cos phi cos theta), the chains' guarded
-        // cosine product reused (the same operations as `thrust_jet`'s value, bit for bit) ----
-        let w = self.nominal.weight_n();
-        let us = ((uz.v + self.nominal.gravity_mps2) * self.nominal.mass_kg) / lat.cos_product;
-        let floor = self.limits.min_thrust_weights * w;
-        let us = if us.abs() >= floor {
-            us
-        } else if us < 0.0 {
-            -floor
-        } else {
-            floor
-        };
-        let thrust = us.clamp(self.limits.min_thrust_weights * w, self.limits.max_thrust_weights * w);
-
-        let mut internals = sol.internals;
-        internals.surfaces[0] = s_z;
-        internals.surfaces[3] = s_psi;
-        self.last = internals;
-        Command { thrust_n: thrust, tau_phi_n: tau_phi, tau_theta_n: tau_theta, tau_psi_nm: tau_psi }
+    fn as_backstepping_mut(&mut self) -> Option<&mut Backstepping> {
+        Some(self)
     }
 }
 
@@ -809,6 +1141,79 @@ mod tests {
             }
         }
         println!("worst relative difference {worst:e}");
+    }
+
+    /// Four controllers of different gains and switching laws (sgn, sat, fuzzy) updated side by
+    /// side (`update_lanes`, on AVX where the CPU has it and on portable lanes) are each
+    /// controller updated alone, bit for bit: commands and internals, over random walks of
+    /// measured states (the trig followers engage and rebase) with jumps, one lane padding for a
+    /// while, and groups of three and five.
+    #[test]
+    fn lanes_of_controllers_are_each_controller_alone() {
+        use rand::{Rng, SeedableRng};
+        fn build(l: usize) -> Backstepping {
+            let mut gains = BscGains::default();
+            gains.k5 += 0.03 * l as f64;
+            gains.alpha1 *= 1.0 + 0.1 * l as f64;
+            let switching = match l % 3 {
+                0 => SwitchingConfig::Sgn,
+                1 => SwitchingConfig::Sat { boundary: default_boundary() },
+                _ => SwitchingConfig::Fuzzy {
+                    boundary: default_boundary(),
+                    rate_scale_s: None,
+                    system: None,
+                    rate_filter_s: 0.0,
+                },
+            };
+            let cfg = BacksteppingConfig { switching, gains, ..BacksteppingConfig::default() };
+            let mut v = VehicleParams::default();
+            v.mass_kg *= 1.0 + 0.05 * l as f64;
+            cfg.build(v).expect("valid")
+        }
+        fn check<const L: usize>(portable: bool) {
+            let traj = TrajectoryConfig::default().build(None, 100.0).unwrap();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(L as u64);
+            let (mut together, mut alone): ([Backstepping; L], [Backstepping; L]) =
+                (std::array::from_fn(build), std::array::from_fn(build));
+            let mut s: [VehicleState; L] = std::array::from_fn(|l| VehicleState {
+                euler_rad: [0.1 * l as f64, -0.05, 0.2],
+                ..VehicleState::at_rest([0.1, -0.2 * l as f64, 1.0])
+            });
+            for k in 0..3000 {
+                let t = k as f64 * 1e-3;
+                let r = traj.reference(t);
+                for st in &mut s {
+                    let jump = if k % 700 == 699 { 0.5 } else { 0.002 };
+                    for v in st.euler_rad.iter_mut().chain(&mut st.euler_rate_radps).chain(&mut st.velocity_mps) {
+                        *v += rng.random_range(-jump..jump);
+                    }
+                    for v in &mut st.position_m {
+                        *v += rng.random_range(-1e-3..1e-3);
+                    }
+                }
+                // Lane 1 is padding for a while (its controller not asked).
+                let given: [bool; L] = std::array::from_fn(|l| !(l == 1 && (1000..1500).contains(&k)));
+                let mut each = together.iter_mut();
+                let lanes: [Option<&mut Backstepping>; L] =
+                    std::array::from_fn(|l| each.next().and_then(|c| given[l].then_some(c)));
+                let got = if portable {
+                    Backstepping::update_lanes_portable(lanes, 1e-3, s.each_ref(), &r)
+                } else {
+                    Backstepping::update_lanes(lanes, 1e-3, s.each_ref(), &r)
+                };
+                for l in 0..L {
+                    let want = given[l].then(|| alone[l].update(t, 1e-3, &s[l], &r));
+                    let bits = |c: Option<Command>| c.map(|c| c.as_array().map(f64::to_bits));
+                    assert_eq!(bits(got[l]), bits(want), "lane {l} of {L} at step {k}");
+                    assert_eq!(format!("{:?}", together[l].last), format!("{:?}", alone[l].last), "lane {l} at {k}");
+                }
+            }
+        }
+        for portable in [false, true] {
+            check::<4>(portable);
+            check::<3>(portable);
+            check::<5>(portable);
+        }
     }
 
     #[test]

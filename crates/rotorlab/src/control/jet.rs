@@ -1,31 +1,45 @@
 //! Second-order forward-mode automatic differentiation in time: a `Jet` carries a signal and its
 //! first two time derivatives. Backstepping needs phi1'' inside phi2'; jets give them exactly.
+//!
+//! Every jet is over a `lanes::Real`: `f64` for one controller, lanes for several side by side
+//! (`Backstepping::update_lanes`), each lane the `f64` jet's numbers bit for bit (the same IEEE
+//! operations in the same order, one formula).
 
+use crate::lanes::Real;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// (value, d/dt, d^2/dt^2).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Jet {
-    pub v: f64,
-    pub d1: f64,
-    pub d2: f64,
+pub struct Jet<T = f64> {
+    pub v: T,
+    pub d1: T,
+    pub d2: T,
 }
 
-impl Jet {
-    #[inline]
-    pub const fn new(v: f64, d1: f64, d2: f64) -> Self {
+impl<T: Real> Jet<T> {
+    #[inline(always)]
+    pub const fn new(v: T, d1: T, d2: T) -> Self {
         Self { v, d1, d2 }
     }
-    #[inline]
-    pub const fn constant(v: f64) -> Self {
-        Self { v, d1: 0.0, d2: 0.0 }
+    #[inline(always)]
+    pub fn constant(v: T) -> Self {
+        Self { v, d1: T::splat(0.0), d2: T::splat(0.0) }
     }
     /// The time derivative as a jet. Its second derivative would need a third-order jet, so it is
     /// NaN: any use of it poisons the result instead of silently being wrong.
-    #[inline]
+    #[inline(always)]
     pub fn derivative(self) -> Self {
-        Self { v: self.d1, d1: self.d2, d2: f64::NAN }
+        Self { v: self.d1, d1: self.d2, d2: T::splat(f64::NAN) }
     }
+    /// Keeps |value| >= floor (same sign, + for zero) without touching the derivatives: a guard
+    /// against division by a vanishing cos or thrust that leaves the rates of the smooth signal.
+    #[inline(always)]
+    pub fn guard_away_from_zero(self, floor: T) -> Self {
+        Self { v: self.v.guard_away_from_zero(floor), ..self }
+    }
+}
+
+impl Jet {
     #[inline]
     pub fn sin(self) -> Self {
         let (s, c) = self.v.sin_cos();
@@ -36,60 +50,51 @@ impl Jet {
         let (s, c) = self.v.sin_cos();
         Self { v: c, d1: -s * self.d1, d2: -c * self.d1 * self.d1 - s * self.d2 }
     }
-    /// Keeps |value| >= floor (same sign, + for zero) without touching the derivatives: a guard
-    /// against division by a vanishing cos or thrust that leaves the rates of the smooth signal.
-    #[inline]
-    pub fn guard_away_from_zero(self, floor: f64) -> Self {
-        if self.v.abs() >= floor {
-            self
-        } else {
-            Self { v: if self.v < 0.0 { -floor } else { floor }, ..self }
-        }
-    }
 }
 
-impl Add for Jet {
-    type Output = Jet;
-    #[inline]
-    fn add(self, o: Jet) -> Jet {
+impl<T: Real> Add for Jet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
         Jet::new(self.v + o.v, self.d1 + o.d1, self.d2 + o.d2)
     }
 }
-impl Sub for Jet {
-    type Output = Jet;
-    #[inline]
-    fn sub(self, o: Jet) -> Jet {
+impl<T: Real> Sub for Jet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
         Jet::new(self.v - o.v, self.d1 - o.d1, self.d2 - o.d2)
     }
 }
-impl Neg for Jet {
-    type Output = Jet;
-    #[inline]
-    fn neg(self) -> Jet {
+impl<T: Real> Neg for Jet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
         Jet::new(-self.v, -self.d1, -self.d2)
     }
 }
-impl Mul for Jet {
-    type Output = Jet;
-    #[inline]
-    fn mul(self, o: Jet) -> Jet {
-        Jet::new(self.v * o.v, self.d1 * o.v + self.v * o.d1, self.d2 * o.v + 2.0 * self.d1 * o.d1 + self.v * o.d2)
+impl<T: Real> Mul for Jet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        let two = T::splat(2.0);
+        Jet::new(self.v * o.v, self.d1 * o.v + self.v * o.d1, self.d2 * o.v + two * self.d1 * o.d1 + self.v * o.d2)
     }
 }
-impl Div for Jet {
-    type Output = Jet;
-    #[inline]
-    fn div(self, o: Jet) -> Jet {
+impl<T: Real> Div for Jet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
         let h = self.v / o.v;
         let h1 = (self.d1 - h * o.d1) / o.v;
-        let h2 = (self.d2 - 2.0 * h1 * o.d1 - h * o.d2) / o.v;
+        let h2 = (self.d2 - T::splat(2.0) * h1 * o.d1 - h * o.d2) / o.v;
         Jet::new(h, h1, h2)
     }
 }
-impl Mul<f64> for Jet {
-    type Output = Jet;
-    #[inline]
-    fn mul(self, k: f64) -> Jet {
+impl<T: Real> Mul<T> for Jet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, k: T) -> Self {
         Jet::new(self.v * k, self.d1 * k, self.d2 * k)
     }
 }
@@ -100,56 +105,56 @@ impl Mul<Jet> for f64 {
         j * self
     }
 }
-impl Add<f64> for Jet {
-    type Output = Jet;
-    #[inline]
-    fn add(self, k: f64) -> Jet {
+impl<T: Real> Add<T> for Jet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, k: T) -> Self {
         Jet::new(self.v + k, self.d1, self.d2)
     }
 }
 
 /// An affine function c0 + c1 phi'' + c2 theta'' of the two angular accelerations that
 /// backstepping's lateral chains are affine in (`AJet`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Aff(pub [f64; 3]);
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Aff<T = f64>(pub [T; 3]);
 
-impl Aff {
-    #[inline]
-    pub const fn constant(c: f64) -> Self {
-        Aff([c, 0.0, 0.0])
+impl<T: Real> Aff<T> {
+    #[inline(always)]
+    pub fn constant(c: T) -> Self {
+        Aff([c, T::splat(0.0), T::splat(0.0)])
     }
     /// The value at (phi'', theta'').
-    #[inline]
-    pub fn at(self, ddphi: f64, ddtheta: f64) -> f64 {
+    #[inline(always)]
+    pub fn at(self, ddphi: T, ddtheta: T) -> T {
         self.0[0] + self.0[1] * ddphi + self.0[2] * ddtheta
     }
 }
 
-impl Add for Aff {
-    type Output = Aff;
-    #[inline]
-    fn add(self, o: Aff) -> Aff {
+impl<T: Real> Add for Aff<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
         Aff([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
     }
 }
-impl Sub for Aff {
-    type Output = Aff;
-    #[inline]
-    fn sub(self, o: Aff) -> Aff {
+impl<T: Real> Sub for Aff<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
         Aff([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
     }
 }
-impl Mul<f64> for Aff {
-    type Output = Aff;
-    #[inline]
-    fn mul(self, k: f64) -> Aff {
+impl<T: Real> Mul<T> for Aff<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, k: T) -> Self {
         Aff([self.0[0] * k, self.0[1] * k, self.0[2] * k])
     }
 }
-impl Add<f64> for Aff {
-    type Output = Aff;
-    #[inline]
-    fn add(self, k: f64) -> Aff {
+impl<T: Real> Add<T> for Aff<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, k: T) -> Self {
         Aff([self.0[0] + k, self.0[1], self.0[2]])
     }
 }
@@ -160,41 +165,36 @@ impl Add<f64> for Aff {
 /// (0, 1) gave before (and the fourth, at the solution, is `Aff::at`). Values, first
 /// derivatives and the trigonometry are computed once.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AJet {
-    pub v: f64,
-    pub d1: f64,
-    pub d2: Aff,
+pub struct AJet<T = f64> {
+    pub v: T,
+    pub d1: T,
+    pub d2: Aff<T>,
 }
 
-impl From<Jet> for AJet {
-    #[inline]
-    fn from(j: Jet) -> Self {
+impl<T: Real> From<Jet<T>> for AJet<T> {
+    #[inline(always)]
+    fn from(j: Jet<T>) -> Self {
         AJet { v: j.v, d1: j.d1, d2: Aff::constant(j.d2) }
     }
 }
 
-impl AJet {
-    #[inline]
-    pub fn new(v: f64, d1: f64, d2: Aff) -> Self {
+impl<T: Real> AJet<T> {
+    #[inline(always)]
+    pub fn new(v: T, d1: T, d2: Aff<T>) -> Self {
         Self { v, d1, d2 }
     }
-    #[inline]
-    pub fn constant(v: f64) -> Self {
-        Self { v, d1: 0.0, d2: Aff::constant(0.0) }
+    #[inline(always)]
+    pub fn constant(v: T) -> Self {
+        Self { v, d1: T::splat(0.0), d2: Aff::constant(T::splat(0.0)) }
     }
     /// The time derivative, a first-order jet with an affine derivative.
-    #[inline]
-    pub fn derivative(self) -> DJet {
+    #[inline(always)]
+    pub fn derivative(self) -> DJet<T> {
         DJet { v: self.d1, d1: self.d2 }
     }
-    /// sin and cos of the signal together (one `sin_cos`).
-    #[inline]
-    pub fn sin_cos(self) -> (AJet, AJet) {
-        self.sin_cos_with(self.v.sin_cos())
-    }
     /// sin and cos of the signal given (sin v, cos v) of its value.
-    #[inline]
-    pub fn sin_cos_with(self, (s, c): (f64, f64)) -> (AJet, AJet) {
+    #[inline(always)]
+    pub fn sin_cos_with(self, (s, c): (T, T)) -> (Self, Self) {
         let dd = self.d1 * self.d1;
         (
             AJet { v: s, d1: c * self.d1, d2: self.d2 * c + (-s * dd) },
@@ -202,59 +202,64 @@ impl AJet {
         )
     }
     /// As `Jet::guard_away_from_zero`.
-    #[inline]
-    pub fn guard_away_from_zero(self, floor: f64) -> Self {
-        if self.v.abs() >= floor {
-            self
-        } else {
-            Self { v: if self.v < 0.0 { -floor } else { floor }, ..self }
-        }
+    #[inline(always)]
+    pub fn guard_away_from_zero(self, floor: T) -> Self {
+        Self { v: self.v.guard_away_from_zero(floor), ..self }
     }
 }
 
-impl Add for AJet {
-    type Output = AJet;
+impl AJet {
+    /// sin and cos of the signal together (one `sin_cos`).
     #[inline]
-    fn add(self, o: AJet) -> AJet {
+    pub fn sin_cos(self) -> (AJet, AJet) {
+        self.sin_cos_with(self.v.sin_cos())
+    }
+}
+
+impl<T: Real> Add for AJet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
         AJet::new(self.v + o.v, self.d1 + o.d1, self.d2 + o.d2)
     }
 }
-impl Sub for AJet {
-    type Output = AJet;
-    #[inline]
-    fn sub(self, o: AJet) -> AJet {
+impl<T: Real> Sub for AJet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
         AJet::new(self.v - o.v, self.d1 - o.d1, self.d2 - o.d2)
     }
 }
-impl Neg for AJet {
-    type Output = AJet;
-    #[inline]
-    fn neg(self) -> AJet {
-        self * -1.0
+impl<T: Real> Neg for AJet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self * T::splat(-1.0)
     }
 }
-impl Mul for AJet {
-    type Output = AJet;
-    #[inline]
-    fn mul(self, o: AJet) -> AJet {
-        AJet::new(self.v * o.v, self.d1 * o.v + self.v * o.d1, self.d2 * o.v + o.d2 * self.v + 2.0 * self.d1 * o.d1)
+impl<T: Real> Mul for AJet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        let two = T::splat(2.0);
+        AJet::new(self.v * o.v, self.d1 * o.v + self.v * o.d1, self.d2 * o.v + o.d2 * self.v + two * self.d1 * o.d1)
     }
 }
-impl Div for AJet {
-    type Output = AJet;
-    #[inline]
-    fn div(self, o: AJet) -> AJet {
-        let r = 1.0 / o.v;
+impl<T: Real> Div for AJet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        let r = T::splat(1.0) / o.v;
         let h = self.v * r;
         let h1 = (self.d1 - h * o.d1) * r;
-        let h2 = (self.d2 - o.d2 * h + (-2.0 * h1 * o.d1)) * r;
+        let h2 = (self.d2 - o.d2 * h + (T::splat(-2.0) * h1 * o.d1)) * r;
         AJet::new(h, h1, h2)
     }
 }
-impl Mul<f64> for AJet {
-    type Output = AJet;
-    #[inline]
-    fn mul(self, k: f64) -> AJet {
+impl<T: Real> Mul<T> for AJet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, k: T) -> Self {
         AJet::new(self.v * k, self.d1 * k, self.d2 * k)
     }
 }
@@ -269,25 +274,26 @@ impl Mul<AJet> for f64 {
 /// An `AJet` times a `Jet`: a jet whose second derivative is a plain number, an affine one with
 /// zero coefficients, whose products with them are left out. The same numbers as
 /// `self * AJet::from(o)` (a zero coefficient may keep the other sign).
-impl Mul<Jet> for AJet {
-    type Output = AJet;
-    #[inline]
-    fn mul(self, o: Jet) -> AJet {
-        AJet::new(self.v * o.v, self.d1 * o.v + self.v * o.d1, self.d2 * o.v + o.d2 * self.v + 2.0 * self.d1 * o.d1)
+impl<T: Real> Mul<Jet<T>> for AJet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: Jet<T>) -> Self {
+        let two = T::splat(2.0);
+        AJet::new(self.v * o.v, self.d1 * o.v + self.v * o.d1, self.d2 * o.v + o.d2 * self.v + two * self.d1 * o.d1)
     }
 }
 
 /// A `Jet` over an `AJet`: the same numbers as `AJet::from(self) / o` (a zero coefficient may
 /// keep the other sign).
-impl Div<AJet> for Jet {
-    type Output = AJet;
-    #[inline]
-    fn div(self, o: AJet) -> AJet {
-        let r = 1.0 / o.v;
+impl<T: Real> Div<AJet<T>> for Jet<T> {
+    type Output = AJet<T>;
+    #[inline(always)]
+    fn div(self, o: AJet<T>) -> AJet<T> {
+        let r = T::splat(1.0) / o.v;
         let h = self.v * r;
         let h1 = (self.d1 - h * o.d1) * r;
         // self.d2 - o.d2 h, with self.d2 on the constant term only: o.d2 (-h) + self.d2.
-        let h2 = (o.d2 * -h + self.d2 + (-2.0 * h1 * o.d1)) * r;
+        let h2 = (o.d2 * -h + self.d2 + (T::splat(-2.0) * h1 * o.d1)) * r;
         AJet::new(h, h1, h2)
     }
 }
@@ -295,38 +301,38 @@ impl Div<AJet> for Jet {
 /// A first-order jet (value, d/dt) whose derivative is affine in (phi'', theta''): what
 /// `AJet::derivative` gives, and what the chain's second virtual input phi2 is made of.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DJet {
-    pub v: f64,
-    pub d1: Aff,
+pub struct DJet<T = f64> {
+    pub v: T,
+    pub d1: Aff<T>,
 }
 
-impl From<AJet> for DJet {
-    #[inline]
-    fn from(j: AJet) -> Self {
+impl<T: Real> From<AJet<T>> for DJet<T> {
+    #[inline(always)]
+    fn from(j: AJet<T>) -> Self {
         DJet { v: j.v, d1: Aff::constant(j.d1) }
     }
 }
 
-impl Add for DJet {
-    type Output = DJet;
-    #[inline]
-    fn add(self, o: DJet) -> DJet {
+impl<T: Real> Add for DJet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
         DJet { v: self.v + o.v, d1: self.d1 + o.d1 }
     }
 }
-impl Sub for DJet {
-    type Output = DJet;
-    #[inline]
-    fn sub(self, o: DJet) -> DJet {
+impl<T: Real> Sub for DJet<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
         DJet { v: self.v - o.v, d1: self.d1 - o.d1 }
     }
 }
-impl Div<AJet> for DJet {
-    type Output = DJet;
+impl<T: Real> Div<AJet<T>> for DJet<T> {
+    type Output = Self;
     /// Divides by a jet whose own derivative is a plain number (its d2 is not needed).
-    #[inline]
-    fn div(self, o: AJet) -> DJet {
-        let r = 1.0 / o.v;
+    #[inline(always)]
+    fn div(self, o: AJet<T>) -> Self {
+        let r = T::splat(1.0) / o.v;
         let h = self.v * r;
         DJet { v: h, d1: (self.d1 + (-h * o.d1)) * r }
     }

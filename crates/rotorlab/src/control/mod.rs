@@ -43,6 +43,49 @@ pub trait Controller: Send {
     }
     /// Writes the signals of the last update into `out[..diagnostic_names().len()]`.
     fn diagnostics(&self, _out: &mut [f64]) {}
+    /// This controller as backstepping, where it is: the one law that `update_lanes` computes
+    /// for several controllers at once.
+    fn as_backstepping_mut(&mut self) -> Option<&mut Backstepping> {
+        None
+    }
+}
+
+/// `Controller::update` of the controllers whose lane is given a measured state (`Some`), at
+/// one time and period along one reference; `None` back for the others. Where at least two are
+/// given and every one given is backstepping, their lateral chains are computed side by side in
+/// lanes (`Backstepping::update_lanes`); otherwise each updates alone. Each command, and each
+/// controller's state afterwards, is what its own `update` gives, bit for bit.
+pub fn update_lanes<const L: usize>(
+    controllers: &mut [Box<dyn Controller>; L],
+    t: f64,
+    dt_s: f64,
+    measured: [Option<&VehicleState>; L],
+    reference: &Reference,
+) -> [Option<Command>; L] {
+    let given = measured.iter().filter(|m| m.is_some()).count();
+    let all_backstepping = (0..L).all(|l| measured[l].is_none() || controllers[l].as_backstepping_mut().is_some());
+    if given >= 2 && all_backstepping {
+        if let Some(some) = measured.iter().flatten().next() {
+            let states = measured.map(|m| m.unwrap_or(some));
+            let mut l = 0;
+            let lanes = controllers.each_mut().map(|c| {
+                let given = measured[l].is_some();
+                l += 1;
+                if given {
+                    c.as_backstepping_mut()
+                } else {
+                    None
+                }
+            });
+            return Backstepping::update_lanes(lanes, dt_s, states, reference);
+        }
+    }
+    let mut l = 0;
+    controllers.each_mut().map(|c| {
+        let m = measured[l];
+        l += 1;
+        m.map(|s| c.update(t, dt_s, s, reference))
+    })
 }
 
 /// The scenario's `[controller]`: one variant per controller, chosen by `kind`.

@@ -7,10 +7,10 @@ pub mod log;
 pub use crate::ode::{Solver, SolverConfig, SolverStats};
 pub use log::{FlightLog, LoggedReference, Recorder, Sample, Thinned};
 
-use crate::control::{Controller, MAX_DIAGNOSTICS};
+use crate::control::{update_lanes, Controller, MAX_DIAGNOSTICS};
 use crate::disturbance::{Disturbance, Environment};
 use crate::plant::{LanePlant, Loads, Plant};
-use crate::state::Command;
+use crate::state::{Command, VehicleState};
 use crate::trajectory::{PathFollow, Reference, Trajectory};
 use serde::{Deserialize, Serialize};
 
@@ -191,9 +191,25 @@ pub fn fly_with<R: Recorder + ?Sized>(
             env.begin_sample(t);
         }
         let reference = trajectory.reference_following(t, &mut path);
-        if let Some(ended) =
-            control_sample(k, t, n, n_diag, &*plant, controller, &reference, &mut env, cfg, recorder, &mut sample)
-        {
+        let state = plant.state();
+        // The controller sees the sensors' view; the plant and the log keep the truth.
+        let measured = env.measure(&state);
+        let raw = controller.update(t, dt, &measured, &reference);
+        if let Some(ended) = conclude_sample(
+            k,
+            t,
+            n,
+            n_diag,
+            &*plant,
+            controller,
+            state,
+            raw,
+            &reference,
+            &mut env,
+            cfg,
+            recorder,
+            &mut sample,
+        ) {
             break ended;
         }
         if plant.advance(t, t + dt, &sample.command, &env).is_err() {
@@ -206,32 +222,30 @@ pub fn fly_with<R: Recorder + ?Sized>(
     Flown { outcome, solver: plant.solver_stats(), samples: k + 1 }
 }
 
-/// One control sample of a flight at t = k T: the plant's state read, the controller's command
-/// (after the actuator limits) into `sample` with everything the log keeps, the sample recorded,
-/// the flight's end decided. Returns how the flight ended, if it ends here (the sample then went
-/// to `Recorder::finish` too); otherwise the sample's command is to be held over the next
-/// period. The one body of `fly_with` and `fly_lanes`. (An out-parameter: a returned sample
-/// was copied, 64 instructions a step.)
+/// One control sample of a flight at t = k T, after the controller: its command (`raw`, for the
+/// measured view of `state`, the plant's state at t) through the actuator limits into `sample`
+/// with everything the log keeps, the sample recorded, the flight's end decided. Returns how the
+/// flight ended, if it ends here (the sample then went to `Recorder::finish` too); otherwise the
+/// sample's command is to be held over the next period. The one body of `fly_with` and
+/// `fly_lanes`. (An out-parameter: a returned sample was copied, 64 instructions a step.)
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn control_sample<R: Recorder + ?Sized>(
+fn conclude_sample<R: Recorder + ?Sized>(
     k: usize,
     t: f64,
     n: usize,
     n_diag: usize,
     plant: &dyn Plant,
-    controller: &mut dyn Controller,
+    controller: &dyn Controller,
+    state: VehicleState,
+    raw: Command,
     reference: &Reference,
     env: &mut Environment,
     cfg: &LoopConfig,
     recorder: &mut R,
     sample: &mut Sample,
 ) -> Option<Outcome> {
-    let state = plant.state();
-    // The controller sees the sensors' view; the plant and the log keep the truth.
-    let measured = env.measure(&state);
-    let dt = cfg.control_period_s;
-    let cmd = env.saturate(controller.update(t, dt, &measured, reference));
+    let cmd = env.saturate(raw);
     let mut diagnostics = [0.0; MAX_DIAGNOSTICS];
     controller.diagnostics(&mut diagnostics[..n_diag]);
     *sample = Sample {
@@ -315,18 +329,29 @@ pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
     while ended.iter().any(Option::is_none) {
         let t = k as f64 * dt;
         let reference = trajectory.reference_following(t, &mut path);
+        // Each flight's state and the view its controller is given; then the controllers, side by
+        // side where they can be (`control::update_lanes`); then each sample concluded.
+        let mut states = [VehicleState::default(); L];
+        let mut measured = [VehicleState::default(); L];
         for l in 0..L {
-            if ended[l].is_some() {
-                continue;
+            if ended[l].is_none() {
+                if k > 0 {
+                    env[l].begin_sample(t);
+                }
+                states[l] = plants[l].state();
+                // The controller sees the sensors' view; the plant and the log keep the truth.
+                measured[l] = env[l].measure(&states[l]);
             }
-            if k > 0 {
-                env[l].begin_sample(t);
-            }
-            let (plant, controller) = (&plants[l], controllers[l].as_mut());
+        }
+        let flying: [Option<&VehicleState>; L] = std::array::from_fn(|l| ended[l].is_none().then_some(&measured[l]));
+        let raw = update_lanes(controllers, t, dt, flying, &reference);
+        for l in 0..L {
+            let Some(raw) = raw[l] else { continue };
+            let (plant, controller) = (&plants[l], controllers[l].as_ref());
             let (env, rec, sample) = (&mut env[l], &mut recorders[l], &mut samples[l]);
-            if let Some(outcome) =
-                control_sample(k, t, n, n_diag[l], plant, controller, &reference, env, cfg, rec, sample)
-            {
+            if let Some(outcome) = conclude_sample(
+                k, t, n, n_diag[l], plant, controller, states[l], raw, &reference, env, cfg, rec, sample,
+            ) {
                 ended[l] = Some(Flown { outcome, solver: plants[l].solver_stats(), samples: k + 1 });
             }
         }
