@@ -1,7 +1,8 @@
 //! What flows between plant, controller and log: the vehicle's state as sensors report it and the
 //! four inputs of the paper. Plain data, SI units, the paper's convention (docs/conventions.md).
 
-use crate::trig::{Atan2Follow, SinCosFollow};
+use crate::lanes::Real;
+use crate::trig::{atan2_near, near_enough, Atan2Follow, SinCosFollow};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::Serialize;
 
@@ -137,6 +138,71 @@ impl EulerFollow {
     }
 }
 
+impl EulerFollow {
+    /// The three angles' bases (a0, sin a0, cos a0) (`trig::Atan2Follow::base`).
+    #[inline(always)]
+    pub(crate) fn bases(&self) -> [[f64; 3]; 3] {
+        self.angles.map(|a| a.base())
+    }
+}
+
+/// What `EulerFollow::read` computes where it needs no libm, on one body or on lanes of bodies
+/// (`plant::RigidBody`'s lanes readout): `FastEuler::taken` says, lane by lane, whether `read`
+/// takes this road; there `euler` and `rates` are its answer, bit for bit, and its followers do
+/// not move.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FastEuler<T> {
+    pub euler: [T; 3],
+    pub rates: [T; 3],
+    /// r20^2 + r22^2 (`read` hands gimbal lock to `paper_euler`).
+    pub ca2: T,
+    /// Each angle's (a, x', q) of `trig::atan2_near`.
+    pub angles: [(T, T, T); 3],
+}
+
+impl FastEuler<f64> {
+    /// Whether `EulerFollow::read` answers with these numbers: no gimbal lock, every angle within
+    /// its follower's reach.
+    #[inline(always)]
+    pub(crate) fn taken(&self) -> bool {
+        !(self.ca2.is_nan() || self.ca2 <= 1e-300) && self.angles.iter().all(|&(a, xr, q)| near_enough(a, xr, q))
+    }
+}
+
+/// `EulerFollow::read(&UnitQuaternion::from_quaternion(q), w)`'s arithmetic for a raw state
+/// quaternion `q` = (w, i, j, k), body rates `w` and the followers' `bases`, in nalgebra's order
+/// of operations: the norm as its dot of four ((ii + kk) + (jj + ww)) added to zero, each
+/// coordinate divided by it; the rotation matrix's entries as `to_rotation_matrix`; the angles
+/// (`trig::atan2_near`) and the rates (`rates_off_the_row`) as `read` (test
+/// `the_fast_readout_is_read_where_read_takes_it`).
+#[inline(always)]
+pub(crate) fn read_fast<T: Real>(q: [T; 4], w: [T; 3], bases: [[T; 3]; 3]) -> FastEuler<T> {
+    let [qw, qi, qj, qk] = q;
+    let sq = T::splat(0.0) + ((qi * qi + qk * qk) + (qj * qj + qw * qw));
+    let n = sq.sqrt();
+    let (i, j, k, w4) = (qi / n, qj / n, qk / n, qw / n);
+    let two = T::splat(2.0);
+    let (ww, ii, jj, kk) = (w4 * w4, i * i, j * j, k * k);
+    let (ij, wk, wj) = (i * j * two, w4 * k * two, w4 * j * two);
+    let (ik, jk, wi) = (i * k * two, j * k * two, w4 * i * two);
+    let r01 = ij - wk;
+    let r11 = ww - ii + jj - kk;
+    let r20 = ik - wj;
+    let r21 = wi + jk;
+    let r22 = ww - ii - jj + kk;
+    let ca2 = r20 * r20 + r22 * r22;
+    let ca = ca2.sqrt();
+    let sa = r21.clamp_to(T::splat(-1.0), T::splat(1.0));
+    let a = atan2_near(sa, ca, bases[0]); // Rx angle
+    let b = atan2_near(-r20, r22, bases[1]); // Ry angle
+    let psi = atan2_near(-r01, r11, bases[2]);
+    // rates_off_the_row
+    let da = (r22 * w[0] - r20 * w[2]) / ca;
+    let dpsi = (r20 * w[0] + r22 * w[2]) / ca2;
+    let db = w[1] - sa * dpsi;
+    FastEuler { euler: [-a.0, -b.0, psi.0], rates: [-da, -db, dpsi], ca2, angles: [a, b, psi] }
+}
+
 /// Body rates from paper Euler angles and rates (inverse of `paper_euler`).
 pub fn body_rates_from_paper(euler: [f64; 3], rates: [f64; 3]) -> Vector3<f64> {
     let (a, b) = (-euler[0], -euler[1]);
@@ -249,6 +315,52 @@ mod tests {
         assert!(f.read(&nan, &Vector3::zeros()).0.iter().all(|a| a.is_nan()));
         let level = UnitQuaternion::identity();
         assert_eq!(f.read(&level, &Vector3::zeros()), paper_euler(&level, &Vector3::zeros()));
+    }
+
+    /// `read_fast` against `EulerFollow::read` of the normalised quaternion: where `taken`, the
+    /// same angles and rates bit for bit and the followers unmoved by `read`; and `read` takes
+    /// that road for most of a flown attitude. Quaternions off unit length (as integrated), near
+    /// gimbal lock, NaN; followers fresh, near and far.
+    #[test]
+    fn the_fast_readout_is_read_where_read_takes_it() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(23);
+        let mut f = EulerFollow::default();
+        let (mut e, mut taken) = ([0.1, -0.2, 3.0f64], 0);
+        let n = 50_000;
+        for step in 0..n {
+            for a in &mut e {
+                *a += rng.random_range(-3e-3..3e-3);
+                if rng.random_range(0..500) == 0 {
+                    *a = rng.random_range(-1.6..1.6);
+                }
+            }
+            e[2] += 2e-3;
+            let unit = attitude_from_paper_euler(e);
+            let scale = 1.0 + rng.random_range(-1e-9..1e-9);
+            let mut raw = [unit.w, unit.i, unit.j, unit.k].map(|c| c * scale);
+            if step % 10_007 == 5 {
+                raw = [f64::NAN, 0.0, 0.0, 0.0];
+            }
+            if step % 9_001 == 7 {
+                // Gimbal lock: roll at 90 degrees.
+                let g = attitude_from_paper_euler([std::f64::consts::FRAC_PI_2, 0.3, 0.1]);
+                raw = [g.w, g.i, g.j, g.k];
+            }
+            let w = [0; 3].map(|_| rng.random_range(-5.0..5.0));
+            let fast = read_fast(raw, w, f.bases());
+            let before = f.bases().map(|b| b.map(f64::to_bits));
+            let q = UnitQuaternion::from_quaternion(Quaternion::new(raw[0], raw[1], raw[2], raw[3]));
+            let (want, want_r) = f.read(&q, &Vector3::from(w));
+            if fast.taken() {
+                taken += 1;
+                let bits = |a: [f64; 3]| a.map(f64::to_bits);
+                assert_eq!(bits(fast.euler), bits(want), "step {step}");
+                assert_eq!(bits(fast.rates), bits(want_r), "step {step}");
+                assert_eq!(f.bases().map(|b| b.map(f64::to_bits)), before, "step {step}: a follower moved");
+            }
+        }
+        assert!(taken > n * 9 / 10, "only {taken} of {n} readouts on the fast road");
     }
 
     #[test]

@@ -139,7 +139,7 @@ impl SinCosFollow {
 
 /// Past this |tan d| (d: the angle's offset from its base) `Atan2Follow` asks libm instead. Here
 /// the first neglected term of the arctangent's series, q^15/15, is below 2^-59 of q.
-const MAX_TAN_OFFSET: f64 = 1.0 / 16.0;
+pub(crate) const MAX_TAN_OFFSET: f64 = 1.0 / 16.0;
 
 /// atan2 of a point whose angle moves little between calls (a rigid body's attitude angles read
 /// off its rotation matrix, one control period apart): the point is turned back by the last
@@ -167,30 +167,50 @@ impl Atan2Follow {
     /// atan2(y, x), in [-pi, pi].
     #[inline(always)]
     pub(crate) fn at(&mut self, y: f64, x: f64) -> f64 {
-        // (x', y') = (x, y) turned by -a0: atan2(y, x) = a0 + atan(y' / x') for x' > 0.
-        let yr = y * self.c0 - x * self.s0;
-        let xr = x * self.c0 + y * self.s0;
-        let q = yr / xr;
+        let (a, xr, q) = atan2_near(y, x, self.base());
         // Written so that a NaN (input or base) fails the tests and asks libm.
-        if xr > 0.0 && q.abs() <= MAX_TAN_OFFSET {
-            let a = self.a0 + atan_small(q);
-            if a.abs() <= std::f64::consts::PI {
-                return a;
-            }
+        if near_enough(a, xr, q) {
+            return a;
         }
         let a = y.atan2(x);
         (self.s0, self.c0) = a.sin_cos();
         self.a0 = a;
         a
     }
+
+    /// The base (a0, sin a0, cos a0).
+    #[inline(always)]
+    pub(crate) fn base(&self) -> [f64; 3] {
+        [self.a0, self.s0, self.c0]
+    }
+}
+
+/// `Atan2Follow::at`'s series, on one number or on lanes: (a0 + atan(y'/x'), x', y'/x') for
+/// (x', y') = (x, y) turned by -a0, the base `[a0, sin a0, cos a0]`. The angle is atan2(y, x)
+/// where `near_enough` holds of the three.
+#[inline(always)]
+pub(crate) fn atan2_near<T: Real>(y: T, x: T, [a0, s0, c0]: [T; 3]) -> (T, T, T) {
+    // (x', y') = (x, y) turned by -a0: atan2(y, x) = a0 + atan(y' / x') for x' > 0.
+    let yr = y * c0 - x * s0;
+    let xr = x * c0 + y * s0;
+    let q = yr / xr;
+    (a0 + atan_small(q), xr, q)
+}
+
+/// Whether `atan2_near`'s (a, x', q) is atan2's angle to rounding: x' > 0, |q| within the
+/// series' reach and a within [-pi, pi] (false for a NaN anywhere).
+#[inline(always)]
+pub(crate) fn near_enough(a: f64, xr: f64, q: f64) -> bool {
+    xr > 0.0 && q.abs() <= MAX_TAN_OFFSET && a.abs() <= std::f64::consts::PI
 }
 
 /// atan q for |q| <= `MAX_TAN_OFFSET`: q - q^3/3 + ... + q^13/13 in Horner form.
 #[inline(always)]
-fn atan_small(q: f64) -> f64 {
+fn atan_small<T: Real>(q: T) -> T {
     const A: [f64; 6] = [-1.0 / 3.0, 1.0 / 5.0, -1.0 / 7.0, 1.0 / 9.0, -1.0 / 11.0, 1.0 / 13.0];
+    let a = A.map(T::splat);
     let q2 = q * q;
-    q + q * q2 * (A[0] + q2 * (A[1] + q2 * (A[2] + q2 * (A[3] + q2 * (A[4] + q2 * A[5])))))
+    q + q * q2 * (a[0] + q2 * (a[1] + q2 * (a[2] + q2 * (a[3] + q2 * (a[4] + q2 * a[5])))))
 }
 
 #[cfg(test)]

@@ -304,4 +304,11 @@ pub trait LanePlant: Plant + Sized {
     /// Whether `advance_lanes` can put these two side by side (else it advances each alone:
     /// the same results, no gain).
     fn lanes_with(&self, other: &Self) -> bool;
+
+    /// `Plant::state` of the plants with `active[l]`, each what its own `state()` gives, bit for
+    /// bit, and leaving what its own leaves (a readout's cache); `VehicleState::default()` for
+    /// the others. Each alone unless a plant reads several at once.
+    fn states_lanes<const L: usize>(plants: &[Self; L], active: [bool; L]) -> [VehicleState; L] {
+        std::array::from_fn(|l| if active[l] { plants[l].state() } else { VehicleState::default() })
+    }
 }

@@ -10,8 +10,8 @@ use super::{advance_lanes_by, Command, LanePlant, LaneStep, Loads, Payload, Plan
 use crate::error::{FieldError, Within};
 use crate::lanes::{gather, scatter, Lane, Lanes, Real};
 use crate::ode::{rk4_lanes, Solver, SolverConfig, SolverFailure, SolverStats};
-use crate::state::EulerFollow;
 pub use crate::state::{attitude_from_paper_euler, body_rates_from_paper, paper_euler};
+use crate::state::{read_fast, EulerFollow};
 use crate::vehicle::VehicleParams;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -507,6 +507,78 @@ impl LanePlant for RigidBody {
             advance_lanes_with::<Lanes<L>, L>,
         )
     }
+
+    /// The readouts side by side: the quaternion's normalisation, the rotation matrix's entries,
+    /// the three angles' series and the rates in lanes (`state::read_fast`; AVX for four on a
+    /// CPU that has it); a body whose readout needs libm this period (a follower rebasing, gimbal
+    /// lock, NaN) is read alone. Bit for bit each body's `state()` (test
+    /// `states_in_lanes_are_each_bodys_state`).
+    fn states_lanes<const L: usize>(bodies: &[RigidBody; L], active: [bool; L]) -> [VehicleState; L] {
+        let Some(first) = active.iter().position(|a| *a) else { return [VehicleState::default(); L] };
+        #[cfg(target_arch = "x86_64")]
+        if L == 4 && std::arch::is_x86_feature_detected!("avx") {
+            if let (Ok(b4), Ok(a4)) = (<&[RigidBody; 4]>::try_from(&bodies[..]), <[bool; 4]>::try_from(&active[..])) {
+                // SAFETY: the CPU has AVX (checked just above), all `states_avx` asks of it.
+                let s = unsafe { states_avx(b4, a4, first) };
+                return std::array::from_fn(|l| s[l]);
+            }
+        }
+        states_with::<Lanes<L>, L>(bodies, active, first)
+    }
+}
+
+/// `states_lanes` of four bodies compiled for AVX, on `lanes::F64x4`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn states_avx(bodies: &[RigidBody; 4], active: [bool; 4], first: usize) -> [VehicleState; 4] {
+    states_with::<crate::lanes::F64x4, 4>(bodies, active, first)
+}
+
+/// The body of `states_lanes` on lane type `V`; an inactive lane reads a copy of lane `first`.
+#[inline(always)]
+fn states_with<V: Lane<L>, const L: usize>(
+    bodies: &[RigidBody; L],
+    active: [bool; L],
+    first: usize,
+) -> [VehicleState; L] {
+    let src: [usize; L] = std::array::from_fn(|l| if active[l] { l } else { first });
+    let x = |n: usize| V::from_fn(|l| bodies[src[l]].x[n]);
+    let q: [V; 4] = std::array::from_fn(|n| x(QUAT.start + n));
+    let w: [V; 3] = std::array::from_fn(|n| x(RATES.start + n));
+    let follow: [[[f64; 3]; 3]; L] = std::array::from_fn(|l| bodies[src[l]].readout.get().bases());
+    let bases: [[V; 3]; 3] = std::array::from_fn(|a| std::array::from_fn(|c| V::from_fn(|l| follow[l][a][c])));
+    let fast = read_fast(q, w, bases);
+    let lanes3 = |v: [V; 3]| v.map(|c| c.to_lanes());
+    let (euler, rates, ca2) = (lanes3(fast.euler), lanes3(fast.rates), fast.ca2.to_lanes());
+    let angles = fast.angles.map(|(a, xr, q)| (a.to_lanes(), xr.to_lanes(), q.to_lanes()));
+    let mut out = [VehicleState::default(); L];
+    for l in 0..L {
+        if !active[l] {
+            continue;
+        }
+        let one = crate::state::FastEuler {
+            euler: [euler[0][l], euler[1][l], euler[2][l]],
+            rates: [rates[0][l], rates[1][l], rates[2][l]],
+            ca2: ca2[l],
+            angles: angles.map(|(a, xr, q)| (a[l], xr[l], q[l])),
+        };
+        let b = &bodies[l];
+        if one.taken() {
+            // Field by field into place: a state built aside and copied in was read back with
+            // wide loads across its narrow stores (a stalled store forward: a tenth of the
+            // readout's time).
+            let o = &mut out[l];
+            for n in 0..3 {
+                o.position_m[n] = b.x[POS.start + n];
+                o.velocity_mps[n] = b.x[VEL.start + n];
+                o.euler_rad[n] = one.euler[n];
+                o.euler_rate_radps[n] = one.rates[n];
+            }
+        } else {
+            out[l] = b.state();
+        }
+    }
+    out
 }
 
 /// The right-hand side of one control interval, of one body (`V = f64`, L = 1) or of L in lanes:
@@ -649,6 +721,57 @@ mod tests {
         let d = q.transform_vector(&Vector3::z());
         let want = Vector3::new(-theta.sin(), theta.cos() * phi.sin(), theta.cos() * phi.cos());
         assert!((d - want).norm() < 1e-14, "{d} vs {want}");
+    }
+
+    /// Bodies tumbling at different rates, read side by side (`states_lanes`: AVX for four, the
+    /// portable lanes for three and five) and each alone: the same states bit for bit, the same
+    /// readout caches after (followers rebasing now and then, an inactive lane skipped).
+    #[test]
+    fn states_in_lanes_are_each_bodys_state() {
+        fn check<const L: usize>() {
+            let start = |l: usize| {
+                let initial = VehicleState {
+                    euler_rad: [0.2 * l as f64, -0.1, 0.5 * l as f64],
+                    ..VehicleState::at_rest([0.0, 0.0, 1.0])
+                };
+                let mut b = RigidBody::new(
+                    VehicleParams::default(),
+                    RigidBodyParams::default(),
+                    initial,
+                    SolverConfig::Rk4 { step_s: 1e-3 },
+                );
+                b.set_body_rates([0.7 + 0.3 * l as f64, -0.4, 2.0 - 0.5 * l as f64]);
+                b
+            };
+            let mut together: [RigidBody; L] = std::array::from_fn(start);
+            let alone: [RigidBody; L] = std::array::from_fn(start);
+            let mut alone = alone;
+            let mut taken = 0;
+            for k in 0..4000 {
+                let active: [bool; L] = std::array::from_fn(|l| !(l == 1 && k % 3 == 0));
+                let got = RigidBody::states_lanes(&together, active);
+                for l in 0..L {
+                    if active[l] {
+                        let want = alone[l].state();
+                        assert_eq!(format!("{:?}", got[l]), format!("{want:?}"), "body {l} of {L}, step {k}");
+                        taken += 1;
+                    }
+                    assert_eq!(
+                        format!("{:?}", together[l].readout.get()),
+                        format!("{:?}", alone[l].readout.get()),
+                        "body {l} of {L}, step {k}"
+                    );
+                }
+                let t = k as f64 * 1e-3;
+                for b in together.iter_mut().chain(alone.iter_mut()) {
+                    b.advance(t, t + 1e-3, &Command::hover(b.vehicle.weight_n()), none()).unwrap();
+                }
+            }
+            assert!(taken > 3000 * L);
+        }
+        check::<4>();
+        check::<3>();
+        check::<5>();
     }
 
     #[test]

@@ -331,20 +331,20 @@ pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
         let reference = trajectory.reference_following(t, &mut path);
         // Each flight's state and the view its controller is given; then the controllers, side by
         // side where they can be (`control::update_lanes`); then each sample concluded.
-        let mut states = [VehicleState::default(); L];
-        let mut measured = [VehicleState::default(); L];
-        for l in 0..L {
-            if ended[l].is_none() {
-                if k > 0 {
-                    env[l].begin_sample(t);
-                }
-                states[l] = plants[l].state();
-                // The controller sees the sensors' view; the plant and the log keep the truth.
-                measured[l] = env[l].measure(&states[l]);
+        let flying: [bool; L] = std::array::from_fn(|l| ended[l].is_none());
+        if k > 0 {
+            for l in (0..L).filter(|l| flying[*l]) {
+                env[l].begin_sample(t);
             }
         }
-        let flying: [Option<&VehicleState>; L] = std::array::from_fn(|l| ended[l].is_none().then_some(&measured[l]));
-        let raw = update_lanes(controllers, t, dt, flying, &reference);
+        let states = P::states_lanes(plants, flying);
+        let mut measured = [VehicleState::default(); L];
+        for l in (0..L).filter(|l| flying[*l]) {
+            // The controller sees the sensors' view; the plant and the log keep the truth.
+            measured[l] = env[l].measure(&states[l]);
+        }
+        let shown: [Option<&VehicleState>; L] = std::array::from_fn(|l| flying[l].then_some(&measured[l]));
+        let raw = update_lanes(controllers, t, dt, shown, &reference);
         for l in 0..L {
             let Some(raw) = raw[l] else { continue };
             let (plant, controller) = (&plants[l], controllers[l].as_ref());
