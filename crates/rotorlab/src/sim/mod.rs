@@ -11,7 +11,7 @@ use crate::control::{update_lanes, Controller, MAX_DIAGNOSTICS};
 use crate::disturbance::{Disturbance, Environment};
 use crate::plant::{LanePlant, Loads, Plant};
 use crate::state::{Command, VehicleState};
-use crate::trajectory::{PathFollow, Reference, Trajectory};
+use crate::trajectory::{PathFollow, Trajectory};
 use serde::{Deserialize, Serialize};
 
 /// Bounds past which a flight is declared diverged.
@@ -204,7 +204,7 @@ pub fn fly_with<R: Recorder + ?Sized>(
             controller,
             state,
             raw,
-            &reference,
+            &LoggedReference::from(&reference),
             &mut env,
             cfg,
             recorder,
@@ -239,7 +239,7 @@ fn conclude_sample<R: Recorder + ?Sized>(
     controller: &dyn Controller,
     state: VehicleState,
     raw: Command,
-    reference: &Reference,
+    reference: &LoggedReference,
     env: &mut Environment,
     cfg: &LoopConfig,
     recorder: &mut R,
@@ -251,7 +251,7 @@ fn conclude_sample<R: Recorder + ?Sized>(
     *sample = Sample {
         t,
         state,
-        reference: reference.into(),
+        reference: *reference,
         command: cmd,
         delivered: plant.delivered(),
         rotor_speeds_radps: plant.rotor_speeds_radps(),
@@ -345,12 +345,14 @@ pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
         }
         let shown: [Option<&VehicleState>; L] = std::array::from_fn(|l| flying[l].then_some(&measured[l]));
         let raw = update_lanes(controllers, t, dt, shown, &reference);
+        // What the log keeps of the reference, once for the group.
+        let logged = LoggedReference::from(&reference);
         for l in 0..L {
             let Some(raw) = raw[l] else { continue };
             let (plant, controller) = (&plants[l], controllers[l].as_ref());
             let (env, rec, sample) = (&mut env[l], &mut recorders[l], &mut samples[l]);
             if let Some(outcome) = conclude_sample(
-                k, t, n, n_diag[l], plant, controller, states[l], raw, &reference, env, cfg, rec, sample,
+                k, t, n, n_diag[l], plant, controller, states[l], raw, &logged, env, cfg, rec, sample,
             ) {
                 ended[l] = Some(Flown { outcome, solver: plants[l].solver_stats(), samples: k + 1 });
             }
