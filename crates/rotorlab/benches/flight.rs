@@ -3,6 +3,8 @@
 //! - `controller_update`: one control update of each contender (the scenario's gains) on 1,000
 //!   states and references recorded along the first second of a BSC flight of the paper helix,
 //!   rigid body; per call = median / 1000.
+//! - `bsc_update_1000_four_controllers`: four BSC controllers (k5 varied) on those 1,000 samples,
+//!   one after another or side by side (`control::update_lanes`); per update = median / 4000.
 //! - `plant_step`: one control period (1 ms) of each plant and solver with a hover command held.
 //! - `rigid_step_1000_four_bodies`: 1,000 periods of four rigid bodies, one after another or side
 //!   by side in lanes.

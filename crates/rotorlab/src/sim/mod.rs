@@ -351,9 +351,9 @@ pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
             let Some(raw) = raw[l] else { continue };
             let (plant, controller) = (&plants[l], controllers[l].as_ref());
             let (env, rec, sample) = (&mut env[l], &mut recorders[l], &mut samples[l]);
-            if let Some(outcome) = conclude_sample(
-                k, t, n, n_diag[l], plant, controller, states[l], raw, &logged, env, cfg, rec, sample,
-            ) {
+            if let Some(outcome) =
+                conclude_sample(k, t, n, n_diag[l], plant, controller, states[l], raw, &logged, env, cfg, rec, sample)
+            {
                 ended[l] = Some(Flown { outcome, solver: plants[l].solver_stats(), samples: k + 1 });
             }
         }
