@@ -27,11 +27,51 @@ pub trait Real:
     fn splat(v: f64) -> Self;
     /// Square root, lane by lane.
     fn sqrt(self) -> Self;
-    /// `f64::clamp` lane by lane (NaN stays NaN); `lo <= hi` in every lane.
+    /// `f64::clamp` lane by lane (NaN stays NaN); `lo <= hi` in every lane (not checked: a lane
+    /// where it fails gets a number to throw away, never a panic).
     fn clamp_to(self, lo: Self, hi: Self) -> Self;
+    /// Lane by lane `o` where `o > self` or `self` is NaN, else `self`: `f64::max` as this
+    /// target computes it, written out so that every lane type agrees on it, signed zeros
+    /// included (`max_of(-0.0, 0.0)` is -0.0).
+    fn max_of(self, o: Self) -> Self;
+    /// Lane by lane `o` where `o < self` or `self` is NaN, else `self` (`f64::min`, likewise).
+    fn min_of(self, o: Self) -> Self;
+    /// Lane by lane `then` where `self <= b`, else `otherwise` (NaN: `otherwise`).
+    fn where_le(self, b: Self, then: Self, otherwise: Self) -> Self;
     /// Lane by lane: the number where `|x| >= floor`, else `-floor` where `x < 0`, else `floor`
     /// (NaN and +-0 become `floor`): a divisor kept away from zero (`control::jet`).
     fn guard_away_from_zero(self, floor: Self) -> Self;
+}
+
+#[inline(always)]
+fn clamp_one(x: f64, lo: f64, hi: f64) -> f64 {
+    // f64::clamp without its assertion.
+    let mut x = x;
+    if x < lo {
+        x = lo;
+    }
+    if x > hi {
+        x = hi;
+    }
+    x
+}
+
+#[inline(always)]
+fn max_one(a: f64, b: f64) -> f64 {
+    if b > a || a.is_nan() {
+        b
+    } else {
+        a
+    }
+}
+
+#[inline(always)]
+fn min_one(a: f64, b: f64) -> f64 {
+    if b < a || a.is_nan() {
+        b
+    } else {
+        a
+    }
 }
 
 /// `Real::guard_away_from_zero` of one number.
@@ -57,11 +97,27 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn clamp_to(self, lo: Self, hi: Self) -> Self {
-        self.clamp(lo, hi)
+        clamp_one(self, lo, hi)
     }
     #[inline(always)]
     fn guard_away_from_zero(self, floor: Self) -> Self {
         guard_one(self, floor)
+    }
+    #[inline(always)]
+    fn max_of(self, o: Self) -> Self {
+        max_one(self, o)
+    }
+    #[inline(always)]
+    fn min_of(self, o: Self) -> Self {
+        min_one(self, o)
+    }
+    #[inline(always)]
+    fn where_le(self, b: Self, then: Self, otherwise: Self) -> Self {
+        if self <= b {
+            then
+        } else {
+            otherwise
+        }
     }
 }
 
@@ -120,17 +176,19 @@ impl<const L: usize> Real for Lanes<L> {
     }
     #[inline(always)]
     fn clamp_to(self, lo: Self, hi: Self) -> Self {
-        // f64::clamp without its assertion (lo <= hi holds: the rotors' validated speed range).
-        Lanes(std::array::from_fn(|i| {
-            let mut x = self.0[i];
-            if x < lo.0[i] {
-                x = lo.0[i];
-            }
-            if x > hi.0[i] {
-                x = hi.0[i];
-            }
-            x
-        }))
+        Lanes(std::array::from_fn(|i| clamp_one(self.0[i], lo.0[i], hi.0[i])))
+    }
+    #[inline(always)]
+    fn max_of(self, o: Self) -> Self {
+        Lanes(std::array::from_fn(|i| max_one(self.0[i], o.0[i])))
+    }
+    #[inline(always)]
+    fn min_of(self, o: Self) -> Self {
+        Lanes(std::array::from_fn(|i| min_one(self.0[i], o.0[i])))
+    }
+    #[inline(always)]
+    fn where_le(self, b: Self, then: Self, otherwise: Self) -> Self {
+        Lanes(std::array::from_fn(|i| if self.0[i] <= b.0[i] { then.0[i] } else { otherwise.0[i] }))
     }
     #[inline(always)]
     fn guard_away_from_zero(self, floor: Self) -> Self {
@@ -266,6 +324,31 @@ mod avx {
                 F64x4(_mm256_blendv_pd(x, hi.0, _mm256_cmp_pd::<_CMP_GT_OQ>(x, hi.0)))
             }
         }
+        /// `o > self` (ordered) or `self` unordered takes `o`.
+        #[inline(always)]
+        fn max_of(self, o: Self) -> Self {
+            unsafe {
+                let take = _mm256_or_pd(
+                    _mm256_cmp_pd::<_CMP_GT_OQ>(o.0, self.0),
+                    _mm256_cmp_pd::<_CMP_UNORD_Q>(self.0, self.0),
+                );
+                F64x4(_mm256_blendv_pd(self.0, o.0, take))
+            }
+        }
+        #[inline(always)]
+        fn min_of(self, o: Self) -> Self {
+            unsafe {
+                let take = _mm256_or_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(o.0, self.0),
+                    _mm256_cmp_pd::<_CMP_UNORD_Q>(self.0, self.0),
+                );
+                F64x4(_mm256_blendv_pd(self.0, o.0, take))
+            }
+        }
+        #[inline(always)]
+        fn where_le(self, b: Self, then: Self, otherwise: Self) -> Self {
+            unsafe { F64x4(_mm256_blendv_pd(otherwise.0, then.0, _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, b.0))) }
+        }
         /// `|x| >= floor` (ordered: false for NaN) keeps x; else the floor with x's sign where
         /// `x < 0` (ordered: false for NaN and -0).
         #[inline(always)]
@@ -352,6 +435,20 @@ mod tests {
         prop_assert_eq!(bits(x.guard_away_from_zero(V::from_lanes(b.map(floor)))), want(guarded));
         prop_assert_eq!(bits(x.guard_away_from_zero(V::splat(0.17))), want(|p, _| guarded(p, 0.17)));
         prop_assert_eq!(bits(V::splat(a[0])), [a[0].to_bits(); 4]);
+        // max_of / min_of are f64::max / f64::min as this target computes them (NaN: the other),
+        // and the same on every lane type, signed zeros included.
+        let mx = |p: f64, q: f64| if q > p || p.is_nan() { q } else { p };
+        let mn = |p: f64, q: f64| if q < p || p.is_nan() { q } else { p };
+        prop_assert_eq!(bits(x.max_of(y)), want(mx));
+        prop_assert_eq!(bits(x.min_of(y)), want(mn));
+        for i in 0..4 {
+            if !(a[i] == 0.0 && b[i] == 0.0) {
+                prop_assert_eq!(mx(a[i], b[i]).to_bits(), a[i].max(b[i]).to_bits());
+                prop_assert_eq!(mn(a[i], b[i]).to_bits(), a[i].min(b[i]).to_bits());
+            }
+        }
+        let (t, o) = (V::splat(1.5), V::splat(-2.0));
+        prop_assert_eq!(bits(x.where_le(y, t, o)), want(|p, q| if p <= q { 1.5 } else { -2.0 }));
         Ok(())
     }
 

@@ -271,7 +271,12 @@ fn advance_lanes_with<V: Lane<L>, const L: usize>(
     let set_up: [(Interval, [SinCosNear; 2]); L] =
         std::array::from_fn(|l| set_up[src[l]].expect("an active lane was set up"));
     let interval = Interval::<V>::gather(&std::array::from_fn(|l| set_up[l].0));
-    let trig = [0, 1].map(|a| SinCosNearLanes::new(std::array::from_fn(|l| set_up[l].1[a])));
+    // Not `[0, 1].map(..)`: a closure is compiled without the AVX of the function around it, and
+    // the lanes it built were calls.
+    let trig = [
+        SinCosNearLanes::new(std::array::from_fn(|l| set_up[l].1[0])),
+        SinCosNearLanes::new(std::array::from_fn(|l| set_up[l].1[1])),
+    ];
     let stage_loads: [StageLoads<'_>; L] = std::array::from_fn(|l| StageLoads::new(loads[src[l]]));
     let varies = stage_loads.iter().any(StageLoads::varies);
     let wind = std::array::from_fn(|l| stage_loads[l].has_wind());

@@ -4,7 +4,7 @@
 //! z up), world frame z up. The paper's Euler angles are read off the attitude (conventions.md):
 //! with the Z-X-Y sequence R = Rz(psi) Rx(a) Ry(b), phi = -a and theta = -b.
 
-use super::rotor::{roll_pitch_torques, Frame, Mixer, RotorParams, SPIN};
+use super::rotor::{allocate, roll_pitch_torques, speed_for_force, Frame, Mixer, MixerLanes, RotorParams, SPIN};
 use super::DEFAULT_DRAG_COEFFS_NSPM;
 use super::{advance_lanes_by, Command, LanePlant, LaneStep, Loads, Payload, Plant, StageLoads, VehicleState};
 use crate::error::{FieldError, Within};
@@ -440,10 +440,17 @@ impl RigidBody {
     /// cannot reach): what every integration of one control interval starts from.
     #[inline(always)]
     fn begin_interval(&mut self, w_cmd: [f64; 4], loads: &dyn Loads) -> ([f64; 4], Interval) {
+        let iv = self.begin_loads(loads);
+        let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
+        (w_cmd.map(|w| w.clamp(wmin, wmax)), iv)
+    }
+
+    /// The interval's payload and rotor health from `loads`, and what the derivative reads.
+    #[inline(always)]
+    fn begin_loads(&mut self, loads: &dyn Loads) -> Interval {
         self.set_payload(loads.payload());
         self.eta = loads.rotor_effectiveness();
-        let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
-        (w_cmd.map(|w| w.clamp(wmin, wmax)), Interval::of(self))
+        Interval::of(self)
     }
 
     /// Integrates with the rotor speed commands held. A command outside the rotors' speed range
@@ -628,22 +635,35 @@ fn advance_lanes_with<V: Lane<L>, const L: usize>(
     let LaneStep { t0, t1, cmds, loads, active, first } = step;
     // An inactive lane flies a copy of lane `first`: finite numbers, thrown away.
     let src: [usize; L] = std::array::from_fn(|l| if active[l] { l } else { first });
-    let mut w_cmd = [[0.0; 4]; L];
-    let ivs: [Interval; L] = std::array::from_fn(|l| {
-        if active[l] {
-            let w = bodies[l].speed_commands(&cmds[l]);
-            let (w, iv) = bodies[l].begin_interval(w, loads[l]);
-            w_cmd[l] = w;
-            iv
-        } else {
-            Interval::of(&bodies[first])
-        }
-    });
+    let ivs: [Interval; L] =
+        std::array::from_fn(|l| if active[l] { bodies[l].begin_loads(loads[l]) } else { Interval::of(&bodies[first]) });
     let interval = Interval::<V>::gather(&ivs);
-    let w_cmd: [V; 4] = std::array::from_fn(|i| V::from_fn(|l| w_cmd[src[l]][i]));
     let range = |b: &RigidBody| (b.params.rotor.min_speed_radps, b.params.rotor.max_speed_radps);
     let wmin = V::from_fn(|l| range(&bodies[src[l]]).0);
     let wmax = V::from_fn(|l| range(&bodies[src[l]]).1);
+    // The rotor speed commands of every lane at once: `speed_commands` then `begin_interval`'s
+    // clamp, each lane's numbers bit for bit (the mixers' chains of divisions and square roots
+    // side by side instead of one lane's after another's).
+    let mixers: [MixerLanes<f64>; L] = std::array::from_fn(|l| bodies[src[l]].mixer.lanes());
+    let mixer = MixerLanes {
+        kf: V::from_fn(|l| mixers[l].kf),
+        torque_ratio_m: V::from_fn(|l| mixers[l].torque_ratio_m),
+        min_force_n: V::from_fn(|l| mixers[l].min_force_n),
+        max_force_n: V::from_fn(|l| mixers[l].max_force_n),
+        frame: mixers[0].frame,
+        pair_scale: [V::from_fn(|l| mixers[l].pair_scale[0]), V::from_fn(|l| mixers[l].pair_scale[1])],
+    };
+    // Lanes built outside closures (see below).
+    let c: [[f64; 4]; L] = std::array::from_fn(|l| cmds[src[l]].as_array());
+    let cmd: [V; 4] =
+        [V::from_fn(|l| c[l][0]), V::from_fn(|l| c[l][1]), V::from_fn(|l| c[l][2]), V::from_fn(|l| c[l][3])];
+    let forces = allocate(&mixer, cmd);
+    // A loop, not `map`: a closure is compiled without the AVX of the function around it, and
+    // its lane operations became calls.
+    let mut w_cmd = forces;
+    for w in &mut w_cmd {
+        *w = speed_for_force(&mixer, *w).clamp_to(wmin, wmax);
+    }
     let mut x: [V; N] = gather(std::array::from_fn(|l| &bodies[src[l]].x));
     let mut f = Stages::new(std::array::from_fn(|l| loads[src[l]]), interval, w_cmd);
     let SolverConfig::Rk4 { step_s } = bodies[first].solver.config else { unreachable!("lanes_with admits RK4 only") };

@@ -168,21 +168,19 @@ impl Mixer {
 
     /// Exact inverse of `forces_to_command`, without limits.
     pub fn command_to_forces(&self, c: &Command) -> [f64; 4] {
-        let y = c.tau_psi_nm / (4.0 * self.torque_ratio_m());
-        let u = c.thrust_n / 4.0;
-        match self.frame {
-            Frame::Plus => [
-                u + c.tau_theta_n / 2.0 - y,
-                u - c.tau_phi_n / 2.0 + y,
-                u - c.tau_theta_n / 2.0 - y,
-                u + c.tau_phi_n / 2.0 + y,
-            ],
-            Frame::X => {
-                // P = F3 + F4 - F1 - F2 = tau_phi l / a_y, Q = F1 + F4 - F2 - F3 = tau_theta l / a_x.
-                let p = c.tau_phi_n * self.pair_scale[1] / 4.0;
-                let q = c.tau_theta_n * self.pair_scale[0] / 4.0;
-                [u - p + q - y, u - p - q + y, u + p - q - y, u + p + q + y]
-            }
+        command_to_forces(&self.lanes(), c.as_array())
+    }
+
+    /// The mixer's numbers as a lane of `MixerLanes` (`f64`: this mixer).
+    #[inline(always)]
+    pub(crate) fn lanes(&self) -> MixerLanes<f64> {
+        MixerLanes {
+            kf: self.kf,
+            torque_ratio_m: self.torque_ratio_m(),
+            min_force_n: self.min_force_n,
+            max_force_n: self.max_force_n,
+            frame: self.frame,
+            pair_scale: self.pair_scale,
         }
     }
 
@@ -205,29 +203,72 @@ impl Mixer {
     /// yaw yields first (it is clipped to the range the other three leave), then each force is
     /// clipped, so thrust and tilt are kept as far as the rotors allow.
     pub fn allocate(&self, c: &Command) -> [f64; 4] {
-        let no_yaw = self.command_to_forces(&Command { tau_psi_nm: 0.0, ..*c });
-        // Yaw adds -y to rotors 1, 3 and +y to rotors 2, 4, with y = tau_psi / (4c).
-        let mut lo = f64::NEG_INFINITY;
-        let mut hi = f64::INFINITY;
-        for (i, f) in no_yaw.iter().enumerate() {
-            let s = -SPIN[i]; // +1 for rotors 2 and 4
-            let (a, b) = ((self.min_force_n - f) * s, (self.max_force_n - f) * s);
-            lo = lo.max(a.min(b));
-            hi = hi.min(a.max(b));
-        }
-        let y_wanted = c.tau_psi_nm / (4.0 * self.torque_ratio_m());
-        let y = if lo <= hi { y_wanted.clamp(lo, hi) } else { 0.0 };
-        let mut f = no_yaw;
-        for (i, fi) in f.iter_mut().enumerate() {
-            *fi = (*fi - SPIN[i] * y).clamp(self.min_force_n, self.max_force_n);
-        }
-        f
+        allocate(&self.lanes(), c.as_array())
     }
 
     /// Rotor speed that gives force f, rad/s.
     pub fn speed_for_force(&self, f: f64) -> f64 {
-        (f.max(0.0) / self.kf).sqrt()
+        speed_for_force(&self.lanes(), f)
     }
+}
+
+/// A mixer's numbers on one vehicle (`f64`) or on several in lanes (one frame for all): what
+/// `allocate` and `speed_for_force` read.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct MixerLanes<T> {
+    pub kf: T,
+    /// c = k_m / k_f, m.
+    pub torque_ratio_m: T,
+    pub min_force_n: T,
+    pub max_force_n: T,
+    pub frame: Frame,
+    pub pair_scale: [T; 2],
+}
+
+/// `Mixer::command_to_forces` on one vehicle or lanes; `c` = (u_s, tau_phi, tau_theta, tau_psi).
+#[inline(always)]
+pub(crate) fn command_to_forces<T: Real>(m: &MixerLanes<T>, c: [T; 4]) -> [T; 4] {
+    let [thrust, tau_phi, tau_theta, tau_psi] = c;
+    let (two, four) = (T::splat(2.0), T::splat(4.0));
+    let y = tau_psi / (four * m.torque_ratio_m);
+    let u = thrust / four;
+    match m.frame {
+        Frame::Plus => [u + tau_theta / two - y, u - tau_phi / two + y, u - tau_theta / two - y, u + tau_phi / two + y],
+        Frame::X => {
+            // P = F3 + F4 - F1 - F2 = tau_phi l / a_y, Q = F1 + F4 - F2 - F3 = tau_theta l / a_x.
+            let p = tau_phi * m.pair_scale[1] / four;
+            let q = tau_theta * m.pair_scale[0] / four;
+            [u - p + q - y, u - p - q + y, u + p - q - y, u + p + q + y]
+        }
+    }
+}
+
+/// `Mixer::allocate` on one vehicle or lanes (every lane a vehicle's own numbers, bit for bit).
+#[inline(always)]
+pub(crate) fn allocate<T: Real>(m: &MixerLanes<T>, c: [T; 4]) -> [T; 4] {
+    let no_yaw = command_to_forces(m, [c[0], c[1], c[2], T::splat(0.0)]);
+    // Yaw adds -y to rotors 1, 3 and +y to rotors 2, 4, with y = tau_psi / (4c).
+    let mut lo = T::splat(f64::NEG_INFINITY);
+    let mut hi = T::splat(f64::INFINITY);
+    for (i, f) in no_yaw.iter().enumerate() {
+        let s = T::splat(-SPIN[i]); // +1 for rotors 2 and 4
+        let (a, b) = ((m.min_force_n - *f) * s, (m.max_force_n - *f) * s);
+        lo = lo.max_of(a.min_of(b));
+        hi = hi.min_of(a.max_of(b));
+    }
+    let y_wanted = c[3] / (T::splat(4.0) * m.torque_ratio_m);
+    let y = lo.where_le(hi, y_wanted.clamp_to(lo, hi), T::splat(0.0));
+    let mut f = no_yaw;
+    for (i, fi) in f.iter_mut().enumerate() {
+        *fi = (*fi - T::splat(SPIN[i]) * y).clamp_to(m.min_force_n, m.max_force_n);
+    }
+    f
+}
+
+/// `Mixer::speed_for_force` on one vehicle or lanes: sqrt(max(f, 0) / k_f), rad/s.
+#[inline(always)]
+pub(crate) fn speed_for_force<T: Real>(m: &MixerLanes<T>, f: T) -> T {
+    (f.max_of(T::splat(0.0)) / m.kf).sqrt()
 }
 
 /// `Mixer::roll_pitch_torques` of a `frame`, on one vehicle (`f64`) or on several in lanes (the
@@ -258,6 +299,45 @@ mod tests {
             prop_assert!((back.tau_phi_n - a).abs() < 1e-12);
             prop_assert!((back.tau_theta_n - b).abs() < 1e-12);
             prop_assert!((back.tau_psi_nm - c).abs() < 1e-12);
+        }
+
+        /// The allocation and the speeds of four mixers (plus or X, different rotors) side by
+        /// side in lanes (AVX where the CPU has it, and portable) are each mixer's own, bit for
+        /// bit, feasible commands and saturated ones alike.
+        #[test]
+        fn mixers_in_lanes_are_each_mixer_alone(
+            c in prop::array::uniform4(prop::array::uniform4(prop_oneof![-50.0..50.0f64, -0.5..0.5f64, Just(0.0), Just(-0.0)])),
+            x in any::<bool>(),
+        ) {
+            use crate::lanes::{Lane, Lanes};
+            let mixers: [Mixer; 4] = std::array::from_fn(|l| {
+                let p = RotorParams { max_speed_radps: 900.0 + 100.0 * l as f64, ..RotorParams::default() };
+                let frame = if x { Frame::X } else { Frame::Plus };
+                Mixer::for_airframe(&p, frame, [0.075 + 0.01 * l as f64, 0.1], 0.09)
+            });
+            let want: [[u64; 4]; 4] = std::array::from_fn(|l| {
+                let cmd = Command { thrust_n: c[l][0], tau_phi_n: c[l][1], tau_theta_n: c[l][2], tau_psi_nm: c[l][3] };
+                mixers[l].allocate(&cmd).map(|f| mixers[l].speed_for_force(f).to_bits())
+            });
+            fn lanes<V: Lane<4>>(mixers: &[Mixer; 4], c: &[[f64; 4]; 4]) -> [[u64; 4]; 4] {
+                let m = mixers.map(|m| m.lanes());
+                let v = MixerLanes {
+                    kf: V::from_fn(|l| m[l].kf),
+                    torque_ratio_m: V::from_fn(|l| m[l].torque_ratio_m),
+                    min_force_n: V::from_fn(|l| m[l].min_force_n),
+                    max_force_n: V::from_fn(|l| m[l].max_force_n),
+                    frame: m[0].frame,
+                    pair_scale: [V::from_fn(|l| m[l].pair_scale[0]), V::from_fn(|l| m[l].pair_scale[1])],
+                };
+                let cmd = [0, 1, 2, 3].map(|i| V::from_fn(|l| c[l][i]));
+                let w = allocate(&v, cmd).map(|f| speed_for_force(&v, f).to_lanes());
+                std::array::from_fn(|l| std::array::from_fn(|i| w[i][l].to_bits()))
+            }
+            prop_assert_eq!(lanes::<Lanes<4>>(&mixers, &c), want);
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx") {
+                prop_assert_eq!(lanes::<crate::lanes::F64x4>(&mixers, &c), want);
+            }
         }
 
         #[test]
