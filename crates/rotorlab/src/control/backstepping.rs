@@ -800,17 +800,8 @@ impl Backstepping {
         Self::update_lanes_with(controllers, dt_s, measured, r, false)
     }
 
-    /// `update_lanes` on the portable lanes whatever the CPU (the AVX path's oracle).
-    #[cfg(test)]
-    fn update_lanes_portable<const L: usize>(
-        controllers: [Option<&mut Backstepping>; L],
-        dt_s: f64,
-        measured: [&VehicleState; L],
-        r: &Reference,
-    ) -> [Option<Command>; L] {
-        Self::update_lanes_with(controllers, dt_s, measured, r, true)
-    }
-
+    /// `update_lanes`; `portable`: on the portable lanes whatever the CPU (the tests' oracle of
+    /// the AVX path).
     #[inline(always)]
     fn update_lanes_with<const L: usize>(
         mut controllers: [Option<&mut Backstepping>; L],
@@ -1196,11 +1187,7 @@ mod tests {
                 let mut each = together.iter_mut();
                 let lanes: [Option<&mut Backstepping>; L] =
                     std::array::from_fn(|l| each.next().and_then(|c| given[l].then_some(c)));
-                let got = if portable {
-                    Backstepping::update_lanes_portable(lanes, 1e-3, s.each_ref(), &r)
-                } else {
-                    Backstepping::update_lanes(lanes, 1e-3, s.each_ref(), &r)
-                };
+                let got = Backstepping::update_lanes_with(lanes, 1e-3, s.each_ref(), &r, portable);
                 for l in 0..L {
                     let want = given[l].then(|| alone[l].update(t, 1e-3, &s[l], &r));
                     let bits = |c: Option<Command>| c.map(|c| c.as_array().map(f64::to_bits));

@@ -645,14 +645,7 @@ fn advance_lanes_with<V: Lane<L>, const L: usize>(
     // clamp, each lane's numbers bit for bit (the mixers' chains of divisions and square roots
     // side by side instead of one lane's after another's).
     let mixers: [MixerLanes<f64>; L] = std::array::from_fn(|l| bodies[src[l]].mixer.lanes());
-    let mixer = MixerLanes {
-        kf: V::from_fn(|l| mixers[l].kf),
-        torque_ratio_m: V::from_fn(|l| mixers[l].torque_ratio_m),
-        min_force_n: V::from_fn(|l| mixers[l].min_force_n),
-        max_force_n: V::from_fn(|l| mixers[l].max_force_n),
-        frame: mixers[0].frame,
-        pair_scale: [V::from_fn(|l| mixers[l].pair_scale[0]), V::from_fn(|l| mixers[l].pair_scale[1])],
-    };
+    let mixer = MixerLanes::<V>::gather(&mixers);
     // Lanes built outside closures (see below).
     let c: [[f64; 4]; L] = std::array::from_fn(|l| cmds[src[l]].as_array());
     let cmd: [V; 4] =

@@ -225,6 +225,24 @@ pub(crate) struct MixerLanes<T> {
     pub pair_scale: [T; 2],
 }
 
+impl<V: Real> MixerLanes<V> {
+    /// L mixers side by side (one frame: lane 0's).
+    #[inline(always)]
+    pub(crate) fn gather<const L: usize>(m: &[MixerLanes<f64>; L]) -> Self
+    where
+        V: crate::lanes::Lane<L>,
+    {
+        MixerLanes {
+            kf: V::from_fn(|l| m[l].kf),
+            torque_ratio_m: V::from_fn(|l| m[l].torque_ratio_m),
+            min_force_n: V::from_fn(|l| m[l].min_force_n),
+            max_force_n: V::from_fn(|l| m[l].max_force_n),
+            frame: m[0].frame,
+            pair_scale: [V::from_fn(|l| m[l].pair_scale[0]), V::from_fn(|l| m[l].pair_scale[1])],
+        }
+    }
+}
+
 /// `Mixer::command_to_forces` on one vehicle or lanes; `c` = (u_s, tau_phi, tau_theta, tau_psi).
 #[inline(always)]
 pub(crate) fn command_to_forces<T: Real>(m: &MixerLanes<T>, c: [T; 4]) -> [T; 4] {
@@ -320,15 +338,7 @@ mod tests {
                 mixers[l].allocate(&cmd).map(|f| mixers[l].speed_for_force(f).to_bits())
             });
             fn lanes<V: Lane<4>>(mixers: &[Mixer; 4], c: &[[f64; 4]; 4]) -> [[u64; 4]; 4] {
-                let m = mixers.map(|m| m.lanes());
-                let v = MixerLanes {
-                    kf: V::from_fn(|l| m[l].kf),
-                    torque_ratio_m: V::from_fn(|l| m[l].torque_ratio_m),
-                    min_force_n: V::from_fn(|l| m[l].min_force_n),
-                    max_force_n: V::from_fn(|l| m[l].max_force_n),
-                    frame: m[0].frame,
-                    pair_scale: [V::from_fn(|l| m[l].pair_scale[0]), V::from_fn(|l| m[l].pair_scale[1])],
-                };
+                let v = MixerLanes::<V>::gather(&mixers.map(|m| m.lanes()));
                 let cmd = [0, 1, 2, 3].map(|i| V::from_fn(|l| c[l][i]));
                 let w = allocate(&v, cmd).map(|f| speed_for_force(&v, f).to_lanes());
                 std::array::from_fn(|l| std::array::from_fn(|i| w[i][l].to_bits()))
