@@ -474,7 +474,8 @@ impl RigidBody {
 
     /// The rotor speed commands of a command, through the mixer (allocation, then speed for force).
     fn speed_commands(&self, cmd: &Command) -> [f64; 4] {
-        self.mixer.allocate(cmd).map(|f| self.mixer.speed_for_force(f))
+        let m = self.mixer.lanes();
+        allocate(&m, cmd.as_array()).map(|f| speed_for_force(&m, f))
     }
 }
 
