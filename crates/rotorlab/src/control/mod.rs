@@ -64,28 +64,16 @@ pub fn update_lanes<const L: usize>(
 ) -> [Option<Command>; L] {
     let given = measured.iter().filter(|m| m.is_some()).count();
     let all_backstepping = (0..L).all(|l| measured[l].is_none() || controllers[l].as_backstepping_mut().is_some());
-    if given >= 2 && all_backstepping {
-        if let Some(some) = measured.iter().flatten().next() {
-            let states = measured.map(|m| m.unwrap_or(some));
-            let mut l = 0;
-            let lanes = controllers.each_mut().map(|c| {
-                let given = measured[l].is_some();
-                l += 1;
-                if given {
-                    c.as_backstepping_mut()
-                } else {
-                    None
-                }
-            });
-            return Backstepping::update_lanes(lanes, dt_s, states, reference);
+    let mut each = controllers.iter_mut().zip(measured);
+    match measured.iter().flatten().next() {
+        Some(&first) if given >= 2 && all_backstepping => {
+            // A padding lane's chains read the first given state (thrown away).
+            let states = measured.map(|m| m.unwrap_or(first));
+            let lanes = std::array::from_fn(|_| each.next().and_then(|(c, m)| m.and(c.as_backstepping_mut())));
+            Backstepping::update_lanes(lanes, dt_s, states, reference)
         }
+        _ => std::array::from_fn(|_| each.next().and_then(|(c, m)| m.map(|s| c.update(t, dt_s, s, reference)))),
     }
-    let mut l = 0;
-    controllers.each_mut().map(|c| {
-        let m = measured[l];
-        l += 1;
-        m.map(|s| c.update(t, dt_s, s, reference))
-    })
 }
 
 /// The scenario's `[controller]`: one variant per controller, chosen by `kind`.
