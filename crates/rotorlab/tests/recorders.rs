@@ -85,3 +85,88 @@ fn recording_into_a_tuple_feeds_both() {
         format!("{:?}", metrics::compute(&log, &rotorlab::run::metrics_config(sc)))
     );
 }
+
+/// Every call a recorder gets: (k, t of the sample, whether it was `finish`).
+#[derive(Default)]
+struct Calls(Vec<(usize, f64, bool)>);
+
+impl sim::Recorder for Calls {
+    fn record(&mut self, k: usize, s: &sim::Sample) {
+        self.0.push((k, s.t, false));
+    }
+    fn finish(&mut self, k: usize, last: &sim::Sample) {
+        self.0.push((k, last.t, true));
+    }
+}
+
+/// A plant whose solver fails in the interval that starts at `fail_at_s`.
+struct FailingPlant {
+    inner: Box<dyn rotorlab::plant::Plant>,
+    fail_at_s: f64,
+}
+
+impl rotorlab::plant::Plant for FailingPlant {
+    fn name(&self) -> &'static str {
+        "failing"
+    }
+    fn state(&self) -> rotorlab::state::VehicleState {
+        self.inner.state()
+    }
+    fn advance(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        cmd: &rotorlab::state::Command,
+        loads: &dyn rotorlab::plant::Loads,
+    ) -> Result<(), rotorlab::ode::SolverFailure> {
+        if t0 >= self.fail_at_s {
+            return Err(rotorlab::ode::SolverFailure::NonFinite { t: t0 });
+        }
+        self.inner.advance(t0, t1, cmd, loads)
+    }
+    fn solver_stats(&self) -> rotorlab::ode::SolverStats {
+        self.inner.solver_stats()
+    }
+}
+
+/// The loop records sample k a control period late (after the stores that wrote it), so its
+/// recorders must still see record(0), record(1), ..., record(k) and then finish(k), each
+/// sample with its own time, however the flight ends: completed, diverged, or the plant's
+/// solver failing after the last sample was concluded.
+#[test]
+fn recorders_see_every_sample_once_in_order_and_then_the_last_again() {
+    let check = |calls: &Calls, flown: &sim::Flown, dt: f64, why: &str| {
+        let n = flown.samples;
+        assert_eq!(calls.0.len(), n + 1, "{why}: {n} samples and one finish");
+        for (k, &(got_k, t, fin)) in calls.0[..n].iter().enumerate() {
+            assert_eq!((got_k, fin), (k, false), "{why}: call {k}");
+            assert_eq!(t, k as f64 * dt, "{why}: sample {k}'s time");
+        }
+        assert_eq!(calls.0[n], (n - 1, (n - 1) as f64 * dt, true), "{why}: the finish");
+    };
+    let mut outcomes = Vec::new();
+    for sc in scenarios() {
+        let tr = sc.build_trajectory().unwrap();
+        let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
+        let mut plant = rotorlab::run::build_plant(&sc, &tr);
+        let mut c = rotorlab::run::build_controller(&sc).unwrap();
+        let mut calls = Calls::default();
+        let f = sim::fly_with(plant.as_mut(), c.as_mut(), &tr, &sc.disturbance, &cfg, &mut calls);
+        check(&calls, &f, sc.control_period_s, &format!("{:?}", f.outcome));
+        outcomes.push(f.outcome);
+    }
+    assert!(outcomes.iter().any(|o| o.diverged()) && outcomes.iter().any(|o| !o.diverged()));
+
+    // The solver fails in the interval after sample 250.
+    let sc = &scenarios()[0];
+    let tr = sc.build_trajectory().unwrap();
+    let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
+    let inner = rotorlab::run::build_plant(sc, &tr);
+    let mut plant = FailingPlant { inner, fail_at_s: 250.0 * sc.control_period_s - 1e-9 };
+    let mut c = rotorlab::run::build_controller(sc).unwrap();
+    let mut calls = Calls::default();
+    let f = sim::fly_with(&mut plant, c.as_mut(), &tr, &sc.disturbance, &cfg, &mut calls);
+    assert!(matches!(f.outcome, sim::Outcome::Diverged { why: sim::Divergence::Solver, .. }), "{:?}", f.outcome);
+    assert_eq!(f.samples, 251);
+    check(&calls, &f, sc.control_period_s, "solver failure");
+}

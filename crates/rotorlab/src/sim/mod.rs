@@ -214,7 +214,7 @@ pub fn fly_with<R: Recorder + ?Sized>(
         }
         if plant.advance(t, t + dt, &sample.command, &env).is_err() {
             // Log what the plant reached; the solver's last state may be non-finite.
-            recorder.finish(k, &sample);
+            record_last(k, &sample, recorder);
             break Outcome::Diverged { t_s: t + dt, why: Divergence::Solver };
         }
         k += 1;
@@ -224,9 +224,10 @@ pub fn fly_with<R: Recorder + ?Sized>(
 
 /// One control sample of a flight at t = k T, after the controller: its command (`raw`, for the
 /// measured view of `state`, the plant's state at t) through the actuator limits into `sample`
-/// with everything the log keeps, the sample recorded, the flight's end decided. Returns how the
-/// flight ended, if it ends here (the sample then went to `Recorder::finish` too); otherwise the
-/// sample's command is to be held over the next period. The one body of `fly_with` and
+/// with everything the log keeps (the previous sample, k - 1, recorded first), the flight's end
+/// decided. Returns how the flight ended, if it ends here (sample k then went to
+/// `Recorder::record` and `Recorder::finish`); otherwise sample k's command is to be held over
+/// the next period and the sample is recorded by the next call (or `record_last`). The one body of `fly_with` and
 /// `fly_lanes`. (An out-parameter: a returned sample was copied, 64 instructions a step.)
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -246,18 +247,24 @@ fn conclude_sample<R: Recorder + ?Sized>(
     sample: &mut Sample,
 ) -> Option<Outcome> {
     let cmd = env.saturate(raw);
-    let mut diagnostics = [0.0; MAX_DIAGNOSTICS];
-    controller.diagnostics(&mut diagnostics[..n_diag]);
-    *sample = Sample {
-        t,
-        state,
-        reference: *reference,
-        command: cmd,
-        delivered: plant.delivered(),
-        rotor_speeds_radps: plant.rotor_speeds_radps(),
-        diagnostics,
-    };
-    recorder.record(k, sample);
+    // Sample k - 1 is recorded now, a control period after it was written, not the moment its
+    // narrow stores were made: the recorders' wide loads of it (the log's copy, the metrics)
+    // waited on those stores (store-forwarding stalls, a tenth of a logged rigid flight). The
+    // recorders see the same calls in the same order; sample k is recorded on the next call,
+    // or here if the flight ends here, or by `record_last` if the plant fails after it.
+    if k > 0 {
+        recorder.record(k - 1, sample);
+    }
+    // Field by field into place: a sample built aside and copied in was read back with wide
+    // loads over the narrow stores that built it. Only the first `n_diag` diagnostics are ever
+    // written, so the rest keep the zeros they started with.
+    sample.t = t;
+    sample.state = state;
+    sample.reference = *reference;
+    sample.command = cmd;
+    sample.delivered = plant.delivered();
+    sample.rotor_speeds_radps = plant.rotor_speeds_radps();
+    controller.diagnostics(&mut sample.diagnostics[..n_diag]);
     let why = if !state.is_finite() || !cmd.is_finite() {
         Some(Divergence::NonFinite)
     } else {
@@ -272,14 +279,22 @@ fn conclude_sample<R: Recorder + ?Sized>(
         }
     };
     if let Some(why) = why {
-        recorder.finish(k, sample);
+        record_last(k, sample, recorder);
         return Some(Outcome::Diverged { t_s: t, why });
     }
     if k == n {
-        recorder.finish(k, sample);
+        record_last(k, sample, recorder);
         return Some(Outcome::Completed);
     }
     None
+}
+
+/// The flight ended at sample k (concluded by `conclude_sample`, not yet recorded): recorded,
+/// and the recorder told it was the last.
+#[inline]
+fn record_last<R: Recorder + ?Sized>(k: usize, sample: &Sample, recorder: &mut R) {
+    recorder.record(k, sample);
+    recorder.finish(k, sample);
 }
 
 /// The number of flights `fly_lanes` flies side by side: four f64 fill a 256-bit register.
@@ -363,7 +378,7 @@ pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
         let results = P::advance_lanes(plants, t, t + dt, &cmds, loads, active);
         for l in 0..L {
             if active[l] && results[l].is_err() {
-                recorders[l].finish(k, &samples[l]);
+                record_last(k, &samples[l], &mut recorders[l]);
                 let outcome = Outcome::Diverged { t_s: t + dt, why: Divergence::Solver };
                 ended[l] = Some(Flown { outcome, solver: plants[l].solver_stats(), samples: k + 1 });
             }
