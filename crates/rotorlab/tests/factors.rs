@@ -122,7 +122,7 @@ fn a_rotor_loss_changes_thrust_and_yaw_torque_as_the_mixer_predicts() {
     rb.settle(&env);
     let after = rb.delivered().unwrap();
     let f = 0.8 * 9.8 / 4.0;
-    let want = rb.mixer.forces_to_command(&[0.75 * f, f, f, f]);
+    let want = rb.mixer().forces_to_command(&[0.75 * f, f, f, f]);
     assert!(
         (after.thrust_n - want.thrust_n).abs() < 1e-9 && (after.thrust_n - (before.thrust_n - 0.25 * f)).abs() < 1e-9
     );

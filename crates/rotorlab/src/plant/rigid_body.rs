@@ -151,6 +151,26 @@ struct Interval<T: Real = f64> {
 }
 
 impl Interval {
+    /// Zeros: what a body holds until its own is built (`RigidBody::new`).
+    fn placeholder() -> Self {
+        Self {
+            inv_mass: 0.0,
+            gravity_mps2: 0.0,
+            inv_motor_time_constant: 0.0,
+            rotor_inertia_kgm2: 0.0,
+            thrust_per_w2: [0.0; 4],
+            yaw_per_w2: [0.0; 4],
+            arm_m: 0.0,
+            offsets_m: [0.0; 2],
+            com_offset_m: [0.0; 3],
+            inertia: [[0.0; 3]; 3],
+            inertia_inv: [[0.0; 3]; 3],
+            diagonal: true,
+            drag_coeffs_nspm: [0.0; 3],
+            frame: Frame::Plus,
+        }
+    }
+
     #[inline(always)]
     fn of(rb: &RigidBody) -> Self {
         let (kf, km) = (rb.mixer.kf, rb.mixer.km);
@@ -177,7 +197,7 @@ impl<V: Real> Interval<V> {
     /// The intervals of L vehicles side by side; all of one frame and one inertia shape
     /// (`RigidBody::lanes_with`).
     #[inline(always)]
-    fn gather<const L: usize>(iv: &[Interval; L]) -> Self
+    fn gather<const L: usize>(iv: [&Interval; L]) -> Self
     where
         V: Lane<L>,
     {
@@ -323,9 +343,10 @@ fn renormalise<T: Real>(s: &mut [T; N], wmin: T, wmax: T) {
 /// The rigid-body plant.
 #[derive(Debug, Clone)]
 pub struct RigidBody {
-    pub vehicle: VehicleParams,
-    pub params: RigidBodyParams,
-    pub mixer: Mixer,
+    // Private, read through `vehicle()`, `params()`, `mixer()`: `interval` is built from them.
+    vehicle: VehicleParams,
+    params: RigidBodyParams,
+    mixer: Mixer,
     inertia: Matrix3<f64>,
     inertia_inv: Matrix3<f64>,
     x: [f64; N],
@@ -333,6 +354,10 @@ pub struct RigidBody {
     /// The payload the inertia (and its inverse) were last built for.
     payload: Payload,
     eta: [f64; 4],
+    /// `Interval::of(self)`, rebuilt only where the payload or the rotors' effectiveness moved
+    /// (a payload drop or a rotor fault: once or twice a flight). Built fresh every control
+    /// period it was a twentieth of a side-by-side flight's time (two divisions, the layout).
+    interval: Interval,
     /// The libm bases of the readout's attitude angles (`state::EulerFollow`): a cache that
     /// `state` moves, so a `Cell` (the state stays a function of `x`, within rounding).
     readout: Cell<EulerFollow>,
@@ -356,7 +381,7 @@ impl RigidBody {
         x[QUAT].copy_from_slice(&[q.w, q.i, q.j, q.k]);
         x[RATES].copy_from_slice(w.as_slice());
         x[ROTORS].fill(w_hover.clamp(params.rotor.min_speed_radps, params.rotor.max_speed_radps));
-        Self {
+        let mut rb = Self {
             vehicle,
             params,
             mixer,
@@ -366,20 +391,40 @@ impl RigidBody {
             solver: Solver::new(solver),
             payload: Payload::default(),
             eta: [1.0; 4],
+            interval: Interval::placeholder(),
             readout: Cell::new(EulerFollow::default()),
-        }
+        };
+        rb.interval = Interval::of(&rb);
+        rb
+    }
+
+    /// The nominal vehicle this body is built from.
+    pub fn vehicle(&self) -> &VehicleParams {
+        &self.vehicle
+    }
+
+    /// The airframe's parameters beyond the design model.
+    pub fn params(&self) -> &RigidBodyParams {
+        &self.params
+    }
+
+    /// The rotors' mixer.
+    pub fn mixer(&self) -> &Mixer {
+        &self.mixer
     }
 
     /// Rebuilds the inertia for a payload state (only when it changed).
-    fn set_payload(&mut self, p: Payload) {
+    /// Whether it rebuilt them.
+    fn set_payload(&mut self, p: Payload) -> bool {
         if p == self.payload {
-            return;
+            return false;
         }
         self.payload = p;
         self.inertia = inertia_tensor(&self.vehicle, &self.params.products_of_inertia) * p.inertia_scale;
         if let Some(inv) = self.inertia.try_inverse() {
             self.inertia_inv = inv;
         }
+        true
     }
 
     /// The state derivative now (tests of the physical effects).
@@ -392,8 +437,7 @@ impl RigidBody {
 
     /// Applies the payload and rotor state of `loads` without integrating (tests).
     pub fn settle(&mut self, loads: &dyn Loads) {
-        self.set_payload(loads.payload());
-        self.eta = loads.rotor_effectiveness();
+        self.begin_loads(loads);
     }
 
     /// Sets the rotor speeds directly (tests: a torque-free body has them at zero).
@@ -440,17 +484,23 @@ impl RigidBody {
     /// cannot reach): what every integration of one control interval starts from.
     #[inline(always)]
     fn begin_interval(&mut self, w_cmd: [f64; 4], loads: &dyn Loads) -> ([f64; 4], Interval) {
-        let iv = self.begin_loads(loads);
+        let iv = *self.begin_loads(loads);
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
         (w_cmd.map(|w| w.clamp(wmin, wmax)), iv)
     }
 
-    /// The interval's payload and rotor health from `loads`, and what the derivative reads.
+    /// The interval's payload and rotor health from `loads`, and what the derivative reads
+    /// (`Interval::of` this body, rebuilt where either moved: the payload as `set_payload`
+    /// takes it, the effectiveness bit for bit, so a -0.0 for a 0.0 is a move too).
     #[inline(always)]
-    fn begin_loads(&mut self, loads: &dyn Loads) -> Interval {
-        self.set_payload(loads.payload());
-        self.eta = loads.rotor_effectiveness();
-        Interval::of(self)
+    fn begin_loads(&mut self, loads: &dyn Loads) -> &Interval {
+        let moved = self.set_payload(loads.payload());
+        let eta = loads.rotor_effectiveness();
+        if moved || eta.map(f64::to_bits) != self.eta.map(f64::to_bits) {
+            self.eta = eta;
+            self.interval = Interval::of(self);
+        }
+        &self.interval
     }
 
     /// Integrates with the rotor speed commands held. A command outside the rotors' speed range
@@ -636,9 +686,12 @@ fn advance_lanes_with<V: Lane<L>, const L: usize>(
     let LaneStep { t0, t1, cmds, loads, active, first } = step;
     // An inactive lane flies a copy of lane `first`: finite numbers, thrown away.
     let src: [usize; L] = std::array::from_fn(|l| if active[l] { l } else { first });
-    let ivs: [Interval; L] =
-        std::array::from_fn(|l| if active[l] { bodies[l].begin_loads(loads[l]) } else { Interval::of(&bodies[first]) });
-    let interval = Interval::<V>::gather(&ivs);
+    for l in 0..L {
+        if active[l] {
+            bodies[l].begin_loads(loads[l]);
+        }
+    }
+    let interval = Interval::<V>::gather(std::array::from_fn(|l| &bodies[src[l]].interval));
     let range = |b: &RigidBody| (b.params.rotor.min_speed_radps, b.params.rotor.max_speed_radps);
     let wmin = V::from_fn(|l| range(&bodies[src[l]]).0);
     let wmax = V::from_fn(|l| range(&bodies[src[l]]).1);
@@ -709,6 +762,63 @@ impl Plant for RigidBody {
 mod tests {
     use super::*;
     use crate::plant::PaperModel;
+
+    /// Loads that give a payload and rotor effectiveness, nothing else.
+    struct Held(Payload, [f64; 4]);
+
+    impl Loads for Held {
+        fn payload(&self) -> Payload {
+            self.0
+        }
+        fn rotor_effectiveness(&self) -> [f64; 4] {
+            self.1
+        }
+    }
+
+    /// The interval a body keeps is the one `Interval::of` builds from it now, whatever the
+    /// loads did since: payloads and rotor faults that come and go, a -0.0 effectiveness where a
+    /// 0.0 was, a NaN, the same loads twice (no rebuild, nothing stale).
+    #[test]
+    fn the_kept_interval_is_the_one_built_fresh() {
+        let v = VehicleParams::default();
+        let params = RigidBodyParams { products_of_inertia: [1e-4, -2e-4, 3e-5], ..RigidBodyParams::default() };
+        let mut rb = RigidBody::new(v, params, VehicleState::default(), SolverConfig::default());
+        let heavy = Payload { mass_scale: 1.3, inertia_scale: 1.2, com_offset_m: [0.01, -0.02, 0.005] };
+        let nan = Payload { mass_scale: f64::NAN, ..Payload::default() };
+        let loads = [
+            Held(Payload::default(), [1.0; 4]),
+            Held(heavy, [1.0; 4]),
+            Held(heavy, [1.0; 4]),
+            Held(heavy, [1.0, 0.0, 1.0, 1.0]),
+            Held(heavy, [1.0, -0.0, 1.0, 1.0]),
+            Held(heavy, [1.0, f64::NAN, 1.0, 1.0]),
+            Held(heavy, [1.0, f64::NAN, 1.0, 1.0]),
+            Held(Payload::default(), [0.6, 1.0, 1.0, 1.0]),
+            Held(nan, [0.6, 1.0, 1.0, 1.0]),
+            Held(nan, [0.6, 1.0, 1.0, 1.0]),
+            Held(Payload::default(), [1.0; 4]),
+        ];
+        let fresh = |rb: &RigidBody| format!("{:?}", Interval::of(rb));
+        assert_eq!(format!("{:?}", rb.interval), fresh(&rb), "as built");
+        for (k, l) in loads.iter().enumerate() {
+            let kept = format!("{:?}", rb.begin_loads(l));
+            assert_eq!(kept, fresh(&rb), "after loads {k}");
+            assert_eq!(rb.eta.map(f64::to_bits), l.1.map(f64::to_bits), "loads {k}");
+        }
+        // And through whole control periods, alone and in lanes.
+        let mut alone = rb.clone();
+        let mut lanes = [rb.clone(), rb.clone(), rb.clone(), rb];
+        for (k, l) in loads.iter().enumerate() {
+            let (t0, t1) = (k as f64 * 1e-3, (k + 1) as f64 * 1e-3);
+            let cmd = Command::hover(v.weight_n());
+            let _ = alone.advance(t0, t1, &cmd, l);
+            let _ = RigidBody::advance_lanes(&mut lanes, t0, t1, &[cmd; 4], [l as &dyn Loads; 4], [true; 4]);
+            assert_eq!(format!("{:?}", alone.interval), fresh(&alone), "alone, period {k}");
+            for b in &lanes {
+                assert_eq!(format!("{:?}", b.interval), fresh(b), "lanes, period {k}");
+            }
+        }
+    }
 
     fn none() -> &'static dyn Loads {
         &()
@@ -1030,7 +1140,7 @@ mod tests {
                 }
                 // Four at a time in lanes: each lane the scalar numbers.
                 for c in lanes_in.chunks_exact(4) {
-                    let ivl = Interval::<Lanes<4>>::gather(&[iv; 4]);
+                    let ivl = Interval::<Lanes<4>>::gather([&iv; 4]);
                     let x: [Lanes<4>; N] = std::array::from_fn(|i| Lanes::from_fn(|l| c[l].0[i]));
                     let w_cmd: [Lanes<4>; 4] = std::array::from_fn(|i| Lanes::from_fn(|l| c[l].1[i]));
                     let delta: [Lanes<4>; 4] = std::array::from_fn(|i| Lanes::from_fn(|l| c[l].2[i]));
