@@ -122,24 +122,56 @@ struct RowFormatter {
 
 impl RowFormatter {
     fn new(nd: usize, rotors: bool) -> Self {
-        Self { nd, rotors, out: Vec::with_capacity(1024), num: zmij::Buffer::new(), vals: [0.0; ROW_MAX] }
+        // Room for the longest row: a number is at most 24 bytes ("-1.2345678901234567e-308").
+        let out = vec![0; ROW_MAX * (FIELD_MAX + 1) + 1];
+        Self { nd, rotors, out, num: zmij::Buffer::new(), vals: [0.0; ROW_MAX] }
     }
 
     /// The row of `s`, with its newline.
     fn line(&mut self, s: &Sample) -> &[u8] {
-        self.out.clear();
         let n = row(s, self.nd, self.rotors, &mut self.vals);
+        let mut at = 0;
         for (i, v) in self.vals[..n].iter().enumerate() {
             if i > 0 {
-                self.out.push(b',');
+                self.out[at] = b',';
+                at += 1;
             }
             // zmij writes NaN and inf as Display does: "NaN", "inf", "-inf".
             let text = if v.is_finite() { self.num.format_finite(*v) } else { self.num.format(*v) };
-            self.out.extend_from_slice(text.as_bytes());
+            at += put_short(&mut self.out, at, text.as_bytes());
         }
-        self.out.push(b'\n');
-        &self.out
+        self.out[at] = b'\n';
+        &self.out[..at + 1]
     }
+}
+
+/// The longest number a row holds, bytes.
+const FIELD_MAX: usize = 32;
+
+/// Copies `s` (at most `FIELD_MAX` bytes) into `out` at `at` with fixed-size moves, two that
+/// overlap where it is not a power of two long; returns its length. (`extend_from_slice` called
+/// `memcpy` for every field: a tenth of writing a CSV went into those calls.)
+#[inline(always)]
+fn put_short(out: &mut [u8], at: usize, s: &[u8]) -> usize {
+    let n = s.len();
+    let dst = &mut out[at..at + n];
+    if n > FIELD_MAX {
+        dst.copy_from_slice(s);
+    } else if n >= 16 {
+        dst[..16].copy_from_slice(&s[..16]);
+        dst[n - 16..].copy_from_slice(&s[n - 16..]);
+    } else if n >= 8 {
+        dst[..8].copy_from_slice(&s[..8]);
+        dst[n - 8..].copy_from_slice(&s[n - 8..]);
+    } else if n >= 4 {
+        dst[..4].copy_from_slice(&s[..4]);
+        dst[n - 4..].copy_from_slice(&s[n - 4..]);
+    } else {
+        for (d, c) in dst.iter_mut().zip(s) {
+            *d = *c;
+        }
+    }
+    n
 }
 
 /// The CSV of a log formatted while the vehicle still flies: fed each sample the log keeps as
@@ -541,6 +573,21 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every length a field can have, at every offset parity: the bytes of the field, nothing
+    /// before or after it touched.
+    #[test]
+    fn short_copies_copy_exactly_the_field() {
+        let src: Vec<u8> = (0..40u8).map(|b| b'a' + b % 26).collect();
+        for n in 0..=40 {
+            for at in [0, 1, 3, 8] {
+                let mut out = vec![b'#'; 100];
+                assert_eq!(put_short(&mut out, at, &src[..n]), n);
+                assert_eq!(&out[at..at + n], &src[..n], "n {n} at {at}");
+                assert!(out[..at].iter().chain(&out[at + n..]).all(|c| *c == b'#'), "n {n} at {at}");
+            }
+        }
+    }
 
     /// Chunks formatted out of order (two threads after the flight) reach the sink in order, and
     /// each written chunk's buffer is kept for reuse.

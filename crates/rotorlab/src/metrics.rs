@@ -478,6 +478,10 @@ impl Recorder for MetricsAccumulator {
     fn record(&mut self, _k: usize, s: &Sample) {
         self.push(s);
     }
+    /// The errors, the inputs and the rotor speeds: no diagnostics, no delivered wrench.
+    fn reads(&self) -> crate::sim::SampleParts {
+        crate::sim::SampleParts::CORE
+    }
 }
 
 impl Drop for MetricsAccumulator {

@@ -170,3 +170,37 @@ fn recorders_see_every_sample_once_in_order_and_then_the_last_again() {
     assert_eq!(f.samples, 251);
     check(&calls, &f, sc.control_period_s, "solver failure");
 }
+
+/// A recorder that reads only the core of a sample (the metrics) beside one that reads all
+/// (the log) gets all: the parts a flight fills are those any of its recorders reads. Alone,
+/// the metrics leave the controller's diagnostics and the delivered wrench unasked, and their
+/// numbers do not move.
+#[test]
+fn the_parts_filled_are_those_some_recorder_reads() {
+    use rotorlab::sim::{Recorder, SampleParts};
+    let sc = &scenarios()[1]; // the rigid body: it has a delivered wrench
+    let tr = sc.build_trajectory().unwrap();
+    let cfg = LoopConfig { duration_s: 2.0, control_period_s: sc.control_period_s, limits: sc.limits };
+    let mut log = {
+        let plant = rotorlab::run::build_plant(sc, &tr);
+        let c = rotorlab::run::build_controller(sc).unwrap();
+        sim::new_log(plant.as_ref(), c.as_ref(), &cfg, 1)
+    };
+    let mcfg = rotorlab::run::metrics_config(sc);
+    let mut alone = MetricsAccumulator::new(&mcfg, sc.control_period_s, 0);
+    let mut beside = MetricsAccumulator::new(&mcfg, sc.control_period_s, 0);
+    assert_eq!(alone.reads(), SampleParts::CORE);
+    assert_eq!(().reads(), SampleParts::CORE);
+    assert_eq!((&mut alone, ()).reads(), SampleParts::CORE);
+    assert_eq!((Thinned { log: &mut log, every: 1 }, &mut beside).reads(), SampleParts::ALL);
+    let fly = |rec: &mut dyn Recorder| {
+        let mut plant = rotorlab::run::build_plant(sc, &tr);
+        let mut c = rotorlab::run::build_controller(sc).unwrap();
+        sim::fly_with(plant.as_mut(), c.as_mut(), &tr, &sc.disturbance, &cfg, rec)
+    };
+    fly(&mut alone);
+    fly(&mut (Thinned { log: &mut log, every: 1 }, &mut beside));
+    assert_eq!(format!("{:?}", alone.finish()), format!("{:?}", beside.finish()));
+    let last = log.samples.last().unwrap();
+    assert!(last.delivered.is_some() && last.diagnostics[..4].iter().any(|d| *d != 0.0), "{last:?}");
+}

@@ -139,6 +139,29 @@ fn sample_memory(n: usize) -> Vec<Sample> {
         .unwrap_or_else(|| prefaulted(n))
 }
 
+/// The parts of a sample that cost a call to compute beyond what the loop needs anyway: the
+/// controller's diagnostics and the wrench the rotors deliver. A recorder names those it reads
+/// (`Recorder::reads`); the loop fills them only where a recorder of the flight reads them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SampleParts {
+    /// `Sample::diagnostics`.
+    pub diagnostics: bool,
+    /// `Sample::delivered`.
+    pub delivered: bool,
+}
+
+impl SampleParts {
+    /// Every part.
+    pub const ALL: SampleParts = SampleParts { diagnostics: true, delivered: true };
+    /// Neither: the time, state, reference, command and rotor speeds only.
+    pub const CORE: SampleParts = SampleParts { diagnostics: false, delivered: false };
+
+    /// The parts either reads.
+    pub fn or(self, o: SampleParts) -> SampleParts {
+        SampleParts { diagnostics: self.diagnostics || o.diagnostics, delivered: self.delivered || o.delivered }
+    }
+}
+
 /// Where the control loop puts each sample. Implementations must not allocate per sample (the
 /// loop is allocation-free once started: `tests/no_alloc.rs`).
 pub trait Recorder {
@@ -146,6 +169,12 @@ pub trait Recorder {
     fn record(&mut self, k: usize, s: &Sample);
     /// The flight has ended; `last` (sample `k`) was the last one passed to `record`.
     fn finish(&mut self, _k: usize, _last: &Sample) {}
+    /// The parts of the samples this recorder reads (asked once, before the first sample):
+    /// those it does not name hold unspecified values (zeros and `None` as the loop leaves
+    /// them). By default every part.
+    fn reads(&self) -> SampleParts {
+        SampleParts::ALL
+    }
 }
 
 /// Keeps every sample.
@@ -189,6 +218,9 @@ impl Recorder for Thinned<'_> {
 impl Recorder for () {
     #[inline]
     fn record(&mut self, _k: usize, _s: &Sample) {}
+    fn reads(&self) -> SampleParts {
+        SampleParts::CORE
+    }
 }
 
 /// Both, in order.
@@ -202,6 +234,9 @@ impl<A: Recorder, B: Recorder> Recorder for (A, B) {
         self.0.finish(k, last);
         self.1.finish(k, last);
     }
+    fn reads(&self) -> SampleParts {
+        self.0.reads().or(self.1.reads())
+    }
 }
 
 impl<R: Recorder + ?Sized> Recorder for &mut R {
@@ -211,6 +246,9 @@ impl<R: Recorder + ?Sized> Recorder for &mut R {
     }
     fn finish(&mut self, k: usize, last: &Sample) {
         (**self).finish(k, last);
+    }
+    fn reads(&self) -> SampleParts {
+        (**self).reads()
     }
 }
 

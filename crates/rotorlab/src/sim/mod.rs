@@ -5,7 +5,7 @@
 pub mod log;
 
 pub use crate::ode::{Solver, SolverConfig, SolverStats};
-pub use log::{FlightLog, LoggedReference, Recorder, Sample, Thinned};
+pub use log::{FlightLog, LoggedReference, Recorder, Sample, SampleParts, Thinned};
 
 use crate::control::{update_lanes, Controller, MAX_DIAGNOSTICS};
 use crate::disturbance::{Disturbance, Environment};
@@ -180,7 +180,7 @@ pub fn fly_with<R: Recorder + ?Sized>(
 ) -> Flown {
     let dt = cfg.control_period_s;
     let n = steps(cfg);
-    let n_diag = controller.diagnostic_names().len().min(MAX_DIAGNOSTICS);
+    let fill = SampleFill::of(controller, recorder.reads());
     let mut env = Environment::new(disturbance, dt);
     let mut k = 0;
     let mut sample = Sample::default();
@@ -199,7 +199,7 @@ pub fn fly_with<R: Recorder + ?Sized>(
             k,
             t,
             n,
-            n_diag,
+            fill,
             &*plant,
             controller,
             state,
@@ -222,6 +222,22 @@ pub fn fly_with<R: Recorder + ?Sized>(
     Flown { outcome, solver: plant.solver_stats(), samples: k + 1 }
 }
 
+/// What `conclude_sample` fills beyond the loop's own needs, for the recorders of a flight
+/// (`Recorder::reads`): how many diagnostics (none where no recorder reads them), and whether
+/// the delivered wrench.
+#[derive(Debug, Clone, Copy)]
+struct SampleFill {
+    diagnostics: usize,
+    delivered: bool,
+}
+
+impl SampleFill {
+    fn of(controller: &dyn Controller, reads: SampleParts) -> Self {
+        let n = controller.diagnostic_names().len().min(MAX_DIAGNOSTICS);
+        SampleFill { diagnostics: if reads.diagnostics { n } else { 0 }, delivered: reads.delivered }
+    }
+}
+
 /// One control sample of a flight at t = k T, after the controller: its command (`raw`, for the
 /// measured view of `state`, the plant's state at t) through the actuator limits into `sample`
 /// with everything the log keeps (the previous sample, k - 1, recorded first), the flight's end
@@ -235,7 +251,7 @@ fn conclude_sample<R: Recorder + ?Sized>(
     k: usize,
     t: f64,
     n: usize,
-    n_diag: usize,
+    fill: SampleFill,
     plant: &dyn Plant,
     controller: &dyn Controller,
     state: VehicleState,
@@ -256,15 +272,19 @@ fn conclude_sample<R: Recorder + ?Sized>(
         recorder.record(k - 1, sample);
     }
     // Field by field into place: a sample built aside and copied in was read back with wide
-    // loads over the narrow stores that built it. Only the first `n_diag` diagnostics are ever
+    // loads over the narrow stores that built it. Only the first `fill.diagnostics` are ever
     // written, so the rest keep the zeros they started with.
     sample.t = t;
     sample.state = state;
     sample.reference = *reference;
     sample.command = cmd;
-    sample.delivered = plant.delivered();
+    if fill.delivered {
+        sample.delivered = plant.delivered();
+    }
     sample.rotor_speeds_radps = plant.rotor_speeds_radps();
-    controller.diagnostics(&mut sample.diagnostics[..n_diag]);
+    if fill.diagnostics > 0 {
+        controller.diagnostics(&mut sample.diagnostics[..fill.diagnostics]);
+    }
     let why = if !state.is_finite() || !cmd.is_finite() {
         Some(Divergence::NonFinite)
     } else {
@@ -332,7 +352,7 @@ pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
 ) -> [Option<Flown>; L] {
     let dt = cfg.control_period_s;
     let n = steps(cfg);
-    let n_diag: [usize; L] = std::array::from_fn(|l| controllers[l].diagnostic_names().len().min(MAX_DIAGNOSTICS));
+    let fill: [SampleFill; L] = std::array::from_fn(|l| SampleFill::of(controllers[l].as_ref(), recorders[l].reads()));
     let mut env: [Environment; L] = std::array::from_fn(|l| Environment::new(disturbances[l], dt));
     // A padding lane starts as ended (its placeholder is dropped at the end).
     let padding = Flown { outcome: Outcome::Completed, solver: SolverStats::default(), samples: 0 };
@@ -367,7 +387,7 @@ pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
             let (plant, controller) = (&plants[l], controllers[l].as_ref());
             let (env, rec, sample) = (&mut env[l], &mut recorders[l], &mut samples[l]);
             if let Some(outcome) =
-                conclude_sample(k, t, n, n_diag[l], plant, controller, states[l], raw, &logged, env, cfg, rec, sample)
+                conclude_sample(k, t, n, fill[l], plant, controller, states[l], raw, &logged, env, cfg, rec, sample)
             {
                 ended[l] = Some(Flown { outcome, solver: plants[l].solver_stats(), samples: k + 1 });
             }
