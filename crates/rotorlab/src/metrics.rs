@@ -392,6 +392,27 @@ impl MetricsAccumulator {
     /// Folds in the next sample.
     #[inline]
     pub fn push(&mut self, x: &Sample) {
+        // The four channels' sums are four-wide work: compiled for AVX they take half the
+        // instructions of the x86-64 baseline's two-wide SSE2 (the same IEEE operations in the
+        // same order, so the same numbers).
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above), all `push_avx` asks of it.
+            return unsafe { self.push_avx(x) };
+        }
+        self.push_with(x)
+    }
+
+    /// `push` compiled for AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn push_avx(&mut self, x: &Sample) {
+        self.push_with(x)
+    }
+
+    /// The body of `push`.
+    #[inline(always)]
+    fn push_with(&mut self, x: &Sample) {
         let t = x.t;
         let e = [
             x.state.position_m[0] - x.reference.pos[0][0],

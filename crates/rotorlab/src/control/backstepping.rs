@@ -24,11 +24,12 @@ use super::jet::{AJet, Aff, DJet, Jet};
 use super::switching::{Sat, Sgn, Switching};
 use super::Controller;
 use crate::error::{FieldError, Within};
+use crate::lanes::{Lane, Lanes};
 use crate::state::{wrap_pi, Command, VehicleState};
 use crate::trajectory::Reference;
 use crate::trig::SinCosFollow;
 use crate::vehicle::{BCoeffs, VehicleParams};
-use chains::{chains, chains_lanes, ChainInput, ChainParams, ChainState, LateralAffine};
+use chains::{chains, chains_in_lanes, ChainInput, ChainParams, ChainState, LateralAffine};
 use serde::{Deserialize, Serialize};
 
 /// Scenario form of backstepping, `[controller] kind = "backstepping"`: BSC with `sgn`, BSC-sat
@@ -599,30 +600,71 @@ impl Backstepping {
         r: &Reference,
         portable: bool,
     ) -> [Option<Command>; L] {
-        let Some(first) = controllers.iter().position(Option::is_some) else { return [None; L] };
-        // Plain loops and out-parameters: closures over arrays of these structs were not inlined
-        // and copied them (memcpy was a tenth of a flight's instructions).
-        let mut inputs = [ChainInput::default(); L];
-        let mut pre = [Prelude::default(); L];
-        for l in 0..L {
-            if let Some(c) = controllers[l].as_mut() {
-                pre[l] = c.prelude(dt_s, measured[l], r, &mut inputs[l]);
-            }
-        }
-        for l in 0..L {
-            if controllers[l].is_none() {
-                inputs[l] = inputs[first];
-            }
-        }
-        let mut lat = [LateralAffine::default(); L];
-        chains_lanes(&inputs, r, &mut lat, portable);
         let mut out = [None; L];
-        for l in 0..L {
-            if let Some(c) = controllers[l].as_mut() {
-                out[l] = Some(c.conclude(dt_s, measured[l], &pre[l], &lat[l]));
+        #[cfg(target_arch = "x86_64")]
+        if !portable && L == 4 && std::arch::is_x86_feature_detected!("avx") {
+            if let (Ok(c4), Ok(m4), Ok(o4)) = (
+                <&mut [Option<&mut Backstepping>; 4]>::try_from(&mut controllers[..]),
+                <&[&VehicleState; 4]>::try_from(&measured[..]),
+                <&mut [Option<Command>; 4]>::try_from(&mut out[..]),
+            ) {
+                // SAFETY: the CPU has AVX (checked just above), all `update_lanes_avx` asks of it.
+                unsafe { update_lanes_avx(c4, dt_s, m4, r, o4) };
+                return out;
             }
         }
+        update_lanes_body::<Lanes<L>, L>(&mut controllers, dt_s, &measured, r, &mut out);
         out
+    }
+}
+
+/// `update_lanes` of four controllers compiled for AVX, the chains on `lanes::F64x4`: each
+/// lanes operation one 256-bit instruction, and the controllers' own parts (prelude,
+/// conclusion) in AVX's three-operand scalar code, a tenth fewer instructions than the x86-64
+/// baseline's (the same IEEE operations, so the same numbers).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn update_lanes_avx(
+    controllers: &mut [Option<&mut Backstepping>; 4],
+    dt_s: f64,
+    measured: &[&VehicleState; 4],
+    r: &Reference,
+    out: &mut [Option<Command>; 4],
+) {
+    update_lanes_body::<crate::lanes::F64x4, 4>(controllers, dt_s, measured, r, out)
+}
+
+/// The body of `update_lanes` on lane type `V`: each controller's prelude, the chains side by
+/// side, each one's conclusion.
+#[inline(always)]
+fn update_lanes_body<V: Lane<L>, const L: usize>(
+    controllers: &mut [Option<&mut Backstepping>; L],
+    dt_s: f64,
+    measured: &[&VehicleState; L],
+    r: &Reference,
+    out: &mut [Option<Command>; L],
+) {
+    let Some(first) = controllers.iter().position(Option::is_some) else { return };
+    // Plain loops and out-parameters: closures over arrays of these structs were not inlined
+    // and copied them (memcpy was a tenth of a flight's instructions).
+    let mut inputs = [ChainInput::default(); L];
+    let mut pre = [Prelude::default(); L];
+    for l in 0..L {
+        if let Some(c) = controllers[l].as_mut() {
+            pre[l] = c.prelude(dt_s, measured[l], r, &mut inputs[l]);
+        }
+    }
+    for l in 0..L {
+        if controllers[l].is_none() {
+            inputs[l] = inputs[first];
+        }
+    }
+    let mut lat = [LateralAffine::default(); L];
+    chains_in_lanes::<V, L>(&inputs, r, &mut lat);
+    for l in 0..L {
+        if let Some(c) = controllers[l].as_mut() {
+            out[l] = Some(c.conclude(dt_s, measured[l], &pre[l], &lat[l]));
+        }
     }
 }
 

@@ -5,7 +5,7 @@
 //! in them (`AJet`); the parent solves for them.
 
 use super::{AJet, Aff, BscInternals, DJet, Jet};
-use crate::lanes::{Lane, Lanes, Real};
+use crate::lanes::{Lane, Real};
 use crate::state::VehicleState;
 use crate::trajectory::Reference;
 
@@ -206,42 +206,12 @@ pub(super) fn chains<T: Real>(input: &ChainInput<T>, r: &Reference) -> LateralAf
 
 /// `chains` of L controllers side by side on lane type `V`, split back into each one's `out`.
 #[inline(always)]
-fn chains_in_lanes<V: Lane<L>, const L: usize>(
+pub(super) fn chains_in_lanes<V: Lane<L>, const L: usize>(
     inputs: &[ChainInput<f64>; L],
     r: &Reference,
     out: &mut [LateralAffine; L],
 ) {
     chains(&ChainInput::<V>::gather(inputs), r).split(out)
-}
-
-/// `chains_in_lanes` of four controllers compiled for AVX, on `lanes::F64x4`: each lanes
-/// operation one 256-bit instruction (the same IEEE operations, so the same numbers).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-unsafe fn chains_avx(inputs: &[ChainInput<f64>; 4], r: &Reference, out: &mut [LateralAffine; 4]) {
-    chains_in_lanes::<crate::lanes::F64x4, 4>(inputs, r, out)
-}
-
-/// `chains` of L controllers into `out`: through AVX for four on a CPU that has it, else (or
-/// where `portable`: the tests' oracle of the AVX path) portable lanes.
-#[inline(always)]
-pub(super) fn chains_lanes<const L: usize>(
-    inputs: &[ChainInput<f64>; L],
-    r: &Reference,
-    out: &mut [LateralAffine; L],
-    portable: bool,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if !portable && L == 4 && std::arch::is_x86_feature_detected!("avx") {
-        if let (Ok(i4), Ok(o4)) =
-            (<&[ChainInput<f64>; 4]>::try_from(&inputs[..]), <&mut [LateralAffine; 4]>::try_from(&mut out[..]))
-        {
-            // SAFETY: the CPU has AVX (checked just above), all `chains_avx` asks of it.
-            unsafe { chains_avx(i4, r, o4) };
-            return;
-        }
-    }
-    chains_in_lanes::<Lanes<L>, L>(inputs, r, out)
 }
 
 /// The lateral chains, switching terms excluded, with what depends on (phi'', theta'') kept
