@@ -350,6 +350,42 @@ pub fn fly_lanes_live<P: LanePlant, const L: usize, R: Recorder>(
     recorders: &mut [R; L],
     live: usize,
 ) -> [Option<Flown>; L] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above), all `fly_lanes_avx` asks of it.
+        return unsafe { fly_lanes_avx(plants, controllers, trajectory, disturbances, cfg, recorders, live) };
+    }
+    fly_lanes_body(plants, controllers, trajectory, disturbances, cfg, recorders, live)
+}
+
+/// `fly_lanes_live` compiled for AVX: the loop's own work per lane (the samples' conclusion,
+/// the divergence checks) in AVX's three-operand code (the same IEEE operations, so the same
+/// numbers).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn fly_lanes_avx<P: LanePlant, const L: usize, R: Recorder>(
+    plants: &mut [P; L],
+    controllers: &mut [Box<dyn Controller>; L],
+    trajectory: &dyn Trajectory,
+    disturbances: [&Disturbance; L],
+    cfg: &LoopConfig,
+    recorders: &mut [R; L],
+    live: usize,
+) -> [Option<Flown>; L] {
+    fly_lanes_body(plants, controllers, trajectory, disturbances, cfg, recorders, live)
+}
+
+/// The body of `fly_lanes_live`.
+#[inline(always)]
+fn fly_lanes_body<P: LanePlant, const L: usize, R: Recorder>(
+    plants: &mut [P; L],
+    controllers: &mut [Box<dyn Controller>; L],
+    trajectory: &dyn Trajectory,
+    disturbances: [&Disturbance; L],
+    cfg: &LoopConfig,
+    recorders: &mut [R; L],
+    live: usize,
+) -> [Option<Flown>; L] {
     let dt = cfg.control_period_s;
     let n = steps(cfg);
     let fill: [SampleFill; L] = std::array::from_fn(|l| SampleFill::of(controllers[l].as_ref(), recorders[l].reads()));
