@@ -305,10 +305,15 @@ pub trait LanePlant: Plant + Sized {
     /// the same results, no gain).
     fn lanes_with(&self, other: &Self) -> bool;
 
-    /// `Plant::state` of the plants with `active[l]`, each what its own `state()` gives, bit for
-    /// bit, and leaving what its own leaves (a readout's cache); `VehicleState::default()` for
-    /// the others. Each alone unless a plant reads several at once.
-    fn states_lanes<const L: usize>(plants: &[Self; L], active: [bool; L]) -> [VehicleState; L] {
-        std::array::from_fn(|l| if active[l] { plants[l].state() } else { VehicleState::default() })
+    /// `Plant::state` of the plants with `active[l]` into `out[l]`, each what its own `state()`
+    /// gives, bit for bit, and leaving what its own leaves (a readout's cache); the others'
+    /// `out[l]` untouched. Each alone unless a plant reads several at once. (An out-parameter:
+    /// the returned array was copied with wide loads right over the narrow stores that wrote it.)
+    fn states_lanes<const L: usize>(plants: &[Self; L], active: [bool; L], out: &mut [VehicleState; L]) {
+        for l in 0..L {
+            if active[l] {
+                out[l] = plants[l].state();
+            }
+        }
     }
 }

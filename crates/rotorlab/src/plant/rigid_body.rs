@@ -571,34 +571,40 @@ impl LanePlant for RigidBody {
     /// CPU that has it); a body whose readout needs libm this period (a follower rebasing, gimbal
     /// lock, NaN) is read alone. Bit for bit each body's `state()` (test
     /// `states_in_lanes_are_each_bodys_state`).
-    fn states_lanes<const L: usize>(bodies: &[RigidBody; L], active: [bool; L]) -> [VehicleState; L] {
-        let Some(first) = active.iter().position(|a| *a) else { return [VehicleState::default(); L] };
+    fn states_lanes<const L: usize>(bodies: &[RigidBody; L], active: [bool; L], out: &mut [VehicleState; L]) {
+        let Some(first) = active.iter().position(|a| *a) else { return };
         #[cfg(target_arch = "x86_64")]
         if L == 4 && std::arch::is_x86_feature_detected!("avx") {
-            if let (Ok(b4), Ok(a4)) = (<&[RigidBody; 4]>::try_from(&bodies[..]), <[bool; 4]>::try_from(&active[..])) {
+            if let (Ok(b4), Ok(a4), Ok(o4)) = (
+                <&[RigidBody; 4]>::try_from(&bodies[..]),
+                <[bool; 4]>::try_from(&active[..]),
+                <&mut [VehicleState; 4]>::try_from(&mut out[..]),
+            ) {
                 // SAFETY: the CPU has AVX (checked just above), all `states_avx` asks of it.
-                let s = unsafe { states_avx(b4, a4, first) };
-                return std::array::from_fn(|l| s[l]);
+                unsafe { states_avx(b4, a4, first, o4) };
+                return;
             }
         }
-        states_with::<Lanes<L>, L>(bodies, active, first)
+        states_with::<Lanes<L>, L>(bodies, active, first, out)
     }
 }
 
 /// `states_lanes` of four bodies compiled for AVX, on `lanes::F64x4`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-unsafe fn states_avx(bodies: &[RigidBody; 4], active: [bool; 4], first: usize) -> [VehicleState; 4] {
-    states_with::<crate::lanes::F64x4, 4>(bodies, active, first)
+unsafe fn states_avx(bodies: &[RigidBody; 4], active: [bool; 4], first: usize, out: &mut [VehicleState; 4]) {
+    states_with::<crate::lanes::F64x4, 4>(bodies, active, first, out)
 }
 
-/// The body of `states_lanes` on lane type `V`; an inactive lane reads a copy of lane `first`.
+/// The body of `states_lanes` on lane type `V`; an inactive lane reads a copy of lane `first`
+/// (thrown away: its `out` is untouched).
 #[inline(always)]
 fn states_with<V: Lane<L>, const L: usize>(
     bodies: &[RigidBody; L],
     active: [bool; L],
     first: usize,
-) -> [VehicleState; L] {
+    out: &mut [VehicleState; L],
+) {
     let src: [usize; L] = std::array::from_fn(|l| if active[l] { l } else { first });
     let x = |n: usize| V::from_fn(|l| bodies[src[l]].x[n]);
     let q: [V; 4] = std::array::from_fn(|n| x(QUAT.start + n));
@@ -609,7 +615,6 @@ fn states_with<V: Lane<L>, const L: usize>(
     let lanes3 = |v: [V; 3]| v.map(|c| c.to_lanes());
     let (euler, rates, ca2) = (lanes3(fast.euler), lanes3(fast.rates), fast.ca2.to_lanes());
     let angles = fast.angles.map(|(a, xr, q)| (a.to_lanes(), xr.to_lanes(), q.to_lanes()));
-    let mut out = [VehicleState::default(); L];
     for l in 0..L {
         if !active[l] {
             continue;
@@ -636,7 +641,6 @@ fn states_with<V: Lane<L>, const L: usize>(
             out[l] = b.state();
         }
     }
-    out
 }
 
 /// The right-hand side of one control interval, of one body (`V = f64`, L = 1) or of L in lanes:
@@ -873,8 +877,14 @@ mod tests {
             let mut taken = 0;
             for k in 0..4000 {
                 let active: [bool; L] = std::array::from_fn(|l| !(l == 1 && k % 3 == 0));
-                let got = RigidBody::states_lanes(&together, active);
+                // An inactive lane's state is left as it was.
+                let untouched = VehicleState { position_m: [-7.0, k as f64, 0.5], ..VehicleState::default() };
+                let mut got = [untouched; L];
+                RigidBody::states_lanes(&together, active, &mut got);
                 for l in 0..L {
+                    if !active[l] {
+                        assert_eq!(format!("{:?}", got[l]), format!("{untouched:?}"), "inactive body {l}, step {k}");
+                    }
                     if active[l] {
                         let want = alone[l].state();
                         assert_eq!(format!("{:?}", got[l]), format!("{want:?}"), "body {l} of {L}, step {k}");

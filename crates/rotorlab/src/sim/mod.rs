@@ -394,6 +394,8 @@ fn fly_lanes_body<P: LanePlant, const L: usize, R: Recorder>(
     let padding = Flown { outcome: Outcome::Completed, solver: SolverStats::default(), samples: 0 };
     let mut ended: [Option<Flown>; L] = std::array::from_fn(|l| (l >= live).then_some(padding));
     let mut samples = [Sample::default(); L];
+    // Each flying lane's state and measured view, rewritten every sample.
+    let (mut states, mut measured) = ([VehicleState::default(); L], [VehicleState::default(); L]);
     let mut k = 0;
     // One reference a sample for the group, asked as each flight alone asks it.
     let mut path = PathFollow::default();
@@ -408,8 +410,7 @@ fn fly_lanes_body<P: LanePlant, const L: usize, R: Recorder>(
                 env[l].begin_sample(t);
             }
         }
-        let states = P::states_lanes(plants, flying);
-        let mut measured = [VehicleState::default(); L];
+        P::states_lanes(plants, flying, &mut states);
         for l in (0..L).filter(|l| flying[*l]) {
             // The controller sees the sensors' view; the plant and the log keep the truth.
             measured[l] = env[l].measure(&states[l]);
