@@ -413,8 +413,8 @@ impl RigidBody {
         &self.mixer
     }
 
-    /// Rebuilds the inertia for a payload state (only when it changed).
-    /// Whether it rebuilt them.
+    /// Rebuilds the inertia and its inverse for a payload state, only when it changed; returns
+    /// whether it did.
     fn set_payload(&mut self, p: Payload) -> bool {
         if p == self.payload {
             return false;
