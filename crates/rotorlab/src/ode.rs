@@ -367,6 +367,24 @@ impl Solver {
 /// compiled for AVX).
 pub trait Rhs<T, const N: usize> {
     fn eval(&mut self, t: f64, x: &[T; N], dx: &mut [T; N]);
+
+    /// Whether `value` builds its array itself (RK4 then takes it; else it hands `eval` an
+    /// array of zeros).
+    const BUILDS_VALUE: bool = false;
+
+    /// f(t, x) as a new array: `eval` written over zeros. A type that builds every element
+    /// itself overrides it (and sets `BUILDS_VALUE`), and no zeros are stored first (the RK4
+    /// stages' arrays were zeroed by three `memset` calls a step of a rigid-body group: the
+    /// optimiser cannot see through a derivative that long that every element is written).
+    #[inline(always)]
+    fn value(&mut self, t: f64, x: &[T; N]) -> [T; N]
+    where
+        T: Real,
+    {
+        let mut dx = [T::splat(0.0); N];
+        self.eval(t, x, &mut dx);
+        dx
+    }
 }
 
 impl<T, const N: usize, F: FnMut(f64, &[T; N], &mut [T; N])> Rhs<T, N> for F {
@@ -379,20 +397,28 @@ impl<T, const N: usize, F: FnMut(f64, &[T; N], &mut [T; N])> Rhs<T, N> for F {
 /// One classical RK4 step of size h, on one state (`T = f64`) or on several flights' states in
 /// lanes (`T = Lanes<L>`, each lane the scalar step's numbers bit for bit).
 #[inline(always)]
-pub fn rk4_step<T: Real, const N: usize>(f: &mut impl Rhs<T, N>, t: f64, h: f64, x: &mut [T; N]) {
-    let zero = T::splat(0.0);
-    let mut k1 = [zero; N];
-    let mut k2 = [zero; N];
-    let mut k3 = [zero; N];
-    let mut k4 = [zero; N];
-    let mut y = [zero; N];
-    f.eval(t, x, &mut k1);
+pub fn rk4_step<T: Real, const N: usize, F: Rhs<T, N>>(f: &mut F, t: f64, h: f64, x: &mut [T; N]) {
+    // A stage's k, in place: built by `value` where the right-hand side builds it, else
+    // `eval` into zeros (a value returned by an out-of-line closure was copied once more).
+    macro_rules! stage {
+        ($k:ident, $t:expr, $x:expr) => {
+            if F::BUILDS_VALUE {
+                $k = f.value($t, $x);
+            } else {
+                $k = [T::splat(0.0); N];
+                f.eval($t, $x, &mut $k);
+            }
+        };
+    }
+    let (mut k1, mut k2, mut k3, mut k4);
+    let mut y = [T::splat(0.0); N];
+    stage!(k1, t, x);
     axpy(&mut y, x, &[(0.5 * h, &k1)]);
-    f.eval(t + 0.5 * h, &y, &mut k2);
+    stage!(k2, t + 0.5 * h, &y);
     axpy(&mut y, x, &[(0.5 * h, &k2)]);
-    f.eval(t + 0.5 * h, &y, &mut k3);
+    stage!(k3, t + 0.5 * h, &y);
     axpy(&mut y, x, &[(h, &k3)]);
-    f.eval(t + h, &y, &mut k4);
+    stage!(k4, t + h, &y);
     let (h6, two) = (T::splat(h / 6.0), T::splat(2.0));
     for i in 0..N {
         x[i] += h6 * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);

@@ -33,6 +33,8 @@ pub struct Environment {
     /// between stages, so the sine comes from the series around a base libm was asked for at an
     /// earlier stage. What `Disturbance::channel_accel` gives, within rounding.
     sine_trig: Vec<Cell<SinCosFollow>>,
+    /// Each sine entry's `SineDisturbance::channel_counts`.
+    sine_counts: Vec<[u8; 4]>,
 }
 
 impl Environment {
@@ -59,6 +61,7 @@ impl Environment {
             rotors_now: [1.0; 4],
             accel_memo: Cell::new((f64::NAN, [0.0; 4])),
             sine_trig: vec![Cell::new(SinCosFollow::default()); cfg.sine.len()],
+            sine_counts: cfg.sine.iter().map(|s| s.channel_counts()).collect(),
         };
         env.begin_sample(0.0);
         env
@@ -89,6 +92,13 @@ impl Environment {
             r[l.rotor - 1] *= l.effectiveness;
         }
         self.rotors_now = r;
+    }
+
+    /// Whether the sensors report anything but the truth (a `sensing` entry): where not,
+    /// `measure` is the identity, and a loop shows its controller the true state itself.
+    #[inline]
+    pub fn senses(&self) -> bool {
+        self.cfg.sensing.is_some()
     }
 
     /// What the sensors report for the true state at this sample (noise, bias, delay). Only the
@@ -148,10 +158,10 @@ impl Loads for Environment {
             return a;
         }
         let mut a = [0.0; 4];
-        for (s, trig) in self.cfg.sine.iter().zip(&self.sine_trig) {
+        for ((s, trig), counts) in self.cfg.sine.iter().zip(&self.sine_trig).zip(&self.sine_counts) {
             if let Some(arg) = s.argument_at(t) {
                 let mut follow = trig.get();
-                s.add_value(s.amplitude * follow.at(arg).0, &mut a);
+                add_counted(s.amplitude * follow.at(arg).0, counts, &mut a);
                 trig.set(follow);
             }
         }
@@ -172,10 +182,44 @@ impl Loads for Environment {
     }
 }
 
+/// `SineDisturbance::add_value` from the entry's channel counts: v added `counts[c]` times to
+/// a[c], in the same order (so the same sums), without a store indexed by channel. Those
+/// narrow stores, read back at once as whole vectors by the caller, stalled (failed store
+/// forwards: a third of this function's time, 7 % of the paper run).
+#[inline(always)]
+fn add_counted(v: f64, counts: &[u8; 4], a: &mut [f64; 4]) {
+    let most = counts.iter().copied().max().unwrap_or(0);
+    for rep in 0..most {
+        for c in 0..4 {
+            a[c] = if counts[c] > rep { a[c] + v } else { a[c] };
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::disturbance::sine::{Channel, SineDisturbance};
+
+    /// Channels listed in any order, repeated or not: the counted adds are `add_value`'s sums
+    /// bit for bit (fails if a repeat is added once, or the repeats' order changes).
+    #[test]
+    fn counted_adds_are_add_values() {
+        use rand::Rng;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let all = [Channel::Z, Channel::Phi, Channel::Theta, Channel::Psi];
+        for _ in 0..20_000 {
+            let n = rng.random_range(1..7);
+            let channels: Vec<Channel> = (0..n).map(|_| all[rng.random_range(0..4)]).collect();
+            let s = SineDisturbance { channels, ..SineDisturbance::paper() };
+            let start: [f64; 4] = std::array::from_fn(|_| rng.random_range(-3.0..3.0));
+            let v = rng.random_range(-2.0..2.0) * 10f64.powi(rng.random_range(-17..1));
+            let (mut want, mut got) = (start, start);
+            s.add_value(v, &mut want);
+            add_counted(v, &s.channel_counts(), &mut got);
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{:?} v = {v:e}", s.channels);
+        }
+    }
 
     /// The stages of RK4 steps ask the sines at t, t + h/2 (twice) and t + h; the answers are
     /// `channel_accel`'s within rounding, outside an entry's window exactly its zero, and a

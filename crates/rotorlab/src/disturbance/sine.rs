@@ -116,6 +116,16 @@ impl SineDisturbance {
             d[c.index()] += v;
         }
     }
+
+    /// How many times each channel (z, phi, theta, psi) is listed: `add_value` adds v that many
+    /// times to it, one after the other.
+    pub fn channel_counts(&self) -> [u8; 4] {
+        let mut n = [0u8; 4];
+        for c in &self.channels {
+            n[c.index()] = n[c.index()].saturating_add(1);
+        }
+        n
+    }
 }
 
 #[cfg(test)]

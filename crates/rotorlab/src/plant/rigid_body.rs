@@ -30,6 +30,10 @@ pub const QUAT: Range<usize> = 6..10;
 pub const RATES: Range<usize> = 10..13;
 /// Rotor speeds, rad/s.
 pub const ROTORS: Range<usize> = 13..17;
+// The layout `Interval::derivative_value` writes its array literal in.
+const _: () = assert!(
+    POS.start == 0 && VEL.start == 3 && QUAT.start == 6 && RATES.start == 10 && ROTORS.start == 13 && ROTORS.end == N
+);
 
 /// The true vehicle: what the controller's nominal model leaves out lives here.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -271,6 +275,13 @@ impl<T: Real> Interval<T> {
     /// `the_derivative_is_nalgebras_but_for_the_sign_of_zero`).
     #[inline(always)]
     fn derivative(&self, x: &[T; N], w_cmd: &[T; 4], delta: [T; 4], wind: [T; 3], dx: &mut [T; N]) {
+        *dx = self.derivative_value(x, w_cmd, delta, wind);
+    }
+
+    /// `derivative` as a new array (what the RK4 stages of bodies in lanes take: no zeros
+    /// stored first, `Rhs::value`).
+    #[inline(always)]
+    fn derivative_value(&self, x: &[T; N], w_cmd: &[T; 4], delta: [T; 4], wind: [T; 3]) -> [T; N] {
         let v = [x[VEL.start], x[VEL.start + 1], x[VEL.start + 2]];
         let [qw, qi, qj, qk] = [0, 1, 2, 3].map(|n| x[QUAT.start + n]);
         let w = [x[RATES.start], x[RATES.start + 1], x[RATES.start + 2]];
@@ -314,11 +325,11 @@ impl<T: Real> Interval<T> {
             qw * w[2] + qi * w[1] - qj * w[0],
         ]
         .map(|c| c * half);
-        dx[POS.start..POS.end].copy_from_slice(&v);
-        dx[VEL.start..VEL.end].copy_from_slice(&acc);
-        dx[QUAT.start..QUAT.end].copy_from_slice(&dq);
-        dx[RATES.start..RATES.end].copy_from_slice(&dw);
-        dx[ROTORS.start..ROTORS.end].copy_from_slice(&dspeeds);
+        // In the state's order: POS, VEL, QUAT, RATES, ROTORS.
+        [
+            v[0], v[1], v[2], acc[0], acc[1], acc[2], dq[0], dq[1], dq[2], dq[3], dw[0], dw[1], dw[2], dspeeds[0],
+            dspeeds[1], dspeeds[2], dspeeds[3],
+        ]
     }
 }
 
@@ -667,8 +678,15 @@ impl<'a, V: Lane<L>, const L: usize> Stages<'a, V, L> {
 impl<V: Lane<L>, const L: usize> crate::ode::Rhs<V, N> for Stages<'_, V, L> {
     #[inline(always)]
     fn eval(&mut self, t: f64, s: &[V; N], ds: &mut [V; N]) {
+        *ds = self.value(t, s);
+    }
+
+    const BUILDS_VALUE: bool = true;
+
+    #[inline(always)]
+    fn value(&mut self, t: f64, s: &[V; N]) -> [V; N] {
         let (accel, wind) = StageLoads::lanes_at(&mut self.loads, self.varies, t);
-        self.interval.derivative(s, &self.w_cmd, accel, wind, ds)
+        self.interval.derivative_value(s, &self.w_cmd, accel, wind)
     }
 }
 
