@@ -493,11 +493,12 @@ impl RigidBody {
     /// Applies the loads' payload and rotor health for the interval ahead and clamps the rotor
     /// speed commands to the rotors' range (a motor cannot be asked to lag toward a speed it
     /// cannot reach): what every integration of one control interval starts from.
+    /// The interval's own is then `self.interval`.
     #[inline(always)]
-    fn begin_interval(&mut self, w_cmd: [f64; 4], loads: &dyn Loads) -> ([f64; 4], Interval) {
-        let iv = *self.begin_loads(loads);
+    fn begin_interval(&mut self, w_cmd: [f64; 4], loads: &dyn Loads) -> [f64; 4] {
+        self.begin_loads(loads);
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
-        (w_cmd.map(|w| w.clamp(wmin, wmax)), iv)
+        w_cmd.map(|w| w.clamp(wmin, wmax))
     }
 
     /// The interval's payload and rotor health from `loads`, and what the derivative reads
@@ -523,9 +524,10 @@ impl RigidBody {
         w_cmd: [f64; 4],
         loads: &dyn Loads,
     ) -> Result<(), SolverFailure> {
-        let (w_cmd, interval) = self.begin_interval(w_cmd, loads);
+        let w_cmd = self.begin_interval(w_cmd, loads);
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
-        let mut stages = Stages::new([loads], interval, w_cmd);
+        // The kept interval borrowed, not copied (two `memcpy` calls of it a period before).
+        let mut stages = Stages::new([loads], &self.interval, w_cmd);
         // A closure around the stages: the solver calls it out of line (inlining the derivative
         // into each of RK4's and Dormand-Prince's stages measured 2 % more instructions a step).
         let mut f = |t: f64, s: &[f64; N], ds: &mut [f64; N]| crate::ode::Rhs::eval(&mut stages, t, s, ds);
@@ -662,13 +664,13 @@ struct Stages<'a, V: Real, const L: usize> {
     loads: [StageLoads<'a>; L],
     /// Whether any lane's loads vary (else they are zeros at every stage, not asked).
     varies: bool,
-    interval: Interval<V>,
+    interval: &'a Interval<V>,
     w_cmd: [V; 4],
 }
 
 impl<'a, V: Lane<L>, const L: usize> Stages<'a, V, L> {
     #[inline(always)]
-    fn new(loads: [&'a dyn Loads; L], interval: Interval<V>, w_cmd: [V; 4]) -> Self {
+    fn new(loads: [&'a dyn Loads; L], interval: &'a Interval<V>, w_cmd: [V; 4]) -> Self {
         let loads = loads.map(StageLoads::new);
         let varies = loads.iter().any(StageLoads::varies);
         Stages { loads, varies, interval, w_cmd }
@@ -734,7 +736,7 @@ fn advance_lanes_with<V: Lane<L>, const L: usize>(
         *w = speed_for_force(&mixer, *w).clamp_to(wmin, wmax);
     }
     let mut x: [V; N] = gather(std::array::from_fn(|l| &bodies[src[l]].x));
-    let mut f = Stages::new(std::array::from_fn(|l| loads[src[l]]), interval, w_cmd);
+    let mut f = Stages::new(std::array::from_fn(|l| loads[src[l]]), &interval, w_cmd);
     let SolverConfig::Rk4 { step_s } = bodies[first].solver.config else { unreachable!("lanes_with admits RK4 only") };
     let stats = bodies.each_mut().map(|b| &mut b.solver.stats);
     let out = rk4_lanes(&mut f, |x| renormalise(x, wmin, wmax), &mut x, t0, t1, step_s, active, stats);
