@@ -330,7 +330,8 @@ impl<W: CsvSink> CsvStream<W> {
             self.shared = Some(shared);
             self.chunk.reserve_exact(STREAM_CHUNK);
         }
-        self.chunk.push(*s);
+        // Copied once, straight into the chunk (`push(*s)` copied it to the stack first).
+        self.chunk.extend_from_slice(std::slice::from_ref(s));
         self.seen += 1;
         if self.chunk.len() == STREAM_CHUNK {
             self.send();

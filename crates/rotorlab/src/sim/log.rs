@@ -73,6 +73,13 @@ impl FlightLog {
         self.samples.push(s);
     }
 
+    /// Appends a copy of `s`, copied once, straight into the buffer (`push(*s)` copied it to
+    /// the stack first: two `memcpy` calls of a sample each step of a logged flight).
+    #[inline]
+    pub fn push_copy(&mut self, s: &Sample) {
+        self.samples.extend_from_slice(std::slice::from_ref(s));
+    }
+
     /// Whether sample `k` is among those `decimated(every)` keeps: every n-th and the last one
     /// (the one rule the thinned log, the CSV and the Arrow writers follow).
     #[inline]
@@ -181,7 +188,7 @@ pub trait Recorder {
 impl Recorder for FlightLog {
     #[inline]
     fn record(&mut self, _k: usize, s: &Sample) {
-        self.push(*s);
+        self.push_copy(s);
     }
 }
 
@@ -204,12 +211,12 @@ impl Recorder for Thinned<'_> {
     #[inline]
     fn record(&mut self, k: usize, s: &Sample) {
         if on_stride(k, self.every) {
-            self.log.push(*s);
+            self.log.push_copy(s);
         }
     }
     fn finish(&mut self, k: usize, last: &Sample) {
         if !on_stride(k, self.every) {
-            self.log.push(*last);
+            self.log.push_copy(last);
         }
     }
 }
