@@ -142,7 +142,9 @@ impl EulerFollow {
     /// The three angles' bases (a0, sin a0, cos a0) (`trig::Atan2Follow::base`).
     #[inline(always)]
     pub(crate) fn bases(&self) -> [[f64; 3]; 3] {
-        self.angles.map(|a| a.base())
+        // Not `map` with a closure: that was compiled out of line (`try_map`) in the lanes'
+        // readout whenever the inliner's budget moved.
+        [self.angles[0].base(), self.angles[1].base(), self.angles[2].base()]
     }
 }
 

@@ -625,19 +625,30 @@ fn states_with<V: Lane<L>, const L: usize>(
     let follow: [[[f64; 3]; 3]; L] = std::array::from_fn(|l| bodies[src[l]].readout.get().bases());
     let bases: [[V; 3]; 3] = std::array::from_fn(|a| std::array::from_fn(|c| V::from_fn(|l| follow[l][a][c])));
     let fast = read_fast(q, w, bases);
-    let lanes3 = |v: [V; 3]| v.map(|c| c.to_lanes());
-    let (euler, rates, ca2) = (lanes3(fast.euler), lanes3(fast.rates), fast.ca2.to_lanes());
-    let angles = fast.angles.map(|(a, xr, q)| (a.to_lanes(), xr.to_lanes(), q.to_lanes()));
+    // Split into lanes by plain loops: the arrays' `map` with a closure was compiled out of line
+    // (`try_map`) whenever the inliner's budget moved, four calls a readout.
+    let (mut euler, mut rates) = ([[0.0; L]; 3], [[0.0; L]; 3]);
+    let mut angles = [([0.0; L], [0.0; L], [0.0; L]); 3];
+    for i in 0..3 {
+        euler[i] = fast.euler[i].to_lanes();
+        rates[i] = fast.rates[i].to_lanes();
+        let (a, xr, q) = fast.angles[i];
+        angles[i] = (a.to_lanes(), xr.to_lanes(), q.to_lanes());
+    }
+    let ca2 = fast.ca2.to_lanes();
     for l in 0..L {
         if !active[l] {
             continue;
         }
-        let one = crate::state::FastEuler {
+        let mut one = crate::state::FastEuler {
             euler: [euler[0][l], euler[1][l], euler[2][l]],
             rates: [rates[0][l], rates[1][l], rates[2][l]],
             ca2: ca2[l],
-            angles: angles.map(|(a, xr, q)| (a[l], xr[l], q[l])),
+            angles: [(0.0, 0.0, 0.0); 3],
         };
+        for i in 0..3 {
+            one.angles[i] = (angles[i].0[l], angles[i].1[l], angles[i].2[l]);
+        }
         let b = &bodies[l];
         if one.taken() {
             // Field by field into place: a state built aside and copied in was read back with
