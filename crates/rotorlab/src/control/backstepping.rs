@@ -21,7 +21,7 @@ mod chains;
 
 use super::fbsc::{self, FuzzyBoundaryLayer};
 use super::jet::{AJet, Aff, DJet, Jet};
-use super::switching::{Sat, Sgn, Switching};
+use super::switching::{Fixed, Sat, Sgn, Switching};
 use super::Controller;
 use crate::error::{FieldError, Within};
 use crate::lanes::{Lane, Lanes};
@@ -407,6 +407,8 @@ pub struct Backstepping {
     pub gains: BscGains,
     pub limits: BscLimits,
     switching: Box<dyn Switching>,
+    /// `switching.fixed()`, asked once: a stateless law is evaluated here, without the call.
+    fixed: Option<Fixed>,
     pub last: BscInternals,
     /// sin and cos of the measured phi and theta, near the last step's (`trig::SinCosFollow`).
     trig: [SinCosFollow; 2],
@@ -437,6 +439,7 @@ impl Backstepping {
             nominal,
             gains,
             limits,
+            fixed: switching.fixed(),
             switching,
             last: BscInternals::default(),
             trig: [SinCosFollow::default(); 2],
@@ -450,6 +453,15 @@ impl Backstepping {
         let c = (phi.cos() * theta.cos()).guard_away_from_zero(self.limits.min_cos);
         let us = (m * (uz + self.nominal.gravity_mps2)) / c;
         us.guard_away_from_zero(self.limits.min_thrust_weights * self.nominal.weight_n())
+    }
+
+    /// sw(s) of channel `ch`: the switching law's value (a stateless one evaluated here).
+    #[inline(always)]
+    fn sw(&mut self, ch: usize, s: f64, dt_s: f64) -> f64 {
+        match &self.fixed {
+            Some(f) => f.value(ch, s),
+            None => self.switching.value(ch, s, dt_s),
+        }
     }
 
     /// The chains' parameters from the gains, the nominal vehicle and the limits (read at every
@@ -496,7 +508,7 @@ impl Backstepping {
         let e_z = s.position_m[2] - r.pos[0][2];
         let de_z = s.velocity_mps[2] - r.pos[1][2];
         let s_z = de_z + g.alpha6 * e_z;
-        let sw_z = self.switching.value(0, s_z, dt_s);
+        let sw_z = self.sw(0, s_z, dt_s);
         let (c1, c2) = (1.0 + g.alpha6 * g.k_z, g.alpha6 + g.k_z);
         // Equivalent (switching-free) u_z and its derivatives: along that closed loop z'' = u_z,eq,
         // so e_z'' = u_z,eq - z_d'' and e_z''' = u_z,eq' - z_d'''.
@@ -511,7 +523,7 @@ impl Backstepping {
         let e_psi = wrap_pi(s.euler_rad[2] - r.yaw[0]);
         let de_psi = dpsi - r.yaw[1];
         let s_psi = de_psi + g.alpha7 * e_psi;
-        let sw_psi = self.switching.value(3, s_psi, dt_s);
+        let sw_psi = self.sw(3, s_psi, dt_s);
         let u_psi =
             r.yaw[2] - (1.0 + g.alpha7 * g.k_psi) * e_psi - (g.alpha7 + g.k_psi) * de_psi - g.delta_psi * sw_psi;
         let tau_psi = (u_psi - b.b1 * dphi * dtheta) / b.b2;
@@ -546,8 +558,8 @@ impl Backstepping {
             (f0y, f0x)
         };
         let sol = lat.at(ddphi, ddtheta);
-        let sw_phi = self.switching.value(1, sol.internals.surfaces[1], dt_s);
-        let sw_theta = self.switching.value(2, sol.internals.surfaces[2], dt_s);
+        let sw_phi = self.sw(1, sol.internals.surfaces[1], dt_s);
+        let sw_theta = self.sw(2, sol.internals.surfaces[2], dt_s);
         let u3x = sol.u3x - g.delta_3 * sw_theta;
         let u3y = sol.u3y - g.delta_4 * sw_phi;
         let tau_theta = (u3x - b.b3 * dphi * dpsi) / b.b4; // (1/B4)[...], the printed 0.5 B4 |.| is a typo
