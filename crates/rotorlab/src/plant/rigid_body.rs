@@ -646,8 +646,8 @@ fn states_with<V: Lane<L>, const L: usize>(
             ca2: ca2[l],
             angles: [(0.0, 0.0, 0.0); 3],
         };
-        for i in 0..3 {
-            one.angles[i] = (angles[i].0[l], angles[i].1[l], angles[i].2[l]);
+        for (o, (a, xr, q)) in one.angles.iter_mut().zip(&angles) {
+            *o = (a[l], xr[l], q[l]);
         }
         let b = &bodies[l];
         if one.taken() {
