@@ -94,11 +94,17 @@ impl Environment {
         self.rotors_now = r;
     }
 
-    /// Whether the sensors report anything but the truth (a `sensing` entry): where not,
-    /// `measure` is the identity, and a loop shows its controller the true state itself.
+    /// The state to show the controller for the true state at this sample: `truth` itself
+    /// where the scenario has no `sensing` (`measure` is then the identity), else `measure`'s
+    /// report written into `scratch`. (A copy returned by value was read back wide at once over
+    /// its narrow stores: a stalled store forward every sample.)
     #[inline]
-    pub fn senses(&self) -> bool {
-        self.cfg.sensing.is_some()
+    pub fn measured<'a>(&mut self, truth: &'a VehicleState, scratch: &'a mut VehicleState) -> &'a VehicleState {
+        if self.cfg.sensing.is_none() {
+            return truth;
+        }
+        *scratch = self.measure(truth);
+        scratch
     }
 
     /// What the sensors report for the true state at this sample (noise, bias, delay). Only the

@@ -184,6 +184,8 @@ pub fn fly_with<R: Recorder + ?Sized>(
     let mut env = Environment::new(disturbance, dt);
     let mut k = 0;
     let mut sample = Sample::default();
+    // Where the sensors' view is written (`Environment::measured`).
+    let mut measured = VehicleState::default();
     let mut path = PathFollow::default();
     let outcome = loop {
         let t = k as f64 * dt;
@@ -192,17 +194,8 @@ pub fn fly_with<R: Recorder + ?Sized>(
         }
         let reference = trajectory.reference_following(t, &mut path);
         let state = plant.state();
-        // The controller sees the sensors' view; the plant and the log keep the truth. Without
-        // sensors the truth itself (a copy returned by value was read back wide at once: a
-        // stalled store forward every sample).
-        let measured;
-        let shown = if env.senses() {
-            measured = env.measure(&state);
-            &measured
-        } else {
-            &state
-        };
-        let raw = controller.update(t, dt, shown, &reference);
+        // The controller sees the sensors' view; the plant and the log keep the truth.
+        let raw = controller.update(t, dt, env.measured(&state, &mut measured), &reference);
         if let Some(ended) = conclude_sample(
             k,
             t,
@@ -419,14 +412,13 @@ fn fly_lanes_body<P: LanePlant, const L: usize, R: Recorder>(
             }
         }
         P::states_lanes(plants, flying, &mut states);
-        // The controller sees the sensors' view (the truth itself without sensors, uncopied);
-        // the plant and the log keep the truth.
-        let senses: [bool; L] = std::array::from_fn(|l| flying[l] && env[l].senses());
-        for l in (0..L).filter(|l| senses[*l]) {
-            measured[l] = env[l].measure(&states[l]);
+        // The controller sees the sensors' view; the plant and the log keep the truth.
+        let mut shown: [Option<&VehicleState>; L] = [None; L];
+        for (l, (view, scratch)) in shown.iter_mut().zip(measured.iter_mut()).enumerate() {
+            if flying[l] {
+                *view = Some(env[l].measured(&states[l], scratch));
+            }
         }
-        let shown: [Option<&VehicleState>; L] =
-            std::array::from_fn(|l| flying[l].then_some(if senses[l] { &measured[l] } else { &states[l] }));
         let raw = update_lanes(controllers, t, dt, shown, &reference);
         // What the log keeps of the reference, once for the group.
         let logged = LoggedReference::from(&reference);
