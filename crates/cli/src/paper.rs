@@ -6,7 +6,7 @@ use rotorlab_experiment::beyond::{self, BeyondRow};
 use rotorlab_experiment::contenders::{self, Contender};
 use rotorlab_experiment::fs::write_text;
 use rotorlab_experiment::paper::{self, CaseResult, PaperSettings};
-use rotorlab_experiment::{report, write_run};
+use rotorlab_experiment::{report, write_run, write_run_copying};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -95,8 +95,13 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
                     progress.inc(&format!("{} {}", cr.case.id(), cr.outcome));
                     Ok(())
                 },
-                |row, sc, r| {
-                    write_run(&out.join("beyond").join(row.id()), sc, r)?;
+                |row, sc, r, twin| {
+                    // A flight of the matrix too: its timeseries.csv is written already.
+                    let dir = out.join("beyond").join(row.id());
+                    match twin {
+                        Some(cr) => write_run_copying(&dir, sc, r, &out.join(cr.case.id()), &cr.scenario)?,
+                        None => write_run(&dir, sc, r)?,
+                    }
                     if keep {
                         if let Ok(mut l) = beyond_logs.lock() {
                             l.insert(row.id(), r.flight.log.decimated(paper::log_every(beyond::PERIOD_S)));

@@ -50,7 +50,7 @@ fn paper_matrix_and_beyond_100s_no_figures() -> usize {
         &contenders,
         &s,
         |_, _| Ok(()),
-        |_, _, _| Ok(()),
+        |_, _, _, _| Ok(()),
     )
     .unwrap();
     cases.len() + rows.len()

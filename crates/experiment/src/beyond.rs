@@ -120,6 +120,9 @@ enum Asker {
 /// 1 ms of the contenders that are also the paper's: BSC, BSC-sat, FBSC, when their settings are
 /// the built-ins) is flown once and handed to both while it is in memory: the same results as
 /// the two calls in turn, with 12 of the 76 flights not flown twice and no wait between them.
+/// `each_beyond`'s last argument is then the matrix's case of that flight, which `each_case`
+/// was handed just before on the same thread (a run folder it wrote can be copied from, not
+/// written again: `run_folder::write_run_copying`); `None` for a flight the matrix did not ask for.
 pub fn run_with_matrix<F, G>(
     cases: &[PaperCase],
     contenders: &[Contender],
@@ -129,7 +132,7 @@ pub fn run_with_matrix<F, G>(
 ) -> Result<(Vec<crate::paper::CaseResult>, Vec<BeyondRow>), RunError>
 where
     F: Fn(&crate::paper::CaseResult, &RunResult) -> Result<(), RunError> + Sync,
-    G: Fn(&BeyondRow, &Scenario, &RunResult) -> Result<(), RunError> + Sync,
+    G: Fn(&BeyondRow, &Scenario, &RunResult, Option<&crate::paper::CaseResult>) -> Result<(), RunError> + Sync,
 {
     let matrix: Vec<Scenario> = cases.iter().map(|c| c.scenario(settings)).collect();
     let jobs: Vec<(BeyondCell, &Contender)> =
@@ -153,14 +156,16 @@ where
     // Side by side in lanes where they may share them (`crate::flights`).
     let distinct: Vec<Scenario> = flights.iter().map(|(sc, _)| (*sc).clone()).collect();
     let done: Vec<Vec<Done>> = crate::flights::fly_each(&distinct, Logging::Scenario, |f, r| {
-        flights[f]
-            .1
-            .iter()
-            .map(|who| match *who {
+        // The matrix asks first (`asked` above): its case is there for the rows after it.
+        let mut twin: Option<usize> = None;
+        let mut done: Vec<Done> = Vec::with_capacity(flights[f].1.len());
+        for who in &flights[f].1 {
+            match *who {
                 Asker::Matrix(i) => {
                     let cr = crate::paper::CaseResult::of(cases[i], &matrix[i], &r);
                     each_case(&cr, &r)?;
-                    Ok(Done::Case(i, cr))
+                    twin = Some(done.len());
+                    done.push(Done::Case(i, cr));
                 }
                 Asker::Beyond(j) => {
                     let (cell, c) = jobs[j];
@@ -170,11 +175,16 @@ where
                         outcome: r.flight.outcome,
                         metrics: r.metrics.clone(),
                     };
-                    each_beyond(&row, &beyond[j], &r)?;
-                    Ok(Done::Row(j, row))
+                    let case = match twin.map(|k| &done[k]) {
+                        Some(Done::Case(_, cr)) => Some(cr),
+                        _ => None,
+                    };
+                    each_beyond(&row, &beyond[j], &r, case)?;
+                    done.push(Done::Row(j, row));
                 }
-            })
-            .collect()
+            }
+        }
+        Ok(done)
     })?;
     let mut results: Vec<Option<crate::paper::CaseResult>> = (0..cases.len()).map(|_| None).collect();
     let mut rows: Vec<Option<BeyondRow>> = (0..jobs.len()).map(|_| None).collect();

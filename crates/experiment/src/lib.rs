@@ -23,4 +23,6 @@ pub mod tune;
 pub mod tuned;
 
 pub use error::RunError;
-pub use run_folder::{read_run, stream_csv, write_run, write_run_as, write_run_streamed, StreamedCsv};
+pub use run_folder::{
+    read_run, stream_csv, write_run, write_run_as, write_run_copying, write_run_streamed, StreamedCsv,
+};

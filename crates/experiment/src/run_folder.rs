@@ -55,6 +55,33 @@ pub fn write_run_as(dir: &Path, sc: &Scenario, r: &RunResult, format: LogFormat)
     write_beside_log(dir, sc, r, format)
 }
 
+/// `write_run` of a flight whose log another run folder, `twin`, holds already: `twin` was
+/// written by `write_run` from this same result `r`, as scenario `twin_sc`. Where both keep the
+/// same samples (the same `output.every`), its timeseries.csv is copied by the kernel (a reflink
+/// where the file system has them), not formatted again: the same bytes. Otherwise, or if that
+/// file cannot be read, the log is written as `write_run` writes it.
+pub fn write_run_copying(
+    dir: &Path,
+    sc: &Scenario,
+    r: &RunResult,
+    twin: &Path,
+    twin_sc: &Scenario,
+) -> Result<(), RunError> {
+    let name = LogFormat::Csv.file_name();
+    let copied = sc.output.every.max(1) == twin_sc.output.every.max(1)
+        && match std::fs::File::open(twin.join(name)) {
+            Ok(mut from) => {
+                write_atomic(&dir.join(name), |to| std::io::copy(&mut from, to).map(|_| ()))?;
+                true
+            }
+            Err(_) => false,
+        };
+    if !copied {
+        return write_run(dir, sc, r);
+    }
+    write_beside_log(dir, sc, r, LogFormat::Csv)
+}
+
 /// A run's timeseries.csv written while the vehicle flies (`stream_csv`): its rows go into a
 /// temporary file in the run folder as they are formatted, and take the file's name once the
 /// flight is over (`write_run_streamed`); dropped before, the temporary is removed.

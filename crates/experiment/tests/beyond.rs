@@ -44,7 +44,7 @@ fn flying_the_matrix_and_beyond_together_changes_no_result() {
     // And the same flights through the campaign's own two calls (side by side in lanes).
     let cases_alone = paper::run_cases(&cases, &settings, |_, _| Ok(())).unwrap();
     let rows_alone = beyond::run(&contenders, &settings, |_, _, _| Ok(())).unwrap();
-    let (seen_cases, seen_rows) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let (seen_cases, seen_rows, twins) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
     let (together, rows_together) = beyond::run_with_matrix(
         &cases,
         &contenders,
@@ -55,8 +55,13 @@ fn flying_the_matrix_and_beyond_together_changes_no_result() {
             seen_cases.fetch_add(1, Ordering::Relaxed);
             Ok(())
         },
-        |row, sc, r| {
+        |row, sc, r, twin| {
             assert_eq!(sc.name, row.id());
+            // The matrix's case of the same flight, where the matrix asked for it too.
+            if let Some(cr) = twin {
+                assert!(beyond::same_flight(&cr.scenario, sc), "{} is not {}", cr.case.id(), row.id());
+                twins.fetch_add(1, Ordering::Relaxed);
+            }
             keep(&logs_together, format!("row {}", row.id()), log_of(r));
             seen_rows.fetch_add(1, Ordering::Relaxed);
             Ok(())
@@ -65,6 +70,8 @@ fn flying_the_matrix_and_beyond_together_changes_no_result() {
     .unwrap();
     assert_eq!(seen_cases.into_inner(), cases.len());
     assert_eq!(seen_rows.into_inner(), rows_apart.len());
+    // BSC, BSC-sat and FBSC on the four rigid-body cells at 1 ms.
+    assert_eq!(twins.into_inner(), 12);
     assert_eq!(together.len(), apart.len());
     for (((case, sc, a), b), c) in apart.iter().zip(&together).zip(&cases_alone) {
         for b in [b, c] {

@@ -280,6 +280,56 @@ fn a_run_folder_written_while_flying_is_the_one_written_after() {
     let _ = std::fs::remove_dir_all(&base);
 }
 
+/// A run folder whose log is copied from its twin's (`write_run_copying`, the paper job's cells
+/// beyond it that the matrix flew too) holds the files `write_run` writes, to the byte, and no
+/// temporary; a twin that keeps other samples (another `output.every`), or whose folder holds no
+/// log, is not copied from: the log is written from the flight.
+#[test]
+fn a_run_folder_copied_from_its_twin_is_the_one_written() {
+    let base = std::env::temp_dir().join(format!("rotorlab-twin-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let mut twin_sc = Scenario::paper_default();
+    twin_sc.duration_s = 3.0;
+    twin_sc.metrics.settle_time_s = 1.0;
+    let r = fly_scenario(&twin_sc).unwrap();
+    let twin = base.join("twin");
+    rotorlab_experiment::write_run(&twin, &twin_sc, &r).unwrap();
+    let names = |d: &std::path::Path| {
+        let mut n: Vec<_> = std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name()).collect();
+        n.sort();
+        n
+    };
+    let same_folders = |a: &std::path::Path, b: &std::path::Path| {
+        assert_eq!(names(a), names(b), "the same files and no temporary");
+        for name in names(a) {
+            let (x, y) = (std::fs::read(a.join(&name)).unwrap(), std::fs::read(b.join(&name)).unwrap());
+            assert!(x == y, "{name:?} differs between {} and {}", a.display(), b.display());
+        }
+    };
+    let csv = |d: &std::path::Path| std::fs::read(d.join("timeseries.csv")).unwrap();
+    // Another name (its metrics.json and scenario.toml differ), the same samples: copied.
+    let mut sc = twin_sc.clone();
+    sc.name = "beyond".into();
+    let (copied, written) = (base.join("copied"), base.join("written"));
+    rotorlab_experiment::write_run_copying(&copied, &sc, &r, &twin, &twin_sc).unwrap();
+    rotorlab_experiment::write_run(&written, &sc, &r).unwrap();
+    same_folders(&copied, &written);
+    // Every third sample kept: the twin's log is not this one's.
+    sc.output.every = 3;
+    let (copied, written) = (base.join("copied3"), base.join("written3"));
+    rotorlab_experiment::write_run_copying(&copied, &sc, &r, &twin, &twin_sc).unwrap();
+    rotorlab_experiment::write_run(&written, &sc, &r).unwrap();
+    same_folders(&copied, &written);
+    assert!(csv(&copied) != csv(&twin), "a stride of 3 keeps fewer rows");
+    // A twin folder without a log: written from the flight.
+    sc.output.every = 1;
+    let (copied, written) = (base.join("copied-nothing"), base.join("written-nothing"));
+    rotorlab_experiment::write_run_copying(&copied, &sc, &r, &base.join("no-such-run"), &twin_sc).unwrap();
+    rotorlab_experiment::write_run(&written, &sc, &r).unwrap();
+    same_folders(&copied, &written);
+    let _ = std::fs::remove_dir_all(&base);
+}
+
 /// A sink that fails part of the way through: `finish` reports its error (no file is claimed to
 /// be whole), whichever chunk it failed on.
 #[test]
