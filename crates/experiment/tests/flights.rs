@@ -241,6 +241,22 @@ fn the_csv_streamed_during_the_flight_is_the_finished_logs_csv() {
     assert!(got == want, "the stride of the file asked for");
 }
 
+/// The names of the files in `d`, sorted.
+fn file_names(d: &std::path::Path) -> Vec<std::ffi::OsString> {
+    let mut n: Vec<_> = std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name()).collect();
+    n.sort();
+    n
+}
+
+/// `a` and `b` hold the same files (no temporary in either), each the same bytes.
+fn assert_same_folders(a: &std::path::Path, b: &std::path::Path) {
+    assert_eq!(file_names(a), file_names(b), "the same files and no temporary");
+    for name in file_names(a) {
+        let (x, y) = (std::fs::read(a.join(&name)).unwrap(), std::fs::read(b.join(&name)).unwrap());
+        assert!(x == y, "{name:?} differs between {} and {}", a.display(), b.display());
+    }
+}
+
 /// `rotorlab run`'s way to its folder (`stream_csv` before the flight, `write_run_streamed`
 /// after it) writes the files `write_run` writes, to the byte, and leaves no temporary; a stream
 /// dropped before it is finished (a flight that failed) leaves neither the temporary nor a
@@ -259,16 +275,7 @@ fn a_run_folder_written_while_flying_is_the_one_written_after() {
     let r = rotorlab::run::fly_on_tapped(&sc, &tr, &mut |log, s| csv.push(log, s)).unwrap();
     rotorlab_experiment::write_run_streamed(&streamed, &sc, &r, csv).unwrap();
     rotorlab_experiment::write_run(&written, &sc, &r).unwrap();
-    let names = |d: &std::path::Path| {
-        let mut n: Vec<_> = std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name()).collect();
-        n.sort();
-        n
-    };
-    assert_eq!(names(&streamed), names(&written), "the same files and no temporary");
-    for name in names(&written) {
-        let (a, b) = (std::fs::read(streamed.join(&name)).unwrap(), std::fs::read(written.join(&name)).unwrap());
-        assert!(a == b, "{name:?} differs");
-    }
+    assert_same_folders(&streamed, &written);
     // Dropped before the flight is over: nothing of it stays.
     let dropped = base.join("dropped");
     let mut csv = rotorlab_experiment::stream_csv(&dropped, 1).unwrap();
@@ -276,7 +283,7 @@ fn a_run_folder_written_while_flying_is_the_one_written_after() {
         csv.push(&r.flight.log, s);
     }
     drop(csv);
-    assert!(names(&dropped).is_empty(), "left {:?}", names(&dropped));
+    assert!(file_names(&dropped).is_empty(), "left {:?}", file_names(&dropped));
     let _ = std::fs::remove_dir_all(&base);
 }
 
@@ -294,18 +301,6 @@ fn a_run_folder_copied_from_its_twin_is_the_one_written() {
     let r = fly_scenario(&twin_sc).unwrap();
     let twin = base.join("twin");
     rotorlab_experiment::write_run(&twin, &twin_sc, &r).unwrap();
-    let names = |d: &std::path::Path| {
-        let mut n: Vec<_> = std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name()).collect();
-        n.sort();
-        n
-    };
-    let same_folders = |a: &std::path::Path, b: &std::path::Path| {
-        assert_eq!(names(a), names(b), "the same files and no temporary");
-        for name in names(a) {
-            let (x, y) = (std::fs::read(a.join(&name)).unwrap(), std::fs::read(b.join(&name)).unwrap());
-            assert!(x == y, "{name:?} differs between {} and {}", a.display(), b.display());
-        }
-    };
     let csv = |d: &std::path::Path| std::fs::read(d.join("timeseries.csv")).unwrap();
     // Another name (its metrics.json and scenario.toml differ), the same samples: copied.
     let mut sc = twin_sc.clone();
@@ -313,20 +308,20 @@ fn a_run_folder_copied_from_its_twin_is_the_one_written() {
     let (copied, written) = (base.join("copied"), base.join("written"));
     rotorlab_experiment::write_run_copying(&copied, &sc, &r, &twin, &twin_sc).unwrap();
     rotorlab_experiment::write_run(&written, &sc, &r).unwrap();
-    same_folders(&copied, &written);
+    assert_same_folders(&copied, &written);
     // Every third sample kept: the twin's log is not this one's.
     sc.output.every = 3;
     let (copied, written) = (base.join("copied3"), base.join("written3"));
     rotorlab_experiment::write_run_copying(&copied, &sc, &r, &twin, &twin_sc).unwrap();
     rotorlab_experiment::write_run(&written, &sc, &r).unwrap();
-    same_folders(&copied, &written);
+    assert_same_folders(&copied, &written);
     assert!(csv(&copied) != csv(&twin), "a stride of 3 keeps fewer rows");
     // A twin folder without a log: written from the flight.
     sc.output.every = 1;
     let (copied, written) = (base.join("copied-nothing"), base.join("written-nothing"));
     rotorlab_experiment::write_run_copying(&copied, &sc, &r, &base.join("no-such-run"), &twin_sc).unwrap();
     rotorlab_experiment::write_run(&written, &sc, &r).unwrap();
-    same_folders(&copied, &written);
+    assert_same_folders(&copied, &written);
     let _ = std::fs::remove_dir_all(&base);
 }
 

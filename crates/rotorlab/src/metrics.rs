@@ -201,14 +201,21 @@ impl ErrorWindow {
     }
 
     /// Sample (t, |e|); `prev` is the previous sample (t, |e|), if any.
-    #[inline(always)]
+    #[cfg(test)]
     fn push(&mut self, prev: Option<(f64, &[f64; 4])>, t: f64, b: &[f64; 4]) {
-        if let (true, Some((tp, a))) = (self.inside, prev) {
-            let h = t - tp;
+        let inc = prev.map(|(tp, a)| Increments::new(tp, a, t, b));
+        self.push_increments(inc.as_ref(), t, b);
+    }
+
+    /// Sample (t, |e|), with the trapezoids `inc` from the previous sample (if any) to it: the
+    /// same for every window, so computed once for all of them.
+    #[inline(always)]
+    fn push_increments(&mut self, inc: Option<&Increments>, t: f64, b: &[f64; 4]) {
+        if let (true, Some(inc)) = (self.inside, inc) {
             for c in 0..4 {
-                self.iae[c] += 0.5 * h * (a[c] + b[c]);
-                self.ise[c] += 0.5 * h * (a[c] * a[c] + b[c] * b[c]);
-                self.itae[c] += 0.5 * h * (tp * a[c] + t * b[c]);
+                self.iae[c] += inc.iae[c];
+                self.ise[c] += inc.ise[c];
+                self.itae[c] += inc.itae[c];
             }
         }
         self.inside = t + 1e-12 >= self.from;
@@ -237,6 +244,33 @@ impl ErrorWindow {
     }
 }
 
+/// The rotors' mechanical power sum_i k_m w_i^3, W: the four products side by side, then summed
+/// in rotor order (the same sum as `Iterator::sum`, whose -0.0 start adds nothing).
+#[inline(always)]
+fn rotor_power(km: f64, w: &[f64; 4]) -> f64 {
+    let p: [f64; 4] = std::array::from_fn(|i| km * w[i].powi(3));
+    p[0] + p[1] + p[2] + p[3]
+}
+
+/// The trapezoids of |e|, e^2 and t |e| between two samples (tp, a) and (t, b), per channel.
+struct Increments {
+    iae: [f64; 4],
+    ise: [f64; 4],
+    itae: [f64; 4],
+}
+
+impl Increments {
+    #[inline(always)]
+    fn new(tp: f64, a: &[f64; 4], t: f64, b: &[f64; 4]) -> Self {
+        let h = t - tp;
+        Increments {
+            iae: std::array::from_fn(|c| 0.5 * h * (a[c] + b[c])),
+            ise: std::array::from_fn(|c| 0.5 * h * (a[c] * a[c] + b[c] * b[c])),
+            itae: std::array::from_fn(|c| 0.5 * h * (tp * a[c] + t * b[c])),
+        }
+    }
+}
+
 #[cfg(test)]
 fn error_stats(t: &[f64], e: &[f64], from: f64) -> ErrorStats {
     let mut w = ErrorWindow::new(from);
@@ -253,7 +287,7 @@ fn error_stats(t: &[f64], e: &[f64], from: f64) -> ErrorStats {
 pub fn high_freq_power_share(u: &[f64], dt: f64, cutoff_hz: f64) -> f64 {
     SPECTRUM.with(|cell| {
         let (spectrum, buf) = &mut *cell.borrow_mut();
-        spectrum.share_of(u, buf, dt, cutoff_hz)
+        spectrum.share_of(u.iter().copied(), buf, dt, cutoff_hz)
     })
 }
 
@@ -267,15 +301,23 @@ struct Spectrum {
 }
 
 impl Spectrum {
-    /// `high_freq_power_share` of `u`, with `buf` as the padded work buffer.
-    fn share_of(&mut self, u: &[f64], buf: &mut Vec<f64>, dt: f64, cutoff_hz: f64) -> f64 {
-        if u.len() < 4 {
+    /// `high_freq_power_share` of the signal `u` (a column of the accumulator's rows, or a
+    /// slice), with `buf` as the padded work buffer.
+    fn share_of(
+        &mut self,
+        u: impl ExactSizeIterator<Item = f64> + Clone,
+        buf: &mut Vec<f64>,
+        dt: f64,
+        cutoff_hz: f64,
+    ) -> f64 {
+        let n = u.len();
+        if n < 4 {
             return 0.0;
         }
-        let mean = u.iter().sum::<f64>() / u.len() as f64;
+        let mean = u.clone().sum::<f64>() / n as f64;
         buf.clear();
-        buf.extend(u.iter().map(|v| v - mean));
-        buf.resize(u.len().next_power_of_two(), 0.0);
+        buf.extend(u.map(|v| v - mean));
+        buf.resize(n.next_power_of_two(), 0.0);
         self.power_share(buf, dt, cutoff_hz)
     }
 
@@ -342,8 +384,8 @@ pub struct MetricsAccumulator {
     after: ErrorWindow,
     energy: [f64; 4],
     tv: [f64; 4],
-    /// The inputs, kept for their spectra.
-    inputs: [Vec<f64>; 4],
+    /// The inputs, kept for their spectra: one row (u_s, tau_phi, tau_theta, tau_psi) a sample.
+    inputs: Vec<[f64; 4]>,
     rotors: Option<bool>,
     rotor_energy: f64,
     /// Index of the last sample outside the settling band, and the time of the one after it.
@@ -365,12 +407,10 @@ impl MetricsAccumulator {
     /// the thread's pool (an accumulator dropped returns them), so that the flights of a
     /// campaign allocate, and fault in fresh pages, once per thread rather than once per flight.
     pub fn new(cfg: &MetricsConfig, dt_s: f64, capacity: usize) -> Self {
-        let mut inputs = crate::spare::take(&INPUT_COLUMNS, |c| c[0].capacity() >= capacity, |c| c[0].capacity())
-            .unwrap_or_default();
-        for c in &mut inputs {
-            c.clear();
-            c.reserve(capacity);
-        }
+        let mut inputs =
+            crate::spare::take(&INPUT_ROWS, |c| c.capacity() >= capacity, |c| c.capacity()).unwrap_or_default();
+        inputs.clear();
+        inputs.reserve(capacity);
         Self {
             cfg: *cfg,
             dt_s,
@@ -424,15 +464,14 @@ impl MetricsAccumulator {
         let u = x.command.as_array();
         let rotors = *self.rotors.get_or_insert(x.rotor_speeds_radps.is_some());
         let p = match (self.cfg.rotor_torque_constant, rotors) {
-            (Some(km), true) => x.rotor_speeds_radps.map(|w| w.iter().map(|w| km * w.powi(3)).sum()).unwrap_or(0.0),
+            (Some(km), true) => x.rotor_speeds_radps.map(|w| rotor_power(km, &w)).unwrap_or(0.0),
             _ => 0.0,
         };
-        let prev = self.prev.as_ref().map(|q| (q.t, &q.e_abs));
-        self.whole.push(prev, t, &e_abs);
-        self.after.push(prev, t, &e_abs);
-        for (column, v) in self.inputs.iter_mut().zip(u) {
-            column.push(v);
-        }
+        let inc = self.prev.as_ref().map(|q| Increments::new(q.t, &q.e_abs, t, &e_abs));
+        self.whole.push_increments(inc.as_ref(), t, &e_abs);
+        self.after.push_increments(inc.as_ref(), t, &e_abs);
+        // One 32-byte row a sample (four columns' pushes were four length checks and stores).
+        self.inputs.push(u);
         match self.prev {
             None => self.t_first = t,
             Some(q) => {
@@ -463,7 +502,9 @@ impl MetricsAccumulator {
     pub fn finish(&self) -> Metrics {
         let shares: [f64; 4] = SPECTRUM.with(|cell| {
             let (spectrum, buf) = &mut *cell.borrow_mut();
-            std::array::from_fn(|c| spectrum.share_of(&self.inputs[c], buf, self.dt_s, self.cfg.hf_cutoff_hz))
+            std::array::from_fn(|c| {
+                spectrum.share_of(self.inputs.iter().map(|u| u[c]), buf, self.dt_s, self.cfg.hf_cutoff_hz)
+            })
         });
         let t_last = self.prev.map(|q| q.t).unwrap_or(0.0);
         let duration = if self.n > 0 { t_last - self.t_first } else { 0.0 };
@@ -506,23 +547,23 @@ impl Recorder for MetricsAccumulator {
 }
 
 impl Drop for MetricsAccumulator {
-    /// Returns the input columns to the thread's pool (unless they are larger than
-    /// `POOLED_SAMPLES_MAX`, or the pool's slots all hold larger ones).
+    /// Returns the input rows to the thread's pool (unless they are longer than
+    /// `POOLED_SAMPLES_MAX`, or the pool's slots all hold longer ones).
     fn drop(&mut self) {
-        if self.inputs[0].capacity() <= POOLED_SAMPLES_MAX {
-            crate::spare::give_back(&INPUT_COLUMNS, std::mem::take(&mut self.inputs), |c| c[0].capacity());
+        if self.inputs.capacity() <= POOLED_SAMPLES_MAX {
+            crate::spare::give_back(&INPUT_ROWS, std::mem::take(&mut self.inputs), |c| c.capacity());
         }
     }
 }
 
-/// Longest input columns a thread keeps for its next flights: 2^19 samples (8.7 min at 1 kHz,
+/// Longest input rows a thread keeps for its next flights: 2^19 samples (8.7 min at 1 kHz,
 /// 16 MiB for the four; with `spare::SPARES_PER_THREAD` sets, 64 MiB per thread at most, the
 /// bound the one set of up to 2^21 samples had).
 const POOLED_SAMPLES_MAX: usize = 1 << 19;
 
 thread_local! {
-    /// The input columns of the thread's longest accumulators dropped, for its next ones (`crate::spare`).
-    static INPUT_COLUMNS: std::cell::RefCell<Vec<[Vec<f64>; 4]>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// The input rows of the thread's longest accumulators dropped, for its next ones (`crate::spare`).
+    static INPUT_ROWS: std::cell::RefCell<Vec<Vec<[f64; 4]>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Computes every metric from a log (the same arithmetic as the streaming `MetricsAccumulator`).
@@ -550,6 +591,85 @@ mod tests {
         assert!((s.rmse - (4.0f64 / 3.0).sqrt()).abs() < 1e-5);
         let late = error_stats(&t, &t, 1.0);
         assert!((late.iae - 1.5).abs() < 1e-9);
+    }
+
+    /// `compute` (the streaming accumulator) against plain loops over a rigid-body flight's log,
+    /// bit for bit: the windows' integrals (their trapezoids computed once for both windows),
+    /// the spectra of the inputs (kept as rows, read as columns), the rotors' energy. Fails if a
+    /// window adds a trapezoid it should not or a column is read from another input (the order
+    /// of the rotors' sum is below what an integral of 3,000 samples resolves:
+    /// `rotor_power_is_the_iterators_sum`).
+    #[test]
+    fn the_accumulator_is_the_plain_loops_bit_for_bit() {
+        let mut sc = crate::Scenario::paper_default();
+        sc.plant.model = crate::scenario::PlantKind::RigidBody;
+        sc.duration_s = 3.0;
+        sc.metrics.settle_time_s = 1.2;
+        sc.disturbance = crate::disturbance::Disturbance::paper();
+        let r = crate::fly_scenario(&sc).unwrap();
+        let (log, cfg) = (&r.flight.log, crate::run::metrics_config(&sc));
+        let m = compute(log, &cfg);
+        let s = &log.samples;
+        let e_abs = |x: &Sample| {
+            [
+                (x.state.position_m[0] - x.reference.pos[0][0]).abs(),
+                (x.state.position_m[1] - x.reference.pos[0][1]).abs(),
+                (x.state.position_m[2] - x.reference.pos[0][2]).abs(),
+                wrap_pi(x.state.euler_rad[2] - x.reference.yaw[0]).abs(),
+            ]
+        };
+        let channels = [m.tracking.x, m.tracking.y, m.tracking.z, m.tracking.psi];
+        for (c, got) in channels.iter().enumerate() {
+            for (from, got) in [(f64::NEG_INFINITY, got.whole), (cfg.settle_time_s, got.after_settle)] {
+                let (mut iae, mut ise, mut itae) = (0.0, 0.0, 0.0);
+                for k in 1..s.len() {
+                    let (tp, t) = (s[k - 1].t, s[k].t);
+                    if tp + 1e-12 >= from {
+                        let (a, b) = (e_abs(&s[k - 1])[c], e_abs(&s[k])[c]);
+                        iae += 0.5 * (t - tp) * (a + b);
+                        ise += 0.5 * (t - tp) * (a * a + b * b);
+                        itae += 0.5 * (t - tp) * (tp * a + t * b);
+                    }
+                }
+                assert_eq!(
+                    [got.iae, got.ise, got.itae].map(f64::to_bits),
+                    [iae, ise, itae].map(f64::to_bits),
+                    "channel {c} from {from}"
+                );
+            }
+        }
+        let inputs = [m.inputs.thrust, m.inputs.tau_phi, m.inputs.tau_theta, m.inputs.tau_psi];
+        for (c, got) in inputs.iter().enumerate() {
+            let column: Vec<f64> = s.iter().map(|x| x.command.as_array()[c]).collect();
+            let want = high_freq_power_share(&column, log.control_period_s, cfg.hf_cutoff_hz);
+            assert_eq!(got.high_freq_power_share.to_bits(), want.to_bits(), "input {c}");
+        }
+        let km = cfg.rotor_torque_constant.unwrap();
+        let power = |x: &Sample| x.rotor_speeds_radps.unwrap().iter().map(|w| km * w.powi(3)).sum::<f64>();
+        let mut energy = 0.0;
+        for k in 1..s.len() {
+            energy += 0.5 * (s[k].t - s[k - 1].t) * (power(&s[k - 1]) + power(&s[k]));
+        }
+        assert_eq!(m.rotor_energy_j.map(f64::to_bits), Some(energy.to_bits()));
+        assert!(m.inputs.tau_theta.high_freq_power_share > 0.0 && energy > 0.0, "a flight with work in it");
+    }
+
+    /// The rotors' power is the iterator's sum over the rotors, bit for bit (signed zeros, NaN,
+    /// infinities, speeds of every size; fails if the products are summed in another order).
+    #[test]
+    fn rotor_power_is_the_iterators_sum() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let special = [0.0, -0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e-300, 1e300];
+        for k in 0..100_000 {
+            let w: [f64; 4] = std::array::from_fn(|_| match rng.random_range(0..10) {
+                0 => special[rng.random_range(0..special.len())],
+                _ => rng.random_range(0.0..900.0) * 10f64.powi(rng.random_range(-3..3)),
+            });
+            let km = if k % 7 == 0 { -1.3e-7 } else { 1.7e-7 };
+            let want: f64 = w.iter().map(|w| km * w.powi(3)).sum();
+            assert_eq!(rotor_power(km, &w).to_bits(), want.to_bits(), "{w:?}");
+        }
     }
 
     #[test]
