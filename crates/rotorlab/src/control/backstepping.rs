@@ -406,12 +406,17 @@ pub struct Backstepping {
     b: BCoeffs,
     pub gains: BscGains,
     pub limits: BscLimits,
-    switching: Box<dyn Switching>,
-    /// `switching.fixed()`, asked once: a stateless law is evaluated here, without the call.
-    fixed: Option<Fixed>,
+    switching: Law,
     pub last: BscInternals,
     /// sin and cos of the measured phi and theta, near the last step's (`trig::SinCosFollow`).
     trig: [SinCosFollow; 2],
+}
+
+/// The switching law, as `Switching::fixed` answered at construction: a stateless one (sgn,
+/// sat) evaluated in the law itself, without a virtual call; any other through its trait object.
+enum Law {
+    Fixed(Fixed),
+    Stateful(Box<dyn Switching>),
 }
 
 /// What precedes the lateral chains in an update: the altitude and yaw laws and the attitude's
@@ -439,8 +444,10 @@ impl Backstepping {
             nominal,
             gains,
             limits,
-            fixed: switching.fixed(),
-            switching,
+            switching: match switching.fixed() {
+                Some(f) => Law::Fixed(f),
+                None => Law::Stateful(switching),
+            },
             last: BscInternals::default(),
             trig: [SinCosFollow::default(); 2],
         }
@@ -458,9 +465,9 @@ impl Backstepping {
     /// sw(s) of channel `ch`: the switching law's value (a stateless one evaluated here).
     #[inline(always)]
     fn sw(&mut self, ch: usize, s: f64, dt_s: f64) -> f64 {
-        match &self.fixed {
-            Some(f) => f.value(ch, s),
-            None => self.switching.value(ch, s, dt_s),
+        match &mut self.switching {
+            Law::Fixed(f) => f.value(ch, s),
+            Law::Stateful(law) => law.value(ch, s, dt_s),
         }
     }
 

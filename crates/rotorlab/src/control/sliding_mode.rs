@@ -10,6 +10,7 @@
 //! command is continuous without a boundary layer, the chattering-free answer FBSC competes with.
 
 use super::geometry::paper_tilt_from_force_sc;
+use super::switching::{sat, sgn};
 use super::Controller;
 use crate::error::{positive, FieldError, Within};
 use crate::state::{wrap_pi, Command, VehicleState};
@@ -165,19 +166,12 @@ const DIAGNOSTICS: [&str; 6] = ["s_x", "s_y", "s_z", "s_phi", "s_theta", "s_psi"
 #[allow(clippy::too_many_arguments)]
 fn robust(law: SlidingLaw, v: &mut f64, s: f64, k: f64, phi: f64, l: f64, dt: f64) -> f64 {
     match law {
-        SlidingLaw::BoundaryLayer => -k * (s / phi).clamp(-1.0, 1.0),
+        SlidingLaw::BoundaryLayer => -k * sat(s, phi),
         SlidingLaw::SuperTwisting => {
             let (k1, k2) = (1.5 * l.sqrt(), 1.1 * l);
-            // sgn(0) = 0 (f64::signum gives 1 at +0): on the surface the law does nothing.
-            let sgn = if s > 0.0 {
-                1.0
-            } else if s < 0.0 {
-                -1.0
-            } else {
-                0.0
-            };
-            let u = -k1 * s.abs().sqrt() * sgn + *v;
-            *v -= k2 * sgn * dt;
+            let sign = sgn(s);
+            let u = -k1 * s.abs().sqrt() * sign + *v;
+            *v -= k2 * sign * dt;
             u
         }
     }

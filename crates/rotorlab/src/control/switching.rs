@@ -33,8 +33,9 @@ impl Fixed {
     }
 }
 
+/// sgn with sgn(0) = 0 (`f64::signum` gives 1 at +0): on the surface a law does nothing.
 #[inline(always)]
-fn sgn(s: f64) -> f64 {
+pub(crate) fn sgn(s: f64) -> f64 {
     if s > 0.0 {
         1.0
     } else if s < 0.0 {
@@ -44,8 +45,9 @@ fn sgn(s: f64) -> f64 {
     }
 }
 
+/// The boundary layer's saturation: s / boundary, clamped to [-1, 1].
 #[inline(always)]
-fn sat(s: f64, boundary: f64) -> f64 {
+pub(crate) fn sat(s: f64, boundary: f64) -> f64 {
     (s / boundary).clamp(-1.0, 1.0)
 }
 
