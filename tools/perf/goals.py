@@ -144,6 +144,9 @@ def main():
     log("CLI")
     run_t = wall([str(cli), "run", "-q"], a.rounds)
     paper_t = wall([str(cli), "paper", "--no-figures", "-q"], a.rounds)
+    # The job the goal was written against (2026-12-13: the paper's 48-flight matrix alone; the
+    # sections beyond it joined the job later).
+    matrix_t = wall([str(cli), "paper", "--no-figures", "--skip", "beyond,tuned", "-q"], a.rounds)
     ratio, peers_report = None, None
     peers_python = os.environ.get("PEERS_PYTHON")
     if peers_python:
@@ -187,6 +190,8 @@ def main():
     goal("write that flight, Arrow IPC", 30e-3, med(k), fast(k), f"`{k}`")
     goal("`rotorlab run` (default, figures)", 0.2, *run_t[:2], f"wall, {a.rounds} runs; CPU {run_t[2]:.2f} s a run")
     goal("`rotorlab paper --no-figures`", 1.0, *paper_t[:2], f"wall, {a.rounds} runs; CPU {paper_t[2]:.2f} s a run")
+    goal("... the matrix alone (`--skip beyond,tuned`)", 1.0, *matrix_t[:2],
+         f"wall, {a.rounds} runs; CPU {matrix_t[2]:.2f} s a run; the goal's workload when it was set")
     k1, k2 = "sweep_1000_flights_30s_in_lanes::1", "sweep_1000_flights_30s_in_lanes::2"
     goal("1,000 rigid flights of 30 s, 2 cores", 5.0, med(k2), fast(k2), f"`{k2}`")
     sm = med(k1) / med(k2) if med(k1) and med(k2) else None

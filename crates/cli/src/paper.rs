@@ -31,9 +31,32 @@ pub struct PaperArgs {
     /// replaces it.
     #[arg(long, value_name = "FILE")]
     pub contenders: Option<PathBuf>,
+    /// Leave sections out of the job: `beyond` (every contender on the rigid body), `tuned` (the
+    /// tuned contenders on their test flights); `--skip beyond,tuned` flies the paper's matrix
+    /// alone (48 flights, about a third of the whole job's work).
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "SECTION")]
+    pub skip: Vec<Section>,
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// A section of the paper job beyond the paper's own matrix.
+#[derive(Clone, Copy, PartialEq, Eq, Debug, clap::ValueEnum)]
+pub enum Section {
+    /// Every contender on the rigid body: summary_beyond.csv, beyond/, section (e) of summary.md.
+    Beyond,
+    /// The tuned contenders on their unseen test flights: summary_tuned.csv, section (f).
+    Tuned,
+}
+
+impl Section {
+    fn name(self) -> &'static str {
+        match self {
+            Section::Beyond => "beyond",
+            Section::Tuned => "tuned",
+        }
+    }
 }
 
 pub fn run(a: PaperArgs) -> Result<ExitCode> {
@@ -41,18 +64,27 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         return Err(crate::BadInput(format!("--duration {}: must be at least 1 s", a.duration)).into());
     }
     crate::check_duration(a.duration, 0.001)?;
+    let (fly_beyond, fly_tuned) = (!a.skip.contains(&Section::Beyond), !a.skip.contains(&Section::Tuned));
+    if !fly_beyond && a.contenders.is_some() {
+        return Err(crate::BadInput(
+            "--contenders adds contenders to the section beyond the paper, which --skip beyond leaves out: drop one of the two".into(),
+        )
+        .into());
+    }
     let settings = PaperSettings {
         duration_s: a.duration,
         full_rate: a.full_rate,
         thin_logs: a.no_figures,
         ..PaperSettings::default()
     };
-    let contenders = contenders::with_file(contenders::defaults(), a.contenders.as_deref())?;
+    // A skipped section beyond the paper flies no contender (and so no cell).
+    let contenders =
+        if fly_beyond { contenders::with_file(contenders::defaults(), a.contenders.as_deref())? } else { Vec::new() };
     let cases = paper::matrix();
     let t0 = Instant::now();
     let n = cases.len();
     let beyond_n = beyond::cells().len() * contenders.len();
-    let tuned_n = rotorlab_experiment::tuned::flight_count()?;
+    let tuned_n = if fly_tuned { rotorlab_experiment::tuned::flight_count()? } else { 0 };
     let progress = crate::progress::Progress::new("paper", (n + beyond_n + tuned_n) as u64, a.quiet);
     let out = a.out.clone();
     // Logs thinned to 10 ms for the comparison figures (the metrics use every sample).
@@ -120,7 +152,13 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
                 },
             )
         },
-        || rotorlab_experiment::tuned::run_each(|label| progress.inc(&format!("tuned {label}"))),
+        || {
+            if fly_tuned {
+                rotorlab_experiment::tuned::run_each(|label| progress.inc(&format!("tuned {label}")))
+            } else {
+                Ok(Vec::new())
+            }
+        },
     );
     let (results, rows) = matrix_and_beyond?;
     let tuned_rows = tuned_rows?;
@@ -129,11 +167,20 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let wall = t0.elapsed().as_secs_f64();
     let verdicts = paper::verdicts(&results);
     let sat = paper::fbsc_vs_sat(&results);
-    let (beyond_md, beyond_csv) = report::beyond_md_csv(&rows, &standings);
-    let (tuned_md, tuned_csv) = report::tuned_md_csv(&tuned_rows);
-    let md = format!("{}{beyond_md}{tuned_md}", report::paper_summary_md(&results, &settings, &verdicts, &sat));
-    write_text(&a.out.join("summary_tuned.csv"), &tuned_csv).context("writing summary_tuned.csv")?;
-    write_text(&a.out.join("summary_beyond.csv"), &beyond_csv).context("writing summary_beyond.csv")?;
+    let (beyond_md, beyond_csv) =
+        if fly_beyond { report::beyond_md_csv(&rows, &standings) } else { Default::default() };
+    let (tuned_md, tuned_csv) = if fly_tuned { report::tuned_md_csv(&tuned_rows) } else { Default::default() };
+    let md = format!(
+        "{}{beyond_md}{tuned_md}{}",
+        report::paper_summary_md(&results, &settings, &verdicts, &sat),
+        skipped_md(&a.skip)
+    );
+    if fly_tuned {
+        write_text(&a.out.join("summary_tuned.csv"), &tuned_csv).context("writing summary_tuned.csv")?;
+    }
+    if fly_beyond {
+        write_text(&a.out.join("summary_beyond.csv"), &beyond_csv).context("writing summary_beyond.csv")?;
+    }
     write_text(&a.out.join("summary.csv"), &report::paper_summary_csv(&results)).context("writing summary.csv")?;
     write_text(&a.out.join("summary.md"), &md).context("writing summary.md")?;
     let t1 = Instant::now();
@@ -152,18 +199,55 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         let headline = report::paper_headline_md(&results, &settings);
         let claims = report::paper_claims_md(&verdicts, &sat, &results);
         println!("{headline}{}", claims.trim_start_matches('\n'));
-        println!("{}", report::fbsc_rank_md(&standings));
-        println!("{}", tuned_md.lines().last().unwrap_or(""));
+        if fly_beyond {
+            println!("{}", report::fbsc_rank_md(&standings));
+        }
+        if fly_tuned {
+            println!("{}", tuned_md.lines().last().unwrap_or(""));
+        }
+        let mut flown = vec![format!("{n} runs of the matrix")];
+        let mut files = vec!["summary.csv"];
+        if fly_beyond {
+            flown.push(format!("{} beyond it", rows.len()));
+            files.push("summary_beyond.csv");
+        }
+        if fly_tuned {
+            flown.push(format!("{tuned_n} test flights of the tuned contenders"));
+            files.push("summary_tuned.csv");
+        }
+        let skipped = if a.skip.is_empty() {
+            String::new()
+        } else {
+            format!(" ({} skipped)", a.skip.iter().map(|s| s.name()).collect::<Vec<_>>().join(", "))
+        };
         println!(
-            "{n} runs of the matrix, {} beyond it and {tuned_n} test flights of the tuned contenders in {wall:.1} s; wrote {}/summary.md, summary.csv, summary_beyond.csv, summary_tuned.csv, one folder per run (beyond/ for the contenders)",
-            rows.len(),
-            a.out.display()
+            "{} in {wall:.1} s{skipped}; wrote {}/summary.md, {}, one folder per run{}",
+            flown.join(", "),
+            a.out.display(),
+            files.join(", "),
+            if fly_beyond { " (beyond/ for the contenders)" } else { "" }
         );
         if figures > 0 {
             println!("drew {figures} figure files and report.html into {} in {fig_wall:.1} s", a.out.display());
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What summary.md says of the sections `--skip` left out: that files of theirs in the folder are
+/// an earlier run's (they are left as they were, not deleted).
+fn skipped_md(skip: &[Section]) -> String {
+    if skip.is_empty() {
+        return String::new();
+    }
+    let mut names: Vec<&str> = skip.iter().map(|s| s.name()).collect();
+    names.sort_unstable();
+    names.dedup();
+    format!(
+        "\n## Sections left out\n\nThis run skipped {} (`--skip {}`): any summary_beyond.csv, summary_tuned.csv or beyond/ in this folder that those sections write is an earlier run's, not this one's.\n",
+        names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(" and "),
+        names.join(",")
+    )
 }
 
 /// Comparison figures, the fuzzy system's figures and report.html. Returns the number of files.
@@ -182,7 +266,10 @@ fn write_figures(
     use rayon::prelude::*;
     let mut figs = compare::all(results, logs, envelopes, flight::MAX_POINTS);
     let duration_s = results.first().map_or(100.0, |r| r.scenario.duration_s);
-    figs.extend(compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::MAX_POINTS));
+    let with_beyond = !beyond.0.is_empty();
+    if with_beyond {
+        figs.extend(compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::MAX_POINTS));
+    }
     let sys = rotorlab::control::fbsc::load_system(None).map_err(|e| anyhow::anyhow!(e.to_string()))?;
     let fuzzy_figs = vec![
         ("fuzzy-surface".to_string(), fuzzy::surface(&sys, 120)?),
@@ -208,18 +295,20 @@ fn write_figures(
             // interactive views, their data embedded once (figures/explore.rs).
             let figs = compare::all(results, logs, envelopes, flight::REPORT_POINTS);
             let bars: Vec<_> = figs.into_iter().filter(|(s, _)| !s.starts_with("cmp-")).collect();
-            let beyond_bars: Vec<_> = compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::REPORT_POINTS)
-                .into_iter()
-                .filter(|(s, _)| s == "beyond-bars")
-                .collect();
-            let sections = vec![
-                ("Figures: IAE and chattering per controller".to_string(), bars),
-                ("Figures: beyond the paper, every contender on the rigid body".to_string(), beyond_bars),
-                (
-                    "Figures: the paper's fuzzy system".to_string(),
-                    vec![("fuzzy-surface".to_string(), fuzzy::surface(&sys, 60)?), fuzzy_figs[1].clone()],
-                ),
-            ];
+            let mut sections = vec![("Figures: IAE and chattering per controller".to_string(), bars)];
+            if with_beyond {
+                let beyond_bars: Vec<_> =
+                    compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::REPORT_POINTS)
+                        .into_iter()
+                        .filter(|(s, _)| s == "beyond-bars")
+                        .collect();
+                sections
+                    .push(("Figures: beyond the paper, every contender on the rigid body".to_string(), beyond_bars));
+            }
+            sections.push((
+                "Figures: the paper's fuzzy system".to_string(),
+                vec![("fuzzy-surface".to_string(), fuzzy::surface(&sys, 60)?), fuzzy_figs[1].clone()],
+            ));
             let json = explore_json(results, binned, (beyond.0, beyond.1))?;
             report::html(
                 "rotorlab: Abro et al. (2022) reproduced",

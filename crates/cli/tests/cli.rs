@@ -211,6 +211,50 @@ fn paper_matrix_is_deterministic_and_its_summary_matches_the_time_series() {
     ] {
         assert!(md.contains(needle), "summary.md lacks {needle}");
     }
+
+    // The matrix alone (`--skip beyond,tuned`) flies the same 48 flights to the same bytes, and
+    // writes nothing of the sections it left out.
+    let c = d.join("c");
+    let (so, _) = run_expect(
+        &[
+            "paper",
+            "--duration",
+            "3",
+            "--full-rate",
+            "--skip",
+            "beyond,tuned",
+            "--no-figures",
+            "--out",
+            c.to_str().unwrap(),
+        ],
+        0,
+    );
+    assert!(so.contains("48 runs of the matrix in") && so.contains("(beyond, tuned skipped)"), "{so}");
+    let fc = read_dir_files(&c);
+    let matrix_of = |files: &[(String, Vec<u8>)]| -> Vec<(String, Vec<u8>)> {
+        files.iter().filter(|(n, _)| n.starts_with("paper-") || n.starts_with("rigid-")).cloned().collect()
+    };
+    assert_eq!(matrix_of(&fc).len(), 48 * 3);
+    assert!(matrix_of(&fc) == matrix_of(&fa), "the matrix's run folders differ from the whole job's");
+    let names: Vec<&str> = fc.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names.len(), 48 * 3 + 2, "{names:?}");
+    assert!(fc.iter().any(|(n, b)| n == "summary.csv" && fa.iter().any(|(m, a)| m == n && a == b)));
+    let md_c = std::fs::read_to_string(c.join("summary.md")).unwrap();
+    assert!(md_c.contains("## (d) The paper's claims") && md_c.contains("## Sections left out"), "{md_c}");
+    assert!(!md_c.contains("## (e)") && !md_c.contains("## (f)"));
+    assert!(md.contains("## (e) Beyond the paper") && md.contains("## (f) Tuned") && !md.contains("Sections left out"));
+
+    // One section skipped: the other's files are written, the skipped one's are not.
+    let e = d.join("e");
+    run_expect(&["paper", "--duration", "3", "--skip", "tuned", "--no-figures", "-q", "--out", e.to_str().unwrap()], 0);
+    assert!(e.join("summary_beyond.csv").is_file() && e.join("beyond").is_dir());
+    assert!(!e.join("summary_tuned.csv").exists());
+    // --contenders feeds the section --skip beyond leaves out: refused before anything flies.
+    let f = d.join("f");
+    let (_, se) =
+        run_expect(&["paper", "--skip", "beyond", "--contenders", "x.toml", "-q", "--out", f.to_str().unwrap()], 2);
+    assert!(se.contains("--contenders") && se.contains("--skip beyond"), "{se}");
+    assert!(!f.exists(), "nothing is written for a refused command");
 }
 
 #[test]

@@ -107,6 +107,48 @@ fn chromium() -> Option<PathBuf> {
 }
 
 #[test]
+fn the_matrix_alone_draws_its_report_without_the_sections_it_skipped() {
+    let d = tmp("paper-skip");
+    let out = d.join("paper");
+    ok(bin().args(["paper", "--duration", "3", "--skip", "beyond,tuned", "-q", "--out", out.to_str().unwrap()]));
+    let figs = out.join("figures");
+    check_figures(&figs, &["bars-iae", "bars-chattering", "cmp-paper-helix-1ms-path", "fuzzy-surface"]);
+    let beyond_figs: Vec<_> = std::fs::read_dir(&figs)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| n.starts_with("beyond"))
+        .collect();
+    assert!(beyond_figs.is_empty(), "figures of a skipped section: {beyond_figs:?}");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for gone in [
+        "Figures: beyond the paper",
+        "(e) Beyond the paper",
+        "(f) Tuned on equal budget",
+        "beyond the paper: rigid body",
+    ] {
+        assert!(!html.contains(gone), "report.html still has {gone:?}");
+    }
+    assert!(html.contains("Sections left out") && html.contains("id=\"explore-data\""));
+    let n: usize =
+        html.split("data-figures=\"").nth(1).and_then(|r| r.split('"').next()).and_then(|v| v.parse().ok()).unwrap();
+    assert!(n >= 3, "{n} summary figures in the report");
+    let Some(chrome) = chromium() else {
+        assert!(std::env::var_os("CI").is_none(), "chromium is missing in CI: .ci/run must install it");
+        eprintln!("SKIPPED the browser half: no chromium on PATH (apt-get install chromium)");
+        return;
+    };
+    let (dom, page_requests, _) = open_in_chromium(&chrome, &d.join("report"), &out.join("report.html"), "");
+    let laid_out: usize = dom
+        .split("data-figures-ok=\"")
+        .nth(1)
+        .and_then(|r| r.split('"').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("the report's self-check did not run; DOM starts {}", &dom[..dom.len().min(400)]));
+    assert_eq!(laid_out, n, "only {laid_out} of {n} figures laid out with content");
+    assert!(page_requests.is_empty(), "requests left report.html: {page_requests:?}");
+}
+
+#[test]
 fn paper_figures_and_report_open_in_headless_chromium() {
     let d = tmp("paper");
     let out = d.join("paper");
