@@ -33,7 +33,7 @@ pub struct PaperArgs {
     pub contenders: Option<PathBuf>,
     /// Leave sections out of the job: `beyond` (every contender on the rigid body), `tuned` (the
     /// tuned contenders on their test flights); `--skip beyond,tuned` flies the paper's matrix
-    /// alone (48 flights, about a third of the whole job's work).
+    /// alone (48 flights, 42 % of the whole job's work), to the same files.
     #[arg(long, value_enum, value_delimiter = ',', value_name = "SECTION")]
     pub skip: Vec<Section>,
     /// Print nothing but errors.
@@ -56,6 +56,19 @@ impl Section {
             Section::Beyond => "beyond",
             Section::Tuned => "tuned",
         }
+    }
+
+    /// What the section writes into the output folder.
+    fn files(self) -> &'static str {
+        match self {
+            Section::Beyond => "summary_beyond.csv or beyond/",
+            Section::Tuned => "summary_tuned.csv",
+        }
+    }
+
+    /// The sections of `--skip`, each once, in the job's order.
+    fn skipped(skip: &[Section]) -> Vec<Section> {
+        [Section::Beyond, Section::Tuned].into_iter().filter(|s| skip.contains(s)).collect()
     }
 }
 
@@ -218,7 +231,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         let skipped = if a.skip.is_empty() {
             String::new()
         } else {
-            format!(" ({} skipped)", a.skip.iter().map(|s| s.name()).collect::<Vec<_>>().join(", "))
+            format!(" ({} skipped)", Section::skipped(&a.skip).iter().map(|s| s.name()).collect::<Vec<_>>().join(", "))
         };
         println!(
             "{} in {wall:.1} s{skipped}; wrote {}/summary.md, {}, one folder per run{}",
@@ -237,16 +250,16 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
 /// What summary.md says of the sections `--skip` left out: that files of theirs in the folder are
 /// an earlier run's (they are left as they were, not deleted).
 fn skipped_md(skip: &[Section]) -> String {
-    if skip.is_empty() {
+    let skipped = Section::skipped(skip);
+    if skipped.is_empty() {
         return String::new();
     }
-    let mut names: Vec<&str> = skip.iter().map(|s| s.name()).collect();
-    names.sort_unstable();
-    names.dedup();
+    let list = |f: fn(Section) -> String| skipped.iter().map(|s| f(*s)).collect::<Vec<_>>();
     format!(
-        "\n## Sections left out\n\nThis run skipped {} (`--skip {}`): any summary_beyond.csv, summary_tuned.csv or beyond/ in this folder that those sections write is an earlier run's, not this one's.\n",
-        names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(" and "),
-        names.join(",")
+        "\n## Sections left out\n\nThis run skipped {} (`--skip {}`): any {} in this folder is an earlier run's, not this one's.\n",
+        list(|s| format!("`{}`", s.name())).join(" and "),
+        list(|s| s.name().to_string()).join(","),
+        list(|s| s.files().to_string()).join(" or ")
     )
 }
 
