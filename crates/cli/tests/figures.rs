@@ -106,6 +106,37 @@ fn chromium() -> Option<PathBuf> {
     None
 }
 
+/// The browser, or None after saying loudly that the browser half is skipped (never in CI:
+/// .ci/run installs Debian's chromium).
+fn chromium_in_ci() -> Option<PathBuf> {
+    let chrome = chromium();
+    if chrome.is_none() {
+        assert!(std::env::var_os("CI").is_none(), "chromium is missing in CI: .ci/run must install it");
+        eprintln!("SKIPPED the browser half: no chromium on PATH (apt-get install chromium)");
+    }
+    chrome
+}
+
+/// The number of summary figures report.html says it holds.
+fn summary_figures(html: &str) -> usize {
+    html.split("data-figures=\"").nth(1).and_then(|r| r.split('"').next()).and_then(|v| v.parse().ok()).unwrap()
+}
+
+/// Opens report.html and checks its own self-check laid out all `n` figures with content and
+/// that the page asked for nothing outside itself; returns the browser-internal requests seen.
+fn assert_laid_out(chrome: &Path, work: &Path, report: &Path, n: usize) -> usize {
+    let (dom, page_requests, all_requests) = open_in_chromium(chrome, work, report, "");
+    let laid_out: usize = dom
+        .split("data-figures-ok=\"")
+        .nth(1)
+        .and_then(|r| r.split('"').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("the report's self-check did not run; DOM starts {}", &dom[..dom.len().min(400)]));
+    assert_eq!(laid_out, n, "only {laid_out} of {n} figures laid out with content");
+    assert!(page_requests.is_empty(), "requests left report.html: {page_requests:?}");
+    all_requests
+}
+
 #[test]
 fn the_matrix_alone_draws_its_report_without_the_sections_it_skipped() {
     let d = tmp("paper-skip");
@@ -129,23 +160,10 @@ fn the_matrix_alone_draws_its_report_without_the_sections_it_skipped() {
         assert!(!html.contains(gone), "report.html still has {gone:?}");
     }
     assert!(html.contains("Sections left out") && html.contains("id=\"explore-data\""));
-    let n: usize =
-        html.split("data-figures=\"").nth(1).and_then(|r| r.split('"').next()).and_then(|v| v.parse().ok()).unwrap();
+    let n = summary_figures(&html);
     assert!(n >= 3, "{n} summary figures in the report");
-    let Some(chrome) = chromium() else {
-        assert!(std::env::var_os("CI").is_none(), "chromium is missing in CI: .ci/run must install it");
-        eprintln!("SKIPPED the browser half: no chromium on PATH (apt-get install chromium)");
-        return;
-    };
-    let (dom, page_requests, _) = open_in_chromium(&chrome, &d.join("report"), &out.join("report.html"), "");
-    let laid_out: usize = dom
-        .split("data-figures-ok=\"")
-        .nth(1)
-        .and_then(|r| r.split('"').next())
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| panic!("the report's self-check did not run; DOM starts {}", &dom[..dom.len().min(400)]));
-    assert_eq!(laid_out, n, "only {laid_out} of {n} figures laid out with content");
-    assert!(page_requests.is_empty(), "requests left report.html: {page_requests:?}");
+    let Some(chrome) = chromium_in_ci() else { return };
+    assert_laid_out(&chrome, &d.join("report"), &out.join("report.html"), n);
 }
 
 #[test]
@@ -171,29 +189,15 @@ fn paper_figures_and_report_open_in_headless_chromium() {
     for bad in ["src=\"http", "href=\"http", "url(http", "@import", "<link", "<img src=\"/", "<script src"] {
         assert!(!html.contains(bad), "report.html references outside: {bad}");
     }
-    let n: usize =
-        html.split("data-figures=\"").nth(1).and_then(|r| r.split('"').next()).and_then(|v| v.parse().ok()).unwrap();
+    let n = summary_figures(&html);
     assert!(n >= 5, "{n} summary figures in the report");
     // The flights are embedded once, compactly, not as dozens of SVG copies.
     let mb = html.len() as f64 / 1e6;
     assert!(mb < 6.0, "report.html is {mb:.1} MB");
     assert!(html.contains("id=\"explore-data\"") && html.contains("<nav class=\"toc\">"));
-    let Some(chrome) = chromium() else {
-        // .ci/run installs Debian's chromium; elsewhere say so loudly.
-        assert!(std::env::var_os("CI").is_none(), "chromium is missing in CI: .ci/run must install it");
-        eprintln!("SKIPPED the browser half: no chromium on PATH (apt-get install chromium)");
-        return;
-    };
-    let (dom, page_requests, all_requests) = open_in_chromium(&chrome, &d.join("report"), &out.join("report.html"), "");
-    let laid_out: usize = dom
-        .split("data-figures-ok=\"")
-        .nth(1)
-        .and_then(|r| r.split('"').next())
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| panic!("the report's self-check did not run; DOM starts {}", &dom[..dom.len().min(400)]));
-    assert_eq!(laid_out, n, "only {laid_out} of {n} figures laid out with content");
-    assert!(page_requests.is_empty(), "requests left report.html: {page_requests:?}");
-    eprintln!("report.html: {mb:.2} MB, {laid_out} figures laid out; the page made no network request ({all_requests} browser-internal ones ignored)");
+    let Some(chrome) = chromium_in_ci() else { return };
+    let all_requests = assert_laid_out(&chrome, &d.join("report"), &out.join("report.html"), n);
+    eprintln!("report.html: {mb:.2} MB, {n} figures laid out; the page made no network request ({all_requests} browser-internal ones ignored)");
     // Act like a person (explore.js's #selftest): zoom by dragging across a chart, hide a flight
     // by its legend entry, move the time slider, rotate the 3-D view, the log |e| and t > t_s views.
     let (dom, requests, _) = open_in_chromium(&chrome, &d.join("person"), &out.join("report.html"), "#selftest");
