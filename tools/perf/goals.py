@@ -8,8 +8,10 @@ reads the *gauge* before and after: the same 100 s design-model BSC flight
 is calm and 55-66 ms when other tenants load it. A verdict is taken on the measured figure as it
 is; the gauge says how far the hour was from calm, it never rescales a figure.
 
-    python3 tools/perf/goals.py                  # about 5 minutes here; Markdown on stdout
+    python3 tools/perf/goals.py                  # about 6.5 minutes here; Markdown on stdout
     python3 tools/perf/goals.py --rounds 3       # the CLI timings and the gauge, 3 rounds
+    python3 tools/perf/goals.py --wait-calm 36   # first wait (up to --wait-max-s) for a gauge
+                                                 # under 36 ms: a calm hour's verdicts
     PEERS_PYTHON=/tmp/rpy/bin/python python3 tools/perf/goals.py
         # also RotorPy side by side (python/benchmarks/compare.py in an environment holding the
         # bindings and RotorPy; without it that goal reads n/a)
@@ -122,9 +124,15 @@ def fmt(s):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=5, help="CLI runs per command (default 5)")
+    ap.add_argument("--wait-calm", type=float, metavar="MS",
+                    help="before measuring, read the gauge once a minute until it is under MS ms")
+    ap.add_argument("--wait-max-s", type=float, default=3600.0,
+                    help="give up waiting for a calm host after this many seconds and measure anyway (default 3600)")
     a = ap.parse_args()
     if a.rounds < 1:
         sys.exit("goals.py: --rounds must be at least 1")
+    if a.wait_calm is not None and not a.wait_calm > 0:
+        sys.exit("goals.py: --wait-calm takes the gauge's threshold in ms, a positive number (e.g. 36)")
 
     log("building (release)")
     run(["cargo", "build", "-q", "--release", "-p", "rotorlab-cli"])
@@ -134,6 +142,15 @@ def main():
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     load = lambda: open("/proc/loadavg").read().split()[0]  # noqa: E731
 
+    if a.wait_calm is not None:
+        deadline = time.monotonic() + a.wait_max_s
+        while True:
+            g = gauge(gauge_bin)
+            log(f"gauge {g * 1e3:.1f} ms (waiting for < {a.wait_calm} ms)")
+            if g * 1e3 < a.wait_calm or time.monotonic() > deadline:
+                break
+            time.sleep(60)
+        started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     log("gauge")
     g0, l0 = gauge(gauge_bin), load()
     log("benchmarks")
