@@ -12,9 +12,12 @@ is; the gauge says how far the hour was from calm, it never rescales a figure.
     python3 tools/perf/goals.py --rounds 3       # the CLI timings and the gauge, 3 rounds
     python3 tools/perf/goals.py --wait-calm 36   # first wait (up to --wait-max-s) for a gauge
                                                  # under 36 ms: a calm hour's verdicts
-    PEERS_PYTHON=/tmp/rpy/bin/python python3 tools/perf/goals.py
-        # also RotorPy side by side (python/benchmarks/compare.py in an environment holding the
-        # bindings and RotorPy; without it that goal reads n/a)
+    PEERS_PYTHON=/tmp/peers/bin/python python3 tools/perf/goals.py
+        # also the peers side by side (python/benchmarks/compare.py in an environment holding the
+        # bindings, RotorPy, scipy, scikit-fuzzy and pyfuzzylite; without it the RotorPy goal
+        # reads n/a). One that holds them all (numpy 1.x, for pyfuzzylite 8):
+        #   python3 -m venv /tmp/peers && /tmp/peers/bin/pip install "numpy<2" pyfuzzylite \
+        #       ./python rotorpy scikit-fuzzy packaging networkx
 
 Needs cargo and python3 only (standard library). The Arrow writer is built with the
 `rotorlab-experiment/arrow` feature for its benchmark only.
