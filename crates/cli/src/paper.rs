@@ -51,11 +51,10 @@ pub enum Section {
 }
 
 impl Section {
-    fn name(self) -> &'static str {
-        match self {
-            Section::Beyond => "beyond",
-            Section::Tuned => "tuned",
-        }
+    /// Its name on the command line (clap's, from the variant).
+    fn name(self) -> String {
+        use clap::ValueEnum;
+        self.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default()
     }
 
     /// What the section writes into the output folder.
@@ -258,7 +257,7 @@ fn skipped_md(skip: &[Section]) -> String {
     format!(
         "\n## Sections left out\n\nThis run skipped {} (`--skip {}`): any {} in this folder is an earlier run's, not this one's.\n",
         list(|s| format!("`{}`", s.name())).join(" and "),
-        list(|s| s.name().to_string()).join(","),
+        list(|s| s.name()).join(","),
         list(|s| s.files().to_string()).join(" or ")
     )
 }
@@ -279,10 +278,7 @@ fn write_figures(
     use rayon::prelude::*;
     let mut figs = compare::all(results, logs, envelopes, flight::MAX_POINTS);
     let duration_s = results.first().map_or(100.0, |r| r.scenario.duration_s);
-    let with_beyond = !beyond.0.is_empty();
-    if with_beyond {
-        figs.extend(compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::MAX_POINTS));
-    }
+    figs.extend(compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::MAX_POINTS));
     let sys = rotorlab::control::fbsc::load_system(None).map_err(|e| anyhow::anyhow!(e.to_string()))?;
     let fuzzy_figs = vec![
         ("fuzzy-surface".to_string(), fuzzy::surface(&sys, 120)?),
@@ -308,20 +304,19 @@ fn write_figures(
             // interactive views, their data embedded once (figures/explore.rs).
             let figs = compare::all(results, logs, envelopes, flight::REPORT_POINTS);
             let bars: Vec<_> = figs.into_iter().filter(|(s, _)| !s.starts_with("cmp-")).collect();
-            let mut sections = vec![("Figures: IAE and chattering per controller".to_string(), bars)];
-            if with_beyond {
-                let beyond_bars: Vec<_> =
-                    compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::REPORT_POINTS)
-                        .into_iter()
-                        .filter(|(s, _)| s == "beyond-bars")
-                        .collect();
-                sections
-                    .push(("Figures: beyond the paper, every contender on the rigid body".to_string(), beyond_bars));
-            }
-            sections.push((
-                "Figures: the paper's fuzzy system".to_string(),
-                vec![("fuzzy-surface".to_string(), fuzzy::surface(&sys, 60)?), fuzzy_figs[1].clone()],
-            ));
+            let beyond_bars: Vec<_> = compare::beyond(beyond.0, beyond.1, beyond.2, duration_s, flight::REPORT_POINTS)
+                .into_iter()
+                .filter(|(s, _)| s == "beyond-bars")
+                .collect();
+            // A section without figures (beyond, when `--skip beyond` flew no contender) is left out.
+            let sections = vec![
+                ("Figures: IAE and chattering per controller".to_string(), bars),
+                ("Figures: beyond the paper, every contender on the rigid body".to_string(), beyond_bars),
+                (
+                    "Figures: the paper's fuzzy system".to_string(),
+                    vec![("fuzzy-surface".to_string(), fuzzy::surface(&sys, 60)?), fuzzy_figs[1].clone()],
+                ),
+            ];
             let json = explore_json(results, binned, (beyond.0, beyond.1))?;
             report::html(
                 "rotorlab: Abro et al. (2022) reproduced",

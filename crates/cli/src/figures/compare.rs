@@ -196,6 +196,10 @@ pub fn beyond(
     points: usize,
 ) -> Vec<(String, Figure)> {
     use rotorlab_experiment::beyond::cells;
+    // No contender flew (`paper --skip beyond`): nothing to compare, no empty axes.
+    if rows.is_empty() {
+        return Vec::new();
+    }
     let groups: Vec<String> = cells().iter().map(|c| c.name()).collect();
     let labels: Vec<String> = contenders.iter().map(|c| c.label.clone()).collect();
     let all_cells = cells();

@@ -231,7 +231,8 @@ fn explore_section(json: &str) -> String {
     )
 }
 
-/// Writes the report: `sections` are (heading, figures) after the Markdown body; `explore` is
+/// Writes the report: `sections` are (heading, figures) after the Markdown body (one without
+/// figures is left out); `explore` is
 /// the interactive views' data (`explore::data_json`), `static_figures` the stems of the figure
 /// files in figures/ (listed, not inlined).
 pub fn html(
@@ -249,7 +250,7 @@ pub fn html(
         body.push_str(&explore_section(json));
     }
     let mut n = 0;
-    for (heading, figs) in sections {
+    for (heading, figs) in sections.iter().filter(|(_, figs)| !figs.is_empty()) {
         body.push_str(&format!("<h2>{}</h2>\n", esc(heading)));
         for (stem, f) in figs {
             let svg = responsive(&svg_string(f)?);
