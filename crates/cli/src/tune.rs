@@ -77,6 +77,16 @@ pub fn run(a: TuneArgs) -> Result<ExitCode> {
     let label = format!("{}-tuned", spec.contender.label);
     write_text(&out.join("best_contender.toml"), &report::tuned_contender_toml(&label, &r.best_scenario.controller))?;
     let md = report::tune_md(&spec, &r, wall);
+    for (name, bound, which) in r.at_bounds(&spec) {
+        eprintln!("warning: `{name}` ended at its {which} ({bound}): widen its range in {}", a.spec.display());
+    }
+    let invalid = r.invalid_evaluations();
+    if invalid > 0 {
+        eprintln!(
+            "warning: {invalid} of {} evaluations made a training scenario invalid and were not flown: parametrise the constraint (docs/tuning.md)",
+            r.history.len()
+        );
+    }
     write_text(&out.join("tune.md"), &md)?;
     if !a.no_figures {
         let costs: Vec<(f64, f64)> = r.history.iter().map(|e| (e.index as f64, e.cost.max(1e-300).log10())).collect();

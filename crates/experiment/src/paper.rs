@@ -194,12 +194,14 @@ pub fn switching(c: PaperController, s: &PaperSettings, control_period_s: f64) -
     match c {
         PaperController::Bsc => SwitchingConfig::Sgn,
         PaperController::BscSat => SwitchingConfig::Sat { boundary },
-        PaperController::Fbsc => {
-            let g = BscGains::default();
-            let (k, d) = (g.surface_gains(), g.deltas());
-            let tau = std::array::from_fn(|c| s.rate_fraction * (1.0 / k[c]).min(boundary[c] / d[c]));
-            SwitchingConfig::Fuzzy { boundary, rate_scale_s: Some(tau), system: None, rate_filter_s: 0.0 }
-        }
+        // tau_d = rho min(1/k, Phi/Delta) per channel, by `SwitchingConfig::rate_scales`.
+        PaperController::Fbsc => SwitchingConfig::Fuzzy {
+            boundary,
+            rate_scale_s: None,
+            rate_fraction: Some([s.rate_fraction; 4]),
+            system: None,
+            rate_filter_s: 0.0,
+        },
     }
 }
 

@@ -666,10 +666,12 @@ pub fn tune_history_csv(spec: &crate::tune::TuneSpec, h: &[crate::tune::Evaluati
     let mut head = vec!["evaluation".to_string(), "restart".into(), "generation".into()];
     head.extend(spec.parameters.iter().map(|p| p.name.clone()));
     head.push("cost".into());
+    head.push("valid".into());
     let rows = h.iter().map(|e| {
         let mut r = vec![e.index.to_string(), e.restart.to_string(), e.generation.to_string()];
         r.extend(e.values.iter().map(|v| v.to_string()));
         r.push(e.cost.to_string());
+        r.push((!e.invalid).to_string());
         r
     });
     csv_text(std::iter::once(head).chain(rows))
@@ -707,6 +709,24 @@ pub fn tune_md(spec: &crate::tune::TuneSpec, r: &crate::tune::TuneResult, wall_s
             sig(r.start_values[i]),
             sig(r.best_values[i])
         );
+    }
+    let _ = writeln!(
+        s,
+        "\nThe start is each parameter's `start` where the spec gives one, else the contender's own value at the parameter's first key, clamped into its range.\n"
+    );
+    let invalid = r.invalid_evaluations();
+    let _ = writeln!(
+        s,
+        "Invalid evaluations: {invalid} of {} (a point that makes a training scenario invalid is not flown and costs 2 x the divergence penalty){}",
+        r.history.len(),
+        if invalid > 0 {
+            ": the search space holds points the contender refuses; parametrise the coupled constraint (docs/tuning.md) so that every point is valid."
+        } else {
+            "."
+        }
+    );
+    for (name, bound, which) in r.at_bounds(spec) {
+        let _ = writeln!(s, "\n**Warning**: `{name}` ended at its {which} ({bound}): widen the range.");
     }
     let opt = |v: Option<f64>| v.map(sig).unwrap_or_else(|| "-".into());
     let _ = writeln!(s, "\n| cost | start | tuned |\n|---|---|---|");

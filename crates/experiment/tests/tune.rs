@@ -119,8 +119,9 @@ fn a_generation_evaluated_together_costs_what_each_point_does_alone() {
         let together = evaluate_all(&s, flights, &xs);
         assert_eq!(together.len(), xs.len());
         for (x, c) in xs.iter().zip(&together) {
-            assert_eq!(bits(c), bits(&alone(&s, flights, x)), "{x:?}");
-            assert_eq!(bits(c), bits(&evaluate(&s, flights, x)), "{x:?}");
+            let c = (c.cost, c.per_flight.clone());
+            assert_eq!(bits(&c), bits(&alone(&s, flights, x)), "{x:?}");
+            assert_eq!(bits(&c), bits(&evaluate(&s, flights, x)), "{x:?}");
         }
     }
     let text = std::fs::read_to_string(examples().join("tuned/pid.toml")).unwrap();
@@ -141,6 +142,32 @@ fn a_generation_evaluated_together_costs_what_each_point_does_alone() {
     let together = evaluate_all(&spec, &short, &xs);
     assert_eq!(together.len(), xs.len());
     for (x, c) in xs.iter().zip(&together) {
-        assert_eq!(bits(c), bits(&alone(&spec, &short, x)), "{x:?}");
+        assert_eq!(bits(&(c.cost, c.per_flight.clone())), bits(&alone(&spec, &short, x)), "{x:?}");
+    }
+}
+
+/// A candidate whose scenario is invalid takes no other candidate's flights: every point of a
+/// generation is credited with its own cost (today's bug: an eager `Option::and` handed every
+/// point after an invalid one its successor's cost), and the invalid one is counted.
+#[test]
+fn an_invalid_candidate_takes_no_other_candidates_cost() {
+    use rotorlab_experiment::tune::run::evaluate_all;
+    let (base, _) = spec(10);
+    // A linear range reaching below zero: vel_p_xy < 0 is refused by the PID's validation.
+    let text = std::fs::read_to_string(examples().join("tune_pid_step.toml"))
+        .unwrap()
+        .replace("min = 0.5\nmax = 10.0\nlog = true", "min = -0.5\nmax = 10.0\nlog = false");
+    let s = TuneSpec::from_toml_str(&text, &examples(), &contenders::defaults()).unwrap();
+    let n = s.parameters.len();
+    assert_eq!(n, base.parameters.len());
+    // Point 1 sets parameter 1 to -0.5 (invalid); the others are valid and all different.
+    let xs: Vec<Vec<f64>> = (0..5)
+        .map(|j| (0..n).map(|i| if j == 1 && i == 1 { 0.0 } else { 0.55 + 0.08 * j as f64 + 0.01 * i as f64 }).collect())
+        .collect();
+    assert!(s.scenario(&s.train[0], &xs[1]).is_err() && s.scenario(&s.train[0], &xs[2]).is_ok(), "the premise");
+    let together = evaluate_all(&s, &s.train, &xs);
+    for (j, (x, c)) in xs.iter().zip(&together).enumerate() {
+        assert_eq!(bits(&(c.cost, c.per_flight.clone())), bits(&alone(&s, &s.train, x)), "point {j}: {x:?}");
+        assert_eq!(c.invalid_flights, if j == 1 { s.train.len() } else { 0 }, "point {j}");
     }
 }

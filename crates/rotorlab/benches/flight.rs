@@ -37,6 +37,7 @@ fn fbsc() -> ControllerConfig {
     ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Fuzzy {
         boundary: rotorlab::control::backstepping::default_boundary(),
         rate_scale_s: None,
+        rate_fraction: None,
         system: None,
         rate_filter_s: 0.0,
     }))

@@ -22,6 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "fbsc" => ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Fuzzy {
             boundary: rotorlab::control::backstepping::default_boundary(),
             rate_scale_s: None,
+            rate_fraction: None,
             system: None,
             rate_filter_s: 0.0,
         })),

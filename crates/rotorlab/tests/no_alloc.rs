@@ -104,6 +104,7 @@ fn a_flight_allocates_nothing_per_step() {
             ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Fuzzy {
                 boundary: [0.2; 4],
                 rate_scale_s: None,
+                rate_fraction: None,
                 system: None,
                 rate_filter_s: 0.0,
             })),

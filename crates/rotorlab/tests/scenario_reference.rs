@@ -40,6 +40,7 @@ fn variants() -> Vec<Scenario> {
         ControllerConfig::Backstepping(BacksteppingConfig::with_switching(SwitchingConfig::Fuzzy {
             boundary: [0.1; 4],
             rate_scale_s: Some([0.001; 4]),
+            rate_fraction: None,
             system: Some("my.fis".into()),
             rate_filter_s: 0.0,
         })),

@@ -49,17 +49,32 @@ pub fn combine(c: Combine, costs: &[f64]) -> f64 {
 /// The cost of a point on a set of flights: (combined, per flight). The flights go to
 /// `evaluate_all` (side by side in lanes on all cores; the same numbers as one by one).
 pub fn evaluate(spec: &TuneSpec, flights: &[Scenario], x: &[f64]) -> (f64, Vec<f64>) {
-    evaluate_all(spec, flights, &[x.to_vec()]).pop().expect("one result per point")
+    let p = evaluate_all(spec, flights, &[x.to_vec()]).pop().expect("one result per point");
+    (p.cost, p.per_flight)
 }
 
-/// The costs of points on a set of flights: for each point (combined, per flight), flight k's
-/// cost that of `spec.scenario(&flights[k], x)` flown alone (`flight_cost`; a flight that cannot
-/// be built or flown costs twice the divergence penalty). The points' flights on one path fly
-/// side by side in lanes whatever the point, on all cores (`crate::flights`): a generation of
-/// candidates fills the lanes that one candidate's three flights per path could not.
-pub fn evaluate_all(spec: &TuneSpec, flights: &[Scenario], xs: &[Vec<f64>]) -> Vec<(f64, Vec<f64>)> {
+/// What a point costs on a set of flights.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointCost {
+    /// The per-flight costs combined (`spec.combine`).
+    pub cost: f64,
+    /// Flight k's cost.
+    pub per_flight: Vec<f64>,
+    /// Flights whose scenario the point made invalid (each costs twice the divergence penalty).
+    pub invalid_flights: usize,
+}
+
+/// The costs of points on a set of flights: for each point, flight k's cost that of
+/// `spec.scenario(&flights[k], x)` flown alone (`flight_cost`; a flight that cannot be built or
+/// flown costs twice the divergence penalty). The points' flights on one path fly side by side
+/// in lanes whatever the point, on all cores (`crate::flights`): a generation of candidates fills
+/// the lanes that one candidate's three flights per path could not.
+pub fn evaluate_all(spec: &TuneSpec, flights: &[Scenario], xs: &[Vec<f64>]) -> Vec<PointCost> {
     if flights.is_empty() {
-        return xs.iter().map(|_| (combine(spec.combine, &[]), Vec::new())).collect();
+        return xs
+            .iter()
+            .map(|_| PointCost { cost: combine(spec.combine, &[]), per_flight: Vec::new(), invalid_flights: 0 })
+            .collect();
     }
     let built: Vec<Option<Scenario>> =
         xs.iter().flat_map(|x| flights.iter().map(move |base| spec.scenario(base, x).ok())).collect();
@@ -71,14 +86,21 @@ pub fn evaluate_all(spec: &TuneSpec, flights: &[Scenario], xs: &[Vec<f64>]) -> V
     let mut flown = crate::flights::fly_each_result(&scs, rotorlab::Logging::Off, |i, r| Ok(cost(&scs[i], r)))
         .expect("`each` returns no error: every flight gets its cost")
         .into_iter();
+    // A flight was flown only for a scenario that was built: an invalid one takes no cost from
+    // `flown` (`and_then`, lazily; an eager `and` would hand every later point its successor's).
     let per: Vec<f64> = built
         .iter()
-        .map(|b| match b.as_ref().and(flown.next()) {
-            Some(c) => c,
-            None => 2.0 * spec.divergence_penalty,
-        })
+        .map(|b| b.as_ref().and_then(|_| flown.next()).unwrap_or(2.0 * spec.divergence_penalty))
         .collect();
-    per.chunks(flights.len()).map(|p| (combine(spec.combine, p), p.to_vec())).collect()
+    debug_assert!(flown.next().is_none(), "every flown cost is credited to its own point");
+    per.chunks(flights.len())
+        .zip(built.chunks(flights.len()))
+        .map(|(p, b)| PointCost {
+            cost: combine(spec.combine, p),
+            per_flight: p.to_vec(),
+            invalid_flights: b.iter().filter(|s| s.is_none()).count(),
+        })
+        .collect()
 }
 
 /// One evaluation, as history.csv records it.
@@ -90,6 +112,9 @@ pub struct Evaluation {
     /// Parameter values (not unit coordinates), in spec order.
     pub values: Vec<f64>,
     pub cost: f64,
+    /// The point made a training scenario invalid (it was not flown; its cost is the penalty).
+    #[serde(default)]
+    pub invalid: bool,
 }
 
 /// Progress of one generation.
@@ -179,14 +204,16 @@ pub fn tune_until(
         }
         generations += 1;
         let (xs, _) = st.ask();
-        let costs: Vec<f64> = evaluate_all(spec, &spec.train, &xs).into_iter().map(|(c, _)| c).collect();
-        for (x, c) in xs.iter().zip(&costs) {
+        let points = evaluate_all(spec, &spec.train, &xs);
+        let costs: Vec<f64> = points.iter().map(|p| p.cost).collect();
+        for (x, p) in xs.iter().zip(&points) {
             history.push(Evaluation {
                 index: history.len(),
                 restart: st.restart,
                 generation: st.generation,
                 values: spec.parameters.iter().zip(x).map(|(p, u)| p.value(*u)).collect(),
-                cost: *c,
+                cost: p.cost,
+                invalid: p.invalid_flights > 0,
             });
         }
         let (restart, generation) = (st.restart, st.generation);
@@ -227,6 +254,35 @@ pub fn tune_until(
         best_scenario_cost,
     }))
 }
+
+impl TuneResult {
+    /// Evaluations whose point made a training scenario invalid (flown at no cost but the penalty).
+    pub fn invalid_evaluations(&self) -> usize {
+        self.history.iter().filter(|e| e.invalid).count()
+    }
+
+    /// Tuned parameters that end within 1 % of their range's width of a bound: (name, the bound's
+    /// value, "min" or "max"). The optimum may lie outside the range: widen it.
+    pub fn at_bounds<'a>(&self, spec: &'a TuneSpec) -> Vec<(&'a str, f64, &'static str)> {
+        spec.parameters
+            .iter()
+            .zip(&self.best_unit)
+            .filter_map(|(p, u)| {
+                if *u <= AT_BOUND {
+                    Some((p.name.as_str(), p.min, "min"))
+                } else if *u >= 1.0 - AT_BOUND {
+                    Some((p.name.as_str(), p.max, "max"))
+                } else {
+                    None
+                }
+            })
+            .collect()
+    }
+}
+
+/// A tuned parameter this close to a bound, in unit coordinates (on the log scale where the
+/// search is), is reported as ending at it.
+pub const AT_BOUND: f64 = 0.01;
 
 /// The cost of a written scenario (best.toml) under the spec's weights: what `tune.md` reports
 /// for it.

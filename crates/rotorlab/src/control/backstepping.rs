@@ -119,10 +119,15 @@ pub enum SwitchingConfig {
         /// Boundary-layer width Phi per channel (z, phi, theta, psi).
         #[serde(default = "default_boundary")]
         boundary: [f64; 4],
-        /// Rate scale tau_d per channel, s; absent means rho / k per channel with the default rho
-        /// (k = k_z, k3, k7, k_psi), which keeps tau_d k < 1.
+        /// Rate scale tau_d per channel, s; absent means `rate_fraction` (or its default).
         #[serde(default)]
         rate_scale_s: Option<[f64; 4]>,
+        /// Rate scale as a fraction rho in (0, 1) of its stability limit per channel:
+        /// tau_d = rho min(1/k, Phi/Delta) (k = k_z, k3, k7, k_psi), so that both limits of
+        /// `rate_scales` hold by construction (a tuner searches this box, not `rate_scale_s`).
+        /// Absent (and no `rate_scale_s`): rho = 0.25 on every channel. Not with `rate_scale_s`.
+        #[serde(default)]
+        rate_fraction: Option<[f64; 4]>,
         /// A fuzzy system file (.fis, .fll, .fcl) with two inputs and one output on symmetric
         /// ranges; absent means the paper's 7x7 system as shipped. Relative to the working folder.
         #[serde(default)]
@@ -161,6 +166,22 @@ impl SwitchingConfig {
                 return Err(FieldError::new("rate_filter_s", format!("{rate_filter_s} must be >= 0 s (0: no filter)")));
             }
         }
+        if let SwitchingConfig::Fuzzy { rate_fraction: Some(f), rate_scale_s, .. } = self {
+            if rate_scale_s.is_some() {
+                return Err(FieldError::new(
+                    "rate_fraction",
+                    "give rate_scale_s (seconds) or rate_fraction (of the stability limit), not both",
+                ));
+            }
+            for (i, r) in f.iter().enumerate() {
+                if !(r.is_finite() && *r > 0.0 && *r < 1.0) {
+                    return Err(FieldError::new(
+                        format!("rate_fraction[{i}]"),
+                        format!("{r} must lie in (0, 1): tau_d = rate_fraction x min(1/k, Phi/Delta), one per channel z, phi, theta, psi"),
+                    ));
+                }
+            }
+        }
         if let SwitchingConfig::Fuzzy { rate_scale_s: Some(r), .. } = self {
             for (i, t) in r.iter().enumerate() {
                 if !(t.is_finite() && *t >= 0.0) {
@@ -181,13 +202,14 @@ impl SwitchingConfig {
     ///   term itself moves s by T Delta sw per period; the loop s[n+1] = (1 - a - b) s[n] + b s[n-1]
     ///   with b = tau_d Delta / Phi has a root outside the unit circle once b > 1).
     ///
-    /// Absent `rate_scale_s` means tau_d = rho min(1/k, Phi/Delta) with the default rho.
+    /// Absent `rate_scale_s` means tau_d = rho min(1/k, Phi/Delta) with rho `rate_fraction`
+    /// (default 0.25 per channel).
     pub fn rate_scales(&self, k: [f64; 4], delta: [f64; 4]) -> Result<[f64; 4], FieldError> {
-        let SwitchingConfig::Fuzzy { rate_scale_s, boundary, .. } = self else { return Ok([0.0; 4]) };
-        let rho = fbsc::DEFAULT_RATE_FRACTION;
+        let SwitchingConfig::Fuzzy { rate_scale_s, rate_fraction, boundary, .. } = self else { return Ok([0.0; 4]) };
+        let rho = rate_fraction.unwrap_or([fbsc::DEFAULT_RATE_FRACTION; 4]);
         let tau = rate_scale_s.unwrap_or(std::array::from_fn(|c| {
             let by_delta = if delta[c] > 0.0 { boundary[c] / delta[c] } else { f64::INFINITY };
-            rho * (1.0 / k[c]).min(by_delta)
+            rho[c] * (1.0 / k[c]).min(by_delta)
         }));
         for c in 0..4 {
             let ch = ["z", "phi", "theta", "psi"][c];
@@ -900,6 +922,7 @@ mod tests {
                 _ => SwitchingConfig::Fuzzy {
                     boundary: default_boundary(),
                     rate_scale_s: None,
+                    rate_fraction: None,
                     system: None,
                     rate_filter_s: 0.0,
                 },
