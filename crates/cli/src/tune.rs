@@ -76,7 +76,7 @@ pub fn run(a: TuneArgs) -> Result<ExitCode> {
     write_text(&out.join("best.toml"), &r.best_scenario.to_toml_string())?;
     let label = format!("{}-tuned", spec.contender.label);
     write_text(&out.join("best_contender.toml"), &report::tuned_contender_toml(&label, &r.best_scenario.controller))?;
-    let md = report::tune_md(&spec, &r, wall);
+    let md = report::tune_md(&spec, &r);
     for (name, bound, which) in r.at_bounds(&spec) {
         eprintln!("warning: `{name}` ended at its {which} ({bound}): widen its range in {}", a.spec.display());
     }
@@ -113,7 +113,7 @@ pub fn run(a: TuneArgs) -> Result<ExitCode> {
     }
     if !a.quiet {
         println!("{md}");
-        println!("wrote {}/best.toml, best_contender.toml, history.csv, tune.md", out.display());
+        println!("tuned in {wall:.1} s; wrote {}/best.toml, best_contender.toml, history.csv, tune.md", out.display());
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -677,17 +677,18 @@ pub fn tune_history_csv(spec: &crate::tune::TuneSpec, h: &[crate::tune::Evaluati
     csv_text(std::iter::once(head).chain(rows))
 }
 
-/// tune.md: the best parameters beside the start, training and test cost of both.
-pub fn tune_md(spec: &crate::tune::TuneSpec, r: &crate::tune::TuneResult, wall_s: f64) -> String {
+/// tune.md: the best parameters beside the start, training and test cost of both. A function of
+/// the spec and its files alone (no wall time), so that a committed tune.md is regenerated to
+/// the byte.
+pub fn tune_md(spec: &crate::tune::TuneSpec, r: &crate::tune::TuneResult) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Tuning `{}`\n", spec.contender.label);
     let _ = writeln!(
         s,
-        "CMA-ES with IPOP restarts, {} evaluations (each flies the {} training flights), seed {}, {:.1} s wall. Cost per flight: {} x IAE x+y+z + {} x ISE + {} x RMSE after t_s + {} x energy + {} x TV/s; a divergence costs {} x (2 - t/T); flights combined by {:?}.\n",
+        "CMA-ES with IPOP restarts, {} evaluations (each flies the {} training flights), seed {}. Cost per flight: {} x IAE x+y+z + {} x ISE + {} x RMSE after t_s + {} x energy + {} x TV/s; a divergence costs {} x (2 - t/T); flights combined by {:?}.\n",
         spec.budget,
         spec.train.len(),
         spec.seed,
-        wall_s,
         spec.cost.iae_xyz,
         spec.cost.ise_xyz,
         spec.cost.rmse_after,

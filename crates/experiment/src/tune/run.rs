@@ -70,6 +70,12 @@ pub struct PointCost {
 /// in lanes whatever the point, on all cores (`crate::flights`): a generation of candidates fills
 /// the lanes that one candidate's three flights per path could not.
 pub fn evaluate_all(spec: &TuneSpec, flights: &[Scenario], xs: &[Vec<f64>]) -> Vec<PointCost> {
+    let values: Vec<Vec<f64>> = xs.iter().map(|x| spec.values(x)).collect();
+    evaluate_values(spec, flights, &values)
+}
+
+/// `evaluate_all` of points given by their parameter values (`TuneSpec::values`).
+pub fn evaluate_values(spec: &TuneSpec, flights: &[Scenario], xs: &[Vec<f64>]) -> Vec<PointCost> {
     if flights.is_empty() {
         return xs
             .iter()
@@ -77,7 +83,7 @@ pub fn evaluate_all(spec: &TuneSpec, flights: &[Scenario], xs: &[Vec<f64>]) -> V
             .collect();
     }
     let built: Vec<Option<Scenario>> =
-        xs.iter().flat_map(|x| flights.iter().map(move |base| spec.scenario(base, x).ok())).collect();
+        xs.iter().flat_map(|v| flights.iter().map(move |base| spec.scenario_with(base, v).ok())).collect();
     let scs: Vec<Scenario> = built.iter().flatten().cloned().collect();
     let cost = |sc: &Scenario, r: Result<rotorlab::RunResult, _>| match r {
         Ok(r) => flight_cost(&spec.cost, spec.divergence_penalty, &r.flight.outcome, &r.metrics, sc.duration_s),
@@ -231,20 +237,21 @@ pub fn tune_until(
         });
     }
     let best_unit = st.best_x.clone();
-    let value = |x: &[f64]| -> Vec<f64> { spec.parameters.iter().zip(x).map(|(p, u)| p.value(*u)).collect() };
-    let (train_cost_start, _) = evaluate(spec, &spec.train, &x0);
-    let (train_cost_best, _) = evaluate(spec, &spec.train, &best_unit);
+    // The start flies the parameters' start values exactly: the contender as it is shipped.
+    let (start, best) = (spec.start_values(), spec.values(&best_unit));
+    let cost_on = |flights: &[Scenario], v: &[f64]| evaluate_values(spec, flights, &[v.to_vec()]).remove(0).cost;
+    let (train_cost_start, train_cost_best) = (cost_on(&spec.train, &start), cost_on(&spec.train, &best));
     let (test_cost_best, test_cost_start) = if spec.test.is_empty() {
         (None, None)
     } else {
-        (Some(evaluate(spec, &spec.test, &best_unit).0), Some(evaluate(spec, &spec.test, &x0).0))
+        (Some(cost_on(&spec.test, &best)), Some(cost_on(&spec.test, &start)))
     };
-    let best_scenario = spec.scenario(&spec.train[0], &best_unit).map_err(RunError::Input)?;
-    let best_scenario_cost = evaluate(spec, &spec.train[..1], &best_unit).0;
+    let best_scenario = spec.scenario_with(&spec.train[0], &best).map_err(RunError::Input)?;
+    let best_scenario_cost = cost_on(&spec.train[..1], &best);
     Ok(Some(TuneResult {
         history,
-        start_values: value(&x0),
-        best_values: value(&best_unit),
+        start_values: start,
+        best_values: best,
         best_unit,
         train_cost_best,
         train_cost_start,

@@ -286,17 +286,31 @@ impl TuneSpec {
             sigma0: raw.sigma0,
         };
         // The starting point must make valid scenarios.
-        let x0: Vec<f64> = spec.parameters.iter().map(|p| p.unit(p.start)).collect();
-        spec.scenario(&spec.train[0], &x0)
+        spec.scenario_with(&spec.train[0], &spec.start_values())
             .map_err(|e| FieldError::new("parameter", format!("the starting point: {e}")))?;
         Ok(spec)
     }
 
     /// `base` flown by the contender with the parameters at `x` (unit cube).
     pub fn scenario(&self, base: &Scenario, x: &[f64]) -> Result<Scenario, String> {
+        self.scenario_with(base, &self.values(x))
+    }
+
+    /// The parameter values at `x` (unit cube), in spec order.
+    pub fn values(&self, x: &[f64]) -> Vec<f64> {
+        self.parameters.iter().zip(x).map(|(p, u)| p.value(*u)).collect()
+    }
+
+    /// The start: each parameter's `start` exactly (not round-tripped through the unit cube).
+    pub fn start_values(&self) -> Vec<f64> {
+        self.parameters.iter().map(|p| p.start).collect()
+    }
+
+    /// `base` flown by the contender with the parameters at `values`.
+    pub fn scenario_with(&self, base: &Scenario, values: &[f64]) -> Result<Scenario, String> {
         let mut v = contender_value(base, &self.contender);
-        for (p, u) in self.parameters.iter().zip(x) {
-            let val = p.value(*u);
+        for (p, val) in self.parameters.iter().zip(values) {
+            let val = *val;
             for path in &p.paths {
                 set_path(&mut v, path, toml::Value::Float(val))?;
             }
