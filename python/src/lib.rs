@@ -295,7 +295,9 @@ impl PyFlight {
         }
         Ok(d)
     }
-    /// Every metric (as metrics.json holds them).
+    /// Every metric (as metrics.json holds them), with how the flight ended: `complete` (False
+    /// when it diverged: its integrals then cover a shorter time and are not comparable with a
+    /// whole flight's), `outcome` ("flew" / "diverged"), `diverged_at_s` and `reason`.
     #[getter]
     fn metrics(&self, py: Python<'_>) -> PyResult<PyObject> {
         json_to_py(py, &self.metrics_json)
@@ -336,7 +338,21 @@ impl PyFlight {
 }
 
 fn flight(r: rotorlab::RunResult) -> PyResult<PyFlight> {
-    let metrics_json = serde_json::to_string(&r.metrics).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    // The metrics say how the flight ended: a diverged flight's integrals cover a shorter time and
+    // must not be compared with a whole flight's ("complete": False, "outcome", "reason").
+    let mut m = serde_json::to_value(&r.metrics).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    if let Some(obj) = m.as_object_mut() {
+        let o = r.flight.outcome;
+        obj.insert("complete".into(), (!o.diverged()).into());
+        obj.insert("outcome".into(), o.kind().into());
+        obj.insert("diverged_at_s".into(), o.diverged_at_s().into());
+        let reason = match o {
+            rotorlab::sim::Outcome::Completed => serde_json::Value::Null,
+            rotorlab::sim::Outcome::Diverged { why, .. } => why.to_string().into(),
+        };
+        obj.insert("reason".into(), reason);
+    }
+    let metrics_json = m.to_string();
     Ok(PyFlight { outcome: r.flight.outcome, log: r.flight.log, metrics_json })
 }
 

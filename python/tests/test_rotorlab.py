@@ -73,7 +73,22 @@ def test_the_python_flight_equals_the_cli_flight_bit_for_bit(plant, tmp_path):
     import json
 
     m = json.loads((out / "metrics.json").read_text())["metrics"]
-    assert m == f.metrics
+    assert m == {k: v for k, v in f.metrics.items() if k not in OUTCOME_KEYS}
+    assert f.metrics["complete"] and f.metrics["outcome"] == "flew" and f.metrics["reason"] is None
+
+
+OUTCOME_KEYS = ("complete", "outcome", "diverged_at_s", "reason")
+
+
+def test_a_diverged_flights_metrics_say_so():
+    # BSC (sgn) at 10 ms on the rigid body tips over within about a second.
+    sc = short(plant="rigid_body")
+    sc.set("control_period_s", 0.01)
+    f = rotorlab.fly(sc)
+    assert f.diverged
+    m = f.metrics
+    assert m["complete"] is False and m["outcome"] == "diverged"
+    assert m["diverged_at_s"] == f.diverged_at_s and "tilt" in m["reason"]
 
 
 def test_log_every_thins_the_log_and_keeps_the_metrics():

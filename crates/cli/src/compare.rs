@@ -58,34 +58,57 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
         files += plot::save(f, &dir, stem)?.len();
     }
     // The table: metrics recomputed from each time series as written (a run written with
-    // output.every > 1 has fewer samples than it flew: its metrics.json is the exact one).
+    // output.every > 1 has fewer samples than it flew: its metrics.json is the exact one). A run
+    // that ended early is labelled with its outcome and never compared by a metric integrated
+    // over its shorter flight: its columns are blank, and a second table compares every run over
+    // the span all of them flew.
     let mut md = String::from("# Compared runs\n\n");
     md.push_str("| run | controller | plant | outcome | samples | IAE x+y+z (m s) | worst RMSE after t_s (m) | input energy | TV/s |\n|---|---|---|---|---|---|---|---|---|\n");
     let mut data = Vec::new();
-    for (label, sc, log) in &runs {
-        let m = rotorlab::metrics::compute(log, &rotorlab::run::metrics_config(sc));
+    let mut ends = Vec::new();
+    for ((label, sc, log), dir) in runs.iter().zip(&a.runs) {
         let end = log.samples.last().map_or(0.0, |s| s.t);
-        let outcome = if end + 0.5 * sc.control_period_s < sc.duration_s {
-            format!("ended at {end:.3} s of {} s", sc.duration_s)
-        } else {
-            "flew".to_string()
+        let recorded = rotorlab_experiment::run_folder::read_outcome(dir).map_err(|e| BadInput(e.to_string()))?;
+        let short = end + 0.5 * sc.control_period_s * (sc.output.every.max(1) as f64) < sc.duration_s;
+        let (outcome, complete) = match recorded {
+            Some(o) => (o.to_string(), !o.diverged()),
+            None if short => {
+                (format!("ended at {end:.3} s of {} s (no metrics.json: not compared)", sc.duration_s), false)
+            }
+            None => ("flew".to_string(), true),
         };
+        let m = rotorlab::metrics::compute(log, &rotorlab::run::metrics_config(sc));
         let settled = m.duration_s > m.settle_time_s;
+        let num = |v: f64, f: &dyn Fn(f64) -> String| if complete { f(v) } else { "-".to_string() };
         md.push_str(&format!(
-            "| {label} | {} | {} | {outcome} | {} | {:.4} | {} | {:.4e} | {:.4e} |\n",
+            "| {label} | {} | {} | {outcome} | {} | {} | {} | {} | {} |\n",
             sc.controller.label(),
-            match sc.plant.model {
-                rotorlab::scenario::PlantKind::Paper => "paper",
-                rotorlab::scenario::PlantKind::RigidBody => "rigid_body",
-            },
+            sc.plant.model.name(),
             log.samples.len(),
-            m.iae_xyz(),
-            if settled { format!("{:.4e}", m.worst_rmse_after_settle_m()) } else { "-".into() },
-            m.energy_total(),
-            m.tv_per_s_total()
+            num(m.iae_xyz(), &|v| format!("{v:.4}")),
+            if settled { num(m.worst_rmse_after_settle_m(), &|v| format!("{v:.4e}")) } else { "-".into() },
+            num(m.energy_total(), &|v| format!("{v:.4e}")),
+            num(m.tv_per_s_total(), &|v| format!("{v:.4e}")),
         ));
-        let diverged = (outcome != "flew").then_some(end);
-        data.push((label.clone(), explore::RunData::from_log(log, duration_s), diverged));
+        ends.push((end, complete));
+        data.push((label.clone(), explore::RunData::from_log(log, duration_s), (!complete).then_some(end)));
+    }
+    if ends.iter().any(|(_, c)| !c) {
+        let common = ends.iter().map(|e| e.0).fold(f64::INFINITY, f64::min);
+        md.push_str(&format!(
+            "\nA run ended early: its whole-flight metrics are left out above. Over the first {common:.3} s, which every run flew:\n\n| run | IAE x+y+z over [0, {common:.3}] s (m s) | input energy | TV/s |\n|---|---|---|---|\n"
+        ));
+        for (label, sc, log) in &runs {
+            let mut cut = log.clone();
+            cut.samples.retain(|s| s.t <= common);
+            let m = rotorlab::metrics::compute(&cut, &rotorlab::run::metrics_config(sc));
+            md.push_str(&format!(
+                "| {label} | {:.4} | {:.4e} | {:.4e} |\n",
+                m.iae_xyz(),
+                m.energy_total(),
+                m.tv_per_s_total()
+            ));
+        }
     }
     for n in &notes {
         md.push_str(&format!("\n- {n}\n"));

@@ -398,3 +398,37 @@ fn compare_overlays_written_runs() {
     let (_, err) = run_expect(&["compare", ra.to_str().unwrap(), d.join("nope").to_str().unwrap()], 2);
     assert!(err.contains("scenario.toml"), "{err}");
 }
+
+/// `compare` labels a diverged run with its outcome and reason and never sets its whole-flight
+/// metrics (integrated over a shorter time) beside a full flight's; a table over the span every
+/// run flew compares them like for like (issue 35, defect 3).
+#[test]
+fn compare_never_ranks_a_diverged_run_by_its_shorter_integrals() {
+    let d = tmp("compare-diverged");
+    let base = default_scenario()
+        .replace("duration_s = 100.0", "duration_s = 5.0")
+        .replace("settle_time_s = 10.0", "settle_time_s = 2.0");
+    let ok = write(&d, "ok.toml", &base);
+    // BSC (sgn) at 10 ms on the rigid body tips over near 1.2 s.
+    let bad = write(
+        &d,
+        "bad.toml",
+        &base
+            .replace("control_period_s = 0.001", "control_period_s = 0.01")
+            .replace("model = \"paper\" ", "model = \"rigid_body\" "),
+    );
+    let (ok_dir, bad_dir, out) = (d.join("ok"), d.join("bad"), d.join("cmp"));
+    run_expect(&["run", "-q", "--no-figures", "--out", ok_dir.to_str().unwrap(), ok.to_str().unwrap()], 0);
+    run_expect(&["run", "-q", "--no-figures", "--out", bad_dir.to_str().unwrap(), bad.to_str().unwrap()], 1);
+    let (so, _) = run_expect(
+        &["compare", "--out", out.to_str().unwrap(), ok_dir.to_str().unwrap(), bad_dir.to_str().unwrap()],
+        0,
+    );
+    let row = |label: &str| so.lines().find(|l| l.starts_with(&format!("| {label} |"))).unwrap().to_string();
+    let bad_row = row("bad");
+    assert!(bad_row.contains("diverged at") && bad_row.contains("tilt"), "{bad_row}");
+    let cells: Vec<&str> = bad_row.split('|').map(str::trim).collect();
+    assert_eq!(cells[6..10], ["-", "-", "-", "-"], "a diverged run's whole-flight metrics are left out: {bad_row}");
+    assert!(row("ok").contains("| flew |"), "{}", row("ok"));
+    assert!(so.contains("which every run flew"), "the common-span table: {so}");
+}

@@ -45,6 +45,9 @@ fn committed_tuned_contenders_regenerate_bit_for_bit() {
         joined.push_str(&read(&dir.join("best_contender.toml")));
         joined.push('\n');
     }
-    assert!(joined == read(&tuned().join("contenders.toml")), "contenders.toml is not the join of results/*/best_contender.toml");
+    assert!(
+        joined == read(&tuned().join("contenders.toml")),
+        "contenders.toml is not the join of results/*/best_contender.toml"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }

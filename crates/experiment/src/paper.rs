@@ -109,18 +109,12 @@ pub const DISTURBED: [bool; 2] = [false, true];
 
 /// Short name of a plant in run ids ("paper", "rigid").
 pub fn plant_tag(p: PlantKind) -> &'static str {
-    match p {
-        PlantKind::Paper => "paper",
-        PlantKind::RigidBody => "rigid",
-    }
+    p.tag()
 }
 
 /// Name of a plant in tables ("design model", "rigid body").
 pub fn plant_title(p: PlantKind) -> &'static str {
-    match p {
-        PlantKind::Paper => "design model",
-        PlantKind::RigidBody => "rigid body",
-    }
+    p.title()
 }
 
 /// Altitude of the circle, m.
@@ -291,7 +285,7 @@ pub struct RatioEvidence {
     pub what: &'static str,
     /// FBSC / other per pair where both flew (< 1 favours FBSC).
     pub ratios: Vec<f64>,
-    /// Pairs won by FBSC (ratio below 1, or only the other diverged) and lost.
+    /// Pairs where both flew won by FBSC (ratio below 1) and lost.
     pub better: usize,
     pub worse: usize,
     /// Pairs where only the other controller diverged, only FBSC, both.
@@ -370,11 +364,13 @@ fn ratio_verdict(
             (true, true) => e.both_diverged += 1,
         }
     }
-    e.better = e.ratios.iter().filter(|r| **r < 1.0).count() + e.only_other_diverged;
-    e.worse = e.ratios.iter().filter(|r| **r >= 1.0).count() + e.only_fbsc_diverged;
-    let verdict = if e.worse == 0 && e.better > 0 {
+    // Wins and losses only where both flew: a cell where one diverged says nothing about the
+    // metric (it is counted apart). A claim holds only if FBSC never diverged where BSC flew.
+    e.better = e.ratios.iter().filter(|r| **r < 1.0).count();
+    e.worse = e.ratios.iter().filter(|r| **r >= 1.0).count();
+    let verdict = if e.worse == 0 && e.better > 0 && e.only_fbsc_diverged == 0 {
         Verdict::Holds
-    } else if e.better == 0 {
+    } else if e.better == 0 && e.worse > 0 {
         Verdict::DoesNotHold
     } else {
         Verdict::Mixed

@@ -153,10 +153,7 @@ pub fn paper_summary_csv(rs: &[CaseResult]) -> String {
             Outcome::Completed => String::new(),
             Outcome::Diverged { why, .. } => why.to_string(),
         };
-        let plant = match r.case.plant {
-            PlantKind::Paper => "paper",
-            PlantKind::RigidBody => "rigid_body",
-        };
+        let plant = r.case.plant.name();
         let mut row = vec![
             r.case.id(),
             plant.to_string(),
@@ -322,21 +319,22 @@ pub fn evidence_text(e: &Evidence) -> String {
 fn ratio_text(r: &RatioEvidence) -> String {
     let (lo, hi) = r.range();
     let mut d = format!(
-        "{}, FBSC / BSC over {} pairs where both flew: median {} (range {} to {}); FBSC better in {}, worse in {}",
+        "{}, FBSC / BSC over the {} pairs where both flew: median {} (range {} to {}); FBSC better in {} of {}, worse in {} of {}",
         r.what,
         r.ratios.len(),
         sig(r.median()),
         sig(lo),
         sig(hi),
         r.better,
-        r.worse
+        r.ratios.len(),
+        r.worse,
+        r.ratios.len()
     );
-    if r.only_other_diverged + r.only_fbsc_diverged + r.both_diverged > 0 {
-        d.push_str(&format!(
-            "; only BSC diverged in {}, only FBSC in {}, both in {}",
-            r.only_other_diverged, r.only_fbsc_diverged, r.both_diverged
-        ));
-    }
+    // Divergences are their own count, never a win or a loss of the metric.
+    d.push_str(&format!(
+        ". Divergences (not counted above): only BSC in {}, only FBSC in {}, both in {}",
+        r.only_other_diverged, r.only_fbsc_diverged, r.both_diverged
+    ));
     d
 }
 

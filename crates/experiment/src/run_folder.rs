@@ -154,3 +154,32 @@ pub fn read_run(dir: &Path) -> Result<(Scenario, FlightLog), RunError> {
     let log = timeseries::read_csv(std::io::BufReader::new(f), &ts.display().to_string(), sc.control_period_s)?;
     Ok((sc, log))
 }
+
+/// Largest metrics.json `read_outcome` reads, bytes (one is a few kB).
+pub const MAX_METRICS_JSON_BYTES: u64 = 16 << 20;
+
+/// How a written run ended, from its metrics.json: `None` when the folder has none (then only its
+/// log's length tells).
+pub fn read_outcome(dir: &Path) -> Result<Option<Outcome>, RunError> {
+    #[derive(serde::Deserialize)]
+    struct Only {
+        #[serde(flatten)]
+        outcome: Outcome,
+    }
+    let p = dir.join("metrics.json");
+    let meta = match std::fs::metadata(&p) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(RunError::io(&p, e)),
+    };
+    if !meta.is_file() || meta.len() > MAX_METRICS_JSON_BYTES {
+        return Err(RunError::Input(format!(
+            "{}: not a regular file of at most {MAX_METRICS_JSON_BYTES} bytes (is this a folder written by `rotorlab run`?)",
+            p.display()
+        )));
+    }
+    let text = std::fs::read_to_string(&p).map_err(|e| RunError::io(&p, e))?;
+    let o: Only = serde_json::from_str(&text)
+        .map_err(|e| RunError::Input(format!("{}: no outcome a `rotorlab run` wrote ({e})", p.display())))?;
+    Ok(Some(o.outcome))
+}

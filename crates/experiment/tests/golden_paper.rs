@@ -131,3 +131,26 @@ fn the_design_model_cells_match_the_pre_redesign_numbers_to_rounding() {
     }
     println!("design model: worst relative change against v1 {worst:e}");
 }
+
+/// Section (d) counts wins and losses only over pairs where both flew; a cell where only one
+/// diverged is its own count, never a win (issue 35, defect 4: "FBSC better in 5, worse in 3 over
+/// 5 pairs"). The 3 s matrix has cells where only BSC diverges (the rigid body at 10 ms).
+#[test]
+fn the_verdicts_count_wins_only_where_both_flew() {
+    use rotorlab_experiment::paper::{Evidence, Verdict};
+    let settings = PaperSettings { duration_s: 3.0, ..PaperSettings::default() };
+    let results = paper::run_cases(&paper::matrix(), &settings, |_, _| Ok(())).unwrap();
+    let mut divergences = 0;
+    for v in paper::verdicts(&results) {
+        if let Evidence::Ratios(e) = &v.evidence {
+            assert_eq!(e.better + e.worse, e.ratios.len(), "{}: wins and losses over the pairs both flew", v.claim);
+            divergences += e.only_other_diverged + e.only_fbsc_diverged + e.both_diverged;
+            if e.only_fbsc_diverged > 0 {
+                assert_ne!(v.verdict, Verdict::Holds, "{}: FBSC diverged where BSC flew", v.claim);
+            }
+            let text = report::evidence_text(&v.evidence);
+            assert!(text.contains("Divergences (not counted above)"), "{text}");
+        }
+    }
+    assert!(divergences > 0, "the premise: some pair has a divergence");
+}

@@ -162,7 +162,9 @@ fn an_invalid_candidate_takes_no_other_candidates_cost() {
     assert_eq!(n, base.parameters.len());
     // Point 1 sets parameter 1 to -0.5 (invalid); the others are valid and all different.
     let xs: Vec<Vec<f64>> = (0..5)
-        .map(|j| (0..n).map(|i| if j == 1 && i == 1 { 0.0 } else { 0.55 + 0.08 * j as f64 + 0.01 * i as f64 }).collect())
+        .map(|j| {
+            (0..n).map(|i| if j == 1 && i == 1 { 0.0 } else { 0.55 + 0.08 * j as f64 + 0.01 * i as f64 }).collect()
+        })
         .collect();
     assert!(s.scenario(&s.train[0], &xs[1]).is_err() && s.scenario(&s.train[0], &xs[2]).is_ok(), "the premise");
     let together = evaluate_all(&s, &s.train, &xs);

@@ -94,10 +94,8 @@ pub fn evaluate_values(spec: &TuneSpec, flights: &[Scenario], xs: &[Vec<f64>]) -
         .into_iter();
     // A flight was flown only for a scenario that was built: an invalid one takes no cost from
     // `flown` (`and_then`, lazily; an eager `and` would hand every later point its successor's).
-    let per: Vec<f64> = built
-        .iter()
-        .map(|b| b.as_ref().and_then(|_| flown.next()).unwrap_or(2.0 * spec.divergence_penalty))
-        .collect();
+    let per: Vec<f64> =
+        built.iter().map(|b| b.as_ref().and_then(|_| flown.next()).unwrap_or(2.0 * spec.divergence_penalty)).collect();
     debug_assert!(flown.next().is_none(), "every flown cost is credited to its own point");
     per.chunks(flights.len())
         .zip(built.chunks(flights.len()))

@@ -36,6 +36,32 @@ pub enum PlantKind {
     RigidBody,
 }
 
+impl PlantKind {
+    /// The scenario's spelling (`plant.model`): "paper", "rigid_body".
+    pub fn name(self) -> &'static str {
+        match self {
+            PlantKind::Paper => "paper",
+            PlantKind::RigidBody => "rigid_body",
+        }
+    }
+
+    /// Short name in run ids: "paper", "rigid".
+    pub fn tag(self) -> &'static str {
+        match self {
+            PlantKind::Paper => "paper",
+            PlantKind::RigidBody => "rigid",
+        }
+    }
+
+    /// Name in tables: "design model", "rigid body".
+    pub fn title(self) -> &'static str {
+        match self {
+            PlantKind::Paper => "design model",
+            PlantKind::RigidBody => "rigid body",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct PlantConfig {

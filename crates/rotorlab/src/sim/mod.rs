@@ -31,7 +31,7 @@ impl Default for DivergenceLimits {
 }
 
 /// Why a flight ended early.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "reason", rename_all = "snake_case")]
 pub enum Divergence {
     /// A NaN or infinity in the state or the command.
@@ -60,7 +60,7 @@ impl std::fmt::Display for Divergence {
 }
 
 /// How a flight ended.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "outcome", rename_all = "snake_case")]
 pub enum Outcome {
     Completed,
