@@ -13,7 +13,7 @@ se3 = rotorlab.Scenario.default()
 se3.set("plant.model", "rigid_body")
 se3.set("controller", {"kind": "se3"})
 # Started on the reference: from rest 1 m off it, RotorPy's exact allocation clips the rotors
-# (the law asks a yaw moment 50x their authority) and its flight diverges (docs/controllers.md).
+# (the law asks a yaw moment 5.7x their authority at hover thrust) and its flight diverges (docs/controllers.md).
 se3.set("initial", "on_reference")
 rigid = rotorlab.fly(se3)
 print(bsc, rigid, sep="\n")

@@ -18,8 +18,8 @@ and velocity of the reference, attitude along a + g e3, body rates from the jerk
 control period.
 
 Why on the reference: from rest 1 m off it, the SE(3) law asks this vehicle for a 0.6 N m yaw
-moment at t = 0 (the desired frame's heading error), about 50x what its rotors can give (k_m /
-k_f = 1.25 cm). rotorlab's mixer lets yaw yield first and keeps thrust and tilt; RotorPy inverts
+moment at t = 0 (the desired frame's heading error), about 5.7x what its rotors give at hover thrust (m g k_m /
+k_f with k_m / k_f = 1.336 cm). rotorlab's mixer lets yaw yield first and keeps thrust and tilt; RotorPy inverts
 the allocation exactly and clips each rotor, which corrupts roll and pitch, and its flight
 diverges within 1 s. That is a difference of allocation, not of the control law, which is what
 this checks.

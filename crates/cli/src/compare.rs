@@ -63,7 +63,7 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
     // over its shorter flight: its columns are blank, and a second table compares every run over
     // the span all of them flew.
     let mut md = String::from("# Compared runs\n\n");
-    md.push_str("| run | controller | plant | outcome | samples | IAE x+y+z (m s) | worst RMSE after t_s (m) | input energy | TV/s |\n|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| run | controller | plant | outcome | samples | IAE x+y+z (m s) | worst RMSE after t_s (m) | input energy | TV/s | steady oscillation after t_s |\n|---|---|---|---|---|---|---|---|---|---|\n");
     let mut data = Vec::new();
     let mut ends = Vec::new();
     for ((label, sc, log), dir) in runs.iter().zip(&a.runs) {
@@ -80,8 +80,27 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
         let m = rotorlab::metrics::compute(log, &rotorlab::run::metrics_config(sc));
         let settled = m.duration_s > m.settle_time_s;
         let num = |v: f64, f: &dyn Fn(f64) -> String| if complete { f(v) } else { "-".to_string() };
+        let lc = rotorlab::limit_cycle::detect(
+            log,
+            &rotorlab::limit_cycle::LimitCycleConfig::after(sc.metrics.settle_time_s),
+        );
+        let osc = if !complete || !settled {
+            "-".to_string()
+        } else {
+            let rotor = lc.rotor_speed.map_or(String::new(), |r| {
+                format!("; rotors {:.1} % at {:.2} Hz", 100.0 * r.amplitude, r.frequency_hz)
+            });
+            format!(
+                "{}roll/pitch {:.2} deg at {:.2} Hz; yaw error {:.2} deg at {:.2} Hz{rotor}",
+                if lc.oscillates { "**limit cycle**: " } else { "" },
+                lc.attitude.amplitude.to_degrees(),
+                lc.attitude.frequency_hz,
+                lc.yaw.amplitude.to_degrees(),
+                lc.yaw.frequency_hz
+            )
+        };
         md.push_str(&format!(
-            "| {label} | {} | {} | {outcome} | {} | {} | {} | {} | {} |\n",
+            "| {label} | {} | {} | {outcome} | {} | {} | {} | {} | {} | {osc} |\n",
             sc.controller.label(),
             sc.plant.model.name(),
             log.samples.len(),

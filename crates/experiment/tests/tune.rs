@@ -173,3 +173,22 @@ fn an_invalid_candidate_takes_no_other_candidates_cost() {
         assert_eq!(c.invalid_flights, if j == 1 { s.train.len() } else { 0 }, "point {j}");
     }
 }
+
+/// The start of each committed tuning is the contender as shipped: its test cost (tune.md's
+/// "start" column) is section (f)'s "default" row, bit for bit, and the spec's cost and penalty are
+/// the section's (issue 35, item 2: "say what the start point is exactly").
+#[test]
+fn each_tunings_start_is_section_f_default_row() {
+    use rotorlab_experiment::tune::run::evaluate_values;
+    use rotorlab_experiment::tuned;
+    let rows = tuned::run().unwrap();
+    for c in tuned::TUNED {
+        let dir = examples().join("tuned");
+        let text = std::fs::read_to_string(dir.join(format!("{c}.toml"))).unwrap();
+        let spec = TuneSpec::from_toml_str(&text, &dir, &contenders::defaults()).unwrap();
+        assert_eq!((spec.cost, spec.divergence_penalty), (tuned::COST, tuned::PENALTY), "{c}");
+        let start = evaluate_values(&spec, &spec.test, &[spec.start_values()]).remove(0).cost;
+        let row = rows.iter().find(|r| r.contender == c && !r.tuned).unwrap();
+        assert_eq!(start.to_bits(), row.mean_cost.to_bits(), "{c}: start {start} vs default row {}", row.mean_cost);
+    }
+}

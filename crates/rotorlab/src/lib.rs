@@ -14,6 +14,7 @@ pub mod disturbance;
 pub mod error;
 pub mod feasibility;
 pub mod lanes;
+pub mod limit_cycle;
 pub mod metrics;
 pub mod ode;
 pub mod plant;
