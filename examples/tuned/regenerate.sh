@@ -16,5 +16,5 @@ for c in bsc_sat fbsc pid se3 stsmc; do
   cat "$out/$c/best_contender.toml" >> examples/tuned/contenders.toml.new
   echo >> examples/tuned/contenders.toml.new
 done
-{ echo "# Tuned by examples/tuned/regenerate.sh (CMA-ES, 150 evaluations each on the same training flights)."; cat examples/tuned/contenders.toml.new; } > examples/tuned/contenders.toml
+{ echo "# Tuned by examples/tuned/regenerate.sh (CMA-ES, 600 evaluations each on the same training battery)."; cat examples/tuned/contenders.toml.new; } > examples/tuned/contenders.toml
 rm examples/tuned/contenders.toml.new

@@ -2,6 +2,7 @@
 //! design lives here: flights come from `rotorlab`, campaigns and their tables from
 //! `rotorlab-experiment`.
 
+mod battery;
 mod campaign;
 mod compare;
 mod figures;
@@ -49,6 +50,9 @@ enum Command {
         /// The scenario (TOML).
         file: std::path::PathBuf,
     },
+    /// Every contender on a benchmark battery (docs/battery.md): per-condition and aggregated
+    /// metrics with 95 % intervals, the Pareto front and rankings under several weightings.
+    Battery(battery::BatteryArgs),
     /// The paper's helix on the rigid body under each unmodelled factor alone (wind, turbulence,
     /// gust, payload, rotor loss, mismatch, sensing, actuation): robustness.md and .csv.
     Robustness(campaign::RobustnessArgs),
@@ -99,6 +103,7 @@ fn main() -> ExitCode {
         Command::Paper(a) => paper::run(a),
         Command::Plot { run_dir } => run::plot(&run_dir),
         Command::Compare(a) => compare::run(a),
+        Command::Battery(a) => battery::run(a),
         Command::Robustness(a) => campaign::robustness(a),
         Command::Sweep(a) => campaign::sweep_cmd(a),
         Command::Merge(a) => campaign::merge_cmd(a),

@@ -166,9 +166,9 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         },
         || {
             if fly_tuned {
-                rotorlab_experiment::tuned::run_each(|label| progress.inc(&format!("tuned {label}")))
+                rotorlab_experiment::tuned::run_each(|label| progress.inc(&format!("tuned {label}"))).map(Some)
             } else {
-                Ok(Vec::new())
+                Ok(None)
             }
         },
     );
@@ -181,7 +181,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let sat = paper::fbsc_vs_sat(&results);
     let (beyond_md, beyond_csv) =
         if fly_beyond { report::beyond_md_csv(&rows, &standings) } else { Default::default() };
-    let (tuned_md, tuned_csv) = if fly_tuned { report::tuned_md_csv(&tuned_rows) } else { Default::default() };
+    let (tuned_md, tuned_csv) = tuned_rows.as_ref().map(report::tuned_md_csv).unwrap_or_default();
     let md = format!(
         "{}{beyond_md}{tuned_md}{}",
         report::paper_summary_md(&results, &settings, &verdicts, &sat),

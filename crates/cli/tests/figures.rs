@@ -215,7 +215,10 @@ fn paper_figures_and_report_open_in_headless_chromium() {
     std::fs::write(
         &frame,
         "<!doctype html><html><body style=\"margin:0\"><iframe id=\"f\" src=\"report.html#selftest\" style=\"width:420px;height:2400px;border:0\"></iframe>\
-         <script>setTimeout(function(){document.body.setAttribute('data-selftest',document.getElementById('f').contentDocument.body.getAttribute('data-selftest'));},5000);</script></body></html>",
+         <script>var polls=0;(function poll(){var d=document.getElementById('f').contentDocument,r=d&&d.body&&d.body.getAttribute('data-selftest');\
+         if(r){document.body.setAttribute('data-selftest',r);return;}\
+         if(++polls>=2000){document.body.setAttribute('data-selftest',JSON.stringify({error:'the 420 px frame wrote no self-test result in '+polls+' polls of 50 ms (virtual time)'}));return;}\
+         setTimeout(poll,50);})();</script></body></html>",
     )
     .unwrap();
     let (dom, _, _) = open_in_chromium(&chrome, &d.join("phone"), &frame, "");
@@ -259,7 +262,9 @@ fn open_in_chromium(chrome: &Path, work: &Path, file: &Path, hash: &str) -> (Str
         ])
         .arg(format!("--user-data-dir={}", work.join("profile").display()))
         .arg(format!("--log-net-log={}", netlog.display()))
-        .arg("--virtual-time-budget=15000")
+        // Virtual time: chromium fast-forwards it while the page is idle, so a generous budget costs
+        // nothing on a page that is done; the page signals done (data-selftest), never a fixed wait.
+        .arg("--virtual-time-budget=120000")
         .arg("--window-size=1280,2400")
         .arg("--allow-file-access-from-files")
         .arg("--dump-dom")
@@ -288,11 +293,12 @@ fn open_in_chromium(chrome: &Path, work: &Path, file: &Path, hash: &str) -> (Str
 
 /// The self-test's results from a dumped DOM.
 fn selftest(dom: &str) -> serde_json::Value {
-    let raw = dom
-        .split("data-selftest=\"")
-        .nth(1)
-        .and_then(|r| r.split('"').next())
-        .unwrap_or_else(|| panic!("no self-test result in the DOM: {}", &dom[..dom.len().min(600)]));
+    let raw = dom.split("data-selftest=\"").nth(1).and_then(|r| r.split('"').next()).unwrap_or_else(|| {
+        panic!(
+            "no self-test result in the DOM after the 120 s virtual-time budget (the page never signalled done): {}",
+            &dom[..dom.len().min(600)]
+        )
+    });
     let text = raw.replace("&quot;", "\"").replace("&amp;", "&").replace("&lt;", "<").replace("&gt;", ">");
     let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"));
     assert!(v.get("error").is_none(), "the self-test failed: {v}");
@@ -306,7 +312,7 @@ fn screenshot(chrome: &Path, work: &Path, file: &Path, png: &Path) {
     let o = Command::new(chrome)
         .args(["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--hide-scrollbars"])
         .arg(format!("--user-data-dir={}", work.join("profile").display()))
-        .arg("--virtual-time-budget=10000")
+        .arg("--virtual-time-budget=120000")
         .arg("--window-size=1280,2400")
         .arg(format!("--screenshot={}", png.display()))
         .arg(format!("file://{}#selftest", file.display()))

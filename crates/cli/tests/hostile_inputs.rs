@@ -45,9 +45,11 @@ fn run(args: &[&str]) -> (i32, String) {
             assert!(err.len() < 10_000, "{args:?}: a {} byte message", err.len());
             return (status.code().unwrap_or(-1), err);
         }
-        if t0.elapsed() > Duration::from_secs(60) {
+        // A ceiling, not a timing assertion: bad input is refused in milliseconds; 300 s leaves
+        // room for a host with a load of 10+.
+        if t0.elapsed() > Duration::from_secs(300) {
             let _ = child.kill();
-            panic!("{args:?} ran past 60 s");
+            panic!("{args:?} ran past the 300 s ceiling without exiting (it should refuse the input at once)");
         }
         std::thread::sleep(Duration::from_millis(20));
     }

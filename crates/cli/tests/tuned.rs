@@ -23,7 +23,7 @@ fn committed_tuned_contenders_regenerate_bit_for_bit() {
     let out = std::env::temp_dir().join(format!("rotorlab-tuned-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let mut joined = String::from(
-        "# Tuned by examples/tuned/regenerate.sh (CMA-ES, 150 evaluations each on the same training flights).\n",
+        "# Tuned by examples/tuned/regenerate.sh (CMA-ES, 600 evaluations each on the same training battery).\n",
     );
     for c in CONTENDERS {
         let dir = out.join(c);

@@ -724,6 +724,25 @@ pub fn tune_md(spec: &crate::tune::TuneSpec, r: &crate::tune::TuneResult) -> Str
             "."
         }
     );
+    let (half, tail, end, converged) = r.convergence();
+    let _ = writeln!(
+        s,
+        "\nBest training cost after 50 % / 75 % / 100 % of the evaluations: {} / {} / {}: {}",
+        sig(half),
+        sig(tail),
+        sig(end),
+        if converged {
+            format!(
+                "converged (the last quarter improved it by less than {:.0} %).",
+                crate::tune::run::CONVERGED_GAIN * 100.0
+            )
+        } else {
+            format!(
+                "**not converged** (the last quarter improved it by {:.1} %): raise `budget` before reading the tuned cost as this contender's best.",
+                100.0 * (tail - end) / end.abs()
+            )
+        }
+    );
     for (name, bound, which) in r.at_bounds(spec) {
         let _ = writeln!(s, "\n**Warning**: `{name}` ended at its {which} ({bound}): widen the range.");
     }
@@ -769,63 +788,282 @@ pub fn tuned_contender_toml(label: &str, c: &rotorlab::control::ControllerConfig
 
 /// Section (f) of summary.md: every tuned contender beside its default on the test flights, and
 /// the verdict on the paper's claim after fair tuning.
-pub fn tuned_md_csv(rows: &[crate::tuned::TunedRow]) -> (String, String) {
+/// Section (f): the tuned contenders and their defaults on the test battery (summary_tuned.csv is
+/// the battery's rows).
+pub fn tuned_md_csv(t: &crate::tuned::TunedSection) -> (String, String) {
     let mut s = String::new();
-    let _ = writeln!(s, "\n## (f) Tuned on equal budget\n");
+    let _ = writeln!(s, "\n## (f) Tuned on equal budget, judged on the test battery\n");
     let _ = writeln!(
         s,
-        "BSC-sat, FBSC, PID, SE(3) and STSMC each tuned by CMA-ES (IPOP) with 150 evaluations on the same 6 training flights (rigid body, helix and circle, 20 s at 1 ms, the paper's sine at random amplitude and phase, Dryden turbulence, mass varied; seed 1), cost IAE x+y+z + 0.001 TV/s per flight, a divergence 100 x (2 - t/T). Below, each on the {} test flights (seed 2) it never saw, tuned beside its defaults. The tuned controllers are `examples/tuned/contenders.toml`; regenerate them with `examples/tuned/regenerate.sh` (docs/tuning.md).\n",
-        rows.first().map(|r| r.flights).unwrap_or(0)
+        "BSC-sat, FBSC, PID, SE(3) and STSMC each tuned by CMA-ES (IPOP) on the same budget: {} evaluations of the same 6 flights of the training battery ({}: the paper's vehicle on the paper's helix and circle), 8 parameters each, cost IAE x+y+z + 0.001 TV/s per flight, a divergence 100 x (2 - t/T). Each is flown below, tuned (`-tuned`) beside its default, on the test battery, whose trajectories, starts, disturbances and vehicles the training never had (docs/battery.md). The tuned controllers are `examples/tuned/contenders.toml`; `examples/tuned/regenerate.sh` regenerates them bit for bit (docs/tuning.md); `rotorlab battery` flies every contender on the same battery.\n",
+        crate::tuned::BUDGET,
+        crate::battery::Battery::shipped("train").map(|b| b.id()).unwrap_or_else(|_| "train".into())
     );
-    let _ = writeln!(s, "| contender | gains | mean test cost | mean IAE x+y+z of the flights flown | diverged | median TV/s |\n|---|---|---|---|---|---|");
-    let mut csv_rows = vec!["contender,tuned,mean_test_cost,mean_iae_xyz_flown,diverged,flights,median_tv_per_s"
-        .split(',')
-        .map(String::from)
-        .collect::<Vec<_>>()];
-    for r in rows {
+    let (md, csv) = battery_md_csv("### The test battery", &t.battery, &t.verdict, &t.rows);
+    let _ = writeln!(s, "| contender | tuned: RMSE after t_s (m), default -> tuned | failed, default -> tuned | limit cycles, default -> tuned | the tuning's cost on the test battery, default -> tuned |\n|---|---|---|---|---|");
+    let st = |label: &str| t.verdict.standings.iter().zip(&t.mean_cost).find(|(x, _)| x.contender == label);
+    for c in crate::tuned::TUNED {
+        if let (Some((d, dc)), Some((tu, tc))) = (st(c), st(&format!("{c}-tuned"))) {
+            let f = |x: f64| if x.is_finite() { sig(x) } else { "-".into() };
+            let _ = writeln!(
+                s,
+                "| {c} | {} -> {} | {} -> {} of {} | {} of {} -> {} of {} | {} -> {} |",
+                f(d.rmse_m),
+                f(tu.rmse_m),
+                d.failures,
+                tu.failures,
+                d.flights,
+                d.limit_cycles,
+                d.flown,
+                tu.limit_cycles,
+                tu.flown,
+                sig(*dc),
+                sig(*tc)
+            );
+        }
+    }
+    let fb = t.verdict.standings.iter().find(|x| x.contender == "fbsc-tuned");
+    let sat = t.verdict.standings.iter().find(|x| x.contender == "bsc_sat-tuned");
+    if let (Some(f), Some(b)) = (fb, sat) {
+        let pairs = [
+            ("RMSE", f.rmse_m, b.rmse_m),
+            ("effort", f.effort_per_s, b.effort_per_s),
+            ("failure rate", f.failure_rate(), b.failure_rate()),
+        ];
+        let better: Vec<&str> = pairs.iter().filter(|p| p.1 < p.2).map(|p| p.0).collect();
+        let worse: Vec<&str> = pairs.iter().filter(|p| p.1 > p.2).map(|p| p.0).collect();
+        let sentence = match (better.is_empty(), worse.is_empty()) {
+            (false, true) => "FBSC dominates BSC-sat (better or equal in all three)".to_string(),
+            (true, false) => "BSC-sat dominates FBSC".to_string(),
+            _ => format!(
+                "neither dominates: FBSC is better in {}, worse in {}",
+                if better.is_empty() { "none".into() } else { better.join(", ") },
+                if worse.is_empty() { "none".into() } else { worse.join(", ") }
+            ),
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} of {} | {} |",
-            r.contender,
-            if r.tuned { "tuned" } else { "default" },
-            num(r.mean_cost),
-            if r.mean_iae_flown.is_nan() { "-".into() } else { num(r.mean_iae_flown) },
-            r.diverged,
-            r.flights,
-            if r.median_tv.is_nan() { "-".into() } else { num(r.median_tv) }
+            "\n- **After fair tuning, FBSC against the plain boundary layer it was derived from** (both tuned, on the common flights of the test battery): RMSE {} vs {} m, effort {} vs {} 1/s, failures {} vs {} of {}, limit cycles {} vs {}: {}.",
+            sig(f.rmse_m),
+            sig(b.rmse_m),
+            sig(f.effort_per_s),
+            sig(b.effort_per_s),
+            f.failures,
+            b.failures,
+            f.flights,
+            f.limit_cycles,
+            b.limit_cycles,
+            sentence
         );
-        csv_rows.push(vec![
-            r.contender.clone(),
-            r.tuned.to_string(),
-            r.mean_cost.to_string(),
-            r.mean_iae_flown.to_string(),
-            r.diverged.to_string(),
-            r.flights.to_string(),
-            r.median_tv.to_string(),
-        ]);
     }
-    let tuned: Vec<&crate::tuned::TunedRow> = rows.iter().filter(|r| r.tuned).collect();
-    let mut order = tuned.clone();
-    order.sort_by(|a, b| a.mean_cost.total_cmp(&b.mean_cost));
-    let place = order.iter().position(|r| r.contender == "fbsc");
-    let f = tuned.iter().find(|r| r.contender == "fbsc");
-    let sat = tuned.iter().find(|r| r.contender == "bsc_sat");
-    let verdict = match (place, f, sat) {
-        (Some(p), Some(f), Some(b)) => format!(
-            "- **After fair tuning**: FBSC ranks {} of {} by mean test cost ({} against the best, {}, at {}); against the plain boundary layer it was derived from, BSC-sat, its test cost is {} vs {} ({}), and its chattering {} vs {} TV/s.",
-            ordinal(p + 1),
-            order.len(),
-            num(f.mean_cost),
-            order[0].contender,
-            num(order[0].mean_cost),
-            num(f.mean_cost),
-            num(b.mean_cost),
-            if f.mean_cost < b.mean_cost { "FBSC better" } else { "FBSC not better" },
-            if f.median_tv.is_nan() { "-".into() } else { num(f.median_tv) },
-            if b.median_tv.is_nan() { "-".into() } else { num(b.median_tv) },
-        ),
-        _ => "- **After fair tuning**: the tuned FBSC or BSC-sat is missing from examples/tuned/contenders.toml.".into(),
-    };
-    let _ = writeln!(s, "\n{verdict}");
+    let _ = writeln!(s, "\n{md}");
+    (s, csv)
+}
+
+/// A battery's verdict (`crate::battery::verdict`) as Markdown under `heading`, and its rows as
+/// battery.csv (one line per contender and flight).
+pub fn battery_md_csv(
+    heading: &str,
+    battery: &crate::battery::Battery,
+    v: &crate::battery::Verdict,
+    rows: &[crate::battery::FlightRow],
+) -> (String, String) {
+    use crate::battery::verdict::{CVAR_LEVELS, FAILURE_SCALE};
+    let mut s = String::new();
+    let ci = |c: (f64, f64)| if c.0.is_finite() { format!("[{}, {}]", sig(c.0), sig(c.1)) } else { "-".into() };
+    let opt = |x: f64| if x.is_finite() { sig(x) } else { "-".into() };
+    let _ = writeln!(s, "{heading}\n");
+    let _ = writeln!(
+        s,
+        "Battery **{}**: {} ({} conditions, {} flights per contender). Tracking and effort are compared on the **{} of {} flights every contender flew** (a mean over conditions of each condition's mean, its 95 % percentile-bootstrap interval over conditions); failures count over all flights (Wilson 95 % interval). Effort is the RMS rotor acceleration over the mean rotor speed after t_s (1/s): what wears a motor. Tilt limit 45 deg (PX4's MPC_TILTMAX_AIR); a rotor within 0.5 % of its speed range of a limit is saturated; a limit cycle is a tonal, persistent oscillation after t_s above 0.5 deg in attitude or 5 % in rotor speed.\n",
+        v.battery,
+        battery.description,
+        battery.conditions.len(),
+        v.flights_per_contender,
+        v.common_flights,
+        v.flights_per_contender
+    );
+    let _ = writeln!(
+        s,
+        "| contender | RMSE after t_s (m) [95 %] | CVaR{:.0} / CVaR{:.0} (m) | effort (1/s) [95 %] | TV/s | failed [95 %] | limit cycles | max tilt (deg) | time tilt > 45 deg | time at a rotor limit | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|",
+        CVAR_LEVELS[0] * 100.0,
+        CVAR_LEVELS[1] * 100.0
+    );
+    for st in &v.standings {
+        let _ = writeln!(
+            s,
+            "| {} | {} {} | {} / {} | {} {} | {} | {} of {} [{:.0}-{:.0} %] | {} of {} | {} | {:.2} % | {:.2} % | {} |",
+            st.contender,
+            opt(st.rmse_m),
+            ci(st.rmse_ci),
+            opt(st.rmse_cvar[0]),
+            opt(st.rmse_cvar[1]),
+            opt(st.effort_per_s),
+            ci(st.effort_ci),
+            opt(st.tv_per_s),
+            st.failures,
+            st.flights,
+            100.0 * st.failure_ci.0,
+            100.0 * st.failure_ci.1,
+            st.limit_cycles,
+            st.flown,
+            if st.max_tilt_rad.is_finite() { format!("{:.1}", st.max_tilt_rad.to_degrees()) } else { "-".into() },
+            100.0 * st.tilt_over_share,
+            100.0 * st.saturated_share,
+            if st.pareto { "yes" } else { "" }
+        );
+    }
+    let front: Vec<&str> = v.standings.iter().filter(|s| s.pareto).map(|s| s.contender.as_str()).collect();
+    let _ = writeln!(
+        s,
+        "\n**Pareto front** on (RMSE, effort, failure rate), each minimised: {}. No contender off the front is better than one on it in all three.\n",
+        front.join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "**Scalar rankings** (J = w_t RMSE / best RMSE + w_e effort / best effort + w_f failure rate / {:.0} %; lower is better), ranks under four stated weightings:\n",
+        FAILURE_SCALE * 100.0
+    );
+    let names: Vec<String> = crate::battery::WEIGHTINGS
+        .iter()
+        .map(|w| format!("{} (w_t {}, w_e {}, w_f {})", w.name, w.tracking, w.effort, w.failure))
+        .collect();
+    let _ = writeln!(s, "| contender | {} |\n|---|{}", names.join(" | "), "---|".repeat(names.len()));
+    let mut order: Vec<&crate::battery::Standing> = v.standings.iter().collect();
+    order.sort_by_key(|s| s.ranks.first().copied().unwrap_or(usize::MAX));
+    for st in &order {
+        let cells: Vec<String> =
+            st.ranks.iter().zip(&st.scores).map(|(r, j)| format!("{} ({})", ordinal(*r), sig(*j))).collect();
+        let _ = writeln!(s, "| {} | {} |", st.contender, cells.join(" | "));
+    }
+    let _ = writeln!(
+        s,
+        "\n{}\n",
+        if v.order_holds {
+            "The order is the same under every weighting.".to_string()
+        } else {
+            let firsts: Vec<&str> = (0..crate::battery::WEIGHTINGS.len())
+                .map(|i| v.standings.iter().find(|s| s.ranks.get(i) == Some(&1)).map_or("-", |s| s.contender.as_str()))
+                .collect();
+            let moved = v.standings.iter().filter(|s| s.ranks.windows(2).any(|w| w[0] != w[1])).count();
+            if firsts.windows(2).all(|w| w[0] == w[1]) {
+                format!(
+                    "The first place holds under every weighting ({}); {moved} of {} contenders change rank between weightings: read the lower places with the Pareto front.",
+                    firsts[0],
+                    v.standings.len()
+                )
+            } else {
+                let named: Vec<String> = crate::battery::WEIGHTINGS
+                    .iter()
+                    .zip(&firsts)
+                    .map(|(w, f)| format!("{f} under {}", w.name))
+                    .collect();
+                format!("The first place changes with the weights ({}): no single number crowns a winner here; read the Pareto front.", named.join(", "))
+            }
+        }
+    );
+    let oscillating: Vec<String> = v
+        .standings
+        .iter()
+        .filter(|s| s.limit_cycles > 0)
+        .map(|s| format!("{} ({} of {} flights)", s.contender, s.limit_cycles, s.flown))
+        .collect();
+    if !oscillating.is_empty() {
+        let _ = writeln!(s, "Limit cycles (a steady oscillation RMSE does not see): {}.\n", oscillating.join(", "));
+    }
+    // Per condition: mean RMSE of the flights flown (mm), failures and limit cycles marked.
+    let labels: Vec<&str> = v.standings.iter().map(|s| s.contender.as_str()).collect();
+    let _ = writeln!(
+        s,
+        "Per condition: mean RMSE after t_s over the flights flown, mm (`n/m div` where n of m diverged, earliest time; `LC` a limit cycle):\n"
+    );
+    let _ = writeln!(
+        s,
+        "| condition | trajectory | start | disturbance | vehicle | {} |\n|---|---|---|---|---|{}",
+        labels.join(" | "),
+        "---|".repeat(labels.len())
+    );
+    for (c, cond) in battery.conditions.iter().enumerate() {
+        let cells: Vec<String> = v
+            .cells
+            .iter()
+            .filter(|x| x.condition == c)
+            .map(|x| {
+                let mut t = if x.flown > 0 { format!("{:.1}", 1000.0 * x.rmse_m) } else { String::new() };
+                if let Some((at, _)) = &x.first_divergence {
+                    t = format!("{t} {}/{} div {:.2} s", x.flights - x.flown, x.flights, at).trim().to_string();
+                }
+                if x.limit_cycles > 0 {
+                    t.push_str(" LC");
+                }
+                t
+            })
+            .collect();
+        let _ = writeln!(s, "| {} | {} | {} |", cond.name, cond.axes.join(" | "), cells.join(" | "));
+    }
+    let mut csv_rows = vec![[
+        "battery",
+        "condition",
+        "trajectory",
+        "start",
+        "disturbance",
+        "vehicle",
+        "flight",
+        "contender",
+        "outcome",
+        "diverged_at_s",
+        "reason",
+        "rmse_after_m",
+        "iae_xyz",
+        "rotor_energy_j",
+        "tv_per_s",
+        "max_tilt_rad",
+        "tilt_over_s",
+        "rotor_saturated_s",
+        "rms_rotor_accel_radps2",
+        "rms_rotor_accel_per_s",
+        "limit_cycle",
+        "attitude_cycle_rad",
+        "attitude_cycle_hz",
+        "rotor_cycle",
+        "rotor_cycle_hz",
+    ]
+    .map(String::from)
+    .to_vec()];
+    for r in rows {
+        let cond = &battery.conditions[r.condition];
+        let (at, why) = match &r.outcome {
+            Outcome::Diverged { t_s, why } => (t_s.to_string(), why.to_string()),
+            Outcome::Completed => (String::new(), String::new()),
+        };
+        let flew = r.flew();
+        let m = |x: f64| if flew { csv_num(x) } else { String::new() };
+        let o = |x: Option<f64>| x.filter(|_| flew).map(csv_num).unwrap_or_default();
+        let lc = &r.vitals.limit_cycle;
+        let mut row = vec![v.battery.clone(), cond.name.clone()];
+        row.extend(cond.axes.iter().cloned());
+        row.extend([
+            r.flight.to_string(),
+            r.contender.clone(),
+            r.outcome.kind().to_string(),
+            at,
+            why,
+            m(r.rmse_after_m()),
+            m(r.metrics.iae_xyz()),
+            o(r.metrics.rotor_energy_j),
+            m(r.metrics.tv_per_s_total()),
+            m(r.vitals.max_tilt_rad),
+            m(r.vitals.tilt_over_s),
+            o(r.vitals.rotor_saturated_s),
+            o(r.vitals.rms_rotor_accel_radps2),
+            o(r.vitals.rms_rotor_accel_per_s),
+            if flew { lc.oscillates.to_string() } else { String::new() },
+            m(lc.attitude.amplitude),
+            m(lc.attitude.frequency_hz),
+            o(lc.rotor_speed.map(|t| t.amplitude)),
+            o(lc.rotor_speed.map(|t| t.frequency_hz)),
+        ]);
+        csv_rows.push(row);
+    }
     (s, csv_text(csv_rows))
 }

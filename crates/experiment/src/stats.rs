@@ -107,6 +107,33 @@ pub fn summary(v: &[f64]) -> Summary {
     Summary { mean: mean(&s), median: quantile_sorted(&s, 0.5), p95: quantile_sorted(&s, 0.95) }
 }
 
+/// Resamples of `bootstrap_mean_ci95`.
+pub const BOOTSTRAP_RESAMPLES: usize = 4000;
+
+/// Percentile-bootstrap 95 % interval of the mean (`BOOTSTRAP_RESAMPLES` resamples with
+/// replacement from a fixed SplitMix64 stream: the same interval on every run). It stays inside
+/// the data's range, unlike the normal approximation on a few skewed values (the conditions of a
+/// battery). (NaN, NaN) for fewer than two values.
+pub fn bootstrap_mean_ci95(v: &[f64]) -> (f64, f64) {
+    if v.len() < 2 {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut state = 0x5eed_u64;
+    let mut next = || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let n = v.len();
+    let means: Vec<f64> = (0..BOOTSTRAP_RESAMPLES)
+        .map(|_| (0..n).map(|_| v[(next() % n as u64) as usize]).sum::<f64>() / n as f64)
+        .collect();
+    let s = sorted(&means);
+    (quantile_sorted(&s, 0.025), quantile_sorted(&s, 0.975))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -181,14 +181,20 @@ fn an_invalid_candidate_takes_no_other_candidates_cost() {
 fn each_tunings_start_is_section_f_default_row() {
     use rotorlab_experiment::tune::run::evaluate_values;
     use rotorlab_experiment::tuned;
-    let rows = tuned::run().unwrap();
+    let section = tuned::run().unwrap();
     for c in tuned::TUNED {
         let dir = examples().join("tuned");
         let text = std::fs::read_to_string(dir.join(format!("{c}.toml"))).unwrap();
         let spec = TuneSpec::from_toml_str(&text, &dir, &contenders::defaults()).unwrap();
-        assert_eq!((spec.cost, spec.divergence_penalty), (tuned::COST, tuned::PENALTY), "{c}");
+        assert_eq!(
+            (spec.cost, spec.divergence_penalty, spec.budget),
+            (tuned::COST, tuned::PENALTY, tuned::BUDGET),
+            "{c}"
+        );
+        assert_eq!(spec.parameters.len(), 8, "{c}: the same number of tuned parameters for every contender");
         let start = evaluate_values(&spec, &spec.test, &[spec.start_values()]).remove(0).cost;
-        let row = rows.iter().find(|r| r.contender == c && !r.tuned).unwrap();
-        assert_eq!(start.to_bits(), row.mean_cost.to_bits(), "{c}: start {start} vs default row {}", row.mean_cost);
+        let i = section.field.iter().position(|(l, t)| l == c && !t).unwrap();
+        let row = section.mean_cost[i];
+        assert_eq!(start.to_bits(), row.to_bits(), "{c}: start {start} vs default row {row}");
     }
 }

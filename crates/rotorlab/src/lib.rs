@@ -26,6 +26,7 @@ pub mod state;
 pub mod trajectory;
 pub(crate) mod trig;
 pub mod vehicle;
+pub mod vitals;
 
 pub use error::FieldError;
 pub use run::{fly_all, fly_all_off, fly_many, fly_many_off, fly_scenario, fly_scenario_logging, Logging, RunResult};

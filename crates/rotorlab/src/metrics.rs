@@ -97,7 +97,7 @@ pub struct InputMetrics {
 }
 
 /// All metrics of one flight.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Metrics {
     pub duration_s: f64,
     pub settle_time_s: f64,

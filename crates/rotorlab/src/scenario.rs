@@ -517,7 +517,7 @@ impl Scenario {
     pub fn resolve_paths(&mut self, dir: &std::path::Path) {
         if let TrajectoryConfig::Csv(c) = &mut self.trajectory {
             let p = std::path::Path::new(&c.file);
-            if p.is_relative() {
+            if p.is_relative() && !c.file.is_empty() {
                 c.file = dir.join(p).to_string_lossy().into_owned();
             }
         }

@@ -80,6 +80,7 @@ fn variants() -> Vec<Scenario> {
         }),
         TrajectoryConfig::Csv(rotorlab::trajectory::spline::CsvConfig {
             file: "path.csv".into(),
+            data: None,
             knot_spacing_s: Some(0.05),
             smoothing: 1e-4,
         }),

@@ -100,3 +100,50 @@ pub fn sweep(summaries: &[ControllerSummary]) -> Figure {
     ));
     Figure::new("Monte Carlo sweep: distributions per controller", 2, panels)
 }
+
+/// A battery's standings as points: RMSE after t_s against effort and against the failure rate
+/// (log10 where positive), each contender's 95 % interval of the RMSE as a vertical bar; the
+/// legend says which are on the Pareto front.
+pub fn pareto(v: &rotorlab_experiment::battery::Verdict) -> Figure {
+    let point = |x: f64, s: &rotorlab_experiment::battery::Standing| {
+        let y = lg(s.rmse_m);
+        let (lo, hi) = if s.rmse_ci.0 > 0.0 { (lg(s.rmse_ci.0), lg(s.rmse_ci.1)) } else { (y, y) };
+        vec![(x, lo), (x, y), (x, hi)]
+    };
+    let series = |x: &dyn Fn(&rotorlab_experiment::battery::Standing) -> f64| {
+        v.standings
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.rmse_m.is_finite())
+            .map(|(k, s)| {
+                let label = format!(
+                    "{}{} ({:.0} % failed)",
+                    s.contender,
+                    if s.pareto { " [front]" } else { "" },
+                    100.0 * s.failure_rate()
+                );
+                Series::new(label, PALETTE[k % PALETTE.len()], point(x(s), s)).start_end()
+            })
+            .collect::<Vec<_>>()
+    };
+    let mut f = Figure::new(
+        format!("battery {}: tracking against effort and failure ({} common flights)", v.battery, v.common_flights),
+        2,
+        vec![
+            Panel::lines(
+                "RMSE after t_s against effort (bars: 95 % interval over conditions)",
+                "log10 RMS rotor acceleration / mean rotor speed (1/s)",
+                "log10 RMSE (m)",
+                series(&|s| lg(s.effort_per_s)),
+            ),
+            Panel::lines(
+                "RMSE after t_s against the failure rate",
+                "failure rate (share of all flights)",
+                "log10 RMSE (m)",
+                series(&|s| s.failure_rate()),
+            ),
+        ],
+    );
+    f.width = 1400;
+    f
+}

@@ -44,7 +44,9 @@ impl SweepSpec {
             set_path(
                 &mut v,
                 "disturbance.seed",
-                toml::Value::Integer(((self.seed.wrapping_add(k as u64)) >> 1) as i64),
+                // The top bit cleared to fit TOML's i64 (a shift would give flights 2j and 2j + 1
+                // of an even seed the same disturbance streams).
+                toml::Value::Integer((self.seed.wrapping_add(k as u64) & i64::MAX as u64) as i64),
             )?;
         }
         let mut sc: Scenario = v.try_into().map_err(|e: toml::de::Error| e.message().to_string())?;

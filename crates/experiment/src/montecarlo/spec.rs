@@ -114,9 +114,6 @@ impl SweepSpec {
             let line = e.span().map(|s| src[..s.start.min(src.len())].matches('\n').count() + 1);
             spec_err(line.map(|l| format!("line {l}")).unwrap_or_else(|| "spec".into()), e.message().to_string())
         })?;
-        if raw.flights == 0 || raw.flights > MAX_FLIGHTS {
-            return Err(spec_err("flights", format!("{} must lie in 1..={MAX_FLIGHTS}", raw.flights)));
-        }
         let base_sc = match &raw.base {
             None => Scenario::paper_default(),
             Some(b) => {
@@ -126,6 +123,23 @@ impl SweepSpec {
                 Scenario::from_toml_str(&text).map_err(|e| spec_err("base", format!("{}: {e}", p.display())))?
             }
         };
+        Self::build(raw, base_sc, contenders)
+    }
+
+    /// As `with_contenders` on a base scenario the caller built (a battery's condition); the spec
+    /// must not name a `base` file.
+    pub fn with_base(src: &str, base_sc: Scenario, contenders: Vec<Contender>) -> Result<Self, FieldError> {
+        let raw: RawSpec = toml::from_str(src).map_err(|e| spec_err("spec", e.message().to_string()))?;
+        if raw.base.is_some() {
+            return Err(spec_err("base", "the base scenario is given: leave `base` out"));
+        }
+        Self::build(raw, base_sc, contenders)
+    }
+
+    fn build(raw: RawSpec, base_sc: Scenario, contenders: Vec<Contender>) -> Result<Self, FieldError> {
+        if raw.flights == 0 || raw.flights > MAX_FLIGHTS {
+            return Err(spec_err("flights", format!("{} must lie in 1..={MAX_FLIGHTS}", raw.flights)));
+        }
         let mut base = toml::Value::try_from(&base_sc).map_err(|e| spec_err("base", e.to_string()))?;
         for (k, v) in &raw.set {
             set_path(&mut base, k, v.clone()).map_err(|m| spec_err(format!("set.{k}"), m))?;

@@ -260,7 +260,33 @@ pub fn tune_until(
     }))
 }
 
+/// The convergence test: the best training cost may improve by at most this share over the last
+/// `CONVERGED_TAIL` of the evaluations.
+pub const CONVERGED_GAIN: f64 = 0.01;
+pub const CONVERGED_TAIL: f64 = 0.25;
+
 impl TuneResult {
+    /// The best training cost after each evaluation (the convergence curve).
+    pub fn best_so_far(&self) -> Vec<f64> {
+        let mut best = f64::INFINITY;
+        self.history
+            .iter()
+            .map(|e| {
+                best = best.min(e.cost);
+                best
+            })
+            .collect()
+    }
+
+    /// (best after 50 % of the evaluations, after 75 %, at the end, converged): converged when the
+    /// last quarter improved the best by less than `CONVERGED_GAIN` of it.
+    pub fn convergence(&self) -> (f64, f64, f64, bool) {
+        let b = self.best_so_far();
+        let at = |f: f64| b.get(((f * b.len() as f64).ceil() as usize).saturating_sub(1)).copied().unwrap_or(f64::NAN);
+        let (half, tail, end) = (at(0.5), at(1.0 - CONVERGED_TAIL), at(1.0));
+        (half, tail, end, tail - end <= CONVERGED_GAIN * end.abs())
+    }
+
     /// Evaluations whose point made a training scenario invalid (flown at no cost but the penalty).
     pub fn invalid_evaluations(&self) -> usize {
         self.history.iter().filter(|e| e.invalid).count()

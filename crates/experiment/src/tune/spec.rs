@@ -114,6 +114,10 @@ struct RawFlights {
     /// Sweep spec files (relative to the spec): their flights flown by the contender.
     #[serde(default)]
     sweeps: Vec<String>,
+    /// A battery (docs/battery.md): a file relative to the spec, or a shipped one ("train",
+    /// "test"); every flight of it flown by the contender.
+    #[serde(default)]
+    battery: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -167,6 +171,15 @@ fn flights(raw: &RawFlights, key: &str, dir: &Path) -> Result<Vec<Scenario>, Fie
                 .map_err(|e| FieldError::new(format!("{key}.scenarios[{i}]"), format!("{}: {e}", p.display())))?
         };
         out.push(sc);
+    }
+    if let Some(b) = &raw.battery {
+        let battery = if crate::battery::spec::SHIPPED.iter().any(|(n, _)| n == b) {
+            crate::battery::Battery::shipped(b)
+        } else {
+            crate::battery::Battery::from_file(&dir.join(b))
+        }
+        .map_err(|e| FieldError::new(format!("{key}.battery"), e.to_string()))?;
+        out.extend(battery.flights().map(|(_, _, sc)| sc.clone()));
     }
     for (si, s) in raw.sweeps.iter().enumerate() {
         let key = format!("{key}.sweeps[{si}]");

@@ -81,6 +81,16 @@ impl PlantConfig {
         }
     }
 
+    /// The rotors' speed range (min, max), rad/s, where the plant has rotors.
+    pub fn rotor_speed_range_radps(&self) -> Option<(f64, f64)> {
+        match self.model {
+            PlantKind::Paper => None,
+            PlantKind::RigidBody => {
+                Some((self.rigid_body.rotor.min_speed_radps, self.rigid_body.rotor.max_speed_radps))
+            }
+        }
+    }
+
     /// k_m of the rotors, where the plant has rotors (for their mechanical energy).
     pub fn rotor_torque_constant(&self) -> Option<f64> {
         match self.model {

@@ -30,7 +30,12 @@ pub struct CsvConfig {
     /// without unit suffixes: `t_s`, `x_m`, `yaw_rad`), then one row per sample; t in s,
     /// strictly increasing; positions in m, world frame, z up. A relative path is relative to
     /// the scenario file's folder.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub file: String,
+    /// The same text inline, instead of a file (a battery's embedded recorded path; a run
+    /// folder's scenario.toml then flies without the file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub data: Option<String>,
     /// Knot spacing of the spline, s. Absent: 5 median sample intervals.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub knot_spacing_s: Option<f64>,
@@ -46,8 +51,14 @@ fn default_smoothing() -> f64 {
 impl CsvConfig {
     /// Keys relative to `[trajectory]`.
     pub fn validate(&self) -> Result<(), FieldError> {
-        if self.file.trim().is_empty() {
-            return Err(FieldError::new("file", "give the path of a CSV file with columns t, x, y, z[, yaw]"));
+        match (self.file.trim().is_empty(), &self.data) {
+            (true, None) => {
+                return Err(FieldError::new("file", "give the path of a CSV file with columns t, x, y, z[, yaw]"))
+            }
+            (false, Some(_)) => {
+                return Err(FieldError::new("data", "give the CSV text inline (`data`) or a `file`, not both"))
+            }
+            _ => {}
         }
         if let Some(h) = self.knot_spacing_s {
             positive("knot_spacing_s", h)?;
@@ -61,9 +72,14 @@ impl CsvConfig {
     /// Reads the file and fits the spline; warnings say where the data cannot give four smooth
     /// derivatives or do not cover the flight of `duration_s`.
     pub fn build(&self, duration_s: f64) -> Result<(SplinePath, Vec<String>), FieldError> {
-        let text = std::fs::read_to_string(&self.file)
-            .map_err(|e| FieldError::new("file", format!("cannot read `{}`: {e}", self.file)))?;
-        let data = parse(&text).map_err(|e| FieldError::new("file", format!("`{}`: {e}", self.file)))?;
+        let data = match &self.data {
+            Some(text) => parse(text).map_err(|e| FieldError::new("data", e.to_string()))?,
+            None => {
+                let text = std::fs::read_to_string(&self.file)
+                    .map_err(|e| FieldError::new("file", format!("cannot read `{}`: {e}", self.file)))?;
+                parse(&text).map_err(|e| FieldError::new("file", format!("`{}`: {e}", self.file)))?
+            }
+        };
         SplinePath::fit(&data, self.knot_spacing_s, self.smoothing, duration_s)
     }
 }
