@@ -2,6 +2,7 @@
 //! design lives here: flights come from `rotorlab`, campaigns and their tables from
 //! `rotorlab-experiment`.
 
+mod ablate;
 mod battery;
 mod campaign;
 mod compare;
@@ -53,6 +54,9 @@ enum Command {
     /// Every contender on a benchmark battery (docs/battery.md): per-condition and aggregated
     /// metrics with 95 % intervals, the Pareto front and rankings under several weightings.
     Battery(battery::BatteryArgs),
+    /// A battery flown with one plant feature changed at a time (rotor inertia, motor lag, speed
+    /// limits, drag, frame, sensing delay, design model): which features flip each finding.
+    Ablate(ablate::AblateArgs),
     /// The paper's helix on the rigid body under each unmodelled factor alone (wind, turbulence,
     /// gust, payload, rotor loss, mismatch, sensing, actuation): robustness.md and .csv.
     Robustness(campaign::RobustnessArgs),
@@ -104,6 +108,7 @@ fn main() -> ExitCode {
         Command::Plot { run_dir } => run::plot(&run_dir),
         Command::Compare(a) => compare::run(a),
         Command::Battery(a) => battery::run(a),
+        Command::Ablate(a) => ablate::run(a),
         Command::Robustness(a) => campaign::robustness(a),
         Command::Sweep(a) => campaign::sweep_cmd(a),
         Command::Merge(a) => campaign::merge_cmd(a),

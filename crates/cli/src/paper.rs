@@ -181,6 +181,20 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let sat = paper::fbsc_vs_sat(&results);
     let (beyond_md, beyond_csv) =
         if fly_beyond { report::beyond_md_csv(&rows, &standings) } else { Default::default() };
+    // The same cells judged as a battery: intervals, limit cycles, the Pareto front, weightings.
+    let beyond_md = if fly_beyond {
+        let (b, flights) = beyond::as_battery(&rows, &contenders, &settings);
+        let labels: Vec<String> = contenders.iter().map(|c| c.label.clone()).collect();
+        if flights.len() == labels.len() * b.conditions.len() {
+            let v = rotorlab_experiment::battery::verdict(&b, &labels, &flights);
+            let heading = "### (e) across the cells: limit cycles, effort, the Pareto front and four weightings (vitals from the 100 Hz log; the paper's conditions only: the test battery of section (f) and `rotorlab battery` judge off them)";
+            format!("{beyond_md}\n{}", report::battery_md_csv(heading, &b, &v, &flights).0)
+        } else {
+            beyond_md
+        }
+    } else {
+        beyond_md
+    };
     let (tuned_md, tuned_csv) = tuned_rows.as_ref().map(report::tuned_md_csv).unwrap_or_default();
     let md = format!(
         "{}{beyond_md}{tuned_md}{}",
@@ -203,7 +217,15 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         let beyond_logs = beyond_logs.into_inner().unwrap_or_default();
         let binned = binned.into_inner().unwrap_or_default();
         let envelopes = envelopes.into_inner().unwrap_or_default();
-        write_figures(&a.out, &results, (&logs, &envelopes), &binned, &md, (&rows, &contenders, &beyond_logs))?
+        write_figures(
+            &a.out,
+            &results,
+            (&logs, &envelopes),
+            &binned,
+            &md,
+            (&rows, &contenders, &beyond_logs),
+            tuned_rows.as_ref(),
+        )?
     };
     let fig_wall = t1.elapsed().as_secs_f64();
     if !a.quiet {
@@ -215,7 +237,8 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
             println!("{}", report::fbsc_rank_md(&standings));
         }
         if fly_tuned {
-            println!("{}", tuned_md.lines().last().unwrap_or(""));
+            // Section (f)'s verdict sentence (its tables are in summary.md).
+            println!("{}", tuned_md.lines().find(|l| l.starts_with("- **After fair tuning")).unwrap_or(""));
         }
         let mut flown = vec![format!("{n} runs of the matrix")];
         let mut files = vec!["summary.csv"];
@@ -224,7 +247,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
             files.push("summary_beyond.csv");
         }
         if fly_tuned {
-            flown.push(format!("{tuned_n} test flights of the tuned contenders"));
+            flown.push(format!("{tuned_n} test-battery flights of the tuned contenders and their defaults"));
             files.push("summary_tuned.csv");
         }
         let skipped = if a.skip.is_empty() {
@@ -273,6 +296,7 @@ fn write_figures(
     binned: &std::collections::HashMap<String, crate::figures::explore::RunData>,
     md: &str,
     beyond: (&[BeyondRow], &[Contender], &std::collections::HashMap<String, rotorlab::sim::FlightLog>),
+    tuned: Option<&rotorlab_experiment::tuned::TunedSection>,
 ) -> Result<usize> {
     use crate::figures::{compare, flight, fuzzy, plot, report};
     use rayon::prelude::*;
@@ -284,6 +308,18 @@ fn write_figures(
         ("fuzzy-surface".to_string(), fuzzy::surface(&sys, 120)?),
         ("fuzzy-memberships".to_string(), fuzzy::memberships(&sys)),
     ];
+    // Section (f): the tunings' convergence and the test battery's Pareto view.
+    let tuned_figs = match tuned {
+        Some(t) => vec![
+            (
+                "tuned-convergence".to_string(),
+                crate::figures::campaign::tuned_convergence(&rotorlab_experiment::tuned::convergence_curves()?),
+            ),
+            ("tuned-pareto".to_string(), crate::figures::campaign::pareto(&t.verdict)),
+        ],
+        None => Vec::new(),
+    };
+    figs.extend(tuned_figs.iter().cloned());
     let dir = out.join("figures");
     // The stems of this run's figure files, as the report lists them (not whatever else an
     // earlier run left in figures/).
@@ -312,6 +348,7 @@ fn write_figures(
             let sections = vec![
                 ("Figures: IAE and chattering per controller".to_string(), bars),
                 ("Figures: beyond the paper, every contender on the rigid body".to_string(), beyond_bars),
+                ("Figures: tuned on equal budget, judged on the test battery".to_string(), tuned_figs.clone()),
                 (
                     "Figures: the paper's fuzzy system".to_string(),
                     vec![("fuzzy-surface".to_string(), fuzzy::surface(&sys, 60)?), fuzzy_figs[1].clone()],

@@ -245,3 +245,29 @@ fn check_validates_without_flying_and_every_example_template_is_valid() {
     assert_eq!(code, 0, "{err}");
     expect_2(&["scenario", "--example", "nope"], "expected one of");
 }
+
+/// Battery files (`battery`, `ablate`, a tuning spec's `battery`): a missing file, a directory, a
+/// bad key, a condition past the flight limit exit 2 naming the key, before anything is flown.
+#[test]
+fn bad_batteries_are_refused_naming_the_key() {
+    let d = tmp("battery");
+    let o = d.join("out");
+    let o = o.to_str().unwrap();
+    let dir = d.to_str().unwrap();
+    for cmd in ["battery", "ablate"] {
+        expect_2(&[cmd, "no-such-battery.toml", "-q", "--out", o], "no-such-battery.toml");
+        expect_2(&[cmd, dir, "-q", "--out", o], "not a regular file");
+    }
+    let cond = "[[condition]]\nname = \"c\"\ntrajectory = \"helix\"\nstart = \"x\"\ndisturbance = \"calm\"\nvehicle = \"paper\"\n";
+    let p = write(&d, "big.toml", &format!("name = \"b\"\nversion = 1\n{cond}flights = 1000000\n"));
+    expect_2(&["battery", p.to_str().unwrap(), "-q", "--out", o], "condition[0].flights");
+    let p = write(&d, "key.toml", &format!("name = \"b\"\nversion = 1\n{cond}set.\"controller.nope\" = 1.0\n"));
+    expect_2(&["ablate", p.to_str().unwrap(), "-q", "--out", o], "condition[0]");
+    let p = write(
+        &d,
+        "csv.toml",
+        &format!("name = \"b\"\nversion = 1\n{cond}set.trajectory = {{ kind = \"csv\", file = \"/dev/zero\" }}\n"),
+    );
+    expect_2(&["battery", p.to_str().unwrap(), "-q", "--out", o], "not a regular file");
+    assert!(!d.join("out").join("battery.md").exists(), "no output for refused input");
+}

@@ -41,6 +41,66 @@ pub struct BeyondRow {
     pub contender: String,
     pub outcome: Outcome,
     pub metrics: Metrics,
+    /// Tilt, rotor saturation and acceleration, limit cycle, from the flight's 100 Hz log
+    /// (`paper::LOG_INTERVAL_S`: the samples the run folder keeps, whatever the log held).
+    pub vitals: rotorlab::vitals::Vitals,
+}
+
+/// The vitals of a beyond flight on its 100 Hz samples (the same numbers with or without figures).
+fn vitals_of(sc: &Scenario, r: &RunResult) -> rotorlab::vitals::Vitals {
+    let every = crate::paper::log_every(PERIOD_S);
+    let cfg = rotorlab::vitals::VitalsConfig::new(sc.metrics.settle_time_s, sc.plant.rotor_speed_range_radps());
+    if sc.output.log_every == 1 && every > 1 {
+        rotorlab::vitals::assess(&r.flight.log.decimated(every), &cfg)
+    } else {
+        rotorlab::vitals::assess(&r.flight.log, &cfg)
+    }
+}
+
+/// The cells as a battery (one condition per cell, one flight each) and the rows as its flights,
+/// for `battery::verdict`: failures, limit cycles, effort, the Pareto front and the weightings.
+pub fn as_battery(
+    rows: &[BeyondRow],
+    contenders: &[Contender],
+    settings: &PaperSettings,
+) -> (crate::battery::Battery, Vec<crate::battery::FlightRow>) {
+    let cs = cells();
+    let conditions = cs
+        .iter()
+        .map(|cell| crate::battery::Condition {
+            name: cell.name(),
+            axes: [
+                cell.trajectory.name().to_string(),
+                "paper".into(),
+                if cell.disturbed { "sine" } else { "calm" }.into(),
+                "paper".into(),
+            ],
+            flights: contenders.first().map(|c| vec![scenario(*cell, c, settings)]).unwrap_or_default(),
+        })
+        .collect();
+    let battery = crate::battery::Battery {
+        name: "beyond".into(),
+        version: 1,
+        description: "the paper's helix and circle on the rigid body, nominal and under the paper's sine, 1 ms".into(),
+        conditions,
+        fingerprint: crate::fs::fingerprint(&format!("beyond|{settings:?}")),
+    };
+    let mut out = Vec::new();
+    for c in contenders {
+        for (i, cell) in cs.iter().enumerate() {
+            if let Some(r) = rows.iter().find(|r| r.cell == *cell && r.contender == c.label) {
+                out.push(crate::battery::FlightRow {
+                    contender: c.label.clone(),
+                    condition: i,
+                    flight: 0,
+                    outcome: r.outcome,
+                    metrics: r.metrics.clone(),
+                    vitals: r.vitals,
+                });
+            }
+        }
+    }
+    (battery, out)
 }
 
 impl BeyondRow {
@@ -87,7 +147,13 @@ where
     let scs: Vec<Scenario> = jobs.iter().map(|(cell, c)| scenario(*cell, c, settings)).collect();
     crate::flights::fly_each(&scs, Logging::Scenario, |i, r| {
         let (cell, c) = jobs[i];
-        let row = BeyondRow { cell, contender: c.label.clone(), outcome: r.flight.outcome, metrics: r.metrics.clone() };
+        let row = BeyondRow {
+            cell,
+            contender: c.label.clone(),
+            outcome: r.flight.outcome,
+            metrics: r.metrics.clone(),
+            vitals: vitals_of(&scs[i], &r),
+        };
         each(&row, &scs[i], &r)?;
         Ok(row)
     })
@@ -174,6 +240,7 @@ where
                         contender: c.label.clone(),
                         outcome: r.flight.outcome,
                         metrics: r.metrics.clone(),
+                        vitals: vitals_of(&beyond[j], &r),
                     };
                     let case = match twin.map(|k| &done[k]) {
                         Some(Done::Case(_, cr)) => Some(cr),

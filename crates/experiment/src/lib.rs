@@ -6,6 +6,7 @@
 //! (`montecarlo`), statistics (`stats`), and the one place that renders results as Markdown and
 //! CSV (`report`). Results are typed rows; no sentence is built outside `report`.
 
+pub mod ablation;
 pub mod battery;
 pub mod beyond;
 pub mod contenders;

@@ -402,7 +402,7 @@ pub fn robustness_md_csv(
         crate::robustness::EVENT_S
     );
     let mut rows = vec![
-        "factor,severity,controller,outcome,diverged_at_s,iae_xyz,max_error_after_ts_m,energy_total,tv_per_s_total"
+        "factor,severity,controller,outcome,diverged_at_s,iae_xyz,max_error_after_ts_m,energy_total,tv_per_s_total,reason,max_tilt_rad,rotor_saturated_s,rms_rotor_accel_per_s,limit_cycle,attitude_cycle_rad,attitude_cycle_hz"
             .split(',')
             .map(String::from)
             .collect::<Vec<_>>(),
@@ -432,9 +432,33 @@ pub fn robustness_md_csv(
                 r.outcome.kind().to_string(),
                 r.outcome.diverged_at_s().map(|t| t.to_string()).unwrap_or_default(),
             ];
-            row.extend(nums.map(|v| v.to_string()));
+            // A diverged flight's integrals cover a shorter time: left blank, never compared.
+            row.extend(nums.map(|v| if r.outcome.diverged() { String::new() } else { v.to_string() }));
+            let v = &r.vitals;
+            let flew = !r.outcome.diverged();
+            let o = |x: Option<f64>| x.filter(|_| flew).map(csv_num).unwrap_or_default();
+            row.extend([
+                match &r.outcome {
+                    Outcome::Diverged { why, .. } => why.to_string(),
+                    Outcome::Completed => String::new(),
+                },
+                o(Some(v.max_tilt_rad)),
+                o(v.rotor_saturated_s),
+                o(v.rms_rotor_accel_per_s),
+                if flew { v.limit_cycle.oscillates.to_string() } else { String::new() },
+                o(Some(v.limit_cycle.attitude.amplitude)),
+                o(Some(v.limit_cycle.attitude.frequency_hz)),
+            ]);
             rows.push(row);
         }
+    }
+    let (b, flights) = crate::robustness::as_battery(cases, res, contenders, duration_s);
+    let labels: Vec<String> = contenders.iter().map(|c| c.label.clone()).collect();
+    if flights.len() == labels.len() * cases.len() {
+        let v = crate::battery::verdict(&b, &labels, &flights);
+        let (across, _) = battery_md_csv("## Across the cases", &b, &v, &flights);
+        md.push('\n');
+        md.push_str(&across);
     }
     (md, csv_text(rows))
 }
@@ -456,13 +480,22 @@ pub fn sweep_record(r: &FlightRow) -> Vec<String> {
     match &r.result {
         FlightResult::Invalid(why) => {
             row.push("invalid".into());
-            row.push(why.replace([',', '\n', '"'], ";"));
             row.extend((2..METRIC_COLUMNS.len()).map(|_| String::new()));
+            row.push(why.replace(['\n', '\r'], " "));
         }
         FlightResult::Flown(n) => {
             row.push(n.outcome.kind().into());
             row.push(n.outcome.diverged_at_s().map(csv_num).unwrap_or_default());
-            row.extend(n.values().map(csv_num));
+            match &n.outcome {
+                Outcome::Completed => {
+                    row.extend(n.values().map(csv_num));
+                    row.push(String::new());
+                }
+                Outcome::Diverged { why, .. } => {
+                    row.extend(n.values().map(|_| String::new()));
+                    row.push(why.to_string());
+                }
+            }
         }
     }
     row
@@ -565,7 +598,7 @@ pub fn beyond_md_csv(rows: &[crate::beyond::BeyondRow], standings: &[crate::beyo
     );
     let _ = writeln!(s, "| cell | contender | outcome | IAE x+y+z | RMSE after t_s, m | energy | TV/s | HF |\n|---|---|---|---|---|---|---|---|");
     let mut csv_rows = vec![
-        "cell,contender,outcome,diverged_at_s,iae_xyz,worst_rmse_after_ts_m,energy_total,tv_per_s_total,hf_share_mean"
+        "cell,contender,outcome,diverged_at_s,iae_xyz,worst_rmse_after_ts_m,energy_total,tv_per_s_total,hf_share_mean,reason,limit_cycle,attitude_cycle_rad,attitude_cycle_hz,rms_rotor_accel_per_s"
             .split(',')
             .map(String::from)
             .collect::<Vec<_>>(),
@@ -586,16 +619,27 @@ pub fn beyond_md_csv(rows: &[crate::beyond::BeyondRow], standings: &[crate::beyo
                 d(m.tv_per_s_total()),
                 m.hf_share_mean()
             );
+            // A diverged flight's integrals cover a shorter time: left blank, never compared.
+            let c = |v: f64| if r.outcome.diverged() { String::new() } else { v.to_string() };
+            let lc = &r.vitals.limit_cycle;
             csv_rows.push(vec![
                 cell.name(),
                 r.contender.clone(),
                 r.outcome.kind().into(),
                 r.outcome.diverged_at_s().map(|t| t.to_string()).unwrap_or_default(),
-                m.iae_xyz().to_string(),
-                m.worst_rmse_after_settle_m().to_string(),
-                m.energy_total().to_string(),
-                m.tv_per_s_total().to_string(),
-                m.hf_share_mean().to_string(),
+                c(m.iae_xyz()),
+                c(m.worst_rmse_after_settle_m()),
+                c(m.energy_total()),
+                c(m.tv_per_s_total()),
+                c(m.hf_share_mean()),
+                match &r.outcome {
+                    Outcome::Diverged { why, .. } => why.to_string(),
+                    Outcome::Completed => String::new(),
+                },
+                if r.outcome.diverged() { String::new() } else { lc.oscillates.to_string() },
+                c(lc.attitude.amplitude),
+                c(lc.attitude.frequency_hz),
+                r.vitals.rms_rotor_accel_per_s.map(c).unwrap_or_default(),
             ]);
         }
     }
@@ -795,7 +839,7 @@ pub fn tuned_md_csv(t: &crate::tuned::TunedSection) -> (String, String) {
     let _ = writeln!(s, "\n## (f) Tuned on equal budget, judged on the test battery\n");
     let _ = writeln!(
         s,
-        "BSC-sat, FBSC, PID, SE(3) and STSMC each tuned by CMA-ES (IPOP) on the same budget: {} evaluations of the same 6 flights of the training battery ({}: the paper's vehicle on the paper's helix and circle), 8 parameters each, cost IAE x+y+z + 0.001 TV/s per flight, a divergence 100 x (2 - t/T). Each is flown below, tuned (`-tuned`) beside its default, on the test battery, whose trajectories, starts, disturbances and vehicles the training never had (docs/battery.md). The tuned controllers are `examples/tuned/contenders.toml`; `examples/tuned/regenerate.sh` regenerates them bit for bit (docs/tuning.md); `rotorlab battery` flies every contender on the same battery.\n",
+        "BSC-sat, FBSC, PID, SE(3) and STSMC each tuned by CMA-ES (IPOP) on the same budget: {} evaluations of the same 6 flights of the training battery ({}: the paper's vehicle on the paper's helix and circle), 8 parameters each, cost IAE x+y+z + 0.001 TV/s per flight, a divergence 100 x (2 - t/T). Each is flown below, tuned (`-tuned`) beside its default, with BSC and SMC (not tuned) at their defaults, on the test battery, whose trajectories, starts, disturbances and vehicles the training never had (docs/battery.md). The tuned controllers are `examples/tuned/contenders.toml`; `examples/tuned/regenerate.sh` regenerates them bit for bit (docs/tuning.md); `rotorlab battery` flies every contender on the same battery.\n",
         crate::tuned::BUDGET,
         crate::battery::Battery::shipped("train").map(|b| b.id()).unwrap_or_else(|_| "train".into())
     );
@@ -1066,4 +1110,59 @@ pub fn battery_md_csv(
         csv_rows.push(row);
     }
     (s, csv_text(csv_rows))
+}
+
+/// The ablation campaign as Markdown: the features, each variant's Pareto front and failures, and
+/// per finding of the unchanged battery which features flip it.
+pub fn ablation_md(a: &crate::ablation::Ablation) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Ablation: which plant feature drives each finding\n");
+    let _ = writeln!(
+        s,
+        "Battery **{}** ({} flights per contender), flown unchanged and with one plant feature changed at a time. A finding is what the unchanged battery's verdict says (tracking orders on the common flights where the larger RMSE is at least {}x the smaller; failures; limit cycles; the best flier of each condition); each cell says whether it holds with the feature changed. Regenerate: `rotorlab ablate {}`.\n",
+        a.battery.id(),
+        a.battery.flight_count(),
+        crate::ablation::MARGIN,
+        a.battery.name
+    );
+    let _ = writeln!(
+        s,
+        "| feature | change | Pareto front | failures (of {} flights each) |\n|---|---|---|---|",
+        a.battery.flight_count()
+    );
+    let front = |v: &crate::battery::Verdict| {
+        v.standings.iter().filter(|s| s.pareto).map(|s| s.contender.as_str()).collect::<Vec<_>>().join(", ")
+    };
+    let fails = |v: &crate::battery::Verdict| {
+        v.standings.iter().map(|s| format!("{} {}", s.contender, s.failures)).collect::<Vec<_>>().join(", ")
+    };
+    if let Some(v) = a.verdicts.first() {
+        let _ = writeln!(s, "| (none) | the battery as it is | {} | {} |", front(v), fails(v));
+    }
+    for (f, v) in a.features.iter().zip(a.verdicts.iter().skip(1)) {
+        let _ = writeln!(s, "| {} | {} | {} | {} |", f.name, f.what, front(v), fails(v));
+    }
+    let names: Vec<&str> = a.features.iter().map(|f| f.name).collect();
+    let _ = writeln!(
+        s,
+        "\n| finding (unchanged battery) | flipped by | {} |\n|---|---|{}",
+        names.join(" | "),
+        "---|".repeat(names.len())
+    );
+    for f in &a.findings {
+        let by = f.flipped_by(&a.features);
+        let cells: Vec<String> = f
+            .under
+            .iter()
+            .map(|(holds, v)| if *holds { format!("holds ({v})") } else { format!("**flips** ({v})") })
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} |",
+            f.text,
+            if by.is_empty() { "none".to_string() } else { by.join(", ") },
+            cells.join(" | ")
+        );
+    }
+    s
 }

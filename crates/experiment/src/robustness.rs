@@ -161,6 +161,8 @@ pub struct RobustnessResult {
     pub controller: String,
     pub outcome: Outcome,
     pub metrics: Metrics,
+    /// Tilt, rotor saturation and acceleration, limit cycle (`rotorlab::vitals`).
+    pub vitals: rotorlab::vitals::Vitals,
 }
 
 /// The scenario of a case: the paper's helix on the rigid body at 1 ms.
@@ -190,14 +192,25 @@ pub fn run_all(
     // Every (contender, case); those on one path side by side in lanes whatever their contender
     // (`crate::flights`).
     let jobs: Vec<(usize, usize)> = (0..contenders.len()).flat_map(|c| (0..cs.len()).map(move |i| (c, i))).collect();
-    let scs: Vec<Scenario> = jobs.iter().map(|&(ci, i)| scenario(&cs[i], &contenders[ci], duration_s)).collect();
-    let mut res = crate::flights::fly_each(&scs, rotorlab::Logging::Off, |k, r| {
+    // Logged at the full rate for the vitals, each log dropped as soon as it is read.
+    let scs: Vec<Scenario> = jobs
+        .iter()
+        .map(|&(ci, i)| {
+            let mut sc = scenario(&cs[i], &contenders[ci], duration_s);
+            sc.output.log_every = 1;
+            sc
+        })
+        .collect();
+    let mut res = crate::flights::fly_each(&scs, rotorlab::Logging::Scenario, |k, r| {
         let (ci, i) = jobs[k];
+        let sc = &scs[k];
+        let cfg = rotorlab::vitals::VitalsConfig::new(sc.metrics.settle_time_s, sc.plant.rotor_speed_range_radps());
         let rr = RobustnessResult {
             case: i,
             controller: contenders[ci].label.clone(),
             outcome: r.flight.outcome,
             metrics: r.metrics,
+            vitals: rotorlab::vitals::assess(&r.flight.log, &cfg),
         };
         each(&rr);
         Ok((i, ci, rr))
@@ -205,4 +218,47 @@ pub fn run_all(
     // Case order, contenders in their order within a case.
     res.sort_by_key(|&(i, ci, _)| (i, ci));
     Ok((cs, res.into_iter().map(|(_, _, r)| r).collect()))
+}
+
+/// The campaign as a battery (one condition per case, one flight each) and its rows, for
+/// `battery::verdict`: failures with their interval, limit cycles, effort, the Pareto front and
+/// the weightings across the cases.
+pub fn as_battery(
+    cases: &[RobustnessCase],
+    results: &[RobustnessResult],
+    contenders: &[Contender],
+    duration_s: f64,
+) -> (crate::battery::Battery, Vec<crate::battery::FlightRow>) {
+    let conditions: Vec<crate::battery::Condition> = cases
+        .iter()
+        .map(|c| crate::battery::Condition {
+            name: format!("{} {}", c.factor, c.severity),
+            axes: ["helix".into(), "offset_x_1m".into(), c.factor.to_string(), "paper".into()],
+            flights: contenders.first().map(|k| vec![scenario(c, k, duration_s)]).unwrap_or_default(),
+        })
+        .collect();
+    let text = format!("robustness|{duration_s}|{:?}", cases);
+    let battery = crate::battery::Battery {
+        name: "robustness".into(),
+        version: 1,
+        description: format!("each unmodelled factor alone on the paper's helix, rigid body, 1 ms, {duration_s} s"),
+        conditions,
+        fingerprint: crate::fs::fingerprint(&text),
+    };
+    let mut rows = Vec::new();
+    for k in contenders {
+        for (i, _) in cases.iter().enumerate() {
+            if let Some(r) = results.iter().find(|r| r.case == i && r.controller == k.label) {
+                rows.push(crate::battery::FlightRow {
+                    contender: k.label.clone(),
+                    condition: i,
+                    flight: 0,
+                    outcome: r.outcome,
+                    metrics: r.metrics.clone(),
+                    vitals: r.vitals,
+                });
+            }
+        }
+    }
+    (battery, rows)
 }

@@ -27,11 +27,16 @@ pub fn contenders() -> Result<Vec<Contender>, RunError> {
     contenders::parse(TUNED_CONTENDERS).map_err(|e| RunError::Input(format!("examples/tuned/contenders.toml: {e}")))
 }
 
-/// Each tuned contender's default and tuned version, in `TUNED`'s order: (label, tuned, contender).
+/// The built-ins that were not tuned (BSC, SMC) at their defaults, then each tuned contender's
+/// default and tuned version in `TUNED`'s order, so section (f) flies every built-in on the test
+/// battery: (label, tuned, contender).
 pub fn field() -> Result<Vec<(String, bool, Contender)>, RunError> {
     let tuned = contenders()?;
     let defaults = contenders::defaults();
     let mut v = Vec::new();
+    for d in defaults.iter().filter(|d| !TUNED.contains(&d.label.as_str())) {
+        v.push((d.label.clone(), false, d.clone()));
+    }
     for label in TUNED {
         if let Some(d) = contenders::find(&defaults, label) {
             v.push((label.to_string(), false, d.clone()));
@@ -91,4 +96,39 @@ pub fn run_each(each: impl Fn(&str) + Sync) -> Result<TunedSection, RunError> {
         })
         .collect();
     Ok(TunedSection { battery, field: field.into_iter().map(|(l, t, _)| (l, t)).collect(), rows, verdict, mean_cost })
+}
+
+/// Each committed tuning's history.csv (examples/tuned/results/<name>/), in `TUNED`'s order.
+pub const HISTORIES: [(&str, &str); 5] = [
+    ("bsc_sat", include_str!("../../../examples/tuned/results/bsc_sat/history.csv")),
+    ("fbsc", include_str!("../../../examples/tuned/results/fbsc/history.csv")),
+    ("pid", include_str!("../../../examples/tuned/results/pid/history.csv")),
+    ("se3", include_str!("../../../examples/tuned/results/se3/history.csv")),
+    ("stsmc", include_str!("../../../examples/tuned/results/stsmc/history.csv")),
+];
+
+/// Each committed tuning's convergence curve: the best training cost after each evaluation.
+pub fn convergence_curves() -> Result<Vec<(String, Vec<f64>)>, RunError> {
+    HISTORIES
+        .iter()
+        .map(|(name, text)| {
+            let bad = |m: String| RunError::Input(format!("examples/tuned/results/{name}/history.csv: {m}"));
+            let mut r = csv::Reader::from_reader(text.as_bytes());
+            let col = r
+                .headers()
+                .map_err(|e| bad(e.to_string()))?
+                .iter()
+                .position(|h| h == "cost")
+                .ok_or_else(|| bad("no `cost` column".into()))?;
+            let mut best = f64::INFINITY;
+            let mut curve = Vec::new();
+            for rec in r.records() {
+                let rec = rec.map_err(|e| bad(e.to_string()))?;
+                let c: f64 = rec.get(col).unwrap_or("").parse().map_err(|_| bad("a cost is not a number".into()))?;
+                best = best.min(c);
+                curve.push(best);
+            }
+            Ok((name.to_string(), curve))
+        })
+        .collect()
 }

@@ -144,3 +144,36 @@ fn a_battery_flies_every_contender_the_same_on_any_thread_count() {
     assert_ne!(a[0].metrics.iae_xyz().to_bits(), a[1].metrics.iae_xyz().to_bits());
     assert!(a.iter().all(|r| r.vitals.rms_rotor_accel_per_s.is_some()));
 }
+
+/// The ablation campaign: every feature changes the flights it says it changes (and only the
+/// plant or the sensing), every finding is checked under every feature, and the design model has
+/// no rotors to read vitals from.
+#[test]
+fn ablation_changes_one_feature_at_a_time_and_checks_every_finding() {
+    use rotorlab_experiment::ablation;
+    let src = "name = \"b\"\nversion = 1\nflights = 1\n[set]\nduration_s = 3.0\n\"metrics.settle_time_s\" = 1.0\n[[condition]]\nname = \"a\"\ntrajectory = \"helix\"\nstart = \"on_reference\"\ndisturbance = \"calm\"\nvehicle = \"paper\"\nset.initial = \"on_reference\"\n";
+    let b = Battery::from_toml_str(src, &no_files).unwrap();
+    let base = &b.conditions[0].flights[0];
+    let mut prints = std::collections::HashSet::new();
+    for f in ablation::features() {
+        let v = ablation::variant(&b, &f).unwrap();
+        let sc = &v.conditions[0].flights[0];
+        assert_ne!(sc, base, "{} changed nothing", f.name);
+        let (mut a, mut c) = (sc.clone(), base.clone());
+        a.plant = c.plant.clone();
+        a.disturbance.sensing = c.disturbance.sensing;
+        c.name = a.name.clone();
+        assert_eq!(a, c, "{} changed more than the plant or the sensing", f.name);
+        assert!(prints.insert(v.fingerprint.clone()) && v.fingerprint != b.fingerprint);
+    }
+    let cs: Vec<_> = contenders::defaults().into_iter().filter(|c| c.label == "pid" || c.label == "stsmc").collect();
+    let a = ablation::run(&b, &cs, |_| {}).unwrap();
+    assert_eq!(a.verdicts.len(), 1 + ablation::features().len());
+    assert!(!a.findings.is_empty());
+    assert!(a.findings.iter().all(|f| f.under.len() == ablation::features().len()));
+    let design = ablation::features().iter().position(|f| f.name == "design_model").unwrap();
+    assert!(a.verdicts[0].standings.iter().all(|s| s.effort_per_s.is_finite()));
+    assert!(a.verdicts[1 + design].standings.iter().all(|s| s.effort_per_s.is_nan()));
+    let md = rotorlab_experiment::report::ablation_md(&a);
+    assert!(md.contains("| design_model |") && md.contains("flipped by"), "{md}");
+}

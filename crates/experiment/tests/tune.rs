@@ -198,3 +198,23 @@ fn each_tunings_start_is_section_f_default_row() {
         assert_eq!(start.to_bits(), row.to_bits(), "{c}: start {start} vs default row {row}");
     }
 }
+
+/// Editing a file the spec names (a training battery here) changes the fingerprint, so a resume
+/// onto the edited problem is refused (issue 39, class 1: the fingerprint covered the spec's text only).
+#[test]
+fn the_fingerprint_covers_the_contents_of_every_file_the_spec_names() {
+    let dir = tmp("files");
+    std::fs::create_dir_all(&dir).unwrap();
+    let battery = |mass: f64| {
+        format!("name = \"b\"\nversion = 1\n[set]\nduration_s = 2.0\n\"metrics.settle_time_s\" = 1.0\n\"vehicle.mass_kg\" = {mass}\n[[condition]]\nname = \"c\"\ntrajectory = \"helix\"\nstart = \"x\"\ndisturbance = \"calm\"\nvehicle = \"paper\"\n")
+    };
+    let spec = "contender = \"pid\"\nbudget = 4\n[train]\nbattery = \"b.toml\"\n[[parameter]]\nname = \"k\"\npath = \"controller.pos_p[0]\"\nmin = 0.5\nmax = 2.0\n";
+    let fp = |mass: f64| {
+        std::fs::write(dir.join("b.toml"), battery(mass)).unwrap();
+        let s = TuneSpec::from_toml_str(spec, &dir, &contenders::defaults()).unwrap();
+        assert_eq!(s.train.len(), 1);
+        tune::run::fingerprint(spec, &s)
+    };
+    let (a, b, c) = (fp(0.8), fp(0.9), fp(0.8));
+    assert!(a != b && a == c, "{a} {b} {c}");
+}

@@ -21,7 +21,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::control::geometry::{attitude_from_thrust, command_from_wrench, flatness_rates};
-use crate::plant::{Mixer, PlantKind};
+use crate::plant::Mixer;
 use crate::scenario::Scenario;
 use crate::state::VehicleState;
 use crate::trajectory::{Reference, Trajectory};
@@ -181,8 +181,7 @@ fn flat_rate_derivative(r: &Reference, m: f64, g: f64) -> Option<Vector3<f64>> {
 /// The collective thrust the vehicle has, N: the rotors' together (rigid body) and the
 /// actuators' saturation where set, the tighter of the two; `None` when neither bounds it.
 fn thrust_limit_n(sc: &Scenario) -> Option<f64> {
-    let rotors =
-        (sc.plant.model == PlantKind::RigidBody).then(|| 4.0 * sc.plant.rigid_body.mixer(sc.vehicle.arm_m).max_force_n);
+    let rotors = sc.plant.mixer(sc.vehicle.arm_m).map(|m| 4.0 * m.max_force_n);
     let actuators = sc.disturbance.actuation.and_then(|a| a.limits()[0]);
     [rotors, actuators].into_iter().flatten().reduce(f64::min)
 }
@@ -192,7 +191,7 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
     let v = sc.vehicle;
     let (m, g) = (v.mass_kg, v.gravity_mps2);
     let j = Matrix3::from_diagonal(&Vector3::new(v.ixx, v.iyy, v.izz));
-    let mixer: Option<Mixer> = (sc.plant.model == PlantKind::RigidBody).then(|| sc.plant.rigid_body.mixer(v.arm_m));
+    let mixer: Option<Mixer> = sc.plant.mixer(v.arm_m);
     let act = sc.disturbance.actuation;
     // The actuators' saturation where a field sets one, as the flight reads it (`Actuation::
     // limits`: 0 is none; a check that compared with 0 flagged every instant it did not limit).
@@ -428,6 +427,7 @@ impl std::fmt::Display for Feasibility {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plant::PlantKind;
 
     fn scenario(src_extra: &str) -> Scenario {
         let base = crate::scenario::PAPER_HELIX_TOML;

@@ -84,6 +84,12 @@ fn variants() -> Vec<Scenario> {
             knot_spacing_s: Some(0.05),
             smoothing: 1e-4,
         }),
+        TrajectoryConfig::Csv(rotorlab::trajectory::spline::CsvConfig {
+            file: String::new(),
+            data: Some("t,x,y,z\n0,0,0,1\n".into()),
+            knot_spacing_s: None,
+            smoothing: 1e-4,
+        }),
     ];
     let mut d = Disturbance::paper();
     d.sine[0].end_s = Some(5.0);

@@ -122,7 +122,7 @@ pub fn pareto(v: &rotorlab_experiment::battery::Verdict) -> Figure {
                     if s.pareto { " [front]" } else { "" },
                     100.0 * s.failure_rate()
                 );
-                Series::new(label, PALETTE[k % PALETTE.len()], point(x(s), s)).start_end()
+                Series::new(label, PALETTE[k % PALETTE.len()], point(x(s), s))
             })
             .collect::<Vec<_>>()
     };
@@ -145,5 +145,30 @@ pub fn pareto(v: &rotorlab_experiment::battery::Verdict) -> Figure {
         ],
     );
     f.width = 1400;
+    f
+}
+
+/// The committed tunings' convergence curves side by side: the best training cost after each
+/// evaluation (log10), one line per contender (the equal budget made visible).
+pub fn tuned_convergence(curves: &[(String, Vec<f64>)]) -> Figure {
+    let series = curves
+        .iter()
+        .enumerate()
+        .map(|(k, (name, c))| {
+            let pts = c.iter().enumerate().map(|(i, v)| (i as f64, lg(*v))).collect();
+            Series::new(name.clone(), PALETTE[k % PALETTE.len()], pts)
+        })
+        .collect();
+    let mut f = Figure::new(
+        "tuned on equal budget: the best training cost after each evaluation",
+        1,
+        vec![Panel::lines(
+            "convergence of each tuning (examples/tuned/results/*/history.csv)",
+            "evaluation",
+            "log10 best training cost",
+            series,
+        )],
+    );
+    f.width = 1000;
     f
 }

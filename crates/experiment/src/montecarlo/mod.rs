@@ -20,7 +20,9 @@ use rotorlab::metrics::Metrics;
 use rotorlab::sim::Outcome;
 
 /// Columns after the sampled values, in sweep.csv.
-pub const METRIC_COLUMNS: [&str; 12] = [
+/// A diverged flight's metrics cover a shorter time: sweep.csv leaves them blank (its outcome,
+/// time and `reason` say what happened), so no sort of the file ranks it by them.
+pub const METRIC_COLUMNS: [&str; 13] = [
     "outcome",
     "diverged_at_s",
     "iae_x",
@@ -33,6 +35,7 @@ pub const METRIC_COLUMNS: [&str; 12] = [
     "energy_total",
     "tv_per_s_total",
     "rotor_energy_j",
+    "reason",
 ];
 
 /// The metrics summarised per controller (indices into METRIC_COLUMNS).

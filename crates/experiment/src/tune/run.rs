@@ -157,9 +157,11 @@ pub struct TuneResult {
     pub best_scenario_cost: f64,
 }
 
-/// A fingerprint of the spec's source text and the contender.
+/// A fingerprint of the spec's source text, the contender and every training and test flight as
+/// parsed (so the contents of every file the spec names, scenarios, sweeps, a battery and the
+/// recorded paths inlined in it, not their paths: a resume after editing one is refused).
 pub fn fingerprint(spec_text: &str, spec: &TuneSpec) -> String {
-    crate::fs::fingerprint(&format!("{spec_text}{:?}", spec.contender))
+    crate::fs::fingerprint(&format!("{spec_text}{:?}{:?}{:?}", spec.contender, spec.train, spec.test))
 }
 
 /// Tunes; writes `dir/checkpoint.json` after each generation (atomically) and resumes from it when

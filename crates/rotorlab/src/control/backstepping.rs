@@ -734,6 +734,34 @@ impl Controller for Backstepping {
     }
 }
 
+impl super::ControllerSpec for BacksteppingConfig {
+    fn label(&self) -> String {
+        BacksteppingConfig::label(self)
+    }
+
+    fn set_name(&mut self, name: Option<String>) {
+        self.name = name;
+    }
+
+    fn nominal(&self) -> Option<VehicleParams> {
+        self.nominal
+    }
+
+    fn validate(&self) -> Result<(), FieldError> {
+        BacksteppingConfig::validate(self)
+    }
+
+    fn build(&self, nominal: VehicleParams) -> Result<Box<dyn super::Controller>, FieldError> {
+        Ok(Box::new(BacksteppingConfig::build(self, nominal)?))
+    }
+
+    // The paper's backstepping is derived with psi = 0 (spec section 1: its translational
+    // equations drop psi; psi_d = 0 in every flight of the paper).
+    fn heading_assumption(&self) -> Option<&'static str> {
+        Some("the paper's backstepping (bsc, bsc_sat, fbsc) is designed at psi = 0 (its translational equations drop psi): under a yaw reference that leaves 0 its lateral chain tilts the wrong way and it may diverge (the Crazyflie and Agilicious missions with the heading along the velocity do)")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::chains::Lateral;

@@ -4,7 +4,8 @@
 //! plant.
 //!
 //! Adding a controller: a file here owning its config (serde, documented defaults), validation
-//! (keys relative to `[controller]`), construction and label, and one variant below.
+//! (keys relative to `[controller]`), construction and label, its config implementing
+//! `ControllerSpec`, and one line in `controller_kinds!` below (plus its `pub mod`).
 
 pub mod backstepping;
 pub mod fbsc;
@@ -76,10 +77,56 @@ pub fn update_lanes<const L: usize>(
     }
 }
 
-/// The scenario's `[controller]`: one variant per controller, chosen by `kind`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum ControllerConfig {
+/// What every controller's config is: its label, its own vehicle model, its validation and its
+/// construction, and what its design assumes of the heading. Each controller's file implements it
+/// for its config; `ControllerConfig` dispatches to it in one place (`controller_kinds!`).
+pub trait ControllerSpec {
+    /// The name in tables: the scenario's `name`, else the controller's own.
+    fn label(&self) -> String;
+    /// Sets the name in tables (a contender's label).
+    fn set_name(&mut self, name: Option<String>);
+    /// The controller's own vehicle model where the scenario gives one (else the plant's).
+    fn nominal(&self) -> Option<VehicleParams>;
+    /// Keys relative to `[controller]`.
+    fn validate(&self) -> Result<(), FieldError>;
+    /// Builds the controller on `nominal`, its model of the vehicle. Keys relative to `[controller]`.
+    fn build(&self, nominal: VehicleParams) -> Result<Box<dyn Controller>, FieldError>;
+    /// What this controller's design assumes of the heading, where it assumes something.
+    fn heading_assumption(&self) -> Option<&'static str> {
+        None
+    }
+}
+
+/// The scenario's `[controller]` (one variant per controller, chosen by `kind`) and the one match
+/// on it: a new controller is its file (its config implementing `ControllerSpec`) and one line here.
+macro_rules! controller_kinds {
+    ($($(#[$doc:meta])* $variant:ident($config:ty),)*) => {
+        /// The scenario's `[controller]`: one variant per controller, chosen by `kind`.
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[serde(tag = "kind", rename_all = "snake_case")]
+        pub enum ControllerConfig {
+            $($(#[$doc])* $variant($config),)*
+        }
+
+        impl ControllerConfig {
+            /// The config behind the kind.
+            pub fn spec(&self) -> &dyn ControllerSpec {
+                match self {
+                    $(ControllerConfig::$variant(c) => c,)*
+                }
+            }
+
+            /// The config behind the kind, to change it.
+            pub fn spec_mut(&mut self) -> &mut dyn ControllerSpec {
+                match self {
+                    $(ControllerConfig::$variant(c) => c,)*
+                }
+            }
+        }
+    };
+}
+
+controller_kinds! {
     /// Backstepping (spec section 2) with a switching function: BSC, BSC-sat, FBSC.
     Backstepping(BacksteppingConfig),
     /// Cascaded PID as in PX4.
@@ -99,45 +146,23 @@ impl Default for ControllerConfig {
 impl ControllerConfig {
     /// The name in tables.
     pub fn label(&self) -> String {
-        match self {
-            ControllerConfig::Backstepping(c) => c.label(),
-            ControllerConfig::Pid(c) => c.label(),
-            ControllerConfig::Se3(c) => c.label(),
-            ControllerConfig::SlidingMode(c) => c.label(),
-        }
+        self.spec().label()
     }
 
     /// Sets the name in tables (a contender's label).
     pub fn set_name(&mut self, name: &str) {
-        let n = Some(name.to_string());
-        match self {
-            ControllerConfig::Backstepping(c) => c.name = n,
-            ControllerConfig::Pid(c) => c.name = n,
-            ControllerConfig::Se3(c) => c.name = n,
-            ControllerConfig::SlidingMode(c) => c.name = n,
-        }
+        self.spec_mut().set_name(Some(name.to_string()))
     }
 
-    /// What this controller's design assumes of the heading, where it assumes something: the
-    /// paper's backstepping is derived with psi = 0 (spec section 1: its translational
-    /// equations drop psi; psi_d = 0 in every flight of the paper).
+    /// What this controller's design assumes of the heading, where it assumes something (the
+    /// paper's backstepping: psi = 0).
     pub fn heading_assumption(&self) -> Option<&'static str> {
-        match self {
-            ControllerConfig::Backstepping(_) => Some(
-                "the paper's backstepping (bsc, bsc_sat, fbsc) is designed at psi = 0 (its translational equations drop psi): under a yaw reference that leaves 0 its lateral chain tilts the wrong way and it may diverge (the Crazyflie and Agilicious missions with the heading along the velocity do)",
-            ),
-            _ => None,
-        }
+        self.spec().heading_assumption()
     }
 
     /// The controller's own vehicle model where the scenario gives one (else the plant's).
     pub fn nominal(&self) -> Option<VehicleParams> {
-        match self {
-            ControllerConfig::Backstepping(c) => c.nominal,
-            ControllerConfig::Pid(c) => c.nominal,
-            ControllerConfig::Se3(c) => c.nominal,
-            ControllerConfig::SlidingMode(c) => c.nominal,
-        }
+        self.spec().nominal()
     }
 
     /// The backstepping settings, where this is backstepping.
@@ -158,21 +183,11 @@ impl ControllerConfig {
 
     /// Keys relative to `[controller]`.
     pub fn validate(&self) -> Result<(), FieldError> {
-        match self {
-            ControllerConfig::Backstepping(c) => c.validate(),
-            ControllerConfig::Pid(c) => c.validate(),
-            ControllerConfig::Se3(c) => c.validate(),
-            ControllerConfig::SlidingMode(c) => c.validate(),
-        }
+        self.spec().validate()
     }
 
     /// Builds the controller on `nominal`, its model of the vehicle. Keys relative to `[controller]`.
     pub fn build(&self, nominal: VehicleParams) -> Result<Box<dyn Controller>, FieldError> {
-        Ok(match self {
-            ControllerConfig::Backstepping(c) => Box::new(c.build(nominal)?),
-            ControllerConfig::Pid(c) => Box::new(c.build(nominal)),
-            ControllerConfig::Se3(c) => Box::new(c.build(nominal)),
-            ControllerConfig::SlidingMode(c) => Box::new(c.build(nominal)),
-        })
+        self.spec().build(nominal)
     }
 }

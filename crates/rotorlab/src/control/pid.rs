@@ -278,6 +278,28 @@ impl Controller for Pid {
     }
 }
 
+impl super::ControllerSpec for PidConfig {
+    fn label(&self) -> String {
+        PidConfig::label(self)
+    }
+
+    fn set_name(&mut self, name: Option<String>) {
+        self.name = name;
+    }
+
+    fn nominal(&self) -> Option<VehicleParams> {
+        self.nominal
+    }
+
+    fn validate(&self) -> Result<(), FieldError> {
+        PidConfig::validate(self)
+    }
+
+    fn build(&self, nominal: VehicleParams) -> Result<Box<dyn super::Controller>, FieldError> {
+        Ok(Box::new(PidConfig::build(self, nominal)))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

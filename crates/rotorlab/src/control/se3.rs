@@ -167,3 +167,25 @@ impl Controller for Se3 {
         command_from_wrench(thrust, torque, p.arm_m)
     }
 }
+
+impl super::ControllerSpec for Se3Config {
+    fn label(&self) -> String {
+        Se3Config::label(self)
+    }
+
+    fn set_name(&mut self, name: Option<String>) {
+        self.name = name;
+    }
+
+    fn nominal(&self) -> Option<VehicleParams> {
+        self.nominal
+    }
+
+    fn validate(&self) -> Result<(), FieldError> {
+        Se3Config::validate(self)
+    }
+
+    fn build(&self, nominal: VehicleParams) -> Result<Box<dyn super::Controller>, FieldError> {
+        Ok(Box::new(Se3Config::build(self, nominal)))
+    }
+}

@@ -249,3 +249,25 @@ impl Controller for SlidingMode {
         }
     }
 }
+
+impl super::ControllerSpec for SlidingModeConfig {
+    fn label(&self) -> String {
+        SlidingModeConfig::label(self)
+    }
+
+    fn set_name(&mut self, name: Option<String>) {
+        self.name = name;
+    }
+
+    fn nominal(&self) -> Option<VehicleParams> {
+        self.nominal
+    }
+
+    fn validate(&self) -> Result<(), FieldError> {
+        SlidingModeConfig::validate(self)
+    }
+
+    fn build(&self, nominal: VehicleParams) -> Result<Box<dyn super::Controller>, FieldError> {
+        Ok(Box::new(SlidingModeConfig::build(self, nominal)))
+    }
+}

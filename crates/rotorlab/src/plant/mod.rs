@@ -81,6 +81,15 @@ impl PlantConfig {
         }
     }
 
+    /// The rotors' mixer with moment arm `arm_m`, where the plant has rotors (the feasibility
+    /// check's rotor limits: a plant kind with rotors answers here, nowhere else).
+    pub fn mixer(&self, arm_m: f64) -> Option<rotor::Mixer> {
+        match self.model {
+            PlantKind::Paper => None,
+            PlantKind::RigidBody => Some(self.rigid_body.mixer(arm_m)),
+        }
+    }
+
     /// The rotors' speed range (min, max), rad/s, where the plant has rotors.
     pub fn rotor_speed_range_radps(&self) -> Option<(f64, f64)> {
         match self.model {
