@@ -459,8 +459,12 @@ fn fly(
 }
 
 fn pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
+    let n = match threads {
+        Some(n) => rotorlab_experiment::flights::check_threads(n).map_err(|m| value_error(format!("threads={m}")))?,
+        None => 0,
+    };
     rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
+        .num_threads(n)
         .build()
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }

@@ -172,7 +172,9 @@ pub fn with_threads<T: Send>(threads: Option<usize>, go: impl FnOnce() -> T + Se
     use anyhow::Context;
     Ok(match threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
+            .num_threads(
+                rotorlab_experiment::flights::check_threads(n).map_err(|m| BadInput(format!("--threads {m}")))?,
+            )
             .build()
             .context("building the thread pool")?
             .install(go),

@@ -271,3 +271,17 @@ fn bad_batteries_are_refused_naming_the_key() {
     expect_2(&["battery", p.to_str().unwrap(), "-q", "--out", o], "not a regular file");
     assert!(!d.join("out").join("battery.md").exists(), "no output for refused input");
 }
+
+/// `--threads` is bounded at the flag (issue 39, class 4: a million threads took minutes to spawn).
+#[test]
+fn thread_counts_are_bounded_at_the_flag() {
+    let d = tmp("threads");
+    let o = d.join("out");
+    let o = o.to_str().unwrap();
+    for n in ["1000000", "0"] {
+        expect_2(&["battery", "train", "--threads", n, "-q", "--out", o], "--threads");
+        expect_2(&["ablate", "train", "--threads", n, "-q", "--out", o], "--threads");
+        let spec = write(&d, "s.toml", "flights = 2\n[set]\nduration_s = 1.0\n\"metrics.settle_time_s\" = 0.5\n");
+        expect_2(&["sweep", spec.to_str().unwrap(), "--threads", n, "-q", "--out", o], "--threads");
+    }
+}

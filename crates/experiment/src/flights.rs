@@ -50,3 +50,16 @@ pub fn fly_each_result<T: Send>(
     // `lane_groups` puts every index in exactly one group.
     Ok(out.into_iter().map(|v| v.expect("every flight was flown")).collect())
 }
+
+/// The most worker threads a campaign may ask for (`--threads`, Python's `threads=`): far past
+/// any machine's cores, short of the minutes a million threads take to spawn.
+pub const MAX_THREADS: usize = 1024;
+
+/// A thread count asked for, checked: 1 to `MAX_THREADS`.
+pub fn check_threads(n: usize) -> Result<usize, String> {
+    if (1..=MAX_THREADS).contains(&n) {
+        Ok(n)
+    } else {
+        Err(format!("{n} threads: ask for 1 to {MAX_THREADS} (or leave it out for all cores)"))
+    }
+}

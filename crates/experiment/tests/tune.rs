@@ -218,3 +218,51 @@ fn the_fingerprint_covers_the_contents_of_every_file_the_spec_names() {
     let (a, b, c) = (fp(0.8), fp(0.9), fp(0.8));
     assert!(a != b && a == c, "{a} {b} {c}");
 }
+
+/// A checkpoint is not trusted (issue 39, class 1): every field a resume reads is checked against
+/// the spec, and a corrupt one is refused with the field named, never a panic or an endless run.
+#[test]
+fn a_corrupt_checkpoint_is_refused_naming_what_is_wrong() {
+    let (s, text) = spec(40);
+    let fp = tune::run::fingerprint(&text, &s);
+    let d = tmp("corrupt");
+    assert!(tune_until(&s, &fp, &d, false, Some(2), &|_| {}).unwrap().is_none());
+    let good: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("checkpoint.json")).unwrap()).unwrap();
+    let n = s.parameters.len();
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(Edit, &str)> = vec![
+        (
+            Box::new(|v| {
+                v["state"]["mean"].as_array_mut().unwrap().pop();
+            }),
+            "state.mean",
+        ),
+        (Box::new(|v| v["state"]["cov"] = serde_json::json!(vec![0.0; 1_000_000])), "state.cov"),
+        (Box::new(|v| v["state"]["settings"]["dim"] = serde_json::json!(1000)), "settings"),
+        (Box::new(|v| v["state"]["settings"]["budget"] = serde_json::json!(1_000_000_000_000u64)), "settings"),
+        (Box::new(|v| v["state"]["evaluations"] = serde_json::json!(41)), "state.evaluations"),
+        (
+            Box::new(|v| {
+                v["history"].as_array_mut().unwrap().pop();
+            }),
+            "history",
+        ),
+        (Box::new(|v| v["state"]["sigma"] = serde_json::json!(-1.0)), "state.sigma"),
+        (Box::new(|v| v["state"]["lambda"] = serde_json::json!(0)), "state.lambda"),
+        (Box::new(|v| v["state"]["restart"] = serde_json::json!(1000)), "state.lambda"),
+        (Box::new(move |v| v["history"][0]["values"] = serde_json::json!(vec![0.5; n + 3])), "history entry 0"),
+        (Box::new(|v| v["state"]["cov"][1] = serde_json::json!(0.25)), "symmetric"),
+    ];
+    for (i, (edit, want)) in cases.iter().enumerate() {
+        let mut v = good.clone();
+        edit(&mut v);
+        std::fs::write(d.join("checkpoint.json"), v.to_string()).unwrap();
+        let e = tune_until(&s, &fp, &d, true, None, &|_| {}).err().unwrap_or_else(|| panic!("case {i} was accepted"));
+        let m = e.to_string();
+        assert!(e.is_input() && m.contains(want) && m.contains("drop --resume"), "case {i}: {m}");
+    }
+    // The untouched checkpoint still resumes.
+    std::fs::write(d.join("checkpoint.json"), good.to_string()).unwrap();
+    assert!(tune_until(&s, &fp, &d, true, None, &|_| {}).unwrap().is_some());
+}

@@ -137,6 +137,61 @@ impl CmaesState {
         s
     }
 
+    /// Checks a state read back (a checkpoint) against the settings this run would start with:
+    /// the same settings, every vector and matrix of the dimension, every number finite and in
+    /// its range, the evaluations within the budget. A state that fails is refused, never used
+    /// (a wrong length would panic in nalgebra; a budget of 1e12 would run for ever).
+    pub fn check(&self, expected: &CmaesSettings) -> Result<(), String> {
+        if &self.settings != expected {
+            return Err("its settings (dimension, start, step, budget, seed) are not this spec's".into());
+        }
+        let n = expected.dim;
+        let vecs: [(&str, &Vec<f64>, usize); 5] = [
+            ("mean", &self.mean, n),
+            ("cov", &self.cov, n * n),
+            ("p_sigma", &self.p_sigma, n),
+            ("p_c", &self.p_c, n),
+            ("best_x", &self.best_x, n),
+        ];
+        for (name, v, len) in vecs {
+            if v.len() != len {
+                return Err(format!("`state.{name}` has {} entries where dimension {n} needs {len}", v.len()));
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(format!("`state.{name}` holds a number that is not finite"));
+            }
+        }
+        if (0..n).any(|i| (0..n).any(|j| self.cov[i * n + j] != self.cov[j * n + i])) {
+            return Err("`state.cov` is not symmetric".into());
+        }
+        if (0..n).any(|i| self.cov[i * n + i] <= 0.0) {
+            return Err("`state.cov` has a diagonal entry <= 0".into());
+        }
+        if !(self.sigma.is_finite() && self.sigma > 0.0) {
+            return Err(format!("`state.sigma` = {}: must be finite and > 0", self.sigma));
+        }
+        if self.best_f.is_nan() {
+            return Err("`state.best_f` is NaN".into());
+        }
+        if self.evaluations > expected.budget {
+            return Err(format!("`state.evaluations` = {} exceeds the budget {}", self.evaluations, expected.budget));
+        }
+        // IPOP doubles the population at each restart: lambda = lambda0 2^restart exactly, and a
+        // restart needs at least one generation (so at most one per evaluation, and < 64).
+        let lambda0 = CmaesState::new(expected.clone()).lambda;
+        let want = (self.restart < 64).then(|| lambda0.checked_mul(1 << self.restart)).flatten();
+        if self.restart > self.evaluations || want != Some(self.lambda) {
+            return Err(format!(
+                "`state.lambda` = {} with `state.restart` = {}: IPOP gives {lambda0} x 2^restart",
+                self.lambda, self.restart
+            ));
+        }
+        if self.recent_best.len() > expected.stall_generations + 1 || self.recent_best.iter().any(|v| v.is_nan()) {
+            return Err("`state.recent_best` is longer than the stall window or holds NaN".into());
+        }
+        Ok(())
+    }
+
     /// True when the budget is spent.
     pub fn done(&self) -> bool {
         self.evaluations >= self.settings.budget

@@ -157,6 +157,31 @@ pub struct TuneResult {
     pub best_scenario_cost: f64,
 }
 
+/// The largest checkpoint.json a resume reads (a 1,000,000-evaluation history of 100
+/// parameters is about 2 GB: far past any spec; 256 MiB holds 100,000 evaluations of 50).
+pub const MAX_CHECKPOINT_BYTES: u64 = 256 << 20;
+
+/// A checkpoint's history: one evaluation per evaluation counted, in order, each with the spec's
+/// parameter count and finite values and a cost that is not NaN.
+fn check_history(h: &[Evaluation], st: &CmaesState, spec: &TuneSpec) -> Result<(), String> {
+    if h.len() != st.evaluations {
+        return Err(format!("its history has {} evaluations where its state counts {}", h.len(), st.evaluations));
+    }
+    for (i, e) in h.iter().enumerate() {
+        if e.index != i {
+            return Err(format!("history entry {i} is numbered {}", e.index));
+        }
+        if e.values.len() != spec.parameters.len() || e.values.iter().any(|v| !v.is_finite()) || e.cost.is_nan() {
+            return Err(format!(
+                "history entry {i} has {} values (the spec tunes {}) or a value that is not a number",
+                e.values.len(),
+                spec.parameters.len()
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// A fingerprint of the spec's source text, the contender and every training and test flight as
 /// parsed (so the contents of every file the spec names, scenarios, sweeps, a battery and the
 /// recorded paths inlined in it, not their paths: a resume after editing one is refused).
@@ -188,19 +213,23 @@ pub fn tune_until(
 ) -> Result<Option<TuneResult>, RunError> {
     let ck_path = dir.join("checkpoint.json");
     let x0: Vec<f64> = spec.parameters.iter().map(|p| p.unit(p.start)).collect();
+    let settings = CmaesSettings { sigma0: spec.sigma0, ..CmaesSettings::new(x0.clone(), spec.budget, spec.seed) };
     let (mut st, mut history) = if resume && ck_path.exists() {
-        let text = std::fs::read_to_string(&ck_path).map_err(|e| RunError::io(&ck_path, e))?;
-        let ck: Checkpoint = serde_json::from_str(&text)
-            .map_err(|e| RunError::Input(format!("{}: not a rotorlab tuning checkpoint ({e})", ck_path.display())))?;
-        if ck.fingerprint != fingerprint {
-            return Err(RunError::Input(format!(
-                "{}: written for another spec; remove it or drop --resume",
-                ck_path.display()
-            )));
+        let bad = |m: String| RunError::Input(format!("{}: {m}; remove it or drop --resume", ck_path.display()));
+        let meta = std::fs::metadata(&ck_path).map_err(|e| RunError::io(&ck_path, e))?;
+        if !meta.is_file() || meta.len() > MAX_CHECKPOINT_BYTES {
+            return Err(bad(format!("not a regular file of at most {MAX_CHECKPOINT_BYTES} bytes")));
         }
+        let text = std::fs::read_to_string(&ck_path).map_err(|e| RunError::io(&ck_path, e))?;
+        let ck: Checkpoint =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not a rotorlab tuning checkpoint ({e})")))?;
+        if ck.fingerprint != fingerprint {
+            return Err(bad("written for another spec (or another version of a file it names)".into()));
+        }
+        ck.state.check(&settings).map_err(bad)?;
+        check_history(&ck.history, &ck.state, spec).map_err(bad)?;
         (ck.state, ck.history)
     } else {
-        let settings = CmaesSettings { sigma0: spec.sigma0, ..CmaesSettings::new(x0.clone(), spec.budget, spec.seed) };
         (CmaesState::new(settings), Vec::new())
     };
     let mut generations = 0;
