@@ -258,7 +258,12 @@ pub fn attitude(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog,
         &[
             ("roll phi", "phi (deg)", |s| s.state.euler_rad[0].to_degrees(), None),
             ("pitch theta", "theta (deg)", |s| s.state.euler_rad[1].to_degrees(), None),
-            ("yaw psi", "psi (deg)", |s| s.state.euler_rad[2].to_degrees(), Some(|s| s.reference.yaw[0].to_degrees())),
+            (
+                "yaw psi",
+                "psi (deg)",
+                |s| s.state.euler_rad[2].to_degrees(),
+                Some(|s| rotorlab::state::wrap_pi(s.reference.yaw[0]).to_degrees()),
+            ),
         ],
         points,
     )
@@ -274,7 +279,12 @@ pub fn errors(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, p
             ("x error", "x - x_d (m)", |s| s.state.position_m[0] - s.reference.pos[0][0], None),
             ("y error", "y - y_d (m)", |s| s.state.position_m[1] - s.reference.pos[0][1], None),
             ("z error", "z - z_d (m)", |s| s.state.position_m[2] - s.reference.pos[0][2], None),
-            ("yaw error", "psi - psi_d (deg)", |s| (s.state.euler_rad[2] - s.reference.yaw[0]).to_degrees(), None),
+            (
+                "yaw error",
+                "psi - psi_d (deg)",
+                |s| rotorlab::state::wrap_pi(s.state.euler_rad[2] - s.reference.yaw[0]).to_degrees(),
+                None,
+            ),
         ],
         points,
     )

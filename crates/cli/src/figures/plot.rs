@@ -439,11 +439,11 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                     .filter(|v| v.is_finite())
                     .map(|v| v.clamp(-AXIS_LIMIT, AXIS_LIMIT))
             };
-            // Bars from zero where the values differ by a large factor; otherwise (log values of
-            // either sign, or values within a few per cent) from just below the smallest, so
-            // that the differences are what the eye sees; the title says where the bars start.
+            // Bars of values >= 0 start at zero, always: a truncated axis makes a 10 % difference
+            // look 5x (issue 38). Only values of either sign (the log10 panels, whose y label says
+            // so) start just below the smallest, and the title says where.
             let (vmin, vmax) = finite().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-            let from_zero = vmin.is_finite() && vmin >= 0.0 && vmin < 0.5 * vmax;
+            let from_zero = vmin.is_finite() && vmin >= 0.0;
             let base = if from_zero || !vmin.is_finite() {
                 0.0
             } else {
@@ -455,6 +455,12 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 vmax + 0.1 * (vmax - base)
             };
             let lo = if from_zero || !vmin.is_finite() { finite().fold(0.0, f64::min) * 1.1 } else { base };
+            // Headroom above the tallest bar for the legend (upper right): it never covers a bar.
+            let (_, h_px) = area.dim_in_pixel();
+            let legend_px = 12.0 + 17.0 * bars.len() as f64;
+            let plot_px = (h_px as f64 - 70.0 - 8.0 - 30.0).max(40.0);
+            let share = (legend_px / plot_px).min(0.6);
+            let hi = hi + (hi - lo) * share / (1.0 - share);
             let caption = if base == 0.0 {
                 p.title.clone()
             } else {
