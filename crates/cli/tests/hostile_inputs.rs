@@ -285,3 +285,23 @@ fn thread_counts_are_bounded_at_the_flag() {
         expect_2(&["sweep", spec.to_str().unwrap(), "--threads", n, "-q", "--out", o], "--threads");
     }
 }
+
+/// Contender labels are checked where they are read (issue 39, class 8: a newline broke the
+/// sweep's own --resume, `/` made every flight invalid, `|` and backquotes added table columns),
+/// and a contenders file is bounded (class 4: 100,000 made the duplicate check quadratic).
+#[test]
+fn contender_labels_and_counts_are_checked_where_they_are_read() {
+    let d = tmp("labels");
+    let o = d.join("out");
+    let o = o.to_str().unwrap();
+    for bad in ["a/b", "a|b", "a`b", "**b**", "a\\nb", ".hidden", &"x".repeat(119)] {
+        let f = write(&d, "c.toml", &format!("[[contender]]\nlabel = \"{bad}\"\nkind = \"pid\"\n"));
+        expect_2(
+            &["battery", "train", "--no-tuned", "--contenders", f.to_str().unwrap(), "-q", "--out", o],
+            "contender[0].label",
+        );
+    }
+    let many: String = (0..1001).map(|i| format!("[[contender]]\nlabel = \"p{i}\"\nkind = \"pid\"\n")).collect();
+    let f = write(&d, "many.toml", &many);
+    expect_2(&["battery", "train", "--contenders", f.to_str().unwrap(), "-q", "--out", o], "at most 1000");
+}

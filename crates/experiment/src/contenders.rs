@@ -73,7 +73,14 @@ pub fn parse(src: &str) -> Result<Vec<Contender>, FieldError> {
         Some(_) => return Err(FieldError::new("contender", "write [[contender]] tables")),
         None => return Err(FieldError::new("contender", "no [[contender]] table: add one per controller")),
     };
+    if list.len() > MAX_CONTENDERS {
+        return Err(FieldError::new(
+            "contender",
+            format!("{} contenders: at most {MAX_CONTENDERS} (each flies every flight of a campaign)", list.len()),
+        ));
+    }
     let mut out: Vec<Contender> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for (i, v) in list.into_iter().enumerate() {
         let at = |e: FieldError| e.at("contender", i);
         let toml::Value::Table(mut t) = v else {
@@ -84,7 +91,8 @@ pub fn parse(src: &str) -> Result<Vec<Contender>, FieldError> {
             Some(_) => return Err(at(FieldError::new("label", "must be a non-empty string"))),
             None => return Err(at(FieldError::new("label", "missing: name the contender (label = \"pid-soft\")"))),
         };
-        if out.iter().any(|c| c.label == label) {
+        check_label(&label).map_err(|m| at(FieldError::new("label", m)))?;
+        if !seen.insert(label.clone()) {
             return Err(at(FieldError::new("label", format!("`{label}` is used twice"))));
         }
         if t.is_empty() {
@@ -110,6 +118,25 @@ pub fn parse(src: &str) -> Result<Vec<Contender>, FieldError> {
         out.push(Contender::fixed(&label, c));
     }
     Ok(out)
+}
+
+/// The most contenders a file may hold.
+pub const MAX_CONTENDERS: usize = 1000;
+/// The longest label (it names folders and table columns).
+pub const MAX_LABEL_CHARS: usize = 64;
+
+/// A label names run folders, CSV cells and Markdown and HTML table columns: 1 to 64 of ASCII
+/// letters, digits and `-_.+`, so that nothing downstream has to escape it (a `/` made every
+/// flight invalid, a `|` added table columns, a newline broke `--resume`).
+pub fn check_label(label: &str) -> Result<(), String> {
+    let ok = |c: char| c.is_ascii_alphanumeric() || "-_.+".contains(c);
+    if label.is_empty() || label.chars().count() > MAX_LABEL_CHARS || !label.chars().all(ok) || label.starts_with('.') {
+        return Err(format!(
+            "`{}`: a label is 1 to {MAX_LABEL_CHARS} ASCII letters, digits and - _ . + (not starting with .)",
+            label.escape_debug()
+        ));
+    }
+    Ok(())
 }
 
 /// Reads a contenders file.

@@ -285,7 +285,11 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
             // Room to the right of the data for the legend (upper right): it never sits on a curve.
             if series.len() > 1 {
                 let longest = series.iter().map(|s| s.label.chars().count()).max().unwrap_or(0) as f64;
-                let frac = (0.12 + 0.011 * longest).min(0.6);
+                // The legend box in pixels (an 18 px sample line, the series' marker, about 7.5 px
+                // a character at 12 px, padding) over the plotting area's width.
+                let legend_px = 64.0 + 7.5 * longest;
+                let plot_px = (area.dim_in_pixel().0 as f64 - 62.0 - 16.0).max(40.0);
+                let frac = (legend_px / plot_px).min(0.6);
                 xr.1 += (xr.1 - xr.0) * frac / (1.0 - frac);
             }
             if p.equal_aspect {
