@@ -177,3 +177,20 @@ fn ablation_changes_one_feature_at_a_time_and_checks_every_finding() {
     let md = rotorlab_experiment::report::ablation_md(&a);
     assert!(md.contains("| design_model |") && md.contains("flipped by"), "{md}");
 }
+
+/// Battery, condition and axis names reach Markdown and CSV cells: the label rule holds for them.
+#[test]
+fn battery_names_follow_the_label_rule() {
+    let cond = |name: &str, axis: &str| {
+        format!("name = \"b\"\nversion = 1\n[[condition]]\nname = \"{name}\"\ntrajectory = \"{axis}\"\nstart = \"x\"\ndisturbance = \"calm\"\nvehicle = \"paper\"\n")
+    };
+    for (src, key) in [
+        (cond("a|b", "helix"), "condition[0].name"),
+        (cond("ok", "he lix"), "condition[0].trajectory"),
+        (cond("ok", "`x`"), "condition[0].trajectory"),
+        (cond("ok", "helix").replace("name = \"b\"", "name = \"b/c\""), "name"),
+    ] {
+        let e = Battery::from_toml_str(&src, &no_files).expect_err(&src);
+        assert_eq!(e.key, key, "{src}: {e}");
+    }
+}

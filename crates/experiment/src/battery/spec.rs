@@ -127,9 +127,7 @@ impl Battery {
             let line = e.span().map(|s| src[..s.start.min(src.len())].matches('\n').count() + 1);
             FieldError::new(line.map(|l| format!("line {l}")).unwrap_or_else(|| "battery".into()), e.message())
         })?;
-        if raw.name.trim().is_empty() {
-            return Err(FieldError::new("name", "give the battery a name"));
-        }
+        crate::contenders::check_label(&raw.name).map_err(|m| FieldError::new("name", m))?;
         if raw.condition.is_empty() {
             return Err(FieldError::new("condition", "a battery needs at least one [[condition]]"));
         }
@@ -140,9 +138,12 @@ impl Battery {
             if conditions.iter().any(|o| o.name == c.name) || c.name.trim().is_empty() {
                 return Err(FieldError::new(key("name"), format!("`{}`: every condition needs its own name", c.name)));
             }
+            // Names and labels reach table cells, CSV cells and file names: the contender label rule.
+            crate::contenders::check_label(&c.name).map_err(|m| FieldError::new(key("name"), m))?;
             let axes = [c.trajectory.clone(), c.start.clone(), c.disturbance.clone(), c.vehicle.clone()];
-            if let Some(a) = AXES.iter().zip(&axes).find(|(_, v)| v.trim().is_empty()) {
-                return Err(FieldError::new(key(a.0), "label the condition on this axis"));
+            for (a, v) in AXES.iter().zip(&axes) {
+                crate::contenders::check_label(v)
+                    .map_err(|m| FieldError::new(key(a), format!("label the condition on this axis: {m}")))?;
             }
             let flights = c.flights.unwrap_or(raw.flights);
             total = total.saturating_add(flights);
