@@ -168,41 +168,27 @@ pub fn findings(b: &Battery, labels: &[String], verdicts: &[Verdict]) -> Vec<Fin
             });
         }
     }
-    // Failures and limit cycles, per contender.
+    // Failures and limit cycles, per contender: whether the count is above zero, under each variant.
+    type Count = fn(&crate::battery::Standing) -> (usize, usize);
+    let counts: [(Count, &str, &str, &str); 2] = [
+        (|s| (s.failures, s.flights), "fails", "flies every flight", "fail"),
+        (|s| (s.limit_cycles, s.flown), "holds a limit cycle", "holds no limit cycle", "flown"),
+    ];
     for a in labels {
         let Some(x) = st(base, a) else { continue };
-        let fails = x.failures > 0;
-        out.push(Finding {
-            text: if fails {
-                format!("{a} fails ({} of {} flights)", x.failures, x.flights)
-            } else {
-                format!("{a} flies every flight")
-            },
-            under: variants
-                .iter()
-                .map(|v| {
-                    let y = st(v, a);
-                    let f = y.as_ref().map_or(0, |y| y.failures);
-                    ((f > 0) == fails, format!("{f} of {} fail", y.map_or(0, |y| y.flights)))
-                })
-                .collect(),
-        });
-        let cycles = x.limit_cycles > 0;
-        out.push(Finding {
-            text: if cycles {
-                format!("{a} holds a limit cycle ({} of {} flights flown)", x.limit_cycles, x.flown)
-            } else {
-                format!("{a} holds no limit cycle")
-            },
-            under: variants
-                .iter()
-                .map(|v| {
-                    let y = st(v, a);
-                    let c = y.as_ref().map_or(0, |y| y.limit_cycles);
-                    ((c > 0) == cycles, format!("{c} of {} flown", y.map_or(0, |y| y.flown)))
-                })
-                .collect(),
-        });
+        for (count, yes, no, of) in counts {
+            let (k, n) = count(&x);
+            out.push(Finding {
+                text: if k > 0 { format!("{a} {yes} ({k} of {n} flights)") } else { format!("{a} {no}") },
+                under: variants
+                    .iter()
+                    .map(|v| {
+                        let (k2, n2) = st(v, a).map_or((0, 0), |y| count(&y));
+                        ((k2 > 0) == (k > 0), format!("{k2} of {n2} {of}"))
+                    })
+                    .collect(),
+            });
+        }
     }
     // The best flier of each condition (lowest mean RMSE among those that flew all its flights).
     let best = |v: &Verdict, c: usize| -> Option<(String, f64)> {

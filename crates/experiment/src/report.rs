@@ -841,7 +841,7 @@ pub fn tuned_md_csv(t: &crate::tuned::TunedSection) -> (String, String) {
         s,
         "BSC-sat, FBSC, PID, SE(3) and STSMC each tuned by CMA-ES (IPOP) on the same budget: {} evaluations of the same 6 flights of the training battery ({}: the paper's vehicle on the paper's helix and circle), 8 parameters each, cost IAE x+y+z + 0.001 TV/s per flight, a divergence 100 x (2 - t/T). Each is flown below, tuned (`-tuned`) beside its default, with BSC and SMC (not tuned) at their defaults, on the test battery, whose trajectories, starts, disturbances and vehicles the training never had (docs/battery.md). The tuned controllers are `examples/tuned/contenders.toml`; `examples/tuned/regenerate.sh` regenerates them bit for bit (docs/tuning.md); `rotorlab battery` flies every contender on the same battery.\n",
         crate::tuned::BUDGET,
-        crate::battery::Battery::shipped("train").map(|b| b.id()).unwrap_or_else(|_| "train".into())
+        t.train_id
     );
     let (md, csv) = battery_md_csv("### The test battery", &t.battery, &t.verdict, &t.rows);
     let _ = writeln!(s, "| contender | tuned: RMSE after t_s (m), default -> tuned | failed, default -> tuned | limit cycles, default -> tuned | the tuning's cost on the test battery, default -> tuned |\n|---|---|---|---|---|");

@@ -61,6 +61,8 @@ pub fn flight_count() -> Result<usize, RunError> {
 /// (mean over the test flights, the tune.md "test" column).
 #[derive(Debug, Clone)]
 pub struct TunedSection {
+    /// `Battery::id` of the training battery the contenders were tuned on.
+    pub train_id: String,
     pub battery: Battery,
     /// (label, tuned) per field entry, in the rows' contender order.
     pub field: Vec<(String, bool)>,
@@ -95,7 +97,15 @@ pub fn run_each(each: impl Fn(&str) + Sync) -> Result<TunedSection, RunError> {
             crate::stats::mean(&costs)
         })
         .collect();
-    Ok(TunedSection { battery, field: field.into_iter().map(|(l, t, _)| (l, t)).collect(), rows, verdict, mean_cost })
+    let train_id = Battery::shipped("train")?.id();
+    Ok(TunedSection {
+        train_id,
+        battery,
+        field: field.into_iter().map(|(l, t, _)| (l, t)).collect(),
+        rows,
+        verdict,
+        mean_cost,
+    })
 }
 
 /// Each committed tuning's history.csv (examples/tuned/results/<name>/), in `TUNED`'s order.

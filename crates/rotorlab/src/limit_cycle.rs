@@ -85,16 +85,12 @@ pub fn detect(log: &FlightLog, cfg: &LimitCycleConfig) -> LimitCycle {
     let roll = tone(&s.iter().map(|s| s.state.euler_rad[0]).collect::<Vec<_>>(), half, dt, 1.0);
     let pitch = tone(&s.iter().map(|s| s.state.euler_rad[1]).collect::<Vec<_>>(), half, dt, 1.0);
     let attitude = larger(roll, pitch);
-    let wrap = |a: f64| {
-        let w = (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
-        if w == -std::f64::consts::PI {
-            std::f64::consts::PI
-        } else {
-            w
-        }
-    };
-    let yaw =
-        tone(&s.iter().map(|s| wrap(s.state.euler_rad[2] - s.reference.yaw[0])).collect::<Vec<_>>(), half, dt, 1.0);
+    let yaw = tone(
+        &s.iter().map(|s| crate::state::wrap_pi(s.state.euler_rad[2] - s.reference.yaw[0])).collect::<Vec<_>>(),
+        half,
+        dt,
+        1.0,
+    );
     let rotor_speed = s[0].rotor_speeds_radps.map(|_| {
         (0..4)
             .map(|i| {

@@ -114,10 +114,15 @@ impl Battery {
 
     /// A shipped name or a file path.
     pub fn load(name_or_path: &str) -> Result<Self, FieldError> {
+        Self::load_from(name_or_path, Path::new("."))
+    }
+
+    /// A shipped name, or a file path relative to `dir` (a tuning spec's folder).
+    pub fn load_from(name_or_path: &str, dir: &Path) -> Result<Self, FieldError> {
         if SHIPPED.iter().any(|(n, _)| *n == name_or_path) {
             Self::shipped(name_or_path)
         } else {
-            Self::from_file(Path::new(name_or_path))
+            Self::from_file(&dir.join(name_or_path))
         }
     }
 

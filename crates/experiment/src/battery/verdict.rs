@@ -129,10 +129,16 @@ pub fn pareto_front(points: &[Vec<f64>]) -> Vec<bool> {
 /// The verdict on `rows` (from `run::fly`) of `contenders` (labels, in the rows' order).
 pub fn verdict(battery: &Battery, contenders: &[String], rows: &[FlightRow]) -> Verdict {
     let per = battery.flight_count();
-    let row = |ci: usize, c: usize, k: usize| -> &FlightRow {
-        let offset: usize = battery.conditions[..c].iter().map(|x| x.flights.len()).sum();
-        &rows[ci * per + offset + k]
-    };
+    let offsets: Vec<usize> = battery
+        .conditions
+        .iter()
+        .scan(0, |o, c| {
+            let at = *o;
+            *o += c.flights.len();
+            Some(at)
+        })
+        .collect();
+    let row = |ci: usize, c: usize, k: usize| -> &FlightRow { &rows[ci * per + offsets[c] + k] };
     // The common flights: (condition, flight) every contender flew.
     let common: Vec<(usize, usize)> = battery
         .flights()

@@ -173,12 +173,8 @@ fn flights(raw: &RawFlights, key: &str, dir: &Path) -> Result<Vec<Scenario>, Fie
         out.push(sc);
     }
     if let Some(b) = &raw.battery {
-        let battery = if crate::battery::spec::SHIPPED.iter().any(|(n, _)| n == b) {
-            crate::battery::Battery::shipped(b)
-        } else {
-            crate::battery::Battery::from_file(&dir.join(b))
-        }
-        .map_err(|e| FieldError::new(format!("{key}.battery"), e.to_string()))?;
+        let battery = crate::battery::Battery::load_from(b, dir)
+            .map_err(|e| FieldError::new(format!("{key}.battery"), e.to_string()))?;
         out.extend(battery.flights().map(|(_, _, sc)| sc.clone()));
     }
     for (si, s) in raw.sweeps.iter().enumerate() {
