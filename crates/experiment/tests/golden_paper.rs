@@ -1,17 +1,18 @@
-//! The paper matrix against recorded outputs of `rotorlab paper --duration 3`.
+//! The paper matrix against recorded outputs of `rotorlab paper --duration 3`, held in the
+//! tolerance regime of docs/conventions.md ("Golden results"):
 //!
-//! - `golden/paper_3s_summary_v6.csv`: written after the rigid body's readout took its attitude
-//!   angles from atan2 bases kept across steps (`rotorlab::trig::Atan2Follow`), the sine
-//!   disturbance and the circle's and helix's phase their sines from libm bases kept across stages
-//!   and samples (`SinCosFollow`) (issue 12, tenth pass). Every cell must parse to the same bits:
-//!   any change to the arithmetic of the reproduction shows here.
+//! - `golden/paper_3s_envelope_v7.csv`: every cell of the summary, recorded with the start moved
+//!   by j x 1e-12 m (j = 0..16, `record_the_envelope_of_the_paper_matrix`, ignored: run it on
+//!   purpose). A number agrees when it is within 1e-9 relative of the nominal (j = 0) one, or, for
+//!   a cell whose flight amplifies such a move (chattering, tumbling), within its envelope over the
+//!   17 starts widened by the envelope's width on each side; a word (outcome, reason) is one of
+//!   those seen. The nominal numbers are those of v6 (issue 12, tenth pass), bit for bit.
 //! - `golden/paper_3s_summary_v5.csv`: written after the backstepping laws and the design
 //!   model's stages took the sines and cosines of phi and theta from a libm base kept across
 //!   steps and FBSC's boundary layer multiplied by reciprocals where it divided (issue 12, fourth
 //!   pass). Against it the design-model and rigid-body BSC cells agree to 1e-9 (measured at the
 //!   tenth pass: 8.9e-12 and 3.6e-11 relative) and every cell keeps its outcome (the chaotic
-//!   rigid-body cells, as below, only that). v4 (the third pass) was held the same way by v5 and
-//!   is gone, as v3 and v2 before it.
+//!   rigid-body cells, as below, only that).
 //! - `golden/paper_3s_summary_v1.csv`: written before the architecture redesign (commit 97ec9ec).
 //!   Against it the design-model cells agree to rounding (measured worst: 1.1e-11 relative) and
 //!   every cell keeps its outcome. The rigid-body cells whose flights are chaotic (BSC-sat and FBSC
@@ -55,21 +56,115 @@ fn now() -> Vec<Vec<String>> {
     cells(&report::paper_summary_csv(&results))
 }
 
-#[test]
-fn every_number_of_the_paper_matrix_is_unchanged() {
-    let now = now();
-    let golden = cells(include_str!("golden/paper_3s_summary_v6.csv"));
-    assert_eq!(now.len(), golden.len());
-    assert_eq!(now[0], golden[0], "header");
-    for (a, b) in now.iter().zip(&golden).skip(1) {
-        assert_eq!(a.len(), b.len());
-        for (k, (x, y)) in a.iter().zip(b).enumerate() {
-            match (x.parse::<f64>(), y.parse::<f64>()) {
-                (Ok(x), Ok(y)) => assert!(x.to_bits() == y.to_bits(), "{} {}: {x} vs {y}", a[0], golden[0][k]),
-                _ => assert_eq!(x, y, "{} {}", a[0], golden[0][k]),
+/// Relative agreement of a number that does not amplify a move of the start (docs/conventions.md).
+const SMOOTH_RELATIVE: f64 = 1e-9;
+/// The moves of the start by which a cell's sensitivity is recorded: x0 + j * 1e-12 m, j = 0..=16.
+const STARTS: usize = 16;
+const START_STEP_M: f64 = 1e-12;
+
+/// The summary of the 3 s matrix with every start moved by `dx_m` along x.
+fn flown_from(dx_m: f64) -> Vec<Vec<String>> {
+    use rotorlab::scenario::Initial;
+    let settings = PaperSettings { duration_s: 3.0, ..PaperSettings::default() };
+    let cases = paper::matrix();
+    let scs: Vec<rotorlab::Scenario> = cases
+        .iter()
+        .map(|c| {
+            let mut sc = c.scenario(&settings);
+            match &mut sc.initial {
+                Initial::State(s) => s.position_m[0] += dx_m,
+                Initial::OnReference => panic!("the paper's cells start from a state"),
             }
+            sc
+        })
+        .collect();
+    let results = rotorlab_experiment::flights::fly_each(&scs, rotorlab::run::Logging::Scenario, |i, r| {
+        Ok(paper::CaseResult::of(cases[i], &scs[i], &r))
+    })
+    .unwrap();
+    cells(&report::paper_summary_csv(&results))
+}
+
+/// A word cell's record of the words seen: `|`-joined, the empty word as `(blank)`.
+fn word(s: &str) -> &str {
+    if s.is_empty() {
+        "(blank)"
+    } else {
+        s
+    }
+}
+
+/// Writes `golden/paper_3s_envelope_v7.csv` (`id,column,nominal,lo,hi,seen`): run on purpose, with
+/// `cargo test --release -p rotorlab-experiment --test golden_paper -- --ignored record`, after a
+/// change whose moved cells the note explains.
+#[test]
+#[ignore = "records the golden envelope: run on purpose"]
+fn record_the_envelope_of_the_paper_matrix() {
+    let runs: Vec<Vec<Vec<String>>> = (0..=STARTS).map(|j| flown_from(j as f64 * START_STEP_M)).collect();
+    let header = &runs[0][0];
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["id", "column", "nominal", "lo", "hi", "seen"]).unwrap();
+    for row in 1..runs[0].len() {
+        for k in 1..header.len() {
+            let values: Vec<&str> = runs.iter().map(|r| r[row][k].as_str()).collect();
+            let numbers: Vec<f64> = values.iter().filter_map(|v| v.parse::<f64>().ok()).collect();
+            let (lo, hi) = match numbers.iter().copied().reduce(f64::min).zip(numbers.iter().copied().reduce(f64::max))
+            {
+                Some((lo, hi)) => (lo.to_string(), hi.to_string()),
+                None => (String::new(), String::new()),
+            };
+            let mut words: Vec<&str> = values.iter().filter(|v| v.parse::<f64>().is_err()).map(|v| word(v)).collect();
+            words.sort_unstable();
+            words.dedup();
+            w.write_record([&runs[0][row][0], &header[k], values[0], &lo, &hi, &words.join("|")]).unwrap();
         }
     }
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/paper_3s_envelope_v7.csv");
+    std::fs::write(path, w.into_inner().unwrap()).unwrap();
+}
+
+#[test]
+fn every_number_of_the_paper_matrix_holds_in_the_tolerance_regime() {
+    let now = now();
+    let col = |name: &str| now[0].iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let row = |id: &str| now.iter().position(|r| r[0] == id).unwrap_or_else(|| panic!("no cell {id}"));
+    let golden = include_str!("golden/paper_3s_envelope_v7.csv");
+    let mut records = 0;
+    let (mut smooth, mut amplified, mut worst_smooth) = (0usize, 0usize, 0.0f64);
+    for rec in csv::Reader::from_reader(golden.as_bytes()).records() {
+        let rec = rec.unwrap();
+        let (id, column, nominal, lo, hi, seen) = (&rec[0], &rec[1], &rec[2], &rec[3], &rec[4], &rec[5]);
+        let got = now[row(id)][col(column)].as_str();
+        records += 1;
+        let Ok(x) = got.parse::<f64>() else {
+            assert!(
+                got == nominal || seen.split('|').any(|s| s == word(got)),
+                "{id} {column}: {got:?}, recorded {nominal:?} (seen {seen})"
+            );
+            continue;
+        };
+        let (Ok(lo), Ok(hi)) = (lo.parse::<f64>(), hi.parse::<f64>()) else {
+            panic!("{id} {column}: {x}, where every recorded start gave {seen}");
+        };
+        let n: f64 = nominal.parse().unwrap_or(f64::NAN);
+        let rel = if x == n { 0.0 } else { (x - n).abs() / x.abs().max(n.abs()) };
+        let band = hi - lo;
+        if band <= SMOOTH_RELATIVE * lo.abs().max(hi.abs()) {
+            smooth += 1;
+            worst_smooth = worst_smooth.max(rel);
+            assert!(rel <= SMOOTH_RELATIVE, "{id} {column}: {x} vs {n} (relative {rel:e} > {SMOOTH_RELATIVE:e})");
+        } else {
+            amplified += 1;
+            assert!(
+                rel <= SMOOTH_RELATIVE || (lo - band..=hi + band).contains(&x),
+                "{id} {column}: {x} outside [{lo}, {hi}] widened by {band} (the envelope over {} starts)",
+                STARTS + 1
+            );
+        }
+    }
+    assert_eq!(records, (now.len() - 1) * (now[0].len() - 1), "one record per cell");
+    assert!(smooth > 0 && amplified > 0, "the premise: both kinds of number are in the matrix");
+    println!("{smooth} numbers held to {SMOOTH_RELATIVE:e} (worst {worst_smooth:e}), {amplified} to their envelope");
 }
 
 #[test]

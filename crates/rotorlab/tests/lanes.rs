@@ -1,7 +1,10 @@
 //! Flights side by side in lanes (`rotorlab::fly_many`, `sim::fly_lanes`,
-//! `RigidBody::advance_lanes`) are the flights flown one by one, bit for bit: outcome, samples,
-//! solver counters and every metric, whatever each lane's vehicle, disturbances, controller and
-//! end.
+//! `RigidBody::advance_lanes`) are the flights flown one by one: outcome, samples, solver
+//! counters, every logged number and every metric, whatever each lane's vehicle, disturbances,
+//! controller and end. Held in the smooth tolerance of docs/conventions.md ("Golden results"):
+//! every number within 1e-9 relative (plus 1e-12 absolute, for numbers that cross zero); every
+//! word and count the same. (On x86-64 today they agree bit for bit: each lane does the scalar
+//! flight's operations; the regime lets a lane type with its own rounding replace them.)
 
 use rotorlab::run::{fly_on_logging, Logging, RunResult};
 use rotorlab::{fly_many, Scenario};
@@ -30,9 +33,55 @@ fn table(src: &str) -> toml::Value {
 }
 
 /// Every number of a result (`Debug` prints each f64 as its shortest round trip, -0.0 and NaN
-/// included), for exact comparison.
+/// included), for `assert_close`.
 fn fingerprint(r: &RunResult) -> String {
     format!("{:?} {:?} {} {:?}", r.flight.outcome, r.flight.solver, r.flight.samples, r.metrics)
+}
+
+/// Relative and absolute agreement of a number in the smooth regime (docs/conventions.md).
+const SMOOTH_RELATIVE: f64 = 1e-9;
+const SMOOTH_ABSOLUTE: f64 = 1e-12;
+
+/// The tokens of a `Debug` text: numbers (a digit, or '-' and a digit, not inside a name) and
+/// the words between them.
+fn tokens(s: &str) -> Vec<&str> {
+    let b = s.as_bytes();
+    let (mut out, mut i, mut word) = (Vec::new(), 0, 0);
+    while i < b.len() {
+        let in_name = i > 0 && (b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_');
+        let starts = b[i].is_ascii_digit() || (b[i] == b'-' && b.get(i + 1).is_some_and(u8::is_ascii_digit));
+        if starts && !in_name {
+            out.push(&s[word..i]);
+            let mut j = i + 1;
+            while j < b.len()
+                && (b[j].is_ascii_digit() || b[j] == b'.' || b[j] == b'e' || (b[j] == b'-' && b[j - 1] == b'e'))
+            {
+                j += 1;
+            }
+            out.push(&s[i..j]);
+            (i, word) = (j, j);
+        } else {
+            i += 1;
+        }
+    }
+    out.push(&s[word..]);
+    out
+}
+
+/// `got` is `want` in the smooth regime: the same words, and each number within the tolerance
+/// (integers, such as counts, exactly: they carry no rounding).
+fn assert_close(got: &str, want: &str, what: &str) {
+    let (g, w) = (tokens(got), tokens(want));
+    assert_eq!(g.len(), w.len(), "{what}: another shape\n got: {got}\nwant: {want}");
+    for (a, b) in g.iter().zip(&w) {
+        match (a.parse::<f64>(), b.parse::<f64>()) {
+            (Ok(x), Ok(y)) if a.contains(['.', 'e']) || b.contains(['.', 'e']) => assert!(
+                x == y || (x - y).abs() <= SMOOTH_RELATIVE * x.abs().max(y.abs()) + SMOOTH_ABSOLUTE,
+                "{what}: {x} vs {y}"
+            ),
+            _ => assert_eq!(a, b, "{what}"),
+        }
+    }
 }
 
 fn assert_lanes_are_one_by_one(scs: &[Scenario]) {
@@ -51,8 +100,8 @@ fn assert_lanes_are_one_by_one_logging(scs: &[Scenario], logging: Logging) {
         if logging == Logging::Off {
             assert_eq!(got.flight.log.samples.len(), 0);
         }
-        assert_eq!(format!("{:?}", got.flight.log), format!("{:?}", want.flight.log), "{}", sc.name);
-        assert_eq!(fingerprint(&got), fingerprint(&want), "{}", sc.name);
+        assert_close(&format!("{:?}", got.flight.log), &format!("{:?}", want.flight.log), &sc.name);
+        assert_close(&fingerprint(&got), &fingerprint(&want), &sc.name);
     }
 }
 
@@ -247,7 +296,7 @@ fn fly_all_off_is_fly_scenario_logging_off_for_each_whatever_the_mix() {
     assert_eq!(got.len(), scs.len());
     for (sc, got) in scs.iter().zip(got) {
         match (got, fly_scenario_logging(sc, Logging::Off)) {
-            (Ok(g), Ok(w)) => assert_eq!(fingerprint(&g), fingerprint(&w), "{}", sc.name),
+            (Ok(g), Ok(w)) => assert_close(&fingerprint(&g), &fingerprint(&w), &sc.name),
             (Err(g), Err(w)) => assert_eq!(g.to_string(), w.to_string(), "{}", sc.name),
             (g, w) => {
                 panic!("{}: {:?} against {:?}", sc.name, g.map(|r| r.flight.outcome), w.map(|r| r.flight.outcome))
@@ -293,8 +342,13 @@ fn three_and_five_lanes_are_each_body_alone() {
             }
         }
         for l in 0..L {
-            assert_eq!(format!("{:?}", together[l].state()), format!("{:?}", alone[l].state()), "lane {l} of {L}");
-            assert_eq!(together[l].rotor_speeds(), alone[l].rotor_speeds(), "lane {l} of {L}");
+            let what = format!("lane {l} of {L}");
+            assert_close(&format!("{:?}", together[l].state()), &format!("{:?}", alone[l].state()), &what);
+            assert_close(
+                &format!("{:?}", together[l].rotor_speeds()),
+                &format!("{:?}", alone[l].rotor_speeds()),
+                &what,
+            );
             assert_eq!(together[l].solver_stats(), alone[l].solver_stats(), "lane {l} of {L}");
         }
     }
@@ -453,7 +507,8 @@ fn design_models_on_three_four_and_five_lanes_are_each_model_alone() {
             }
         }
         for l in 0..L {
-            assert_eq!(format!("{:?}", together[l].state()), format!("{:?}", alone[l].state()), "lane {l} of {L}");
+            let what = format!("lane {l} of {L}");
+            assert_close(&format!("{:?}", together[l].state()), &format!("{:?}", alone[l].state()), &what);
             assert_eq!(together[l].solver_stats(), alone[l].solver_stats(), "lane {l} of {L}");
         }
     }
@@ -464,7 +519,22 @@ fn design_models_on_three_four_and_five_lanes_are_each_model_alone() {
 
 /// A lane without wind adds no wind term, not even a zero: at rest with a velocity of -0.0 and
 /// no tilt (x'' = -a sin 0 = -0.0), a model alone keeps -0.0; beside a lane with (still) air it
-/// must too.
+/// must too. (Exact on purpose: what is checked is that no term is added, which no tolerance sees.)
+#[test]
+fn the_smooth_regime_compares_numbers_within_its_tolerance_and_words_exactly() {
+    let a = "Flew { t: 1.5, v: [-0.25, 3e-7], n: 12, rk4: Rk4 }";
+    assert_eq!(tokens(a), ["Flew { t: ", "1.5", ", v: [", "-0.25", ", ", "3e-7", "], n: ", "12", ", rk4: Rk4 }"]);
+    assert_close(a, "Flew { t: 1.5000000001, v: [-0.25, 3.0000000001e-7], n: 12, rk4: Rk4 }", "within");
+    let outside = [
+        "Flew { t: 1.500001, v: [-0.25, 3e-7], n: 12, rk4: Rk4 }",
+        "Flew { t: 1.5, v: [-0.25, 3e-7], n: 13, rk4: Rk4 }",
+    ];
+    for b in outside.into_iter().chain(["Diverged { t: 1.5, v: [-0.25, 3e-7], n: 12, rk4: Rk4 }"]) {
+        let caught = std::panic::catch_unwind(|| assert_close(a, b, "outside"));
+        assert!(caught.is_err(), "{b} passed as {a}");
+    }
+}
+
 #[test]
 fn a_design_model_without_wind_keeps_its_signed_zeros_beside_one_with_wind() {
     use rotorlab::plant::{LanePlant, Loads, PaperModel, Plant};
