@@ -16,8 +16,12 @@ from ._rotorlab import (  # noqa: F401
     fly_many,
     paper,
     presets,
+    register_controller,
+    registered_controllers,
+    robustness,
     sweep,
     tune,
+    unregister_controller,
     write_run,
 )
 from . import fuzzy  # noqa: F401

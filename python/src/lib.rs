@@ -360,7 +360,29 @@ fn flight(r: rotorlab::RunResult) -> PyResult<PyFlight> {
 struct PyController {
     obj: Py<PyAny>,
     label: String,
-    error: Option<PyErr>,
+}
+
+/// The first exception a Python controller or factory raised during a call into Rust: the flight
+/// it happened in ends at once (a non-finite command), and the call raises it when it returns
+/// (`raise_failure`), whatever campaign flew it.
+static PY_FAILURE: std::sync::Mutex<Option<PyErr>> = std::sync::Mutex::new(None);
+
+fn fail(e: PyErr) {
+    let mut f = PY_FAILURE.lock().unwrap_or_else(|p| p.into_inner());
+    if f.is_none() {
+        *f = Some(e);
+    }
+}
+
+/// Runs `f` with the GIL released (campaigns fly on the rayon pool; a Python controller takes the
+/// GIL per update), then raises the first exception a Python controller raised meanwhile.
+fn flying<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    PY_FAILURE.lock().unwrap_or_else(|p| p.into_inner()).take();
+    let out = py.allow_threads(f);
+    match PY_FAILURE.lock().unwrap_or_else(|p| p.into_inner()).take() {
+        Some(e) => Err(e),
+        None => Ok(out),
+    }
 }
 
 fn state_dict<'py>(py: Python<'py>, s: &VehicleState) -> PyResult<Bound<'py, PyDict>> {
@@ -386,9 +408,6 @@ impl Controller for PyController {
         &self.label
     }
     fn update(&mut self, t: f64, _dt_s: f64, measured: &VehicleState, reference: &Reference) -> Command {
-        if self.error.is_some() {
-            return Command::from_array([f64::NAN; 4]);
-        }
         let r = Python::with_gil(|py| -> PyResult<[f64; 4]> {
             let out =
                 self.obj.call_method1(py, "update", (t, state_dict(py, measured)?, reference_dict(py, reference)?))?;
@@ -401,21 +420,92 @@ impl Controller for PyController {
             }
             Ok([v[0], v[1], v[2], v[3]])
         });
-        match r {
-            Ok(c) => Command::from_array(c),
-            Err(e) => {
-                // The flight ends at once (a non-finite command); the error is raised after it.
-                self.error = Some(e);
-                Command::from_array([f64::NAN; 4])
-            }
+        let c = r.unwrap_or_else(|e| {
+            // The flight ends at once (a non-finite command); the error is raised after it.
+            fail(e);
+            [f64::NAN; 4]
+        });
+        Command::from_array(c)
+    }
+}
+
+fn label_of(py: Python<'_>, obj: &Py<PyAny>, default: &str) -> String {
+    obj.getattr(py, "label").and_then(|l| l.extract::<String>(py)).unwrap_or_else(|_| default.to_string())
+}
+
+/// A controller kind defined in Python: `factory(params, nominal)` returns an object with
+/// `update(t, state, reference)`.
+struct PyKind {
+    factory: Py<PyAny>,
+}
+
+impl rotorlab::control::ExternalKind for PyKind {
+    fn build(
+        &self,
+        params: &toml::Table,
+        nominal: rotorlab::vehicle::VehicleParams,
+    ) -> Result<Box<dyn Controller>, rotorlab::FieldError> {
+        let raised = |e: PyErr| rotorlab::FieldError::new("", format!("the Python factory raised {e}"));
+        Python::with_gil(|py| {
+            let as_py = |v: String| json_to_py(py, &v);
+            let p = as_py(serde_json::to_string(params).unwrap_or_else(|_| "{}".into())).map_err(raised)?;
+            let n = as_py(serde_json::to_string(&nominal).unwrap_or_else(|_| "{}".into())).map_err(raised)?;
+            let obj = self.factory.call1(py, (p, n)).map_err(raised)?;
+            let label = label_of(py, &obj, "python");
+            Ok(Box::new(PyController { obj, label }) as Box<dyn Controller>)
+        })
+    }
+}
+
+/// One Python object flown once by `fly(scenario, controller=obj)`: a kind whose only build hands
+/// it over.
+struct PyInstance {
+    obj: std::sync::Mutex<Option<(Py<PyAny>, String)>>,
+}
+
+impl rotorlab::control::ExternalKind for PyInstance {
+    fn build(
+        &self,
+        _: &toml::Table,
+        _: rotorlab::vehicle::VehicleParams,
+    ) -> Result<Box<dyn Controller>, rotorlab::FieldError> {
+        match self.obj.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            Some((obj, label)) => Ok(Box::new(PyController { obj, label })),
+            None => Err(rotorlab::FieldError::new(
+                "",
+                "a controller object flies once: register a factory (rotorlab.register_controller) to fly it in campaigns",
+            )),
         }
     }
 }
 
+/// Registers a Python controller kind as `name`: `factory(params, nominal)` (a class or a
+/// function; `params` the scenario's `[controller.params]` as a dict, `nominal` the controller's
+/// vehicle parameters as a dict) returns an object whose `update(t, state, reference)` returns
+/// (u_s, tau_phi, tau_theta, tau_psi). A scenario or a `[[contender]]` table then names it with
+/// `kind = "external"`, `controller = name`, and it flies in every campaign (one by one).
+#[pyfunction]
+fn register_controller(name: &str, factory: Py<PyAny>) -> PyResult<()> {
+    rotorlab::control::external::register(name, std::sync::Arc::new(PyKind { factory })).map_err(value_error)
+}
+
+/// Removes a registered controller kind; True where there was one.
+#[pyfunction]
+fn unregister_controller(name: &str) -> bool {
+    rotorlab::control::external::unregister(name)
+}
+
+/// The registered controller kinds, by name.
+#[pyfunction]
+fn registered_controllers() -> Vec<String> {
+    rotorlab::control::external::registered()
+}
+
 /// Flies a scenario; with `controller`, a Python object whose `update(t, state, reference)`
 /// returns (u_s, tau_phi, tau_theta, tau_psi) flies instead of the scenario's controller (slower:
-/// one Python call per control sample). `log_every = n` keeps every n-th sample (and the last)
-/// in the returned log, as the scenario key `output.log_every` does; the metrics use them all.
+/// one Python call per control sample), as a registered kind does. `log_every = n` keeps every
+/// n-th sample (and the last) in the returned log, as the scenario key `output.log_every` does;
+/// the metrics use them all.
 #[pyfunction]
 #[pyo3(signature = (scenario, controller=None, log_every=None))]
 fn fly(
@@ -424,38 +514,28 @@ fn fly(
     controller: Option<Py<PyAny>>,
     log_every: Option<usize>,
 ) -> PyResult<PyFlight> {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static INSTANCES: AtomicU64 = AtomicU64::new(0);
     let mut sc = scenario.inner.clone();
     if let Some(n) = log_every {
         sc.output.log_every = n;
     }
-    match controller {
-        None => {
-            let r = py.allow_threads(|| rotorlab::fly_scenario(&sc)).map_err(value_error)?;
-            flight(r)
-        }
-        Some(obj) => {
-            sc.validate().map_err(value_error)?;
-            let label =
-                obj.getattr(py, "label").and_then(|l| l.extract::<String>(py)).unwrap_or_else(|_| "python".to_string());
-            let mut c = PyController { obj, label, error: None };
-            let trajectory = sc.build_trajectory().map_err(value_error)?;
-            let mut plant = rotorlab::run::build_plant(&sc, &trajectory);
-            let cfg = rotorlab::sim::LoopConfig {
-                duration_s: sc.duration_s,
-                control_period_s: sc.control_period_s,
-                limits: sc.limits,
-            };
-            let mut f = rotorlab::sim::fly(plant.as_mut(), &mut c, &trajectory, &sc.disturbance, &cfg);
-            if let Some(e) = c.error.take() {
-                return Err(e);
-            }
-            let metrics = rotorlab::metrics::compute(&f.log, &rotorlab::run::metrics_config(&sc));
-            if sc.output.log_every > 1 {
-                f.log = f.log.decimated(sc.output.log_every);
-            }
-            flight(rotorlab::RunResult { flight: f, metrics, warnings: trajectory.warnings })
-        }
-    }
+    let Some(obj) = controller else {
+        return flight(flying(py, || rotorlab::fly_scenario(&sc))?.map_err(value_error)?);
+    };
+    let label = label_of(py, &obj, "python");
+    let name = format!("python-instance-{}", INSTANCES.fetch_add(1, Ordering::Relaxed));
+    let kind = PyInstance { obj: std::sync::Mutex::new(Some((obj, label.clone()))) };
+    rotorlab::control::external::register(&name, std::sync::Arc::new(kind)).map_err(value_error)?;
+    sc.controller = rotorlab::control::ControllerConfig::External(rotorlab::control::ExternalConfig {
+        controller: name.clone(),
+        name: Some(label),
+        nominal: sc.controller.nominal(),
+        params: Default::default(),
+    });
+    let r = flying(py, || rotorlab::fly_scenario(&sc));
+    rotorlab::control::external::unregister(&name);
+    flight(r?.map_err(value_error)?)
 }
 
 fn pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
@@ -478,7 +558,7 @@ fn fly_many(py: Python<'_>, scenarios: Vec<PyScenario>, threads: Option<usize>) 
     use rotorlab_experiment::flights::fly_each_result;
     let p = pool(threads)?;
     let scs: Vec<Scenario> = scenarios.into_iter().map(|s| s.inner).collect();
-    let results = py.allow_threads(|| p.install(|| fly_each_result(&scs, rotorlab::Logging::Scenario, |_, r| Ok(r))));
+    let results = flying(py, || p.install(|| fly_each_result(&scs, rotorlab::Logging::Scenario, |_, r| Ok(r))))?;
     let results = results.map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     results.into_iter().map(|r| flight(r.map_err(value_error)?)).collect()
 }
@@ -494,8 +574,7 @@ fn paper(py: Python<'_>, duration_s: f64, threads: Option<usize>) -> PyResult<Py
     }
     let settings = paper::PaperSettings { duration_s, ..paper::PaperSettings::default() };
     let p = pool(threads)?;
-    let rs = py
-        .allow_threads(|| p.install(|| paper::run_cases(&paper::matrix(), &settings, |_, _| Ok(()))))
+    let rs = flying(py, || p.install(|| paper::run_cases(&paper::matrix(), &settings, |_, _| Ok(()))))?
         .map_err(run_error)?;
     let runs: Vec<serde_json::Value> = rs
         .iter()
@@ -538,7 +617,7 @@ fn sweep(
     let dir = std::path::PathBuf::from(out);
     let opts = mc::SweepOptions { resume, force, ..Default::default() };
     let p = pool(threads)?;
-    py.allow_threads(|| p.install(|| mc::run_sweep(&s, &dir, &opts, &|_, _| {}))).map_err(run_error)?;
+    flying(py, || p.install(|| mc::run_sweep(&s, &dir, &opts, &|_, _| {})))?.map_err(run_error)?;
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).map_err(|e| PyIOError::new_err(e.to_string()))?;
     let summary = mc::summarize(&csv).map_err(run_error)?;
     let rows: Vec<serde_json::Value> = summary
@@ -574,7 +653,7 @@ fn tune(py: Python<'_>, spec: &str, out: &str, threads: Option<usize>) -> PyResu
     let fp = tune::run::fingerprint(&text, &s);
     let dir = std::path::PathBuf::from(out);
     let p = pool(threads)?;
-    let r = py.allow_threads(|| p.install(|| tune::tune(&s, &fp, &dir, false, &|_| {}))).map_err(run_error)?;
+    let r = flying(py, || p.install(|| tune::tune(&s, &fp, &dir, false, &|_| {})))?.map_err(run_error)?;
     let text = serde_json::json!({
         "parameters": s.parameters.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
         "start": r.start_values,
@@ -588,6 +667,54 @@ fn tune(py: Python<'_>, spec: &str, out: &str, threads: Option<usize>) -> PyResu
     })
     .to_string();
     json_to_py(py, &text)
+}
+
+/// The robustness campaign (as `rotorlab robustness`): every factor at every severity on the
+/// rigid-body helix, flown by the paper's three laws and the `contenders` (a `[[contender]]` file's
+/// path or its TOML text; a label already there replaces it), registered Python controllers
+/// among them. A dict with `runs` (one per flight: case, factor, severity, controller, outcome,
+/// diverged_at_s, metrics, vitals) and `markdown` (robustness.md's text, with its verdict).
+#[pyfunction]
+#[pyo3(signature = (contenders=None, duration_s=100.0, threads=None))]
+fn robustness(py: Python<'_>, contenders: Option<&str>, duration_s: f64, threads: Option<usize>) -> PyResult<PyObject> {
+    use rotorlab_experiment::{contenders as cs, report, robustness as rb};
+    if !(duration_s.is_finite() && duration_s > rb::EVENT_S && duration_s <= 5000.0) {
+        return Err(value_error(format!("duration_s {duration_s}: must lie in ({}, 5000] s", rb::EVENT_S)));
+    }
+    let mut list = cs::paper_three();
+    if let Some(src) = contenders {
+        let p = std::path::Path::new(src);
+        let extra = if !src.contains('\n') && p.is_file() {
+            cs::load(p).map_err(run_error)?
+        } else {
+            cs::parse(src).map_err(|e| value_error(format!("contenders: {e}")))?
+        };
+        for c in extra {
+            match list.iter_mut().find(|d| d.label == c.label) {
+                Some(d) => *d = c,
+                None => list.push(c),
+            }
+        }
+    }
+    let p = pool(threads)?;
+    let (cases, res) = flying(py, || p.install(|| rb::run_all(duration_s, &list, |_| {})))?.map_err(run_error)?;
+    let (md, _) = report::robustness_md_csv(&cases, &res, &list, duration_s);
+    let runs: Vec<serde_json::Value> = res
+        .iter()
+        .map(|r| {
+            serde_json::json!({
+                "case": r.case,
+                "factor": cases[r.case].factor,
+                "severity": cases[r.case].severity,
+                "controller": r.controller,
+                "outcome": r.outcome.kind(),
+                "diverged_at_s": r.outcome.diverged_at_s(),
+                "metrics": r.metrics,
+                "vitals": r.vitals,
+            })
+        })
+        .collect();
+    json_to_py(py, &serde_json::json!({ "runs": runs, "markdown": md }).to_string())
 }
 
 /// A fuzzy system (.fis, .fll, .fcl) with its engine.
@@ -697,7 +824,7 @@ fn fuzzy_paper() -> PyResult<PyFuzzy> {
 #[pyfunction]
 fn write_run(py: Python<'_>, scenario: &PyScenario, out: &str) -> PyResult<()> {
     let sc = scenario.inner.clone();
-    let r = py.allow_threads(|| rotorlab::fly_scenario(&sc)).map_err(value_error)?;
+    let r = flying(py, || rotorlab::fly_scenario(&sc))?.map_err(value_error)?;
     rotorlab_experiment::write_run(std::path::Path::new(out), &sc, &r).map_err(run_error)
 }
 
@@ -721,6 +848,10 @@ fn _rotorlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fuzzy_paper, m)?)?;
     m.add_function(wrap_pyfunction!(write_run, m)?)?;
     m.add_function(wrap_pyfunction!(presets, m)?)?;
+    m.add_function(wrap_pyfunction!(robustness, m)?)?;
+    m.add_function(wrap_pyfunction!(register_controller, m)?)?;
+    m.add_function(wrap_pyfunction!(unregister_controller, m)?)?;
+    m.add_function(wrap_pyfunction!(registered_controllers, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -259,3 +259,77 @@ def test_a_recorded_path_is_read_relative_to_its_scenario_file():
     sc = rotorlab.Scenario.from_toml(str(here))
     c = sc.check()
     assert c["feasible"], c["text"]
+
+
+class CascadePD:
+    """A Python position-attitude PD cascade in the paper's convention (at psi = 0 the thrust points
+    along (-sin theta, cos theta sin phi, cos theta cos phi)), built from the nominal vehicle a
+    registered kind is handed."""
+
+    def __init__(self, params, nominal):
+        self.m, self.g, self.l = nominal["mass_kg"], nominal["gravity_mps2"], nominal["arm_m"]
+        self.ix, self.iy, self.iz = nominal["ixx"], nominal["iyy"], nominal["izz"]
+        self.kp = params.get("kp", 4.0)
+        self.kd = params.get("kd", 4.0)
+        self.label = "ignored: the scenario names it"
+
+    def update(self, t, state, reference):
+        import math
+
+        p, v = state["position"], state["velocity"]
+        r, rv, ra = reference["position"], reference["velocity"], reference["acceleration"]
+        a = [ra[i] + self.kp * (r[i] - p[i]) + self.kd * (rv[i] - v[i]) for i in range(3)]
+        az = max(a[2] + self.g, 0.2 * self.g)
+        thrust = self.m * math.sqrt(a[0] ** 2 + a[1] ** 2 + az**2)
+        theta_d = -math.atan2(a[0], az)
+        phi_d = math.atan2(a[1] * math.cos(theta_d), az)
+        phi, theta, psi = state["euler"]
+        dphi, dtheta, dpsi = state["euler_rate"]
+        tau_phi = (100.0 * (phi_d - phi) - 20.0 * dphi) * self.ix / self.l
+        tau_theta = (100.0 * (theta_d - theta) - 20.0 * dtheta) * self.iy / self.l
+        tau_psi = (25.0 * (reference["yaw"][0] - psi) - 10.0 * dpsi) * self.iz
+        return (thrust, tau_phi, tau_theta, tau_psi)
+
+
+def test_a_registered_python_controller_is_a_contender_of_the_robustness_campaign():
+    rotorlab.register_controller("py_cascade", CascadePD)
+    assert "py_cascade" in rotorlab.registered_controllers()
+    contenders = """
+[[contender]]
+label = "py-cascade"
+kind = "external"
+controller = "py_cascade"
+params = { kp = 4.0, kd = 4.0 }
+"""
+    r = rotorlab.robustness(contenders=contenders, duration_s=31.0, threads=2)
+    mine = [x for x in r["runs"] if x["controller"] == "py-cascade"]
+    cases = {x["case"] for x in r["runs"]}
+    assert len(mine) == len(cases) > 10, "one flight per case, as every contender"
+    assert {x["controller"] for x in r["runs"]} == {"bsc", "bsc_sat", "fbsc", "py-cascade"}
+    calm = next(x for x in mine if x["factor"] == "none")
+    assert calm["outcome"] == "flew", calm
+    assert calm["metrics"]["tracking"]["x"]["after_settle"]["rmse"] < 0.2
+    assert "py-cascade" in r["markdown"]
+
+    # A scenario names the registered kind as well, and a contender's exception is raised.
+    sc = rotorlab.Scenario.default()
+    sc.set("controller", {"kind": "external", "controller": "py_cascade", "params": {"kp": 3.0}})
+    sc.set("duration_s", 12.0)
+    f = rotorlab.fly(sc)
+    assert f.controller == "py_cascade" and not f.diverged
+    assert rotorlab.fly(sc).metrics == f.metrics, "a registered Python kind flies the same twice"
+
+    class Raising(CascadePD):
+        def update(self, t, state, reference):
+            if t > 0.5:
+                raise RuntimeError("contender broke at 0.5 s")
+            return super().update(t, state, reference)
+
+    rotorlab.register_controller("py_raising", Raising)
+    broken = contenders.replace("py-cascade", "py-raising").replace('"py_cascade"', '"py_raising"')
+    with pytest.raises(RuntimeError, match="contender broke"):
+        rotorlab.robustness(contenders=broken, duration_s=31.0)
+    assert rotorlab.unregister_controller("py_raising")
+    rotorlab.unregister_controller("py_cascade")
+    with pytest.raises(ValueError, match="not registered"):
+        rotorlab.fly(sc)

@@ -59,6 +59,12 @@ fn variants() -> Vec<Scenario> {
             nominal: Some(base.vehicle),
             ..SlidingModeConfig::default()
         }),
+        ControllerConfig::External(rotorlab::control::ExternalConfig {
+            controller: "x".into(),
+            name: Some("x".into()),
+            nominal: Some(base.vehicle),
+            params: toml::from_str("KEY = 1.0").expect("a table"),
+        }),
     ];
     let trajectories = vec![
         TrajectoryConfig::Hover { position_m: [0.0; 3], yaw_rad: 0.0 },

@@ -5,9 +5,11 @@
 //!
 //! Adding a controller: a file here owning its config (serde, documented defaults), validation
 //! (keys relative to `[controller]`), construction and label, its config implementing
-//! `ControllerSpec`, and one line in `controller_kinds!` below (plus its `pub mod`).
+//! `ControllerSpec`, and one line in `controller_kinds!` below (plus its `pub mod`). A controller
+//! defined outside the library (another crate, Python) registers itself instead (`external`).
 
 pub mod backstepping;
+pub mod external;
 pub mod fbsc;
 pub mod geometry;
 pub mod jet;
@@ -17,6 +19,7 @@ pub mod sliding_mode;
 pub mod switching;
 
 pub use backstepping::{Backstepping, BacksteppingConfig, BscGains, BscInternals, BscLimits, SwitchingConfig};
+pub use external::{ExternalConfig, ExternalKind};
 pub use pid::{Pid, PidConfig};
 pub use se3::{Se3, Se3Config};
 pub use sliding_mode::{SlidingLaw, SlidingMode, SlidingModeConfig};
@@ -135,6 +138,8 @@ controller_kinds! {
     Se3(Se3Config),
     /// Sliding-mode control: boundary layer or super-twisting.
     SlidingMode(SlidingModeConfig),
+    /// A kind registered from outside the library (`external::register`, Python).
+    External(ExternalConfig),
 }
 
 impl Default for ControllerConfig {
