@@ -543,10 +543,7 @@ fn pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
         Some(n) => rotorlab_experiment::flights::check_threads(n).map_err(|m| value_error(format!("threads={m}")))?,
         None => 0,
     };
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(n)
-        .build()
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
 /// Flies many scenarios in parallel with the GIL released, those that share a plant kind, a
@@ -637,19 +634,18 @@ fn sweep(
 }
 
 /// Tunes a contender by a tuning spec file (as `rotorlab tune`) into `out`: a dict with the
-/// parameters (names, start, best), the training and test costs, and the history of costs.
+/// parameters (names, start, best), the training and test costs, and the history of costs. The
+/// spec's `contender` is a built-in or one of `contenders` (a `[[contender]]` file's path or text,
+/// as `--contenders`: a registered Python controller among them).
 #[pyfunction]
-#[pyo3(signature = (spec, out, threads=None))]
-fn tune(py: Python<'_>, spec: &str, out: &str, threads: Option<usize>) -> PyResult<PyObject> {
+#[pyo3(signature = (spec, out, threads=None, contenders=None))]
+fn tune(py: Python<'_>, spec: &str, out: &str, threads: Option<usize>, contenders: Option<&str>) -> PyResult<PyObject> {
     use rotorlab_experiment::tune;
     let path = std::path::Path::new(spec);
     let text = std::fs::read_to_string(path).map_err(|e| PyIOError::new_err(format!("{spec}: {e}")))?;
-    let s = tune::TuneSpec::from_toml_str(
-        &text,
-        path.parent().unwrap_or(std::path::Path::new(".")),
-        &rotorlab_experiment::contenders::defaults(),
-    )
-    .map_err(|e| value_error(format!("{spec}: {e}")))?;
+    let list = with_contenders(rotorlab_experiment::contenders::defaults(), contenders)?;
+    let s = tune::TuneSpec::from_toml_str(&text, path.parent().unwrap_or(std::path::Path::new(".")), &list)
+        .map_err(|e| value_error(format!("{spec}: {e}")))?;
     let fp = tune::run::fingerprint(&text, &s);
     let dir = std::path::PathBuf::from(out);
     let p = pool(threads)?;
@@ -669,6 +665,29 @@ fn tune(py: Python<'_>, spec: &str, out: &str, threads: Option<usize>) -> PyResu
     json_to_py(py, &text)
 }
 
+/// `base` with the contenders of `src` (a `[[contender]]` file's path or its TOML text): a label
+/// already there is replaced, others are added, as `--contenders FILE` does.
+fn with_contenders(
+    mut base: Vec<rotorlab_experiment::contenders::Contender>,
+    src: Option<&str>,
+) -> PyResult<Vec<rotorlab_experiment::contenders::Contender>> {
+    use rotorlab_experiment::contenders as cs;
+    let Some(src) = src else { return Ok(base) };
+    let p = std::path::Path::new(src);
+    let extra = if !src.contains('\n') && p.is_file() {
+        cs::load(p).map_err(run_error)?
+    } else {
+        cs::parse(src).map_err(|e| value_error(format!("contenders: {e}")))?
+    };
+    for c in extra {
+        match base.iter_mut().find(|d| d.label == c.label) {
+            Some(d) => *d = c,
+            None => base.push(c),
+        }
+    }
+    Ok(base)
+}
+
 /// The robustness campaign (as `rotorlab robustness`): every factor at every severity on the
 /// rigid-body helix, flown by the paper's three laws and the `contenders` (a `[[contender]]` file's
 /// path or its TOML text; a label already there replaces it), registered Python controllers
@@ -681,21 +700,7 @@ fn robustness(py: Python<'_>, contenders: Option<&str>, duration_s: f64, threads
     if !(duration_s.is_finite() && duration_s > rb::EVENT_S && duration_s <= 5000.0) {
         return Err(value_error(format!("duration_s {duration_s}: must lie in ({}, 5000] s", rb::EVENT_S)));
     }
-    let mut list = cs::paper_three();
-    if let Some(src) = contenders {
-        let p = std::path::Path::new(src);
-        let extra = if !src.contains('\n') && p.is_file() {
-            cs::load(p).map_err(run_error)?
-        } else {
-            cs::parse(src).map_err(|e| value_error(format!("contenders: {e}")))?
-        };
-        for c in extra {
-            match list.iter_mut().find(|d| d.label == c.label) {
-                Some(d) => *d = c,
-                None => list.push(c),
-            }
-        }
-    }
+    let list = with_contenders(cs::paper_three(), contenders)?;
     let p = pool(threads)?;
     let (cases, res) = flying(py, || p.install(|| rb::run_all(duration_s, &list, |_| {})))?.map_err(run_error)?;
     let (md, _) = report::robustness_md_csv(&cases, &res, &list, duration_s);

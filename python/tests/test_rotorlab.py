@@ -291,7 +291,7 @@ class CascadePD:
         return (thrust, tau_phi, tau_theta, tau_psi)
 
 
-def test_a_registered_python_controller_is_a_contender_of_the_robustness_campaign():
+def test_a_registered_python_controller_is_a_contender_of_the_robustness_campaign(tmp_path):
     rotorlab.register_controller("py_cascade", CascadePD)
     assert "py_cascade" in rotorlab.registered_controllers()
     contenders = """
@@ -310,6 +310,29 @@ params = { kp = 4.0, kd = 4.0 }
     assert calm["outcome"] == "flew", calm
     assert calm["metrics"]["tracking"]["x"]["after_settle"]["rmse"] < 0.2
     assert "py-cascade" in r["markdown"]
+
+    # It is tuned as any contender: its params are keys of the scenario.
+    spec = tmp_path / "tune.toml"
+    steps = ROOT / "examples" / "tune"
+    spec.write_text(f"""
+contender = "py-cascade"
+budget = 6
+seed = 1
+[cost]
+iae_xyz = 1.0
+[[parameter]]
+name = "kp"
+path = "controller.params.kp"
+min = 1.0
+max = 10.0
+[train]
+scenarios = ["{steps / 'step_train.toml'}"]
+[test]
+scenarios = ["{steps / 'step_test.toml'}"]
+""")
+    t = rotorlab.tune(str(spec), str(tmp_path / "tuned"), contenders=contenders)
+    assert t["start"] == [4.0] and len(t["history"]) == 6
+    assert "py_cascade" in t["best_scenario"]
 
     # A scenario names the registered kind as well, and a contender's exception is raised.
     sc = rotorlab.Scenario.default()
