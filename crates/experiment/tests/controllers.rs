@@ -124,6 +124,7 @@ fn expected(c: &ControllerConfig, ch: usize) -> (f64, f64) {
             let (o, ts) = second_order(l + k / phi, l * k / phi);
             (o, ts + ((s0 - phi) / k).max(0.0))
         }
+        ControllerConfig::External(_) => panic!("the built-in contenders only: an external kind has no gains here"),
     }
 }
 
