@@ -21,13 +21,15 @@ pub fn build_controller(sc: &Scenario) -> Result<Box<dyn Controller>, FieldError
     sc.controller.build(sc.controller_nominal()).within("controller")
 }
 
-/// The metrics settings of a scenario.
+/// The metrics settings of a scenario. The thrust's energy is of its deviation from the weight
+/// of the vehicle that flies (the plant's `[vehicle]`), whatever the controller believes (its
+/// own `nominal`, a `[disturbance.mismatch]`): contenders on one vehicle are measured from one
+/// offset.
 pub fn metrics_config(sc: &Scenario) -> MetricsConfig {
-    let nominal = sc.controller.nominal().unwrap_or(sc.vehicle);
     MetricsConfig {
         settle_time_s: sc.metrics.settle_time_s,
         hf_cutoff_hz: sc.metrics.hf_cutoff_hz,
-        weight_n: nominal.weight_n(),
+        weight_n: sc.vehicle.weight_n(),
         rotor_torque_constant: sc.plant.rotor_torque_constant(),
         settling_tolerance_m: sc.metrics.settling_tolerance_m,
     }
@@ -343,4 +345,28 @@ fn fly_group_of<P: LanePlant>(
         Ok(RunResult { flight, metrics: acc.finish(), warnings: trajectory.warnings.clone() })
     });
     Some(results.collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::{ControllerConfig, ControllerSpec, PidConfig};
+
+    /// The one vehicle of a scenario's metrics is the plant's; the controller's own model (its
+    /// `nominal`, the mismatch entry) is what `controller_nominal` builds it on.
+    #[test]
+    fn the_metrics_measure_the_vehicle_that_flies_and_the_controller_builds_on_its_belief() {
+        let mut sc = Scenario::paper_default();
+        let truth = sc.vehicle.weight_n();
+        sc.disturbance.mismatch =
+            Some(crate::disturbance::Mismatch { mass_fraction: 0.2, inertia_fraction: 0.0, arm_fraction: 0.0 });
+        assert_eq!(metrics_config(&sc).weight_n, truth);
+        assert!((sc.controller_nominal().weight_n() - 1.2 * truth).abs() < 1e-12);
+        let mut own = sc.vehicle;
+        own.mass_kg *= 0.5;
+        sc.controller = ControllerConfig::Pid(PidConfig { nominal: Some(own), ..PidConfig::default() });
+        assert_eq!(sc.controller.spec().nominal(), Some(own));
+        assert_eq!(metrics_config(&sc).weight_n, truth, "a contender's own model moves no offset");
+        assert!((sc.controller_nominal().weight_n() - 0.6 * truth).abs() < 1e-12);
+    }
 }

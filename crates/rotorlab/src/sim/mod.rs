@@ -180,7 +180,7 @@ pub fn fly_with<R: Recorder + ?Sized>(
 ) -> Flown {
     let dt = cfg.control_period_s;
     let n = steps(cfg);
-    let fill = SampleFill::of(controller, recorder.reads());
+    let schedule = Schedule { n, fill: SampleFill::of(controller, recorder.reads()), cfg };
     let mut env = Environment::new(disturbance, dt);
     let mut k = 0;
     let mut sample = Sample::default();
@@ -196,21 +196,8 @@ pub fn fly_with<R: Recorder + ?Sized>(
         let state = plant.state();
         // The controller sees the sensors' view; the plant and the log keep the truth.
         let raw = controller.update(t, dt, env.measured(&state, &mut measured), &reference);
-        if let Some(ended) = conclude_sample(
-            k,
-            t,
-            n,
-            fill,
-            &*plant,
-            controller,
-            state,
-            raw,
-            &LoggedReference::from(&reference),
-            &mut env,
-            cfg,
-            recorder,
-            &mut sample,
-        ) {
+        let at = At { k, t, state, raw, reference: &LoggedReference::from(&reference) };
+        if let Some(ended) = conclude_sample(at, &schedule, &*plant, controller, &mut env, recorder, &mut sample) {
             break ended;
         }
         if plant.advance(t, t + dt, &sample.command, &env).is_err() {
@@ -239,6 +226,26 @@ impl SampleFill {
     }
 }
 
+/// Sample k of a flight at t = k T: the plant's state then, the controller's raw command for its
+/// measured view, and the reference the log keeps.
+#[derive(Clone, Copy)]
+struct At<'a> {
+    k: usize,
+    t: f64,
+    state: VehicleState,
+    raw: Command,
+    reference: &'a LoggedReference,
+}
+
+/// What a flight's samples are concluded by: its last sample's index, what its recorders read,
+/// its limits.
+#[derive(Clone, Copy)]
+struct Schedule<'a> {
+    n: usize,
+    fill: SampleFill,
+    cfg: &'a LoopConfig,
+}
+
 /// One control sample of a flight at t = k T, after the controller: its command (`raw`, for the
 /// measured view of `state`, the plant's state at t) through the actuator limits into `sample`
 /// with everything the log keeps (the previous sample, k - 1, recorded first), the flight's end
@@ -247,22 +254,17 @@ impl SampleFill {
 /// the next period and the sample is recorded by the next call (or `record_last`). The one body of `fly_with` and
 /// `fly_lanes`. (An out-parameter: a returned sample was copied, 64 instructions a step.)
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn conclude_sample<R: Recorder + ?Sized>(
-    k: usize,
-    t: f64,
-    n: usize,
-    fill: SampleFill,
+    at: At<'_>,
+    flight: &Schedule<'_>,
     plant: &dyn Plant,
     controller: &dyn Controller,
-    state: VehicleState,
-    raw: Command,
-    reference: &LoggedReference,
     env: &mut Environment,
-    cfg: &LoopConfig,
     recorder: &mut R,
     sample: &mut Sample,
 ) -> Option<Outcome> {
+    let At { k, t, state, raw, reference } = at;
+    let Schedule { n, fill, cfg } = *flight;
     let cmd = env.saturate(raw);
     // Sample k - 1 is recorded now, a control period after it was written, not the moment its
     // narrow stores were made: the recorders' wide loads of it (the log's copy, the metrics)
@@ -389,7 +391,11 @@ fn fly_lanes_body<P: LanePlant, const L: usize, R: Recorder>(
 ) -> [Option<Flown>; L] {
     let dt = cfg.control_period_s;
     let n = steps(cfg);
-    let fill: [SampleFill; L] = std::array::from_fn(|l| SampleFill::of(controllers[l].as_ref(), recorders[l].reads()));
+    let schedules: [Schedule<'_>; L] = std::array::from_fn(|l| Schedule {
+        n,
+        fill: SampleFill::of(controllers[l].as_ref(), recorders[l].reads()),
+        cfg,
+    });
     let mut env: [Environment; L] = std::array::from_fn(|l| Environment::new(disturbances[l], dt));
     // A padding lane starts as ended (its placeholder is dropped at the end).
     let padding = Flown { outcome: Outcome::Completed, solver: SolverStats::default(), samples: 0 };
@@ -426,9 +432,8 @@ fn fly_lanes_body<P: LanePlant, const L: usize, R: Recorder>(
             let Some(raw) = raw[l] else { continue };
             let (plant, controller) = (&plants[l], controllers[l].as_ref());
             let (env, rec, sample) = (&mut env[l], &mut recorders[l], &mut samples[l]);
-            if let Some(outcome) =
-                conclude_sample(k, t, n, fill[l], plant, controller, states[l], raw, &logged, env, cfg, rec, sample)
-            {
+            let at = At { k, t, state: states[l], raw, reference: &logged };
+            if let Some(outcome) = conclude_sample(at, &schedules[l], plant, controller, env, rec, sample) {
                 ended[l] = Some(Flown { outcome, solver: plants[l].solver_stats(), samples: k + 1 });
             }
         }
