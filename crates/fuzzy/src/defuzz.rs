@@ -31,7 +31,9 @@ pub enum Grid {
 /// Sampling of the output range.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Resolution {
+    /// Number of samples.
     pub points: usize,
+    /// Where the samples lie.
     pub grid: Grid,
 }
 
@@ -43,6 +45,7 @@ impl Default for Resolution {
 }
 
 impl Resolution {
+    /// The sample points on [min, max], in increasing order.
     pub fn sample_points(&self, min: f64, max: f64) -> Vec<f64> {
         let n = self.points;
         match self.grid {

@@ -15,6 +15,7 @@ pub struct Trace {
     pub rule_strengths: Vec<f64>,
     /// Per output: the aggregated set as (x, mu) on the grid (Mamdani only).
     pub aggregated: Vec<Option<Vec<(f64, f64)>>>,
+    /// The crisp outputs, one per output variable.
     pub outputs: Vec<f64>,
 }
 
@@ -50,6 +51,7 @@ fn degree(sys: &FuzzySystem, a: &Antecedent, mu: &[f64], offset: &[usize]) -> f6
 }
 
 impl Engine {
+    /// Validates the system and samples its Mamdani output terms on the output grid.
     pub fn new(system: FuzzySystem) -> Result<Self, FuzzyError> {
         system.validate()?;
         let mamdani = system.kind == Kind::Mamdani;
@@ -86,6 +88,7 @@ impl Engine {
         })
     }
 
+    /// The system this engine evaluates.
     pub fn system(&self) -> &FuzzySystem {
         &self.system
     }

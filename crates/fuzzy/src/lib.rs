@@ -36,16 +36,28 @@ pub enum FuzzyError {
     Invalid(String),
     /// A file could not be read as its format: the line (1-based) and what was expected.
     #[error("line {line}: {message}")]
-    Parse { line: usize, message: String },
+    Parse {
+        /// Line number, 1-based.
+        line: usize,
+        /// What was expected there.
+        message: String,
+    },
     /// The format cannot express something the system has.
     #[error("{format} cannot express {what}")]
-    Unsupported { format: &'static str, what: String },
+    Unsupported {
+        /// The format's name ([`Format::name`]).
+        format: &'static str,
+        /// What it cannot express.
+        what: String,
+    },
 }
 
 impl FuzzyError {
+    /// A [`FuzzyError::Invalid`] with this message.
     pub fn invalid(m: impl Into<String>) -> Self {
         FuzzyError::Invalid(m.into())
     }
+    /// A [`FuzzyError::Parse`] at `line` (1-based) with this message.
     pub fn parse(line: usize, m: impl Into<String>) -> Self {
         FuzzyError::Parse { line, message: m.into() }
     }

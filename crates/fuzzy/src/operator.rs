@@ -3,6 +3,7 @@
 /// Triangular norms.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TNorm {
+    /// min(a, b).
     Minimum,
     /// Algebraic product.
     Product,
@@ -17,6 +18,7 @@ pub enum TNorm {
 }
 
 impl TNorm {
+    /// The t-norm of two degrees in [0, 1].
     #[inline]
     pub fn apply(self, a: f64, b: f64) -> f64 {
         match self {
@@ -47,6 +49,7 @@ impl TNorm {
 /// Triangular conorms, plus the unbounded sum that MATLAB's `sum` aggregation uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SNorm {
+    /// max(a, b).
     Maximum,
     /// a + b - ab.
     ProbabilisticSum,
@@ -61,6 +64,7 @@ pub enum SNorm {
 }
 
 impl SNorm {
+    /// The s-norm of two degrees in [0, 1].
     #[inline]
     pub fn apply(self, a: f64, b: f64) -> f64 {
         match self {
@@ -98,6 +102,7 @@ pub enum Hedge {
 }
 
 impl Hedge {
+    /// The hedged degree of x in [0, 1].
     #[inline]
     pub fn apply(self, x: f64) -> f64 {
         match self {
@@ -122,6 +127,7 @@ impl Hedge {
         }
     }
 
+    /// The hedge's keyword (`very`, `somewhat`, ...).
     pub fn name(self) -> &'static str {
         match self {
             Hedge::Very => "very",
@@ -132,6 +138,7 @@ impl Hedge {
         }
     }
 
+    /// The hedge with this keyword; None for an unknown one.
     pub fn from_name(s: &str) -> Option<Self> {
         Some(match s {
             "very" => Hedge::Very,

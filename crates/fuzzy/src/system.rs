@@ -9,29 +9,38 @@ use crate::FuzzyError;
 /// A named term of a variable.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NamedTerm {
+    /// Term name, unique within its variable.
     pub name: String,
+    /// Membership function (or output value, for Takagi-Sugeno).
     pub term: Term,
 }
 
 /// An input or output variable with its range (universe of discourse).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variable {
+    /// Variable name.
     pub name: String,
+    /// Lower end of the range.
     pub min: f64,
+    /// Upper end of the range.
     pub max: f64,
+    /// Terms in order; rules refer to them by index.
     pub terms: Vec<NamedTerm>,
 }
 
 impl Variable {
+    /// A variable on [min, max] with no terms.
     pub fn new(name: impl Into<String>, min: f64, max: f64) -> Self {
         Self { name: name.into(), min, max, terms: Vec::new() }
     }
 
+    /// Adds a named term (builder).
     pub fn with_term(mut self, name: impl Into<String>, term: Term) -> Self {
         self.terms.push(NamedTerm { name: name.into(), term });
         self
     }
 
+    /// Index of the term with this name.
     pub fn term_index(&self, name: &str) -> Option<usize> {
         self.terms.iter().position(|t| t.name == name)
     }
@@ -40,16 +49,21 @@ impl Variable {
 /// `variable is [hedges] term`; hedges in textual order (applied right to left, innermost last).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Proposition {
+    /// Index of the variable (into the system's inputs or outputs).
     pub variable: usize,
+    /// Index of the term in that variable.
     pub term: usize,
+    /// Hedges in textual order.
     pub hedges: Vec<Hedge>,
 }
 
 impl Proposition {
+    /// `variable is term`, without hedges.
     pub fn new(variable: usize, term: usize) -> Self {
         Self { variable, term, hedges: Vec::new() }
     }
 
+    /// Applies the hedges to a membership degree, innermost (last) first.
     #[inline]
     pub fn apply_hedges(&self, mut mu: f64) -> f64 {
         for h in self.hedges.iter().rev() {
@@ -62,8 +76,11 @@ impl Proposition {
 /// The if-part of a rule.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Antecedent {
+    /// `variable is [hedges] term`.
     Is(Proposition),
+    /// Both sides, combined with the system's `and` t-norm.
     And(Box<Antecedent>, Box<Antecedent>),
+    /// Either side, combined with the system's `or` s-norm.
     Or(Box<Antecedent>, Box<Antecedent>),
 }
 
@@ -112,15 +129,20 @@ impl Drop for Antecedent {
 /// A rule: if antecedent then consequents, with a weight in [0, 1].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rule {
+    /// The if-part.
     pub antecedent: Antecedent,
+    /// The then-part: output variables and their terms.
     pub consequents: Vec<Proposition>,
+    /// Multiplies the antecedent's degree, in [0, 1].
     pub weight: f64,
 }
 
 /// Mamdani (fuzzy outputs, defuzzified) or Takagi-Sugeno (crisp outputs, weighted).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
+    /// Fuzzy output sets, aggregated and defuzzified.
     Mamdani,
+    /// Takagi-Sugeno: crisp rule outputs, weighted by firing strength.
     Sugeno,
 }
 
@@ -149,18 +171,31 @@ pub enum NoRuleFired {
 /// A whole fuzzy inference system.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FuzzySystem {
+    /// System name.
     pub name: String,
+    /// Mamdani or Takagi-Sugeno.
     pub kind: Kind,
+    /// Input variables, in evaluation order.
     pub inputs: Vec<Variable>,
+    /// Output variables, in evaluation order.
     pub outputs: Vec<Variable>,
+    /// The rule base.
     pub rules: Vec<Rule>,
+    /// T-norm for AND in antecedents.
     pub and: TNorm,
+    /// S-norm for OR in antecedents.
     pub or: SNorm,
+    /// T-norm applying a rule's strength to its consequent set (Mamdani).
     pub implication: TNorm,
+    /// S-norm combining the rules' consequent sets (Mamdani).
     pub aggregation: SNorm,
+    /// How each output is made crisp.
     pub defuzzifier: Defuzzifier,
+    /// Sampling of the output range (Mamdani).
     pub resolution: Resolution,
+    /// What an input outside its range does.
     pub out_of_range: OutOfRange,
+    /// What an output is when no rule fires for it.
     pub no_rule: NoRuleFired,
 }
 
@@ -196,9 +231,11 @@ impl FuzzySystem {
         }
     }
 
+    /// Index of the input with this name.
     pub fn input_index(&self, name: &str) -> Option<usize> {
         self.inputs.iter().position(|v| v.name == name)
     }
+    /// Index of the output with this name.
     pub fn output_index(&self, name: &str) -> Option<usize> {
         self.outputs.iter().position(|v| v.name == name)
     }

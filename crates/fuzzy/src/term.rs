@@ -5,29 +5,111 @@
 #[derive(Debug, Clone, PartialEq)]
 pub enum Term {
     /// trimf [a b c]: 0 at a, 1 at b, 0 at c (a == b or b == c make a shoulder).
-    Triangle { a: f64, b: f64, c: f64 },
+    Triangle {
+        /// Left end of the support.
+        a: f64,
+        /// Peak (membership 1).
+        b: f64,
+        /// Right end of the support.
+        c: f64,
+    },
     /// trapmf [a b c d].
-    Trapezoid { a: f64, b: f64, c: f64, d: f64 },
+    Trapezoid {
+        /// Left end of the support.
+        a: f64,
+        /// Left shoulder (membership 1 from here).
+        b: f64,
+        /// Right shoulder (membership 1 up to here).
+        c: f64,
+        /// Right end of the support.
+        d: f64,
+    },
     /// gaussmf: exp(-(x - mean)^2 / (2 sigma^2)).
-    Gaussian { mean: f64, sigma: f64 },
+    Gaussian {
+        /// Centre.
+        mean: f64,
+        /// Standard deviation, > 0.
+        sigma: f64,
+    },
     /// gauss2mf: left half-Gaussian (mean1, sigma1), right half-Gaussian (mean2, sigma2), 1 between.
-    Gaussian2 { mean1: f64, sigma1: f64, mean2: f64, sigma2: f64 },
+    Gaussian2 {
+        /// Centre of the left half.
+        mean1: f64,
+        /// Standard deviation of the left half, > 0.
+        sigma1: f64,
+        /// Centre of the right half.
+        mean2: f64,
+        /// Standard deviation of the right half, > 0.
+        sigma2: f64,
+    },
     /// gbellmf [a b c]: 1 / (1 + |(x - c) / a|^(2b)).
-    Bell { width: f64, slope: f64, center: f64 },
+    Bell {
+        /// Half-width `a` (membership 0.5 at center +- width).
+        width: f64,
+        /// Exponent `b`: the larger, the steeper the flanks.
+        slope: f64,
+        /// Centre `c`.
+        center: f64,
+    },
     /// sigmf [a c]: 1 / (1 + exp(-a (x - c))).
-    Sigmoid { slope: f64, center: f64 },
+    Sigmoid {
+        /// Slope `a` at the centre (negative: falling).
+        slope: f64,
+        /// Centre `c`, where membership is 0.5.
+        center: f64,
+    },
     /// dsigmf: |sig(a1, c1) - sig(a2, c2)|.
-    DiffSigmoid { slope1: f64, center1: f64, slope2: f64, center2: f64 },
+    DiffSigmoid {
+        /// Slope of the first sigmoid.
+        slope1: f64,
+        /// Centre of the first sigmoid.
+        center1: f64,
+        /// Slope of the second sigmoid.
+        slope2: f64,
+        /// Centre of the second sigmoid.
+        center2: f64,
+    },
     /// psigmf: sig(a1, c1) * sig(a2, c2).
-    ProdSigmoid { slope1: f64, center1: f64, slope2: f64, center2: f64 },
+    ProdSigmoid {
+        /// Slope of the first sigmoid.
+        slope1: f64,
+        /// Centre of the first sigmoid.
+        center1: f64,
+        /// Slope of the second sigmoid.
+        slope2: f64,
+        /// Centre of the second sigmoid.
+        center2: f64,
+    },
     /// smf [a b]: spline rising from 0 at a to 1 at b.
-    SShape { a: f64, b: f64 },
+    SShape {
+        /// Where the rise starts (membership 0).
+        a: f64,
+        /// Where the rise ends (membership 1).
+        b: f64,
+    },
     /// zmf [a b]: spline falling from 1 at a to 0 at b.
-    ZShape { a: f64, b: f64 },
+    ZShape {
+        /// Where the fall starts (membership 1).
+        a: f64,
+        /// Where the fall ends (membership 0).
+        b: f64,
+    },
     /// pimf [a b c d] = smf(a, b) * zmf(c, d).
-    PiShape { a: f64, b: f64, c: f64, d: f64 },
+    PiShape {
+        /// Left foot (membership 0).
+        a: f64,
+        /// Left shoulder (membership 1).
+        b: f64,
+        /// Right shoulder (membership 1).
+        c: f64,
+        /// Right foot (membership 0).
+        d: f64,
+    },
     /// 1 at exactly `at`, 0 elsewhere. As a Takagi-Sugeno output it is the value `at`.
-    Singleton { at: f64 },
+    Singleton {
+        /// The single point (or output value).
+        at: f64,
+    },
     /// Piecewise-linear through points sorted by x; beyond the ends it keeps the end values
     /// (IEC 61131-7 and fuzzylite's Discrete).
     Points(Vec<(f64, f64)>),

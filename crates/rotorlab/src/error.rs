@@ -13,6 +13,7 @@ pub struct FieldError {
 }
 
 impl FieldError {
+    /// An error at `key` (relative to the validator's table).
     pub fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
         Self { key: key.into(), message: message.into() }
     }
@@ -40,7 +41,9 @@ fn join(table: &str, key: &str) -> String {
 
 /// Prefixing on results.
 pub trait Within<T> {
+    /// Prefixes the error's key with the enclosing table, as [`FieldError::within`].
     fn within(self, table: &str) -> Result<T, FieldError>;
+    /// Prefixes the error's key with the array entry, as [`FieldError::at`].
     fn at(self, table: &str, index: usize) -> Result<T, FieldError>;
 }
 

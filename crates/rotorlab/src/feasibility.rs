@@ -56,6 +56,7 @@ pub enum Demand {
 }
 
 impl Demand {
+    /// What the demand measures, with the unit of `required` and `available`.
     pub fn describe(self) -> &'static str {
         match self {
             Demand::Thrust => "collective thrust, N",
@@ -72,10 +73,15 @@ impl Demand {
 /// One kind of shortfall along the reference: first and worst instant, required vs available.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Shortfall {
+    /// What is short.
     pub demand: Demand,
+    /// First time beyond the limit, s.
     pub first_t_s: f64,
+    /// Time of the largest excess, s.
     pub worst_t_s: f64,
+    /// What the reference needs there, in the unit of [`Demand::describe`].
     pub required: f64,
+    /// What the vehicle has, same unit.
     pub available: f64,
     /// Time spent beyond the limit, s.
     pub duration_s: f64,
@@ -84,8 +90,11 @@ pub struct Shortfall {
 /// The peaks the reference asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Peaks {
+    /// Largest collective thrust, N.
     pub thrust_n: f64,
+    /// Largest tilt, rad.
     pub tilt_rad: f64,
+    /// Largest body-rate magnitude |w|, rad/s.
     pub body_rate_radps: f64,
     /// Highest rotor speed needed, rad/s (rigid body).
     pub rotor_speed_radps: Option<f64>,
@@ -96,7 +105,9 @@ pub struct Peaks {
 /// The gap between the initial state and the reference at t = 0, and its join.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Start {
+    /// Distance from the initial position to the reference's, m.
     pub position_gap_m: f64,
+    /// Magnitude of the velocity difference, m/s.
     pub velocity_gap_mps: f64,
     /// Shortest join within the tilt and thrust bounds (searched in 0.05 s steps), s; `None`:
     /// none up to 10 s.
@@ -108,8 +119,11 @@ pub struct Start {
 /// The whole answer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Feasibility {
+    /// One entry per kind of demand the reference exceeds.
     pub shortfalls: Vec<Shortfall>,
+    /// What the reference asks for at most.
     pub peaks: Peaks,
+    /// The start and its join.
     pub start: Start,
     /// What the check could compare against (text for the report).
     pub limits_known: Vec<String>,

@@ -198,7 +198,9 @@ impl<const L: usize> Real for Lanes<L> {
 
 /// What a plant integrating lanes needs of a lane type besides arithmetic: L numbers in and out.
 pub trait Lane<const L: usize>: Real {
+    /// The value with these lanes.
     fn from_lanes(a: [f64; L]) -> Self;
+    /// The lanes of this value.
     fn to_lanes(self) -> [f64; L];
     /// Lane `i` of each.
     #[inline(always)]

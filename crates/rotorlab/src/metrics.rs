@@ -9,9 +9,13 @@ use serde::Serialize;
 /// One value per tracked channel: the three position axes and yaw.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct PerAxis<T> {
+    /// x position, m.
     pub x: T,
+    /// y position, m.
     pub y: T,
+    /// z position (up), m.
     pub z: T,
+    /// Yaw psi, rad.
     pub psi: T,
 }
 
@@ -33,10 +37,14 @@ impl<T> PerAxis<T> {
 /// One value per input of the paper: total thrust u_s and the three torques.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct PerInput<T> {
+    /// Total thrust u_s, N.
     #[serde(rename = "u_s")]
     pub thrust: T,
+    /// Roll input tau_phi, N.
     pub tau_phi: T,
+    /// Pitch input tau_theta, N.
     pub tau_theta: T,
+    /// Yaw torque tau_psi, N m.
     pub tau_psi: T,
 }
 
@@ -75,6 +83,7 @@ pub struct ErrorStats {
     pub max_abs: f64,
 }
 
+/// Tracking-error integrals of one channel, over the whole flight and after t_s.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct ChannelMetrics {
     /// Over the whole flight [0, T].
@@ -99,16 +108,22 @@ pub struct InputMetrics {
 /// All metrics of one flight.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Metrics {
+    /// Flight duration, s.
     pub duration_s: f64,
+    /// Start t_s of the steady-state window, s.
     pub settle_time_s: f64,
+    /// Cutoff of the high-frequency power share, Hz.
     pub hf_cutoff_hz: f64,
+    /// Tracking errors per channel.
     pub tracking: PerAxis<ChannelMetrics>,
+    /// Energy and chattering per input.
     pub inputs: PerInput<InputMetrics>,
     /// int sum_i k_m w_i^3 dt, J (rigid body only: mechanical power of the rotors, P = Q w)
     pub rotor_energy_j: Option<f64>,
     /// Settling time: the earliest t after which the position error |p - p_d| stays within
     /// `settling_tolerance_m` to the end; None if it never does (or only at the last sample).
     pub settling_time_s: Option<f64>,
+    /// Position-error band of `settling_time_s`, m.
     pub settling_tolerance_m: f64,
 }
 
@@ -159,7 +174,9 @@ impl Metrics {
 /// Settings of the metrics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MetricsConfig {
+    /// Start t_s of the steady-state window, s.
     pub settle_time_s: f64,
+    /// Cutoff of the high-frequency power share, Hz.
     pub hf_cutoff_hz: f64,
     /// m g of the nominal vehicle, subtracted from u_s in its energy.
     pub weight_n: f64,

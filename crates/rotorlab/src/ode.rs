@@ -13,12 +13,17 @@ use serde::{Deserialize, Serialize};
 #[serde(tag = "method", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SolverConfig {
     /// Classical fixed-step Runge-Kutta 4; the interval is cut into ceil(dt / step_s) equal steps.
-    Rk4 { step_s: f64 },
+    Rk4 {
+        /// Largest step, s.
+        step_s: f64,
+    },
     /// Dormand-Prince 5(4) with ode45's error control (mixed error per component
     /// `atol + rtol max(|y|, |y_new|)`, RMS norm as in Hairer-Norsett-Wanner).
     Dopri5 {
+        /// Relative tolerance (default 1e-6).
         #[serde(default = "default_rtol")]
         rtol: f64,
+        /// Absolute tolerance (default 1e-9).
         #[serde(default = "default_atol")]
         atol: f64,
         /// Largest step, s (0 means unbounded).
@@ -80,17 +85,22 @@ impl SolverConfig {
 /// Counters for what the integrator did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct SolverStats {
+    /// Accepted steps.
     pub steps: u64,
+    /// Rejected adaptive steps.
     pub rejected: u64,
+    /// Right-hand-side evaluations.
     pub evaluations: u64,
 }
 
 /// An integrator with its carried state (the Dormand-Prince step size).
 #[derive(Debug, Clone)]
 pub struct Solver {
+    /// Method and settings.
     pub config: SolverConfig,
     /// Step size proposed by the last accepted Dormand-Prince step, s.
     h_next: Option<f64>,
+    /// What it has done so far.
     pub stats: SolverStats,
 }
 
@@ -98,11 +108,20 @@ pub struct Solver {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SolverFailure {
     /// The adaptive step fell below the floating-point resolution of t.
-    StepTooSmall { t: f64 },
+    StepTooSmall {
+        /// Time at which it failed, s.
+        t: f64,
+    },
     /// A non-finite state or derivative.
-    NonFinite { t: f64 },
+    NonFinite {
+        /// Time at which it failed, s.
+        t: f64,
+    },
     /// More than `MAX_ATTEMPTS_PER_INTERVAL` adaptive steps in one control period.
-    TooManySteps { t: f64 },
+    TooManySteps {
+        /// Time at which it failed, s.
+        t: f64,
+    },
 }
 
 /// The most adaptive step attempts in one call of `advance` (one control period).
@@ -135,6 +154,7 @@ fn axpy<T: Real, const N: usize>(out: &mut [T; N], x: &[T; N], terms: &[(f64, &[
 }
 
 impl Solver {
+    /// An integrator with no step history and zero counters.
     pub fn new(config: SolverConfig) -> Self {
         Self { config, h_next: None, stats: SolverStats::default() }
     }
@@ -366,6 +386,7 @@ impl Solver {
 /// the function it is written in: the rigid body's lanes need theirs inlined into the function
 /// compiled for AVX).
 pub trait Rhs<T, const N: usize> {
+    /// Writes f(t, x) into `dx`.
     fn eval(&mut self, t: f64, x: &[T; N], dx: &mut [T; N]);
 
     /// Whether `value` builds its array itself (RK4 then takes it; else it hands `eval` an

@@ -4,7 +4,7 @@
 use crate::control::Controller;
 use crate::error::{FieldError, Within};
 use crate::metrics::{Metrics, MetricsAccumulator, MetricsConfig};
-use crate::plant::{LanePlant, PaperModel, Plant, PlantKind, RigidBody};
+use crate::plant::{LanePlant, Plant};
 use crate::scenario::Scenario;
 use crate::sim::{self, Flight, FlightLog, LoopConfig, Recorder, Sample, Thinned, LANES};
 use crate::trajectory::{BuiltTrajectory, Trajectory};
@@ -278,13 +278,32 @@ fn fly_group_in_lanes(
     if group.iter().any(|sc| sc.plant.model != first.plant.model) {
         return None;
     }
-    match first.plant.model {
-        PlantKind::RigidBody => fly_group_of(group, trajectory, logging, |sc| {
-            RigidBody::new(sc.vehicle, sc.plant.rigid_body, sc.initial_state(trajectory), sc.solver)
-        }),
-        PlantKind::Paper => fly_group_of(group, trajectory, logging, |sc| {
-            PaperModel::new(sc.vehicle, sc.initial_state(trajectory), sc.solver)
-        }),
+    first.plant.with_lane_plant(GroupInLanes { group, trajectory, logging })
+}
+
+/// `fly_group_in_lanes`'s work, handed the group's plant type by `plant/` (the one place that
+/// matches on plant kinds).
+struct GroupInLanes<'a> {
+    group: &'a [Scenario],
+    trajectory: &'a BuiltTrajectory,
+    logging: Logging,
+}
+
+impl crate::plant::LaneJob for GroupInLanes<'_> {
+    type Out = Option<Vec<Result<RunResult, FieldError>>>;
+    fn run<P: LanePlant + 'static>(
+        self,
+        build: impl Fn(
+            &crate::plant::PlantConfig,
+            crate::vehicle::VehicleParams,
+            crate::state::VehicleState,
+            crate::ode::SolverConfig,
+        ) -> P,
+    ) -> Self::Out {
+        let trajectory = self.trajectory;
+        fly_group_of(self.group, trajectory, self.logging, |sc| {
+            build(&sc.plant, sc.vehicle, sc.initial_state(trajectory), sc.solver)
+        })
     }
 }
 

@@ -24,8 +24,11 @@ pub const PAPER_HELIX_TOML: &str = include_str!("../../../examples/paper_helix_b
 /// A scenario error: the key (dotted path), its line where known, and what to do.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub struct ScenarioError {
+    /// Dotted path of the key.
     pub key: String,
+    /// 1-based line in the TOML source, where known.
     pub line: Option<usize>,
+    /// What is wrong and what would be right.
     pub message: String,
 }
 
@@ -49,9 +52,13 @@ impl std::fmt::Display for ScenarioError {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct InitialState {
+    /// World position (x, y, z), m; z up.
     pub position_m: [f64; 3],
+    /// World velocity, m/s.
     pub velocity_mps: [f64; 3],
+    /// Euler angles (phi, theta, psi), rad, paper convention.
     pub euler_rad: [f64; 3],
+    /// Euler-angle rates (phi', theta', psi'), rad/s.
     pub euler_rate_radps: [f64; 3],
 }
 
@@ -61,7 +68,9 @@ pub struct InitialState {
 /// is flown without the climb from rest.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Initial {
+    /// This state.
     State(InitialState),
+    /// On the reference at t = 0, attitude and rates from its flatness.
     OnReference,
 }
 
@@ -122,6 +131,7 @@ impl From<InitialState> for VehicleState {
     }
 }
 
+/// Scenario table `[metrics]`: windows and bands of the flight metrics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetricsSettings {
@@ -159,6 +169,7 @@ impl Default for MetricsSettings {
     }
 }
 
+/// Scenario table `[output]`: where and how densely a flight is written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputConfig {
@@ -183,7 +194,9 @@ fn one_usize() -> usize {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
+    /// Scenario name; also the name of its output folder.
     pub name: String,
+    /// Free text.
     #[serde(default)]
     pub description: String,
     /// Flight duration, s.
@@ -193,25 +206,34 @@ pub struct Scenario {
     /// The plant's true parameters.
     #[serde(default)]
     pub vehicle: VehicleParams,
+    /// Which plant integrates the flight (`[plant]`).
     #[serde(default)]
     pub plant: PlantConfig,
+    /// The controller and its gains (`[controller]`).
     #[serde(default)]
     pub controller: ControllerConfig,
+    /// The reference path (`[trajectory]`).
     #[serde(default)]
     pub trajectory: TrajectoryConfig,
     /// The yaw reference; absent, the trajectory's own.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub yaw: Option<YawConfig>,
+    /// The initial state (`[initial]`, or `"on_reference"`).
     #[serde(default)]
     pub initial: Initial,
+    /// Disturbances and unmodelled factors (`[disturbance]`).
     #[serde(default)]
     pub disturbance: Disturbance,
+    /// The integrator (`[solver]`).
     #[serde(default)]
     pub solver: SolverConfig,
+    /// When a flight counts as diverged (`[limits]`).
     #[serde(default)]
     pub limits: DivergenceLimits,
+    /// Metric settings (`[metrics]`).
     #[serde(default)]
     pub metrics: MetricsSettings,
+    /// Output settings (`[output]`).
     #[serde(default)]
     pub output: OutputConfig,
 }
@@ -238,7 +260,9 @@ fn table_at(src: &str, line: usize) -> String {
 /// One step of a key path: `a.b[2].c`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum KeySegment {
+    /// A table key.
     Key(String),
+    /// A list index, 0-based.
     Index(usize),
 }
 
@@ -382,6 +406,7 @@ impl Scenario {
         Self::from_toml_str(PAPER_HELIX_TOML).expect("embedded paper scenario is valid")
     }
 
+    /// The scenario as TOML (empty if it cannot be serialised).
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).unwrap_or_default()
     }

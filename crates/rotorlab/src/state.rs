@@ -41,22 +41,30 @@ impl VehicleState {
 /// l tau, eqs 7-8: they are rotor-force differences); tau_psi, N m.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Command {
+    /// Total thrust u_s, N.
     pub thrust_n: f64,
+    /// Roll input tau_phi (a rotor-force difference), N.
     pub tau_phi_n: f64,
+    /// Pitch input tau_theta (a rotor-force difference), N.
     pub tau_theta_n: f64,
+    /// Yaw torque tau_psi, N m.
     pub tau_psi_nm: f64,
 }
 
 impl Command {
+    /// Thrust equal to `weight_n` (N), no torques.
     pub fn hover(weight_n: f64) -> Self {
         Self { thrust_n: weight_n, ..Self::default() }
     }
+    /// (u_s, tau_phi, tau_theta, tau_psi).
     pub fn as_array(&self) -> [f64; 4] {
         [self.thrust_n, self.tau_phi_n, self.tau_theta_n, self.tau_psi_nm]
     }
+    /// From (u_s, tau_phi, tau_theta, tau_psi).
     pub fn from_array(a: [f64; 4]) -> Self {
         Self { thrust_n: a[0], tau_phi_n: a[1], tau_theta_n: a[2], tau_psi_nm: a[3] }
     }
+    /// True if every input is finite.
     pub fn is_finite(&self) -> bool {
         self.as_array().iter().all(|v| v.is_finite())
     }

@@ -45,6 +45,7 @@ pub struct Vitals {
     pub rms_rotor_accel_radps2: Option<f64>,
     /// That RMS over the rotors' mean speed after t_s, 1/s: comparable across airframes.
     pub rms_rotor_accel_per_s: Option<f64>,
+    /// The steady oscillation after t_s.
     pub limit_cycle: LimitCycle,
 }
 

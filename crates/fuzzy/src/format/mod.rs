@@ -17,8 +17,11 @@ use std::path::Path;
 /// The three formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
+    /// MATLAB Fuzzy Logic Toolbox `.fis`.
     Fis,
+    /// fuzzylite `.fll`.
     Fll,
+    /// IEC 61131-7 Fuzzy Control Language `.fcl`.
     Fcl,
 }
 
@@ -33,6 +36,7 @@ impl Format {
         }
     }
 
+    /// Human-readable name, for messages.
     pub fn name(self) -> &'static str {
         match self {
             Format::Fis => "MATLAB .fis",
@@ -82,7 +86,9 @@ fn write_unchecked(sys: &FuzzySystem, f: Format) -> Result<String, FuzzyError> {
 #[derive(Debug, thiserror::Error)]
 #[error("{path}: {error}")]
 pub struct FileError {
+    /// The file's path as given.
     pub path: String,
+    /// What went wrong.
     pub error: FuzzyError,
 }
 

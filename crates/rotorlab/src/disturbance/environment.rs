@@ -38,6 +38,7 @@ pub struct Environment {
 }
 
 impl Environment {
+    /// One flight's runtime for `cfg`, its random streams seeded from `cfg.seed`.
     pub fn new(cfg: &Disturbance, control_period_s: f64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let dryden = cfg

@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PayloadChange {
+    /// When the change takes effect, s.
     pub time_s: f64,
     /// Change of mass as a fraction of the nominal (0.5: +50%).
     pub mass_fraction: f64,
@@ -39,8 +40,11 @@ pub struct PayloadChange {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RotorLoss {
+    /// Which rotor, 1..4 (numbering of docs/conventions.md).
     pub rotor: usize,
+    /// Fraction of its thrust and drag torque the rotor still delivers, in [0, 1].
     pub effectiveness: f64,
+    /// When the loss starts, s.
     #[serde(default)]
     pub time_s: f64,
 }
@@ -49,8 +53,11 @@ pub struct RotorLoss {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Mismatch {
+    /// Controller's mass relative to the plant's, minus 1 (0.1: 10% heavier).
     pub mass_fraction: f64,
+    /// Controller's principal inertias relative to the plant's, minus 1.
     pub inertia_fraction: f64,
+    /// Controller's arm length relative to the plant's, minus 1.
     pub arm_fraction: f64,
 }
 
@@ -58,11 +65,17 @@ pub struct Mismatch {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Sensing {
+    /// Standard deviation of the position noise, m.
     pub position_noise_m: f64,
+    /// Standard deviation of the velocity noise, m/s.
     pub velocity_noise_mps: f64,
+    /// Standard deviation of the Euler-angle noise, rad.
     pub attitude_noise_rad: f64,
+    /// Standard deviation of the Euler-angle-rate noise, rad/s.
     pub rate_noise_radps: f64,
+    /// Constant position bias (x, y, z), m.
     pub position_bias_m: [f64; 3],
+    /// Constant Euler-angle bias (phi, theta, psi), rad.
     pub attitude_bias_rad: [f64; 3],
     /// Measurement delay, s (rounded to whole control periods).
     pub delay_s: f64,
@@ -86,9 +99,13 @@ impl Sensing {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Actuation {
+    /// Upper bound on the total thrust u_s, N (also clamped at 0 when set).
     pub max_thrust_n: f64,
+    /// Bound on |tau_phi|, N.
     pub max_tau_phi_n: f64,
+    /// Bound on |tau_theta|, N.
     pub max_tau_theta_n: f64,
+    /// Bound on |tau_psi|, N m.
     pub max_tau_psi_nm: f64,
 }
 
@@ -99,23 +116,31 @@ pub struct Disturbance {
     /// Seed of every random stream (turbulence, sensor noise).
     #[serde(default)]
     pub seed: u64,
+    /// Additive channel accelerations (`[[disturbance.sine]]`).
     #[serde(default)]
     pub sine: Vec<SineDisturbance>,
+    /// Wind entries (`[[disturbance.wind]]`), summed.
     #[serde(default)]
     pub wind: Vec<WindConfig>,
+    /// Payload changes (`[[disturbance.payload]]`).
     #[serde(default)]
     pub payload: Vec<PayloadChange>,
+    /// Rotor failures (`[[disturbance.rotor_loss]]`).
     #[serde(default)]
     pub rotor_loss: Vec<RotorLoss>,
+    /// Controller-plant parameter mismatch (`[disturbance.mismatch]`).
     #[serde(default)]
     pub mismatch: Option<Mismatch>,
+    /// Sensor noise, bias and delay (`[disturbance.sensing]`).
     #[serde(default)]
     pub sensing: Option<Sensing>,
+    /// Actuator limits on the command (`[disturbance.actuation]`).
     #[serde(default)]
     pub actuation: Option<Actuation>,
 }
 
 impl Disturbance {
+    /// No disturbance at all (the default).
     pub fn none() -> Self {
         Self::default()
     }
@@ -125,6 +150,7 @@ impl Disturbance {
         Self { sine: vec![SineDisturbance::paper()], ..Self::default() }
     }
 
+    /// True if this equals `none()`: no entries and seed 0.
     pub fn is_none(&self) -> bool {
         *self == Self::default()
     }
@@ -190,6 +216,7 @@ fn fraction(key: &str, v: f64, why: &str) -> Result<(), FieldError> {
 }
 
 impl PayloadChange {
+    /// Range checks; keys relative to the entry.
     pub fn validate(&self) -> Result<(), FieldError> {
         non_negative("time_s", self.time_s)?;
         fraction("mass_fraction", self.mass_fraction, " (a vehicle cannot lose its own mass)")?;
@@ -204,6 +231,7 @@ impl PayloadChange {
 }
 
 impl RotorLoss {
+    /// Range checks; keys relative to the entry.
     pub fn validate(&self) -> Result<(), FieldError> {
         if !(1..=4).contains(&self.rotor) {
             return Err(FieldError::new("rotor", format!("{} must be 1, 2, 3 or 4", self.rotor)));
@@ -216,6 +244,7 @@ impl RotorLoss {
 }
 
 impl Mismatch {
+    /// Range checks: every fraction finite and > -0.9.
     pub fn validate(&self) -> Result<(), FieldError> {
         fraction("mass_fraction", self.mass_fraction, "")?;
         fraction("inertia_fraction", self.inertia_fraction, "")?;
@@ -224,6 +253,7 @@ impl Mismatch {
 }
 
 impl Sensing {
+    /// Range checks: noise and delay >= 0, biases finite.
     pub fn validate(&self) -> Result<(), FieldError> {
         non_negative("position_noise_m", self.position_noise_m)?;
         non_negative("velocity_noise_mps", self.velocity_noise_mps)?;
@@ -239,6 +269,7 @@ impl Sensing {
 }
 
 impl Actuation {
+    /// Range checks: every limit finite and >= 0.
     pub fn validate(&self) -> Result<(), FieldError> {
         for (k, v) in [
             ("max_thrust_n", self.max_thrust_n),

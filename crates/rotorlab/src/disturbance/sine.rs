@@ -8,9 +8,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Channel {
+    /// Altitude, z'' (m/s^2).
     Z,
+    /// Roll, phi'' (rad/s^2).
     Phi,
+    /// Pitch, theta'' (rad/s^2).
     Theta,
+    /// Yaw, psi'' (rad/s^2).
     Psi,
 }
 
@@ -29,6 +33,7 @@ impl Channel {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SineDisturbance {
+    /// Channels it acts on; absent: all four.
     #[serde(default = "all_channels")]
     pub channels: Vec<Channel>,
     /// Amplitude in the channel's acceleration unit (the paper's 1.5).
@@ -36,8 +41,10 @@ pub struct SineDisturbance {
     /// Angular frequency, rad/s (the paper's 1.0).
     #[serde(default = "one")]
     pub frequency_radps: f64,
+    /// Phase, rad.
     #[serde(default)]
     pub phase_rad: f64,
+    /// Start of the window, s.
     #[serde(default)]
     pub start_s: f64,
     /// End of the window, s; absent means the whole flight.
@@ -65,6 +72,7 @@ impl SineDisturbance {
         }
     }
 
+    /// Range checks: every number finite, `end_s >= start_s`.
     pub fn validate(&self) -> Result<(), crate::error::FieldError> {
         for (field, v) in [
             ("amplitude", self.amplitude),

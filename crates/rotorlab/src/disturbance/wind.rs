@@ -14,24 +14,37 @@ use serde::{Deserialize, Serialize};
 pub enum WindConfig {
     /// A constant wind from `start_s` to `end_s` (absent: to the end).
     Constant {
+        /// Wind velocity, world frame, m/s.
         velocity_mps: [f64; 3],
+        /// Start, s.
         #[serde(default)]
         start_s: f64,
+        /// End, s; absent: the whole flight.
         #[serde(default)]
         end_s: Option<f64>,
     },
     /// A ramp from zero at `start_s` to `velocity_mps` at `start_s + ramp_s`, held after (a step if
     /// `ramp_s` = 0).
     Ramp {
+        /// Final wind velocity, world frame, m/s.
         velocity_mps: [f64; 3],
+        /// Start of the ramp, s.
         #[serde(default)]
         start_s: f64,
+        /// Duration of the ramp, s.
         #[serde(default)]
         ramp_s: f64,
     },
     /// The discrete gust of MIL-F-8785C: v = peak (1 - cos(2 pi (t - start) / length)) / 2 over
     /// `length_s`.
-    Gust { peak_mps: [f64; 3], start_s: f64, length_s: f64 },
+    Gust {
+        /// Peak wind velocity, world frame, m/s.
+        peak_mps: [f64; 3],
+        /// Start of the gust, s.
+        start_s: f64,
+        /// Duration of the gust, s.
+        length_s: f64,
+    },
     /// Dryden turbulence about a mean wind (MIL-F-8785C / MIL-HDBK-1797, low altitude): intensity
     /// from the wind speed at 20 ft, scale lengths from the altitude, forming filters driven by
     /// seeded white noise, held over each control period.
@@ -44,6 +57,7 @@ pub enum WindConfig {
         /// Altitude used for the scale lengths, m (clamped to [3 m, 304.8 m]).
         #[serde(default = "ten")]
         altitude_m: f64,
+        /// Start of the turbulence, s.
         #[serde(default)]
         start_s: f64,
     },
@@ -54,6 +68,7 @@ fn ten() -> f64 {
 }
 
 impl WindConfig {
+    /// Range checks; keys relative to the entry.
     pub fn validate(&self) -> Result<(), crate::error::FieldError> {
         let fin = |k: &'static str, v: &[f64]| {
             if v.iter().all(|x| x.is_finite()) {
@@ -232,6 +247,7 @@ pub struct Dryden {
     filters: [FormingFilter; 3],
     /// Unit vectors of the turbulence axes u, v (horizontal) and w (up), world frame.
     axes: [[f64; 3]; 3],
+    /// Start of the turbulence, s.
     pub start_s: f64,
     /// The output held over the current control period, world frame, m/s.
     pub held: [f64; 3],

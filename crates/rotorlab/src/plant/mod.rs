@@ -25,41 +25,107 @@ use serde::{Deserialize, Serialize};
 /// default, and the design model's equivalent wind force D w / m (it has no drag of its own).
 pub const DEFAULT_DRAG_COEFFS_NSPM: [f64; 3] = [0.1, 0.1, 0.15];
 
-/// Which plant flies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum PlantKind {
-    /// The paper's design model (spec section 1).
-    #[default]
-    Paper,
-    /// Rigid body with rotors: the unmodelled dynamics are real.
-    RigidBody,
+/// What a plant kind is: its names, its plant on a scenario's settings, and its rotors. Each kind's
+/// file implements it on a unit type (`paper::Kind`, `rigid_body::Kind`), and `plant_kinds!`
+/// below dispatches to it in the one match on `PlantKind`: a new plant is its file, its `pub mod`
+/// and one line there.
+pub trait PlantSpec {
+    /// The scenario's spelling (`plant.model`), serde's snake_case of the variant.
+    const NAME: &'static str;
+    /// Short name in run ids.
+    const TAG: &'static str;
+    /// Name in tables.
+    const TITLE: &'static str;
+    /// The plant; every kind flies in lanes (`LanePlant`; one that cannot gain from them says so
+    /// in `lanes_with` and is advanced alone, with the same results).
+    type Plant: LanePlant + 'static;
+    /// The plant with the vehicle's true parameters, starting at `initial`.
+    fn build(cfg: &PlantConfig, vehicle: VehicleParams, initial: VehicleState, solver: SolverConfig) -> Self::Plant;
+    /// The airframe's rotors, where the plant has rotors (mixer, speed range, torque constant:
+    /// the feasibility check's rotor limits, the vitals' saturation, the rotors' energy).
+    fn rotors(cfg: &PlantConfig) -> Option<&RigidBodyParams> {
+        let _ = cfg;
+        None
+    }
 }
 
-impl PlantKind {
-    /// The scenario's spelling (`plant.model`): "paper", "rigid_body".
-    pub fn name(self) -> &'static str {
-        match self {
-            PlantKind::Paper => "paper",
-            PlantKind::RigidBody => "rigid_body",
-        }
-    }
+/// A campaign's work on a group of plants of one kind, handed that kind's plant type and its
+/// construction by `PlantConfig::with_lane_plant` (the lane dispatch stays here, in `plant/`).
+pub(crate) trait LaneJob {
+    type Out;
+    fn run<P: LanePlant + 'static>(
+        self,
+        build: impl Fn(&PlantConfig, VehicleParams, VehicleState, SolverConfig) -> P,
+    ) -> Self::Out;
+}
 
-    /// Short name in run ids: "paper", "rigid".
-    pub fn tag(self) -> &'static str {
-        match self {
-            PlantKind::Paper => "paper",
-            PlantKind::RigidBody => "rigid",
+/// The plant kinds (`PlantKind`, serde-tagged by `plant.model`) and the one match on them.
+macro_rules! plant_kinds {
+    ($($(#[$attr:meta])* $variant:ident($spec:ty),)*) => {
+        /// Which plant flies.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+        #[serde(rename_all = "snake_case")]
+        pub enum PlantKind {
+            $($(#[$attr])* $variant,)*
         }
-    }
 
-    /// Name in tables: "design model", "rigid body".
-    pub fn title(self) -> &'static str {
-        match self {
-            PlantKind::Paper => "design model",
-            PlantKind::RigidBody => "rigid body",
+        impl PlantKind {
+            /// Every kind, in declaration order.
+            pub const ALL: &'static [PlantKind] = &[$(PlantKind::$variant,)*];
+
+            /// The scenario's spelling (`plant.model`): "paper", "rigid_body".
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(PlantKind::$variant => <$spec as PlantSpec>::NAME,)*
+                }
+            }
+
+            /// Short name in run ids: "paper", "rigid".
+            pub fn tag(self) -> &'static str {
+                match self {
+                    $(PlantKind::$variant => <$spec as PlantSpec>::TAG,)*
+                }
+            }
+
+            /// Name in tables: "design model", "rigid body".
+            pub fn title(self) -> &'static str {
+                match self {
+                    $(PlantKind::$variant => <$spec as PlantSpec>::TITLE,)*
+                }
+            }
         }
-    }
+
+        impl PlantConfig {
+            /// The plant, with the vehicle's true parameters, starting at `initial`.
+            pub fn build(&self, vehicle: VehicleParams, initial: VehicleState, solver: SolverConfig) -> Box<dyn Plant> {
+                match self.model {
+                    $(PlantKind::$variant => Box::new(<$spec as PlantSpec>::build(self, vehicle, initial, solver)),)*
+                }
+            }
+
+            /// The airframe's rotors, where the plant has rotors.
+            pub fn rotors(&self) -> Option<&RigidBodyParams> {
+                match self.model {
+                    $(PlantKind::$variant => <$spec as PlantSpec>::rotors(self),)*
+                }
+            }
+
+            /// `job` on this kind's plant type.
+            pub(crate) fn with_lane_plant<J: LaneJob>(&self, job: J) -> J::Out {
+                match self.model {
+                    $(PlantKind::$variant => job.run(<$spec as PlantSpec>::build),)*
+                }
+            }
+        }
+    };
+}
+
+plant_kinds! {
+    /// The paper's design model (spec section 1).
+    #[default]
+    Paper(paper::Kind),
+    /// Rigid body with rotors: the unmodelled dynamics are real.
+    RigidBody(rigid_body::Kind),
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -73,39 +139,20 @@ pub struct PlantConfig {
 }
 
 impl PlantConfig {
-    /// The plant, with the vehicle's true parameters, starting at `initial`.
-    pub fn build(&self, vehicle: VehicleParams, initial: VehicleState, solver: SolverConfig) -> Box<dyn Plant> {
-        match self.model {
-            PlantKind::Paper => Box::new(PaperModel::new(vehicle, initial, solver)),
-            PlantKind::RigidBody => Box::new(RigidBody::new(vehicle, self.rigid_body, initial, solver)),
-        }
-    }
-
     /// The rotors' mixer with moment arm `arm_m`, where the plant has rotors (the feasibility
-    /// check's rotor limits: a plant kind with rotors answers here, nowhere else).
+    /// check's rotor limits).
     pub fn mixer(&self, arm_m: f64) -> Option<rotor::Mixer> {
-        match self.model {
-            PlantKind::Paper => None,
-            PlantKind::RigidBody => Some(self.rigid_body.mixer(arm_m)),
-        }
+        self.rotors().map(|r| r.mixer(arm_m))
     }
 
     /// The rotors' speed range (min, max), rad/s, where the plant has rotors.
     pub fn rotor_speed_range_radps(&self) -> Option<(f64, f64)> {
-        match self.model {
-            PlantKind::Paper => None,
-            PlantKind::RigidBody => {
-                Some((self.rigid_body.rotor.min_speed_radps, self.rigid_body.rotor.max_speed_radps))
-            }
-        }
+        self.rotors().map(|r| (r.rotor.min_speed_radps, r.rotor.max_speed_radps))
     }
 
     /// k_m of the rotors, where the plant has rotors (for their mechanical energy).
     pub fn rotor_torque_constant(&self) -> Option<f64> {
-        match self.model {
-            PlantKind::Paper => None,
-            PlantKind::RigidBody => Some(self.rigid_body.rotor.torque_constant()),
-        }
+        self.rotors().map(|r| r.rotor.torque_constant())
     }
 
     /// Keys relative to `[plant]`.
@@ -359,6 +406,21 @@ pub trait LanePlant: Plant + Sized {
             if active[l] {
                 out[l] = plants[l].state();
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod kind_tests {
+    use super::*;
+
+    #[test]
+    fn every_kind_is_spelled_as_serde_spells_it() {
+        for &k in PlantKind::ALL {
+            let spelled = toml::Value::try_from(k).expect("serialises");
+            assert_eq!(spelled.as_str(), Some(k.name()), "{k:?}");
+            let back: PlantKind = toml::Value::String(k.name().into()).try_into().expect("parses");
+            assert_eq!(back, k);
         }
     }
 }

@@ -148,6 +148,24 @@ impl<T: Real> Interval<T> {
     }
 }
 
+/// The design model as a plant kind (`plant.model = "paper"`).
+pub struct Kind;
+
+impl super::PlantSpec for Kind {
+    const NAME: &'static str = "paper";
+    const TAG: &'static str = "paper";
+    const TITLE: &'static str = "design model";
+    type Plant = PaperModel;
+    fn build(
+        _: &super::PlantConfig,
+        vehicle: VehicleParams,
+        initial: VehicleState,
+        solver: SolverConfig,
+    ) -> PaperModel {
+        PaperModel::new(vehicle, initial, solver)
+    }
+}
+
 impl Plant for PaperModel {
     fn name(&self) -> &'static str {
         "paper"

@@ -542,6 +542,27 @@ impl RigidBody {
     }
 }
 
+/// The rigid body as a plant kind (`plant.model = "rigid_body"`).
+pub struct Kind;
+
+impl super::PlantSpec for Kind {
+    const NAME: &'static str = "rigid_body";
+    const TAG: &'static str = "rigid";
+    const TITLE: &'static str = "rigid body";
+    type Plant = RigidBody;
+    fn build(
+        cfg: &super::PlantConfig,
+        vehicle: VehicleParams,
+        initial: VehicleState,
+        solver: SolverConfig,
+    ) -> RigidBody {
+        RigidBody::new(vehicle, cfg.rigid_body, initial, solver)
+    }
+    fn rotors(cfg: &super::PlantConfig) -> Option<&RigidBodyParams> {
+        Some(&cfg.rigid_body)
+    }
+}
+
 impl LanePlant for RigidBody {
     /// Whether these rigid bodies can be integrated side by side by `advance_lanes`: each on
     /// RK4 with one step size, of one frame, all with or all without products of inertia.

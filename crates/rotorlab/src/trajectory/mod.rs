@@ -20,12 +20,15 @@ use serde::{Deserialize, Serialize};
 /// `yaw[k]` the k-th derivative of psi_d.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Reference {
+    /// Position (x, y, z)_d and its derivatives: m, m/s, m/s^2, m/s^3, m/s^4.
     pub pos: [[f64; 3]; 5],
+    /// psi_d and its derivatives: rad, rad/s, ...
     pub yaw: [f64; 5],
 }
 
 /// Something a vehicle can be asked to follow.
 pub trait Trajectory {
+    /// The reference at time t, s.
     fn reference(&self, t: f64) -> Reference;
 
     /// `reference(t)` for a flight, which asks at t = 0, T, 2T, ...: `_follow` is the flight's
@@ -51,45 +54,61 @@ pub struct PathFollow {
 pub enum TrajectoryConfig {
     /// Hold a point with a fixed heading.
     Hover {
+        /// The point held, m.
         position_m: [f64; 3],
+        /// Heading psi_d, rad.
         #[serde(default)]
         yaw_rad: f64,
     },
     /// x = R cos(w t), y = R sin(w t), z = z0 + v_z t (the paper's helix; defaults R 1, w 0.5, v_z 0.2).
     Helix {
+        /// Radius R, m.
         #[serde(default = "one")]
         radius_m: f64,
+        /// Angular rate w, rad/s.
         #[serde(default = "half")]
         angular_rate_radps: f64,
+        /// Climb rate v_z, m/s.
         #[serde(default = "climb")]
         climb_rate_mps: f64,
+        /// Altitude z0 at t = 0, m.
         #[serde(default)]
         start_altitude_m: f64,
     },
     /// The helix with v_z = 0 at a fixed altitude.
     Circle {
+        /// Radius, m.
         #[serde(default = "one")]
         radius_m: f64,
+        /// Angular rate, rad/s.
         #[serde(default = "half")]
         angular_rate_radps: f64,
+        /// Altitude, m.
         #[serde(default = "one")]
         altitude_m: f64,
     },
     /// Lemniscate of Gerono: x = a sin(w t), y = (a/2) sin(2 w t), fixed altitude.
     FigureEight {
+        /// Amplitude a along x, m.
         #[serde(default = "one")]
         amplitude_m: f64,
+        /// Angular rate w, rad/s.
         #[serde(default = "half")]
         angular_rate_radps: f64,
+        /// Altitude, m.
         #[serde(default = "one")]
         altitude_m: f64,
     },
     /// x_i = c_i + a_i sin(w_i t + p_i) on each axis: a Lissajous curve (z too, if a_z != 0).
     Lissajous {
+        /// Amplitudes a_i, m.
         amplitude_m: [f64; 3],
+        /// Angular rates w_i, rad/s.
         angular_rate_radps: [f64; 3],
+        /// Phases p_i, rad.
         #[serde(default)]
         phase_rad: [f64; 3],
+        /// Centre c_i, m (default (0, 0, 1)).
         #[serde(default = "lissajous_centre")]
         center_m: [f64; 3],
     },
@@ -138,6 +157,7 @@ fn circle_derivs(r: f64, w: f64, (s, c): (f64, f64)) -> ([f64; 5], [f64; 5]) {
 }
 
 impl TrajectoryConfig {
+    /// The `kind` keyword of this trajectory.
     pub fn name(&self) -> &'static str {
         match self {
             TrajectoryConfig::Hover { .. } => "hover",

@@ -87,8 +87,11 @@ impl CsvConfig {
 /// Columns of a trajectory file.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Samples {
+    /// Sample times, s.
     pub t_s: Vec<f64>,
+    /// Positions x, y, z at those times, m.
     pub pos_m: [Vec<f64>; 3],
+    /// Yaw at those times, rad, if the file has the column.
     pub yaw_rad: Option<Vec<f64>>,
 }
 

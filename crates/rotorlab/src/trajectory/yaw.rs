@@ -14,11 +14,16 @@ use serde::{Deserialize, Serialize};
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum YawConfig {
     /// psi_d = yaw_rad.
-    Constant { yaw_rad: f64 },
+    Constant {
+        /// Heading psi_d, rad.
+        yaw_rad: f64,
+    },
     /// psi_d = start_rad + rate_radps t.
     Rate {
+        /// psi_d at t = 0, rad.
         #[serde(default)]
         start_rad: f64,
+        /// Yaw rate, rad/s.
         rate_radps: f64,
     },
     /// psi_d = atan2(y', x') + offset_rad: the nose along the horizontal velocity. Below twice
@@ -26,8 +31,10 @@ pub enum YawConfig {
     /// speed) toward the one held where that slow stretch is entered (or, at a start, left),
     /// and below `min_speed_mps` it is held: at rest the velocity has no direction.
     AlongVelocity {
+        /// Speed below which the heading is held, m/s (default 0.1).
         #[serde(default = "min_speed")]
         min_speed_mps: f64,
+        /// Added to the velocity's direction, rad.
         #[serde(default)]
         offset_rad: f64,
     },
@@ -103,14 +110,20 @@ impl YawConfig {
 /// A built yaw reference.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Heading {
+    /// psi_d = start_rad + rate_radps t (also a constant heading, at rate 0).
     Rate {
+        /// psi_d at t = 0, rad.
         start_rad: f64,
+        /// Yaw rate, rad/s.
         rate_radps: f64,
     },
     /// Zones are (start, end, held heading) where the horizontal speed is below 2 v_min.
     AlongVelocity {
+        /// Added to the velocity's direction, rad.
         offset_rad: f64,
+        /// Speed below which the heading is held, m/s.
         min_speed_mps: f64,
+        /// Slow zones as (start s, end s, held heading rad).
         zones: Vec<(f64, f64, f64)>,
     },
 }

@@ -25,7 +25,9 @@ pub struct VehicleParams {
     pub gravity_mps2: f64,
     /// Principal moments of inertia about the body x, y, z axes, kg m^2.
     pub ixx: f64,
+    /// Principal moment of inertia about body y, kg m^2.
     pub iyy: f64,
+    /// Principal moment of inertia about body z, kg m^2.
     pub izz: f64,
     /// Accept principal inertias that violate the triangle inequality. The paper's own values do
     /// (Iz = 0.037255 > Ix + Iy = 0.03312): no rigid body has them. Off unless set explicitly;
@@ -105,11 +107,17 @@ impl VehicleParams {
 /// B1 = (Ix-Iy)/Iz, B2 = 1/Iz, B3 = (Iz-Ix)/Iy, B4 = l/Iy, B5 = (Iy-Iz)/Ix, B6 = l/Ix.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BCoeffs {
+    /// B1 = (Ix - Iy) / Iz, dimensionless.
     pub b1: f64,
+    /// B2 = 1 / Iz, 1/(kg m^2).
     pub b2: f64,
+    /// B3 = (Iz - Ix) / Iy, dimensionless.
     pub b3: f64,
+    /// B4 = l / Iy, 1/(kg m).
     pub b4: f64,
+    /// B5 = (Iy - Iz) / Ix, dimensionless.
     pub b5: f64,
+    /// B6 = l / Ix, 1/(kg m).
     pub b6: f64,
 }
 
@@ -147,6 +155,7 @@ impl Default for RotorAero {
 }
 
 impl RotorAero {
+    /// Range checks: every value > 0; keys relative to the table.
     pub fn validate(&self) -> Result<(), FieldError> {
         positive("radius_m", self.radius_m)?;
         positive("solidity", self.solidity)?;

@@ -22,9 +22,11 @@ pub enum Preset {
 }
 
 impl Preset {
+    /// Every preset, in declaration order.
     pub const ALL: [Preset; 5] =
         [Preset::Paper, Preset::PaperPhysical, Preset::Crazyflie, Preset::Hummingbird, Preset::Agilicious];
 
+    /// The preset's name as written in `vehicle.preset`.
     pub fn name(self) -> &'static str {
         match self {
             Preset::Paper => "paper",
