@@ -12,9 +12,11 @@ use rotorlab::Scenario;
 /// One feature changed at a time.
 #[derive(Debug, Clone, Copy)]
 pub struct Feature {
+    /// Short name, used in the variant battery's name and the report.
     pub name: &'static str,
     /// What the change is, for the report.
     pub what: &'static str,
+    /// The change, applied to each flight's scenario.
     pub apply: fn(&mut Scenario),
 }
 
@@ -86,6 +88,7 @@ pub fn variant(b: &Battery, feature: &Feature) -> Result<Battery, RunError> {
 /// A finding of the unchanged battery, and what each feature does to it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Finding {
+    /// The finding in words.
     pub text: String,
     /// Per feature (in `features()` order): whether the finding still holds, and the variant's
     /// value in the finding's words.
@@ -102,10 +105,13 @@ impl Finding {
 /// The campaign's result: the baseline and each variant's verdict, and the findings.
 #[derive(Debug, Clone)]
 pub struct Ablation {
+    /// The unchanged battery.
     pub battery: Battery,
+    /// The features, in `features()` order.
     pub features: Vec<Feature>,
     /// The unchanged battery first, then one per feature.
     pub verdicts: Vec<Verdict>,
+    /// What the unchanged battery's verdict says, and which features flip it.
     pub findings: Vec<Finding>,
 }
 

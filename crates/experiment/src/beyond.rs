@@ -16,11 +16,14 @@ pub const PERIOD_S: f64 = 0.001;
 /// One cell: a trajectory, with or without the disturbance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BeyondCell {
+    /// The paper's trajectory flown.
     pub trajectory: PaperTrajectory,
+    /// Under the paper's disturbance.
     pub disturbed: bool,
 }
 
 impl BeyondCell {
+    /// "helix nominal", "circle disturbed", ...
     pub fn name(&self) -> String {
         format!("{} {}", self.trajectory.name(), if self.disturbed { "disturbed" } else { "nominal" })
     }
@@ -37,9 +40,13 @@ pub fn cells() -> Vec<BeyondCell> {
 /// A flown (cell, contender).
 #[derive(Debug, Clone)]
 pub struct BeyondRow {
+    /// The cell flown.
     pub cell: BeyondCell,
+    /// The contender's label.
     pub contender: String,
+    /// How the flight ended.
     pub outcome: Outcome,
+    /// The flight's metrics.
     pub metrics: Metrics,
     /// Tilt, rotor saturation and acceleration, limit cycle, from the flight's 100 Hz log
     /// (`paper::LOG_INTERVAL_S`: the samples the run folder keeps, whatever the log held).
@@ -269,10 +276,13 @@ where
 /// ranks below every flight that flew, ties among diverged flights by how long they flew).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Standing {
+    /// The contender's label.
     pub contender: String,
     /// Rank in each cell, in `cells()` order.
     pub ranks: Vec<usize>,
+    /// Mean of `ranks`.
     pub mean_rank: f64,
+    /// Cells in which it diverged.
     pub diverged: usize,
     /// Median over the cells flown of the RMSE after t_s (worst axis), m.
     pub median_rmse_after_m: f64,

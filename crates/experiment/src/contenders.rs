@@ -13,6 +13,7 @@ use std::path::Path;
 /// A named controller configuration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Contender {
+    /// Name in tables and file names.
     pub label: String,
     /// The controller; for the paper's backstepping laws, `None` here means "the matrix's law at
     /// the flight's control period" (their boundary layers scale with T).

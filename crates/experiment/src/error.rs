@@ -11,13 +11,26 @@ pub enum RunError {
     Input(String),
     /// A file could not be read or written.
     #[error("`{path}`: {cause}")]
-    Io { path: String, cause: std::io::Error },
+    Io {
+        /// The file.
+        path: String,
+        /// What the file system said.
+        cause: std::io::Error,
+    },
     /// A file this crate wrote (or should have) is not in the expected form.
     #[error("`{path}` line {line}: {what}")]
-    Format { path: String, line: usize, what: String },
+    Format {
+        /// The file.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// What is wrong there.
+        what: String,
+    },
 }
 
 impl RunError {
+    /// A [`RunError::Io`] on `path`.
     pub fn io(path: &std::path::Path, cause: std::io::Error) -> Self {
         RunError::Io { path: path.display().to_string(), cause }
     }

@@ -13,6 +13,7 @@ use serde::Serialize;
 /// The grid of `rotorlab fbsc-sweep`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepGrid {
+    /// Control periods T, s.
     pub periods_s: Vec<f64>,
     /// kappa values.
     pub layer_numbers: Vec<f64>,
@@ -33,11 +34,17 @@ impl Default for SweepGrid {
 /// One point of the kappa / rho sweep.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SweepPoint {
+    /// Control period T, s.
     pub control_period_s: f64,
+    /// Boundary-layer number kappa (Phi = kappa T Delta).
     pub layer_number: f64,
+    /// Rate fraction rho (tau_d = rho min(1/k, Phi/Delta)).
     pub rate_fraction: f64,
+    /// How the flight ended.
     pub outcome: Outcome,
+    /// IAE of x + y + z after t_s, m s.
     pub iae_xyz_after_settle: f64,
+    /// Largest RMSE over x, y, z after t_s, m.
     pub worst_rmse_after_settle_m: f64,
     /// Sum over the four inputs of total variation per second, each divided by BSC-sgn's.
     pub chattering_vs_bsc: f64,

@@ -17,13 +17,18 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PaperController {
+    /// Backstepping with the sgn switching term.
     Bsc,
+    /// Backstepping with a saturated (boundary-layer) switching term.
     BscSat,
+    /// Fuzzy backstepping: the switching term through the paper's 7x7 fuzzy system.
     Fbsc,
 }
 
 impl PaperController {
+    /// The three, in table order.
     pub const ALL: [PaperController; 3] = [PaperController::Bsc, PaperController::BscSat, PaperController::Fbsc];
+    /// Label in tables and run ids (`bsc`, `bsc_sat`, `fbsc`).
     pub fn name(self) -> &'static str {
         match self {
             PaperController::Bsc => "bsc",
@@ -41,6 +46,7 @@ impl PaperController {
 /// dimensionless and the same at 1 ms and 10 ms.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PaperSettings {
+    /// Flight duration, s (default 100).
     pub duration_s: f64,
     /// kappa: boundary-layer width in units of the per-sample switching step T Delta.
     pub layer_number: f64,
@@ -88,11 +94,14 @@ pub fn log_every(control_period_s: f64) -> usize {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PaperTrajectory {
+    /// The paper's helix.
     Helix,
+    /// A circle at `CIRCLE_ALTITUDE_M`.
     Circle,
 }
 
 impl PaperTrajectory {
+    /// Name in tables and run ids.
     pub fn name(self) -> &'static str {
         match self {
             PaperTrajectory::Helix => "helix",
@@ -103,8 +112,11 @@ impl PaperTrajectory {
 
 /// The axes of the matrix, in the order of its cells.
 pub const PLANTS: [PlantKind; 2] = [PlantKind::Paper, PlantKind::RigidBody];
+/// The trajectories, in cell order.
 pub const TRAJECTORIES: [PaperTrajectory; 2] = [PaperTrajectory::Helix, PaperTrajectory::Circle];
+/// The control periods, s, in cell order.
 pub const PERIODS_S: [f64; 2] = [0.001, 0.01];
+/// Nominal, then under the paper's disturbance.
 pub const DISTURBED: [bool; 2] = [false, true];
 
 /// Short name of a plant in run ids ("paper", "rigid").
@@ -123,10 +135,15 @@ pub const CIRCLE_ALTITUDE_M: f64 = 1.0;
 /// One cell of the matrix.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PaperCase {
+    /// The plant flown.
     pub plant: PlantKind,
+    /// The trajectory.
     pub trajectory: PaperTrajectory,
+    /// Under the paper's disturbance (1.5 sin t).
     pub disturbed: bool,
+    /// Control period T, s.
     pub control_period_s: f64,
+    /// The controller.
     pub controller: PaperController,
 }
 
@@ -219,10 +236,15 @@ pub fn matrix() -> Vec<PaperCase> {
 /// A flown cell.
 #[derive(Debug, Clone)]
 pub struct CaseResult {
+    /// The cell.
     pub case: PaperCase,
+    /// The scenario it was flown as.
     pub scenario: Scenario,
+    /// How the flight ended.
     pub outcome: Outcome,
+    /// The flight's metrics.
     pub metrics: Metrics,
+    /// Control samples flown.
     pub samples: usize,
 }
 
@@ -263,8 +285,11 @@ pub fn find<'a>(rs: &'a [CaseResult], case: &PaperCase) -> Option<&'a CaseResult
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Verdict {
+    /// The numbers support the claim.
     Holds,
+    /// The numbers contradict it.
     DoesNotHold,
+    /// Some cells support it, others do not.
     Mixed,
 }
 
@@ -287,17 +312,22 @@ pub struct RatioEvidence {
     pub ratios: Vec<f64>,
     /// Pairs where both flew won by FBSC (ratio below 1) and lost.
     pub better: usize,
+    /// Pairs where both flew lost by FBSC (ratio above 1).
     pub worse: usize,
     /// Pairs where only the other controller diverged, only FBSC, both.
     pub only_other_diverged: usize,
+    /// Pairs where only FBSC diverged.
     pub only_fbsc_diverged: usize,
+    /// Pairs where both diverged.
     pub both_diverged: usize,
 }
 
 impl RatioEvidence {
+    /// Median of `ratios`.
     pub fn median(&self) -> f64 {
         median(&self.ratios)
     }
+    /// (smallest, largest) of `ratios`; (inf, -inf) when empty.
     pub fn range(&self) -> (f64, f64) {
         self.ratios.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), r| (l.min(*r), h.max(*r)))
     }
@@ -307,13 +337,19 @@ impl RatioEvidence {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Evidence {
+    /// FBSC against another controller over paired cells.
     Ratios(RatioEvidence),
     /// FBSC's circle cells: how many fly with a steady-state RMSE below `bound_m` on every axis.
     Circle {
+        /// Cells that flew within the bound.
         ok: usize,
+        /// FBSC's circle cells.
         total: usize,
+        /// The bound on the worst axis's RMSE after t_s, m.
         bound_m: f64,
+        /// Worst-axis RMSE after t_s, largest over the cells that flew, m.
         worst_rmse_m: f64,
+        /// Ids of the cells that diverged.
         diverged: Vec<String>,
     },
 }
@@ -321,8 +357,11 @@ pub enum Evidence {
 /// A claim, our verdict, and the numbers behind it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ClaimVerdict {
+    /// The paper's claim, in words.
     pub claim: &'static str,
+    /// Our verdict on it.
     pub verdict: Verdict,
+    /// The numbers behind the verdict.
     pub evidence: Evidence,
 }
 
@@ -470,9 +509,11 @@ pub struct SatComparison {
     pub iae_ratio: f64,
     /// Median of the per-input geometric mean of FBSC / BSC-sat chattering.
     pub chattering_ratio: f64,
+    /// Pairs where both flew.
     pub pairs: usize,
 }
 
+/// FBSC against BSC-sat over the cells of `rs` identical but for the controller.
 pub fn fbsc_vs_sat(rs: &[CaseResult]) -> SatComparison {
     let ps = pairs(rs, PaperController::BscSat, |_| true);
     let ok: Vec<_> = ps.iter().filter(|(f, s)| !f.outcome.diverged() && !s.outcome.diverged()).collect();

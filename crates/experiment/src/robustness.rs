@@ -12,8 +12,11 @@ use rotorlab::sim::Outcome;
 /// One factor at one severity.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobustnessCase {
+    /// The factor, in words (`"Dryden turbulence"`).
     pub factor: &'static str,
+    /// Its severity, in words.
     pub severity: String,
+    /// The disturbance this case flies.
     pub disturbance: Disturbance,
     /// FBSC's low-pass on s', s (0: the paper's FBSC as we read it).
     pub fbsc_rate_filter_s: f64,
@@ -156,10 +159,13 @@ pub fn cases() -> Vec<RobustnessCase> {
 /// One flight of the campaign.
 #[derive(Debug, Clone)]
 pub struct RobustnessResult {
+    /// Index into the campaign's cases.
     pub case: usize,
     /// The contender's label.
     pub controller: String,
+    /// How the flight ended.
     pub outcome: Outcome,
+    /// The flight's metrics.
     pub metrics: Metrics,
     /// Tilt, rotor saturation and acceleration, limit cycle (`rotorlab::vitals`).
     pub vitals: rotorlab::vitals::Vitals,

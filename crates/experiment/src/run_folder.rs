@@ -13,16 +13,24 @@ use std::path::Path;
 /// What metrics.json holds.
 #[derive(Debug, Serialize)]
 pub struct RunSummary<'a> {
+    /// The scenario's name.
     pub scenario: &'a str,
+    /// The plant's label.
     pub plant: &'a str,
+    /// The controller's label.
     pub controller: &'a str,
+    /// Control period T, s.
     pub control_period_s: f64,
+    /// How the flight ended.
     #[serde(flatten)]
     pub outcome: Outcome,
+    /// Control samples flown.
     pub samples: usize,
     /// timeseries.csv holds every n-th sample (metrics always use all of them).
     pub timeseries_every: usize,
+    /// What the integrator did.
     pub solver: SolverStats,
+    /// The flight's metrics.
     pub metrics: &'a Metrics,
 }
 

@@ -82,8 +82,11 @@ pub fn median_ci95(v: &[f64]) -> (f64, f64) {
 /// Mean, median and 95th percentile: the three numbers of a sweep summary.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Summary {
+    /// Arithmetic mean.
     pub mean: f64,
+    /// Median.
     pub median: f64,
+    /// 95th percentile.
     pub p95: f64,
 }
 
@@ -102,6 +105,7 @@ pub fn wilson_ci95(k: usize, n: usize) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
+/// Mean, median and 95th percentile of `v`.
 pub fn summary(v: &[f64]) -> Summary {
     let s = sorted(v);
     Summary { mean: mean(&s), median: quantile_sorted(&s, 0.5), p95: quantile_sorted(&s, 0.95) }

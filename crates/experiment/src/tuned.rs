@@ -14,6 +14,7 @@ use crate::RunError;
 pub const TUNED_CONTENDERS: &str = include_str!("../../../examples/tuned/contenders.toml");
 /// The weights and the penalty every tuning spec in examples/tuned/ uses.
 pub const COST: CostWeights = CostWeights { iae_xyz: 1.0, ise_xyz: 0.0, rmse_after: 0.0, energy: 0.0, tv: 0.001 };
+/// The divergence penalty every tuning spec in examples/tuned/ uses.
 pub const PENALTY: f64 = 100.0;
 /// The evaluations every tuning spec in examples/tuned/ has (the equal budget).
 pub const BUDGET: usize = 600;
@@ -48,6 +49,7 @@ pub fn field() -> Result<Vec<(String, bool, Contender)>, RunError> {
     Ok(v)
 }
 
+/// The shipped battery `TEST_BATTERY`.
 pub fn test_battery() -> Result<Battery, RunError> {
     Ok(Battery::shipped(TEST_BATTERY)?)
 }
@@ -63,11 +65,15 @@ pub fn flight_count() -> Result<usize, RunError> {
 pub struct TunedSection {
     /// `Battery::id` of the training battery the contenders were tuned on.
     pub train_id: String,
+    /// The test battery.
     pub battery: Battery,
     /// (label, tuned) per field entry, in the rows' contender order.
     pub field: Vec<(String, bool)>,
+    /// Every field entry on every test flight.
     pub rows: Vec<FlightRow>,
+    /// The battery's verdict on them.
     pub verdict: Verdict,
+    /// Per field entry, the tuning cost, mean over the test flights.
     pub mean_cost: Vec<f64>,
 }
 

@@ -369,7 +369,7 @@ fn fly_group_of<P: LanePlant>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::{ControllerConfig, ControllerSpec, PidConfig};
+    use crate::control::{ControllerConfig, PidConfig};
 
     /// The one vehicle of a scenario's metrics is the plant's; the controller's own model (its
     /// `nominal`, the mismatch entry) is what `controller_nominal` builds it on.

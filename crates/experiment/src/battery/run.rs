@@ -12,17 +12,22 @@ use rotorlab::{Logging, Scenario};
 /// One contender on one flight of a battery.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightRow {
+    /// The contender's label.
     pub contender: String,
     /// Index into the battery's conditions.
     pub condition: usize,
     /// The flight within its condition.
     pub flight: usize,
+    /// How the flight ended.
     pub outcome: Outcome,
+    /// The flight's metrics.
     pub metrics: Metrics,
+    /// Tilt, rotor saturation and effort, limit cycle.
     pub vitals: Vitals,
 }
 
 impl FlightRow {
+    /// True if the flight did not diverge.
     pub fn flew(&self) -> bool {
         !self.outcome.diverged()
     }

@@ -62,18 +62,24 @@ fn one() -> usize {
 /// a contender's replaces it when flown).
 #[derive(Debug, Clone)]
 pub struct Condition {
+    /// The condition's name, unique in its battery.
     pub name: String,
     /// Labels on `AXES`, in that order.
     pub axes: [String; 4],
+    /// The expanded scenarios, in flight order.
     pub flights: Vec<Scenario>,
 }
 
 /// A validated battery.
 #[derive(Debug, Clone)]
 pub struct Battery {
+    /// The battery's name.
     pub name: String,
+    /// Its version: a battery that flies differently gets a new one.
     pub version: u32,
+    /// Free text.
     pub description: String,
+    /// The conditions, in file order.
     pub conditions: Vec<Condition>,
     /// FNV-1a of the name, the version and every flight's scenario (a recorded path's contents
     /// included, inlined): two batteries of one name and version that fly differently differ here.
@@ -227,6 +233,7 @@ impl Battery {
             .flat_map(|(c, cond)| cond.flights.iter().enumerate().map(move |(k, s)| (c, k, s)))
     }
 
+    /// Number of flights over all conditions (per contender).
     pub fn flight_count(&self) -> usize {
         self.conditions.iter().map(|c| c.flights.len()).sum()
     }

@@ -14,9 +14,13 @@ use crate::stats;
 /// One scalar ranking: J = tracking t / t_best + effort e / e_best + failure f / 5 %, weighted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Weighting {
+    /// Name shown in the tables.
     pub name: &'static str,
+    /// Weight of the tracking term.
     pub tracking: f64,
+    /// Weight of the effort term.
     pub effort: f64,
+    /// Weight of the failure term.
     pub failure: f64,
 }
 
@@ -37,38 +41,48 @@ pub const CVAR_LEVELS: [f64; 2] = [0.5, 0.9];
 /// One contender over the battery.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Standing {
+    /// The contender's label.
     pub contender: String,
+    /// Flights in the battery.
     pub flights: usize,
+    /// Flights that diverged.
     pub failures: usize,
     /// Wilson 95 % interval of the failure rate.
     pub failure_ci: (f64, f64),
     /// Mean over conditions of the condition's mean RMSE after t_s on the common flights, m,
     /// with the 95 % interval of that mean over conditions.
     pub rmse_m: f64,
+    /// 95 % bootstrap interval of `rmse_m`, m.
     pub rmse_ci: (f64, f64),
     /// CVaR of the RMSE over the common flights at `CVAR_LEVELS`, m.
     pub rmse_cvar: [f64; 2],
     /// The same for the RMS rotor acceleration over the mean rotor speed, 1/s (the effort).
     pub effort_per_s: f64,
+    /// 95 % bootstrap interval of `effort_per_s`, 1/s.
     pub effort_ci: (f64, f64),
     /// Mean chattering (TV/s of the four inputs) on the common flights.
     pub tv_per_s: f64,
     /// Over the flights it flew: the largest tilt, rad; the share of flight time above the tilt
     /// limit and with a rotor at a speed limit.
     pub max_tilt_rad: f64,
+    /// Share of flight time above the tilt limit.
     pub tilt_over_share: f64,
+    /// Share of flight time with a rotor at a speed limit.
     pub saturated_share: f64,
     /// Flights it flew that hold a limit cycle.
     pub limit_cycles: usize,
+    /// Flights it flew (did not diverge).
     pub flown: usize,
     /// On the Pareto front of (rmse_m, effort_per_s, failure rate).
     pub pareto: bool,
     /// J under each of `WEIGHTINGS`, and the rank (1 = best) it gives.
     pub scores: Vec<f64>,
+    /// Rank under each of `WEIGHTINGS`, 1 = best.
     pub ranks: Vec<usize>,
 }
 
 impl Standing {
+    /// Diverged flights over all flights.
     pub fn failure_rate(&self) -> f64 {
         self.failures as f64 / self.flights.max(1) as f64
     }
@@ -77,13 +91,19 @@ impl Standing {
 /// One contender on one condition.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cell {
+    /// Index into the battery's conditions.
     pub condition: usize,
+    /// The contender's label.
     pub contender: String,
+    /// Flights in the condition.
     pub flights: usize,
+    /// Flights it flew (did not diverge).
     pub flown: usize,
     /// Mean RMSE after t_s over the flights it flew, m (NaN when none).
     pub rmse_m: f64,
+    /// Mean RMS rotor acceleration over mean rotor speed over the flights it flew, 1/s (NaN when none).
     pub effort_per_s: f64,
+    /// Flights it flew that hold a limit cycle.
     pub limit_cycles: usize,
     /// The earliest divergence: time, s, and reason.
     pub first_divergence: Option<(f64, String)>,
@@ -94,9 +114,11 @@ pub struct Cell {
 pub struct Verdict {
     /// `Battery::id`.
     pub battery: String,
+    /// Flights each contender flies.
     pub flights_per_contender: usize,
     /// Flights every contender flew: the common set tracking and effort are compared on.
     pub common_flights: usize,
+    /// One per contender, in the contenders' order.
     pub standings: Vec<Standing>,
     /// (condition, contender) in the battery's condition order, then the contenders' order.
     pub cells: Vec<Cell>,

@@ -44,19 +44,28 @@ pub const SUMMARISED: [usize; 8] = [5, 2, 3, 4, 6, 7, 9, 10];
 /// The numbers sweep.csv keeps of a flight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlownNumbers {
+    /// How the flight ended.
     pub outcome: Outcome,
     /// IAE of x, y, z over the whole flight, m s.
     pub iae: [f64; 3],
+    /// IAE of x + y + z over the whole flight, m s.
     pub iae_xyz: f64,
+    /// Largest RMSE over x, y, z after t_s, m.
     pub worst_rmse_after_ts_m: f64,
+    /// Largest |error| over x, y, z after t_s, m.
     pub worst_max_after_ts_m: f64,
+    /// Settling time, s; None if the error never stays in its band.
     pub settling_time_s: Option<f64>,
+    /// Control energy summed over the four inputs (as [`Metrics::energy_total`]).
     pub energy_total: f64,
+    /// Total variation per second summed over the four inputs.
     pub tv_per_s_total: f64,
+    /// Mechanical rotor energy, J (rigid body only).
     pub rotor_energy_j: Option<f64>,
 }
 
 impl FlownNumbers {
+    /// The numbers of a flight with this outcome and these metrics.
     pub fn new(outcome: Outcome, m: &Metrics) -> Self {
         let [x, y, z] = m.tracking.position().map(|c| c.whole.iae);
         Self {
@@ -94,15 +103,19 @@ impl FlownNumbers {
 pub enum FlightResult {
     /// The sampled values make a scenario that validation refuses (why).
     Invalid(String),
+    /// The flight was flown (it may have diverged: see its outcome).
     Flown(FlownNumbers),
 }
 
 /// One row of sweep.csv.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightRow {
+    /// Flight index in the sweep, 0-based (it seeds the flight's samples).
     pub flight: usize,
+    /// The controller's label.
     pub controller: String,
     /// The sampled value of each `vary` entry, in spec order.
     pub sampled: Vec<f64>,
+    /// What came of it.
     pub result: FlightResult,
 }

@@ -62,16 +62,22 @@ pub struct SweepOptions {
 /// What `sweep.json` (written atomically beside sweep.csv) says of its rows.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SweepMeta {
+    /// Fingerprint of the spec the rows were flown under.
     pub fingerprint: String,
+    /// Version of the program that wrote them.
     pub version: String,
+    /// Flights in the whole sweep.
     pub flights: usize,
     /// The shard's flights, [start, end).
     pub start: usize,
+    /// End of the shard's flights (exclusive).
     pub end: usize,
+    /// The controllers' labels, in row order.
     pub controllers: Vec<String>,
 }
 
 impl SweepMeta {
+    /// Reads and parses a sweep.json.
     pub fn read(path: &Path) -> Result<SweepMeta, RunError> {
         let text = std::fs::read_to_string(path).map_err(|e| {
             RunError::Input(format!("{}: {e} (a sweep folder holds sweep.csv and sweep.json)", path.display()))

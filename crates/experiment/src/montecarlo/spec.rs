@@ -43,23 +43,48 @@ struct RawSpec {
 /// A distribution over one field.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Dist {
-    Uniform { min: f64, max: f64 },
-    Normal { mean: f64, std: f64 },
-    LogNormal { mu: f64, sigma: f64 },
+    /// Uniform on [min, max].
+    Uniform {
+        /// Lower end.
+        min: f64,
+        /// Upper end.
+        max: f64,
+    },
+    /// Normal.
+    Normal {
+        /// Mean.
+        mean: f64,
+        /// Standard deviation, >= 0.
+        std: f64,
+    },
+    /// Log-normal: ln of the value is normal.
+    LogNormal {
+        /// Mean of the logarithm.
+        mu: f64,
+        /// Standard deviation of the logarithm, >= 0.
+        sigma: f64,
+    },
 }
 
+/// One `[[vary]]` entry: a scenario field drawn from a distribution per flight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Vary {
+    /// Dotted key path in the scenario (`disturbance.wind[0].w20_mps`).
     pub field: String,
+    /// The distribution its value is drawn from.
     pub dist: Dist,
 }
 
 /// A validated sweep.
 #[derive(Debug, Clone)]
 pub struct SweepSpec {
+    /// Number of flights.
     pub flights: usize,
+    /// Seed of the sampling; flight k's draws depend only on it and k.
     pub seed: u64,
+    /// The controllers' labels, each flying every flight.
     pub controllers: Vec<String>,
+    /// The varied fields, in spec order.
     pub vary: Vec<Vary>,
     /// The base scenario as a TOML value, with `set` applied.
     pub(crate) base: toml::Value,

@@ -8,9 +8,13 @@ use crate::RunError;
 /// One controller's line of the summary.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerSummary {
+    /// The controller's label.
     pub controller: String,
+    /// Flights flown to the end.
     pub flew: usize,
+    /// Flights that diverged.
     pub diverged: usize,
+    /// Flights whose sampled scenario was invalid (not flown).
     pub invalid: usize,
     /// diverged / (flew + diverged); NaN when nothing was flown.
     pub failure_rate: f64,

@@ -25,17 +25,22 @@ pub struct CmaesSettings {
     pub sigma0: f64,
     /// Total evaluations.
     pub budget: usize,
+    /// Seed of the sampling.
     pub seed: u64,
     /// Population of the first run; absent: 4 + floor(3 ln n). IPOP doubles it at each restart.
     pub lambda0: Option<usize>,
     /// A restart happens when the best of a generation has not improved by more than this
     /// (relative) over `stall_generations`, or sigma falls below `min_sigma`.
     pub tol_fun: f64,
+    /// Generations without improvement that trigger a restart.
     pub stall_generations: usize,
+    /// Step size below which a restart happens.
     pub min_sigma: f64,
 }
 
 impl CmaesSettings {
+    /// Settings for `x0`, `budget` and `seed`, the rest at their defaults (sigma0 0.3, tol_fun 1e-12,
+    /// 30 stall generations, min_sigma 1e-10, lambda0 from n).
     pub fn new(x0: Vec<f64>, budget: usize, seed: u64) -> Self {
         Self {
             dim: x0.len(),
@@ -54,19 +59,29 @@ impl CmaesSettings {
 /// The state of one run between generations: everything a checkpoint needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CmaesState {
+    /// The run's settings.
     pub settings: CmaesSettings,
+    /// Restarts so far (0 in the first run).
     pub restart: usize,
+    /// Generation within the current restart.
     pub generation: usize,
+    /// Evaluations so far, over all restarts.
     pub evaluations: usize,
+    /// Population of the current restart.
     pub lambda: usize,
+    /// Distribution mean, unit cube.
     pub mean: Vec<f64>,
+    /// Step size, in units of the cube.
     pub sigma: f64,
     /// Covariance, row-major n x n.
     pub cov: Vec<f64>,
+    /// Evolution path of the step size.
     pub p_sigma: Vec<f64>,
+    /// Evolution path of the covariance.
     pub p_c: Vec<f64>,
     /// Best point and value over all restarts.
     pub best_x: Vec<f64>,
+    /// Value at `best_x`.
     pub best_f: f64,
     /// Best value of each recent generation of this restart (stall detection).
     pub recent_best: Vec<f64>,

@@ -110,11 +110,15 @@ pub fn evaluate_values(spec: &TuneSpec, flights: &[Scenario], xs: &[Vec<f64>]) -
 /// One evaluation, as history.csv records it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
+    /// Evaluation number, 0-based.
     pub index: usize,
+    /// Restart it belongs to.
     pub restart: usize,
+    /// Generation within that restart.
     pub generation: usize,
     /// Parameter values (not unit coordinates), in spec order.
     pub values: Vec<f64>,
+    /// Its combined training cost.
     pub cost: f64,
     /// The point made a training scenario invalid (it was not flown; its cost is the penalty).
     #[serde(default)]
@@ -124,11 +128,17 @@ pub struct Evaluation {
 /// Progress of one generation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GenerationReport {
+    /// Current restart.
     pub restart: usize,
+    /// Generation within it.
     pub generation: usize,
+    /// Evaluations so far.
     pub evaluations: usize,
+    /// Best cost so far.
     pub best_so_far: f64,
+    /// Median cost of this generation.
     pub generation_median: f64,
+    /// Step size after this generation, in units of the cube.
     pub sigma: f64,
 }
 
@@ -137,23 +147,34 @@ pub struct GenerationReport {
 pub struct Checkpoint {
     /// A fingerprint of the spec: a resume under another spec is refused.
     pub fingerprint: String,
+    /// The optimiser between generations.
     pub state: CmaesState,
+    /// Every evaluation so far.
     pub history: Vec<Evaluation>,
 }
 
 /// The result of a tuning.
 #[derive(Debug, Clone)]
 pub struct TuneResult {
+    /// Every evaluation, in order.
     pub history: Vec<Evaluation>,
+    /// Best point, parameter values in spec order.
     pub best_values: Vec<f64>,
+    /// Best point, unit-cube coordinates.
     pub best_unit: Vec<f64>,
+    /// Starting point, parameter values.
     pub start_values: Vec<f64>,
+    /// Training cost of the best point.
     pub train_cost_best: f64,
+    /// Training cost of the starting point.
     pub train_cost_start: f64,
+    /// Test cost of the best point, if the spec has test flights.
     pub test_cost_best: Option<f64>,
+    /// Test cost of the starting point, if the spec has test flights.
     pub test_cost_start: Option<f64>,
     /// The best point on the first training flight alone: the cost `best.toml` reproduces.
     pub best_scenario: Scenario,
+    /// Cost of `best_scenario`.
     pub best_scenario_cost: f64,
 }
 
@@ -294,6 +315,7 @@ pub fn tune_until(
 /// The convergence test: the best training cost may improve by at most this share over the last
 /// `CONVERGED_TAIL` of the evaluations.
 pub const CONVERGED_GAIN: f64 = 0.01;
+/// Share of the evaluations, at the end, over which `CONVERGED_GAIN` is measured.
 pub const CONVERGED_TAIL: f64 = 0.25;
 
 impl TuneResult {

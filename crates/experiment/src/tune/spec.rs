@@ -11,9 +11,13 @@ use std::path::Path;
 /// One tuned quantity: it sets every path in `paths` to the same value (symmetry: x and y gains).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
+    /// Name in reports and files.
     pub name: String,
+    /// Dotted scenario key paths, each set to the value.
     pub paths: Vec<String>,
+    /// Lower end of the search range.
     pub min: f64,
+    /// Upper end of the search range.
     pub max: f64,
     /// Search on a log scale (gains spanning decades).
     pub log: bool,
@@ -67,7 +71,9 @@ impl Default for CostWeights {
 /// How the training flights' costs make one number.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Combine {
+    /// Mean over the flights.
     Mean,
+    /// The largest.
     Worst,
     /// Mean of the worst fraction `level` of the flights (conditional value at risk).
     Cvar(f64),
@@ -76,15 +82,23 @@ pub enum Combine {
 /// A validated tuning spec.
 #[derive(Debug, Clone)]
 pub struct TuneSpec {
+    /// The contender tuned.
     pub contender: Contender,
+    /// The tuned quantities, in spec order.
     pub parameters: Vec<Parameter>,
+    /// Weights of the per-flight cost.
     pub cost: CostWeights,
     /// Cost of a diverged flight at the end of the flight; earlier divergence costs up to twice it.
     pub divergence_penalty: f64,
+    /// How the training flights' costs make one.
     pub combine: Combine,
+    /// Training flights.
     pub train: Vec<Scenario>,
+    /// Test flights (judged, not tuned on).
     pub test: Vec<Scenario>,
+    /// Total evaluations.
     pub budget: usize,
+    /// Seed of CMA-ES.
     pub seed: u64,
     /// CMA-ES's initial step size in units of each range.
     pub sigma0: f64,
