@@ -1,6 +1,6 @@
 //! Contenders: named controller configurations, from one place. The defaults are the paper's
 //! three (BSC, BSC-sat, FBSC, with the matrix's boundary layers at the control period flown) and
-//! the baselines a reviewer asks for (PID, SE(3), SMC, STSMC) at their documented defaults. A
+//! the baselines a reviewer asks for (PID, SE(3), SMC, STSMC, LQR) at their documented defaults. A
 //! user's file (`--contenders FILE`) holds `[[contender]]` tables: `label` plus a `[controller]`
 //! table's keys (`kind = "pid"`, gains ...).
 
@@ -47,13 +47,14 @@ pub fn paper_three() -> Vec<Contender> {
         .collect()
 }
 
-/// Every built-in contender: the paper's three and the four baselines.
+/// Every built-in contender: the paper's three and the five baselines.
 pub fn defaults() -> Vec<Contender> {
     let mut v = paper_three();
     v.push(Contender::fixed("pid", ControllerConfig::Pid(PidConfig::default())));
     v.push(Contender::fixed("se3", ControllerConfig::Se3(Se3Config::default())));
     v.push(Contender::fixed("smc", ControllerConfig::SlidingMode(SlidingModeConfig::default())));
     v.push(Contender::fixed("stsmc", ControllerConfig::SlidingMode(SlidingModeConfig::super_twisting())));
+    v.push(Contender::fixed("lqr", ControllerConfig::Lqr(rotorlab::control::lqr::LqrConfig::default())));
     v
 }
 

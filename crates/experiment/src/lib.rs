@@ -5,6 +5,7 @@
 //! (`fbsc_sweep`), robustness to each unmodelled factor (`robustness`), Monte Carlo sweeps
 //! (`montecarlo`), statistics (`stats`), and the one place that renders results as Markdown and
 //! CSV (`report`). Results are typed rows; no sentence is built outside `report`.
+#![warn(missing_docs)]
 
 pub mod ablation;
 pub mod battery;

@@ -87,6 +87,32 @@ fn second_order(c1: f64, c0: f64) -> (f64, f64) {
     }
 }
 
+/// Overshoot and 2 % settling of LQR's own linear closed loop e' = (A - B K) e (the paper's
+/// vehicle) from a unit error on channel `ch`, stepped by RK4 at 1 ms for 30 s.
+fn lqr_linear_step(l: &rotorlab::control::lqr::LqrConfig, ch: usize) -> (f64, f64) {
+    use nalgebra::{DMatrix, DVector};
+    let v = rotorlab::vehicle::VehicleParams::default();
+    let (a, b) = rotorlab::control::lqr::hover_model(&v);
+    let k = l.gain(&v).unwrap();
+    let f = a - b * DMatrix::from_fn(4, 12, |i, j| k[(i, j)]);
+    let mut e = DVector::zeros(12);
+    let at = if ch < 3 { ch } else { 8 };
+    e[at] = -1.0;
+    let (h, mut over, mut settle) = (1e-3, 0.0f64, 0.0);
+    for step in 0..30_000 {
+        over = over.max(e[at]);
+        if e[at].abs() > 0.02 {
+            settle = step as f64 * h;
+        }
+        let k1 = &f * &e;
+        let k2 = &f * (&e + &k1 * (h / 2.0));
+        let k3 = &f * (&e + &k2 * (h / 2.0));
+        let k4 = &f * (&e + &k3 * h);
+        e += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+    }
+    (over, settle)
+}
+
 /// The linear estimate of each contender's closed loop on channel `ch`, from its gains.
 fn expected(c: &ControllerConfig, ch: usize) -> (f64, f64) {
     match c {
@@ -124,6 +150,7 @@ fn expected(c: &ControllerConfig, ch: usize) -> (f64, f64) {
             let (o, ts) = second_order(l + k / phi, l * k / phi);
             (o, ts + ((s0 - phi) / k).max(0.0))
         }
+        ControllerConfig::Lqr(l) => lqr_linear_step(l, ch),
         ControllerConfig::External(_) => panic!("the built-in contenders only: an external kind has no gains here"),
     }
 }
@@ -187,7 +214,7 @@ fn table_3_backstepping_cannot_recover_a_one_metre_y_error() {
 
 /// RMSE after t_s on the worst axis, rigid body, calm helix, 100 s: measured (m) and the bound
 /// each contender is held to. SE(3) below 1 cm as documented; the rest at about 1.3x measured.
-const HELIX_RMSE: [(&str, f64, f64); 7] = [
+const HELIX_RMSE: [(&str, f64, f64); 8] = [
     ("bsc", 0.0406, 0.06),
     ("bsc_sat", 0.2663, 0.35),
     ("fbsc", 0.3715, 0.45),
@@ -195,6 +222,7 @@ const HELIX_RMSE: [(&str, f64, f64); 7] = [
     ("se3", 0.0068, 0.01),
     ("smc", 0.0056, 0.0075),
     ("stsmc", 0.0028, 0.004),
+    ("lqr", 0.0102, 0.0133),
 ];
 
 #[test]

@@ -80,7 +80,7 @@ fn offset_start_recovery_table() {
     ];
     let list = contenders::defaults();
     let labels: Vec<&str> = list.iter().map(|c| c.label.as_str()).collect();
-    assert_eq!(labels, ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc"]);
+    assert_eq!(labels, ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc", "lqr"]);
     for (p, flies) in expected {
         for (c, want) in list.iter().zip(flies) {
             let mut sc = scenario(p, "rigid_body");
@@ -124,12 +124,12 @@ fn an_unknown_preset_names_the_key_and_the_choices() {
 /// heading they fly both.
 #[test]
 fn waypoint_missions_under_every_contender() {
-    let expected: [(&str, [bool; 7]); 4] = [
-        //                bsc    bsc_sat fbsc   pid   se3   smc   stsmc
-        ("crazyflie", [false, false, false, true, true, true, true]),
-        ("hummingbird", [true, true, true, true, true, true, true]),
-        ("agilicious", [false, false, false, true, true, true, true]),
-        ("paper_physical", [true, true, true, true, true, true, true]),
+    let expected: [(&str, [bool; 8]); 4] = [
+        //                bsc    bsc_sat fbsc   pid   se3   smc   stsmc lqr
+        ("crazyflie", [false, false, false, true, true, true, true, true]),
+        ("hummingbird", [true, true, true, true, true, true, true, true]),
+        ("agilicious", [false, false, false, true, true, true, true, true]),
+        ("paper_physical", [true, true, true, true, true, true, true, true]),
     ];
     for (f, flies) in expected {
         let path = format!("{}/../../examples/vehicles/{f}_waypoints.toml", env!("CARGO_MANIFEST_DIR"));

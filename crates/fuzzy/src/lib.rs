@@ -9,6 +9,7 @@
 //!
 //! Policies: inputs outside their range are clamped by default (`OutOfRange`); an output for which
 //! no rule fires takes its range's midpoint by default, as in MATLAB (`NoRuleFired`).
+#![warn(missing_docs)]
 
 pub mod compiled;
 pub mod defuzz;

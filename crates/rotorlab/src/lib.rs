@@ -8,6 +8,7 @@
 //! (a scenario built and flown), `feasibility` (can the vehicle follow the reference, before
 //! flight), `error` (the one shape of a user-input error). Campaigns, files
 //! on disk and reports live in `rotorlab-experiment`.
+#![warn(missing_docs)]
 
 pub mod control;
 pub mod disturbance;

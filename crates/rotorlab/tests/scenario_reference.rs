@@ -59,6 +59,11 @@ fn variants() -> Vec<Scenario> {
             nominal: Some(base.vehicle),
             ..SlidingModeConfig::default()
         }),
+        ControllerConfig::Lqr(rotorlab::control::lqr::LqrConfig {
+            name: Some("x".into()),
+            nominal: Some(base.vehicle),
+            ..Default::default()
+        }),
         ControllerConfig::External(rotorlab::control::ExternalConfig {
             controller: "x".into(),
             name: Some("x".into()),

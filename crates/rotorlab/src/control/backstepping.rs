@@ -40,10 +40,13 @@ pub struct BacksteppingConfig {
     /// Name in tables; default from the switching function ("bsc", "bsc_sat", "fbsc").
     #[serde(default)]
     pub name: Option<String>,
+    /// Switching function of the robust terms Delta sw(s); default sgn (the paper's BSC).
     #[serde(default)]
     pub switching: SwitchingConfig,
+    /// Gains of the four subsystems; default Table 3 as restored in the spec.
     #[serde(default)]
     pub gains: BscGains,
+    /// Guards against the laws' singularities.
     #[serde(default)]
     pub limits: BscLimits,
     /// The controller's own model of the vehicle; absent means the plant's `[vehicle]` values.
@@ -111,6 +114,8 @@ pub enum SwitchingConfig {
     Sgn,
     /// sat(s / Phi) with a boundary-layer width Phi per channel.
     Sat {
+        /// Boundary-layer width Phi per channel (z, phi, theta, psi), in the units of the
+        /// channel's sliding variable: m/s for z, rad/s for the others.
         #[serde(default = "default_boundary")]
         boundary: [f64; 4],
     },
@@ -260,28 +265,50 @@ impl SwitchingConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct BscGains {
     // altitude, eqs (27)-(30)
+    /// Altitude switching gain Delta_z, m/s^2.
     pub delta_z: f64,
+    /// Altitude surface slope, 1/s: s_z = e_z' + alpha6 e_z.
     pub alpha6: f64,
+    /// Altitude surface gain, 1/s: near the surface s_z' ~ -k_z s_z.
     pub k_z: f64,
     // yaw, eqs (31)-(36)
+    /// Yaw switching gain Delta_psi, rad/s^2.
     pub delta_psi: f64,
+    /// Yaw surface slope, 1/s: s_psi = e_psi' + alpha7 e_psi.
     pub alpha7: f64,
+    /// Yaw surface gain, 1/s: near the surface s_psi' ~ -k_psi s_psi.
     pub k_psi: f64,
     // x-theta, eqs (37)-(59)
+    /// Pitch switching gain Delta_3, rad/s^2.
     pub delta_3: f64,
+    /// x error slope, 1/s: the x error closes as e'' + (alpha5 + k5) e' + (1 + alpha5 k5) e = 0.
     pub alpha5: f64,
+    /// x virtual-input gain, 1/s (eq 46).
     pub k5: f64,
+    /// Gain on the sin(theta) tracking error q1 = sin theta - phi1, 1/s.
     pub k6: f64,
+    /// Pitch-rate surface gain on z3 = theta' - phi2, 1/s.
     pub k7: f64,
+    /// Numerator of the x-theta cross-term weight beta1 / beta2 in phi2.
     pub beta1: f64,
+    /// Denominator of the x-theta cross-term weight beta1 / beta2; also weighs q1 cos theta in the
+    /// pitch law.
     pub beta2: f64,
     // y-phi, eqs (60)-(79)
+    /// Roll switching gain Delta_4, rad/s^2.
     pub delta_4: f64,
+    /// y error slope, 1/s: the y error closes as e'' + (alpha1 + k1) e' + (1 + alpha1 k1) e = 0.
     pub alpha1: f64,
+    /// y virtual-input gain, 1/s (eq 66).
     pub k1: f64,
+    /// Gain on the sin(phi) tracking error q1y = sin phi - phi1y, 1/s.
     pub k2: f64,
+    /// Roll-rate surface gain on z3y = phi' - phi2y, 1/s.
     pub k3: f64,
+    /// Numerator of the y-phi cross-term weight beta3 / beta4 in phi2y (eq 69).
     pub beta3: f64,
+    /// Denominator of the y-phi cross-term weight beta3 / beta4; also weighs q1y cos phi in the
+    /// roll law (eq 73).
     pub beta4: f64,
 }
 
@@ -370,6 +397,7 @@ pub struct BscLimits {
     pub min_cos: f64,
     /// Thrust range of the command, as multiples of the nominal weight m g.
     pub min_thrust_weights: f64,
+    /// Largest commanded thrust, in multiples of m g.
     pub max_thrust_weights: f64,
 }
 
@@ -380,6 +408,8 @@ impl Default for BscLimits {
 }
 
 impl BscLimits {
+    /// min_cos in (0, 1) and 0 < min_thrust_weights < max_thrust_weights < infinity; keys relative
+    /// to `[controller.limits]`.
     pub fn validate(&self) -> Result<(), FieldError> {
         if !(self.min_cos > 0.0 && self.min_cos < 1.0) {
             return Err(FieldError::new("min_cos", format!("{} must lie in (0, 1)", self.min_cos)));
@@ -406,13 +436,21 @@ impl BscLimits {
 pub struct BscInternals {
     /// Sliding variables (s_z, z3y, z3, s_psi).
     pub surfaces: [f64; 4],
+    /// Virtual input for sin(theta) of the x-theta chain (eq 46).
     pub phi1: f64,
+    /// Its time derivative, 1/s.
     pub dphi1: f64,
+    /// Desired pitch rate theta' (eqs 50, 53), rad/s.
     pub phi2: f64,
+    /// Its time derivative, rad/s^2.
     pub dphi2: f64,
+    /// Virtual input for sin(phi) of the y-phi chain (eqs 66, 67).
     pub phi1y: f64,
+    /// Its time derivative, 1/s.
     pub dphi1y: f64,
+    /// Desired roll rate phi' (eq 69), rad/s.
     pub phi2y: f64,
+    /// Its time derivative, rad/s^2.
     pub dphi2y: f64,
     /// Angular accelerations (phi'', theta'') the design model predicts for this command.
     pub predicted_angular_accel: [f64; 2],
@@ -424,11 +462,16 @@ const DIAGNOSTICS: [&str; 4] = ["s_z", "s_phi", "s_theta", "s_psi"];
 /// Backstepping controller with a pluggable switching function.
 pub struct Backstepping {
     name: String,
+    /// The controller's model of the vehicle (its inertia coefficients B are taken from it once,
+    /// in `new`).
     pub nominal: VehicleParams,
     b: BCoeffs,
+    /// Gains, read at every update.
     pub gains: BscGains,
+    /// Singularity guards, read at every update.
     pub limits: BscLimits,
     switching: Law,
+    /// What the last update computed.
     pub last: BscInternals,
     /// sin and cos of the measured phi and theta, near the last step's (`trig::SinCosFollow`).
     trig: [SinCosFollow; 2],
@@ -453,6 +496,8 @@ struct Prelude {
 }
 
 impl Backstepping {
+    /// The controller named `name` (its label) on the nominal vehicle, with these gains, guards and
+    /// switching law.
     pub fn new(
         name: impl Into<String>,
         nominal: VehicleParams,

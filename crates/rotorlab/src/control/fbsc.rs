@@ -43,10 +43,17 @@ pub struct FuzzyBoundaryLayer {
 /// Why a fuzzy switching law could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum FbscError {
+    /// The system could not be read or parsed, or its engine not built; the message says why.
     #[error("fuzzy system: {0}")]
     Fuzzy(String),
+    /// The system does not have the shape of a boundary layer.
     #[error("fuzzy system `{name}`: {what}")]
-    Shape { name: String, what: String },
+    Shape {
+        /// The system's name.
+        name: String,
+        /// What is wrong with its shape.
+        what: String,
+    },
 }
 
 /// Loads the paper's system, or a user's file (.fis, .fll, .fcl).
@@ -58,6 +65,8 @@ pub fn load_system(path: Option<&str>) -> Result<FuzzySystem, FbscError> {
 }
 
 impl FuzzyBoundaryLayer {
+    /// The layer of `sys`, with widths Phi and rate scales tau_d (s) per channel (z, phi, theta,
+    /// psi); an error unless `sys` has two inputs (s, s') and one output, each on a symmetric range.
     pub fn new(sys: FuzzySystem, boundary: [f64; 4], rate_scale_s: [f64; 4]) -> Result<Self, FbscError> {
         let shape = |what: &str| FbscError::Shape { name: sys.name.clone(), what: what.to_string() };
         if sys.inputs.len() != 2 || sys.outputs.len() != 1 {

@@ -11,16 +11,21 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 /// (value, d/dt, d^2/dt^2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Jet<T = f64> {
+    /// The value.
     pub v: T,
+    /// Its first time derivative.
     pub d1: T,
+    /// Its second time derivative.
     pub d2: T,
 }
 
 impl<T: Real> Jet<T> {
+    /// The jet (v, d1, d2).
     #[inline(always)]
     pub const fn new(v: T, d1: T, d2: T) -> Self {
         Self { v, d1, d2 }
     }
+    /// A signal constant in time: both derivatives zero.
     #[inline(always)]
     pub fn constant(v: T) -> Self {
         Self { v, d1: T::splat(0.0), d2: T::splat(0.0) }
@@ -40,11 +45,13 @@ impl<T: Real> Jet<T> {
 }
 
 impl Jet {
+    /// sin of the signal, with its derivatives by the chain rule.
     #[inline]
     pub fn sin(self) -> Self {
         let (s, c) = self.v.sin_cos();
         Self { v: s, d1: c * self.d1, d2: -s * self.d1 * self.d1 + c * self.d2 }
     }
+    /// cos of the signal, with its derivatives by the chain rule.
     #[inline]
     pub fn cos(self) -> Self {
         let (s, c) = self.v.sin_cos();
@@ -119,6 +126,7 @@ impl<T: Real> Add<T> for Jet<T> {
 pub struct Aff<T = f64>(pub [T; 3]);
 
 impl<T: Real> Aff<T> {
+    /// The constant function c (both coefficients zero).
     #[inline(always)]
     pub fn constant(c: T) -> Self {
         Aff([c, T::splat(0.0), T::splat(0.0)])
@@ -166,8 +174,11 @@ impl<T: Real> Add<T> for Aff<T> {
 /// derivatives and the trigonometry are computed once.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AJet<T = f64> {
+    /// The value.
     pub v: T,
+    /// Its first time derivative.
     pub d1: T,
+    /// Its second time derivative, affine in (phi'', theta'').
     pub d2: Aff<T>,
 }
 
@@ -179,10 +190,12 @@ impl<T: Real> From<Jet<T>> for AJet<T> {
 }
 
 impl<T: Real> AJet<T> {
+    /// The jet (v, d1, d2).
     #[inline(always)]
     pub fn new(v: T, d1: T, d2: Aff<T>) -> Self {
         Self { v, d1, d2 }
     }
+    /// A signal constant in time: both derivatives zero.
     #[inline(always)]
     pub fn constant(v: T) -> Self {
         Self { v, d1: T::splat(0.0), d2: Aff::constant(T::splat(0.0)) }
@@ -302,7 +315,9 @@ impl<T: Real> Div<AJet<T>> for Jet<T> {
 /// `AJet::derivative` gives, and what the chain's second virtual input phi2 is made of.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DJet<T = f64> {
+    /// The value.
     pub v: T,
+    /// Its time derivative, affine in (phi'', theta'').
     pub d1: Aff<T>,
 }
 

@@ -13,6 +13,7 @@ pub mod external;
 pub mod fbsc;
 pub mod geometry;
 pub mod jet;
+pub mod lqr;
 pub mod pid;
 pub mod se3;
 pub mod sliding_mode;
@@ -138,6 +139,8 @@ controller_kinds! {
     Se3(Se3Config),
     /// Sliding-mode control: boundary layer or super-twisting.
     SlidingMode(SlidingModeConfig),
+    /// LQR about hover (the linear baseline).
+    Lqr(lqr::LqrConfig),
     /// A kind registered from outside the library (`external::register`, Python).
     External(ExternalConfig),
 }

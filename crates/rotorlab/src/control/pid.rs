@@ -31,7 +31,9 @@ pub struct PidConfig {
     pub pos_p: [f64; 3],
     /// Velocity P (1/s), I (1/s^2), D (dimensionless: acceleration per acceleration).
     pub vel_p: [f64; 3],
+    /// Velocity I, 1/s^2.
     pub vel_i: [f64; 3],
+    /// Velocity D, dimensionless, on the low-passed measured acceleration.
     pub vel_d: [f64; 3],
     /// Bound of the velocity integrator's contribution, m/s^2 (anti-windup).
     pub vel_i_limit_mps2: f64,
@@ -45,7 +47,9 @@ pub struct PidConfig {
     pub max_rate_radps: [f64; 3],
     /// Rate P (1/s), I (1/s^2), D (dimensionless).
     pub rate_p: [f64; 3],
+    /// Rate I, 1/s^2.
     pub rate_i: [f64; 3],
+    /// Rate D, dimensionless, on the low-passed measured body rates.
     pub rate_d: [f64; 3],
     /// Bound of the rate integrator's contribution, rad/s^2.
     pub rate_i_limit_radps2: f64,
@@ -55,7 +59,9 @@ pub struct PidConfig {
     pub max_tilt_rad: f64,
     /// Thrust range, multiples of the nominal weight.
     pub min_thrust_weights: f64,
+    /// Largest commanded thrust, multiples of the nominal weight.
     pub max_thrust_weights: f64,
+    /// The controller's own model of the vehicle; absent means the plant's `[vehicle]` values.
     pub nominal: Option<VehicleParams>,
 }
 
@@ -86,6 +92,7 @@ impl Default for PidConfig {
 }
 
 impl PidConfig {
+    /// The name in tables: `name`, else "pid".
     pub fn label(&self) -> String {
         self.name.clone().unwrap_or_else(|| "pid".into())
     }
@@ -115,6 +122,7 @@ impl PidConfig {
         thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
     }
 
+    /// The controller, on the nominal vehicle parameters it is given.
     pub fn build(&self, nominal: VehicleParams) -> Pid {
         Pid {
             cfg: self.clone(),

@@ -46,6 +46,7 @@ pub struct Se3Config {
     pub max_tilt_rad: f64,
     /// Thrust range, multiples of the nominal weight m g.
     pub min_thrust_weights: f64,
+    /// Largest commanded thrust, multiples of m g.
     pub max_thrust_weights: f64,
     /// Feed the reference's body rates (from its jerk) forward.
     pub rate_feedforward: bool,
@@ -71,6 +72,7 @@ impl Default for Se3Config {
 }
 
 impl Se3Config {
+    /// The name in tables: `name`, else "se3".
     pub fn label(&self) -> String {
         self.name.clone().unwrap_or_else(|| "se3".into())
     }
@@ -87,6 +89,7 @@ impl Se3Config {
         thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
     }
 
+    /// The controller, on the nominal vehicle parameters it is given.
     pub fn build(&self, nominal: VehicleParams) -> Se3 {
         Se3 {
             tan_max_tilt: self.max_tilt_rad.tan(),

@@ -46,24 +46,33 @@ pub enum SlidingLaw {
 pub struct SlidingModeConfig {
     /// Name in tables (default "smc" or "stsmc" after the law).
     pub name: Option<String>,
+    /// The robust term of every surface: boundary layer (smc) or super-twisting (stsmc).
     pub law: SlidingLaw,
     /// Surface slopes lambda, 1/s: (x, y, z) and (phi, theta, psi).
     pub lambda_pos: [f64; 3],
+    /// Attitude surface slopes lambda (phi, theta, psi), 1/s.
     pub lambda_att: [f64; 3],
     /// Boundary-layer law: switching gains k (m/s^2, rad/s^2) and layer widths Phi (m/s, rad/s).
     pub k_pos: [f64; 3],
+    /// Position layer widths Phi (x, y, z), m/s.
     pub boundary_pos: [f64; 3],
+    /// Attitude switching gains k (phi, theta, psi), rad/s^2.
     pub k_att: [f64; 3],
+    /// Attitude layer widths Phi (phi, theta, psi), rad/s.
     pub boundary_att: [f64; 3],
     /// Super-twisting: bounds L of the disturbance's derivative, m/s^3 and rad/s^3.
     pub st_bound_pos: [f64; 3],
+    /// Super-twisting bounds L of the attitude channels (phi, theta, psi), rad/s^3.
     pub st_bound_att: [f64; 3],
     /// Time constant of the filter that differentiates the desired roll and pitch, s.
     pub attitude_rate_filter_s: f64,
     /// Largest desired tilt, rad; thrust range in multiples of the nominal weight.
     pub max_tilt_rad: f64,
+    /// Smallest commanded thrust, multiples of m g.
     pub min_thrust_weights: f64,
+    /// Largest commanded thrust, multiples of m g.
     pub max_thrust_weights: f64,
+    /// The controller's own model of the vehicle; absent means the plant's `[vehicle]` values.
     pub nominal: Option<VehicleParams>,
 }
 
@@ -95,6 +104,7 @@ impl SlidingModeConfig {
         Self { law: SlidingLaw::SuperTwisting, ..Self::default() }
     }
 
+    /// The name in tables: `name`, else "smc" or "stsmc" after the law.
     pub fn label(&self) -> String {
         self.name.clone().unwrap_or_else(|| {
             match self.law {
@@ -124,6 +134,7 @@ impl SlidingModeConfig {
         thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
     }
 
+    /// The controller, on the nominal vehicle parameters it is given.
     pub fn build(&self, nominal: VehicleParams) -> SlidingMode {
         SlidingMode {
             cfg: self.clone(),

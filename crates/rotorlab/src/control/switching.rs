@@ -18,7 +18,9 @@ pub trait Switching: Send {
 /// group of four in lanes sixteen calls a step, 2 % of a rigid-body flight).
 #[derive(Debug, Clone, Copy)]
 pub enum Fixed {
+    /// sgn(s), as `Sgn`.
     Sgn,
+    /// sat(s / Phi) with the width Phi per channel (z, phi, theta, psi), as `Sat`.
     Sat([f64; 4]),
 }
 
@@ -69,6 +71,8 @@ impl Switching for Sgn {
 /// sat(s / Phi).
 #[derive(Debug, Clone, Copy)]
 pub struct Sat {
+    /// Boundary-layer width Phi per channel (z, phi, theta, psi), in the units of the channel's
+    /// sliding variable (m/s for z, rad/s for the others).
     pub boundary: [f64; 4],
 }
 

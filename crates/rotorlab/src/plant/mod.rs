@@ -128,9 +128,11 @@ plant_kinds! {
     RigidBody(rigid_body::Kind),
 }
 
+/// The scenario's `[plant]`: which plant flies and the rigid body's settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct PlantConfig {
+    /// Which plant (`plant.model`).
     #[serde(default)]
     pub model: PlantKind,
     /// Settings of the rigid body (ignored by the paper model).
@@ -165,8 +167,11 @@ impl PlantConfig {
 /// centre of mass in the body frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Payload {
+    /// Mass with the payload over the nominal mass.
     pub mass_scale: f64,
+    /// Each principal inertia with the payload over its nominal value.
     pub inertia_scale: f64,
+    /// Shift of the centre of mass, body frame, m.
     pub com_offset_m: [f64; 3],
 }
 

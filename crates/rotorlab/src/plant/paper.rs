@@ -20,6 +20,8 @@ pub const N: usize = 12;
 /// calm air leaves the paper's model as printed).
 #[derive(Debug, Clone)]
 pub struct PaperModel {
+    /// The true vehicle parameters, without payload (a payload is applied on top of them per
+    /// control interval).
     pub params: VehicleParams,
     /// Equivalent drag of the wind force, N s/m (world axes).
     pub wind_drag_nspm: [f64; 3],
@@ -31,6 +33,7 @@ pub struct PaperModel {
 }
 
 impl PaperModel {
+    /// Starts at `initial`, integrated by `solver`, with the default airframe's wind drag.
     pub fn new(params: VehicleParams, initial: VehicleState, solver: SolverConfig) -> Self {
         let mut x = [0.0; N];
         x[0..3].copy_from_slice(&initial.position_m);

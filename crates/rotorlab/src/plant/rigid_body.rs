@@ -48,6 +48,7 @@ pub struct RigidBodyParams {
     /// For an X frame, the rotors' offsets (|x_b|, |y_b|) from the centre of mass, m; by default
     /// both equal `vehicle.arm_m` (the moment arm).
     pub rotor_offsets_m: Option<[f64; 2]>,
+    /// Motors and propellers, the same for all four rotors.
     pub rotor: RotorParams,
 }
 
@@ -461,11 +462,13 @@ impl RigidBody {
         self.x[RATES].copy_from_slice(&w);
     }
 
+    /// Attitude, body to world.
     pub fn attitude(&self) -> UnitQuaternion<f64> {
         let [w, i, j, k] = [0, 1, 2, 3].map(|n| self.x[QUAT.start + n]);
         UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k))
     }
 
+    /// Body rates (x, y, z in the body frame), rad/s.
     pub fn body_rates(&self) -> Vector3<f64> {
         Vector3::from_column_slice(&self.x[RATES])
     }
@@ -475,6 +478,7 @@ impl RigidBody {
         [0, 1, 2, 3].map(|n| self.x[ROTORS.start + n])
     }
 
+    /// Inertia tensor in body axes, kg m^2, scaled by the current payload.
     pub fn inertia(&self) -> Matrix3<f64> {
         self.inertia
     }

@@ -22,6 +22,7 @@ pub struct RotorParams {
     pub motor_time_constant_s: f64,
     /// Rotor speed limits, rad/s.
     pub min_speed_radps: f64,
+    /// Largest rotor speed, rad/s.
     pub max_speed_radps: f64,
     /// Rotor + motor-bell inertia about its axis, kg m^2 (gyroscopic and reaction torques).
     pub rotor_inertia_kgm2: f64,
@@ -120,12 +121,17 @@ pub enum Frame {
 /// convention (conventions.md derives them).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Mixer {
+    /// Thrust constant k_f, N s^2: F_i = k_f w_i^2.
     pub kf: f64,
+    /// Drag-torque constant k_m, N m s^2: Q_i = k_m w_i^2.
     pub km: f64,
+    /// Smallest rotor force, N (k_f w_min^2).
     pub min_force_n: f64,
+    /// Largest rotor force, N (k_f w_max^2).
     pub max_force_n: f64,
     /// The layout; for `Frame::X`, `pair_scale` = (l / a_x, l / a_y).
     pub frame: Frame,
+    /// (l / a_x, l / a_y) for `Frame::X`, (1, 1) for `Frame::Plus`.
     pub pair_scale: [f64; 2],
 }
 
@@ -184,6 +190,8 @@ impl Mixer {
         }
     }
 
+    /// The paper's inputs (u_s, tau_phi, tau_theta, tau_psi) that rotor forces `f`, N, give;
+    /// no limits.
     pub fn forces_to_command(&self, f: &[f64; 4]) -> Command {
         let (tau_phi_n, tau_theta_n) = match self.frame {
             Frame::Plus => (f[3] - f[1], f[0] - f[2]),

@@ -14,7 +14,9 @@ use serde::Serialize;
 /// once per control period and its memory is a fifth of a logged flight's cost.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct LoggedReference {
+    /// Reference position (m), velocity (m/s) and acceleration (m/s^2), world frame.
     pub pos: [[f64; 3]; 3],
+    /// Reference heading psi_d, rad.
     pub yaw: [f64; 1],
 }
 
@@ -28,13 +30,17 @@ impl From<&Reference> for LoggedReference {
 /// One control sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Sample {
+    /// Time of the sample, s.
     pub t: f64,
+    /// The plant's true state at t (the controller saw the sensors' view of it).
     pub state: VehicleState,
+    /// The reference at t.
     pub reference: LoggedReference,
     /// The command computed at t and held until the next sample (what the actuators received).
     pub command: Command,
     /// The wrench the rotors deliver at the sample, at their actual speeds (rigid body only).
     pub delivered: Option<Command>,
+    /// Rotor speeds at the sample, rad/s (rigid body only).
     pub rotor_speeds_radps: Option<[f64; 4]>,
     /// The controller's internal signals, named by `FlightLog::diagnostic_names` (the first
     /// `diagnostic_names.len()` entries are used).
@@ -44,15 +50,20 @@ pub struct Sample {
 /// All samples of one flight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightLog {
+    /// Name of the plant flown (`Plant::name`).
     pub plant: String,
+    /// Label of the controller (`Controller::label`).
     pub controller: String,
     /// Names of the controller's diagnostic channels (`Sample::diagnostics`).
     pub diagnostic_names: Vec<String>,
+    /// Time between kept samples, s: the control period times the thinning factor.
     pub control_period_s: f64,
+    /// The samples, in time order.
     pub samples: Vec<Sample>,
 }
 
 impl FlightLog {
+    /// An empty log with room for `n` samples.
     pub fn with_capacity(
         plant: &str,
         controller: &str,
@@ -69,6 +80,7 @@ impl FlightLog {
         }
     }
 
+    /// Appends a sample.
     pub fn push(&mut self, s: Sample) {
         self.samples.push(s);
     }
@@ -107,6 +119,7 @@ impl FlightLog {
         }
     }
 
+    /// Whether the samples carry rotor speeds (a rigid-body flight); false for an empty log.
     pub fn has_rotors(&self) -> bool {
         self.samples.first().is_some_and(|s| s.rotor_speeds_radps.is_some())
     }
@@ -195,7 +208,9 @@ impl Recorder for FlightLog {
 /// Keeps every `every`-th sample and the last one while the vehicle flies: the samples
 /// `FlightLog::keeps` names, without holding the full-rate log first (tested equal to `decimated`).
 pub struct Thinned<'a> {
+    /// The log the kept samples are appended to.
     pub log: &'a mut FlightLog,
+    /// Keep every n-th sample (0 counts as 1).
     pub every: usize,
 }
 

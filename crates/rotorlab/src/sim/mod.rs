@@ -37,9 +37,15 @@ pub enum Divergence {
     /// A NaN or infinity in the state or the command.
     NonFinite,
     /// Tilt past the bound.
-    Attitude { tilt_rad: f64 },
+    Attitude {
+        /// max(|phi|, |theta|) at the sample, rad.
+        tilt_rad: f64,
+    },
     /// Position error past the bound.
-    Position { error_m: f64 },
+    Position {
+        /// Distance from the reference position at the sample, m.
+        error_m: f64,
+    },
     /// The integrator could not proceed.
     Solver,
 }
@@ -63,15 +69,20 @@ impl std::fmt::Display for Divergence {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "outcome", rename_all = "snake_case")]
 pub enum Outcome {
+    /// Flown to the end time.
     Completed,
+    /// Ended early.
     Diverged {
+        /// When, s: the sample's time (a solver failure: the end of the step it failed on).
         t_s: f64,
+        /// Why.
         #[serde(flatten)]
         why: Divergence,
     },
 }
 
 impl Outcome {
+    /// Whether the flight ended early.
     pub fn diverged(&self) -> bool {
         matches!(self, Outcome::Diverged { .. })
     }
@@ -106,8 +117,11 @@ impl std::fmt::Display for Outcome {
 /// Timing of the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoopConfig {
+    /// Flight duration, s.
     pub duration_s: f64,
+    /// Control period T, s: each command is held for one period (zero-order hold).
     pub control_period_s: f64,
+    /// Bounds past which the flight is declared diverged.
     pub limits: DivergenceLimits,
 }
 
@@ -116,7 +130,9 @@ pub struct LoopConfig {
 pub struct Flight {
     /// The samples the caller chose to keep (all, every n-th, or none).
     pub log: FlightLog,
+    /// How it ended.
     pub outcome: Outcome,
+    /// What the integrator did.
     pub solver: SolverStats,
     /// Control samples flown (the log may hold fewer).
     pub samples: usize,
@@ -125,7 +141,9 @@ pub struct Flight {
 /// How a flight ended, whatever was recorded.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Flown {
+    /// How it ended.
     pub outcome: Outcome,
+    /// What the integrator did.
     pub solver: SolverStats,
     /// Control samples flown.
     pub samples: usize,
