@@ -42,9 +42,21 @@ def read_csv(path):
     return cols
 
 
-@pytest.mark.parametrize("plant", ["paper", "rigid_body"])
-def test_the_python_flight_equals_the_cli_flight_bit_for_bit(plant, tmp_path):
+@pytest.mark.parametrize(
+    "plant,controller",
+    [
+        ("paper", None),
+        ("rigid_body", None),
+        ("paper", {"kind": "lqr"}),
+        ("rigid_body", {"kind": "lqr"}),
+        ("paper", {"kind": "indi"}),
+        ("rigid_body", {"kind": "indi", "feedback": "rotor_speeds"}),
+    ],
+)
+def test_the_python_flight_equals_the_cli_flight_bit_for_bit(plant, controller, tmp_path):
     sc = short(plant=plant)
+    if controller is not None:
+        sc.set("controller", controller)
     f = rotorlab.fly(sc)
     exe = cli()
     out = tmp_path / "run"

@@ -91,6 +91,38 @@ fn sizes_and_work_the_user_controls_are_bounded_before_anything_is_allocated() {
     for cmd in ["paper", "robustness", "fbsc-sweep"] {
         expect_2(&[cmd, "--duration", "1e12", "-q", "--out", o], "--duration");
     }
+    // Dormand-Prince's largest step bounds its work as RK4's step does (1e-9 asked for 9e10 steps;
+    // 1e-12 was a divergence at t = 0).
+    for tiny in ["1e-9", "1e-12"] {
+        let p = scenario_with(&d, "dopri_step.toml", |s| {
+            s.replace("method = \"rk4\"\nstep_s = 0.001", &format!("method = \"dopri5\"\nmax_step_s = {tiny}"))
+        });
+        expect_2(&["run", &p, "--out", o, "--no-figures"], "solver.max_step_s");
+        expect_2(&["check", &p], "solver.max_step_s");
+    }
+    // A CSV trajectory's knot intervals come from its span: a time gap (1e9 s after 0.1 s of
+    // samples) or a tiny knot spacing asked the spline fit for 1e11 to 1e16 bytes.
+    let mut rows = String::from("t,x,y,z\n");
+    for k in 0..20 {
+        rows.push_str(&format!("{},{},0,1\n", k as f64 * 0.01, k as f64 * 0.001));
+    }
+    rows.push_str("1e9,0,0,1\n");
+    write(&d, "gap.csv", &rows);
+    let csv_scenario = |knots: &str| {
+        format!(
+            "name = \"gap\"\nduration_s = 1.0\ncontrol_period_s = 0.001\n[metrics]\nsettle_time_s = 0.5\n[trajectory]\nkind = \"csv\"\nfile = \"gap.csv\"\n{knots}"
+        )
+    };
+    let p = write(&d, "gap.toml", &csv_scenario(""));
+    expect_2(&["run", p.to_str().unwrap(), "--out", o, "--no-figures"], "trajectory.file");
+    expect_2(&["check", p.to_str().unwrap()], "trajectory.file");
+    let mut fine = String::from("t,x,y,z\n");
+    for k in 0..200 {
+        fine.push_str(&format!("{},{},0,1\n", k as f64 * 0.01, k as f64 * 0.001));
+    }
+    write(&d, "gap.csv", &fine);
+    let p = write(&d, "tiny.toml", &csv_scenario("knot_spacing_s = 1e-12\n"));
+    expect_2(&["run", p.to_str().unwrap(), "--out", o, "--no-figures"], "trajectory.knot_spacing_s");
 }
 
 #[test]

@@ -55,6 +55,7 @@ pub fn defaults() -> Vec<Contender> {
     v.push(Contender::fixed("smc", ControllerConfig::SlidingMode(SlidingModeConfig::default())));
     v.push(Contender::fixed("stsmc", ControllerConfig::SlidingMode(SlidingModeConfig::super_twisting())));
     v.push(Contender::fixed("lqr", ControllerConfig::Lqr(rotorlab::control::lqr::LqrConfig::default())));
+    v.push(Contender::fixed("indi", ControllerConfig::Indi(rotorlab::control::IndiConfig::default())));
     v
 }
 
@@ -193,7 +194,7 @@ mod tests {
         let d = defaults();
         assert_eq!(
             d.iter().map(|c| c.label.as_str()).collect::<Vec<_>>(),
-            ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc"]
+            ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc", "lqr", "indi"]
         );
         for c in &d {
             c.config(0.001).validate().unwrap();

@@ -122,6 +122,15 @@ fn expected(c: &ControllerConfig, ch: usize) -> (f64, f64) {
             let (a, k) = [(g.alpha5, g.k5), (g.alpha1, g.k1), (g.alpha6, g.k_z), (g.alpha7, g.k_psi)][ch];
             second_order(a + k, 1.0 + a * k)
         }
+        ControllerConfig::Indi(s) => {
+            // The outer PD on the increments' (ideal) double integrator; yaw through the inner
+            // loop, which (with matched filters) responds as the actuator does.
+            if ch < 3 {
+                second_order(s.kd_pos[ch], s.kp_pos[ch])
+            } else {
+                second_order(s.k_rate[2], s.k_att[2])
+            }
+        }
         ControllerConfig::Se3(s) => {
             if ch < 3 {
                 second_order(s.kd_pos[ch], s.kp_pos[ch])
@@ -214,7 +223,7 @@ fn table_3_backstepping_cannot_recover_a_one_metre_y_error() {
 
 /// RMSE after t_s on the worst axis, rigid body, calm helix, 100 s: measured (m) and the bound
 /// each contender is held to. SE(3) below 1 cm as documented; the rest at about 1.3x measured.
-const HELIX_RMSE: [(&str, f64, f64); 8] = [
+const HELIX_RMSE: [(&str, f64, f64); 9] = [
     ("bsc", 0.0406, 0.06),
     ("bsc_sat", 0.2663, 0.35),
     ("fbsc", 0.3715, 0.45),
@@ -223,6 +232,7 @@ const HELIX_RMSE: [(&str, f64, f64); 8] = [
     ("smc", 0.0056, 0.0075),
     ("stsmc", 0.0028, 0.004),
     ("lqr", 0.0102, 0.0133),
+    ("indi", 0.00035, 0.00046),
 ];
 
 #[test]

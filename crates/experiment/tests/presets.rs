@@ -70,18 +70,19 @@ fn every_contender_holds_every_preset_in_hover_on_both_plants() {
 /// Crazyflie's 72 ms motors the backstepping laws tilt past the bound within 0.8 s.
 #[test]
 fn offset_start_recovery_table() {
-    let expected: [(Preset, [bool; 7]); 5] = [
-        //                    bsc    bsc_sat fbsc   pid   se3   smc   stsmc
-        (Preset::Paper, [true, true, true, true, true, true, true]),
-        (Preset::PaperPhysical, [true, true, true, true, true, true, true]),
-        (Preset::Crazyflie, [false, false, false, true, true, true, true]),
-        (Preset::Hummingbird, [true, true, true, true, true, true, true]),
-        (Preset::Agilicious, [true, false, true, true, true, true, true]),
+    let expected: [(Preset, [bool; 9]); 5] = [
+        //                    bsc    bsc_sat fbsc   pid   se3   smc   stsmc lqr   indi
+        (Preset::Paper, [true, true, true, true, true, true, true, true, true]),
+        (Preset::PaperPhysical, [true, true, true, true, true, true, true, true, true]),
+        (Preset::Crazyflie, [false, false, false, true, true, true, true, true, true]),
+        (Preset::Hummingbird, [true, true, true, true, true, true, true, true, true]),
+        (Preset::Agilicious, [true, false, true, true, true, true, true, true, true]),
     ];
     let list = contenders::defaults();
     let labels: Vec<&str> = list.iter().map(|c| c.label.as_str()).collect();
-    assert_eq!(labels, ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc", "lqr"]);
+    assert_eq!(labels, ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc", "lqr", "indi"]);
     for (p, flies) in expected {
+        assert_eq!(flies.len(), list.len(), "one expectation per contender");
         for (c, want) in list.iter().zip(flies) {
             let mut sc = scenario(p, "rigid_body");
             sc.initial = Initial::at_rest([0.3, -0.2, 0.8]);
@@ -124,16 +125,17 @@ fn an_unknown_preset_names_the_key_and_the_choices() {
 /// heading they fly both.
 #[test]
 fn waypoint_missions_under_every_contender() {
-    let expected: [(&str, [bool; 8]); 4] = [
-        //                bsc    bsc_sat fbsc   pid   se3   smc   stsmc lqr
-        ("crazyflie", [false, false, false, true, true, true, true, true]),
-        ("hummingbird", [true, true, true, true, true, true, true, true]),
-        ("agilicious", [false, false, false, true, true, true, true, true]),
-        ("paper_physical", [true, true, true, true, true, true, true, true]),
+    let expected: [(&str, [bool; 9]); 4] = [
+        //                bsc    bsc_sat fbsc   pid   se3   smc   stsmc lqr   indi
+        ("crazyflie", [false, false, false, true, true, true, true, true, true]),
+        ("hummingbird", [true, true, true, true, true, true, true, true, true]),
+        ("agilicious", [false, false, false, true, true, true, true, true, true]),
+        ("paper_physical", [true, true, true, true, true, true, true, true, true]),
     ];
     for (f, flies) in expected {
         let path = format!("{}/../../examples/vehicles/{f}_waypoints.toml", env!("CARGO_MANIFEST_DIR"));
         let base = Scenario::from_toml_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        assert_eq!(flies.len(), contenders::defaults().len(), "one expectation per contender");
         for (c, want) in contenders::defaults().iter().zip(flies) {
             let mut sc = base.clone();
             sc.controller = c.config(sc.control_period_s);

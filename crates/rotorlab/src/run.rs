@@ -18,7 +18,8 @@ pub fn build_plant(sc: &Scenario, trajectory: &dyn Trajectory) -> Box<dyn Plant>
 /// The controller a scenario asks for, on its nominal parameters only. Fails only where a fuzzy
 /// system file cannot be read (validation already tried it); the key is the full dotted one.
 pub fn build_controller(sc: &Scenario) -> Result<Box<dyn Controller>, FieldError> {
-    sc.controller.build(sc.controller_nominal()).within("controller")
+    let ctx = crate::control::BuildContext { rotors: sc.plant.rotors(), control_period_s: sc.control_period_s };
+    sc.controller.build_for(sc.controller_nominal(), ctx).within("controller")
 }
 
 /// The metrics settings of a scenario. The thrust's energy is of its deviation from the weight

@@ -458,6 +458,22 @@ impl Scenario {
                 }
             }
         }
+        // Dormand-Prince's steps are its own, but never longer than max_step_s (0: no bound).
+        if let SolverConfig::Dopri5 { max_step_s, .. } = self.solver {
+            if max_step_s > 0.0 && max_step_s.is_finite() {
+                let per_period = (self.control_period_s / max_step_s).ceil().max(1.0);
+                let steps = per_period * samples.ceil();
+                if steps > MAX_INTEGRATOR_STEPS as f64 {
+                    return Err(FieldError::new(
+                        "solver.max_step_s",
+                        format!(
+                            "{max_step_s} s over {} s of flight is at least {steps:.3e} Dormand-Prince steps: at most {MAX_INTEGRATOR_STEPS:.0e} (about a minute of work); raise it, or 0 for no bound",
+                            self.duration_s
+                        ),
+                    ));
+                }
+            }
+        }
         if let Some(sn) = self.disturbance.sensing {
             if sn.delay_s.is_finite() && sn.delay_s > self.duration_s {
                 return Err(FieldError::new(
@@ -472,6 +488,8 @@ impl Scenario {
         self.vehicle.validate().within("vehicle")?;
         self.plant.validate(&self.vehicle).within("plant")?;
         self.controller.validate().within("controller")?;
+        let ctx = crate::control::BuildContext { rotors: self.plant.rotors(), control_period_s: self.control_period_s };
+        self.controller.validate_for(ctx).within("controller")?;
         self.trajectory.validate().within("trajectory")?;
         if let Some(y) = &self.yaw {
             y.validate().within("yaw")?;

@@ -64,6 +64,12 @@ fn variants() -> Vec<Scenario> {
             nominal: Some(base.vehicle),
             ..Default::default()
         }),
+        ControllerConfig::Indi(rotorlab::control::IndiConfig {
+            name: Some("x".into()),
+            nominal: Some(base.vehicle),
+            actuator_time_constant_s: Some(0.02),
+            ..Default::default()
+        }),
         ControllerConfig::External(rotorlab::control::ExternalConfig {
             controller: "x".into(),
             name: Some("x".into()),

@@ -219,6 +219,12 @@ impl Controller for Labelled {
     fn diagnostics(&self, out: &mut [f64]) {
         self.inner.diagnostics(out)
     }
+    fn reads_telemetry(&self) -> bool {
+        self.inner.reads_telemetry()
+    }
+    fn telemetry(&mut self, telemetry: &super::Telemetry) {
+        self.inner.telemetry(telemetry)
+    }
 }
 
 #[cfg(test)]

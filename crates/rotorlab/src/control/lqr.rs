@@ -1,8 +1,10 @@
 //! LQR about hover: the linear baseline. The paper's design model (spec section 1) linearised
 //! about hover at the reference heading psi_r, in the heading frame (world x, y turned by -psi_r):
 //!
-//!     x'' = -g theta,  y'' = g phi,  z'' = du_s / m,
-//!     phi'' = (l / Ix) tau_phi,  theta'' = (l / Iy) tau_theta,  psi'' = tau_psi / Iz,
+//! ```text
+//! x'' = -g theta,  y'' = g phi,  z'' = du_s / m,
+//! phi'' = (l / Ix) tau_phi,  theta'' = (l / Iy) tau_theta,  psi'' = tau_psi / Iz,
+//! ```
 //!
 //! state e = (p, v, (phi, theta, psi), (phi', theta', psi')) - reference (12), input
 //! (du_s, tau_phi, tau_theta, tau_psi) (4). The gain K = R^-1 B^T X of the continuous algebraic

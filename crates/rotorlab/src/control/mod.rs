@@ -12,6 +12,7 @@ pub mod backstepping;
 pub mod external;
 pub mod fbsc;
 pub mod geometry;
+pub mod indi;
 pub mod jet;
 pub mod lqr;
 pub mod pid;
@@ -21,12 +22,14 @@ pub mod switching;
 
 pub use backstepping::{Backstepping, BacksteppingConfig, BscGains, BscInternals, BscLimits, SwitchingConfig};
 pub use external::{ExternalConfig, ExternalKind};
+pub use indi::{Indi, IndiConfig};
 pub use pid::{Pid, PidConfig};
 pub use se3::{Se3, Se3Config};
 pub use sliding_mode::{SlidingLaw, SlidingMode, SlidingModeConfig};
 pub use switching::Switching;
 
 use crate::error::FieldError;
+use crate::plant::RigidBodyParams;
 use crate::state::{Command, VehicleState};
 use crate::trajectory::Reference;
 use crate::vehicle::VehicleParams;
@@ -34,6 +37,25 @@ use serde::{Deserialize, Serialize};
 
 /// The most diagnostic channels a controller may log per sample.
 pub const MAX_DIAGNOSTICS: usize = 8;
+
+/// What a controller is told beyond the measured `VehicleState`, each sample, where it asks
+/// (`Controller::reads_telemetry`): the seam where sensors beyond the state reach a controller.
+/// Rotor speeds are the plant's (telemetry of the truth: no noise, no delay, no rate of its own).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Telemetry {
+    /// Rotor speeds, rad/s, where the plant has rotors.
+    pub rotor_speeds_radps: Option<[f64; 4]>,
+}
+
+/// What a controller is built for beyond its nominal vehicle: the airframe's rotors (the nominal
+/// rotor model of a law that works on rotor level, such as INDI) and the control period.
+#[derive(Debug, Clone, Copy)]
+pub struct BuildContext<'a> {
+    /// The airframe's rotors, where the plant has rotors (`PlantConfig::rotors`).
+    pub rotors: Option<&'a RigidBodyParams>,
+    /// The control period, s.
+    pub control_period_s: f64,
+}
 
 /// A sampled controller: called once per control period, its command is held until the next call.
 pub trait Controller: Send {
@@ -48,6 +70,12 @@ pub trait Controller: Send {
     }
     /// Writes the signals of the last update into `out[..diagnostic_names().len()]`.
     fn diagnostics(&self, _out: &mut [f64]) {}
+    /// Whether the loop is to call `telemetry` before each `update` (INDI's rotor speeds).
+    fn reads_telemetry(&self) -> bool {
+        false
+    }
+    /// This sample's telemetry, given just before `update` where `reads_telemetry`.
+    fn telemetry(&mut self, _telemetry: &Telemetry) {}
     /// This controller as backstepping, where it is: the one law that `update_lanes` computes
     /// for several controllers at once.
     fn as_backstepping_mut(&mut self) -> Option<&mut Backstepping> {
@@ -95,6 +123,18 @@ pub trait ControllerSpec {
     fn validate(&self) -> Result<(), FieldError>;
     /// Builds the controller on `nominal`, its model of the vehicle. Keys relative to `[controller]`.
     fn build(&self, nominal: VehicleParams) -> Result<Box<dyn Controller>, FieldError>;
+    /// Builds the controller on `nominal` for the airframe and loop of `ctx` (what a scenario
+    /// flies). Default: `build`, for controllers that need neither.
+    fn build_for(&self, nominal: VehicleParams, ctx: BuildContext<'_>) -> Result<Box<dyn Controller>, FieldError> {
+        let _ = ctx;
+        self.build(nominal)
+    }
+    /// What `validate` cannot check alone: the settings against the airframe and loop of `ctx`
+    /// (keys relative to `[controller]`). Default: nothing more.
+    fn validate_for(&self, ctx: BuildContext<'_>) -> Result<(), FieldError> {
+        let _ = ctx;
+        Ok(())
+    }
     /// What this controller's design assumes of the heading, where it assumes something.
     fn heading_assumption(&self) -> Option<&'static str> {
         None
@@ -141,6 +181,8 @@ controller_kinds! {
     SlidingMode(SlidingModeConfig),
     /// LQR about hover (the linear baseline).
     Lqr(lqr::LqrConfig),
+    /// Incremental nonlinear dynamic inversion (Smeur et al. 2016; Tal and Karaman 2021).
+    Indi(IndiConfig),
     /// A kind registered from outside the library (`external::register`, Python).
     External(ExternalConfig),
 }
@@ -194,8 +236,19 @@ impl ControllerConfig {
         self.spec().validate()
     }
 
+    /// The settings against the airframe and loop of `ctx`. Keys relative to `[controller]`.
+    pub fn validate_for(&self, ctx: BuildContext<'_>) -> Result<(), FieldError> {
+        self.spec().validate_for(ctx)
+    }
+
     /// Builds the controller on `nominal`, its model of the vehicle. Keys relative to `[controller]`.
     pub fn build(&self, nominal: VehicleParams) -> Result<Box<dyn Controller>, FieldError> {
         self.spec().build(nominal)
+    }
+
+    /// Builds the controller on `nominal` for the airframe and loop of `ctx` (what a scenario
+    /// flies). Keys relative to `[controller]`.
+    pub fn build_for(&self, nominal: VehicleParams, ctx: BuildContext<'_>) -> Result<Box<dyn Controller>, FieldError> {
+        self.spec().build_for(nominal, ctx)
     }
 }

@@ -7,7 +7,7 @@ pub mod log;
 pub use crate::ode::{Solver, SolverConfig, SolverStats};
 pub use log::{FlightLog, LoggedReference, Recorder, Sample, SampleParts, Thinned};
 
-use crate::control::{update_lanes, Controller, MAX_DIAGNOSTICS};
+use crate::control::{update_lanes, Controller, Telemetry, MAX_DIAGNOSTICS};
 use crate::disturbance::{Disturbance, Environment};
 use crate::plant::{LanePlant, Loads, Plant};
 use crate::state::{Command, VehicleState};
@@ -205,6 +205,7 @@ pub fn fly_with<R: Recorder + ?Sized>(
     // Where the sensors' view is written (`Environment::measured`).
     let mut measured = VehicleState::default();
     let mut path = PathFollow::default();
+    let telemetry = controller.reads_telemetry();
     let outcome = loop {
         let t = k as f64 * dt;
         if k > 0 {
@@ -212,6 +213,9 @@ pub fn fly_with<R: Recorder + ?Sized>(
         }
         let reference = trajectory.reference_following(t, &mut path);
         let state = plant.state();
+        if telemetry {
+            controller.telemetry(&Telemetry { rotor_speeds_radps: plant.rotor_speeds_radps() });
+        }
         // The controller sees the sensors' view; the plant and the log keep the truth.
         let raw = controller.update(t, dt, env.measured(&state, &mut measured), &reference);
         let at = At { k, t, state, raw, reference: &LoggedReference::from(&reference) };
@@ -415,6 +419,7 @@ fn fly_lanes_body<P: LanePlant, const L: usize, R: Recorder>(
         cfg,
     });
     let mut env: [Environment; L] = std::array::from_fn(|l| Environment::new(disturbances[l], dt));
+    let telemetry: [bool; L] = std::array::from_fn(|l| controllers[l].reads_telemetry());
     // A padding lane starts as ended (its placeholder is dropped at the end).
     let padding = Flown { outcome: Outcome::Completed, solver: SolverStats::default(), samples: 0 };
     let mut ended: [Option<Flown>; L] = std::array::from_fn(|l| (l >= live).then_some(padding));
@@ -436,6 +441,9 @@ fn fly_lanes_body<P: LanePlant, const L: usize, R: Recorder>(
             }
         }
         P::states_lanes(plants, flying, &mut states);
+        for l in (0..L).filter(|l| flying[*l] && telemetry[*l]) {
+            controllers[l].telemetry(&Telemetry { rotor_speeds_radps: plants[l].rotor_speeds_radps() });
+        }
         // The controller sees the sensors' view; the plant and the log keep the truth.
         let mut shown: [Option<&VehicleState>; L] = [None; L];
         for (l, (view, scratch)) in shown.iter_mut().zip(measured.iter_mut()).enumerate() {

@@ -21,6 +21,8 @@ const P: usize = 5;
 const NDER: usize = 4;
 /// The most rows a CSV trajectory may have.
 pub const MAX_ROWS: usize = 2_000_000;
+/// The most knot intervals of a fit (its banded system: about 150 bytes each, per axis).
+pub const MAX_KNOT_INTERVALS: usize = 1_000_000;
 
 /// `[trajectory] kind = "csv"`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -322,7 +324,20 @@ impl SplinePath {
                 format!("{h} s is more than half the recording ({span} s): shorten it"),
             ));
         }
-        let nseg = ((span / h).ceil() as usize).max(1);
+        // The fit's banded system has a row per knot interval: bound them before allocating (a
+        // time gap in the file, or a tiny knot_spacing_s, asked for 1e11 and more).
+        let intervals = (span / h).ceil();
+        if intervals > MAX_KNOT_INTERVALS as f64 {
+            let (key, fix) = match h_s {
+                Some(_) => ("knot_spacing_s", format!("raise knot_spacing_s to at least {:.3e} s", span / MAX_KNOT_INTERVALS as f64)),
+                None => ("file", format!("the samples span {span} s at a median interval of {median_dt} s: remove the gap, or set knot_spacing_s to at least {:.3e} s", span / MAX_KNOT_INTERVALS as f64)),
+            };
+            return Err(FieldError::new(
+                key,
+                format!("{intervals:.3e} knot intervals of {h} s: at most {MAX_KNOT_INTERVALS}; {fix}"),
+            ));
+        }
+        let nseg = (intervals as usize).max(1);
         let h = span / nseg as f64;
         let yaw = s.yaw_rad.as_ref().map(|y| unwrap(y));
         let build = |h: f64, nseg: usize| -> Result<Self, FieldError> {
