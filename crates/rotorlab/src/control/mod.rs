@@ -15,6 +15,7 @@ pub mod geometry;
 pub mod indi;
 pub mod jet;
 pub mod lqr;
+pub mod nmpc;
 pub mod pid;
 pub mod se3;
 pub mod sliding_mode;
@@ -183,6 +184,8 @@ controller_kinds! {
     Lqr(lqr::LqrConfig),
     /// Incremental nonlinear dynamic inversion (Smeur et al. 2016; Tal and Karaman 2021).
     Indi(IndiConfig),
+    /// Nonlinear MPC on thrust and body rates, solved by PANOC (Sun et al. 2022; Foehn et al. 2022).
+    Nmpc(nmpc::NmpcConfig),
     /// A kind registered from outside the library (`external::register`, Python).
     External(ExternalConfig),
 }
