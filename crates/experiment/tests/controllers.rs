@@ -160,6 +160,7 @@ fn expected(c: &ControllerConfig, ch: usize) -> (f64, f64) {
             (o, ts + ((s0 - phi) / k).max(0.0))
         }
         ControllerConfig::Lqr(l) => lqr_linear_step(l, ch),
+        ControllerConfig::Nmpc(_) => panic!("not a default contender: NMPC's closed loop has no linear estimate from gains"),
         ControllerConfig::External(_) => panic!("the built-in contenders only: an external kind has no gains here"),
     }
 }

@@ -56,6 +56,7 @@ fn contender(name: &str) -> ControllerConfig {
         "smc" => ControllerConfig::SlidingMode(SlidingModeConfig::default()),
         "lqr" => ControllerConfig::Lqr(lqr::LqrConfig::default()),
         "indi" => ControllerConfig::Indi(IndiConfig::default()),
+        "nmpc" => ControllerConfig::Nmpc(nmpc::NmpcConfig::default()),
         _ => ControllerConfig::SlidingMode(SlidingModeConfig {
             law: SlidingLaw::SuperTwisting,
             ..SlidingModeConfig::default()
@@ -73,7 +74,7 @@ fn recorded() -> Vec<(f64, VehicleState, Reference)> {
     r.flight.log.samples.iter().take(1000).map(|s| (s.t, s.state, tr.reference(s.t))).collect()
 }
 
-#[divan::bench(args = ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc", "lqr", "indi"], sample_count = 50)]
+#[divan::bench(args = ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc", "lqr", "indi", "nmpc"], sample_count = 50)]
 fn controller_update_1000(b: divan::Bencher, name: &str) {
     let sc = Scenario::paper_default();
     let data = recorded();

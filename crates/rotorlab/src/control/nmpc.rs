@@ -65,6 +65,9 @@
 //! the first update; every update where the control period is longer), its first input held
 //! until the next; the body-rate loop at every update.
 
+// Indexed loops over the model's few coordinates read as the equations they are.
+#![allow(clippy::needless_range_loop)]
+
 use super::geometry::{attitude_from_thrust_sc, command_from_wrench, flatness_rates};
 use super::Controller;
 use crate::error::{positive, positive_each, FieldError, Within};
@@ -73,8 +76,8 @@ use crate::trajectory::Reference;
 use crate::vehicle::VehicleParams;
 use nalgebra::{UnitQuaternion, Vector3};
 use optimization_engine::constraints::Rectangle;
-use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::core::ExitStatus;
+use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::{Problem, SolverError};
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
@@ -99,7 +102,10 @@ pub const NU: usize = 4;
 /// but not acrobatic envelope, yaw slower as its torque is the rotors' drag); the rate loop at
 /// 40, 40, 20 1/s (the other baselines' rate gain, below the 50 rad/s of the rigid body's 20 ms
 /// motor lag). Solver: tolerance 1e-4 on PANOC's fixed-point residual (in the inputs' units, N
-/// and rad/s), at most 100 iterations, L-BFGS memory 10 (OpEn's examples).
+/// and rad/s), at most 100 iterations (measured on the rigid-body helix: 1e-5 takes the median
+/// solve from 10 to 23 iterations for 3.7 -> 3.1 mm of RMSE), L-BFGS memory 20 (measured there:
+/// 10 leaves the first 6 solves, from 1 m off the path, on the budget, 20 only the first, at the
+/// same RMSE; a deeper memory costs 2 x 80 products per pair, little beside a rollout).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NmpcConfig {
@@ -162,7 +168,7 @@ impl Default for NmpcConfig {
             k_rate: [40.0, 40.0, 20.0],
             tolerance: 1e-4,
             max_iterations: 100,
-            lbfgs_memory: 10,
+            lbfgs_memory: 20,
             nominal: None,
         }
     }
@@ -200,7 +206,8 @@ impl NmpcConfig {
         non_negative_each("weight_position", &self.weight_position)?;
         non_negative_each("weight_velocity", &self.weight_velocity)?;
         non_negative_each("weight_attitude", &self.weight_attitude)?;
-        non_negative_each("weight_thrust", &[self.weight_thrust]).map_err(|e| FieldError::new("weight_thrust", e.message))?;
+        non_negative_each("weight_thrust", &[self.weight_thrust])
+            .map_err(|e| FieldError::new("weight_thrust", e.message))?;
         non_negative_each("weight_rate", &self.weight_rate)?;
         non_negative_each("terminal_factor", &[self.terminal_factor])
             .map_err(|e| FieldError::new("terminal_factor", e.message))?;
@@ -361,12 +368,19 @@ impl Ocp {
     }
 
     /// The adjoint of `rk4`: given ybar = dJ/dy, dJ/dx into `xbar` and dJ/du added to `ubar`.
-    fn rk4_vjp(&self, stages: &[[f64; NX]; 4], u: &[f64], ybar: &[f64; NX], xbar: &mut [f64; NX], ubar: &mut [f64; NU]) {
+    fn rk4_vjp(
+        &self,
+        stages: &[[f64; NX]; 4],
+        u: &[f64],
+        ybar: &[f64; NX],
+        xbar: &mut [f64; NX],
+        ubar: &mut [f64; NU],
+    ) {
         let h = self.dt;
         let mut tmp = [0.0; NX];
         *xbar = *ybar;
         let mut kbar: [f64; NX] = std::array::from_fn(|i| h / 6.0 * ybar[i]); // k4's
-        // k4 = f(x + h k3): its point's adjoint feeds x and k3.
+                                                                              // k4 = f(x + h k3): its point's adjoint feeds x and k3.
         self.f_vjp(&stages[3], u, &kbar, &mut tmp, ubar);
         for i in 0..NX {
             xbar[i] += tmp[i];
@@ -502,7 +516,12 @@ struct HorizonReference {
 
 impl HorizonReference {
     fn new(n: usize) -> Self {
-        HorizonReference { p: vec![[0.0; 3]; n + 1], v: vec![[0.0; 3]; n + 1], q: vec![[1.0, 0.0, 0.0, 0.0]; n + 1], u: vec![[0.0; 4]; n] }
+        HorizonReference {
+            p: vec![[0.0; 3]; n + 1],
+            v: vec![[0.0; 3]; n + 1],
+            q: vec![[1.0, 0.0, 0.0, 0.0]; n + 1],
+            u: vec![[0.0; 4]; n],
+        }
     }
 
     /// The Taylor extrapolation of `r` at the knots (module doc), and the flatness attitude and
@@ -711,7 +730,8 @@ impl Nmpc {
         };
         let problem = Problem::new(&bounds, grad, cost);
         // Iterations only: no `with_max_duration` (determinism, module doc).
-        let mut panoc = PANOCOptimizer::new(problem, cache).with_tolerance(cfg.tolerance).with_max_iter(cfg.max_iterations);
+        let mut panoc =
+            PANOCOptimizer::new(problem, cache).with_tolerance(cfg.tolerance).with_max_iter(cfg.max_iterations);
         stats.solves += 1;
         match panoc.solve(u) {
             Ok(status) => {
@@ -868,7 +888,8 @@ mod tests {
             let (mut up, mut dn) = (u.clone(), u.clone());
             up[i] += h;
             dn[i] -= h;
-            let fd = (c.ocp.cost(&x0, &c.refs, &up, &mut s, None) - c.ocp.cost(&x0, &c.refs, &dn, &mut s, None)) / (2.0 * h);
+            let fd =
+                (c.ocp.cost(&x0, &c.refs, &up, &mut s, None) - c.ocp.cost(&x0, &c.refs, &dn, &mut s, None)) / (2.0 * h);
             let rel = (fd - g[i]).abs() / scale;
             worst = worst.max(rel);
             assert!(rel < 1e-6, "d J / d u[{i}]: adjoint {} vs central difference {fd} ({rel:e})", g[i]);
