@@ -201,3 +201,27 @@ fn flights_in_lanes_allocate_nothing_per_step() {
         }
     }
 }
+
+/// NMPC allocates per solve, not per step: one buffer of 4N floats in each solve's start, the
+/// workspace of OpEn's Lipschitz estimate (`PANOCEngine::init`, not reachable from outside
+/// the crate); its cache, the rollout's and the horizon's memory are allocated at construction.
+/// Held to at most one allocation per solve: 0.25 s more of flight is 13 solves more at 50 Hz.
+#[test]
+fn nmpc_allocates_at_most_once_per_solve() {
+    for plant in [PlantKind::Paper, PlantKind::RigidBody] {
+        let mut sc = Scenario::paper_default();
+        sc.name = format!("nmpc-{plant:?}");
+        sc.controller = ControllerConfig::Nmpc(nmpc::NmpcConfig::default());
+        sc.plant.model = plant;
+        sc.initial = rotorlab::scenario::Initial::OnReference;
+        sc.metrics.settle_time_s = 0.1;
+        sc.duration_s = 0.25;
+        let short = allocations(&sc);
+        sc.duration_s = 0.5;
+        let long = allocations(&sc);
+        // `allocations` gives the streamed flight's count x 1000 + the plain flight's.
+        let (streamed, plain) = (long / 1000 - short / 1000, long % 1000 - short % 1000);
+        println!("{plant:?}: {streamed} and {plain} allocations more for 250 steps (13 solves) more");
+        assert!(streamed <= 13 && plain <= 13, "{plant:?}: {short} allocations for 250 steps, {long} for 500");
+    }
+}

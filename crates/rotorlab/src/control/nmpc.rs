@@ -53,8 +53,10 @@
 //! inputs are the 4N unknowns, the states the rollout), with the inputs' box
 //! (`constraints::Rectangle`) as its constraint set. The gradient is analytic: the adjoint of
 //! the discretised rollout (backpropagation through each RK4 step and the renormalisation),
-//! checked against central differences in this file's tests. The PANOC cache is allocated once,
-//! at construction; each solve is warm-started from the previous solution shifted by the time
+//! checked against central differences in this file's tests. The PANOC cache, the rollout's and
+//! the horizon's memory are allocated once, at construction (what remains is one buffer of 4N
+//! floats at each solve's start, OpEn's Lipschitz estimate's workspace, out of reach: per solve,
+//! not per step, `tests/no_alloc.rs`); each solve is warm-started from the previous solution shifted by the time
 //! since it (one knot when the solve period is the knot spacing; linearly interpolated between
 //! knots otherwise), and bounded by iterations only: no wall-clock limit, so a flight reruns bit
 //! for bit. A solve that stops on its iteration budget is counted (`NmpcStats::unconverged`,
