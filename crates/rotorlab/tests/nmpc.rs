@@ -92,9 +92,11 @@ fn hover_holds_on_both_plants() {
         let (per, un) = solves(&r);
         let (med, max) = median_max(per);
         println!("{plant:?} hover: worst position error {worst:.3e} m; iterations per solve median {med}, max {max}; unconverged {un}");
-        // The design model hovers exactly (the model is the controller's); the rigid body's drag
-        // is zero at rest, its rotors' lag and mixer are the only differences.
-        assert!(worst < 1e-3, "{plant:?}: {worst} m");
+        // Measured 8.9e-5 m on both: the dead band of the solver's tolerance (1e-4 on PANOC's
+        // fixed-point residual: a warm start whose altitude is off by less is already converged,
+        // and the first solve's Lipschitz probe leaves the thrust 1e-6 relative above m g). A
+        // 30 s hover stays within 1e-4 m. Bound at about 2x.
+        assert!(worst < 2e-4, "{plant:?}: {worst} m");
     }
 }
 
@@ -113,8 +115,10 @@ fn a_step_settles() {
         println!(
             "{plant:?} 0.1 m step: x undershoot {min_x:.2e} m, worst error after 2 s {late:.2e} m; iterations median {med}, max {max}; unconverged {un}"
         );
-        assert!(min_x > -0.01, "{plant:?}: overshoot {min_x} m");
-        assert!(late < 0.002, "{plant:?}: {late} m after 2 s");
+        // Measured: overshoot 6.1 mm (paper) and 4.3 mm (rigid body), 1.3e-4 m after 2 s (the
+        // tolerance's dead band, as in hover).
+        assert!(min_x > -0.008, "{plant:?}: overshoot {min_x} m");
+        assert!(late < 3e-4, "{plant:?}: {late} m after 2 s");
     }
 }
 

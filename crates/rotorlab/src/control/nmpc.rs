@@ -18,10 +18,12 @@
 //!
 //! Discretisation: `knots` intervals of dt = horizon_s / knots (defaults 1 s, 20: 50 ms), the
 //! input held over each (zero-order hold), one classical RK4 step per interval, q renormalised
-//! after each step. One RK4 step and not substeps: its local error is O((omega dt)^5 / 120), at
-//! the largest rates bounded (10 rad/s, 50 ms) about 3e-4 of the rotation, and on the helix
-//! (tilt rates about 0.3 rad/s) below 1e-9; explicit Euler would need tens of substeps for
-//! the same. The same discrete model is what the CasADi cross-check solves
+//! after each step. One RK4 step and not substeps: the attitude's kinematics under a held rate
+//! are linear with eigenvalues +-i omega / 2, so a step's error is about (omega dt / 2)^5 / 5!:
+//! at the rate bound (10 rad/s, 50 ms) 8e-6 of the quaternion (1.6e-5 rad measured, test
+//! `rk4_error_at_the_rate_bound`), on the helix (body rates about 0.013 rad/s) nothing
+//! measurable; the translation under a held thrust is smooth in the attitude and gets the same
+//! order. Explicit Euler would need thousands of substeps for that at the rate bound. The same discrete model is what the CasADi cross-check solves
 //! (tools/crosscheck/nmpc_casadi.py).
 //!
 //! Cost, over the knots k = 1..N of the predicted states and k = 0..N-1 of the inputs:
@@ -44,7 +46,8 @@
 //! heading to 2nd (yaw, rate, acceleration). Its error is the polynomial's remainder: on the
 //! paper's helix (R = 1 m, w = 0.5 rad/s) at most R (w tau)^5 / 5! = 2.6e-4 m of position at
 //! the horizon's end (tau = 1 s), 1.3e-3 m/s of velocity and 5.2e-3 m/s^2 of acceleration;
-//! the first knots, which the applied input depends on most, far less (6e-7 m at 0.2 s). A
+//! the first knots, which the applied input depends on most, far less (8e-8 m at 0.2 s; test
+//! `the_taylor_reference_on_the_helix_within_its_remainder`). A
 //! trajectory with a corner inside the horizon (a minimum-snap waypoint, a step) is not seen
 //! until it is reached.
 //!
@@ -911,6 +914,57 @@ mod tests {
         let n = (y[6] * y[6] + y[9] * y[9]).sqrt();
         let angle = 2.0 * (y[9] / n).atan2(y[6] / n);
         assert!((angle - 2.0 * c.ocp.dt).abs() < 1e-8, "{angle}");
+    }
+
+    /// A step at the rate bound about one axis against the exact rotation: the RK4 error
+    /// (omega dt / 2)^5 / 5! of the half-angle, 2 x 8.1e-6 rad of angle at 10 rad/s, 50 ms.
+    #[test]
+    fn rk4_error_at_the_rate_bound() {
+        let (c, _, _) = case();
+        let mut st = [[0.0; NX]; 4];
+        let x = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+        let y = c.ocp.rk4(&x, &[c.ocp.mass * c.ocp.gravity, 10.0, 0.0, 0.0], &mut st);
+        let n = (y[6] * y[6] + y[7] * y[7]).sqrt();
+        let err = (2.0 * (y[7] / n).atan2(y[6] / n) - 10.0 * c.ocp.dt).abs();
+        println!("RK4 angle error at 10 rad/s over {} s: {err:e} rad", c.ocp.dt);
+        assert!(err < 2e-5, "{err}");
+    }
+
+    /// The Taylor extrapolation of the paper's helix (R 1 m, w 0.5 rad/s, v_z 0.2 m/s) against
+    /// the curve over the horizon, from several times: within the remainder R (w tau)^5 / 5!.
+    #[test]
+    fn the_taylor_reference_on_the_helix_within_its_remainder() {
+        let (mut c, _, _) = case();
+        let (rad, w, vz) = (1.0f64, 0.5f64, 0.2);
+        let at = |t: f64| {
+            let (s, co) = (w * t).sin_cos();
+            let w2 = w * w;
+            Reference {
+                pos: [
+                    [rad * co, rad * s, vz * t],
+                    [-rad * w * s, rad * w * co, vz],
+                    [-rad * w2 * co, -rad * w2 * s, 0.0],
+                    [rad * w2 * w * s, -rad * w2 * w * co, 0.0],
+                    [rad * w2 * w2 * co, rad * w2 * w2 * s, 0.0],
+                ],
+                yaw: [0.0; 5],
+            }
+        };
+        let mut worst_end = 0.0f64;
+        for t0 in [0.0, 1.3, 7.0, 42.0] {
+            c.refs.fill(&c.ocp, &at(t0));
+            for k in 0..=c.ocp.n {
+                let tau = k as f64 * c.ocp.dt;
+                let exact = at(t0 + tau).pos[0];
+                let e = (0..3).map(|i| (c.refs.p[k][i] - exact[i]).powi(2)).sum::<f64>().sqrt();
+                let bound = rad * (w * tau).powi(5) / 120.0;
+                assert!(e <= bound * (1.0 + 1e-6) + 1e-15, "t0 {t0}, tau {tau}: {e} > {bound}");
+                if k == c.ocp.n {
+                    worst_end = worst_end.max(e);
+                }
+            }
+        }
+        println!("Taylor reference on the helix, position error at the horizon's end: {worst_end:e} m");
     }
 
     #[test]
