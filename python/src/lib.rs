@@ -830,7 +830,10 @@ fn fuzzy_paper() -> PyResult<PyFuzzy> {
 fn write_run(py: Python<'_>, scenario: &PyScenario, out: &str) -> PyResult<()> {
     let sc = scenario.inner.clone();
     let r = flying(py, || rotorlab::fly_scenario(&sc))?.map_err(value_error)?;
-    rotorlab_experiment::write_run(std::path::Path::new(out), &sc, &r).map_err(run_error)
+    let out = std::path::Path::new(out);
+    // One writer a folder, as the CLI's (docs/reliability.md).
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(out).map_err(run_error)?;
+    rotorlab_experiment::write_run(out, &sc, &r).map_err(run_error)
 }
 
 /// The vehicle presets (`vehicle.preset`), by name.

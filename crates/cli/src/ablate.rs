@@ -38,6 +38,7 @@ pub fn run(a: AblateArgs) -> Result<ExitCode> {
         cs.extend(tuned::contenders()?);
     }
     let cs = contenders::with_file(cs, a.contenders.as_deref())?;
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
     let t0 = std::time::Instant::now();
     let progress = crate::progress::Progress::new("ablate", ablation::flight_count(&b, &cs) as u64, a.quiet);
     let res = crate::with_threads(a.threads, || ablation::run(&b, &cs, |label| progress.inc(label)))??;

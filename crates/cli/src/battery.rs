@@ -39,6 +39,7 @@ pub fn run(a: BatteryArgs) -> Result<ExitCode> {
         cs.extend(tuned::contenders()?);
     }
     let cs = contenders::with_file(cs, a.contenders.as_deref())?;
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
     let t0 = std::time::Instant::now();
     let progress = crate::progress::Progress::new("battery", battery::run::flight_count(&b, &cs) as u64, a.quiet);
     let rows = crate::with_threads(a.threads, || battery::fly(&b, &cs, |label| progress.inc(label)))??;

@@ -38,6 +38,7 @@ pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
     crate::check_duration(a.duration, 0.001)?;
     let t0 = std::time::Instant::now();
     let contenders = contenders::with_file(contenders::paper_three(), a.contenders.as_deref())?;
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
     let total = robustness::cases().len() * contenders.len();
     let progress = crate::progress::Progress::new("robustness", total as u64, a.quiet);
     let (cases, res) = robustness::run_all(a.duration, &contenders, |r| {
@@ -124,6 +125,8 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
     .map_err(|e| BadInput(format!("{}: {e}", a.spec.display())))?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     let range = sweep::shard_range(spec.flights, shard);
+    // One writer a folder: a second sweep, or a --resume of this one, is refused while it runs.
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
     let bar = crate::progress::Progress::new("sweep", range.len() as u64, a.quiet);
     let opts = sweep::SweepOptions { shard, resume: a.resume, force: a.force, ..Default::default() };
     let t0 = std::time::Instant::now();
@@ -174,6 +177,7 @@ pub struct MergeArgs {
 
 pub fn merge_cmd(a: MergeArgs) -> Result<ExitCode> {
     let (merged, meta) = sweep::merge::merged(&a.inputs)?;
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
     rotorlab_experiment::fs::write_text_durable(
         &a.out.join("sweep.json"),
         &serde_json::to_string_pretty(&meta).unwrap_or_default(),

@@ -29,6 +29,7 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
         let label = dir.file_name().and_then(|n| n.to_str()).unwrap_or(&sc.name).to_string();
         runs.push((label, sc, log));
     }
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
     let first_sc = &runs[0].1;
     let tr = first_sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", a.runs[0].display())))?;
     let duration_s = runs.iter().map(|r| r.1.duration_s).fold(0.0, f64::max);

@@ -99,6 +99,8 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let tuned_n = if fly_tuned { rotorlab_experiment::tuned::flight_count()? } else { 0 };
     let progress = crate::progress::Progress::new("paper", (n + beyond_n + tuned_n) as u64, a.quiet);
     let out = a.out.clone();
+    // One writer a folder (docs/reliability.md), held until the report is written.
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(&out)?;
     // Logs thinned to 10 ms for the comparison figures (the metrics use every sample).
     let logs = std::sync::Mutex::new(std::collections::HashMap::new());
     // The report's interactive data, binned from every sample while the flight is in memory.

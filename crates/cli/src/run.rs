@@ -169,6 +169,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     // keeps them, and written into the run folder's temporary (most of what a run's files cost:
     // 100,001 rows of 30 numbers by default).
     let folder_was_there = out.exists();
+    let lock = rotorlab_experiment::fs::FolderLock::acquire(&out)?;
     let csv = match format {
         rotorlab_experiment::timeseries::LogFormat::Csv => Some(
             rotorlab_experiment::stream_csv(&out, sc.output.every)
@@ -193,6 +194,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         Err(e) => {
             // No temporary (dropped here) and no empty folder left by a flight that did not fly.
             drop(csv);
+            drop(lock);
             if !folder_was_there {
                 let _ = std::fs::remove_dir(&out);
             }

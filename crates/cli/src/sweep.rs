@@ -26,6 +26,7 @@ pub fn run(a: SweepArgs) -> Result<ExitCode> {
         return Err(crate::BadInput(format!("--duration {}: must be a positive number of seconds", a.duration)).into());
     }
     crate::check_duration(a.duration, 0.001)?;
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
     let grid = SweepGrid::default();
     let progress = crate::progress::Progress::new("fbsc-sweep", grid.flights() as u64, a.quiet);
     let pts = fbsc_sweep::run(a.duration, &grid, &|note| progress.inc(note))?;

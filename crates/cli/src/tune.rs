@@ -44,6 +44,7 @@ pub fn run(a: TuneArgs) -> Result<ExitCode> {
     let spec = TuneSpec::from_toml_str(&text, dir, &all).map_err(|e| BadInput(format!("{}: {e}", a.spec.display())))?;
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("tune-{}", spec.contender.label)));
     let fp = tune::run::fingerprint(&text, &spec);
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(&out)?;
     let t0 = std::time::Instant::now();
     let quiet = a.quiet;
     let progress = move |g: &tune::GenerationReport| {

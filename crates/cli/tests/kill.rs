@@ -137,3 +137,48 @@ fn a_sweep_killed_and_resumed_again_and_again_equals_an_uncut_one() {
     let b = std::fs::read_to_string(cut.join("sweep.csv")).unwrap();
     assert!(a == b, "killed {kills} times and resumed: sweep.csv differs from the uncut one");
 }
+
+/// Polls `done` every 20 ms until it holds, at most `ceiling`; panics saying what did not happen.
+fn wait_for(what: &str, ceiling: Duration, done: impl Fn() -> bool) {
+    let t0 = std::time::Instant::now();
+    while !done() {
+        assert!(t0.elapsed() < ceiling, "timed out after {ceiling:?} waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_second_writer_of_a_folder_is_refused_while_the_first_runs_and_admitted_after_a_kill() {
+    let d = tmp("lock");
+    let spec = d.join("spec.toml");
+    // Far more flights than the test waits for: the first sweep is still running when asked.
+    std::fs::write(
+        &spec,
+        "flights = 10000000\nseed = 5\ncontrollers = [\"bsc\"]\n[set]\nduration_s = 2.0\ncontrol_period_s = 0.01\n\"metrics.settle_time_s\" = 1.0\n[[vary]]\nfield = \"vehicle.mass_kg\"\ndist = \"uniform\"\nmin = 0.7\nmax = 0.9\n",
+    )
+    .unwrap();
+    let (s, out) = (spec.to_str().unwrap(), d.join("out"));
+    let o = out.to_str().unwrap();
+    let lock = out.join(".rotorlab.lock");
+    let holder = |pid: u32| {
+        let lock = lock.clone();
+        move || std::fs::read_to_string(&lock).is_ok_and(|t| t.trim() == pid.to_string())
+    };
+    let mut first = rotorlab(&["sweep", s, "-q", "--out", o]).spawn().unwrap();
+    wait_for("the first sweep to hold its folder's lock", Duration::from_secs(120), holder(first.id()));
+    for args in [vec!["sweep", s, "-q", "--out", o], vec!["sweep", s, "--resume", "-q", "--out", o]] {
+        let r = Command::new(env!("CARGO_BIN_EXE_rotorlab")).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(&format!("pid {}", first.id())), "{args:?}: {err}");
+    }
+    assert!(first.try_wait().unwrap().is_none(), "the first sweep ended while the second was refused");
+    let _ = first.kill(); // SIGKILL: the kernel releases its lock
+    let _ = first.wait();
+    // The lock file of the killed sweep is still there; its lock is not.
+    assert!(lock.exists());
+    let mut resumed = rotorlab(&["sweep", s, "--resume", "-q", "--out", o]).spawn().unwrap();
+    wait_for("the resumed sweep to take the lock the killed one held", Duration::from_secs(120), holder(resumed.id()));
+    let _ = resumed.kill();
+    let _ = resumed.wait();
+}

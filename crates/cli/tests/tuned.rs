@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const CONTENDERS: [&str; 5] = ["bsc_sat", "fbsc", "pid", "se3", "stsmc"];
+const CONTENDERS: [&str; 7] = ["bsc_sat", "fbsc", "pid", "se3", "stsmc", "lqr", "indi"];
 
 fn tuned() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/tuned")

@@ -87,6 +87,95 @@ impl Drop for Temporary {
     }
 }
 
+/// The lock file every writer of an output folder holds (docs/reliability.md, "One writer a
+/// folder").
+pub const LOCK_FILE: &str = ".rotorlab.lock";
+
+/// An exclusive advisory lock (`flock`) on an output folder, held for as long as this lives: a
+/// second rotorlab process writing into the same folder (two sweeps into one `--out`, a sweep and
+/// its own `--resume`) is refused instead of interleaving rows. The kernel releases the lock when
+/// the process ends however it ends, so a kill -9 never leaves a stale lock; the lock file itself
+/// (`LOCK_FILE`, holding the writer's pid) is removed when the lock is dropped.
+#[derive(Debug)]
+pub struct FolderLock {
+    path: std::path::PathBuf,
+    _file: std::fs::File,
+}
+
+impl FolderLock {
+    /// Locks `dir` (created if need be) for this process, or refuses naming the holder's pid.
+    pub fn acquire(dir: &Path) -> Result<Self, RunError> {
+        if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
+            return Err(RunError::Input(format!(
+                "`{}` is a file, not a folder: choose another output folder",
+                file.display()
+            )));
+        }
+        std::fs::create_dir_all(dir).map_err(|e| RunError::io(dir, e))?;
+        let path = dir.join(LOCK_FILE);
+        let io = |e| RunError::io(&path, e);
+        // A holder that drops its lock removes the file: a lock taken on a file that is no longer
+        // the one at `path` (removed, then created again by a third writer) is taken again.
+        for _ in 0..100 {
+            let mut file = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .map_err(io)?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    let mut holder = String::new();
+                    let _ = std::io::Read::read_to_string(&mut file, &mut holder);
+                    let holder = holder.trim();
+                    let who = if holder.is_empty() { "another process".to_string() } else { format!("pid {holder}") };
+                    return Err(RunError::Input(format!(
+                        "`{}` is being written by another rotorlab ({who}): wait for it to end, or choose another output folder",
+                        dir.display()
+                    )));
+                }
+                Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+            }
+            if !same_file(&file, &path) {
+                continue;
+            }
+            file.set_len(0).map_err(io)?;
+            std::io::Write::write_all(&mut file, format!("{}\n", std::process::id()).as_bytes()).map_err(io)?;
+            return Ok(Self { path, _file: file });
+        }
+        Err(RunError::Input(format!(
+            "`{}`: its lock file keeps being replaced: another writer is busy there",
+            dir.display()
+        )))
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        // Removed while still held: a writer that opened it before can no longer lock it as the
+        // file at `path` (`same_file`).
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Whether the open `file` is the file now at `path`.
+#[cfg(unix)]
+fn same_file(file: &std::fs::File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// Whether the open `file` is the file now at `path` (without inode numbers: assumed).
+#[cfg(not(unix))]
+fn same_file(_file: &std::fs::File, path: &Path) -> bool {
+    path.exists()
+}
+
 /// A short fingerprint of a text (64-bit FNV-1a, hex): what sweep.json and the tuning
 /// checkpoint compare to refuse rows of another spec.
 pub fn fingerprint(text: &str) -> String {
@@ -126,6 +215,21 @@ fn remove_stale_temporaries(dir: &Path, name: &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_locked_folder_refuses_a_second_writer_naming_the_first_and_frees_on_drop() {
+        let d = std::env::temp_dir().join(format!("rotorlab-lock-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        let first = FolderLock::acquire(&d).unwrap();
+        // flock locks belong to open files: a second open in the same process conflicts too.
+        let e = FolderLock::acquire(&d).unwrap_err().to_string();
+        assert!(e.contains(&format!("pid {}", std::process::id())), "{e}");
+        drop(first);
+        assert!(!d.join(LOCK_FILE).exists());
+        let again = FolderLock::acquire(&d).unwrap();
+        drop(again);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
 
     #[test]
     fn stale_temporaries_of_dead_processes_are_removed_and_live_ones_kept() {

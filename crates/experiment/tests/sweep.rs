@@ -179,6 +179,25 @@ fn resume_and_merge_refuse_rows_of_another_spec_corrupt_rows_and_gaps() {
     sweep::run_sweep(&other, &od, &SweepOptions { shard: Some((2, 3)), ..Default::default() }, &|_, _| {}).unwrap();
     parts.insert(1, od.join("sweep.csv"));
     assert!(sweep::merge(&parts).unwrap_err().to_string().contains("another spec"));
+    // Rows are checked as --resume checks them (issue 39 class 5): the middle shard of this
+    // spec, then a duplicated row, a row beyond the shard, and an unfinished shard are refused.
+    let mid = d.join("shard2");
+    sweep::run_sweep(&s, &mid, &SweepOptions { shard: Some((2, 3)), ..Default::default() }, &|_, _| {}).unwrap();
+    parts[1] = mid.join("sweep.csv");
+    let whole = sweep::merge(&parts).unwrap();
+    assert_eq!(whole.lines().count(), 1 + 2 * 30);
+    let good = std::fs::read_to_string(&parts[1]).unwrap();
+    let rows: Vec<&str> = good.split_inclusive('\n').collect();
+    for (what, text) in [
+        ("a duplicated row", format!("{}{}", good, rows[1])),
+        ("a flight beyond the shard", format!("{}{}", good, rows[1].replacen("10,", "20,", 1))),
+        ("an unfinished shard", rows[..rows.len() - 2].concat()),
+    ] {
+        std::fs::write(&parts[1], &text).unwrap();
+        let e = sweep::merge(&parts).unwrap_err().to_string();
+        assert!(e.contains("shard2"), "{what}: {e}");
+    }
+    std::fs::write(&parts[1], &good).unwrap();
 }
 
 /// Rigid bodies, sampled vehicles (some of them invalid: a negative mass), wind, a rotor loss.

@@ -70,7 +70,7 @@ pub fn merged(inputs: &[PathBuf]) -> Result<(String, SweepMeta), RunError> {
         let mut lines = text.split_inclusive('\n');
         let h = lines.next().unwrap_or("").to_string();
         match &header {
-            None => header = Some(h),
+            None => header = Some(h.clone()),
             Some(h0) if *h0 != h => {
                 return Err(RunError::Input(format!(
                     "{}: a different header from {}",
@@ -80,13 +80,23 @@ pub fn merged(inputs: &[PathBuf]) -> Result<(String, SweepMeta), RunError> {
             }
             _ => {}
         }
+        // Every row checked as `--resume` checks it, against this shard's own sweep.json: its
+        // flights in order, each once, with the controllers in order and an outcome, and all of
+        // them (a shard still running or cut off is not merged).
+        let own = SweepMeta::read(&p.with_file_name("sweep.json"))?;
+        let (len, next) = super::run::completed_prefix(&text, &h, &own)
+            .map_err(|m| RunError::Input(format!("{}: {m}", p.display())))?;
+        if len != text.len() || next != own.end {
+            return Err(RunError::Input(format!(
+                "{}: holds the complete flights [{}, {next}) of its shard [{}, {}){}: resume that shard first",
+                p.display(),
+                own.start,
+                own.start,
+                own.end,
+                if len != text.len() { " and a cut-off or extra row after them" } else { "" }
+            )));
+        }
         for (li, l) in lines.enumerate() {
-            if !l.ends_with('\n') {
-                return Err(RunError::Input(format!(
-                    "{}: the last row is cut off (resume that shard first)",
-                    p.display()
-                )));
-            }
             let k: usize = l
                 .split(',')
                 .next()

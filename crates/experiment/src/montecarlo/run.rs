@@ -102,7 +102,7 @@ pub fn shard_range(flights: usize, shard: Option<(usize, usize)>) -> std::ops::R
 /// The complete flights at the start of an existing sweep.csv, each row checked: the byte
 /// length of that prefix and the next flight. A cut-off last row (a kill mid-write) is not part of
 /// the prefix; any other malformed row is an error naming its line.
-fn completed_prefix(text: &str, header: &str, meta: &SweepMeta) -> Result<(usize, usize), String> {
+pub(crate) fn completed_prefix(text: &str, header: &str, meta: &SweepMeta) -> Result<(usize, usize), String> {
     let mut lines = text.split_inclusive('\n');
     let h = lines.next().unwrap_or("");
     if h.trim_end() != header.trim_end() {
