@@ -66,6 +66,7 @@ fn guard_output(out: &std::path::Path, sc: &Scenario, force: bool) -> Result<()>
 /// `rotorlab plot RUN_DIR`: redraws a written run's figures.
 pub fn plot(dir: &std::path::Path) -> Result<ExitCode> {
     let (sc, log) = rotorlab_experiment::read_run(dir)?;
+    let _lock = rotorlab_experiment::fs::FolderLock::acquire(dir)?;
     let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", dir.join("scenario.toml").display())))?;
     let files = crate::figures::write_flight(
         dir,

@@ -188,6 +188,30 @@ fn plots_of_extreme_values_finish() {
 }
 
 #[test]
+fn run_folders_whose_log_is_endless_or_one_endless_line_are_refused() {
+    // Issue 39 class 3: `compare` and `plot` read /dev/zero until an 8 GB allocation aborted.
+    let d = tmp("reads");
+    let good = d.join("good");
+    let p = scenario_with(&d, "short.toml", |s| {
+        s.replace("duration_s = 100.0", "duration_s = 1.0").replace("settle_time_s = 10.0", "settle_time_s = 0.5")
+    });
+    let (code, err) = run(&["run", &p, "--out", good.to_str().unwrap(), "--no-figures", "-q"]);
+    assert_eq!(code, 0, "{err}");
+    let bad = d.join("bad");
+    std::fs::create_dir_all(&bad).unwrap();
+    std::fs::copy(good.join("scenario.toml"), bad.join("scenario.toml")).unwrap();
+    let ts = bad.join("timeseries.csv");
+    std::os::unix::fs::symlink("/dev/zero", &ts).unwrap();
+    let (g, b, out) = (good.to_str().unwrap(), bad.to_str().unwrap(), d.join("cmp"));
+    expect_2(&["plot", b], "not a regular file");
+    expect_2(&["compare", g, b, "--out", out.to_str().unwrap()], "not a regular file");
+    // A regular file of one 100 MB line: refused at its header, not buffered whole.
+    std::fs::remove_file(&ts).unwrap();
+    std::fs::write(&ts, vec![b'x'; 100 << 20]).unwrap();
+    expect_2(&["plot", b], "no header line within");
+}
+
+#[test]
 fn an_output_path_naming_a_file_is_bad_input() {
     let d = tmp("outfile");
     let f = write(&d, "a-file", "x");

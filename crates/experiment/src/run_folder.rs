@@ -158,10 +158,37 @@ pub fn read_run(dir: &Path) -> Result<(Scenario, FlightLog), RunError> {
     })?;
     let sc = Scenario::from_toml_str(&src).map_err(|e| RunError::Input(format!("{}: {e}", sc_path.display())))?;
     let ts = dir.join("timeseries.csv");
+    let meta = std::fs::metadata(&ts).map_err(|e| RunError::Input(format!("{}: {e}", ts.display())))?;
+    if !meta.is_file() || meta.len() > MAX_TIMESERIES_BYTES {
+        return Err(RunError::Input(format!(
+            "{}: not a regular file of at most {MAX_TIMESERIES_BYTES} bytes (a `rotorlab run` log of the most samples a flight may have is smaller)",
+            ts.display()
+        )));
+    }
     let f = std::fs::File::open(&ts).map_err(|e| RunError::Input(format!("{}: {e}", ts.display())))?;
-    let log = timeseries::read_csv(std::io::BufReader::new(f), &ts.display().to_string(), sc.control_period_s)?;
+    // The header line bounded before the CSV reader buffers it (a file of one endless field).
+    let mut rd = std::io::BufReader::new(std::io::Read::take(f, MAX_TIMESERIES_BYTES));
+    let mut header = Vec::new();
+    std::io::BufRead::read_until(&mut std::io::Read::take(&mut rd, MAX_HEADER_BYTES), b'\n', &mut header)
+        .map_err(|e| RunError::io(&ts, e))?;
+    if !header.ends_with(b"\n") {
+        return Err(RunError::Format {
+            path: ts.display().to_string(),
+            line: 1,
+            what: format!("no header line within {MAX_HEADER_BYTES} bytes: not a rotorlab timeseries.csv"),
+        });
+    }
+    let r = std::io::Read::chain(header.as_slice(), rd);
+    let log = timeseries::read_csv(r, &ts.display().to_string(), sc.control_period_s)?;
     Ok((sc, log))
 }
+
+/// The largest timeseries.csv `read_run` reads, bytes: a log of `rotorlab::scenario::MAX_SAMPLES`
+/// samples of 40 columns is about 3 GB.
+pub const MAX_TIMESERIES_BYTES: u64 = 4 << 30;
+
+/// The longest header line `read_run` reads, bytes (one is about 300).
+pub const MAX_HEADER_BYTES: u64 = 64 << 10;
 
 /// Largest metrics.json `read_outcome` reads, bytes (one is a few kB).
 pub const MAX_METRICS_JSON_BYTES: u64 = 16 << 20;

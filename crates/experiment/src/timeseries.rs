@@ -540,6 +540,13 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
     let nd = log.diagnostic_names.len();
     for (i, rec) in rd.records().enumerate() {
         let line = i + 2;
+        // No flight has more samples: a longer file is not a log rotorlab wrote.
+        if i > rotorlab::scenario::MAX_SAMPLES {
+            return Err(err(
+                line,
+                format!("more than {} samples: not a rotorlab flight log", rotorlab::scenario::MAX_SAMPLES + 1),
+            ));
+        }
         let rec = rec.map_err(|e| err(line, e.to_string()))?;
         let v: Vec<f64> = rec
             .iter()

@@ -198,6 +198,15 @@ fn resume_and_merge_refuse_rows_of_another_spec_corrupt_rows_and_gaps() {
         assert!(e.contains("shard2"), "{what}: {e}");
     }
     std::fs::write(&parts[1], &good).unwrap();
+    // Killed between sweep.json and sweep.csv: --resume starts the rows (another spec is refused).
+    let fresh = d.join("fresh");
+    sweep::run_sweep(&s, &fresh, &SweepOptions { stop_after: Some(0), ..Default::default() }, &|_, _| {}).unwrap();
+    std::fs::remove_file(fresh.join("sweep.csv")).unwrap();
+    let e =
+        sweep::run_sweep(&other, &fresh, &SweepOptions { resume: true, ..Default::default() }, &|_, _| {}).unwrap_err();
+    assert!(e.to_string().contains("another spec"), "{e}");
+    sweep::run_sweep(&s, &fresh, &SweepOptions { resume: true, ..Default::default() }, &|_, _| {}).unwrap();
+    assert_eq!(std::fs::read_to_string(fresh.join("sweep.csv")).unwrap(), std::fs::read_to_string(&csv).unwrap());
 }
 
 /// Rigid bodies, sampled vehicles (some of them invalid: a negative mass), wind, a rotor loss.

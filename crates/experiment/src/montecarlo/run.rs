@@ -183,14 +183,21 @@ pub fn run_sweep(
         controllers: spec.controllers.clone(),
     };
     let mut start = range.start;
-    if opts.resume && path.exists() {
-        let old = SweepMeta::read(&meta_path)?;
-        if old != meta {
+    let same_sweep = |old: &SweepMeta| {
+        if *old != meta {
             return Err(RunError::Input(format!(
                 "{}: these rows were written by another spec, shard or program version (fingerprint {} of flights [{}, {}), this one {} of [{}, {})): resume with that spec, or start anew with --force",
                 path.display(), old.fingerprint, old.start, old.end, meta.fingerprint, meta.start, meta.end
             )));
         }
+        Ok(())
+    };
+    if opts.resume && !path.exists() && meta_path.exists() {
+        // Killed between sweep.json and sweep.csv's header: no rows yet; the same sweep starts them.
+        same_sweep(&SweepMeta::read(&meta_path)?)?;
+        crate::fs::write_text_durable(&path, &header)?;
+    } else if opts.resume && path.exists() {
+        same_sweep(&SweepMeta::read(&meta_path)?)?;
         let text = std::fs::read_to_string(&path).map_err(io)?;
         let (keep, next) =
             completed_prefix(&text, &header, &meta).map_err(|m| RunError::Input(format!("{}: {m}", path.display())))?;
