@@ -76,7 +76,7 @@ impl PyScenario {
         let p = std::path::Path::new(path_or_text);
         let from_file = !path_or_text.contains('\n') && p.is_file();
         let text = if from_file {
-            std::fs::read_to_string(p).map_err(|e| PyIOError::new_err(format!("{}: {e}", p.display())))?
+            rotorlab_experiment::fs::read_input(p).map_err(PyIOError::new_err)?
         } else {
             path_or_text.to_string()
         };
@@ -608,7 +608,7 @@ fn sweep(
 ) -> PyResult<PyObject> {
     use rotorlab_experiment::montecarlo as mc;
     let path = std::path::Path::new(spec);
-    let text = std::fs::read_to_string(path).map_err(|e| PyIOError::new_err(format!("{spec}: {e}")))?;
+    let text = rotorlab_experiment::fs::read_input(path).map_err(PyIOError::new_err)?;
     let s = mc::SweepSpec::from_toml_str(&text, path.parent().unwrap_or(std::path::Path::new(".")))
         .map_err(|e| value_error(format!("{spec}: {e}")))?;
     let dir = std::path::PathBuf::from(out);
@@ -642,7 +642,7 @@ fn sweep(
 fn tune(py: Python<'_>, spec: &str, out: &str, threads: Option<usize>, contenders: Option<&str>) -> PyResult<PyObject> {
     use rotorlab_experiment::tune;
     let path = std::path::Path::new(spec);
-    let text = std::fs::read_to_string(path).map_err(|e| PyIOError::new_err(format!("{spec}: {e}")))?;
+    let text = rotorlab_experiment::fs::read_input(path).map_err(PyIOError::new_err)?;
     let list = with_contenders(rotorlab_experiment::contenders::defaults(), contenders)?;
     let s = tune::TuneSpec::from_toml_str(&text, path.parent().unwrap_or(std::path::Path::new(".")), &list)
         .map_err(|e| value_error(format!("{spec}: {e}")))?;

@@ -51,6 +51,8 @@ def read_csv(path):
         ("rigid_body", {"kind": "lqr"}),
         ("paper", {"kind": "indi"}),
         ("rigid_body", {"kind": "indi", "feedback": "rotor_speeds"}),
+        ("paper", {"kind": "nmpc"}),
+        ("rigid_body", {"kind": "nmpc"}),
     ],
 )
 def test_the_python_flight_equals_the_cli_flight_bit_for_bit(plant, controller, tmp_path):

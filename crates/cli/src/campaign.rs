@@ -114,8 +114,7 @@ fn write_summary(out: &Path, csv_text: &str) -> Result<()> {
 }
 
 pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
-    let text = std::fs::read_to_string(&a.spec)
-        .map_err(|e| BadInput(format!("cannot read sweep spec `{}`: {e}", a.spec.display())))?;
+    let text = rotorlab_experiment::fs::read_input(&a.spec).map_err(|e| BadInput(format!("sweep spec: {e}")))?;
     let dir = a.spec.parent().unwrap_or(Path::new("."));
     let spec = sweep::SweepSpec::with_contenders(
         &text,

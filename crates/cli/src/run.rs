@@ -85,8 +85,7 @@ pub fn load_scenario(path: Option<&PathBuf>) -> Result<Scenario> {
     match path {
         None => Ok(Scenario::paper_default()),
         Some(p) => {
-            let src = std::fs::read_to_string(p)
-                .map_err(|e| BadInput(format!("cannot read scenario `{}`: {e}", p.display())))?;
+            let src = rotorlab_experiment::fs::read_input(p).map_err(|e| BadInput(format!("scenario: {e}")))?;
             let mut sc = Scenario::from_toml_str(&src).map_err(|e| BadInput(format!("{}: {e}", p.display())))?;
             sc.resolve_paths(p.parent().unwrap_or(std::path::Path::new(".")));
             Ok(sc)
@@ -235,6 +234,14 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             r.flight.outcome
         );
         println!("{}", report::metrics_table(&r.metrics));
+        if let Some(o) = &r.optimizer {
+            let t = o.solve_time;
+            println!(
+                "{} solves, {} unconverged ({} failed); iterations median {}, p99 {}, max {}; wall clock per solve median {:.1} us, p99 {:.1} us, max {:.1} us (this machine's; timing.json)",
+                o.solves, o.unconverged, o.failed, o.iterations_median, o.iterations_p99, o.iterations_max,
+                t.median_s * 1e6, t.p99_s * 1e6, t.max_s * 1e6
+            );
+        }
         println!(
             "flown in {:.3} s; wrote {}/{}, metrics.json, scenario.toml",
             wall.as_secs_f64(),

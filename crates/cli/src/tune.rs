@@ -37,8 +37,7 @@ pub struct TuneArgs {
 }
 
 pub fn run(a: TuneArgs) -> Result<ExitCode> {
-    let text = std::fs::read_to_string(&a.spec)
-        .map_err(|e| BadInput(format!("cannot read tuning spec `{}`: {e}", a.spec.display())))?;
+    let text = rotorlab_experiment::fs::read_input(&a.spec).map_err(|e| BadInput(format!("tuning spec: {e}")))?;
     let dir = a.spec.parent().unwrap_or(Path::new("."));
     let all = contenders::with_file(contenders::defaults(), a.contenders.as_deref())?;
     let spec = TuneSpec::from_toml_str(&text, dir, &all).map_err(|e| BadInput(format!("{}: {e}", a.spec.display())))?;

@@ -211,6 +211,37 @@ fn run_folders_whose_log_is_endless_or_one_endless_line_are_refused() {
     expect_2(&["plot", b], "no header line within");
 }
 
+/// Every input file read whole (a scenario, sweep and tuning specs, a contenders file, a CSV
+/// trajectory) is checked before it is read: not a regular file (/dev/zero, a FIFO, a folder) or
+/// larger than its limit is exit 2 naming the file's role, never an allocation of its size.
+#[test]
+fn input_files_that_are_endless_or_huge_are_refused_before_they_are_read() {
+    let d = tmp("input-files");
+    // 17 MiB of comment lines: valid TOML past `fs::MAX_INPUT_BYTES` (16 MiB).
+    let line = format!("# {}\n", "x".repeat(1021));
+    let huge = write(&d, "huge.toml", &line.repeat(17 * 1024));
+    let huge = huge.to_str().unwrap();
+    let zero = "/dev/zero";
+    let folder = d.to_str().unwrap();
+    for input in [huge, zero, folder] {
+        let why = if input == huge { "limit of an input file" } else { "not a regular file" };
+        expect_2(&["run", input, "--no-figures", "--out", d.join("o").to_str().unwrap()], why);
+        expect_2(&["check", input], why);
+        expect_2(&["sweep", input, "--out", d.join("s").to_str().unwrap()], why);
+        expect_2(&["tune", input, "--out", d.join("t").to_str().unwrap()], why);
+        let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/tuned/pid.toml");
+        expect_2(&["tune", spec, "--contenders", input, "--out", d.join("c").to_str().unwrap()], why);
+    }
+    // A CSV trajectory that is /dev/zero: refused naming `trajectory.file`.
+    let sc = scenario_with(&d, "csv.toml", |s| {
+        let s = s.replace("kind = \"helix\"", "kind = \"csv\"\nfile = \"/dev/zero\"");
+        ["radius_m = 1.0\n", "angular_rate_radps = 0.5\n", "climb_rate_mps = 0.2\n"]
+            .iter()
+            .fold(s, |s, l| s.replacen(l, "", 1))
+    });
+    expect_2(&["check", &sc], "trajectory.file");
+}
+
 #[test]
 fn an_output_path_naming_a_file_is_bad_input() {
     let d = tmp("outfile");

@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const CONTENDERS: [&str; 7] = ["bsc_sat", "fbsc", "pid", "se3", "stsmc", "lqr", "indi"];
+const CONTENDERS: [&str; 8] = ["bsc_sat", "fbsc", "pid", "se3", "stsmc", "lqr", "indi", "nmpc"];
 
 fn tuned() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/tuned")

@@ -47,7 +47,7 @@ pub fn paper_three() -> Vec<Contender> {
         .collect()
 }
 
-/// Every built-in contender: the paper's three and the five baselines.
+/// Every built-in contender: the paper's three and the seven baselines.
 pub fn defaults() -> Vec<Contender> {
     let mut v = paper_three();
     v.push(Contender::fixed("pid", ControllerConfig::Pid(PidConfig::default())));
@@ -56,6 +56,7 @@ pub fn defaults() -> Vec<Contender> {
     v.push(Contender::fixed("stsmc", ControllerConfig::SlidingMode(SlidingModeConfig::super_twisting())));
     v.push(Contender::fixed("lqr", ControllerConfig::Lqr(rotorlab::control::lqr::LqrConfig::default())));
     v.push(Contender::fixed("indi", ControllerConfig::Indi(rotorlab::control::IndiConfig::default())));
+    v.push(Contender::fixed("nmpc", ControllerConfig::Nmpc(rotorlab::control::nmpc::NmpcConfig::default())));
     v
 }
 
@@ -144,8 +145,7 @@ pub fn check_label(label: &str) -> Result<(), String> {
 
 /// Reads a contenders file.
 pub fn load(path: &Path) -> Result<Vec<Contender>, RunError> {
-    let src = std::fs::read_to_string(path)
-        .map_err(|e| RunError::Input(format!("cannot read contenders file `{}`: {e}", path.display())))?;
+    let src = crate::fs::read_input(path).map_err(|e| RunError::Input(format!("contenders file: {e}")))?;
     parse(&src).map_err(|e| RunError::Input(format!("{}: {e}", path.display())))
 }
 
@@ -194,7 +194,7 @@ mod tests {
         let d = defaults();
         assert_eq!(
             d.iter().map(|c| c.label.as_str()).collect::<Vec<_>>(),
-            ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc", "lqr", "indi"]
+            ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc", "lqr", "indi", "nmpc"]
         );
         for c in &d {
             c.config(0.001).validate().unwrap();

@@ -3,6 +3,34 @@
 use crate::RunError;
 use std::path::Path;
 
+/// The largest input file rotorlab reads whole (a scenario, a sweep or tuning spec, a contenders
+/// file, a battery, a sweep.json), bytes. Parsed TOML costs about 50x its size in memory, so
+/// this bounds a file's parse to about 0.8 GB; the largest shipped input is a few kB.
+pub const MAX_INPUT_BYTES: u64 = 16 << 20;
+
+/// Reads an input file whole, refused (with the reason, to be prefixed by the caller's key or
+/// flag) when it is not a regular file (a FIFO, /dev/zero, a folder) or is larger than
+/// `MAX_INPUT_BYTES`: checked before reading, and the read itself stops there (a file that
+/// grows while it is read).
+pub fn read_input(path: &Path) -> Result<String, String> {
+    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    if !meta.is_file() {
+        return Err(format!("`{}` is not a regular file", path.display()));
+    }
+    let too_big = || format!("`{}` is larger than the {MAX_INPUT_BYTES}-byte limit of an input file", path.display());
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(too_big());
+    }
+    let f = std::fs::File::open(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut std::io::Read::take(f, MAX_INPUT_BYTES + 1), &mut text)
+        .map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    if text.len() as u64 > MAX_INPUT_BYTES {
+        return Err(too_big());
+    }
+    Ok(text)
+}
+
 /// Writes `path` through a temporary file in the same folder, then renamed over it: a killed
 /// process leaves the old file or the new one, never half of one (the kernel keeps what was
 /// written). Not synced to the disk: after a power loss a file written in the last seconds may

@@ -839,7 +839,11 @@ pub fn tuned_md_csv(t: &crate::tuned::TunedSection) -> (String, String) {
     let _ = writeln!(s, "\n## (f) Tuned on equal budget, judged on the test battery\n");
     let _ = writeln!(
         s,
-        "BSC-sat, FBSC, PID, SE(3) and STSMC each tuned by CMA-ES (IPOP) on the same budget: {} evaluations of the same 6 flights of the training battery ({}: the paper's vehicle on the paper's helix and circle), 8 parameters each, cost IAE x+y+z + 0.001 TV/s per flight, a divergence 100 x (2 - t/T). Each is flown below, tuned (`-tuned`) beside its default, with BSC and SMC (not tuned) at their defaults, on the test battery, whose trajectories, starts, disturbances and vehicles the training never had (docs/battery.md). The tuned controllers are `examples/tuned/contenders.toml`; `examples/tuned/regenerate.sh` regenerates them bit for bit (docs/tuning.md); `rotorlab battery` flies every contender on the same battery.\n",
+        "{} each tuned by CMA-ES (IPOP) on the same budget: {} evaluations of the same 6 flights of the training battery ({}: the paper's vehicle on the paper's helix and circle), 8 parameters each, cost IAE x+y+z + 0.001 TV/s per flight, a divergence 100 x (2 - t/T). Each is flown below, tuned (`-tuned`) beside its default, with BSC and SMC (not tuned) at their defaults, on the test battery, whose trajectories, starts, disturbances and vehicles the training never had (docs/battery.md). The tuned controllers are `examples/tuned/contenders.toml`; `examples/tuned/regenerate.sh` regenerates them bit for bit (docs/tuning.md); `rotorlab battery` flies every contender on the same battery.\n",
+        {
+            let (last, rest) = crate::tuned::TUNED.split_last().expect("tuned contenders");
+            format!("{} and {last}", rest.join(", "))
+        },
         crate::tuned::BUDGET,
         t.train_id
     );

@@ -4,6 +4,7 @@
 use crate::fs::{write_atomic, write_text};
 use crate::timeseries::{self, CsvStream, LogFormat};
 use crate::RunError;
+use rotorlab::control::optimizer::{OptimizerReport, TimeQuantiles};
 use rotorlab::metrics::Metrics;
 use rotorlab::sim::{FlightLog, Outcome, Sample, SolverStats};
 use rotorlab::{RunResult, Scenario};
@@ -32,6 +33,23 @@ pub struct RunSummary<'a> {
     pub solver: SolverStats,
     /// The flight's metrics.
     pub metrics: &'a Metrics,
+    /// What the controller's online optimiser did (NMPC): solves, unconverged solves,
+    /// iterations. Its wall-clock solve times are in timing.json (the machine's, not this file's
+    /// bit-for-bit rerun).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimizer: Option<&'a OptimizerReport>,
+}
+
+/// What timing.json holds: the wall-clock solve times of a controller that optimises online,
+/// measured on the machine that flew (they differ from run to run; nothing else does).
+#[derive(Debug, Serialize)]
+pub struct RunTiming<'a> {
+    /// The controller's label.
+    pub controller: &'a str,
+    /// Solves timed.
+    pub solves: u64,
+    /// Wall-clock time per solve: median, 99th percentile, largest, s.
+    pub solve_time: TimeQuantiles,
 }
 
 /// Writes timeseries.csv, metrics.json and scenario.toml into `dir`.
@@ -143,10 +161,25 @@ fn write_beside_log(dir: &Path, sc: &Scenario, r: &RunResult, format: LogFormat)
         timeseries_every: every,
         solver: r.flight.solver,
         metrics: &r.metrics,
+        optimizer: r.optimizer.as_ref(),
     };
     let json = serde_json::to_string_pretty(&summary)
         .map_err(|e| RunError::io(&dir.join("metrics.json"), std::io::Error::other(e)))?;
     write_text(&dir.join("metrics.json"), &json)?;
+    let timing_path = dir.join("timing.json");
+    match &r.optimizer {
+        Some(o) => {
+            let t = RunTiming { controller: &r.flight.log.controller, solves: o.solves, solve_time: o.solve_time };
+            let json =
+                serde_json::to_string_pretty(&t).map_err(|e| RunError::io(&timing_path, std::io::Error::other(e)))?;
+            write_text(&timing_path, &json)?;
+        }
+        // One from an earlier run in this folder would no longer match.
+        None if timing_path.exists() => {
+            std::fs::remove_file(&timing_path).map_err(|e| RunError::io(&timing_path, e))?
+        }
+        None => {}
+    }
     write_text(&dir.join("scenario.toml"), &sc.to_toml_string())
 }
 

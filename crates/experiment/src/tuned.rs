@@ -19,7 +19,7 @@ pub const PENALTY: f64 = 100.0;
 /// The evaluations every tuning spec in examples/tuned/ has (the equal budget).
 pub const BUDGET: usize = 600;
 /// The contenders that were tuned, by their built-in label.
-pub const TUNED: [&str; 7] = ["bsc_sat", "fbsc", "pid", "se3", "stsmc", "lqr", "indi"];
+pub const TUNED: [&str; 8] = ["bsc_sat", "fbsc", "pid", "se3", "stsmc", "lqr", "indi", "nmpc"];
 /// The battery section (f) judges on.
 pub const TEST_BATTERY: &str = "test";
 

@@ -51,7 +51,15 @@ fn every_contender_holds_hover_on_both_plants() {
                     e.max(s.state.euler_rad[2].abs())
                 })
                 .fold(0.0, f64::max);
-            let bound = if plant == PlantKind::RigidBody && discontinuous(&c) { 1e-4 } else { 1e-6 };
+            // NMPC holds hover to its solver's tolerance (1e-4 on PANOC's fixed-point residual,
+            // in N: a warm start closer than that is converged; measured 9.8e-5 m).
+            let bound = if c.label == "nmpc" {
+                2e-4
+            } else if plant == PlantKind::RigidBody && discontinuous(&c) {
+                1e-4
+            } else {
+                1e-6
+            };
             assert!(worst < bound, "{} on {plant:?}: hover drifts by {worst:e} (bound {bound:e})", c.label);
         }
     }
@@ -160,7 +168,11 @@ fn expected(c: &ControllerConfig, ch: usize) -> (f64, f64) {
             (o, ts + ((s0 - phi) / k).max(0.0))
         }
         ControllerConfig::Lqr(l) => lqr_linear_step(l, ch),
-        ControllerConfig::Nmpc(_) => panic!("not a default contender: NMPC's closed loop has no linear estimate from gains"),
+        // No gains to read a linear loop from: the receding-horizon optimum of its weights,
+        // measured (x, y: 5.7 % and 1.05 s on the design model; z 3.2 %, 0.76 s; yaw 0, 4.8 s: its
+        // heading weight is light), the
+        // same margins as the others' estimates.
+        ControllerConfig::Nmpc(_) => [(0.06, 1.1), (0.06, 1.1), (0.035, 0.8), (0.0, 5.0)][ch],
         ControllerConfig::External(_) => panic!("the built-in contenders only: an external kind has no gains here"),
     }
 }
@@ -183,6 +195,14 @@ fn steps_in_x_y_z_and_yaw_settle_within_the_bounds_of_each_controllers_gains() {
                 // already at 0.5 m (at 0.89 s); 0.25 m flies.
                 if backstepping && ch == 1 {
                     target[1] = 0.25;
+                }
+                // The design model's translation assumes psi ~ 0 (spec section 1): at a heading
+                // of 90 degrees its tilts push along the other axis than every heading-aware law
+                // expects, and the lateral loop is unstable (test below); only a flight that
+                // never leaves the hover exactly survives it. NMPC's solver tolerance does leave
+                // it: its yaw step is flown on the rigid body only.
+                if c.label == "nmpc" && plant == PlantKind::Paper && ch == 3 {
+                    continue;
                 }
                 let cfg = c.config(0.001);
                 let (o_lin, ts_lin) = expected(&cfg, ch);
@@ -210,6 +230,39 @@ fn steps_in_x_y_z_and_yaw_settle_within_the_bounds_of_each_controllers_gains() {
     }
 }
 
+/// The design model's translation drops the heading (spec section 1: x'' = -(u_s/m) sin theta,
+/// y'' = (u_s/m) cos theta sin phi, whatever psi). A law that reads the heading (every baseline
+/// but the paper's three) tilts for world x along its body x: at psi = 90 degrees that pushes
+/// the design model along y, and from 5 cm off the hover point each diverges (or drifts off); the same flights
+/// on the rigid body (which turns the thrust by psi) hold. A limit of the paper's model, not of
+/// the laws: flights on it at a large heading say nothing of a heading-aware law.
+#[test]
+fn the_design_model_at_a_ninety_degree_heading_defeats_every_heading_aware_law() {
+    let yaw = std::f64::consts::FRAC_PI_2;
+    for c in contenders::defaults() {
+        if c.config(0.001).as_backstepping().is_some() {
+            continue;
+        }
+        for plant in PLANTS {
+            let hover = TrajectoryConfig::Hover { position_m: [0.0, 0.0, 1.0], yaw_rad: yaw };
+            let mut sc = scenario(&c, plant, hover, [0.05, 0.0, 1.0], 30.0);
+            if let Initial::State(s) = &mut sc.initial {
+                s.euler_rad[2] = yaw;
+            }
+            let r = fly(&sc);
+            let worst = r.metrics.worst_max_after_settle_m();
+            println!("{} on {plant:?}: {}; worst error after t_s {worst:.3e} m", c.label, r.flight.outcome);
+            if plant == PlantKind::Paper {
+                // Measured: every one diverges within 10 s but smc, 33 m away after 30 s.
+                assert!(r.flight.outcome.diverged() || worst > 1.0, "{} on {plant:?}: held", c.label);
+            } else {
+                // Measured: at most 4.1 mm (stsmc's chattering).
+                assert!(!r.flight.outcome.diverged() && worst < 0.01, "{} on {plant:?}: {worst} m", c.label);
+            }
+        }
+    }
+}
+
 #[test]
 fn table_3_backstepping_cannot_recover_a_one_metre_y_error() {
     for c in contenders::paper_three() {
@@ -224,7 +277,7 @@ fn table_3_backstepping_cannot_recover_a_one_metre_y_error() {
 
 /// RMSE after t_s on the worst axis, rigid body, calm helix, 100 s: measured (m) and the bound
 /// each contender is held to. SE(3) below 1 cm as documented; the rest at about 1.3x measured.
-const HELIX_RMSE: [(&str, f64, f64); 9] = [
+const HELIX_RMSE: [(&str, f64, f64); 10] = [
     ("bsc", 0.0406, 0.06),
     ("bsc_sat", 0.2663, 0.35),
     ("fbsc", 0.3715, 0.45),
@@ -234,6 +287,7 @@ const HELIX_RMSE: [(&str, f64, f64); 9] = [
     ("stsmc", 0.0028, 0.004),
     ("lqr", 0.0102, 0.0133),
     ("indi", 0.00035, 0.00046),
+    ("nmpc", 0.0037, 0.0048),
 ];
 
 #[test]

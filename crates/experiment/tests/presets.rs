@@ -57,7 +57,19 @@ fn every_contender_holds_every_preset_in_hover_on_both_plants() {
                 // The sgn laws chatter at the rigid body's rounding-level hover residual
                 // (tests/controllers.rs): measured at most 1.1e-4 m (BSC on the Agilicious).
                 let chatters = plant == "rigid_body" && matches!(c.label.as_str(), "bsc" | "stsmc");
-                let bound = if chatters { 5e-4 } else { 1e-6 };
+                // NMPC holds hover to its solver's tolerance (tests/controllers.rs): measured
+                // 7.3e-5 m (Agilicious) to 1.34e-4 m (the Crazyflie, whose weight makes the
+                // 1e-4 N tolerance 3.4e-4 of it).
+                let bound = if c.label == "nmpc" {
+                    2e-4
+                } else if chatters {
+                    5e-4
+                } else {
+                    1e-6
+                };
+                if c.label == "nmpc" {
+                    println!("{} {plant} nmpc: hover within {worst:.2e} m", p.name());
+                }
                 assert!(worst < bound, "{} {plant} {}: drifts {worst:e} m", p.name(), c.label);
             }
         }
@@ -70,17 +82,17 @@ fn every_contender_holds_every_preset_in_hover_on_both_plants() {
 /// Crazyflie's 72 ms motors the backstepping laws tilt past the bound within 0.8 s.
 #[test]
 fn offset_start_recovery_table() {
-    let expected: [(Preset, [bool; 9]); 5] = [
-        //                    bsc    bsc_sat fbsc   pid   se3   smc   stsmc lqr   indi
-        (Preset::Paper, [true, true, true, true, true, true, true, true, true]),
-        (Preset::PaperPhysical, [true, true, true, true, true, true, true, true, true]),
-        (Preset::Crazyflie, [false, false, false, true, true, true, true, true, true]),
-        (Preset::Hummingbird, [true, true, true, true, true, true, true, true, true]),
-        (Preset::Agilicious, [true, false, true, true, true, true, true, true, true]),
+    let expected: [(Preset, [bool; 10]); 5] = [
+        //                    bsc    bsc_sat fbsc   pid   se3   smc   stsmc lqr   indi  nmpc
+        (Preset::Paper, [true, true, true, true, true, true, true, true, true, true]),
+        (Preset::PaperPhysical, [true, true, true, true, true, true, true, true, true, true]),
+        (Preset::Crazyflie, [false, false, false, true, true, true, true, true, true, true]),
+        (Preset::Hummingbird, [true, true, true, true, true, true, true, true, true, true]),
+        (Preset::Agilicious, [true, false, true, true, true, true, true, true, true, true]),
     ];
     let list = contenders::defaults();
     let labels: Vec<&str> = list.iter().map(|c| c.label.as_str()).collect();
-    assert_eq!(labels, ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc", "lqr", "indi"]);
+    assert_eq!(labels, ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc", "lqr", "indi", "nmpc"]);
     for (p, flies) in expected {
         assert_eq!(flies.len(), list.len(), "one expectation per contender");
         for (c, want) in list.iter().zip(flies) {
@@ -125,12 +137,12 @@ fn an_unknown_preset_names_the_key_and_the_choices() {
 /// heading they fly both.
 #[test]
 fn waypoint_missions_under_every_contender() {
-    let expected: [(&str, [bool; 9]); 4] = [
-        //                bsc    bsc_sat fbsc   pid   se3   smc   stsmc lqr   indi
-        ("crazyflie", [false, false, false, true, true, true, true, true, true]),
-        ("hummingbird", [true, true, true, true, true, true, true, true, true]),
-        ("agilicious", [false, false, false, true, true, true, true, true, true]),
-        ("paper_physical", [true, true, true, true, true, true, true, true, true]),
+    let expected: [(&str, [bool; 10]); 4] = [
+        //                bsc    bsc_sat fbsc   pid   se3   smc   stsmc lqr   indi  nmpc
+        ("crazyflie", [false, false, false, true, true, true, true, true, true, true]),
+        ("hummingbird", [true, true, true, true, true, true, true, true, true, true]),
+        ("agilicious", [false, false, false, true, true, true, true, true, true, true]),
+        ("paper_physical", [true, true, true, true, true, true, true, true, true, true]),
     ];
     for (f, flies) in expected {
         let path = format!("{}/../../examples/vehicles/{f}_waypoints.toml", env!("CARGO_MANIFEST_DIR"));

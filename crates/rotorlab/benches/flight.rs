@@ -78,8 +78,10 @@ fn recorded() -> Vec<(f64, VehicleState, Reference)> {
 fn controller_update_1000(b: divan::Bencher, name: &str) {
     let sc = Scenario::paper_default();
     let data = recorded();
-    let mut c = contender(name).build(sc.vehicle).unwrap();
-    b.bench_local(|| {
+    // A new controller for each pass (built outside the timing): a pass is the first second of
+    // a flight, so a controller that acts on its own clock (NMPC's solves every 20 ms) does
+    // what it does in flight, not what it does when t runs backwards.
+    b.with_inputs(|| contender(name).build(sc.vehicle).unwrap()).bench_local_values(|mut c| {
         let mut acc = 0.0;
         for (t, s, r) in &data {
             acc += c.update(*t, 1e-3, s, r).thrust_n;

@@ -1,6 +1,7 @@
 //! A scenario built and flown: the plant and controller it names, the loop, the metrics. The one
 //! entry point the experiment crate, the CLI and the bindings fly through.
 
+use crate::control::optimizer::OptimizerReport;
 use crate::control::Controller;
 use crate::error::{FieldError, Within};
 use crate::metrics::{Metrics, MetricsAccumulator, MetricsConfig};
@@ -45,6 +46,8 @@ pub struct RunResult {
     pub metrics: Metrics,
     /// Warnings of the trajectory's build (a CSV file's derivatives, a limit not met).
     pub warnings: Vec<String>,
+    /// What the controller's online optimiser did (NMPC), where it has one.
+    pub optimizer: Option<OptimizerReport>,
 }
 
 /// What the flight log keeps. The metrics are folded in from every control sample while the
@@ -161,7 +164,8 @@ fn fly_kept(
     };
     let metrics = acc.finish();
     let flight = Flight { log, outcome: flown.outcome, solver: flown.solver, samples: flown.samples };
-    Ok(RunResult { flight, metrics, warnings: trajectory.warnings.clone() })
+    let optimizer = controller.optimizer_report();
+    Ok(RunResult { flight, metrics, warnings: trajectory.warnings.clone(), optimizer })
 }
 
 /// Flies validated scenarios on one built trajectory: result i is `fly_on_logging(&scs[i],
@@ -359,10 +363,11 @@ fn fly_group_of<P: LanePlant>(
             sim::fly_lanes_live(&mut plants, &mut controllers, trajectory, disturbances, &cfg, &mut recorders, live)
         }
     };
-    let results = logs.into_iter().zip(accs).zip(flown).take(live).map(|((log, acc), f)| {
+    let results = logs.into_iter().zip(accs).zip(flown).zip(&controllers).take(live).map(|(((log, acc), f), c)| {
         let f = f.expect("a live lane has flown");
         let flight = Flight { log, outcome: f.outcome, solver: f.solver, samples: f.samples };
-        Ok(RunResult { flight, metrics: acc.finish(), warnings: trajectory.warnings.clone() })
+        let optimizer = c.optimizer_report();
+        Ok(RunResult { flight, metrics: acc.finish(), warnings: trajectory.warnings.clone(), optimizer })
     });
     Some(results.collect())
 }

@@ -3,7 +3,7 @@
 //! and its solve time (printed only), and its solutions against CasADi + IPOPT on the same
 //! discretised problem (tools/crosscheck/nmpc_casadi.py).
 
-use rotorlab::control::nmpc::{Nmpc, NmpcConfig, NU};
+use rotorlab::control::nmpc::{Nmpc, NmpcConfig, NmpcSolver, NU};
 use rotorlab::control::{Controller, ControllerConfig};
 use rotorlab::run::RunResult;
 use rotorlab::scenario::{Initial, InitialState, PlantKind};
@@ -283,4 +283,38 @@ fn the_solutions_are_casadi_ipopts() {
     println!(
         "against IPOPT, worst: cost of its inputs {worst_cost:.1e} relative; tight sequence {worst_tight:.1e} of the range; converged first input {worst_first:.1e} of the range; {budget_stopped} of 4 cold starts stop on the default budget"
     );
+}
+
+/// The alternative solver on the same flight (`solver = "rti"`: one Gauss-Newton QP a solve,
+/// clarabel): its tracking beside PANOC's, and both solvers' work and wall-clock times, printed
+/// (times never asserted: the machine's). Measured: docs/controllers.md.
+#[test]
+fn the_real_time_iteration_flies_the_helix_as_panoc_does() {
+    let mut rmse = Vec::new();
+    for solver in [NmpcSolver::Panoc, NmpcSolver::Rti] {
+        let mut sc = Scenario::paper_default();
+        sc.plant.model = PlantKind::RigidBody;
+        sc.controller = ControllerConfig::Nmpc(NmpcConfig { solver, ..NmpcConfig::default() });
+        let r = fly_scenario(&sc).unwrap();
+        assert!(!r.flight.outcome.diverged(), "{solver:?}: {}", r.flight.outcome);
+        thrust_within_bounds(&r, &sc.vehicle);
+        let o = r.optimizer.expect("NMPC reports its solves");
+        let e = r.metrics.worst_rmse_after_settle_m();
+        println!(
+            "{solver:?}: RMSE after t_s {e:.4e} m; {} solves, {} unconverged; iterations median {}, p99 {}, max {}; wall clock per solve median {:.1} us, p99 {:.1} us, max {:.1} us",
+            o.solves,
+            o.unconverged,
+            o.iterations_median,
+            o.iterations_p99,
+            o.iterations_max,
+            o.solve_time.median_s * 1e6,
+            o.solve_time.p99_s * 1e6,
+            o.solve_time.max_s * 1e6
+        );
+        assert_eq!(o.solves, 5001, "{solver:?}: a solve every 20 ms of 100 s");
+        rmse.push(e);
+    }
+    // The RTI takes one Gauss-Newton step per solve where PANOC converges: within 20 % of
+    // PANOC's RMSE on this smooth path (measured: docs/controllers.md).
+    assert!(rmse[1] < 1.2 * rmse[0], "RTI {} m vs PANOC {} m", rmse[1], rmse[0]);
 }

@@ -70,6 +70,11 @@ fn variants() -> Vec<Scenario> {
             actuator_time_constant_s: Some(0.02),
             ..Default::default()
         }),
+        ControllerConfig::Nmpc(rotorlab::control::nmpc::NmpcConfig {
+            name: Some("x".into()),
+            nominal: Some(base.vehicle),
+            ..Default::default()
+        }),
         ControllerConfig::External(rotorlab::control::ExternalConfig {
             controller: "x".into(),
             name: Some("x".into()),

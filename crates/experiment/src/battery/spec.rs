@@ -13,7 +13,7 @@ use std::path::Path;
 /// The most flights a battery may expand to (each contender flies all of them).
 pub const MAX_FLIGHTS: usize = 10_000;
 /// The largest file a battery may name (a recorded path), bytes.
-pub const MAX_FILE_BYTES: u64 = 64 << 20;
+pub const MAX_FILE_BYTES: u64 = crate::fs::MAX_INPUT_BYTES;
 
 /// The four axes a condition is labelled on, in this order in every table.
 pub const AXES: [&str; 4] = ["trajectory", "start", "disturbance", "vehicle"];
@@ -254,12 +254,5 @@ impl Battery {
 
 /// A file read whole, refused past `MAX_FILE_BYTES` or when it is not a regular file.
 fn read_bounded(path: &Path) -> Result<String, String> {
-    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
-    if !meta.is_file() {
-        return Err(format!("`{}` is not a regular file", path.display()));
-    }
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(format!("`{}` is {} bytes, over the {MAX_FILE_BYTES}-byte limit", path.display(), meta.len()));
-    }
-    std::fs::read_to_string(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))
+    crate::fs::read_input(path)
 }

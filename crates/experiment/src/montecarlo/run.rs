@@ -79,9 +79,8 @@ pub struct SweepMeta {
 impl SweepMeta {
     /// Reads and parses a sweep.json.
     pub fn read(path: &Path) -> Result<SweepMeta, RunError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            RunError::Input(format!("{}: {e} (a sweep folder holds sweep.csv and sweep.json)", path.display()))
-        })?;
+        let text = crate::fs::read_input(path)
+            .map_err(|e| RunError::Input(format!("{e} (a sweep folder holds sweep.csv and sweep.json)")))?;
         serde_json::from_str(&text)
             .map_err(|e| RunError::Input(format!("{}: not a rotorlab sweep.json ({e})", path.display())))
     }

@@ -143,8 +143,7 @@ impl SweepSpec {
             None => Scenario::paper_default(),
             Some(b) => {
                 let p = dir.join(b);
-                let text = std::fs::read_to_string(&p)
-                    .map_err(|e| spec_err("base", format!("cannot read `{}`: {e}", p.display())))?;
+                let text = crate::fs::read_input(&p).map_err(|e| spec_err("base", e))?;
                 Scenario::from_toml_str(&text).map_err(|e| spec_err("base", format!("{}: {e}", p.display())))?
             }
         };

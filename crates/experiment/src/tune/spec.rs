@@ -178,9 +178,7 @@ fn flights(raw: &RawFlights, key: &str, dir: &Path) -> Result<Vec<Scenario>, Fie
             Scenario::paper_default()
         } else {
             let p = dir.join(f);
-            let text = std::fs::read_to_string(&p).map_err(|e| {
-                FieldError::new(format!("{key}.scenarios[{i}]"), format!("cannot read `{}`: {e}", p.display()))
-            })?;
+            let text = crate::fs::read_input(&p).map_err(|e| FieldError::new(format!("{key}.scenarios[{i}]"), e))?;
             Scenario::from_toml_str(&text)
                 .map_err(|e| FieldError::new(format!("{key}.scenarios[{i}]"), format!("{}: {e}", p.display())))?
         };
@@ -195,8 +193,7 @@ fn flights(raw: &RawFlights, key: &str, dir: &Path) -> Result<Vec<Scenario>, Fie
         let key = format!("{key}.sweeps[{si}]");
         let key = key.as_str();
         let p = dir.join(s);
-        let text = std::fs::read_to_string(&p)
-            .map_err(|e| FieldError::new(key, format!("cannot read `{}`: {e}", p.display())))?;
+        let text = crate::fs::read_input(&p).map_err(|e| FieldError::new(key, e))?;
         let spec = SweepSpec::from_toml_str(&text, p.parent().unwrap_or(Path::new(".")))
             .map_err(|e| FieldError::new(key, format!("{}: {e}", p.display())))?;
         for k in 0..spec.flights {

@@ -16,6 +16,7 @@ pub mod indi;
 pub mod jet;
 pub mod lqr;
 pub mod nmpc;
+pub mod optimizer;
 pub mod pid;
 pub mod se3;
 pub mod sliding_mode;
@@ -77,6 +78,10 @@ pub trait Controller: Send {
     }
     /// This sample's telemetry, given just before `update` where `reads_telemetry`.
     fn telemetry(&mut self, _telemetry: &Telemetry) {}
+    /// What an online optimiser did over the flight so far (NMPC); `None` for a control law.
+    fn optimizer_report(&self) -> Option<optimizer::OptimizerReport> {
+        None
+    }
     /// This controller as backstepping, where it is: the one law that `update_lanes` computes
     /// for several controllers at once.
     fn as_backstepping_mut(&mut self) -> Option<&mut Backstepping> {

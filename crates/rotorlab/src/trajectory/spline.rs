@@ -77,13 +77,38 @@ impl CsvConfig {
         let data = match &self.data {
             Some(text) => parse(text).map_err(|e| FieldError::new("data", e.to_string()))?,
             None => {
-                let text = std::fs::read_to_string(&self.file)
-                    .map_err(|e| FieldError::new("file", format!("cannot read `{}`: {e}", self.file)))?;
+                let text = read_csv_file(&self.file)?;
                 parse(&text).map_err(|e| FieldError::new("file", format!("`{}`: {e}", self.file)))?
             }
         };
         SplinePath::fit(&data, self.knot_spacing_s, self.smoothing, duration_s)
     }
+}
+
+/// The largest trajectory CSV read, bytes: about 10 million rows of seven columns, beyond the
+/// knots a spline may have (`MAX_KNOT_INTERVALS`) at any sensible sampling.
+pub const MAX_CSV_BYTES: u64 = 512 << 20;
+
+/// A trajectory file read whole: refused, naming `file`, when it is not a regular file or is
+/// larger than `MAX_CSV_BYTES` (checked before reading; the read stops there too).
+fn read_csv_file(path: &str) -> Result<String, FieldError> {
+    let bad = |m: String| FieldError::new("file", m);
+    let meta = std::fs::metadata(path).map_err(|e| bad(format!("cannot read `{path}`: {e}")))?;
+    if !meta.is_file() {
+        return Err(bad(format!("`{path}` is not a regular file")));
+    }
+    let too_big = || bad(format!("`{path}` is larger than the {MAX_CSV_BYTES}-byte limit of a trajectory file"));
+    if meta.len() > MAX_CSV_BYTES {
+        return Err(too_big());
+    }
+    let f = std::fs::File::open(path).map_err(|e| bad(format!("cannot read `{path}`: {e}")))?;
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut std::io::Read::take(f, MAX_CSV_BYTES + 1), &mut text)
+        .map_err(|e| bad(format!("cannot read `{path}`: {e}")))?;
+    if text.len() as u64 > MAX_CSV_BYTES {
+        return Err(too_big());
+    }
+    Ok(text)
 }
 
 /// Columns of a trajectory file.

@@ -73,7 +73,10 @@
 // Indexed loops over the model's few coordinates read as the equations they are.
 #![allow(clippy::needless_range_loop)]
 
+mod rti;
+
 use super::geometry::{attitude_from_thrust_sc, command_from_wrench, flatness_rates};
+use super::optimizer::{OptimizerReport, SolveTimes, TimeQuantiles};
 use super::Controller;
 use crate::error::{positive, positive_each, FieldError, Within};
 use crate::state::{Command, VehicleState};
@@ -91,6 +94,18 @@ use std::cell::RefCell;
 pub const NX: usize = 10;
 /// Inputs of the prediction model: T, omega_x, omega_y, omega_z.
 pub const NU: usize = 4;
+
+/// How each solve is made (`controller.solver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NmpcSolver {
+    /// PANOC (OpEn), iterated to `tolerance` within `max_iterations` (module doc).
+    #[default]
+    Panoc,
+    /// One Gauss-Newton QP per solve, solved by clarabel within `max_iterations` interior-point
+    /// iterations (`rti.rs`): the real-time iteration.
+    Rti,
+}
 
 /// `[controller] kind = "nmpc"`.
 ///
@@ -150,6 +165,8 @@ pub struct NmpcConfig {
     pub max_iterations: usize,
     /// L-BFGS memory of PANOC.
     pub lbfgs_memory: usize,
+    /// The solver: PANOC (default) or a Gauss-Newton real-time iteration on clarabel (`rti`).
+    pub solver: NmpcSolver,
     /// The controller's own model of the vehicle; absent: the plant's `[vehicle]`.
     pub nominal: Option<VehicleParams>,
 }
@@ -174,6 +191,7 @@ impl Default for NmpcConfig {
             tolerance: 1e-4,
             max_iterations: 100,
             lbfgs_memory: 20,
+            solver: NmpcSolver::Panoc,
             nominal: None,
         }
     }
@@ -261,6 +279,8 @@ impl NmpcConfig {
             held: [nominal.weight_n(), 0.0, 0.0, 0.0],
             last: LastSolve::default(),
             stats: NmpcStats { iteration_counts: vec![0; self.max_iterations + 1], ..NmpcStats::default() },
+            times: SolveTimes::default(),
+            rti: (self.solver == NmpcSolver::Rti).then(|| rti::RtiWork::new(n)),
         })
     }
 }
@@ -643,6 +663,10 @@ pub struct Nmpc {
     held: [f64; 4],
     last: LastSolve,
     stats: NmpcStats,
+    /// Wall-clock time of each solve (the machine's; never read by the law).
+    times: SolveTimes,
+    /// The RTI's memory, where `solver = "rti"`.
+    rti: Option<rti::RtiWork>,
 }
 
 const DIAGNOSTICS: [&str; 8] = [
@@ -722,7 +746,35 @@ impl Nmpc {
 
     /// PANOC from the warm start in `self.u`, along `self.refs`, from `x0`.
     fn solve(&mut self, x0: &[f64; NX]) {
-        let Nmpc { ocp, cache, scratch, refs, lower, upper, u, cfg, stats, last, .. } = self;
+        if let Some(work) = &mut self.rti {
+            let started = std::time::Instant::now();
+            let st = rti::step(
+                &self.ocp,
+                x0,
+                &self.refs,
+                &mut self.u,
+                &mut self.scratch.borrow_mut(),
+                work,
+                self.cfg.max_iterations,
+            );
+            self.times.record(started.elapsed().as_secs_f64());
+            let stats = &mut self.stats;
+            stats.solves += 1;
+            stats.iteration_counts[st.iterations.min(self.cfg.max_iterations)] += 1;
+            if !st.solved {
+                stats.unconverged += 1;
+                if !st.cost.is_finite() {
+                    // Non-finite numbers: the reference's inputs (and warm start).
+                    stats.failed += 1;
+                    for (k, r) in self.refs.u.iter().enumerate() {
+                        self.u[NU * k..NU * k + NU].copy_from_slice(r);
+                    }
+                }
+            }
+            self.last = LastSolve { iterations: st.iterations, cost: st.cost, converged: st.solved };
+            return;
+        }
+        let Nmpc { ocp, cache, scratch, refs, lower, upper, u, cfg, stats, last, times, .. } = self;
         let (ocp, refs, scratch) = (&*ocp, &*refs, &*scratch);
         let bounds = Rectangle::new(Some(lower), Some(upper));
         let cost = |u: &[f64], c: &mut f64| -> Result<(), SolverError> {
@@ -738,7 +790,10 @@ impl Nmpc {
         let mut panoc =
             PANOCOptimizer::new(problem, cache).with_tolerance(cfg.tolerance).with_max_iter(cfg.max_iterations);
         stats.solves += 1;
-        match panoc.solve(u) {
+        let started = std::time::Instant::now();
+        let solved = panoc.solve(u);
+        times.record(started.elapsed().as_secs_f64());
+        match solved {
             Ok(status) => {
                 let it = status.iterations().min(cfg.max_iterations);
                 stats.iteration_counts[it] += 1;
@@ -783,6 +838,20 @@ impl Controller for Nmpc {
             h[2],
             h[3],
         ]);
+    }
+
+    fn optimizer_report(&self) -> Option<OptimizerReport> {
+        let s = &self.stats;
+        Some(OptimizerReport {
+            solves: s.solves,
+            unconverged: s.unconverged,
+            failed: s.failed,
+            iterations_median: s.median_iterations(),
+            iterations_p99: s.quantile_iterations(0.99),
+            iterations_max: s.max_iterations(),
+            iterations_mean: s.mean_iterations(),
+            solve_time: TimeQuantiles::from(&self.times),
+        })
     }
 
     fn update(&mut self, t: f64, _dt_s: f64, s: &VehicleState, r: &Reference) -> Command {
@@ -965,6 +1034,35 @@ mod tests {
             }
         }
         println!("Taylor reference on the helix, position error at the horizon's end: {worst_end:e} m");
+    }
+
+    /// The real-time iteration's Gauss-Newton steps, repeated from the same state, reach the
+    /// optimum PANOC reaches at a tight tolerance (a stationary point of the same cost within
+    /// the same box): the RTI's linearisation and Hessian are those of this problem. Within 1e-6
+    /// of each input's range after 30 steps (measured: printed).
+    #[test]
+    fn repeated_rti_steps_reach_panocs_optimum() {
+        let (c, x0, _) = case();
+        let tight = NmpcConfig { tolerance: 1e-10, max_iterations: 20_000, ..NmpcConfig::default() };
+        let mut p = tight.build(VehicleParams::default()).unwrap();
+        p.refs = c.refs.clone();
+        for (k, r) in p.refs.u.iter().enumerate() {
+            p.u[NU * k..NU * k + NU].copy_from_slice(r);
+        }
+        p.solve(&x0);
+        assert!(p.last.converged);
+        let mut u: Vec<f64> = c.refs.u.iter().flatten().copied().collect();
+        let mut work = rti::RtiWork::new(c.ocp.n);
+        let mut sc = Scratch::new(c.ocp.n);
+        let range = [c.ocp.u_max[0] - c.ocp.u_min[0], 20.0, 20.0, 10.0];
+        let mut worst = f64::INFINITY;
+        for _ in 0..30 {
+            let st = rti::step(&c.ocp, &x0, &c.refs, &mut u, &mut sc, &mut work, 100);
+            assert!(st.solved);
+            worst = (0..u.len()).map(|i| (u[i] - p.u[i]).abs() / range[i % NU]).fold(0.0, f64::max);
+        }
+        println!("RTI after 30 steps against tight PANOC: {worst:e} of the range");
+        assert!(worst < 1e-6, "{worst}");
     }
 
     #[test]
