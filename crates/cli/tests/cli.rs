@@ -432,3 +432,48 @@ fn compare_never_ranks_a_diverged_run_by_its_shorter_integrals() {
     assert!(row("ok").contains("| flew |"), "{}", row("ok"));
     assert!(so.contains("which every run flew"), "the common-span table: {so}");
 }
+
+/// An NMPC run's folder: its solves and iterations in metrics.json (the same on a rerun), its
+/// wall-clock solve times apart in timing.json; a run of a law in the same folder removes it.
+#[test]
+fn an_nmpc_run_keeps_its_solves_in_metrics_and_its_solve_times_in_timing() {
+    let d = tmp("nmpc-timing");
+    let body = default_scenario()
+        .replace("model = \"paper\"", "model = \"rigid_body\"")
+        .replace("duration_s = 100.0", "duration_s = 5.0")
+        .replace("settle_time_s = 10.0", "settle_time_s = 2.0");
+    // The backstepping tables that follow would not belong to NMPC: cut the controller section.
+    let start = body.find("[controller]").unwrap();
+    let end = body[start..].find("\n[trajectory]").map(|i| start + i).unwrap();
+    let body = format!("{}[controller]\nkind = \"nmpc\"\n{}", &body[..start], &body[end..]);
+    let p = write(&d, "nmpc.toml", &body);
+    let out = d.join("out");
+    let args = ["run", p.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-figures", "--force"];
+    let (so, _) = run_expect(&args, 0);
+    assert!(so.contains("251 solves") && so.contains("timing.json"), "{so}");
+    let json = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join(f)).unwrap()).unwrap()
+    };
+    let m = json("metrics.json");
+    assert_eq!(m["optimizer"]["solves"], 251, "{m}");
+    assert!(m["optimizer"]["iterations_max"].as_u64().unwrap() >= 1);
+    assert!(m["optimizer"].get("solve_time").is_none(), "wall clock kept out of metrics.json");
+    let t = json("timing.json");
+    assert_eq!(t["solves"], 251);
+    let q = &t["solve_time"];
+    let (med, p99, max) = (q["median_s"].as_f64().unwrap(), q["p99_s"].as_f64().unwrap(), q["max_s"].as_f64().unwrap());
+    assert!(0.0 < med && med <= p99 && p99 <= max, "{t}");
+    let first = std::fs::read(out.join("metrics.json")).unwrap();
+    run_expect(&args, 0);
+    assert_eq!(std::fs::read(out.join("metrics.json")).unwrap(), first, "metrics.json reruns to the byte");
+    // The same folder flown by a law without an optimiser: no stale timing.json.
+    let p2 = write(
+        &d,
+        "bsc.toml",
+        &default_scenario()
+            .replace("duration_s = 100.0", "duration_s = 5.0")
+            .replace("settle_time_s = 10.0", "settle_time_s = 2.0"),
+    );
+    run_expect(&["run", p2.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-figures", "--force"], 0);
+    assert!(!out.join("timing.json").exists());
+}
