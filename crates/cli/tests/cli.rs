@@ -54,7 +54,7 @@ fn bad_scenarios_exit_2_and_name_the_field() {
         assert!(!out.exists(), "{name}: no output for bad input");
     }
     let (_, err) = run_expect(&["run", "/nonexistent/scenario.toml"], 2);
-    assert!(err.contains("cannot read scenario"));
+    assert!(err.contains("scenario: cannot read"), "{err}");
     run_expect(&["run", "--bogus-flag"], 2);
 }
 
@@ -168,10 +168,17 @@ fn paper_matrix_is_deterministic_and_its_summary_matches_the_time_series() {
     let (fa, fb) = (read_dir_files(&a), read_dir_files(&b));
     assert_eq!(fa.len(), fb.len());
     assert!(fa.len() >= 48 * 3 + 2, "{} files", fa.len());
+    let mut timings = 0;
     for ((na, ca), (nb, cb)) in fa.iter().zip(&fb) {
         assert_eq!(na, nb);
+        // An optimiser's wall-clock solve times are the machine's: the one file that differs.
+        if na.ends_with("timing.json") {
+            timings += 1;
+            continue;
+        }
         assert!(ca == cb, "{na} differs between two runs");
     }
+    assert_eq!(timings, 4, "NMPC's four cells of section (e) keep their solve times apart");
     // Every number of summary.csv equals the one recomputed from that run's timeseries.csv.
     let summary = std::fs::read_to_string(a.join("summary.csv")).unwrap();
     let mut lines = summary.lines();

@@ -161,6 +161,17 @@ fn sweeps_with_extreme_ranges_and_counts_are_refused() {
             .replace("min = -1e308\nmax = 1e308", "min = 0.7\nmax = 0.9"),
     );
     expect_2(&["sweep", p.to_str().unwrap(), "--shard", "2/8", "-q", "--out", o.to_str().unwrap()], "flights");
+    // A tuning whose test set is a 1e8-flight sweep, or 20,000 scenarios: refused before a
+    // flight is expanded (it aborted at 3 GB), naming the key and the limit.
+    let big =
+        spec.replace("flights = 3", "flights = 100000000").replace("min = -1e308\nmax = 1e308", "min = 0.7\nmax = 0.9");
+    write(&d, "big_sweep.toml", &big);
+    let head = "contender = \"pid\"\nbudget = 10\n[cost]\niae_xyz = 1.0\n[[parameter]]\nname = \"p\"\npath = \"controller.pos_p[0]\"\nmin = 0.2\nmax = 5.0\n[train]\nscenarios = [\"default\"]\n";
+    let t = write(&d, "tune_big.toml", &format!("{head}[test]\nsweeps = [\"big_sweep.toml\"]\n"));
+    expect_2(&["tune", t.to_str().unwrap(), "-q", "--out", o.to_str().unwrap()], "test.sweeps[0]");
+    let many = vec!["\"default\""; 20_000].join(", ");
+    let t = write(&d, "tune_many.toml", &format!("{head}[test]\nscenarios = [{many}]\n"));
+    expect_2(&["tune", t.to_str().unwrap(), "-q", "--out", o.to_str().unwrap()], "test.scenarios");
 }
 
 #[test]

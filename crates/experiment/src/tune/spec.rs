@@ -171,7 +171,18 @@ fn sigma0() -> f64 {
 /// Largest budget a spec may ask for (each evaluation flies every training flight).
 pub const MAX_BUDGET: usize = 1_000_000;
 
+/// The most flights `[train]` or `[test]` may name, all of its scenarios, batteries and sweeps
+/// together: each is expanded into a scenario when the spec is read (about 10 kB each) and flown
+/// for every evaluation (training) or twice (test). Checked before a sweep is expanded.
+pub const MAX_FLIGHTS: usize = 10_000;
+
 fn flights(raw: &RawFlights, key: &str, dir: &Path) -> Result<Vec<Scenario>, FieldError> {
+    if raw.scenarios.len() > MAX_FLIGHTS {
+        return Err(FieldError::new(
+            format!("{key}.scenarios"),
+            format!("{} scenarios: a tuning flies at most {MAX_FLIGHTS}", raw.scenarios.len()),
+        ));
+    }
     let mut out = Vec::new();
     for (i, f) in raw.scenarios.iter().enumerate() {
         let sc = if f == "default" {
@@ -187,6 +198,15 @@ fn flights(raw: &RawFlights, key: &str, dir: &Path) -> Result<Vec<Scenario>, Fie
     if let Some(b) = &raw.battery {
         let battery = crate::battery::Battery::load_from(b, dir)
             .map_err(|e| FieldError::new(format!("{key}.battery"), e.to_string()))?;
+        if out.len() + battery.flights().count() > MAX_FLIGHTS {
+            return Err(FieldError::new(
+                format!("{key}.battery"),
+                format!(
+                    "{} flights with the others of [{key}]: a tuning flies at most {MAX_FLIGHTS}",
+                    out.len() + battery.flights().count()
+                ),
+            ));
+        }
         out.extend(battery.flights().map(|(_, _, sc)| sc.clone()));
     }
     for (si, s) in raw.sweeps.iter().enumerate() {
@@ -196,6 +216,18 @@ fn flights(raw: &RawFlights, key: &str, dir: &Path) -> Result<Vec<Scenario>, Fie
         let text = crate::fs::read_input(&p).map_err(|e| FieldError::new(key, e))?;
         let spec = SweepSpec::from_toml_str(&text, p.parent().unwrap_or(Path::new(".")))
             .map_err(|e| FieldError::new(key, format!("{}: {e}", p.display())))?;
+        if out.len() + spec.flights > MAX_FLIGHTS {
+            return Err(FieldError::new(
+                key,
+                format!(
+                    "{}: {} flights, {} with the others of [{}]: a tuning flies at most {MAX_FLIGHTS} (a sweep of that size is a `rotorlab sweep`, not a training or test set)",
+                    p.display(),
+                    spec.flights,
+                    out.len() + spec.flights,
+                    key.split('.').next().unwrap_or(key)
+                ),
+            ));
+        }
         for k in 0..spec.flights {
             let sc = spec
                 .scenario(k, crate::montecarlo::BASE)
