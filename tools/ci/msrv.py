@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The declared MSRV holds: every crate of ours declares the workspace's rust-version, and it is at
-least the rust-version of every dependency (cargo metadata, offline). Uses of std APIs newer than
+least the rust-version of every dependency (cargo metadata; it fetches what the lock file names for other platforms from the registry where missing). Uses of std APIs newer than
 the declared version are clippy's `incompatible_msrv` lint (on in `.ci/run`'s clippy step)."""
 import json
 import subprocess
@@ -15,7 +15,7 @@ def version(s):
 def main():
     meta = json.loads(
         subprocess.run(
-            ["cargo", "metadata", "--format-version", "1", "--offline"], check=True, capture_output=True, text=True
+            ["cargo", "metadata", "--format-version", "1", "--locked"], check=True, capture_output=True, text=True
         ).stdout
     )
     ours = set(meta["workspace_members"])
