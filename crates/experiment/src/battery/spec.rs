@@ -112,9 +112,9 @@ impl Battery {
 
     /// A battery file; the files it names are relative to its folder.
     pub fn from_file(path: &Path) -> Result<Self, FieldError> {
-        let src = read_bounded(path).map_err(|e| FieldError::new("battery", e))?;
+        let src = crate::fs::read_input(path).map_err(|e| FieldError::new("battery", e))?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        Self::from_toml_str(&src, &|f| read_bounded(&dir.join(f)))
+        Self::from_toml_str(&src, &|f| crate::fs::read_input(&dir.join(f)))
             .map_err(|e| FieldError::new(e.key, format!("{}: {}", path.display(), e.message)))
     }
 
@@ -250,9 +250,4 @@ impl Battery {
         v.dedup();
         v
     }
-}
-
-/// A file read whole, refused past `MAX_FILE_BYTES` or when it is not a regular file.
-fn read_bounded(path: &Path) -> Result<String, String> {
-    crate::fs::read_input(path)
 }

@@ -433,9 +433,7 @@ impl Ocp {
         let (p, v, qr) = (&r.p[k], &r.v[k], &r.q[k]);
         let ep: [f64; 3] = std::array::from_fn(|i| x[i] - p[i]);
         let ev: [f64; 3] = std::array::from_fn(|i| x[3 + i] - v[i]);
-        // e = vec(conj(q_r) (x) q): rows of the left-multiplication matrix of conj(q_r).
-        let (aw, ax, ay, az) = (qr[0], -qr[1], -qr[2], -qr[3]);
-        let rows = [[ax, aw, -az, ay], [ay, az, aw, -ax], [az, -ay, ax, aw]];
+        let rows = error_rows(qr);
         let q = [x[6], x[7], x[8], x[9]];
         let e: [f64; 3] = std::array::from_fn(|i| rows[i].iter().zip(&q).map(|(a, b)| a * b).sum());
         let mut c = 0.0;
@@ -510,6 +508,13 @@ impl Ocp {
         }
         j
     }
+}
+
+/// The quaternion error e = vec(conj(q_r) (x) q) as a matrix on q: the vector-part rows of the
+/// left-multiplication matrix of conj(q_r) (q_r as w, x, y, z).
+fn error_rows(qr: &[f64; 4]) -> [[f64; 4]; 3] {
+    let (aw, ax, ay, az) = (qr[0], -qr[1], -qr[2], -qr[3]);
+    [[ax, aw, -az, ay], [ay, az, aw, -ax], [az, -ay, ax, aw]]
 }
 
 /// The rollout's memory, allocated once.
@@ -746,35 +751,36 @@ impl Nmpc {
 
     /// PANOC from the warm start in `self.u`, along `self.refs`, from `x0`.
     fn solve(&mut self, x0: &[f64; NX]) {
-        if let Some(work) = &mut self.rti {
-            let started = std::time::Instant::now();
-            let st = rti::step(
-                &self.ocp,
-                x0,
-                &self.refs,
-                &mut self.u,
-                &mut self.scratch.borrow_mut(),
-                work,
-                self.cfg.max_iterations,
-            );
-            self.times.record(started.elapsed().as_secs_f64());
-            let stats = &mut self.stats;
-            stats.solves += 1;
-            stats.iteration_counts[st.iterations.min(self.cfg.max_iterations)] += 1;
-            if !st.solved {
-                stats.unconverged += 1;
-                if !st.cost.is_finite() {
-                    // Non-finite numbers: the reference's inputs (and warm start).
-                    stats.failed += 1;
-                    for (k, r) in self.refs.u.iter().enumerate() {
-                        self.u[NU * k..NU * k + NU].copy_from_slice(r);
-                    }
+        let started = std::time::Instant::now();
+        let outcome = if self.rti.is_some() { self.rti_step(x0) } else { self.panoc_step(x0) };
+        self.times.record(started.elapsed().as_secs_f64());
+        let max = self.cfg.max_iterations;
+        let stats = &mut self.stats;
+        stats.solves += 1;
+        match outcome {
+            Some(last) => {
+                stats.iteration_counts[last.iterations.min(max)] += 1;
+                if !last.converged {
+                    stats.unconverged += 1;
                 }
+                self.last = last;
             }
-            self.last = LastSolve { iterations: st.iterations, cost: st.cost, converged: st.solved };
-            return;
+            None => {
+                // Non-finite numbers: fall back to the reference's inputs (and warm start).
+                stats.iteration_counts[max] += 1;
+                stats.unconverged += 1;
+                stats.failed += 1;
+                for (k, r) in self.refs.u.iter().enumerate() {
+                    self.u[NU * k..NU * k + NU].copy_from_slice(r);
+                }
+                self.last = LastSolve { iterations: max, cost: f64::NAN, converged: false };
+            }
         }
-        let Nmpc { ocp, cache, scratch, refs, lower, upper, u, cfg, stats, last, times, .. } = self;
+    }
+
+    /// PANOC from the warm start in `self.u`; `None` where its numbers failed.
+    fn panoc_step(&mut self, x0: &[f64; NX]) -> Option<LastSolve> {
+        let Nmpc { ocp, cache, scratch, refs, lower, upper, u, cfg, .. } = self;
         let (ocp, refs, scratch) = (&*ocp, &*refs, &*scratch);
         let bounds = Rectangle::new(Some(lower), Some(upper));
         let cost = |u: &[f64], c: &mut f64| -> Result<(), SolverError> {
@@ -789,31 +795,21 @@ impl Nmpc {
         // Iterations only: no `with_max_duration` (determinism, module doc).
         let mut panoc =
             PANOCOptimizer::new(problem, cache).with_tolerance(cfg.tolerance).with_max_iter(cfg.max_iterations);
-        stats.solves += 1;
-        let started = std::time::Instant::now();
-        let solved = panoc.solve(u);
-        times.record(started.elapsed().as_secs_f64());
-        match solved {
-            Ok(status) => {
-                let it = status.iterations().min(cfg.max_iterations);
-                stats.iteration_counts[it] += 1;
-                let converged = status.exit_status() == ExitStatus::Converged;
-                if !converged {
-                    stats.unconverged += 1;
-                }
-                *last = LastSolve { iterations: status.iterations(), cost: status.cost_value(), converged };
-            }
-            Err(_) => {
-                // Non-finite numbers: fall back to the reference's inputs (and warm start).
-                stats.iteration_counts[cfg.max_iterations] += 1;
-                stats.unconverged += 1;
-                stats.failed += 1;
-                for (k, r) in refs.u.iter().enumerate() {
-                    u[NU * k..NU * k + NU].copy_from_slice(r);
-                }
-                *last = LastSolve { iterations: cfg.max_iterations, cost: f64::NAN, converged: false };
-            }
-        }
+        let status = panoc.solve(u).ok()?;
+        Some(LastSolve {
+            iterations: status.iterations(),
+            cost: status.cost_value(),
+            converged: status.exit_status() == ExitStatus::Converged,
+        })
+    }
+
+    /// One real-time-iteration step from the warm start in `self.u`; `None` where its numbers
+    /// failed (a QP clarabel did not solve is an unconverged step, its inputs kept).
+    fn rti_step(&mut self, x0: &[f64; NX]) -> Option<LastSolve> {
+        let work = self.rti.as_mut()?;
+        let scratch = &mut self.scratch.borrow_mut();
+        let st = rti::step(&self.ocp, x0, &self.refs, &mut self.u, scratch, work, self.cfg.max_iterations);
+        st.cost.is_finite().then_some(LastSolve { iterations: st.iterations, cost: st.cost, converged: st.solved })
     }
 }
 

@@ -116,9 +116,7 @@ pub(super) fn step(
         }
         // The knot's weighted residual rows, sqrt(2 w Q) C S over the columns 0..4(k+1).
         let kw = 2.0 * ocp.knot_weight(k + 1);
-        let qr = &r.q[k + 1];
-        let (aw, ax, ay, az) = (qr[0], -qr[1], -qr[2], -qr[3]);
-        let cq = [[ax, aw, -az, ay], [ay, az, aw, -ax], [az, -ay, ax, aw]];
+        let cq = super::error_rows(&r.q[k + 1]);
         for (i, res) in residual.iter_mut().enumerate() {
             *res = [0.0; NX];
             match i {
