@@ -78,7 +78,7 @@ mod rti;
 use super::geometry::{attitude_from_thrust_sc, command_from_wrench, flatness_rates};
 use super::optimizer::{OptimizerReport, SolveTimes, TimeQuantiles};
 use super::Controller;
-use crate::error::{positive, positive_each, FieldError, Within};
+use crate::error::{non_negative, non_negative_each, positive, positive_each, FieldError, Within};
 use crate::state::{Command, VehicleState};
 use crate::trajectory::Reference;
 use crate::vehicle::VehicleParams;
@@ -197,16 +197,6 @@ impl Default for NmpcConfig {
     }
 }
 
-/// Weights must be >= 0 and finite.
-fn non_negative_each(key: &str, v: &[f64]) -> Result<(), FieldError> {
-    for (i, x) in v.iter().enumerate() {
-        if !(x.is_finite() && *x >= 0.0) {
-            return Err(FieldError::new(format!("{key}[{i}]"), format!("{x} must be a finite number >= 0")));
-        }
-    }
-    Ok(())
-}
-
 impl NmpcConfig {
     /// The name in tables: `name`, else "nmpc".
     pub fn label(&self) -> String {
@@ -229,11 +219,9 @@ impl NmpcConfig {
         non_negative_each("weight_position", &self.weight_position)?;
         non_negative_each("weight_velocity", &self.weight_velocity)?;
         non_negative_each("weight_attitude", &self.weight_attitude)?;
-        non_negative_each("weight_thrust", &[self.weight_thrust])
-            .map_err(|e| FieldError::new("weight_thrust", e.message))?;
+        non_negative("weight_thrust", self.weight_thrust)?;
         non_negative_each("weight_rate", &self.weight_rate)?;
-        non_negative_each("terminal_factor", &[self.terminal_factor])
-            .map_err(|e| FieldError::new("terminal_factor", e.message))?;
+        non_negative("terminal_factor", self.terminal_factor)?;
         positive("min_thrust_weights", self.min_thrust_weights)?;
         if !(self.max_thrust_weights.is_finite() && self.max_thrust_weights > self.min_thrust_weights) {
             return Err(FieldError::new(
