@@ -13,6 +13,7 @@
 pub mod control;
 pub mod disturbance;
 pub mod error;
+pub mod estimator;
 pub mod feasibility;
 pub mod lanes;
 pub mod limit_cycle;
@@ -21,6 +22,7 @@ pub mod ode;
 pub mod plant;
 pub mod run;
 pub mod scenario;
+pub mod sensors;
 pub mod sim;
 pub(crate) mod spare;
 pub mod state;

@@ -125,6 +125,56 @@ pub struct Metrics {
     pub settling_time_s: Option<f64>,
     /// Position-error band of `settling_time_s`, m.
     pub settling_tolerance_m: f64,
+    /// How far what the controller saw was from the truth, where the flight had sensing
+    /// (`Sample::sensed`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimation: Option<EstimationMetrics>,
+}
+
+/// The estimation error of a flight on its sensors: the state the controller saw against the
+/// truth, over every sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct EstimationMetrics {
+    /// RMS of |p_seen - p|, m.
+    pub position_rms_m: f64,
+    /// RMS of |v_seen - v|, m/s.
+    pub velocity_rms_mps: f64,
+    /// RMS of the angle between the seen and the true attitude, rad.
+    pub attitude_rms_rad: f64,
+    /// Largest such angle, rad.
+    pub attitude_max_rad: f64,
+}
+
+/// Running sums of the estimation error.
+#[derive(Debug, Clone, Copy, Default)]
+struct EstimationSums {
+    n: usize,
+    p2: f64,
+    v2: f64,
+    a2: f64,
+    a_max: f64,
+}
+
+impl EstimationSums {
+    fn push(&mut self, truth: &crate::state::VehicleState, seen: &crate::state::VehicleState) {
+        let d2 = |a: [f64; 3], b: [f64; 3]| (0..3).map(|i| (a[i] - b[i]) * (a[i] - b[i])).sum::<f64>();
+        let angle = truth.attitude().angle_to(&seen.attitude());
+        self.n += 1;
+        self.p2 += d2(truth.position_m, seen.position_m);
+        self.v2 += d2(truth.velocity_mps, seen.velocity_mps);
+        self.a2 += angle * angle;
+        self.a_max = self.a_max.max(angle);
+    }
+
+    fn finish(&self) -> Option<EstimationMetrics> {
+        let n = self.n as f64;
+        (self.n > 0).then(|| EstimationMetrics {
+            position_rms_m: (self.p2 / n).sqrt(),
+            velocity_rms_mps: (self.v2 / n).sqrt(),
+            attitude_rms_rad: (self.a2 / n).sqrt(),
+            attitude_max_rad: self.a_max,
+        })
+    }
 }
 
 /// The aggregates every table uses, written once.
@@ -408,6 +458,7 @@ pub struct MetricsAccumulator {
     /// Index of the last sample outside the settling band, and the time of the one after it.
     last_violation: Option<usize>,
     t_after_violation: Option<f64>,
+    estimation: EstimationSums,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -443,6 +494,7 @@ impl MetricsAccumulator {
             rotor_energy: 0.0,
             last_violation: None,
             t_after_violation: None,
+            estimation: EstimationSums::default(),
         }
     }
 
@@ -470,6 +522,9 @@ impl MetricsAccumulator {
     /// The body of `push`.
     #[inline(always)]
     fn push_with(&mut self, x: &Sample) {
+        if let Some(sensed) = &x.sensed {
+            self.estimation.push(&x.state, &sensed.seen);
+        }
         let t = x.t;
         let e = [
             x.state.position_m[0] - x.reference.pos[0][0],
@@ -547,6 +602,7 @@ impl MetricsAccumulator {
                 _ => None,
             },
             settling_time_s,
+            estimation: self.estimation.finish(),
             settling_tolerance_m: self.cfg.settling_tolerance_m,
         }
     }

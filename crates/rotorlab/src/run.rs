@@ -4,6 +4,7 @@
 use crate::control::optimizer::OptimizerReport;
 use crate::control::Controller;
 use crate::error::{FieldError, Within};
+use crate::estimator::Avionics;
 use crate::metrics::{Metrics, MetricsAccumulator, MetricsConfig};
 use crate::plant::{LanePlant, Plant};
 use crate::scenario::Scenario;
@@ -135,13 +136,15 @@ fn fly_kept(
 ) -> Result<RunResult, FieldError> {
     let mut plant = build_plant(sc, trajectory);
     let mut controller = build_controller(sc)?;
+    let mut avionics = build_avionics(sc);
     let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
     let n = sim::steps(&cfg) + 1;
     let mut acc = MetricsAccumulator::new(&metrics_config(sc), sc.control_period_s, n);
     let (log, flown) = match logging {
         Logging::Off => {
             let log = sim::new_log(plant.as_ref(), controller.as_ref(), &LoopConfig { duration_s: 0.0, ..cfg }, 1);
-            let f = sim::fly_with(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, &cfg, &mut acc);
+            let av = avionics.as_mut();
+            let f = sim::fly_sensed(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, av, &cfg, &mut acc);
             (log, f)
         }
         Logging::Scenario => {
@@ -152,11 +155,13 @@ fn fly_kept(
             let f = match tap {
                 None => {
                     let mut rec = (thinned, &mut acc);
-                    sim::fly_with(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, &cfg, &mut rec)
+                    let av = avionics.as_mut();
+                    sim::fly_sensed(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, av, &cfg, &mut rec)
                 }
                 Some(tap) => {
                     let mut rec = (Tapped { thinned, tap }, &mut acc);
-                    sim::fly_with(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, &cfg, &mut rec)
+                    let av = avionics.as_mut();
+                    sim::fly_sensed(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, av, &cfg, &mut rec)
                 }
             };
             (log, f)
@@ -236,8 +241,31 @@ pub fn same_path(a: &Scenario, b: &Scenario) -> bool {
 /// Whether two scenarios can fly side by side in lanes, as far as the scenario tells (the plants
 /// built must still agree, `LanePlant::lanes_with`): one path, one plant kind, one loop timing.
 /// A campaign orders its flights by this to fill the lanes.
+/// A flight on its sensors (`[sensors]` or `[estimator]`) flies alone (`sim::fly_sensed`).
 pub fn may_share_lanes(a: &Scenario, b: &Scenario) -> bool {
-    same_path(a, b) && a.plant.model == b.plant.model && loop_config(a) == loop_config(b)
+    same_path(a, b)
+        && a.plant.model == b.plant.model
+        && loop_config(a) == loop_config(b)
+        && !flies_on_sensors(a)
+        && !flies_on_sensors(b)
+}
+
+/// Whether the scenario flies on its sensors and estimator (`sim::fly_sensed`).
+pub fn flies_on_sensors(sc: &Scenario) -> bool {
+    sc.sensors.is_some() || sc.estimator.is_some()
+}
+
+/// The flight's sensors and estimator, where the scenario has them.
+pub fn build_avionics(sc: &Scenario) -> Option<Avionics> {
+    flies_on_sensors(sc).then(|| {
+        Avionics::new(
+            &sc.sensors.unwrap_or_default(),
+            &sc.estimator.unwrap_or_default(),
+            sc.control_period_s,
+            sc.disturbance.seed,
+            sc.vehicle.gravity_mps2,
+        )
+    })
 }
 
 /// The scenarios' indices in groups that `fly_all` flies side by side in lanes: the scenarios
@@ -280,7 +308,7 @@ fn fly_group_in_lanes(
     logging: Logging,
 ) -> Option<Vec<Result<RunResult, FieldError>>> {
     let first = group.first()?;
-    if group.iter().any(|sc| sc.plant.model != first.plant.model) {
+    if group.iter().any(|sc| sc.plant.model != first.plant.model || flies_on_sensors(sc)) {
         return None;
     }
     first.plant.with_lane_plant(GroupInLanes { group, trajectory, logging })

@@ -224,6 +224,12 @@ pub struct Scenario {
     /// Disturbances and unmodelled factors (`[disturbance]`).
     #[serde(default)]
     pub disturbance: Disturbance,
+    /// What the vehicle measures (`[sensors]`); absent, nothing is sampled.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<crate::sensors::SensorsConfig>,
+    /// What the controller sees (`[estimator]`); absent, the true state (`kind = "truth"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<crate::estimator::EstimatorConfig>,
     /// The integrator (`[solver]`).
     #[serde(default)]
     pub solver: SolverConfig,
@@ -411,6 +417,28 @@ impl Scenario {
         toml::to_string(self).unwrap_or_default()
     }
 
+    /// `[sensors]` and `[estimator]`: each table's ranges, the sensors an estimator needs, and
+    /// no `disturbance.sensing` beside an estimator (which of the two would the controller see?).
+    fn validate_avionics(&self) -> Result<(), FieldError> {
+        let sensors = self.sensors.unwrap_or_default();
+        if let Some(s) = &self.sensors {
+            s.validate().within("sensors")?;
+        }
+        if let Some(e) = &self.estimator {
+            e.validate(&sensors)?;
+            if e.estimates() && self.disturbance.sensing.is_some() {
+                return Err(FieldError::new(
+                    "disturbance.sensing",
+                    format!(
+                        "perturbs the true state a controller sees, but estimator.kind = \"{}\" shows it the estimate: remove [disturbance.sensing] (model the sensors under [sensors]) or set estimator.kind = \"truth\"",
+                        e.name()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Range checks; the error names the full dotted key.
     pub fn validate(&self) -> Result<(), FieldError> {
         // The name becomes a folder (out/<name>): it must stay one folder inside out/.
@@ -496,6 +524,7 @@ impl Scenario {
         }
         self.solver.validate().within("solver")?;
         self.disturbance.validate().within("disturbance")?;
+        self.validate_avionics()?;
         if let Initial::State(init) = &self.initial {
             let st = [
                 ("position_m", init.position_m),

@@ -45,6 +45,30 @@ pub struct Sample {
     /// The controller's internal signals, named by `FlightLog::diagnostic_names` (the first
     /// `diagnostic_names.len()` entries are used).
     pub diagnostics: [f64; MAX_DIAGNOSTICS],
+    /// What the sensors read and the controller saw, where the scenario has `[sensors]` or
+    /// `[estimator]`.
+    pub sensed: Option<Sensed>,
+}
+
+/// A sample's sensing: the state the controller saw (the estimate, or the truth through
+/// `disturbance.sensing`) and the sensors' last readings, held between their samples (NaN before
+/// a sensor's first reading or where it is not fitted).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sensed {
+    /// The state the controller saw.
+    pub seen: VehicleState,
+    /// The last gyroscope reading, rad/s.
+    pub gyro_radps: [f64; 3],
+    /// The last accelerometer reading, m/s^2.
+    pub accel_mps2: [f64; 3],
+    /// The last position fix, m.
+    pub fix_m: [f64; 3],
+}
+
+impl Default for Sensed {
+    fn default() -> Self {
+        Sensed { seen: VehicleState::default(), gyro_radps: [f64::NAN; 3], accel_mps2: [f64::NAN; 3], fix_m: [f64::NAN; 3] }
+    }
 }
 
 /// All samples of one flight.
@@ -117,6 +141,11 @@ impl FlightLog {
             control_period_s: self.control_period_s,
             samples: Vec::new(),
         }
+    }
+
+    /// Whether the samples carry sensing (`Sample::sensed`); false for an empty log.
+    pub fn has_sensed(&self) -> bool {
+        self.samples.first().is_some_and(|s| s.sensed.is_some())
     }
 
     /// Whether the samples carry rotor speeds (a rigid-body flight); false for an empty log.
@@ -365,6 +394,7 @@ mod tests {
             delivered: None,
             rotor_speeds_radps: Some([k as f64; 4]),
             diagnostics: [0.5; MAX_DIAGNOSTICS],
+            sensed: None,
         }
     }
 

@@ -5,10 +5,11 @@
 pub mod log;
 
 pub use crate::ode::{Solver, SolverConfig, SolverStats};
-pub use log::{FlightLog, LoggedReference, Recorder, Sample, SampleParts, Thinned};
+pub use log::{FlightLog, LoggedReference, Recorder, Sample, SampleParts, Sensed, Thinned};
 
 use crate::control::{update_lanes, Controller, Telemetry, MAX_DIAGNOSTICS};
 use crate::disturbance::{Disturbance, Environment};
+use crate::estimator::Avionics;
 use crate::plant::{LanePlant, Loads, Plant};
 use crate::state::{Command, VehicleState};
 use crate::trajectory::{PathFollow, Trajectory};
@@ -196,6 +197,24 @@ pub fn fly_with<R: Recorder + ?Sized>(
     cfg: &LoopConfig,
     recorder: &mut R,
 ) -> Flown {
+    fly_sensed(plant, controller, trajectory, disturbance, None, cfg, recorder)
+}
+
+/// `fly_with` on the vehicle's sensors (`avionics`: `[sensors]` and `[estimator]`): at each
+/// sample the sensors read the true state, the estimator takes their readings, and the
+/// controller sees the estimate (with `estimator.kind = "truth"`, the true state through
+/// `disturbance.sensing`, as `fly_with`); rotor-speed telemetry comes through the sensors. Each
+/// sample's `Sample::sensed` keeps what the controller saw and the last readings. Without
+/// avionics, `fly_with` itself.
+pub fn fly_sensed<R: Recorder + ?Sized>(
+    plant: &mut dyn Plant,
+    controller: &mut dyn Controller,
+    trajectory: &dyn Trajectory,
+    disturbance: &Disturbance,
+    mut avionics: Option<&mut Avionics>,
+    cfg: &LoopConfig,
+    recorder: &mut R,
+) -> Flown {
     let dt = cfg.control_period_s;
     let n = steps(cfg);
     let schedule = Schedule { n, fill: SampleFill::of(controller, recorder.reads()), cfg };
@@ -206,6 +225,7 @@ pub fn fly_with<R: Recorder + ?Sized>(
     let mut measured = VehicleState::default();
     let mut path = PathFollow::default();
     let telemetry = controller.reads_telemetry();
+    let mut seen = Sensed::default();
     let outcome = loop {
         let t = k as f64 * dt;
         if k > 0 {
@@ -213,12 +233,32 @@ pub fn fly_with<R: Recorder + ?Sized>(
         }
         let reference = trajectory.reference_following(t, &mut path);
         let state = plant.state();
-        if telemetry {
-            controller.telemetry(&Telemetry { rotor_speeds_radps: plant.rotor_speeds_radps() });
-        }
-        // The controller sees the sensors' view; the plant and the log keep the truth.
-        let raw = controller.update(t, dt, env.measured(&state, &mut measured), &reference);
-        let at = At { k, t, state, raw, reference: &LoggedReference::from(&reference) };
+        let raw = match avionics.as_deref_mut() {
+            None => {
+                if telemetry {
+                    controller.telemetry(&Telemetry { rotor_speeds_radps: plant.rotor_speeds_radps() });
+                }
+                // The controller sees the sensors' view; the plant and the log keep the truth.
+                controller.update(t, dt, env.measured(&state, &mut measured), &reference)
+            }
+            Some(av) => {
+                let readings = av.step(k, &state);
+                if let Some(imu) = readings.imu {
+                    (seen.gyro_radps, seen.accel_mps2) = (imu.gyro_radps, imu.accel_mps2);
+                }
+                if let Some(fix) = readings.position {
+                    seen.fix_m = fix.position_m;
+                }
+                if telemetry {
+                    let rotor_speeds_radps = av.rotor_speeds(k, plant.rotor_speeds_radps());
+                    controller.telemetry(&Telemetry { rotor_speeds_radps });
+                }
+                seen.seen = if av.estimates() { *av.view() } else { *env.measured(&state, &mut measured) };
+                controller.update(t, dt, &seen.seen, &reference)
+            }
+        };
+        let sensed = avionics.is_some().then_some(seen);
+        let at = At { k, t, state, raw, reference: &LoggedReference::from(&reference), sensed };
         if let Some(ended) = conclude_sample(at, &schedule, &*plant, controller, &mut env, recorder, &mut sample) {
             break ended;
         }
@@ -257,6 +297,8 @@ struct At<'a> {
     state: VehicleState,
     raw: Command,
     reference: &'a LoggedReference,
+    /// What the sensors read and the controller saw (`fly_sensed`).
+    sensed: Option<Sensed>,
 }
 
 /// What a flight's samples are concluded by: its last sample's index, what its recorders read,
@@ -285,7 +327,7 @@ fn conclude_sample<R: Recorder + ?Sized>(
     recorder: &mut R,
     sample: &mut Sample,
 ) -> Option<Outcome> {
-    let At { k, t, state, raw, reference } = at;
+    let At { k, t, state, raw, reference, sensed } = at;
     let Schedule { n, fill, cfg } = *flight;
     let cmd = env.saturate(raw);
     // Sample k - 1 is recorded now, a control period after it was written, not the moment its
@@ -303,6 +345,7 @@ fn conclude_sample<R: Recorder + ?Sized>(
     sample.state = state;
     sample.reference = *reference;
     sample.command = cmd;
+    sample.sensed = sensed;
     if fill.delivered {
         sample.delivered = plant.delivered();
     }
@@ -458,7 +501,7 @@ fn fly_lanes_body<P: LanePlant, const L: usize, R: Recorder>(
             let Some(raw) = raw[l] else { continue };
             let (plant, controller) = (&plants[l], controllers[l].as_ref());
             let (env, rec, sample) = (&mut env[l], &mut recorders[l], &mut samples[l]);
-            let at = At { k, t, state: states[l], raw, reference: &logged };
+            let at = At { k, t, state: states[l], raw, reference: &logged, sensed: None };
             if let Some(outcome) = conclude_sample(at, &schedules[l], plant, controller, env, rec, sample) {
                 ended[l] = Some(Flown { outcome, solver: plants[l].solver_stats(), samples: k + 1 });
             }
