@@ -1,7 +1,8 @@
 //! timeseries.csv: a flight log as CSV, one row per (kept) sample, floats in shortest round-trip
 //! form so that reading back is exact. Columns: `STATE_COLUMNS`, then the controller's diagnostic
 //! channels by name (backstepping: s_z, s_phi, s_theta, s_psi), then `ACCEL_COLUMNS`, then on a
-//! plant with rotors `ROTOR_COLUMNS`.
+//! plant with rotors `ROTOR_COLUMNS`, then on a flight on its sensors (`[sensors]`,
+//! `[estimator]`) `SENSED_COLUMNS`.
 
 use crate::RunError;
 use rotorlab::control::MAX_DIAGNOSTICS;
@@ -42,6 +43,32 @@ pub const ACCEL_COLUMNS: [&str; 2] = ["ax_d", "ay_d"];
 pub const ROTOR_COLUMNS: [&str; 8] =
     ["w1", "w2", "w3", "w4", "u_s_delivered", "tau_phi_delivered", "tau_theta_delivered", "tau_psi_delivered"];
 
+/// What the controller saw and the sensors' last readings (flights on their sensors,
+/// `Sample::sensed`).
+pub const SENSED_COLUMNS: [&str; 21] = [
+    "seen_x",
+    "seen_y",
+    "seen_z",
+    "seen_vx",
+    "seen_vy",
+    "seen_vz",
+    "seen_phi",
+    "seen_theta",
+    "seen_psi",
+    "seen_dphi",
+    "seen_dtheta",
+    "seen_dpsi",
+    "gyro_x",
+    "gyro_y",
+    "gyro_z",
+    "accel_x",
+    "accel_y",
+    "accel_z",
+    "fix_x",
+    "fix_y",
+    "fix_z",
+];
+
 /// The header of a log's CSV.
 pub fn header(log: &FlightLog) -> Vec<String> {
     let mut h: Vec<String> = STATE_COLUMNS.iter().map(|s| s.to_string()).collect();
@@ -49,6 +76,9 @@ pub fn header(log: &FlightLog) -> Vec<String> {
     h.extend(ACCEL_COLUMNS.iter().map(|s| s.to_string()));
     if log.has_rotors() {
         h.extend(ROTOR_COLUMNS.iter().map(|s| s.to_string()));
+    }
+    if log.has_sensed() {
+        h.extend(SENSED_COLUMNS.iter().map(|s| s.to_string()));
     }
     h
 }
@@ -403,8 +433,10 @@ impl<W: CsvSink> CsvStream<W> {
     }
 }
 
-/// The most columns of a row: the state columns, the diagnostics, the accelerations, the rotors.
-pub const ROW_MAX: usize = STATE_COLUMNS.len() + MAX_DIAGNOSTICS + ACCEL_COLUMNS.len() + ROTOR_COLUMNS.len();
+/// The most columns of a row: the state columns, the diagnostics, the accelerations, the rotors,
+/// the sensing.
+pub const ROW_MAX: usize =
+    STATE_COLUMNS.len() + MAX_DIAGNOSTICS + ACCEL_COLUMNS.len() + ROTOR_COLUMNS.len() + SENSED_COLUMNS.len();
 
 /// One sample's values in the column order of `header` (`nd` diagnostics; the rotor columns
 /// where `rotors`), into `out`; returns how many.
@@ -429,6 +461,13 @@ pub fn row(s: &Sample, nd: usize, rotors: bool, out: &mut [f64; ROW_MAX]) -> usi
         out[n..n + 4].copy_from_slice(&s.rotor_speeds_radps.unwrap_or([f64::NAN; 4]));
         out[n + 4..n + 8].copy_from_slice(&s.delivered.map(|d| d.as_array()).unwrap_or([f64::NAN; 4]));
         n += 8;
+    }
+    if let Some(x) = &s.sensed {
+        let v = &x.seen;
+        for part in [v.position_m, v.velocity_mps, v.euler_rad, v.euler_rate_radps, x.gyro_radps, x.accel_mps2, x.fix_m] {
+            out[n..n + 3].copy_from_slice(&part);
+            n += 3;
+        }
     }
     n
 }
@@ -525,9 +564,12 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
         return Err(err(1, format!("{} diagnostic columns: at most {MAX_DIAGNOSTICS}", diagnostic_names.len())));
     }
     let rest = header.len() - accel - ACCEL_COLUMNS.len();
-    let rotors = match rest {
-        0 => false,
-        8 if header.iter().skip(accel + 2).eq(ROTOR_COLUMNS.iter().copied()) => true,
+    let after: Vec<&str> = header.iter().skip(accel + 2).collect();
+    let (rotors, sensed) = match rest {
+        0 => (false, false),
+        8 if after.iter().copied().eq(ROTOR_COLUMNS.iter().copied()) => (true, false),
+        21 if after.iter().copied().eq(SENSED_COLUMNS.iter().copied()) => (false, true),
+        29 if after.iter().copied().eq(ROTOR_COLUMNS.iter().chain(SENSED_COLUMNS.iter()).copied()) => (true, true),
         _ => return Err(err(1, "unexpected columns after ax_d, ay_d".into())),
     };
     let mut log = FlightLog {
@@ -565,6 +607,18 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
         let mut diagnostics = [0.0; MAX_DIAGNOSTICS];
         diagnostics[..nd].copy_from_slice(&v[24..24 + nd]);
         let ro = accel + 2;
+        let so = ro + if rotors { 8 } else { 0 };
+        let sensed = sensed.then(|| rotorlab::sim::Sensed {
+            seen: VehicleState {
+                position_m: a3(so),
+                velocity_mps: a3(so + 3),
+                euler_rad: a3(so + 6),
+                euler_rate_radps: a3(so + 9),
+            },
+            gyro_radps: a3(so + 12),
+            accel_mps2: a3(so + 15),
+            fix_m: a3(so + 18),
+        });
         log.push(Sample {
             t: v[0],
             state: VehicleState { position_m: a3(1), velocity_mps: a3(4), euler_rad: a3(7), euler_rate_radps: a3(10) },
@@ -573,6 +627,7 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
             diagnostics,
             rotor_speeds_radps: rotors.then(|| [v[ro], v[ro + 1], v[ro + 2], v[ro + 3]]),
             delivered: rotors.then(|| Command::from_array([v[ro + 4], v[ro + 5], v[ro + 6], v[ro + 7]])),
+            sensed,
         });
     }
     Ok(log)

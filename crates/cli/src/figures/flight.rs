@@ -69,6 +69,7 @@ pub fn reference_log(trajectory: &dyn rotorlab::trajectory::Trajectory, duration
             delivered: None,
             rotor_speeds_radps: None,
             diagnostics: [0.0; rotorlab::control::MAX_DIAGNOSTICS],
+            sensed: None,
         });
     }
     log
