@@ -285,6 +285,28 @@ impl PyFlight {
         }
         Ok(Some(array2(py, &self.log, |s| s.rotor_speeds_radps.unwrap_or([f64::NAN; 4]))?))
     }
+    /// On a flight on its sensors (`[sensors]`, `[estimator]`): the state the controller saw and
+    /// the sensors' last readings, as a dict of arrays: `position` (n, 3) m, `velocity` (n, 3)
+    /// m/s, `attitude` (n, 3) rad, `rates` (n, 3) rad/s (the estimate, or the truth through
+    /// `disturbance.sensing`), `gyro` (n, 3) rad/s, `accel` (n, 3) m/s^2 (the last IMU reading),
+    /// `fix` (n, 3) m (the last position fix; NaN before the first). None otherwise.
+    #[getter]
+    fn sensed<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        if !self.log.has_sensed() {
+            return Ok(None);
+        }
+        let d = PyDict::new(py);
+        let nan = rotorlab::sim::Sensed::default();
+        let get = |s: &rotorlab::sim::Sample| s.sensed.unwrap_or(nan);
+        d.set_item("position", array2(py, &self.log, |s| get(s).seen.position_m)?)?;
+        d.set_item("velocity", array2(py, &self.log, |s| get(s).seen.velocity_mps)?)?;
+        d.set_item("attitude", array2(py, &self.log, |s| get(s).seen.euler_rad)?)?;
+        d.set_item("rates", array2(py, &self.log, |s| get(s).seen.euler_rate_radps)?)?;
+        d.set_item("gyro", array2(py, &self.log, |s| get(s).gyro_radps)?)?;
+        d.set_item("accel", array2(py, &self.log, |s| get(s).accel_mps2)?)?;
+        d.set_item("fix", array2(py, &self.log, |s| get(s).fix_m)?)?;
+        Ok(Some(d))
+    }
     /// The controller's named diagnostic channels (backstepping: s_z, s_phi, s_theta, s_psi).
     #[getter]
     fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {

@@ -370,3 +370,28 @@ scenarios = ["{steps / 'step_test.toml'}"]
     rotorlab.unregister_controller("py_cascade")
     with pytest.raises(ValueError, match="not registered"):
         rotorlab.fly(sc)
+
+
+def test_sensors_and_an_estimator_through_set_and_the_estimate_as_arrays():
+    sc = short()
+    sc.set("plant.model", "rigid_body")
+    sc.set("controller", {"kind": "se3"})
+    sc.set("sensors.imu", {"preset": "bmi088"})
+    sc.set("sensors.position", {"preset": "mocap"})
+    sc.set("estimator", {"kind": "ekf"})
+    f = rotorlab.fly(sc)
+    assert f.outcome == "flew"
+    s = f.sensed
+    assert s is not None and s["position"].shape == (len(f), 3) and s["gyro"].shape == (len(f), 3)
+    # The controller saw an estimate: close to the truth, never equal to it.
+    err = np.linalg.norm(s["position"] - f.position, axis=1)
+    assert 0.0 < err.max() < 0.05
+    est = f.metrics["metrics"]["estimation"]
+    assert abs(est["position_rms_m"] - np.sqrt(np.mean(err**2))) < 1e-12
+    # The first fix arrives after its 5 ms latency; the columns are NaN before it.
+    assert np.isnan(s["fix"][0]).all() and not np.isnan(s["fix"][-1]).any()
+    # A flight without them has no sensing, and the estimator names the sensor it lacks.
+    assert rotorlab.fly(short()).sensed is None
+    bare = short()
+    with pytest.raises(ValueError, match="sensors.imu"):
+        bare.set("estimator", {"kind": "ekf"})

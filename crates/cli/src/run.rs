@@ -108,7 +108,9 @@ fn preflight(sc: &Scenario, tr: &rotorlab::trajectory::BuiltTrajectory) -> Prefl
         .heading_assumption()
         .filter(|_| feasibility.peaks.yaw_rad > 1e-9)
         .map(|n| format!("psi_d reaches {:.2} rad, and {n}", feasibility.peaks.yaw_rad));
-    Preflight { warnings: tr.warnings.clone(), feasibility, note }
+    let mut warnings = tr.warnings.clone();
+    warnings.extend(rotorlab::feasibility::sensing_warnings(sc));
+    Preflight { warnings, feasibility, note }
 }
 
 /// Prints a preflight's warnings (stderr).

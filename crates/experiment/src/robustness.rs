@@ -5,8 +5,10 @@ use crate::contenders::Contender;
 use crate::RunError;
 use rotorlab::control::SwitchingConfig;
 use rotorlab::disturbance::*;
+use rotorlab::estimator::{EkfConfig, EstimatorConfig, MahonyConfig};
 use rotorlab::metrics::Metrics;
 use rotorlab::scenario::{PlantKind, Scenario};
+use rotorlab::sensors::{ImuConfig, ImuPreset, PositionPreset, PositionSensorConfig, SensorsConfig};
 use rotorlab::sim::Outcome;
 
 /// One factor at one severity.
@@ -20,6 +22,9 @@ pub struct RobustnessCase {
     pub disturbance: Disturbance,
     /// FBSC's low-pass on s', s (0: the paper's FBSC as we read it).
     pub fbsc_rate_filter_s: f64,
+    /// The vehicle's sensors and estimator, where the case flies on them (`[sensors]`,
+    /// `[estimator]`); `None`: the controller reads the truth.
+    pub avionics: Option<(SensorsConfig, EstimatorConfig)>,
 }
 
 /// Time the step-like factors (payload, rotor loss, gust) start, s.
@@ -32,6 +37,7 @@ pub fn cases() -> Vec<RobustnessCase> {
         severity: "-".into(),
         disturbance: Disturbance::none(),
         fbsc_rate_filter_s: 0.0,
+        avionics: None,
     }];
     let with = |f: &dyn Fn(&mut Disturbance)| {
         let mut d = Disturbance { seed: 1, ..Disturbance::none() };
@@ -46,6 +52,7 @@ pub fn cases() -> Vec<RobustnessCase> {
                 d.wind.push(WindConfig::Constant { velocity_mps: [s, 0.0, 0.0], start_s: 0.0, end_s: None })
             }),
             fbsc_rate_filter_s: 0.0,
+            avionics: None,
         });
     }
     for s in [2.0, 5.0, 8.0] {
@@ -56,6 +63,7 @@ pub fn cases() -> Vec<RobustnessCase> {
                 d.wind.push(WindConfig::Dryden { mean_mps: [s, 0.0, 0.0], w20_mps: s, altitude_m: 10.0, start_s: 0.0 })
             }),
             fbsc_rate_filter_s: 0.0,
+            avionics: None,
         });
     }
     v.push(RobustnessCase {
@@ -65,6 +73,7 @@ pub fn cases() -> Vec<RobustnessCase> {
             d.wind.push(WindConfig::Gust { peak_mps: [0.0, 5.0, 0.0], start_s: EVENT_S, length_s: 2.0 })
         }),
         fbsc_rate_filter_s: 0.0,
+        avionics: None,
     });
     for f in [0.2, 0.5] {
         v.push(RobustnessCase {
@@ -79,6 +88,7 @@ pub fn cases() -> Vec<RobustnessCase> {
                 })
             }),
             fbsc_rate_filter_s: 0.0,
+            avionics: None,
         });
     }
     v.push(RobustnessCase {
@@ -93,6 +103,7 @@ pub fn cases() -> Vec<RobustnessCase> {
             })
         }),
         fbsc_rate_filter_s: 0.0,
+        avionics: None,
     });
     for l in [0.1, 0.25, 0.4] {
         v.push(RobustnessCase {
@@ -100,6 +111,7 @@ pub fn cases() -> Vec<RobustnessCase> {
             severity: format!("{:.0}% at {EVENT_S} s", l * 100.0),
             disturbance: with(&|d| d.rotor_loss.push(RotorLoss { rotor: 1, effectiveness: 1.0 - l, time_s: EVENT_S })),
             fbsc_rate_filter_s: 0.0,
+            avionics: None,
         });
     }
     for f in [-0.2, 0.2] {
@@ -110,6 +122,7 @@ pub fn cases() -> Vec<RobustnessCase> {
                 d.mismatch = Some(Mismatch { mass_fraction: f, inertia_fraction: f, arm_fraction: 0.0 })
             }),
             fbsc_rate_filter_s: 0.0,
+            avionics: None,
         });
     }
     // FBSC with a 20 ms low-pass on s' under the first noise level: the fix for its noise sensitivity.
@@ -118,6 +131,7 @@ pub fn cases() -> Vec<RobustnessCase> {
         severity: "noise 0.01 m, 0.005 rad, 0.01 rad/s; delay 0 ms".into(),
         disturbance: Disturbance { seed: 1, sensing: Some(Sensing::white_noise(0.01, 0.005)), ..Disturbance::none() },
         fbsc_rate_filter_s: 0.02,
+        avionics: None,
     });
     for (p, a, delay) in [(0.01, 0.005, 0.0), (0.02, 0.01, 0.02)] {
         v.push(RobustnessCase {
@@ -125,6 +139,7 @@ pub fn cases() -> Vec<RobustnessCase> {
             severity: format!("noise {p} m, {a} rad, {} rad/s; delay {} ms", 2.0 * a, delay * 1000.0),
             disturbance: with(&|d| d.sensing = Some(Sensing { delay_s: delay, ..Sensing::white_noise(p, a) })),
             fbsc_rate_filter_s: 0.0,
+            avionics: None,
         });
     }
     let w = rotorlab::vehicle::VehicleParams::default().weight_n();
@@ -145,13 +160,45 @@ pub fn cases() -> Vec<RobustnessCase> {
             severity: label.to_string(),
             disturbance: with(&|d| d.actuation = Some(a)),
             fbsc_rate_filter_s: 0.0,
+            avionics: None,
         });
     }
+    // The vehicle on its own sensors: a BMI088 (the Crazyflie 2.1's IMU) at the control rate and
+    // motion capture at 100 Hz with 5 ms latency, through each estimator; then the EKF under
+    // Dryden turbulence and a rotor's loss together (docs/scenario.md#sensors).
+    let mocap = SensorsConfig {
+        imu: Some(ImuConfig { preset: Some(ImuPreset::Bmi088), ..ImuConfig::default() }),
+        position: Some(PositionSensorConfig { preset: Some(PositionPreset::Mocap), ..Default::default() }),
+        ..SensorsConfig::default()
+    };
+    for (est, label) in [
+        (EstimatorConfig::Ekf(EkfConfig::default()), "EKF"),
+        (EstimatorConfig::Mahony(MahonyConfig::default()), "Mahony"),
+    ] {
+        v.push(RobustnessCase {
+            factor: "estimator in the loop",
+            severity: format!("BMI088 + motion capture (100 Hz, 5 ms), {label}"),
+            disturbance: with(&|_| {}),
+            fbsc_rate_filter_s: 0.0,
+            avionics: Some((mocap, est)),
+        });
+    }
+    v.push(RobustnessCase {
+        factor: "estimator in the loop, combined",
+        severity: format!("EKF on BMI088 + motion capture, Dryden W20 = mean = 5 m/s, rotor 1 -25% at {EVENT_S} s"),
+        disturbance: with(&|d| {
+            d.wind.push(WindConfig::Dryden { mean_mps: [5.0, 0.0, 0.0], w20_mps: 5.0, altitude_m: 10.0, start_s: 0.0 });
+            d.rotor_loss.push(RotorLoss { rotor: 1, effectiveness: 0.75, time_s: EVENT_S });
+        }),
+        fbsc_rate_filter_s: 0.0,
+        avionics: Some((mocap, EstimatorConfig::Ekf(EkfConfig::default()))),
+    });
     v.push(RobustnessCase {
         factor: "the paper's sine",
         severity: "1.5 sin t on z, phi, theta, psi".into(),
         disturbance: Disturbance::paper(),
         fbsc_rate_filter_s: 0.0,
+        avionics: None,
     });
     v
 }
@@ -178,6 +225,9 @@ pub fn scenario(case: &RobustnessCase, c: &Contender, duration_s: f64) -> Scenar
     sc.plant.model = PlantKind::RigidBody;
     sc.duration_s = duration_s;
     sc.disturbance = case.disturbance.clone();
+    if let Some((sensors, estimator)) = case.avionics {
+        (sc.sensors, sc.estimator) = (Some(sensors), Some(estimator));
+    }
     sc.controller = c.config(sc.control_period_s);
     if let Some(SwitchingConfig::Fuzzy { rate_filter_s, .. }) =
         sc.controller.as_backstepping_mut().map(|b| &mut b.switching)

@@ -464,7 +464,8 @@ pub fn row(s: &Sample, nd: usize, rotors: bool, out: &mut [f64; ROW_MAX]) -> usi
     }
     if let Some(x) = &s.sensed {
         let v = &x.seen;
-        for part in [v.position_m, v.velocity_mps, v.euler_rad, v.euler_rate_radps, x.gyro_radps, x.accel_mps2, x.fix_m] {
+        for part in [v.position_m, v.velocity_mps, v.euler_rad, v.euler_rate_radps, x.gyro_radps, x.accel_mps2, x.fix_m]
+        {
             out[n..n + 3].copy_from_slice(&part);
             n += 3;
         }

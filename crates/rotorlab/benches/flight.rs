@@ -14,6 +14,8 @@
 //! - `fly_helix_100s_dopri5`: the same BSC flight with Dormand-Prince (rtol 1e-6, atol 1e-9).
 //! - `metrics_compute_100001_samples`: `metrics::compute` on a finished rigid-body log;
 //!   `metrics_finish_100001_samples`: only what is left after a flight that streamed them.
+//! - `fly_helix_100s_sensed`: the rigid-body SE(3) helix on the truth, with a BMI088 and motion
+//!   capture sampled (controller on the truth), and through Mahony or the EKF.
 
 use rotorlab::control::{BacksteppingConfig, ControllerConfig, SwitchingConfig};
 use rotorlab::ode::SolverConfig;
@@ -222,6 +224,31 @@ fn fly_helix_100s_disturbed(plant: PlantKind) -> f64 {
             altitude_m: 10.0,
             start_s: 0.0,
         }];
+    }
+    fly_scenario_logging(&sc, Logging::Off).unwrap().metrics.iae_xyz()
+}
+
+/// The 100 s helix on the rigid body, SE(3), log off: on the truth, on a BMI088 and motion
+/// capture with the controller reading the truth (the sensors' cost alone), and through each
+/// estimator (sensors + Mahony, sensors + EKF).
+#[divan::bench(args = ["truth", "sensors", "mahony", "ekf"], sample_count = 10)]
+fn fly_helix_100s_sensed(how: &str) -> f64 {
+    use rotorlab::estimator::{EkfConfig, EstimatorConfig, MahonyConfig};
+    use rotorlab::sensors::{ImuConfig, ImuPreset, PositionPreset, PositionSensorConfig, SensorsConfig};
+    let mut sc = scenario(PlantKind::RigidBody);
+    sc.controller = contender("se3");
+    let sensors = SensorsConfig {
+        imu: Some(ImuConfig { preset: Some(ImuPreset::Bmi088), ..ImuConfig::default() }),
+        position: Some(PositionSensorConfig { preset: Some(PositionPreset::Mocap), ..Default::default() }),
+        ..SensorsConfig::default()
+    };
+    match how {
+        "truth" => {}
+        "sensors" => sc.sensors = Some(sensors),
+        "mahony" => {
+            (sc.sensors, sc.estimator) = (Some(sensors), Some(EstimatorConfig::Mahony(MahonyConfig::default())))
+        }
+        _ => (sc.sensors, sc.estimator) = (Some(sensors), Some(EstimatorConfig::Ekf(EkfConfig::default()))),
     }
     fly_scenario_logging(&sc, Logging::Off).unwrap().metrics.iae_xyz()
 }

@@ -144,7 +144,8 @@ fn fly_kept(
         Logging::Off => {
             let log = sim::new_log(plant.as_ref(), controller.as_ref(), &LoopConfig { duration_s: 0.0, ..cfg }, 1);
             let av = avionics.as_mut();
-            let f = sim::fly_sensed(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, av, &cfg, &mut acc);
+            let f =
+                sim::fly_sensed(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, av, &cfg, &mut acc);
             (log, f)
         }
         Logging::Scenario => {
@@ -156,12 +157,28 @@ fn fly_kept(
                 None => {
                     let mut rec = (thinned, &mut acc);
                     let av = avionics.as_mut();
-                    sim::fly_sensed(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, av, &cfg, &mut rec)
+                    sim::fly_sensed(
+                        plant.as_mut(),
+                        controller.as_mut(),
+                        trajectory,
+                        &sc.disturbance,
+                        av,
+                        &cfg,
+                        &mut rec,
+                    )
                 }
                 Some(tap) => {
                     let mut rec = (Tapped { thinned, tap }, &mut acc);
                     let av = avionics.as_mut();
-                    sim::fly_sensed(plant.as_mut(), controller.as_mut(), trajectory, &sc.disturbance, av, &cfg, &mut rec)
+                    sim::fly_sensed(
+                        plant.as_mut(),
+                        controller.as_mut(),
+                        trajectory,
+                        &sc.disturbance,
+                        av,
+                        &cfg,
+                        &mut rec,
+                    )
                 }
             };
             (log, f)

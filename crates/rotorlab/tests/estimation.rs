@@ -85,7 +85,8 @@ fn noise_free_sensors_are_tracked_to_the_integration_bounds() {
     eprintln!("largest lean of the specific force {lean:.3} rad");
     assert!(a < lean && a > 0.1 * lean, "attitude {a:e} against the lean {lean:e}");
     assert!(p < 2e-3 && v < 0.05, "position {p:e} velocity {v:e}");
-    let mut still = avionics(&ideal_sensors(), EstimatorConfig::Mahony(MahonyConfig { kp: 0.0, ki: 0.0, ..Default::default() }), 1);
+    let mut still =
+        avionics(&ideal_sensors(), EstimatorConfig::Mahony(MahonyConfig { kp: 0.0, ki: 0.0, ..Default::default() }), 1);
     let [_, _, a0] = worst_errors(&mut still, 20.0);
     assert!(a0 < 1e-8, "without its accelerometer correction Mahony integrates the gyro exactly: {a0:e}");
 }
@@ -173,4 +174,3 @@ fn estimates_read_back_in_the_papers_convention() {
         assert!((e.euler_rate_radps[i] - s.euler_rate_radps[i]).abs() < 1e-12);
     }
 }
-

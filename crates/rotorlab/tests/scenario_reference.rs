@@ -47,6 +47,7 @@ fn variants() -> Vec<Scenario> {
         ControllerConfig::Pid(PidConfig {
             name: Some("x".into()),
             nominal: Some(base.vehicle),
+            loop_rates_hz: Some(rotorlab::control::pid::LoopRates::PX4),
             ..PidConfig::default()
         }),
         ControllerConfig::Se3(Se3Config {
@@ -140,6 +141,29 @@ fn variants() -> Vec<Scenario> {
     preset.plant.rigid_body.rotor.thrust_constant_ns2 = Some(1e-8);
     preset.plant.rigid_body.rotor.torque_constant_nms2 = Some(1e-10);
     v.push(preset);
+    // Every sensor with every key written, under each estimator with every key written.
+    let all: rotorlab::sensors::SensorsConfig = toml::from_str(
+        "[imu]\npreset = \"bmi088\"\nrate_hz = 1000.0\nlowpass_hz = 100.0\n\
+         [imu.gyro]\nnoise_density = 1.0\nbias_random_walk = 1.0\nbias_instability = 1.0\nbias_correlation_s = 1.0\nturn_on_bias = 1.0\nscale_factor = 0.1\n\
+         [imu.accel]\nnoise_density = 1.0\nbias_random_walk = 1.0\nbias_instability = 1.0\nbias_correlation_s = 1.0\nturn_on_bias = 1.0\nscale_factor = 0.1\n\
+         [position]\npreset = \"mocap\"\nrate_hz = 100.0\nlatency_s = 0.0\nposition_noise_m = [0.0, 0.0, 0.0]\nvelocity_noise_mps = [0.0, 0.0, 0.0]\n\
+         [baro]\nrate_hz = 50.0\nnoise_m = 0.1\noffset_m = 0.0\n\
+         [mag]\nrate_hz = 50.0\nnoise = 0.01\ninclination_rad = 1.0\n\
+         [rotor_speed]\nrate_hz = 1000.0\nnoise_radps = 0.0\n",
+    )
+    .expect("every sensor key");
+    for est in [
+        "kind = \"mahony\"\nkp = 1.0\nki = 0.0\naccel_gate = 0.1\nmag_weight = 1.0\naccel_noise_density = 1.0\n",
+        "kind = \"ekf\"\ngyro_noise_density = 1.0\naccel_noise_density = 1.0\ngyro_bias_random_walk = 1.0\n\
+         accel_bias_random_walk = 1.0\nposition_noise_m = [1.0, 1.0, 1.0]\nvelocity_noise_mps = [1.0, 1.0, 1.0]\n\
+         baro_noise_m = 1.0\nheading_noise_rad = 1.0\ninitial_position_sd_m = 0.01\ninitial_velocity_sd_mps = 0.01\n\
+         initial_attitude_sd_rad = 0.01\ninitial_gyro_bias_sd_radps = 0.01\ninitial_accel_bias_sd_mps2 = 0.01\n",
+    ] {
+        let mut s = base.clone();
+        s.sensors = Some(all);
+        s.estimator = Some(toml::from_str(est).expect("every estimator key"));
+        v.push(s);
+    }
     for y in [
         rotorlab::trajectory::YawConfig::Constant { yaw_rad: 0.0 },
         rotorlab::trajectory::YawConfig::Rate { start_rad: 0.0, rate_radps: 0.1 },

@@ -63,6 +63,37 @@ pub struct PidConfig {
     pub max_thrust_weights: f64,
     /// The controller's own model of the vehicle; absent means the plant's `[vehicle]` values.
     pub nominal: Option<VehicleParams>,
+    /// The cascade's loop rates (`[controller.loop_rates_hz]`); absent, every loop runs at the
+    /// control rate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loop_rates_hz: Option<LoopRates>,
+}
+
+/// The rates of the cascade's outer loops, as a firmware runs them (PX4: rate loop at the gyro
+/// rate, attitude 250 Hz (`MC_ATT` on the vehicle_attitude rate), position 50 Hz (`MPC` on the
+/// estimator's local position); the Crazyflie: attitude 500 Hz, position 100 Hz). The rate loop
+/// runs at the control rate. Each loop runs every round(1 / (rate T)) samples, holds its output
+/// between its runs, and differentiates and integrates over its own period.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoopRates {
+    /// Position and velocity loops, Hz.
+    pub position: f64,
+    /// Attitude loop, Hz.
+    pub attitude: f64,
+}
+
+impl LoopRates {
+    /// PX4's multicopter defaults.
+    pub const PX4: LoopRates = LoopRates { position: 50.0, attitude: 250.0 };
+    /// The Crazyflie firmware's.
+    pub const CRAZYFLIE: LoopRates = LoopRates { position: 100.0, attitude: 500.0 };
+
+    /// The samples between runs of the position and the attitude loop at control period `dt_s`.
+    pub fn every(&self, dt_s: f64) -> (usize, usize) {
+        let n = |hz: f64| ((1.0 / (hz * dt_s)).round() as usize).max(1);
+        (n(self.position), n(self.attitude))
+    }
 }
 
 impl Default for PidConfig {
@@ -87,6 +118,7 @@ impl Default for PidConfig {
             min_thrust_weights: 0.05,
             max_thrust_weights: 4.0,
             nominal: None,
+            loop_rates_hz: None,
         }
     }
 }
@@ -119,6 +151,16 @@ impl PidConfig {
         non_negative_each("rate_d", &self.rate_d)?;
         non_negative("rate_i_limit_radps2", self.rate_i_limit_radps2)?;
         positive("d_cutoff_hz", self.d_cutoff_hz)?;
+        if let Some(r) = self.loop_rates_hz {
+            positive("loop_rates_hz.position", r.position)?;
+            positive("loop_rates_hz.attitude", r.attitude)?;
+            if r.position > r.attitude {
+                return Err(FieldError::new(
+                    "loop_rates_hz.position",
+                    format!("{} Hz is faster than the attitude loop ({} Hz): an outer loop runs no faster than its inner one", r.position, r.attitude),
+                ));
+            }
+        }
         thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
     }
 
@@ -136,6 +178,9 @@ impl PidConfig {
             vel_prev: Vector3::zeros(),
             tan_max_tilt: self.max_tilt_rad.tan(),
             att: AttitudeFollow::default(),
+            k: 0,
+            f_des: Vector3::zeros(),
+            rate_sp: Vector3::zeros(),
         }
     }
 }
@@ -156,6 +201,10 @@ pub struct Pid {
     tan_max_tilt: f64,
     /// The measured attitude's sines and cosines, near the last update's.
     att: AttitudeFollow,
+    /// Samples seen, and the outer loops' held outputs (`loop_rates_hz`).
+    k: usize,
+    f_des: Vector3<f64>,
+    rate_sp: Vector3<f64>,
 }
 
 const DIAGNOSTICS: [&str; 6] = ["vel_int_x", "vel_int_y", "vel_int_z", "rate_int_x", "rate_int_y", "rate_int_z"];
@@ -216,53 +265,67 @@ impl Controller for Pid {
         let p = &self.nominal;
         let v3 = Vector3::from;
         let g = Vector3::new(0.0, 0.0, p.gravity_mps2);
-        // ---- position P -> velocity setpoint (with the reference velocity fed forward) ----
-        let mut vel_sp = Vector3::from(c.pos_p).component_mul(&(v3(r.pos[0]) - v3(s.position_m))) + v3(r.pos[1]);
-        let h = vel_sp.xy().norm();
-        if h > c.max_speed_mps[0] {
-            let k = c.max_speed_mps[0] / h;
-            vel_sp.x *= k;
-            vel_sp.y *= k;
-        }
-        vel_sp.z = vel_sp.z.clamp(-c.max_speed_mps[1], c.max_speed_mps[1]);
-        // ---- velocity PID -> acceleration setpoint ----
-        let vel = v3(s.velocity_mps);
-        let raw_acc = if dt_s > 0.0 { (vel - self.vel_prev) / dt_s } else { Vector3::zeros() };
-        self.vel_prev = vel;
+        // The outer loops run every `pos_every`, `att_every` samples over their own periods.
+        let (pos_every, att_every) = c.loop_rates_hz.map_or((1, 1), |l| l.every(dt_s));
+        let (run_pos, run_att) = (self.k % pos_every == 0, self.k % att_every == 0);
+        self.k += 1;
         let a_lp = dt_s / (dt_s + 1.0 / (std::f64::consts::TAU * c.d_cutoff_hz));
-        let accel = match self.accel {
-            None => Vector3::zeros(),
-            Some(a) => a + (raw_acc - a) * a_lp,
-        };
-        self.accel = Some(accel);
-        let e_v = vel_sp - vel;
-        let acc_sp = Vector3::from(c.vel_p).component_mul(&e_v) + self.vel_int
-            - Vector3::from(c.vel_d).component_mul(&accel)
-            + v3(r.pos[2]);
-        // ---- thrust vector with the tilt limit ----
         let m = p.mass_kg;
         let w = p.weight_n();
-        let f_des = limit_tilt_tan((acc_sp + g) * m, self.tan_max_tilt);
-        let f_norm = f_des.norm();
-        let saturated = f_norm > c.max_thrust_weights * w || (acc_sp + g) * m != f_des;
-        // Anti-windup: integrate only while the thrust vector is not limited (PX4 freezes the
-        // integrator in the direction of saturation).
-        if !saturated {
-            let step = Vector3::from(c.vel_i).component_mul(&e_v) * dt_s;
-            self.vel_int = (self.vel_int + step).map(|x| x.clamp(-c.vel_i_limit_mps2, c.vel_i_limit_mps2));
+        if run_pos {
+            let dt_pos = dt_s * pos_every as f64;
+            // ---- position P -> velocity setpoint (with the reference velocity fed forward) ----
+            let mut vel_sp = Vector3::from(c.pos_p).component_mul(&(v3(r.pos[0]) - v3(s.position_m))) + v3(r.pos[1]);
+            let h = vel_sp.xy().norm();
+            if h > c.max_speed_mps[0] {
+                let k = c.max_speed_mps[0] / h;
+                vel_sp.x *= k;
+                vel_sp.y *= k;
+            }
+            vel_sp.z = vel_sp.z.clamp(-c.max_speed_mps[1], c.max_speed_mps[1]);
+            // ---- velocity PID -> acceleration setpoint ----
+            let vel = v3(s.velocity_mps);
+            let raw_acc = if dt_pos > 0.0 { (vel - self.vel_prev) / dt_pos } else { Vector3::zeros() };
+            self.vel_prev = vel;
+            let a_lp_pos = dt_pos / (dt_pos + 1.0 / (std::f64::consts::TAU * c.d_cutoff_hz));
+            let accel = match self.accel {
+                None => Vector3::zeros(),
+                Some(a) => a + (raw_acc - a) * a_lp_pos,
+            };
+            self.accel = Some(accel);
+            let e_v = vel_sp - vel;
+            let acc_sp = Vector3::from(c.vel_p).component_mul(&e_v) + self.vel_int
+                - Vector3::from(c.vel_d).component_mul(&accel)
+                + v3(r.pos[2]);
+            // ---- thrust vector with the tilt limit ----
+            let f_des = limit_tilt_tan((acc_sp + g) * m, self.tan_max_tilt);
+            let f_norm = f_des.norm();
+            let saturated = f_norm > c.max_thrust_weights * w || (acc_sp + g) * m != f_des;
+            // Anti-windup: integrate only while the thrust vector is not limited (PX4 freezes the
+            // integrator in the direction of saturation).
+            if !saturated {
+                let step = Vector3::from(c.vel_i).component_mul(&e_v) * dt_pos;
+                self.vel_int = (self.vel_int + step).map(|x| x.clamp(-c.vel_i_limit_mps2, c.vel_i_limit_mps2));
+            }
+            self.f_des = f_des;
         }
+        let f_des = self.f_des;
         let (q, omega) = self.att.measure(s);
         let b3 = q * Vector3::z();
         let thrust = f_des.dot(&b3).clamp(c.min_thrust_weights * w, c.max_thrust_weights * w);
-        // ---- attitude P on the quaternion error, yaw weighted ----
-        let qd = UnitQuaternion::from_rotation_matrix(&attitude_from_thrust(f_des, r.yaw[0]));
-        let e_att = attitude_error(&q, &qd, c.yaw_weight);
-        let mut rate_sp = Vector3::from(c.att_p).component_mul(&e_att);
-        // Yaw-rate feed-forward of the reference, expressed about body z.
-        rate_sp += q.inverse() * Vector3::new(0.0, 0.0, r.yaw[1]);
-        for i in 0..3 {
-            rate_sp[i] = rate_sp[i].clamp(-c.max_rate_radps[i], c.max_rate_radps[i]);
+        if run_att {
+            // ---- attitude P on the quaternion error, yaw weighted ----
+            let qd = UnitQuaternion::from_rotation_matrix(&attitude_from_thrust(f_des, r.yaw[0]));
+            let e_att = attitude_error(&q, &qd, c.yaw_weight);
+            let mut rate_sp = Vector3::from(c.att_p).component_mul(&e_att);
+            // Yaw-rate feed-forward of the reference, expressed about body z.
+            rate_sp += q.inverse() * Vector3::new(0.0, 0.0, r.yaw[1]);
+            for i in 0..3 {
+                rate_sp[i] = rate_sp[i].clamp(-c.max_rate_radps[i], c.max_rate_radps[i]);
+            }
+            self.rate_sp = rate_sp;
         }
+        let rate_sp = self.rate_sp;
         // ---- body-rate PID, derivative on the low-passed measurement ----
         let filt = match self.rate_filtered {
             None => omega,

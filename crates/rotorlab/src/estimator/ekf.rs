@@ -160,7 +160,9 @@ impl Noise {
                 .velocity_noise_mps
                 .unwrap_or(pos.and_then(|p| p.velocity_noise_mps).unwrap_or([0.0; 3]).map(|v| v.max(1e-3))),
             baro: c.baro_noise_m.unwrap_or(s.baro().map_or(0.0, |b| b.noise_m).max(1e-3)),
-            heading: c.heading_noise_rad.unwrap_or(s.mag().map_or(0.0, |m| m.noise / m.inclination_rad.cos()).max(1e-3)),
+            heading: c
+                .heading_noise_rad
+                .unwrap_or(s.mag().map_or(0.0, |m| m.noise / m.inclination_rad.cos()).max(1e-3)),
         }
     }
 }

@@ -64,7 +64,11 @@ impl EstimatorConfig {
                     return Err(need("an IMU", "sensors.imu", "add [sensors.imu] (e.g. preset = \"bmi088\")"));
                 }
                 if sensors.position.is_none() {
-                    return Err(need("a position source", "sensors.position", "add [sensors.position] (e.g. preset = \"mocap\")"));
+                    return Err(need(
+                        "a position source",
+                        "sensors.position",
+                        "add [sensors.position] (e.g. preset = \"mocap\")",
+                    ));
                 }
                 c.validate().map_err(|e| e.within("estimator"))
             }
@@ -112,7 +116,12 @@ impl Estimate {
     /// In the paper's convention, as a controller reads it.
     pub fn state(&self) -> VehicleState {
         let (euler_rad, euler_rate_radps) = paper_euler(&self.attitude, &self.body_rates_radps);
-        VehicleState { position_m: self.position_m.into(), velocity_mps: self.velocity_mps.into(), euler_rad, euler_rate_radps }
+        VehicleState {
+            position_m: self.position_m.into(),
+            velocity_mps: self.velocity_mps.into(),
+            euler_rad,
+            euler_rate_radps,
+        }
     }
 }
 

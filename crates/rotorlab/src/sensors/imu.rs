@@ -102,7 +102,10 @@ impl InertialNoise {
         non_negative("turn_on_bias", self.turn_on_bias)?;
         non_negative("scale_factor", self.scale_factor)?;
         if self.scale_factor > 0.3 {
-            return Err(FieldError::new("scale_factor", format!("{} is past 0.3 (30 %): no IMU is that far off", self.scale_factor)));
+            return Err(FieldError::new(
+                "scale_factor",
+                format!("{} is past 0.3 (30 %): no IMU is that far off", self.scale_factor),
+            ));
         }
         if self.bias_instability > 0.0 {
             positive("bias_correlation_s", self.bias_correlation_s).map_err(|e| {
@@ -417,7 +420,13 @@ mod tests {
     }
 
     fn triad(noise_density: f64, bias_random_walk: f64, bias_instability: f64, t_c: f64) -> InertialNoise {
-        InertialNoise { noise_density, bias_random_walk, bias_instability, bias_correlation_s: t_c, ..Default::default() }
+        InertialNoise {
+            noise_density,
+            bias_random_walk,
+            bias_instability,
+            bias_correlation_s: t_c,
+            ..Default::default()
+        }
     }
 
     /// IEEE 952's slopes: white noise sigma(tau) = N / sqrt(tau) (read at tau = 1 s: N), rate
@@ -426,7 +435,12 @@ mod tests {
     #[test]
     fn a_stationary_imus_allan_deviation_recovers_its_noise_density_and_random_walk() {
         let (n_g, k_g, n_a, k_a) = (2.4e-4, 3e-6, 1.7e-3, 4e-5);
-        let p = ImuParams { rate_hz: 100.0, lowpass_hz: None, gyro: triad(n_g, 0.0, 0.0, 0.0), accel: triad(n_a, 0.0, 0.0, 0.0) };
+        let p = ImuParams {
+            rate_hz: 100.0,
+            lowpass_hz: None,
+            gyro: triad(n_g, 0.0, 0.0, 0.0),
+            accel: triad(n_a, 0.0, 0.0, 0.0),
+        };
         let (g, a) = stationary(p, 0.01, 3600.0, 1);
         for (y, n) in [(&g, n_g), (&a, n_a)] {
             let got = allan(y, 100);
@@ -435,7 +449,12 @@ mod tests {
         }
         // The random walk dominates at long tau: white noise as small as a real one's bias
         // would mask it, so this record has the walk alone.
-        let p = ImuParams { rate_hz: 100.0, lowpass_hz: None, gyro: triad(0.0, k_g, 0.0, 0.0), accel: triad(0.0, k_a, 0.0, 0.0) };
+        let p = ImuParams {
+            rate_hz: 100.0,
+            lowpass_hz: None,
+            gyro: triad(0.0, k_g, 0.0, 0.0),
+            accel: triad(0.0, k_a, 0.0, 0.0),
+        };
         let (g, a) = stationary(p, 0.01, 3600.0, 2);
         for (y, k) in [(&g, k_g), (&a, k_a)] {
             let tau = 30.0;
@@ -453,7 +472,12 @@ mod tests {
     #[test]
     fn a_gauss_markov_bias_has_its_closed_form_allan_deviation() {
         let (q, t_c) = (1e-3, 2.0);
-        let p = ImuParams { rate_hz: 100.0, lowpass_hz: None, gyro: triad(0.0, 0.0, q, t_c), accel: triad(0.0, 0.0, q, t_c) };
+        let p = ImuParams {
+            rate_hz: 100.0,
+            lowpass_hz: None,
+            gyro: triad(0.0, 0.0, q, t_c),
+            accel: triad(0.0, 0.0, q, t_c),
+        };
         let (g, a) = stationary(p, 0.01, 4000.0, 3);
         for y in [&g, &a] {
             for tau in [1.0, 2.0, 4.0] {

@@ -147,10 +147,15 @@ impl PositionSensorConfig {
     /// The values: the preset's, overridden by the keys written.
     pub fn resolved(&self) -> PositionSensor {
         let base = match self.preset {
-            None => PositionSensor { rate_hz: 100.0, latency_s: 0.0, position_noise_m: [0.0; 3], velocity_noise_mps: None },
-            Some(PositionPreset::Mocap) => {
-                PositionSensor { rate_hz: 100.0, latency_s: 0.005, position_noise_m: [5e-4; 3], velocity_noise_mps: None }
+            None => {
+                PositionSensor { rate_hz: 100.0, latency_s: 0.0, position_noise_m: [0.0; 3], velocity_noise_mps: None }
             }
+            Some(PositionPreset::Mocap) => PositionSensor {
+                rate_hz: 100.0,
+                latency_s: 0.005,
+                position_noise_m: [5e-4; 3],
+                velocity_noise_mps: None,
+            },
             Some(PositionPreset::GnssM8n) => PositionSensor {
                 rate_hz: 10.0,
                 latency_s: 0.1,
@@ -394,7 +399,9 @@ impl Sensors {
                 let fix = PositionFix {
                     measured_at_s: t,
                     position_m: std::array::from_fn(|i| truth.position_m[i] + n(p.position_noise_m[i])),
-                    velocity_mps: p.velocity_noise_mps.map(|s| std::array::from_fn(|i| truth.velocity_mps[i] + n(s[i]))),
+                    velocity_mps: p
+                        .velocity_noise_mps
+                        .map(|s| std::array::from_fn(|i| truth.velocity_mps[i] + n(s[i]))),
                 };
                 self.in_flight.push_back((k + latency, fix));
             }

@@ -67,7 +67,12 @@ pub struct Sensed {
 
 impl Default for Sensed {
     fn default() -> Self {
-        Sensed { seen: VehicleState::default(), gyro_radps: [f64::NAN; 3], accel_mps2: [f64::NAN; 3], fix_m: [f64::NAN; 3] }
+        Sensed {
+            seen: VehicleState::default(),
+            gyro_radps: [f64::NAN; 3],
+            accel_mps2: [f64::NAN; 3],
+            fix_m: [f64::NAN; 3],
+        }
     }
 }
 
