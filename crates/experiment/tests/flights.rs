@@ -140,13 +140,26 @@ fn the_log_round_trips_through_csv() {
     sc.duration_s = 2.0;
     sc.metrics.settle_time_s = sc.metrics.settle_time_s.min(sc.duration_s / 2.0);
     sc.plant.model = PlantKind::RigidBody;
-    let r = fly_scenario(&sc).unwrap();
+    round_trip(&sc);
+    // On its sensors: the seen_*, gyro_*, accel_*, fix_* columns, and the estimation metrics.
+    sc.sensors = Some(toml::from_str("[imu]\npreset = \"bmi088\"\n[position]\npreset = \"mocap\"\n").unwrap());
+    sc.estimator = Some(toml::from_str("kind = \"ekf\"").unwrap());
+    let r = round_trip(&sc);
+    assert!(r.metrics.estimation.is_some_and(|e| e.position_rms_m > 0.0));
+    let mut buf = Vec::new();
+    timeseries::write_csv(&r.flight.log, &mut buf, 1).unwrap();
+    let head = String::from_utf8_lossy(&buf[..buf.iter().position(|b| *b == b'\n').unwrap()]).to_string();
+    assert!(head.ends_with(&timeseries::SENSED_COLUMNS.join(",")), "{head}");
+}
+
+fn round_trip(sc: &Scenario) -> rotorlab::RunResult {
+    let r = fly_scenario(sc).unwrap();
     let mut buf = Vec::new();
     timeseries::write_csv(&r.flight.log, &mut buf, 1).unwrap();
     let back = timeseries::read_csv(&buf[..], "mem", sc.control_period_s).unwrap();
     assert_eq!(back.samples.len(), r.flight.log.samples.len());
     assert_eq!(back.diagnostic_names, ["s_z", "s_phi", "s_theta", "s_psi"]);
-    let m2 = rotorlab::metrics::compute(&back, &metrics_config(&sc));
+    let m2 = rotorlab::metrics::compute(&back, &metrics_config(sc));
     assert_eq!(m2, r.metrics, "metrics recomputed from the CSV equal the in-memory ones");
     // Every written value reads back to the same bits.
     let (mut a, mut b) = ([0.0; timeseries::ROW_MAX], [0.0; timeseries::ROW_MAX]);
@@ -157,6 +170,7 @@ fn the_log_round_trips_through_csv() {
             assert_eq!(a[k].to_bits(), b[k].to_bits(), "column {k} at t = {}", x.t);
         }
     }
+    r
 }
 
 #[test]
