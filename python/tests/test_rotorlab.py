@@ -386,7 +386,7 @@ def test_sensors_and_an_estimator_through_set_and_the_estimate_as_arrays():
     # The controller saw an estimate: close to the truth, never equal to it.
     err = np.linalg.norm(s["position"] - f.position, axis=1)
     assert 0.0 < err.max() < 0.05
-    est = f.metrics["metrics"]["estimation"]
+    est = f.metrics["estimation"]
     assert abs(est["position_rms_m"] - np.sqrt(np.mean(err**2))) < 1e-12
     # The first fix arrives after its 5 ms latency; the columns are NaN before it.
     assert np.isnan(s["fix"][0]).all() and not np.isnan(s["fix"][-1]).any()

@@ -174,3 +174,30 @@ fn estimates_read_back_in_the_papers_convention() {
         assert!((e.euler_rate_radps[i] - s.euler_rate_radps[i]).abs() < 1e-12);
     }
 }
+
+/// Sensors with the controller on the truth (`estimator.kind = "truth"`, or no `[estimator]`):
+/// the flight is the one without sensors, bit for bit (the sensors draw from their own stream
+/// and the controller reads what it read before); only `Sample::sensed` is added.
+#[test]
+fn sensors_read_by_no_estimator_leave_the_flight_as_it_was() {
+    let mut sc = rotorlab::Scenario::paper_default();
+    sc.plant.model = rotorlab::scenario::PlantKind::RigidBody;
+    sc.duration_s = 5.0;
+    sc.metrics.settle_time_s = 1.0;
+    sc.disturbance.seed = 3;
+    sc.disturbance.sensing = Some(rotorlab::disturbance::Sensing::white_noise(0.01, 0.005));
+    let bare = rotorlab::fly_scenario(&sc).unwrap();
+    sc.sensors = Some(toml::from_str("[imu]\npreset = \"bmi088\"\n[position]\npreset = \"mocap\"\n").unwrap());
+    for est in [None, Some(EstimatorConfig::Truth)] {
+        sc.estimator = est;
+        let sensed = rotorlab::fly_scenario(&sc).unwrap();
+        assert_eq!(bare.flight.log.samples.len(), sensed.flight.log.samples.len());
+        for (a, b) in bare.flight.log.samples.iter().zip(&sensed.flight.log.samples) {
+            assert_eq!((a.state, a.command), (b.state, b.command), "t = {}", a.t);
+            assert!(a.sensed.is_none() && b.sensed.is_some());
+        }
+        let e = sensed.metrics.estimation.expect("the seen state is logged");
+        assert!(e.position_rms_m > 0.005, "the controller saw disturbance.sensing's noise: {e:?}");
+        assert_eq!(bare.metrics.tracking, sensed.metrics.tracking);
+    }
+}

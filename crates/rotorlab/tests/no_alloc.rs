@@ -53,13 +53,16 @@ fn allocations(sc: &Scenario) -> u64 {
     let mut log = sim::new_log(plant.as_ref(), c.as_ref(), &cfg, 3);
     let mut acc =
         MetricsAccumulator::new(&rotorlab::run::metrics_config(sc), sc.control_period_s, sim::steps(&cfg) + 1);
+    // On its sensors where the scenario says so (`fly_sensed`; otherwise `fly_with` itself).
+    let mut avionics = rotorlab::run::build_avionics(sc);
     COUNT.with(|c| c.set(0));
     ON.with(|o| o.set(true));
-    let f = sim::fly_with(
+    let f = sim::fly_sensed(
         plant.as_mut(),
         c.as_mut(),
         &tr,
         &sc.disturbance,
+        avionics.as_mut(),
         &cfg,
         &mut (Thinned { log: &mut log, every: 3 }, &mut acc),
     );
@@ -87,6 +90,33 @@ fn disturbed() -> Disturbance {
     disturbed.rotor_loss = vec![RotorLoss { rotor: 1, effectiveness: 0.95, time_s: 0.1 }];
     disturbed.sensing = Some(Sensing { delay_s: 0.003, ..Sensing::default() });
     disturbed
+}
+
+/// A flight on every sensor (the IMU with its low-pass, late fixes with velocity, baro, mag,
+/// telemetry) through each estimator: the filter is built at the first sample, once; nothing
+/// after.
+#[test]
+fn a_flight_on_its_sensors_allocates_nothing_per_step() {
+    let sensors: rotorlab::sensors::SensorsConfig = toml::from_str(
+        "[imu]\npreset = \"bmi088\"\nlowpass_hz = 200.0\n[position]\npreset = \"gnss_m8n\"\nlatency_s = 0.02\nrate_hz = 100.0\n\
+         [baro]\n[mag]\n[rotor_speed]\n",
+    )
+    .unwrap();
+    for est in ["kind = \"ekf\"", "kind = \"mahony\"", "kind = \"truth\""] {
+        let mut sc = Scenario::paper_default();
+        sc.name = est.into();
+        sc.controller = ControllerConfig::Se3(Se3Config::default());
+        sc.plant.model = PlantKind::RigidBody;
+        sc.sensors = Some(sensors);
+        sc.estimator = Some(toml::from_str(est).unwrap());
+        sc.initial = rotorlab::scenario::Initial::OnReference;
+        sc.metrics.settle_time_s = 0.1;
+        sc.duration_s = 0.25;
+        let short = allocations(&sc);
+        sc.duration_s = 0.5;
+        let long = allocations(&sc);
+        assert_eq!(short, long, "{est}: {short} allocations for 250 steps, {long} for 500");
+    }
 }
 
 #[test]
