@@ -267,9 +267,10 @@ pub fn may_share_lanes(a: &Scenario, b: &Scenario) -> bool {
         && !flies_on_sensors(b)
 }
 
-/// Whether the scenario flies on its sensors and estimator (`sim::fly_sensed`).
+/// Whether the scenario flies on its onboard computer (`sim::fly_sensed`): sensors, an
+/// estimator or a computation delay.
 pub fn flies_on_sensors(sc: &Scenario) -> bool {
-    sc.sensors.is_some() || sc.estimator.is_some()
+    sc.sensors.is_some() || sc.estimator.is_some() || sc.computation_delay_s > 0.0
 }
 
 /// The flight's sensors and estimator, where the scenario has them.
@@ -282,6 +283,7 @@ pub fn build_avionics(sc: &Scenario) -> Option<Avionics> {
             sc.disturbance.seed,
             sc.vehicle.gravity_mps2,
         )
+        .with_delay(sc.computation_delay_s, sc.control_period_s)
     })
 }
 

@@ -203,6 +203,11 @@ pub struct Scenario {
     pub duration_s: f64,
     /// Sample time of the zero-order-hold control loop, s.
     pub control_period_s: f64,
+    /// Time from a sample to its command reaching the actuators (the flight computer's
+    /// computation and transport delay), s, rounded to whole control periods; 0 (default): the
+    /// command acts at its own sample.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub computation_delay_s: f64,
     /// The plant's true parameters.
     #[serde(default)]
     pub vehicle: VehicleParams,
@@ -242,6 +247,10 @@ pub struct Scenario {
     /// Output settings (`[output]`).
     #[serde(default)]
     pub output: OutputConfig,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// The table header in force at 1-based `line`, with the index of an array-of-tables entry
@@ -417,9 +426,16 @@ impl Scenario {
         toml::to_string(self).unwrap_or_default()
     }
 
-    /// `[sensors]` and `[estimator]`: each table's ranges, the sensors an estimator needs, and
+    /// `computation_delay_s`, `[sensors]` and `[estimator]`: each table's ranges, the sensors an estimator needs, and
     /// no `disturbance.sensing` beside an estimator (which of the two would the controller see?).
     fn validate_avionics(&self) -> Result<(), FieldError> {
+        crate::error::non_negative("computation_delay_s", self.computation_delay_s)?;
+        if self.computation_delay_s > 1.0 || self.computation_delay_s > self.duration_s {
+            return Err(FieldError::new(
+                "computation_delay_s",
+                format!("{} s is past 1 s or the flight: no flight computer lags that long", self.computation_delay_s),
+            ));
+        }
         let sensors = self.sensors.unwrap_or_default();
         if let Some(s) = &self.sensors {
             s.validate().within("sensors")?;

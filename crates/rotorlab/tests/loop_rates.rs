@@ -46,3 +46,37 @@ fn an_outer_loop_faster_than_its_inner_one_is_refused_by_name() {
     let e = sc.validate().unwrap_err();
     assert_eq!(e.key, "controller.loop_rates_hz.position", "{e:?}");
 }
+
+/// A computation delay of d periods: the first command is held for d + 1 samples, then each
+/// sample applies what was computed d samples before (checked against the controller's own
+/// commands replayed on the delayed flight's states); 0 is the flight without one.
+#[test]
+fn a_computation_delay_applies_each_command_d_samples_late() {
+    let mut sc = pid(None);
+    sc.duration_s = 3.0;
+    sc.metrics.settle_time_s = 1.0;
+    sc.computation_delay_s = 0.003;
+    let r = fly_scenario_logging(&sc, Logging::Scenario).unwrap();
+    assert!(!r.flight.outcome.diverged(), "{}", r.flight.outcome);
+    // Replay the controller on the states the delayed flight's controller saw.
+    let mut c = rotorlab::run::build_controller(&sc).unwrap();
+    let tr = sc.build_trajectory().unwrap();
+    let log = &r.flight.log.samples;
+    let mut path = rotorlab::trajectory::PathFollow::default();
+    let computed: Vec<_> = log
+        .iter()
+        .map(|s| {
+            let seen = s.sensed.expect("a delayed flight logs what its controller saw").seen;
+            let reference = rotorlab::trajectory::Trajectory::reference_following(&tr, s.t, &mut path);
+            c.update(s.t, sc.control_period_s, &seen, &reference)
+        })
+        .collect();
+    for k in 0..log.len() - 1 {
+        let want = computed[k.saturating_sub(3)];
+        assert_eq!(log[k].command, want, "sample {k}");
+    }
+    sc.computation_delay_s = 0.0;
+    let plain = fly_scenario_logging(&sc, Logging::Scenario).unwrap();
+    assert!(plain.flight.log.samples[0].sensed.is_none());
+    assert_ne!(plain.flight.log.samples[100].state, log[100].state, "the delay changed the flight");
+}

@@ -132,6 +132,7 @@ fn variants() -> Vec<Scenario> {
     full.disturbance = d;
     full.solver = SolverConfig::Dopri5 { rtol: 1e-6, atol: 1e-9, max_step_s: 0.0 };
     full.output = OutputConfig { dir: Some("out/x".into()), every: 1, log_every: 2 };
+    full.computation_delay_s = 0.002;
     v.push(full);
     v.push(base.clone());
     let mut preset = base.clone();

@@ -132,13 +132,17 @@ enum Filter {
     Ekf(Box<Ekf>),
 }
 
-/// One flight's sensors and estimator: what the loop asks for the controller's view.
+/// One flight's onboard computer: its sensors and estimator (what the loop asks for the
+/// controller's view) and the delay from a sample to its command reaching the actuators.
 #[derive(Debug, Clone)]
 pub struct Avionics {
     sensors: Sensors,
     cfg: EstimatorConfig,
     filter: Option<Filter>,
     shown: VehicleState,
+    /// Commands computed and not yet applied (`delay` of them once full).
+    pending: std::collections::VecDeque<crate::state::Command>,
+    delay: usize,
 }
 
 impl Avionics {
@@ -150,7 +154,30 @@ impl Avionics {
             cfg: *estimator,
             filter: None,
             shown: VehicleState::default(),
+            pending: std::collections::VecDeque::new(),
+            delay: 0,
         }
+    }
+
+    /// With the commands reaching the actuators `delay_s` after their sample (whole control
+    /// periods, `period_s`); until the first arrives, the first command is held.
+    pub fn with_delay(mut self, delay_s: f64, period_s: f64) -> Self {
+        self.delay = (delay_s / period_s).round() as usize;
+        self.pending = std::collections::VecDeque::with_capacity(self.delay + 1);
+        self
+    }
+
+    /// The command the actuators receive at this sample, for the one just computed: the one of
+    /// `delay` samples ago (the first command until then).
+    pub fn delayed(&mut self, computed: crate::state::Command) -> crate::state::Command {
+        if self.delay == 0 {
+            return computed;
+        }
+        self.pending.push_back(computed);
+        if self.pending.len() > self.delay + 1 {
+            self.pending.pop_front();
+        }
+        *self.pending.front().unwrap_or(&computed)
     }
 
     /// Whether the controller sees an estimate (else the truth, through `disturbance.sensing`).

@@ -200,12 +200,12 @@ pub fn fly_with<R: Recorder + ?Sized>(
     fly_sensed(plant, controller, trajectory, disturbance, None, cfg, recorder)
 }
 
-/// `fly_with` on the vehicle's sensors (`avionics`: `[sensors]` and `[estimator]`): at each
-/// sample the sensors read the true state, the estimator takes their readings, and the
-/// controller sees the estimate (with `estimator.kind = "truth"`, the true state through
+/// `fly_with` on the vehicle's onboard computer (`avionics`: `[sensors]`, `[estimator]`,
+/// `computation_delay_s`): at each sample the sensors read the true state, the estimator takes
+/// their readings, and the controller sees the estimate (with `estimator.kind = "truth"`, the true state through
 /// `disturbance.sensing`, as `fly_with`); rotor-speed telemetry comes through the sensors. Each
-/// sample's `Sample::sensed` keeps what the controller saw and the last readings. Without
-/// avionics, `fly_with` itself.
+/// sample's `Sample::sensed` keeps what the controller saw and the last readings; its command
+/// reaches the actuators after the computation delay. Without avionics, `fly_with` itself.
 pub fn fly_sensed<R: Recorder + ?Sized>(
     plant: &mut dyn Plant,
     controller: &mut dyn Controller,
@@ -254,7 +254,8 @@ pub fn fly_sensed<R: Recorder + ?Sized>(
                     controller.telemetry(&Telemetry { rotor_speeds_radps });
                 }
                 seen.seen = if av.estimates() { *av.view() } else { *env.measured(&state, &mut measured) };
-                controller.update(t, dt, &seen.seen, &reference)
+                let computed = controller.update(t, dt, &seen.seen, &reference);
+                av.delayed(computed)
             }
         };
         let sensed = avionics.is_some().then_some(seen);
