@@ -438,6 +438,39 @@ impl std::fmt::Display for Feasibility {
     }
 }
 
+/// What a scenario's sensors cannot give its loop (`rotorlab check` and `run` print these):
+/// a sensor read more slowly than the control rate (the controller then holds a stale reading
+/// between its samples), position fixes too slow to bound the accelerometer's drift between them
+/// (below 10 Hz), sensors fitted that no estimator reads.
+pub fn sensing_warnings(sc: &Scenario) -> Vec<String> {
+    let Some(sensors) = &sc.sensors else { return Vec::new() };
+    let control_hz = 1.0 / sc.control_period_s;
+    let mut out = Vec::new();
+    for (key, rate) in sensors.rates_hz() {
+        let fast_needed = key == "sensors.imu.rate_hz" || key == "sensors.rotor_speed.rate_hz";
+        if fast_needed && rate < control_hz * (1.0 - 1e-9) {
+            out.push(format!(
+                "{key} = {rate} Hz is below the control rate ({control_hz} Hz): the controller reads each reading for {} samples",
+                crate::sensors::every_samples(rate, sc.control_period_s)
+            ));
+        }
+        if key == "sensors.position.rate_hz" && rate < 10.0 {
+            out.push(format!(
+                "{key} = {rate} Hz: between fixes the estimate rests on the accelerometer alone (a position loop such as PX4's runs at 50 Hz)"
+            ));
+        }
+    }
+    let estimates = sc.estimator.is_some_and(|e| e.estimates());
+    if !estimates
+        && (sensors.imu.is_some() || sensors.position.is_some() || sensors.baro.is_some() || sensors.mag.is_some())
+    {
+        out.push(
+            "[sensors] without an estimator: the controller reads the true state and the sensors are only logged; set estimator.kind = \"ekf\" or \"mahony\" to fly on them".into(),
+        );
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -609,37 +642,4 @@ mod tests {
         let tr = sc.build_trajectory().unwrap();
         assert!(check(&sc, &tr).shortfalls.is_empty());
     }
-}
-
-/// What a scenario's sensors cannot give its loop (`rotorlab check` and `run` print these):
-/// a sensor read more slowly than the control rate (the controller then holds a stale reading
-/// between its samples), position fixes too slow to bound the accelerometer's drift between them
-/// (below 10 Hz), sensors fitted that no estimator reads.
-pub fn sensing_warnings(sc: &Scenario) -> Vec<String> {
-    let Some(sensors) = &sc.sensors else { return Vec::new() };
-    let control_hz = 1.0 / sc.control_period_s;
-    let mut out = Vec::new();
-    for (key, rate) in sensors.rates_hz() {
-        let fast_needed = key == "sensors.imu.rate_hz" || key == "sensors.rotor_speed.rate_hz";
-        if fast_needed && rate < control_hz * (1.0 - 1e-9) {
-            out.push(format!(
-                "{key} = {rate} Hz is below the control rate ({control_hz} Hz): the controller reads each reading for {} samples",
-                crate::sensors::every_samples(rate, sc.control_period_s)
-            ));
-        }
-        if key == "sensors.position.rate_hz" && rate < 10.0 {
-            out.push(format!(
-                "{key} = {rate} Hz: between fixes the estimate rests on the accelerometer alone (a position loop such as PX4's runs at 50 Hz)"
-            ));
-        }
-    }
-    let estimates = sc.estimator.is_some_and(|e| e.estimates());
-    if !estimates
-        && (sensors.imu.is_some() || sensors.position.is_some() || sensors.baro.is_some() || sensors.mag.is_some())
-    {
-        out.push(
-            "[sensors] without an estimator: the controller reads the true state and the sensors are only logged; set estimator.kind = \"ekf\" or \"mahony\" to fly on them".into(),
-        );
-    }
-    out
 }

@@ -267,7 +267,7 @@ impl Controller for Pid {
         let g = Vector3::new(0.0, 0.0, p.gravity_mps2);
         // The outer loops run every `pos_every`, `att_every` samples over their own periods.
         let (pos_every, att_every) = c.loop_rates_hz.map_or((1, 1), |l| l.every(dt_s));
-        let (run_pos, run_att) = (self.k % pos_every == 0, self.k % att_every == 0);
+        let (run_pos, run_att) = (self.k.is_multiple_of(pos_every), self.k.is_multiple_of(att_every));
         self.k += 1;
         let a_lp = dt_s / (dt_s + 1.0 / (std::f64::consts::TAU * c.d_cutoff_hz));
         let m = p.mass_kg;

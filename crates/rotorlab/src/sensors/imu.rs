@@ -365,7 +365,7 @@ impl Imu {
 
     /// The reading at control sample k, where one is taken there.
     pub fn read(&mut self, k: usize, truth: &VehicleState, rng: &mut ChaCha8Rng) -> Option<ImuReading> {
-        if k % self.every != 0 {
+        if !k.is_multiple_of(self.every) {
             return None;
         }
         let (w, f) = self.true_means(truth);

@@ -394,7 +394,7 @@ impl Sensors {
             out.imu = imu.read(k, truth, &mut self.rng);
         }
         if let Some((p, every, latency)) = self.position {
-            if k % every == 0 {
+            if k.is_multiple_of(every) {
                 let mut n = |sd: f64| gauss(&mut self.rng, sd);
                 let fix = PositionFix {
                     measured_at_s: t,
@@ -413,12 +413,12 @@ impl Sensors {
             }
         }
         if let Some((b, every)) = self.baro {
-            if k % every == 0 {
+            if k.is_multiple_of(every) {
                 out.baro_m = Some(truth.position_m[2] + b.offset_m + gauss(&mut self.rng, b.noise_m));
             }
         }
         if let Some((m, every)) = self.mag {
-            if k % every == 0 {
+            if k.is_multiple_of(every) {
                 let field = truth.attitude().inverse_transform_vector(&m.field_world().into());
                 out.mag = Some(std::array::from_fn(|i| field[i] + gauss(&mut self.rng, m.noise)));
             }
@@ -430,7 +430,7 @@ impl Sensors {
     /// where no `[sensors.rotor_speed]` is fitted), held between its samples.
     pub fn rotor_speeds(&mut self, k: usize, truth: Option<[f64; 4]>) -> Option<[f64; 4]> {
         let Some((r, every)) = self.rotor_speed else { return truth };
-        if k % every == 0 || self.rotor_speeds_held.is_none() {
+        if k.is_multiple_of(every) || self.rotor_speeds_held.is_none() {
             self.rotor_speeds_held = truth.map(|w| w.map(|w| w + gauss(&mut self.rng, r.noise_radps)));
         }
         self.rotor_speeds_held
