@@ -379,25 +379,39 @@ impl Scenario {
             };
             ScenarioError { key, line: Some(line), message: e.message().to_string() }
         })?;
-        let sc = match sc.vehicle.preset {
-            None => sc,
-            Some(p) => Self::with_preset(p, src)?,
+        let pack = sc.plant.rigid_body.battery.and_then(|b| b.pack);
+        let sc = match (sc.vehicle.preset, pack) {
+            (None, None) => sc,
+            (p, pack) => Self::with_preset(p, pack, src)?,
         };
         sc.validate().map_err(|e| ScenarioError::located(e, src))?;
         Ok(sc)
     }
 
-    /// The scenario `src` (already known to parse) over the preset's values.
-    fn with_preset(p: crate::vehicle::Preset, src: &str) -> Result<Self, ScenarioError> {
-        let fail = |message: String| ScenarioError {
-            key: "vehicle.preset".into(),
-            line: locate(src, "vehicle.preset"),
-            message,
-        };
+    /// The scenario `src` (already known to parse) over the preset's values and the battery
+    /// pack's (`plant.rigid_body.battery.pack`), each under the scenario's own keys.
+    fn with_preset(
+        p: Option<crate::vehicle::Preset>,
+        pack: Option<crate::plant::battery::BatteryPack>,
+        src: &str,
+    ) -> Result<Self, ScenarioError> {
+        let key = if p.is_some() { "vehicle.preset" } else { "plant.rigid_body.battery.pack" };
+        let fail = |message: String| ScenarioError { key: key.into(), line: locate(src, key), message };
         let own: toml::Table = toml::from_str(src).map_err(|e| fail(e.message().to_string()))?;
-        let merged = p.merge_under(own).map_err(fail)?;
+        let mut merged = match p {
+            Some(p) => p.merge_under(own).map_err(fail)?,
+            None => own,
+        };
+        if let Some(pack) = pack {
+            crate::vehicle::preset::merge_pack_under(pack.name(), pack.toml(), &mut merged).map_err(fail)?;
+        }
+        let what = match (p, pack) {
+            (Some(p), _) => format!("the preset `{}`", p.name()),
+            (None, Some(b)) => format!("the battery pack `{}`", b.name()),
+            (None, None) => "the scenario".to_string(),
+        };
         Scenario::deserialize(toml::Value::Table(merged))
-            .map_err(|e| fail(format!("the preset `{}` with this scenario's values: {}", p.name(), e.message())))
+            .map_err(|e| fail(format!("{what} with this scenario's values: {}", e.message())))
     }
 
     /// The embedded default: the paper's helix under BSC on the paper model.

@@ -6,12 +6,14 @@
 //! it, and it receives the outside world as data: `Loads` (wind, external accelerations, payload,
 //! rotor effectiveness), implemented by the disturbance runtime and by `()` for calm air.
 
+pub mod battery;
 pub mod paper;
 pub mod rigid_body;
 pub mod rotor;
 
+pub use battery::{BatteryParams, BatteryReading};
 pub use paper::PaperModel;
-pub use rigid_body::{RigidBody, RigidBodyParams};
+pub use rigid_body::{GroundEffect, RigidBody, RigidBodyParams, RotorDrag};
 pub use rotor::{Frame, Mixer, RotorParams};
 
 pub use crate::state::{Command, VehicleState};
@@ -145,6 +147,18 @@ impl PlantConfig {
     /// check's rotor limits).
     pub fn mixer(&self, arm_m: f64) -> Option<rotor::Mixer> {
         self.rotors().map(|r| r.mixer(arm_m))
+    }
+
+    /// The mixer as at the start of a flight: with a battery, its largest force that of the
+    /// largest speed the battery gives at its initial charge under hover load
+    /// (`RigidBodyParams::available_max_speed_radps`; the feasibility check's limits).
+    pub fn mixer_available(&self, vehicle: &VehicleParams) -> Option<rotor::Mixer> {
+        self.rotors().map(|r| {
+            let mut m = r.mixer(vehicle.arm_m);
+            let w = r.available_max_speed_radps(vehicle);
+            m.max_force_n = m.kf * w * w;
+            m
+        })
     }
 
     /// The rotors' speed range (min, max), rad/s, where the plant has rotors.
@@ -325,6 +339,11 @@ pub trait Plant: Send {
     }
     /// Integrator counters.
     fn solver_stats(&self) -> SolverStats;
+    /// The battery now (terminal voltage, current, state of charge, the largest rotor speed it
+    /// gives under the present load), where the plant has one (`plant.rigid_body.battery`).
+    fn battery(&self) -> Option<BatteryReading> {
+        None
+    }
 }
 
 /// One control interval of L plants side by side: from `t0` to `t1`, each active plant's command

@@ -4,6 +4,7 @@
 //! z up), world frame z up. The paper's Euler angles are read off the attitude (conventions.md):
 //! with the Z-X-Y sequence R = Rz(psi) Rx(a) Ry(b), phi = -a and theta = -b.
 
+use super::battery::{BatteryParams, BatteryReading, PowerTrain};
 use super::rotor::{allocate, roll_pitch_torques, speed_for_force, Frame, Mixer, MixerLanes, RotorParams, SPIN};
 use super::DEFAULT_DRAG_COEFFS_NSPM;
 use super::{advance_lanes_by, Command, LanePlant, LaneStep, Loads, Payload, Plant, StageLoads, VehicleState};
@@ -50,6 +51,77 @@ pub struct RigidBodyParams {
     pub rotor_offsets_m: Option<[f64; 2]>,
     /// Motors and propellers, the same for all four rotors.
     pub rotor: RotorParams,
+    /// The power train: battery, motors, ESCs (`plant::battery`); absent: the rotors lag toward
+    /// the commanded speed whatever the energy.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub battery: Option<BatteryParams>,
+    /// Ground effect on each rotor's thrust (Cheeseman and Bennett 1955); absent: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ground_effect: Option<GroundEffect>,
+    /// Rotor drag (H force) and blade flapping moments as RotorPy's `Multirotor` with
+    /// `aero = True`; absent: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotor_drag: Option<RotorDrag>,
+}
+
+/// `[plant.rigid_body.ground_effect]`: thrust in ground effect, per rotor at its own height z
+/// above the ground plane z = 0 (world z up), I. C. Cheeseman and W. E. Bennett, "The effect of
+/// the ground on a helicopter rotor in forward flight", ARC R&M 3021, 1955:
+///
+///   T_IGE / T_OGE = 1 / (1 - (R / (4 z))^2),  z clamped to at least `min_height_radii` R
+///
+/// (the formula's pole is at z = R / 4; at the default clamp z/R = 0.5 the ratio is 4/3, its
+/// largest). R is `rotor.aero.radius_m`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GroundEffect {
+    /// The lowest rotor height the formula is evaluated at, in rotor radii (> 0.25, the pole).
+    pub min_height_radii: f64,
+}
+
+impl Default for GroundEffect {
+    fn default() -> Self {
+        Self { min_height_radii: 0.5 }
+    }
+}
+
+impl GroundEffect {
+    /// T_IGE / T_OGE at height `z_m` for rotor radius `radius_m`, with the clamp.
+    pub fn thrust_ratio(&self, z_m: f64, radius_m: f64) -> f64 {
+        let z = z_m.max(self.min_height_radii * radius_m);
+        let k = radius_m / (4.0 * z);
+        1.0 / (1.0 - k * k)
+    }
+}
+
+/// `[plant.rigid_body.rotor_drag]`: RotorPy's rotor aerodynamics (`rotorpy/vehicles/
+/// multirotor.py`, `compute_body_wrench` with `aero = True`; S. Folk et al., "RotorPy", 2023).
+/// Rotor i at r_i (body, from the centre of mass), spinning at w_i, sees the air at
+/// v_i = v_air,body + w x r_i and feels the H force and flapping moment
+///
+///   H_i = -w_i diag(k_d, k_d, k_z) v_i   at the hub (moment r_i x H_i)
+///   M_flap,i = -k_flap w_i (v_i x e3)
+///
+/// RotorPy's parasitic drag (quadratic) and translational lift k_h are not taken: the rigid
+/// body's `drag_coeffs_nspm` is its linear parasitic drag.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct RotorDrag {
+    /// k_d: in-plane rotor drag, N / (m/s) / (rad/s).
+    pub k_d: f64,
+    /// k_z: induced-inflow (axial) drag, N / (m/s) / (rad/s).
+    pub k_z: f64,
+    /// k_flap: flapping moment, N m / (m/s) / (rad/s).
+    pub k_flap: f64,
+}
+
+impl RotorDrag {
+    /// Keys relative to `[plant.rigid_body.rotor_drag]`.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        crate::error::non_negative("k_d", self.k_d)?;
+        crate::error::non_negative("k_z", self.k_z)?;
+        crate::error::non_negative("k_flap", self.k_flap)
+    }
 }
 
 impl Default for RigidBodyParams {
@@ -60,6 +132,9 @@ impl Default for RigidBodyParams {
             frame: Frame::Plus,
             rotor_offsets_m: None,
             rotor: RotorParams::default(),
+            battery: None,
+            ground_effect: None,
+            rotor_drag: None,
         }
     }
 }
@@ -92,6 +167,21 @@ impl RigidBodyParams {
                 ));
             }
         }
+        if let Some(b) = &self.battery {
+            b.validate().within("battery")?;
+        }
+        if let Some(g) = &self.ground_effect {
+            let h = g.min_height_radii;
+            if !(h.is_finite() && h > 0.25) {
+                return Err(FieldError::new(
+                    "ground_effect.min_height_radii",
+                    format!("{h} must exceed 0.25 (the formula's pole at z = R/4); 0.5 caps the thrust ratio at 4/3"),
+                ));
+            }
+        }
+        if let Some(d) = &self.rotor_drag {
+            d.validate().within("rotor_drag")?;
+        }
         if let Some(i) = self.products_of_inertia.iter().position(|p| !p.is_finite()) {
             return Err(FieldError::new(format!("products_of_inertia[{i}]"), "must be a finite number"));
         }
@@ -113,6 +203,36 @@ impl RigidBodyParams {
     /// The X frame's rotor offsets (a_x, a_y), m, for moment arm `arm_m`.
     pub fn offsets_m(&self, arm_m: f64) -> [f64; 2] {
         self.rotor_offsets_m.unwrap_or([arm_m, arm_m])
+    }
+
+    /// Whether any of the effects that are off by default is on (battery, ground effect, rotor
+    /// drag): such a body is advanced alone, not in lanes.
+    pub fn has_effects(&self) -> bool {
+        self.battery.is_some() || self.ground_effect.is_some() || self.rotor_drag.is_some()
+    }
+
+    /// The rotors' positions (x, y) in the body frame, m, 1 to 4.
+    pub fn rotor_positions_m(&self, arm_m: f64) -> [[f64; 2]; 4] {
+        match self.frame {
+            Frame::Plus => [[arm_m, 0.0], [0.0, arm_m], [-arm_m, 0.0], [0.0, -arm_m]],
+            Frame::X => {
+                let [ax, ay] = self.offsets_m(arm_m);
+                [[ax, ay], [-ax, ay], [-ax, -ay], [ax, -ay]]
+            }
+        }
+    }
+
+    /// The largest rotor speed available at the start, rad/s: `rotor.max_speed_radps`, or with a
+    /// battery the smaller of it and the speed full duty reaches at the battery's initial state
+    /// of charge under the hover load of `vehicle` (four rotors at hover speed).
+    pub fn available_max_speed_radps(&self, vehicle: &VehicleParams) -> f64 {
+        let wmax = self.rotor.max_speed_radps;
+        let Some(b) = self.battery else { return wmax };
+        let mixer = self.mixer(vehicle.arm_m);
+        let hover = mixer.speed_for_force(vehicle.weight_n() / 4.0).clamp(self.rotor.min_speed_radps, wmax);
+        let p = PowerTrain::new(b, mixer.km);
+        let (v, _) = p.terminal(&[hover; 4]);
+        p.speed_at_voltage(v).min(wmax)
     }
 
     /// The mixer of this airframe with moment arm `arm_m`.
@@ -153,6 +273,17 @@ struct Interval<T: Real = f64> {
     diagonal: bool,
     drag_coeffs_nspm: [T; 3],
     frame: Frame,
+    /// Ground effect on (`RigidBodyParams::ground_effect`); off in lanes (`lanes_with`).
+    ground_effect: bool,
+    /// Rotor radius R, m, and the lowest rotor height the ground effect is evaluated at, m.
+    rotor_radius_m: T,
+    ground_min_height_m: T,
+    /// Rotor drag and flapping on (`RigidBodyParams::rotor_drag`); off in lanes.
+    rotor_drag: bool,
+    /// k_d, k_z, k_flap.
+    rotor_drag_coeffs: [T; 3],
+    /// The rotors' positions from the centre of mass, body frame, m.
+    rotor_pos_m: [[T; 3]; 4],
 }
 
 impl Interval {
@@ -173,6 +304,12 @@ impl Interval {
             diagonal: true,
             drag_coeffs_nspm: [0.0; 3],
             frame: Frame::Plus,
+            ground_effect: false,
+            rotor_radius_m: 0.0,
+            ground_min_height_m: 0.0,
+            rotor_drag: false,
+            rotor_drag_coeffs: [0.0; 3],
+            rotor_pos_m: [[0.0; 3]; 4],
         }
     }
 
@@ -194,6 +331,16 @@ impl Interval {
             diagonal: rb.params.products_of_inertia == [0.0; 3],
             drag_coeffs_nspm: rb.params.drag_coeffs_nspm,
             frame: rb.mixer.frame,
+            ground_effect: rb.params.ground_effect.is_some(),
+            rotor_radius_m: rb.params.rotor.aero.radius_m,
+            ground_min_height_m: rb.params.ground_effect.map_or(0.0, |g| g.min_height_radii)
+                * rb.params.rotor.aero.radius_m,
+            rotor_drag: rb.params.rotor_drag.is_some(),
+            rotor_drag_coeffs: rb.params.rotor_drag.map_or([0.0; 3], |d| [d.k_d, d.k_z, d.k_flap]),
+            rotor_pos_m: {
+                let c = rb.payload.com_offset_m;
+                rb.params.rotor_positions_m(rb.vehicle.arm_m).map(|[x, y]| [x - c[0], y - c[1], -c[2]])
+            },
         }
     }
 }
@@ -226,6 +373,12 @@ impl<V: Real> Interval<V> {
             diagonal: iv[0].diagonal,
             drag_coeffs_nspm: std::array::from_fn(|i| lanes!(drag_coeffs_nspm[i])),
             frame: iv[0].frame,
+            ground_effect: iv[0].ground_effect,
+            rotor_radius_m: lanes!(rotor_radius_m),
+            ground_min_height_m: lanes!(ground_min_height_m),
+            rotor_drag: iv[0].rotor_drag,
+            rotor_drag_coeffs: std::array::from_fn(|i| lanes!(rotor_drag_coeffs[i])),
+            rotor_pos_m: std::array::from_fn(|r| std::array::from_fn(|i| lanes!(rotor_pos_m[r][i]))),
         }
     }
 }
@@ -289,7 +442,19 @@ impl<T: Real> Interval<T> {
         let speeds: [T; 4] = std::array::from_fn(|i| x[ROTORS.start + i]);
         let dspeeds: [T; 4] = std::array::from_fn(|i| (w_cmd[i] - speeds[i]) * self.inv_motor_time_constant); // motor lag
                                                                                                               // T_i = eta_i k_f w_i^2; the rotors' drag torques -s_i eta_i k_m w_i^2 about z_b.
-        let forces: [T; 4] = std::array::from_fn(|i| self.thrust_per_w2[i] * speeds[i] * speeds[i]);
+        let mut forces: [T; 4] = std::array::from_fn(|i| self.thrust_per_w2[i] * speeds[i] * speeds[i]);
+        if self.ground_effect {
+            // Each rotor's height z_i = z + (R r_i)_z (the rotation's third row), clamped, and
+            // T_i / (1 - (R / (4 z_i))^2) (Cheeseman and Bennett 1955; `GroundEffect`).
+            let two = T::splat(2.0);
+            let (r31, r32, r33) =
+                (two * (qi * qk - qw * qj), two * (qj * qk + qw * qi), T::splat(1.0) - two * (qi * qi + qj * qj));
+            for (f, p) in forces.iter_mut().zip(&self.rotor_pos_m) {
+                let z = (x[POS.start + 2] + r31 * p[0] + r32 * p[1] + r33 * p[2]).max_of(self.ground_min_height_m);
+                let k = self.rotor_radius_m / (T::splat(4.0) * z);
+                *f = *f / (T::splat(1.0) - k * k);
+            }
+        }
         let yaw: [T; 4] = std::array::from_fn(|i| self.yaw_per_w2[i] * speeds[i] * speeds[i]);
         let thrust = forces[0] + forces[1] + forces[2] + forces[3];
         let drag_yaw = yaw[0] + yaw[1] + yaw[2] + yaw[3];
@@ -297,7 +462,20 @@ impl<T: Real> Interval<T> {
         // (-r) x (0, 0, T) = (-r_y T, r_x T, 0).
         let r = self.com_offset_m;
         let (tau_x, tau_y) = roll_pitch_torques(self.frame, &forces, self.arm_m, self.offsets_m);
-        let tau = [tau_x - r[1] * thrust, tau_y + r[0] * thrust, drag_yaw];
+        let mut tau = [tau_x - r[1] * thrust, tau_y + r[0] * thrust, drag_yaw];
+        let v_air_body = rotate(qw, [-qi, -qj, -qk], sub3(v, wind)); // q^-1 (v - wind)
+                                                                     // Rotor drag and flapping (RotorPy's `compute_body_wrench`, aero on; `RotorDrag`).
+        let mut h_force = [T::splat(0.0); 3];
+        if self.rotor_drag {
+            let [kd, kz, kflap] = self.rotor_drag_coeffs;
+            for (p, wi) in self.rotor_pos_m.iter().zip(speeds) {
+                let va = add3(v_air_body, cross(w, *p));
+                let h = [-(kd * wi * va[0]), -(kd * wi * va[1]), -(kz * wi * va[2])];
+                h_force = add3(h_force, h);
+                let flap = [-(kflap * wi * va[1]), kflap * wi * va[0], T::splat(0.0)];
+                tau = add3(add3(tau, cross(*p, h)), flap);
+            }
+        }
         // Rotor angular momentum along z_b and its rate (reaction torque of spinning the rotors up).
         let jr = self.rotor_inertia_kgm2;
         let s = SPIN.map(T::splat);
@@ -310,10 +488,12 @@ impl<T: Real> Interval<T> {
         let m = sub3(tau, cross(w, h));
         let dw = add3(self.times(&self.inertia_inv, [m[0], m[1], m[2] - dh_rotor]), [-delta[1], -delta[2], delta[3]]);
         // Translation: thrust along z_b, linear drag on the air-relative velocity, gravity.
-        let v_air_body = rotate(qw, [-qi, -qj, -qk], sub3(v, wind)); // q^-1 (v - wind)
         let d = &self.drag_coeffs_nspm;
-        let f_world =
-            rotate(qw, [qi, qj, qk], [-d[0] * v_air_body[0], -d[1] * v_air_body[1], thrust + -d[2] * v_air_body[2]]);
+        let mut f_body = [-d[0] * v_air_body[0], -d[1] * v_air_body[1], thrust + -d[2] * v_air_body[2]];
+        if self.rotor_drag {
+            f_body = add3(f_body, h_force);
+        }
+        let f_world = rotate(qw, [qi, qj, qk], f_body);
         let inv_mass = self.inv_mass;
         let acc =
             [f_world[0] * inv_mass, f_world[1] * inv_mass, f_world[2] * inv_mass + (-self.gravity_mps2 + delta[0])];
@@ -373,6 +553,8 @@ pub struct RigidBody {
     /// The libm bases of the readout's attitude angles (`state::EulerFollow`): a cache that
     /// `state` moves, so a `Cell` (the state stays a function of `x`, within rounding).
     readout: Cell<EulerFollow>,
+    /// The battery, motors and ESCs, where `params.battery` is set.
+    power: Option<PowerTrain>,
 }
 
 impl RigidBody {
@@ -405,6 +587,7 @@ impl RigidBody {
             eta: [1.0; 4],
             interval: Interval::placeholder(),
             readout: Cell::new(EulerFollow::default()),
+            power: params.battery.map(|b| PowerTrain::new(b, mixer.km)),
         };
         rb.interval = Interval::of(&rb);
         rb
@@ -423,6 +606,11 @@ impl RigidBody {
     /// The rotors' mixer.
     pub fn mixer(&self) -> &Mixer {
         &self.mixer
+    }
+
+    /// The power train, where the body has a battery.
+    pub fn power(&self) -> Option<&PowerTrain> {
+        self.power.as_ref()
     }
 
     /// Rebuilds the inertia and its inverse for a payload state, only when it changed; returns
@@ -528,8 +716,14 @@ impl RigidBody {
         w_cmd: [f64; 4],
         loads: &dyn Loads,
     ) -> Result<(), SolverFailure> {
-        let w_cmd = self.begin_interval(w_cmd, loads);
+        let mut w_cmd = self.begin_interval(w_cmd, loads);
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
+        // With a battery the rotors lag toward what the ESCs' duty reaches on the pack's
+        // terminal voltage (`plant::battery`), not toward the command itself.
+        let speeds = self.rotor_speeds();
+        if let Some(p) = &mut self.power {
+            w_cmd = p.step(t0, t1, w_cmd, &speeds).map(|w| w.clamp(wmin, wmax));
+        }
         // The kept interval borrowed, not copied (two `memcpy` calls of it a period before).
         let mut stages = Stages::new([loads], &self.interval, w_cmd);
         // A closure around the stages: the solver calls it out of line (inlining the derivative
@@ -569,9 +763,12 @@ impl super::PlantSpec for Kind {
 
 impl LanePlant for RigidBody {
     /// Whether these rigid bodies can be integrated side by side by `advance_lanes`: each on
-    /// RK4 with one step size, of one frame, all with or all without products of inertia.
+    /// RK4 with one step size, of one frame, all with or all without products of inertia, and
+    /// none with a battery, ground effect or rotor drag (those fly alone: the same results).
     fn lanes_with(&self, other: &RigidBody) -> bool {
-        self.solver.config.lanes_with(&other.solver.config)
+        !self.params.has_effects()
+            && !other.params.has_effects()
+            && self.solver.config.lanes_with(&other.solver.config)
             && self.mixer.frame == other.mixer.frame
             && (self.params.products_of_inertia == [0.0; 3]) == (other.params.products_of_inertia == [0.0; 3])
     }
@@ -816,6 +1013,10 @@ impl Plant for RigidBody {
     fn solver_stats(&self) -> SolverStats {
         self.solver.stats
     }
+
+    fn battery(&self) -> Option<BatteryReading> {
+        self.power.map(|p| p.reading(&self.rotor_speeds()))
+    }
 }
 
 #[cfg(test)]
@@ -962,6 +1163,112 @@ mod tests {
         check::<4>();
         check::<3>();
         check::<5>();
+    }
+
+    /// T_IGE / T_OGE at z/R = 1, 2, 4 is Cheeseman and Bennett's 1 / (1 - (R / 4z)^2): 1.0667,
+    /// 1.0159, 1.0039, both in the formula and in the body's vertical acceleration at rest
+    /// (level, rotors at hover speed, no drag), to 1e-12; below z/R = 0.5 the clamp holds 4/3.
+    #[test]
+    fn ground_effect_is_cheeseman_and_bennetts() {
+        let v = VehicleParams::default();
+        let params = RigidBodyParams {
+            drag_coeffs_nspm: [0.0; 3],
+            ground_effect: Some(GroundEffect::default()),
+            ..RigidBodyParams::default()
+        };
+        let r = params.rotor.aero.radius_m;
+        let ge = GroundEffect::default();
+        for (z_over_r, want) in [(1.0, 1.0667), (2.0, 1.0159), (4.0, 1.0039), (0.3, 4.0 / 3.0), (-1.0, 4.0 / 3.0)] {
+            let ratio = ge.thrust_ratio(z_over_r * r, r);
+            assert!((ratio - want).abs() < 5e-5, "z/R {z_over_r}: {ratio} vs {want}");
+            let rb =
+                RigidBody::new(v, params, VehicleState::at_rest([0.0, 0.0, z_over_r * r]), SolverConfig::default());
+            let dx = rb.derivative_now([0.0; 3]);
+            // At hover speed out of ground effect the thrust is m g: in it, ratio m g.
+            let got = (dx[5] + v.gravity_mps2) / v.gravity_mps2;
+            assert!((got - ratio).abs() < 1e-12, "z/R {z_over_r}: body {got} vs {ratio}");
+        }
+        // Far above the ground it is gone.
+        assert!((ge.thrust_ratio(100.0 * r, r) - 1.0).abs() < 1e-5);
+        // A tilted body: each rotor at its own height, so a roll moment toward the lower side.
+        let st = VehicleState { euler_rad: [0.2, 0.0, 0.0], ..VehicleState::at_rest([0.0, 0.0, 0.2]) };
+        let rb = RigidBody::new(v, params, st, SolverConfig::default());
+        let plain = RigidBody::new(v, RigidBodyParams { ground_effect: None, ..params }, st, SolverConfig::default());
+        let (a, b) = (rb.derivative_now([0.0; 3]), plain.derivative_now([0.0; 3]));
+        assert!((a[10] - b[10]).abs() > 1e-3, "roll acceleration {} vs {}", a[10], b[10]);
+    }
+
+    /// With every effect that is off by default left off, a flight is the same bits as before
+    /// they existed; with rotor drag and ground effect on but their coefficients zero and the
+    /// ground far below, the same numbers to rounding.
+    #[test]
+    fn zero_rotor_drag_changes_nothing_and_drag_opposes_the_airspeed() {
+        let v = VehicleParams::default();
+        let st = VehicleState { velocity_mps: [2.0, -1.0, 0.5], ..VehicleState::at_rest([0.0, 0.0, 100.0]) };
+        let plain = RigidBody::new(v, RigidBodyParams::default(), st, SolverConfig::default());
+        let zero = RigidBodyParams { rotor_drag: Some(RotorDrag::default()), ..RigidBodyParams::default() };
+        let rb = RigidBody::new(v, zero, st, SolverConfig::default());
+        let (a, b) = (plain.derivative_now([0.0; 3]), rb.derivative_now([0.0; 3]));
+        assert!(a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12), "{a:?}\n{b:?}");
+        let drag = RigidBodyParams {
+            drag_coeffs_nspm: [0.0; 3],
+            rotor_drag: Some(RotorDrag { k_d: 1e-4, k_z: 5e-5, k_flap: 0.0 }),
+            ..RigidBodyParams::default()
+        };
+        let rb = RigidBody::new(v, drag, st, SolverConfig::default());
+        let dx = rb.derivative_now([0.0; 3]);
+        // Level: -4 k_d w (vx, vy) / m in the plane, and -4 k_z w vz / m beside the hover thrust.
+        let w = rb.rotor_speeds()[0];
+        let want = [-4.0 * 1e-4 * w * 2.0 / v.mass_kg, 4.0 * 1e-4 * w / v.mass_kg, -4.0 * 5e-5 * w * 0.5 / v.mass_kg];
+        for i in 0..3 {
+            assert!((dx[3 + i] - want[i]).abs() < 1e-9, "axis {i}: {} vs {}", dx[3 + i], want[i]);
+        }
+    }
+
+    fn cf_battery() -> BatteryParams {
+        let t: toml::Table = toml::from_str(crate::plant::battery::BatteryPack::Crazyflie250mah1s.toml()).unwrap();
+        BatteryParams::deserialize(toml::Value::Table(t)).unwrap()
+    }
+
+    fn crazyflie() -> (VehicleParams, RigidBodyParams) {
+        let sc = crate::scenario::Scenario::from_toml_str(
+            "name = \"cf\"\nduration_s = 20.0\ncontrol_period_s = 0.001\n[vehicle]\npreset = \"crazyflie\"\n[plant]\nmodel = \"rigid_body\"",
+        )
+        .unwrap();
+        (sc.vehicle, sc.plant.rigid_body)
+    }
+
+    /// The largest rotor speed falls as the pack drains: at full duty under hover load from
+    /// soc 1, 0.5, 0.1 and 0, and a flight at a held command spins slower on a drained pack
+    /// (an uncompensated ESC).
+    #[test]
+    fn rotor_max_speed_falls_with_state_of_charge() {
+        let (v, rbp) = crazyflie();
+        let mut last = f64::INFINITY;
+        let mut reached = Vec::new();
+        for soc in [1.0, 0.5, 0.1, 0.0] {
+            let b = BatteryParams { initial_soc: soc, voltage_compensation: false, ..cf_battery() };
+            let params = RigidBodyParams { battery: Some(b), ..rbp };
+            params.validate(&v).unwrap();
+            let top = RigidBodyParams { rotor: RotorParams { max_speed_radps: 1e5, ..params.rotor }, ..params }
+                .available_max_speed_radps(&v);
+            assert!(top < last, "soc {soc}: {top} rad/s, not below {last}");
+            last = top;
+            let mut rb = RigidBody::new(v, params, VehicleState::at_rest([0.0, 0.0, 10.0]), SolverConfig::default());
+            for k in 0..500 {
+                rb.advance_with_speed_commands(k as f64 * 1e-3, (k + 1) as f64 * 1e-3, [1516.0; 4], none()).unwrap();
+            }
+            let r = rb.battery().unwrap();
+            assert!(r.voltage_v.is_finite() && r.soc <= soc, "{r:?}");
+            reached.push((rb.rotor_speeds()[0], r.voltage_v));
+        }
+        assert!(reached.windows(2).all(|w| w[1].0 < w[0].0), "{reached:?}");
+        // The duty was set for the full pack's 4.2 V: the speed reached is the command scaled by
+        // the sagging terminal voltage, within the 8-bit duty step (4.2 V / 255 / Ke = 9.3 rad/s)
+        // and the lag's remainder after 0.5 s (e^(-0.5 / 0.072) of it).
+        for (w, volts) in &reached {
+            assert!((w - 1516.0 * volts / 4.2).abs() < 10.0, "{w} rad/s at {volts} V");
+        }
     }
 
     #[test]

@@ -84,6 +84,26 @@ impl Preset {
     }
 }
 
+/// Merges a battery pack's values (`pack_toml`, the pack named `name`) under the scenario
+/// table's own `plant.rigid_body.battery` (its keys win).
+pub fn merge_pack_under(name: &str, pack_toml: &str, scenario: &mut toml::Table) -> Result<(), String> {
+    let values: toml::Table =
+        toml::from_str(pack_toml).map_err(|e| format!("battery pack `{name}` is not valid TOML: {e}"))?;
+    let battery = scenario
+        .get_mut("plant")
+        .and_then(|p| p.as_table_mut())
+        .and_then(|p| p.get_mut("rigid_body"))
+        .and_then(|r| r.as_table_mut())
+        .and_then(|r| r.get_mut("battery"))
+        .and_then(|b| b.as_table_mut())
+        .ok_or_else(|| "a battery pack needs the table [plant.rigid_body.battery]".to_string())?;
+    let own = std::mem::take(battery);
+    let mut base = values;
+    merge(&mut base, own);
+    *battery = base;
+    Ok(())
+}
+
 /// Merges `over` into `base`, `over`'s keys winning, tables key by key.
 fn merge(base: &mut toml::Table, over: toml::Table) {
     for (k, v) in over {
