@@ -195,7 +195,7 @@ fn flat_rate_derivative(r: &Reference, m: f64, g: f64) -> Option<Vector3<f64>> {
 /// The collective thrust the vehicle has, N: the rotors' together (rigid body) and the
 /// actuators' saturation where set, the tighter of the two; `None` when neither bounds it.
 fn thrust_limit_n(sc: &Scenario) -> Option<f64> {
-    let rotors = sc.plant.mixer(sc.vehicle.arm_m).map(|m| 4.0 * m.max_force_n);
+    let rotors = sc.plant.mixer_available(&sc.vehicle).map(|m| 4.0 * m.max_force_n);
     let actuators = sc.disturbance.actuation.and_then(|a| a.limits()[0]);
     [rotors, actuators].into_iter().flatten().reduce(f64::min)
 }
@@ -205,7 +205,10 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
     let v = sc.vehicle;
     let (m, g) = (v.mass_kg, v.gravity_mps2);
     let j = Matrix3::from_diagonal(&Vector3::new(v.ixx, v.iyy, v.izz));
-    let mixer: Option<Mixer> = sc.plant.mixer(v.arm_m);
+    // With a battery the rotors' top speed is what full duty reaches at the initial charge under
+    // the hover load (`RigidBodyParams::available_max_speed_radps`), if below their own.
+    let mixer: Option<Mixer> = sc.plant.mixer_available(&v);
+    let max_speed_radps = sc.plant.rotors().map_or(0.0, |r| r.available_max_speed_radps(&v));
     let act = sc.disturbance.actuation;
     // The actuators' saturation where a field sets one, as the flight reads it (`Actuation::
     // limits`: 0 is none; a check that compared with 0 flagged every instant it did not limit).
@@ -217,8 +220,14 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
         let rp = &sc.plant.rigid_body.rotor;
         limits_known.push(format!(
             "rotor speeds {:.1} to {:.1} rad/s (thrust {:.3} to {:.3} N each)",
-            rp.min_speed_radps, rp.max_speed_radps, mx.min_force_n, mx.max_force_n
+            rp.min_speed_radps, max_speed_radps, mx.min_force_n, mx.max_force_n
         ));
+        if let Some(b) = &sc.plant.rigid_body.battery {
+            limits_known.push(format!(
+                "battery at soc {:.2}: {:.1} rad/s at full duty under hover load (rotors' own limit {:.1} rad/s)",
+                b.initial_soc, max_speed_radps, rp.max_speed_radps
+            ));
+        }
     } else {
         limits_known.push("no rotors (the paper's design model): thrust and torques are unbounded".into());
     }
@@ -312,7 +321,7 @@ pub fn check(sc: &Scenario, trajectory: &dyn Trajectory) -> Feasibility {
                     let alloc = mx.forces_to_command(&mx.allocate(&cmd));
                     note(Demand::YawAuthority, t, cmd.tau_psi_nm.abs(), alloc.tau_psi_nm.abs());
                 } else if fmax > mx.max_force_n {
-                    note(Demand::RotorSpeedHigh, t, speed(fmax), rp.max_speed_radps);
+                    note(Demand::RotorSpeedHigh, t, speed(fmax), max_speed_radps);
                 } else {
                     let low = if fmin <= 0.0 { 0.0 } else { speed(fmin) };
                     note(Demand::RotorSpeedLow, t, low, rp.min_speed_radps);
@@ -587,6 +596,35 @@ mod tests {
         assert!((s.required - want).abs() < 1e-6 * want, "{} vs {want}", s.required);
         assert!(s.available < 3.0 * weight);
         assert!(!f.ok());
+    }
+
+    /// The Crazyflie on a 1 m circle at 2 rad/s needs 1.08 of its weight: within its rotors'
+    /// 2268.9 rad/s on a full battery, beyond what an empty one gives under hover load (about
+    /// 1560 rad/s at 3.0 V less the sag); the check says so, with that speed as the limit.
+    #[test]
+    fn an_empty_battery_lowers_the_rotor_limit() {
+        let src = "name = \"cf\"\nduration_s = 10.0\ncontrol_period_s = 0.001\ninitial = \"on_reference\"\n\
+                   [metrics]\nsettle_time_s = 1.0\n[vehicle]\npreset = \"crazyflie\"\n[plant]\nmodel = \"rigid_body\"\n\
+                   [trajectory]\nkind = \"circle\"\nradius_m = 1.0\nangular_rate_radps = 2.0\naltitude_m = 1.0\n";
+        let plain = Scenario::from_toml_str(src).unwrap();
+        let tr = plain.build_trajectory().unwrap();
+        assert!(check(&plain, &tr).ok(), "{}", check(&plain, &tr));
+        for (soc, ok) in [(1.0, true), (0.0, false)] {
+            let sc = Scenario::from_toml_str(&format!(
+                "{src}[plant.rigid_body.battery]\npack = \"crazyflie_250mah_1s\"\ninitial_soc = {soc:?}\n"
+            ))
+            .unwrap();
+            let f = check(&sc, &tr);
+            assert_eq!(f.ok(), ok, "soc {soc}: {f}");
+            let top = sc.plant.rigid_body.available_max_speed_radps(&sc.vehicle);
+            assert!(f.limits_known.iter().any(|l| l.contains(&format!("{top:.1} rad/s at full duty"))), "{f}");
+            if !ok {
+                let s = f.shortfalls.iter().find(|s| s.demand == Demand::RotorSpeedHigh || s.demand == Demand::Thrust);
+                let s = s.unwrap_or_else(|| panic!("{f}"));
+                assert!(s.available < 4.0 * 2.8799331e-8 * 1600.0 * 1600.0 || s.available < 1600.0, "{f}");
+                assert!(top > 1500.0 && top < 1600.0, "{top}");
+            }
+        }
     }
 
     #[test]

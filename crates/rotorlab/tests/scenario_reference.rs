@@ -140,6 +140,14 @@ fn variants() -> Vec<Scenario> {
     preset.plant.rigid_body.rotor.thrust_constant_ns2 = Some(1e-8);
     preset.plant.rigid_body.rotor.torque_constant_nms2 = Some(1e-10);
     v.push(preset);
+    let mut effects = base.clone();
+    effects.plant.rigid_body.battery = Some(rotorlab::plant::BatteryParams {
+        pack: Some(rotorlab::plant::battery::BatteryPack::Crazyflie250mah1s),
+        ..Default::default()
+    });
+    effects.plant.rigid_body.ground_effect = Some(rotorlab::plant::GroundEffect::default());
+    effects.plant.rigid_body.rotor_drag = Some(rotorlab::plant::RotorDrag::default());
+    v.push(effects);
     for y in [
         rotorlab::trajectory::YawConfig::Constant { yaw_rad: 0.0 },
         rotorlab::trajectory::YawConfig::Rate { start_rad: 0.0, rate_radps: 0.1 },

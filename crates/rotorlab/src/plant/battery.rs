@@ -162,6 +162,7 @@ pub const CRAZYFLIE_OCV_V: [[f64; 2]; 11] = [
 #[serde(rename_all = "snake_case")]
 pub enum BatteryPack {
     /// The Crazyflie 2.x's 250 mAh 1S LiPo with its 7 x 16 mm coreless motors.
+    #[serde(rename = "crazyflie_250mah_1s")]
     Crazyflie250mah1s,
 }
 
