@@ -12,6 +12,8 @@
 //!   FBSC on each plant, logging every sample as `rotorlab run` does (and the streaming metrics),
 //!   and with the log off (metrics only, as the campaigns fly).
 //! - `fly_helix_100s_dopri5`: the same BSC flight with Dormand-Prince (rtol 1e-6, atol 1e-9).
+//! - `fly_helix_100s_effects`: the rigid-body BSC flight, log off, plain or with the battery,
+//!   ground effect and rotor drag on.
 //! - `metrics_compute_100001_samples`: `metrics::compute` on a finished rigid-body log;
 //!   `metrics_finish_100001_samples`: only what is left after a flight that streamed them.
 
@@ -177,6 +179,32 @@ fn fly_helix_100s(which: &str) -> f64 {
     sc.controller = contender(w[1]);
     let logging = if w[2] == "log" { Logging::Scenario } else { Logging::Off };
     fly_scenario_logging(&sc, logging).unwrap().metrics.iae_xyz()
+}
+
+/// The rigid-body BSC helix of `fly_helix_100s` (log off), plain or with a 3S battery
+/// (`plant::battery`: 2.2 A h, R0 + one RC pair, 900 rpm/V, 11-bit ESCs at 400 Hz), ground effect
+/// and rotor drag with flapping on: what the three effects cost a flight.
+#[divan::bench(args = ["plain", "battery_aero"], sample_count = 30)]
+fn fly_helix_100s_effects(which: &str) -> f64 {
+    let mut sc = scenario(PlantKind::RigidBody);
+    if which == "battery_aero" {
+        let rb = &mut sc.plant.rigid_body;
+        rb.battery = Some(rotorlab::plant::BatteryParams {
+            cells: 3,
+            capacity_ah: 2.2,
+            r0_ohm: 0.02,
+            r1_ohm: 0.01,
+            c1_f: 2000.0,
+            kv_rpm_per_v: 900.0,
+            esc_bits: 11,
+            esc_update_period_s: 0.0025,
+            ..Default::default()
+        });
+        rb.ground_effect = Some(rotorlab::plant::GroundEffect::default());
+        rb.rotor_drag = Some(rotorlab::plant::RotorDrag { k_d: 1.19e-4, k_z: 2.32e-4, k_flap: 1e-6 });
+        sc.validate().unwrap();
+    }
+    fly_scenario_logging(&sc, Logging::Off).unwrap().metrics.iae_xyz()
 }
 
 #[divan::bench(args = [PlantKind::Paper, PlantKind::RigidBody], sample_count = 10)]

@@ -602,3 +602,30 @@ fn lane_groups_are_classes_of_plant_path_and_timing_cut_into_fours() {
     let refs: Vec<&Scenario> = many.iter().collect();
     assert_eq!(lane_groups(&refs), (0..100).map(|i| vec![i]).collect::<Vec<_>>());
 }
+
+/// Rigid bodies with a battery, ground effect or rotor drag fly alone (`lanes_with` is false for
+/// them), beside ones without: each flight in a group is its own, whatever the mix.
+#[test]
+fn bodies_with_battery_ground_effect_or_rotor_drag_in_a_group_are_their_own_flights() {
+    let rigid = |extra: &'static str| {
+        move |t: &mut toml::Table| {
+            let p = t["plant"].as_table_mut().expect("plant");
+            p.insert("rigid_body".into(), table(extra));
+        }
+    };
+    let scs = [
+        scenario("battery", rigid("battery = { cells = 3, capacity_ah = 2.2, r0_ohm = 0.02, r1_ohm = 0.01, c1_f = 2000.0, kv_rpm_per_v = 900.0, esc_bits = 11, esc_update_period_s = 0.0025, ocv_v = [[0.0, 3.3], [0.5, 3.8], [1.0, 4.2]] }")),
+        scenario("plain", |_| {}),
+        scenario("ground effect", rigid("ground_effect = { min_height_radii = 0.5 }")),
+        scenario("rotor drag", rigid("rotor_drag = { k_d = 1.19e-4, k_z = 2.32e-4, k_flap = 1e-6 }")),
+    ];
+    assert_lanes_are_one_by_one(&scs);
+    // And four with effects only.
+    let scs = [
+        scenario("drag 1", rigid("rotor_drag = { k_d = 1e-4 }")),
+        scenario("drag 2", rigid("rotor_drag = { k_d = 2e-4 }")),
+        scenario("drag 3", rigid("rotor_drag = { k_z = 2e-4 }")),
+        scenario("ground", rigid("ground_effect = {}")),
+    ];
+    assert_lanes_are_one_by_one_logging(&scs, Logging::Scenario);
+}
