@@ -225,3 +225,36 @@ fn nmpc_allocates_at_most_once_per_solve() {
         assert!(streamed <= 13 && plain <= 13, "{plant:?}: {short} allocations for 250 steps, {long} for 500");
     }
 }
+
+/// A rigid body with the battery, ground effect and rotor drag on allocates nothing per step,
+/// alone and in a group of four (where it flies each body alone).
+#[test]
+fn bodies_with_battery_ground_effect_and_rotor_drag_allocate_nothing_per_step() {
+    let mut sc = Scenario::paper_default();
+    sc.name = "effects".into();
+    sc.controller = ControllerConfig::Se3(Se3Config::default());
+    sc.plant.model = PlantKind::RigidBody;
+    let rb = &mut sc.plant.rigid_body;
+    rb.battery = Some(rotorlab::plant::BatteryParams {
+        cells: 3,
+        capacity_ah: 2.2,
+        r0_ohm: 0.02,
+        r1_ohm: 0.01,
+        c1_f: 2000.0,
+        kv_rpm_per_v: 900.0,
+        esc_bits: 11,
+        esc_update_period_s: 0.0025,
+        ..Default::default()
+    });
+    rb.ground_effect = Some(rotorlab::plant::GroundEffect::default());
+    rb.rotor_drag = Some(rotorlab::plant::RotorDrag { k_d: 1.19e-4, k_z: 2.32e-4, k_flap: 1e-6 });
+    sc.initial = rotorlab::scenario::Initial::OnReference;
+    sc.metrics.settle_time_s = 0.1;
+    sc.validate().unwrap();
+    sc.duration_s = 0.25;
+    let (short, short_lanes) = (allocations(&sc), lane_allocations(&sc));
+    sc.duration_s = 0.5;
+    let (long, long_lanes) = (allocations(&sc), lane_allocations(&sc));
+    assert_eq!(short, long, "{short} allocations for 250 steps, {long} for 500");
+    assert_eq!(short_lanes, long_lanes, "in lanes: {short_lanes} allocations for 250 steps, {long_lanes} for 500");
+}
