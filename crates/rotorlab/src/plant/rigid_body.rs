@@ -1003,7 +1003,8 @@ impl Plant for RigidBody {
     }
 
     /// The wrench of the rotors at their present speeds (k_f w^2 per rotor through the mixer):
-    /// with motor lag and saturation it differs from the command.
+    /// with motor lag and saturation it differs from the command. Ground effect and rotor drag
+    /// are not in it (what the rotor speeds alone tell).
     fn delivered(&self) -> Option<Command> {
         let w = self.rotor_speeds();
         let f: [f64; 4] = std::array::from_fn(|i| self.eta[i] * self.mixer.kf * w[i] * w[i]);
