@@ -165,6 +165,14 @@ fn variants() -> Vec<Scenario> {
         s.estimator = Some(toml::from_str(est).expect("every estimator key"));
         v.push(s);
     }
+    let mut effects = base.clone();
+    effects.plant.rigid_body.battery = Some(rotorlab::plant::BatteryParams {
+        pack: Some(rotorlab::plant::battery::BatteryPack::Crazyflie250mah1s),
+        ..Default::default()
+    });
+    effects.plant.rigid_body.ground_effect = Some(rotorlab::plant::GroundEffect::default());
+    effects.plant.rigid_body.rotor_drag = Some(rotorlab::plant::RotorDrag::default());
+    v.push(effects);
     for y in [
         rotorlab::trajectory::YawConfig::Constant { yaw_rad: 0.0 },
         rotorlab::trajectory::YawConfig::Rate { start_rad: 0.0, rate_radps: 0.1 },
