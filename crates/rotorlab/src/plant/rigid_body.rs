@@ -1270,6 +1270,19 @@ mod tests {
         for (w, volts) in &reached {
             assert!((w - 1516.0 * volts / 4.2).abs() < 10.0, "{w} rad/s at {volts} V");
         }
+        // With the duty referred to the present terminal voltage (the pack's own setting, as
+        // the Crazyflie firmware compensates) the command is reached at any charge within the
+        // duty step, until the top speed falls below it.
+        for soc in [1.0, 0.5, 0.1] {
+            let params = RigidBodyParams { battery: Some(BatteryParams { initial_soc: soc, ..cf_battery() }), ..rbp };
+            let mut rb = RigidBody::new(v, params, VehicleState::at_rest([0.0, 0.0, 10.0]), SolverConfig::default());
+            for k in 0..500 {
+                rb.advance_with_speed_commands(k as f64 * 1e-3, (k + 1) as f64 * 1e-3, [1516.0; 4], none()).unwrap();
+            }
+            let w = rb.rotor_speeds()[0];
+            let step = rb.battery().unwrap().voltage_v / 255.0 / cf_battery().back_emf_constant();
+            assert!((w - 1516.0).abs() < step, "soc {soc}: {w} rad/s, duty step {step} rad/s");
+        }
     }
 
     #[test]
