@@ -307,6 +307,24 @@ impl PyFlight {
         d.set_item("fix", array2(py, &self.log, |s| get(s).fix_m)?)?;
         Ok(Some(d))
     }
+    /// On a plant with a battery (`plant.rigid_body.battery`): `voltage` V, `current` A, `soc`
+    /// (0-1), `max_rotor_speed` rad/s (the top speed the pack gives under the present load),
+    /// each (n,). None otherwise.
+    #[getter]
+    fn battery<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        if !self.log.has_battery() {
+            return Ok(None);
+        }
+        let d = PyDict::new(py);
+        let col = |f: fn(&rotorlab::plant::BatteryReading) -> f64| -> Vec<f64> {
+            self.log.samples.iter().map(|s| s.battery.as_ref().map_or(f64::NAN, f)).collect()
+        };
+        d.set_item("voltage", col(|b| b.voltage_v).into_pyarray(py))?;
+        d.set_item("current", col(|b| b.current_a).into_pyarray(py))?;
+        d.set_item("soc", col(|b| b.soc).into_pyarray(py))?;
+        d.set_item("max_rotor_speed", col(|b| b.max_rotor_speed_radps).into_pyarray(py))?;
+        Ok(Some(d))
+    }
     /// The controller's named diagnostic channels (backstepping: s_z, s_phi, s_theta, s_psi).
     #[getter]
     fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {

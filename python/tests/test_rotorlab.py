@@ -395,3 +395,13 @@ def test_sensors_and_an_estimator_through_set_and_the_estimate_as_arrays():
     bare = short()
     with pytest.raises(ValueError, match="sensors.imu"):
         bare.set("estimator", {"kind": "ekf"})
+
+
+def test_a_battery_flight_gives_its_pack_as_arrays():
+    sc = rotorlab.Scenario.from_toml(str(ROOT / "examples" / "vehicles" / "crazyflie_battery_sag.toml"))
+    sc.set("duration_s", 10.0)
+    f = rotorlab.fly(sc)
+    b = f.battery
+    assert b is not None and b["voltage"].shape == (len(f),)
+    assert b["voltage"][-1] < b["voltage"][0] and b["soc"][-1] < b["soc"][0] <= 1.0
+    assert rotorlab.fly(short()).battery is None

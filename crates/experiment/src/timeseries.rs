@@ -1,7 +1,8 @@
 //! timeseries.csv: a flight log as CSV, one row per (kept) sample, floats in shortest round-trip
 //! form so that reading back is exact. Columns: `STATE_COLUMNS`, then the controller's diagnostic
 //! channels by name (backstepping: s_z, s_phi, s_theta, s_psi), then `ACCEL_COLUMNS`, then on a
-//! plant with rotors `ROTOR_COLUMNS`, then on a flight on its sensors (`[sensors]`,
+//! plant with rotors `ROTOR_COLUMNS`, then with a battery `BATTERY_COLUMNS`, then on a flight on
+//! its sensors (`[sensors]`,
 //! `[estimator]`) `SENSED_COLUMNS`.
 
 use crate::RunError;
@@ -43,6 +44,10 @@ pub const ACCEL_COLUMNS: [&str; 2] = ["ax_d", "ay_d"];
 pub const ROTOR_COLUMNS: [&str; 8] =
     ["w1", "w2", "w3", "w4", "u_s_delivered", "tau_phi_delivered", "tau_theta_delivered", "tau_psi_delivered"];
 
+/// The battery's terminal voltage (V), current (A), state of charge and top rotor speed (rad/s)
+/// (plants with `plant.rigid_body.battery`).
+pub const BATTERY_COLUMNS: [&str; 4] = ["battery_v", "battery_a", "battery_soc", "battery_max_speed"];
+
 /// What the controller saw and the sensors' last readings (flights on their sensors,
 /// `Sample::sensed`).
 pub const SENSED_COLUMNS: [&str; 21] = [
@@ -76,6 +81,9 @@ pub fn header(log: &FlightLog) -> Vec<String> {
     h.extend(ACCEL_COLUMNS.iter().map(|s| s.to_string()));
     if log.has_rotors() {
         h.extend(ROTOR_COLUMNS.iter().map(|s| s.to_string()));
+    }
+    if log.has_battery() {
+        h.extend(BATTERY_COLUMNS.iter().map(|s| s.to_string()));
     }
     if log.has_sensed() {
         h.extend(SENSED_COLUMNS.iter().map(|s| s.to_string()));
@@ -435,8 +443,12 @@ impl<W: CsvSink> CsvStream<W> {
 
 /// The most columns of a row: the state columns, the diagnostics, the accelerations, the rotors,
 /// the sensing.
-pub const ROW_MAX: usize =
-    STATE_COLUMNS.len() + MAX_DIAGNOSTICS + ACCEL_COLUMNS.len() + ROTOR_COLUMNS.len() + SENSED_COLUMNS.len();
+pub const ROW_MAX: usize = STATE_COLUMNS.len()
+    + MAX_DIAGNOSTICS
+    + ACCEL_COLUMNS.len()
+    + ROTOR_COLUMNS.len()
+    + BATTERY_COLUMNS.len()
+    + SENSED_COLUMNS.len();
 
 /// One sample's values in the column order of `header` (`nd` diagnostics; the rotor columns
 /// where `rotors`), into `out`; returns how many.
@@ -461,6 +473,10 @@ pub fn row(s: &Sample, nd: usize, rotors: bool, out: &mut [f64; ROW_MAX]) -> usi
         out[n..n + 4].copy_from_slice(&s.rotor_speeds_radps.unwrap_or([f64::NAN; 4]));
         out[n + 4..n + 8].copy_from_slice(&s.delivered.map(|d| d.as_array()).unwrap_or([f64::NAN; 4]));
         n += 8;
+    }
+    if let Some(b) = &s.battery {
+        out[n..n + 4].copy_from_slice(&[b.voltage_v, b.current_a, b.soc, b.max_rotor_speed_radps]);
+        n += 4;
     }
     if let Some(x) = &s.sensed {
         let v = &x.seen;
@@ -564,15 +580,20 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
     if diagnostic_names.len() > MAX_DIAGNOSTICS {
         return Err(err(1, format!("{} diagnostic columns: at most {MAX_DIAGNOSTICS}", diagnostic_names.len())));
     }
-    let rest = header.len() - accel - ACCEL_COLUMNS.len();
+    // After ax_d, ay_d: the rotor, battery and sensing groups, each whole or absent, in order.
     let after: Vec<&str> = header.iter().skip(accel + 2).collect();
-    let (rotors, sensed) = match rest {
-        0 => (false, false),
-        8 if after.iter().copied().eq(ROTOR_COLUMNS.iter().copied()) => (true, false),
-        21 if after.iter().copied().eq(SENSED_COLUMNS.iter().copied()) => (false, true),
-        29 if after.iter().copied().eq(ROTOR_COLUMNS.iter().chain(SENSED_COLUMNS.iter()).copied()) => (true, true),
-        _ => return Err(err(1, "unexpected columns after ax_d, ay_d".into())),
+    let mut at = 0;
+    let mut group = |cols: &[&str]| {
+        let here = after.len() >= at + cols.len() && after[at..at + cols.len()] == *cols;
+        if here {
+            at += cols.len();
+        }
+        here
     };
+    let (rotors, battery, sensed) = (group(&ROTOR_COLUMNS), group(&BATTERY_COLUMNS), group(&SENSED_COLUMNS));
+    if at != after.len() {
+        return Err(err(1, "unexpected columns after ax_d, ay_d".into()));
+    }
     let mut log = FlightLog {
         plant: String::new(),
         controller: String::new(),
@@ -608,7 +629,14 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
         let mut diagnostics = [0.0; MAX_DIAGNOSTICS];
         diagnostics[..nd].copy_from_slice(&v[24..24 + nd]);
         let ro = accel + 2;
-        let so = ro + if rotors { 8 } else { 0 };
+        let bo = ro + if rotors { 8 } else { 0 };
+        let battery = battery.then(|| rotorlab::plant::BatteryReading {
+            voltage_v: v[bo],
+            current_a: v[bo + 1],
+            soc: v[bo + 2],
+            max_rotor_speed_radps: v[bo + 3],
+        });
+        let so = bo + if battery.is_some() { 4 } else { 0 };
         let sensed = sensed.then(|| rotorlab::sim::Sensed {
             seen: VehicleState {
                 position_m: a3(so),
@@ -629,6 +657,7 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
             rotor_speeds_radps: rotors.then(|| [v[ro], v[ro + 1], v[ro + 2], v[ro + 3]]),
             delivered: rotors.then(|| Command::from_array([v[ro + 4], v[ro + 5], v[ro + 6], v[ro + 7]])),
             sensed,
+            battery,
         });
     }
     Ok(log)

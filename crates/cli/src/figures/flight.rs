@@ -70,6 +70,7 @@ pub fn reference_log(trajectory: &dyn rotorlab::trajectory::Trajectory, duration
             rotor_speeds_radps: None,
             diagnostics: [0.0; rotorlab::control::MAX_DIAGNOSTICS],
             sensed: None,
+            battery: None,
         });
     }
     log
@@ -413,8 +414,67 @@ pub fn rotors(title: &str, log: &FlightLog, points: usize) -> Option<Figure> {
     Some(Figure::new(title, 1, vec![Panel::lines("rotor speeds", "t (s)", "w (rad/s)", series)]))
 }
 
-/// The stems of one flight's figures (rotors only on the rigid body).
-pub const STEMS: [&str; 6] = ["path", "positions", "attitude", "errors", "inputs", "rotors"];
+/// The battery of a flight whose plant has one: terminal voltage, current, state of charge, and
+/// the top rotor speed the pack still gives against the fastest rotor's speed.
+pub fn battery(title: &str, log: &FlightLog, points: usize) -> Option<Figure> {
+    if !log.has_battery() {
+        return None;
+    }
+    let get = |f: fn(&rotorlab::plant::BatteryReading) -> f64| move |s: &Sample| s.battery.as_ref().map_or(f64::NAN, f);
+    let (v, i, soc, top) =
+        (get(|b| b.voltage_v), get(|b| b.current_a), get(|b| 100.0 * b.soc), get(|b| b.max_rotor_speed_radps));
+    let fastest = |s: &Sample| s.rotor_speeds_radps.map_or(f64::NAN, |w| w.iter().copied().fold(f64::MIN, f64::max));
+    let one = |name: &str, unit: &str, f: &dyn Fn(&Sample) -> f64, k: usize| {
+        let series = ts(log, &[f], points).into_iter().map(|p| Series::new(name, PALETTE[k], p)).collect();
+        Panel::lines(name, "t (s)", unit, series)
+    };
+    let speeds = ts(log, &[&top, &fastest], points);
+    let speed_series = speeds
+        .into_iter()
+        .zip(["top speed the pack gives", "fastest rotor"])
+        .enumerate()
+        .map(|(k, (p, name))| Series::new(name, PALETTE[k], p))
+        .collect();
+    Some(Figure::new(
+        title,
+        2,
+        vec![
+            one("terminal voltage", "V (V)", &v, 0),
+            one("current", "I (A)", &i, 1),
+            one("state of charge", "charge (%)", &soc, 2),
+            Panel::lines("rotor speed headroom", "t (s)", "w (rad/s)", speed_series),
+        ],
+    ))
+}
+
+/// What the controller saw against the truth, on a flight on its sensors: position and
+/// velocity error of the seen state (norms) and the angle between seen and true attitude.
+pub fn estimation(title: &str, log: &FlightLog, points: usize) -> Option<Figure> {
+    if !log.has_sensed() {
+        return None;
+    }
+    let norm = |a: [f64; 3], b: [f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+    let p = move |s: &Sample| s.sensed.map_or(f64::NAN, |x| 1000.0 * norm(x.seen.position_m, s.state.position_m));
+    let v = move |s: &Sample| s.sensed.map_or(f64::NAN, |x| 1000.0 * norm(x.seen.velocity_mps, s.state.velocity_mps));
+    let a = |s: &Sample| s.sensed.map_or(f64::NAN, |x| s.state.attitude().angle_to(&x.seen.attitude()).to_degrees());
+    let one = |name: &str, unit: &str, f: &dyn Fn(&Sample) -> f64, k: usize| {
+        let series = ts(log, &[f], points).into_iter().map(|q| Series::new(name, PALETTE[k], q)).collect();
+        Panel::lines(name, "t (s)", unit, series)
+    };
+    Some(Figure::new(
+        title,
+        3,
+        vec![
+            one("position error of what the controller saw", "|p_seen - p| (mm)", &p, 0),
+            one("velocity error", "|v_seen - v| (mm/s)", &v, 1),
+            one("attitude error", "angle (deg)", &a, 2),
+        ],
+    ))
+}
+
+/// The stems of one flight's figures (rotors only on the rigid body, battery only with one,
+/// estimation only on a flight on its sensors).
+pub const STEMS: [&str; 8] = ["path", "positions", "attitude", "errors", "inputs", "rotors", "battery", "estimation"];
 
 /// Every figure of one flight: (file stem, figure); `reference` from the trajectory.
 pub fn all(name: &str, log: &FlightLog, reference: &FlightLog) -> Vec<(String, Figure)> {
@@ -429,6 +489,12 @@ pub fn all(name: &str, log: &FlightLog, reference: &FlightLog) -> Vec<(String, F
     ];
     if let Some(r) = rotors(&format!("{name}: rotor speeds"), log, p) {
         v.push(("rotors".to_string(), r));
+    }
+    if let Some(b) = battery(&format!("{name}: battery"), log, p) {
+        v.push(("battery".to_string(), b));
+    }
+    if let Some(e) = estimation(&format!("{name}: estimation error"), log, p) {
+        v.push(("estimation".to_string(), e));
     }
     v
 }

@@ -314,7 +314,7 @@ impl BatteryParams {
 }
 
 /// What the battery reports now.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct BatteryReading {
     /// Terminal voltage, V.
     pub voltage_v: f64,

@@ -48,6 +48,9 @@ pub struct Sample {
     /// What the sensors read and the controller saw, where the scenario has `[sensors]` or
     /// `[estimator]`.
     pub sensed: Option<Sensed>,
+    /// The battery's terminal voltage, current, charge and top rotor speed at the sample, where
+    /// the plant has one (`plant.rigid_body.battery`).
+    pub battery: Option<crate::plant::BatteryReading>,
 }
 
 /// A sample's sensing: the state the controller saw (the estimate, or the truth through
@@ -146,6 +149,11 @@ impl FlightLog {
             control_period_s: self.control_period_s,
             samples: Vec::new(),
         }
+    }
+
+    /// Whether the samples carry a battery's readings (`Sample::battery`); false for an empty log.
+    pub fn has_battery(&self) -> bool {
+        self.samples.first().is_some_and(|s| s.battery.is_some())
     }
 
     /// Whether the samples carry sensing (`Sample::sensed`); false for an empty log.
@@ -400,6 +408,7 @@ mod tests {
             rotor_speeds_radps: Some([k as f64; 4]),
             diagnostics: [0.5; MAX_DIAGNOSTICS],
             sensed: None,
+            battery: None,
         }
     }
 

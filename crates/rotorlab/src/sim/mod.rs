@@ -351,6 +351,7 @@ fn conclude_sample<R: Recorder + ?Sized>(
         sample.delivered = plant.delivered();
     }
     sample.rotor_speeds_radps = plant.rotor_speeds_radps();
+    sample.battery = plant.battery();
     if fill.diagnostics > 0 {
         controller.diagnostics(&mut sample.diagnostics[..fill.diagnostics]);
     }
