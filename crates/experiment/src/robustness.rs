@@ -25,6 +25,11 @@ pub struct RobustnessCase {
     /// The vehicle's sensors and estimator, where the case flies on them (`[sensors]`,
     /// `[estimator]`); `None`: the controller reads the truth.
     pub avionics: Option<(SensorsConfig, EstimatorConfig)>,
+    /// What the case changes beyond the disturbance (the plant's battery, ground effect or rotor
+    /// drag, and the path they are flown on), if anything.
+    pub edit: Option<PlantEdit>,
+    /// The path flown ("helix": the paper's; the battery's axis of the case).
+    pub path: &'static str,
 }
 
 /// Time the step-like factors (payload, rotor loss, gust) start, s.
@@ -38,6 +43,8 @@ pub fn cases() -> Vec<RobustnessCase> {
         disturbance: Disturbance::none(),
         fbsc_rate_filter_s: 0.0,
         avionics: None,
+        edit: None,
+        path: "helix",
     }];
     let with = |f: &dyn Fn(&mut Disturbance)| {
         let mut d = Disturbance { seed: 1, ..Disturbance::none() };
@@ -53,6 +60,8 @@ pub fn cases() -> Vec<RobustnessCase> {
             }),
             fbsc_rate_filter_s: 0.0,
             avionics: None,
+            edit: None,
+            path: "helix",
         });
     }
     for s in [2.0, 5.0, 8.0] {
@@ -64,6 +73,8 @@ pub fn cases() -> Vec<RobustnessCase> {
             }),
             fbsc_rate_filter_s: 0.0,
             avionics: None,
+            edit: None,
+            path: "helix",
         });
     }
     v.push(RobustnessCase {
@@ -74,6 +85,8 @@ pub fn cases() -> Vec<RobustnessCase> {
         }),
         fbsc_rate_filter_s: 0.0,
         avionics: None,
+        edit: None,
+        path: "helix",
     });
     for f in [0.2, 0.5] {
         v.push(RobustnessCase {
@@ -89,6 +102,8 @@ pub fn cases() -> Vec<RobustnessCase> {
             }),
             fbsc_rate_filter_s: 0.0,
             avionics: None,
+            edit: None,
+            path: "helix",
         });
     }
     v.push(RobustnessCase {
@@ -104,6 +119,8 @@ pub fn cases() -> Vec<RobustnessCase> {
         }),
         fbsc_rate_filter_s: 0.0,
         avionics: None,
+        edit: None,
+        path: "helix",
     });
     for l in [0.1, 0.25, 0.4] {
         v.push(RobustnessCase {
@@ -112,6 +129,8 @@ pub fn cases() -> Vec<RobustnessCase> {
             disturbance: with(&|d| d.rotor_loss.push(RotorLoss { rotor: 1, effectiveness: 1.0 - l, time_s: EVENT_S })),
             fbsc_rate_filter_s: 0.0,
             avionics: None,
+            edit: None,
+            path: "helix",
         });
     }
     for f in [-0.2, 0.2] {
@@ -123,6 +142,8 @@ pub fn cases() -> Vec<RobustnessCase> {
             }),
             fbsc_rate_filter_s: 0.0,
             avionics: None,
+            edit: None,
+            path: "helix",
         });
     }
     // FBSC with a 20 ms low-pass on s' under the first noise level: the fix for its noise sensitivity.
@@ -132,6 +153,8 @@ pub fn cases() -> Vec<RobustnessCase> {
         disturbance: Disturbance { seed: 1, sensing: Some(Sensing::white_noise(0.01, 0.005)), ..Disturbance::none() },
         fbsc_rate_filter_s: 0.02,
         avionics: None,
+        edit: None,
+        path: "helix",
     });
     for (p, a, delay) in [(0.01, 0.005, 0.0), (0.02, 0.01, 0.02)] {
         v.push(RobustnessCase {
@@ -140,6 +163,8 @@ pub fn cases() -> Vec<RobustnessCase> {
             disturbance: with(&|d| d.sensing = Some(Sensing { delay_s: delay, ..Sensing::white_noise(p, a) })),
             fbsc_rate_filter_s: 0.0,
             avionics: None,
+            edit: None,
+            path: "helix",
         });
     }
     let w = rotorlab::vehicle::VehicleParams::default().weight_n();
@@ -161,6 +186,8 @@ pub fn cases() -> Vec<RobustnessCase> {
             disturbance: with(&|d| d.actuation = Some(a)),
             fbsc_rate_filter_s: 0.0,
             avionics: None,
+            edit: None,
+            path: "helix",
         });
     }
     // The vehicle on its own sensors: a BMI088 (the Crazyflie 2.1's IMU) at the control rate and
@@ -181,6 +208,8 @@ pub fn cases() -> Vec<RobustnessCase> {
             disturbance: with(&|_| {}),
             fbsc_rate_filter_s: 0.0,
             avionics: Some((mocap, est)),
+            edit: None,
+            path: "helix",
         });
     }
     v.push(RobustnessCase {
@@ -192,15 +221,120 @@ pub fn cases() -> Vec<RobustnessCase> {
         }),
         fbsc_rate_filter_s: 0.0,
         avionics: Some((mocap, EstimatorConfig::Ekf(EkfConfig::default()))),
+        edit: None,
+        path: "helix",
     });
+    // The plant's own effects (issue 37): a battery at full and 20 % charge on the helix; a low
+    // hover without and with ground effect; a fast figure eight without and with rotor drag. Each
+    // pair differs in the effect alone.
+    let plant_cases = [
+        ("battery", "3S 2.2 A h at 100 % charge", PlantEdit::Battery { soc: 1.0 }, "helix"),
+        ("battery", "3S 2.2 A h at 20 % charge", PlantEdit::Battery { soc: 0.2 }, "helix"),
+        ("ground effect", "low hover at 0.12 m, without", PlantEdit::LowHover { ground_effect: false }, "hover_0.12m"),
+        (
+            "ground effect",
+            "low hover at 0.12 m, Cheeseman-Bennett",
+            PlantEdit::LowHover { ground_effect: true },
+            "hover_0.12m",
+        ),
+        (
+            "rotor drag",
+            "fast figure eight (4.2 m/s), without",
+            PlantEdit::FastEight { rotor_drag: false },
+            "figure_eight_3m",
+        ),
+        (
+            "rotor drag",
+            "fast figure eight (4.2 m/s), RotorPy's Hummingbird k_d, k_z",
+            PlantEdit::FastEight { rotor_drag: true },
+            "figure_eight_3m",
+        ),
+    ];
+    for (factor, severity, edit, path) in plant_cases {
+        v.push(RobustnessCase {
+            factor,
+            severity: severity.into(),
+            disturbance: Disturbance::none(),
+            fbsc_rate_filter_s: 0.0,
+            avionics: None,
+            edit: Some(edit),
+            path,
+        });
+    }
     v.push(RobustnessCase {
         factor: "the paper's sine",
         severity: "1.5 sin t on z, phi, theta, psi".into(),
         disturbance: Disturbance::paper(),
         fbsc_rate_filter_s: 0.0,
         avionics: None,
+        edit: None,
+        path: "helix",
     });
     v
+}
+
+/// A case's change of the plant and path (issue 37's effects), as data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlantEdit {
+    /// A 0.8 kg quadrotor's power train (rotorlab's choice, the F450 class): a 3S 2.2 A h LiPo
+    /// (10 mOhm a cell), 920 Kv motors of 0.1 Ohm, ESCs of 90 % on 11-bit DShot, no voltage
+    /// compensation (PX4's MC_BAT_SCALE_EN default): top speed 1051 rad/s full, 966 at 20 %,
+    /// against the rotors' 1000 and a hover at 422; at charge `soc`.
+    Battery {
+        /// Initial state of charge.
+        soc: f64,
+    },
+    /// A hover at hub height 0.12 m = 0.94 rotor radii (Cheeseman-Bennett: 1.076 x thrust),
+    /// started on it, with or without ground effect.
+    LowHover {
+        /// Ground effect on.
+        ground_effect: bool,
+    },
+    /// A 3 m figure eight at 1 rad/s (up to 4.2 m/s) at 2 m, started on it, with or without
+    /// RotorPy's Hummingbird rotor drag (k_d 1.19e-4, k_z 2.32e-4, no flapping).
+    FastEight {
+        /// Rotor drag on.
+        rotor_drag: bool,
+    },
+}
+
+impl PlantEdit {
+    /// The change applied to a case's scenario.
+    pub fn apply(self, sc: &mut Scenario) {
+        use rotorlab::scenario::Initial;
+        use rotorlab::trajectory::TrajectoryConfig;
+        match self {
+            PlantEdit::Battery { soc } => {
+                sc.plant.rigid_body.battery = Some(rotorlab::plant::BatteryParams {
+                    cells: 3,
+                    capacity_ah: 2.2,
+                    initial_soc: soc,
+                    r0_ohm: 0.01,
+                    kv_rpm_per_v: 920.0,
+                    motor_resistance_ohm: 0.1,
+                    esc_efficiency: 0.9,
+                    esc_bits: 11,
+                    ..Default::default()
+                });
+            }
+            PlantEdit::LowHover { ground_effect } => {
+                sc.trajectory = TrajectoryConfig::Hover { position_m: [0.0, 0.0, 0.12], yaw_rad: 0.0 };
+                sc.initial = Initial::OnReference;
+                if ground_effect {
+                    sc.plant.rigid_body.ground_effect = Some(rotorlab::plant::GroundEffect::default());
+                }
+            }
+            PlantEdit::FastEight { rotor_drag } => {
+                sc.trajectory =
+                    TrajectoryConfig::FigureEight { amplitude_m: 3.0, angular_rate_radps: 1.0, altitude_m: 2.0 };
+                sc.initial = Initial::OnReference;
+                if rotor_drag {
+                    sc.plant.rigid_body.rotor_drag =
+                        Some(rotorlab::plant::RotorDrag { k_d: 1.19e-4, k_z: 2.32e-4, k_flap: 0.0 });
+                }
+            }
+        }
+    }
 }
 
 /// One flight of the campaign.
@@ -227,6 +361,9 @@ pub fn scenario(case: &RobustnessCase, c: &Contender, duration_s: f64) -> Scenar
     sc.disturbance = case.disturbance.clone();
     if let Some((sensors, estimator)) = case.avionics {
         (sc.sensors, sc.estimator) = (Some(sensors), Some(estimator));
+    }
+    if let Some(edit) = case.edit {
+        edit.apply(&mut sc);
     }
     sc.controller = c.config(sc.control_period_s);
     if let Some(SwitchingConfig::Fuzzy { rate_filter_s, .. }) =
@@ -289,7 +426,12 @@ pub fn as_battery(
         .iter()
         .map(|c| crate::battery::Condition {
             name: format!("{} {}", c.factor, c.severity),
-            axes: ["helix".into(), "offset_x_1m".into(), c.factor.to_string(), "paper".into()],
+            axes: [
+                c.path.into(),
+                if c.path == "helix" { "offset_x_1m" } else { "on_reference" }.into(),
+                c.factor.to_string(),
+                "paper".into(),
+            ],
             flights: contenders.first().map(|k| vec![scenario(c, k, duration_s)]).unwrap_or_default(),
         })
         .collect();
