@@ -390,11 +390,13 @@ def test_sensors_and_an_estimator_through_set_and_the_estimate_as_arrays():
     assert abs(est["position_rms_m"] - np.sqrt(np.mean(err**2))) < 1e-12
     # The first fix arrives after its 5 ms latency; the columns are NaN before it.
     assert np.isnan(s["fix"][0]).all() and not np.isnan(s["fix"][-1]).any()
-    # A flight without them has no sensing, and the estimator names the sensor it lacks.
+    # A flight without them has no sensing; an estimator without its sensors is set (a scenario
+    # is built key by key) and refused when flown, naming the sensor it lacks.
     assert rotorlab.fly(short()).sensed is None
     bare = short()
+    bare.set("estimator", {"kind": "ekf"})
     with pytest.raises(ValueError, match="sensors.imu"):
-        bare.set("estimator", {"kind": "ekf"})
+        rotorlab.fly(bare)
 
 
 def test_a_battery_flight_gives_its_pack_as_arrays():
