@@ -720,9 +720,11 @@ impl RigidBody {
         let (wmin, wmax) = (self.params.rotor.min_speed_radps, self.params.rotor.max_speed_radps);
         // With a battery the rotors lag toward what the ESCs' duty reaches on the pack's
         // terminal voltage (`plant::battery`), not toward the command itself.
-        let speeds = self.rotor_speeds();
-        if let Some(p) = &mut self.power {
-            w_cmd = p.step(t0, t1, w_cmd, &speeds).map(|w| w.clamp(wmin, wmax));
+        if self.power.is_some() {
+            let speeds = self.rotor_speeds();
+            if let Some(p) = &mut self.power {
+                w_cmd = p.step(t0, t1, w_cmd, &speeds).map(|w| w.clamp(wmin, wmax));
+            }
         }
         // The kept interval borrowed, not copied (two `memcpy` calls of it a period before).
         let mut stages = Stages::new([loads], &self.interval, w_cmd);

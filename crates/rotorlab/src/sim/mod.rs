@@ -197,7 +197,7 @@ pub fn fly_with<R: Recorder + ?Sized>(
     cfg: &LoopConfig,
     recorder: &mut R,
 ) -> Flown {
-    fly_sensed(plant, controller, trajectory, disturbance, None, cfg, recorder)
+    fly_loop::<R, false>(plant, controller, trajectory, disturbance, None, cfg, recorder)
 }
 
 /// `fly_with` on the vehicle's onboard computer (`avionics`: `[sensors]`, `[estimator]`,
@@ -211,13 +211,32 @@ pub fn fly_sensed<R: Recorder + ?Sized>(
     controller: &mut dyn Controller,
     trajectory: &dyn Trajectory,
     disturbance: &Disturbance,
+    avionics: Option<&mut Avionics>,
+    cfg: &LoopConfig,
+    recorder: &mut R,
+) -> Flown {
+    match avionics {
+        None => fly_loop::<R, false>(plant, controller, trajectory, disturbance, None, cfg, recorder),
+        av => fly_loop::<R, true>(plant, controller, trajectory, disturbance, av, cfg, recorder),
+    }
+}
+
+/// The one loop of `fly_with` and `fly_sensed`, compiled apart for each (`SENSED`): the flight
+/// on the truth carries no trace of the onboard computer's code (its branch and its sample
+/// stores cost 5-10 % of a flight when compiled in).
+#[allow(clippy::too_many_arguments)]
+fn fly_loop<R: Recorder + ?Sized, const SENSED: bool>(
+    plant: &mut dyn Plant,
+    controller: &mut dyn Controller,
+    trajectory: &dyn Trajectory,
+    disturbance: &Disturbance,
     mut avionics: Option<&mut Avionics>,
     cfg: &LoopConfig,
     recorder: &mut R,
 ) -> Flown {
     let dt = cfg.control_period_s;
     let n = steps(cfg);
-    let schedule = Schedule { n, fill: SampleFill::of(controller, recorder.reads()), cfg };
+    let schedule = Schedule { n, fill: SampleFill::of(controller, recorder.reads(), &*plant), cfg };
     let mut env = Environment::new(disturbance, dt);
     let mut k = 0;
     let mut sample = Sample::default();
@@ -233,7 +252,7 @@ pub fn fly_sensed<R: Recorder + ?Sized>(
         }
         let reference = trajectory.reference_following(t, &mut path);
         let state = plant.state();
-        let raw = match avionics.as_deref_mut() {
+        let raw = match avionics.as_deref_mut().filter(|_| SENSED) {
             None => {
                 if telemetry {
                     controller.telemetry(&Telemetry { rotor_speeds_radps: plant.rotor_speeds_radps() });
@@ -258,7 +277,7 @@ pub fn fly_sensed<R: Recorder + ?Sized>(
                 av.delayed(computed)
             }
         };
-        let sensed = avionics.is_some().then_some(seen);
+        let sensed = (SENSED && avionics.is_some()).then_some(&seen);
         let at = At { k, t, state, raw, reference: &LoggedReference::from(&reference), sensed };
         if let Some(ended) = conclude_sample(at, &schedule, &*plant, controller, &mut env, recorder, &mut sample) {
             break ended;
@@ -280,12 +299,19 @@ pub fn fly_sensed<R: Recorder + ?Sized>(
 struct SampleFill {
     diagnostics: usize,
     delivered: bool,
+    /// Whether the plant has a battery (asked once: a plant without one leaves the sample's
+    /// `battery` at `None`, not asked every sample).
+    battery: bool,
 }
 
 impl SampleFill {
-    fn of(controller: &dyn Controller, reads: SampleParts) -> Self {
+    fn of(controller: &dyn Controller, reads: SampleParts, plant: &dyn Plant) -> Self {
         let n = controller.diagnostic_names().len().min(MAX_DIAGNOSTICS);
-        SampleFill { diagnostics: if reads.diagnostics { n } else { 0 }, delivered: reads.delivered }
+        SampleFill {
+            diagnostics: if reads.diagnostics { n } else { 0 },
+            delivered: reads.delivered,
+            battery: plant.battery().is_some(),
+        }
     }
 }
 
@@ -299,7 +325,7 @@ struct At<'a> {
     raw: Command,
     reference: &'a LoggedReference,
     /// What the sensors read and the controller saw (`fly_sensed`).
-    sensed: Option<Sensed>,
+    sensed: Option<&'a Sensed>,
 }
 
 /// What a flight's samples are concluded by: its last sample's index, what its recorders read,
@@ -346,12 +372,18 @@ fn conclude_sample<R: Recorder + ?Sized>(
     sample.state = state;
     sample.reference = *reference;
     sample.command = cmd;
-    sample.sensed = sensed;
+    // Written only on a flight on its sensors: elsewhere it stays `None` (a 176-byte store a
+    // sample cost 5 % of a flight).
+    if let Some(x) = sensed {
+        sample.sensed = Some(*x);
+    }
     if fill.delivered {
         sample.delivered = plant.delivered();
     }
     sample.rotor_speeds_radps = plant.rotor_speeds_radps();
-    sample.battery = plant.battery();
+    if fill.battery {
+        sample.battery = plant.battery();
+    }
     if fill.diagnostics > 0 {
         controller.diagnostics(&mut sample.diagnostics[..fill.diagnostics]);
     }
@@ -460,7 +492,7 @@ fn fly_lanes_body<P: LanePlant, const L: usize, R: Recorder>(
     let n = steps(cfg);
     let schedules: [Schedule<'_>; L] = std::array::from_fn(|l| Schedule {
         n,
-        fill: SampleFill::of(controllers[l].as_ref(), recorders[l].reads()),
+        fill: SampleFill::of(controllers[l].as_ref(), recorders[l].reads(), &plants[l]),
         cfg,
     });
     let mut env: [Environment; L] = std::array::from_fn(|l| Environment::new(disturbances[l], dt));
