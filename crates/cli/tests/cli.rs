@@ -366,7 +366,8 @@ fn campaigns_report_progress_in_a_log() {
     let d = tmp("progress");
     let o = d.join("r");
     let (_, err) = run_expect(&["robustness", "--duration", "31", "--out", o.to_str().unwrap()], 0);
-    assert!(err.contains("robustness: 72/72 flights (100.0 %)") && err.contains("ETA"), "{err}");
+    let n = 3 * rotorlab_experiment::robustness::cases().len();
+    assert!(err.contains(&format!("robustness: {n}/{n} flights (100.0 %)")) && err.contains("ETA"), "{err}");
     assert!(o.join("figures/robustness.svg").is_file() && o.join("figures/robustness.png").is_file());
     let spec = write(&d, "s.toml", "flights = 6\nseed = 1\ncontrollers = [\"bsc\"]\n[set]\nduration_s = 2.0\n\"metrics.settle_time_s\" = 1.0\n[[vary]]\nfield = \"vehicle.mass_kg\"\ndist = \"uniform\"\nmin = 0.7\nmax = 0.9\n");
     let out = d.join("sw");
