@@ -194,3 +194,30 @@ fn battery_names_follow_the_label_rule() {
         assert_eq!(e.key, key, "{src}: {e}");
     }
 }
+
+/// The loop battery (issue 37) parses, every flight of it validates, and each condition flies the
+/// onboard effect its name says: sensors and an estimator, a battery, ground effect, rotor drag,
+/// a computation delay.
+#[test]
+fn the_loop_battery_flies_what_its_conditions_name() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/battery");
+    let b = Battery::load_from("loop.toml", &dir).expect("examples/battery/loop.toml");
+    assert!(b.id().starts_with("loop v1 ("), "{}", b.id());
+    let mut seen = [0usize; 5];
+    for (_, _, sc) in b.flights() {
+        sc.validate().unwrap_or_else(|e| panic!("{}: {e}", sc.name));
+        let rb = &sc.plant.rigid_body;
+        let effects = [
+            sc.estimator.is_some_and(|e| e.estimates()),
+            rb.battery.is_some_and(|p| p.initial_soc < 0.5),
+            rb.ground_effect.is_some(),
+            rb.rotor_drag.is_some(),
+            sc.computation_delay_s > 0.0,
+        ];
+        assert!(effects.iter().any(|x| *x), "{}: flies none of the loop's effects", sc.name);
+        for (n, e) in seen.iter_mut().zip(effects) {
+            *n += usize::from(e);
+        }
+    }
+    assert!(seen.iter().all(|n| *n >= 2), "each effect in at least one condition's two flights: {seen:?}");
+}
