@@ -289,7 +289,8 @@ impl PyFlight {
     /// the sensors' last readings, as a dict of arrays: `position` (n, 3) m, `velocity` (n, 3)
     /// m/s, `attitude` (n, 3) rad, `rates` (n, 3) rad/s (the estimate, or the truth through
     /// `disturbance.sensing`), `gyro` (n, 3) rad/s, `accel` (n, 3) m/s^2 (the last IMU reading),
-    /// `fix` (n, 3) m (the last position fix; NaN before the first). None otherwise.
+    /// `fix` (n, 3) m (the last position fix; NaN before the first), `baro` (n,) m, `mag` (n, 3)
+    /// (the last barometer and magnetometer readings; NaN where not fitted). None otherwise.
     #[getter]
     fn sensed<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         if !self.log.has_sensed() {
@@ -305,6 +306,8 @@ impl PyFlight {
         d.set_item("gyro", array2(py, &self.log, |s| get(s).gyro_radps)?)?;
         d.set_item("accel", array2(py, &self.log, |s| get(s).accel_mps2)?)?;
         d.set_item("fix", array2(py, &self.log, |s| get(s).fix_m)?)?;
+        d.set_item("baro", self.log.samples.iter().map(|s| get(s).baro_m).collect::<Vec<_>>().into_pyarray(py))?;
+        d.set_item("mag", array2(py, &self.log, |s| get(s).mag)?)?;
         Ok(Some(d))
     }
     /// On a plant with a battery (`plant.rigid_body.battery`): `voltage` V, `current` A, `soc`

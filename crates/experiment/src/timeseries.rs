@@ -50,7 +50,7 @@ pub const BATTERY_COLUMNS: [&str; 4] = ["battery_v", "battery_a", "battery_soc",
 
 /// What the controller saw and the sensors' last readings (flights on their sensors,
 /// `Sample::sensed`).
-pub const SENSED_COLUMNS: [&str; 21] = [
+pub const SENSED_COLUMNS: [&str; 25] = [
     "seen_x",
     "seen_y",
     "seen_z",
@@ -72,6 +72,10 @@ pub const SENSED_COLUMNS: [&str; 21] = [
     "fix_x",
     "fix_y",
     "fix_z",
+    "baro_z",
+    "mag_x",
+    "mag_y",
+    "mag_z",
 ];
 
 /// The header of a log's CSV.
@@ -485,6 +489,9 @@ pub fn row(s: &Sample, nd: usize, rotors: bool, out: &mut [f64; ROW_MAX]) -> usi
             out[n..n + 3].copy_from_slice(&part);
             n += 3;
         }
+        out[n] = x.baro_m;
+        out[n + 1..n + 4].copy_from_slice(&x.mag);
+        n += 4;
     }
     n
 }
@@ -647,6 +654,8 @@ pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<Flig
             gyro_radps: a3(so + 12),
             accel_mps2: a3(so + 15),
             fix_m: a3(so + 18),
+            baro_m: v[so + 21],
+            mag: a3(so + 22),
         });
         log.push(Sample {
             t: v[0],

@@ -66,6 +66,10 @@ pub struct Sensed {
     pub accel_mps2: [f64; 3],
     /// The last position fix, m.
     pub fix_m: [f64; 3],
+    /// The last barometric altitude, m.
+    pub baro_m: f64,
+    /// The last magnetometer reading (body frame, a unit field plus noise).
+    pub mag: [f64; 3],
 }
 
 impl Default for Sensed {
@@ -75,6 +79,8 @@ impl Default for Sensed {
             gyro_radps: [f64::NAN; 3],
             accel_mps2: [f64::NAN; 3],
             fix_m: [f64::NAN; 3],
+            baro_m: f64::NAN,
+            mag: [f64::NAN; 3],
         }
     }
 }

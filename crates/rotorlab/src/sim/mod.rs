@@ -268,6 +268,12 @@ fn fly_loop<R: Recorder + ?Sized, const SENSED: bool>(
                 if let Some(fix) = readings.position {
                     seen.fix_m = fix.position_m;
                 }
+                if let Some(z) = readings.baro_m {
+                    seen.baro_m = z;
+                }
+                if let Some(m) = readings.mag {
+                    seen.mag = m;
+                }
                 if telemetry {
                     let rotor_speeds_radps = av.rotor_speeds(k, plant.rotor_speeds_radps());
                     controller.telemetry(&Telemetry { rotor_speeds_radps });
