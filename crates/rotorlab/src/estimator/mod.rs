@@ -57,34 +57,23 @@ impl EstimatorConfig {
         let need = |what: &str, key: &str, why: &str| {
             FieldError::new(key, format!("estimator.kind = \"{}\" needs {what}: {why}", self.name()))
         };
+        if !self.estimates() {
+            return Ok(());
+        }
+        if sensors.imu.is_none() {
+            return Err(need("an IMU", "sensors.imu", "add [sensors.imu] (e.g. preset = \"bmi088\")"));
+        }
+        if sensors.position.is_none() {
+            return Err(need(
+                "a position source",
+                "sensors.position",
+                "without fixes position and heading drift; add [sensors.position] (e.g. preset = \"mocap\")",
+            ));
+        }
         match self {
             EstimatorConfig::Truth => Ok(()),
-            EstimatorConfig::Mahony(c) => {
-                if sensors.imu.is_none() {
-                    return Err(need("an IMU", "sensors.imu", "add [sensors.imu] (e.g. preset = \"bmi088\")"));
-                }
-                if sensors.position.is_none() {
-                    return Err(need(
-                        "a position source",
-                        "sensors.position",
-                        "add [sensors.position] (e.g. preset = \"mocap\")",
-                    ));
-                }
-                c.validate().map_err(|e| e.within("estimator"))
-            }
-            EstimatorConfig::Ekf(c) => {
-                if sensors.imu.is_none() {
-                    return Err(need("an IMU", "sensors.imu", "add [sensors.imu] (e.g. preset = \"bmi088\")"));
-                }
-                if sensors.position.is_none() {
-                    return Err(need(
-                        "a position source",
-                        "sensors.position",
-                        "without fixes position and heading drift; add [sensors.position] (e.g. preset = \"mocap\")",
-                    ));
-                }
-                c.validate().map_err(|e| e.within("estimator"))
-            }
+            EstimatorConfig::Mahony(c) => c.validate().map_err(|e| e.within("estimator")),
+            EstimatorConfig::Ekf(c) => c.validate().map_err(|e| e.within("estimator")),
         }
     }
 }
@@ -242,11 +231,6 @@ impl Avionics {
     }
 }
 
-/// The angle of the rotation between two attitudes, rad (in [0, pi]).
-pub fn attitude_error_rad(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
-    a.angle_to(b)
-}
-
 /// The per-axis Kalman filter of position and velocity both filters' translation could share:
 /// state (p, v) on one world axis, driven by an acceleration, corrected by position and
 /// velocity fixes (a constant-acceleration-noise model: Bar-Shalom, Li, Kirubarajan 2001,
@@ -280,12 +264,11 @@ impl AxisFilter {
     /// A fix of the position (`on_velocity` false) or the velocity, of variance r.
     pub fn update(&mut self, z: f64, r: f64, on_velocity: bool) {
         let [pp, pv, vv] = self.cov;
-        let (hx, s, k) = if on_velocity {
-            (self.v, vv + r, [pv / (vv + r), vv / (vv + r)])
+        let (hx, k) = if on_velocity {
+            (self.v, [pv / (vv + r), vv / (vv + r)])
         } else {
-            (self.p, pp + r, [pp / (pp + r), pv / (pp + r)])
+            (self.p, [pp / (pp + r), pv / (pp + r)])
         };
-        let _ = s;
         let y = z - hx;
         self.p += k[0] * y;
         self.v += k[1] * y;
