@@ -1,50 +1,86 @@
-//! Multi-rate loops: the PID cascade with PX4's and the Crazyflie's loop rates.
+//! Multi-rate loops: the PID, SE(3) and INDI cascades with PX4's and the Crazyflie's loop rates.
 
-use rotorlab::control::pid::LoopRates;
-use rotorlab::control::{ControllerConfig, PidConfig};
+use rotorlab::control::loop_rates::LoopRates;
+use rotorlab::control::{ControllerConfig, IndiConfig, PidConfig, Se3Config};
 use rotorlab::scenario::PlantKind;
 use rotorlab::{fly_scenario_logging, Logging, Scenario};
 
-fn pid(rates: Option<LoopRates>) -> Scenario {
+fn with(controller: ControllerConfig) -> Scenario {
     let mut sc = Scenario::paper_default();
     sc.plant.model = PlantKind::RigidBody;
     sc.duration_s = 30.0;
-    sc.controller = ControllerConfig::Pid(PidConfig { loop_rates_hz: rates, ..PidConfig::default() });
+    sc.controller = controller;
     sc
 }
 
+fn pid(rates: Option<LoopRates>) -> Scenario {
+    with(ControllerConfig::Pid(PidConfig { loop_rates_hz: rates, ..PidConfig::default() }))
+}
+
+/// The three cascades at `rates`, each with the diagnostic channels that only its position loop
+/// and only its attitude loop write.
+fn cascades(rates: Option<LoopRates>) -> [(Scenario, Option<usize>, Option<usize>); 3] {
+    [
+        // PID: the velocity integrator (position loop); the attitude loop has no diagnostic.
+        (pid(rates), Some(0), None),
+        // SE(3): e_R (attitude loop).
+        (with(ControllerConfig::Se3(Se3Config { loop_rates_hz: rates, ..Se3Config::default() })), None, Some(0)),
+        // INDI: the outside-acceleration estimate (position loop), e_R (attitude loop).
+        (with(ControllerConfig::Indi(IndiConfig { loop_rates_hz: rates, ..IndiConfig::default() })), Some(3), Some(0)),
+    ]
+}
+
 /// Every loop at the control rate is the single-rate cascade bit for bit; PX4's rates (position
-/// 50 Hz, attitude 250 Hz) and the Crazyflie's (100, 500 Hz) fly the helix with the command's
-/// outer parts held between their runs (the velocity integrator, a diagnostic, changes only on
-/// the position loop's samples), and the tracking stays within a few times the single-rate error.
+/// 50 Hz, attitude 250 Hz) and the Crazyflie's (100, 500 Hz) fly the helix with each cascade's
+/// outer parts held between their runs (a diagnostic written by one loop changes only on that
+/// loop's samples), and the tracking stays within a few times the single-rate error.
 #[test]
 fn firmware_loop_rates_hold_the_outer_loops_and_still_fly() {
-    let base = fly_scenario_logging(&pid(None), Logging::Scenario).unwrap();
-    let same =
-        fly_scenario_logging(&pid(Some(LoopRates { position: 1000.0, attitude: 1000.0 })), Logging::Scenario).unwrap();
-    assert_eq!(base.flight.log, same.flight.log, "all loops at the control rate: the same flight");
-    let e0 = base.metrics.worst_rmse_after_settle_m();
-    for rates in [LoopRates::PX4, LoopRates::CRAZYFLIE] {
-        let r = fly_scenario_logging(&pid(Some(rates)), Logging::Scenario).unwrap();
-        assert!(!r.flight.outcome.diverged(), "{rates:?}: {}", r.flight.outcome);
-        let e = r.metrics.worst_rmse_after_settle_m();
-        eprintln!("PID at {rates:?}: worst RMSE after t_s {e:.3e} m (single rate {e0:.3e} m)");
-        assert!(e < 3.0 * e0 + 1e-3, "{rates:?}: {e:e} against {e0:e}");
-        assert!(r.flight.log != base.flight.log, "the rates changed the flight");
-        let every = (1000.0 / rates.position).round() as usize;
-        let changes: Vec<usize> = (1..r.flight.log.samples.len())
-            .filter(|&k| r.flight.log.samples[k].diagnostics[0] != r.flight.log.samples[k - 1].diagnostics[0])
-            .collect();
-        assert!(changes.len() > 100, "the integrator moves ({} changes)", changes.len());
-        assert!(changes.iter().all(|k| k % every == 0), "{rates:?}: a change off the position loop's samples");
+    let single = cascades(None);
+    let all_fast = cascades(Some(LoopRates { position: 1000.0, attitude: 1000.0 }));
+    for ((sc, pos_diag, att_diag), (fast, _, _)) in single.iter().zip(&all_fast) {
+        let name = sc.controller.label();
+        let base = fly_scenario_logging(sc, Logging::Scenario).unwrap();
+        let same = fly_scenario_logging(fast, Logging::Scenario).unwrap();
+        assert_eq!(base.flight.log, same.flight.log, "{name}, all loops at the control rate: the same flight");
+        let e0 = base.metrics.worst_rmse_after_settle_m();
+        for rates in [LoopRates::PX4, LoopRates::CRAZYFLIE] {
+            let mut sc = sc.clone();
+            match &mut sc.controller {
+                ControllerConfig::Pid(c) => c.loop_rates_hz = Some(rates),
+                ControllerConfig::Se3(c) => c.loop_rates_hz = Some(rates),
+                ControllerConfig::Indi(c) => c.loop_rates_hz = Some(rates),
+                _ => unreachable!(),
+            }
+            let r = fly_scenario_logging(&sc, Logging::Scenario).unwrap();
+            assert!(!r.flight.outcome.diverged(), "{name} {rates:?}: {}", r.flight.outcome);
+            let e = r.metrics.worst_rmse_after_settle_m();
+            eprintln!("{name} at {rates:?}: worst RMSE after t_s {e:.3e} m (single rate {e0:.3e} m)");
+            assert!(e < 3.0 * e0 + 1e-3, "{name} {rates:?}: {e:e} against {e0:e}");
+            assert!(r.flight.log != base.flight.log, "{name}: the rates changed the flight");
+            let samples = &r.flight.log.samples;
+            for (channel, hz) in [(*pos_diag, rates.position), (*att_diag, rates.attitude)] {
+                let Some(ch) = channel else { continue };
+                let every = (1000.0 / hz).round() as usize;
+                let changes: Vec<usize> = (1..samples.len())
+                    .filter(|&k| samples[k].diagnostics[ch] != samples[k - 1].diagnostics[ch])
+                    .collect();
+                assert!(changes.len() > 100, "{name}: diagnostic {ch} moves ({} changes)", changes.len());
+                assert!(
+                    changes.iter().all(|k| k % every == 0),
+                    "{name} {rates:?}: diagnostic {ch} changed off its loop's samples"
+                );
+            }
+        }
     }
 }
 
 #[test]
 fn an_outer_loop_faster_than_its_inner_one_is_refused_by_name() {
-    let sc = pid(Some(LoopRates { position: 500.0, attitude: 250.0 }));
-    let e = sc.validate().unwrap_err();
-    assert_eq!(e.key, "controller.loop_rates_hz.position", "{e:?}");
+    for (sc, _, _) in cascades(Some(LoopRates { position: 500.0, attitude: 250.0 })) {
+        let e = sc.validate().unwrap_err();
+        assert_eq!(e.key, "controller.loop_rates_hz.position", "{e:?}");
+    }
 }
 
 /// A computation delay of d periods: the first command is held for d + 1 samples, then each

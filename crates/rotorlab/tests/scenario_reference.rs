@@ -53,6 +53,7 @@ fn variants() -> Vec<Scenario> {
         ControllerConfig::Se3(Se3Config {
             name: Some("x".into()),
             nominal: Some(base.vehicle),
+            loop_rates_hz: Some(rotorlab::control::pid::LoopRates::CRAZYFLIE),
             ..Se3Config::default()
         }),
         ControllerConfig::SlidingMode(SlidingModeConfig {
@@ -69,6 +70,7 @@ fn variants() -> Vec<Scenario> {
             name: Some("x".into()),
             nominal: Some(base.vehicle),
             actuator_time_constant_s: Some(0.02),
+            loop_rates_hz: Some(rotorlab::control::pid::LoopRates::PX4),
             ..Default::default()
         }),
         ControllerConfig::Nmpc(rotorlab::control::nmpc::NmpcConfig {

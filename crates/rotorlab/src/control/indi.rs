@@ -46,6 +46,7 @@ use super::geometry::{
     attitude_from_thrust_sc, command_from_wrench, flatness_rates, limit_tilt_tan, thrust_and_tilt, torque_of_command,
     vee,
 };
+use super::loop_rates::{LoopClock, LoopRates};
 use super::{BuildContext, Controller, Telemetry};
 use crate::error::{positive, positive_each, FieldError, Within};
 use crate::plant::Mixer;
@@ -111,6 +112,12 @@ pub struct IndiConfig {
     pub max_thrust_weights: f64,
     /// The controller's own model of the vehicle; absent: the plant's `[vehicle]`.
     pub nominal: Option<VehicleParams>,
+    /// The cascade's loop rates (`[controller.loop_rates_hz]`): the thrust vector (T-K 21) at the
+    /// position rate, the attitude error and the feed-forward body rates at the attitude rate,
+    /// the incremental torque (S 16) and its filters at the control rate. Absent: every loop at
+    /// the control rate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loop_rates_hz: Option<LoopRates>,
 }
 
 impl Default for IndiConfig {
@@ -130,6 +137,7 @@ impl Default for IndiConfig {
             min_thrust_weights: 0.05,
             max_thrust_weights: 4.0,
             nominal: None,
+            loop_rates_hz: None,
         }
     }
 }
@@ -154,6 +162,9 @@ impl IndiConfig {
             if !(tau.is_finite() && (0.0..=1.0).contains(&tau)) {
                 return Err(FieldError::new("actuator_time_constant_s", format!("{tau} must lie in [0, 1] s")));
             }
+        }
+        if let Some(r) = &self.loop_rates_hz {
+            r.validate()?;
         }
         thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
     }
@@ -202,6 +213,9 @@ impl IndiConfig {
             att: AttitudeFollow::default(),
             yaw: SinCosFollow::default(),
             diag: [0.0; 6],
+            clock: LoopClock::default(),
+            f_des: Vector3::zeros(),
+            omega_d: Vector3::zeros(),
         })
     }
 }
@@ -320,6 +334,11 @@ pub struct Indi {
     yaw: SinCosFollow,
     /// e_R (3) and the outside acceleration estimate a_f - T_f / m + g e_z (3), m/s^2.
     diag: [f64; 6],
+    /// Which loops run (`loop_rates_hz`), and the outer loops' held outputs: the thrust vector
+    /// (N, world), the attitude loop's e_R (in `diag`) and feed-forward body rates (rad/s, body).
+    clock: LoopClock,
+    f_des: Vector3<f64>,
+    omega_d: Vector3<f64>,
 }
 
 const DIAGNOSTICS: [&str; 6] = ["e_R_x", "e_R_y", "e_R_z", "ext_acc_x", "ext_acc_y", "ext_acc_z"];
@@ -416,35 +435,43 @@ impl Controller for Indi {
             Vector3::new(f[6], f[7], f[8]),
             Vector3::new(f[9], f[10], f[11]),
         );
-        // Outer loop: the desired acceleration, then the thrust vector by increments (T-K 21).
-        let e_p = v3(s.position_m) - v3(r.pos[0]);
-        let e_v = velocity - v3(r.pos[1]);
-        let a_ref =
-            -Vector3::from(c.kp_pos).component_mul(&e_p) - Vector3::from(c.kd_pos).component_mul(&e_v) + v3(r.pos[2]);
-        // a_f - T_f / m: gravity and every outside force per unit mass, measured.
-        let outside = if c.incremental_thrust { acc_f - thrust_f } else { Vector3::new(0.0, 0.0, -g) };
-        let f_des = limit_tilt_tan((a_ref - outside) * m, self.tan_max_tilt);
+        let due = self.clock.tick(c.loop_rates_hz.as_ref(), dt_s);
+        if due.position {
+            // Outer loop: the desired acceleration, then the thrust vector by increments (T-K 21).
+            let e_p = v3(s.position_m) - v3(r.pos[0]);
+            let e_v = velocity - v3(r.pos[1]);
+            let a_ref = -Vector3::from(c.kp_pos).component_mul(&e_p) - Vector3::from(c.kd_pos).component_mul(&e_v)
+                + v3(r.pos[2]);
+            // a_f - T_f / m: gravity and every outside force per unit mass, measured.
+            let outside = if c.incremental_thrust { acc_f - thrust_f } else { Vector3::new(0.0, 0.0, -g) };
+            self.f_des = limit_tilt_tan((a_ref - outside) * m, self.tan_max_tilt);
+            let ext = outside + Vector3::new(0.0, 0.0, g);
+            self.diag[3..6].copy_from_slice(ext.as_slice());
+        }
+        let f_des = self.f_des;
         let w = p.weight_n();
         let thrust = f_des.dot(&b3).clamp(c.min_thrust_weights * w, c.max_thrust_weights * w);
-        // The attitude that points it, and the angular acceleration that turns toward it.
-        let rd = attitude_from_thrust_sc(f_des, self.yaw.at(r.yaw[0]));
-        let rt_rd = rot.matrix().transpose() * rd.matrix();
-        let e_r = 0.5 * vee(&(rt_rd.transpose() - rt_rd));
-        let omega_d = if c.rate_feedforward {
-            rt_rd * flatness_rates(&rd, v3(r.pos[3]), r.yaw[1], m, f_des.norm())
-        } else {
-            Vector3::zeros()
-        };
-        let alpha_ref =
-            -Vector3::from(c.k_att).component_mul(&e_r) - Vector3::from(c.k_rate).component_mul(&(omega - omega_d));
+        if due.attitude {
+            // The attitude that points it, and the angular acceleration that turns toward it.
+            let rd = attitude_from_thrust_sc(f_des, self.yaw.at(r.yaw[0]));
+            let rt_rd = rot.matrix().transpose() * rd.matrix();
+            let e_r = 0.5 * vee(&(rt_rd.transpose() - rt_rd));
+            self.omega_d = if c.rate_feedforward {
+                rt_rd * flatness_rates(&rd, v3(r.pos[3]), r.yaw[1], m, f_des.norm())
+            } else {
+                Vector3::zeros()
+            };
+            self.diag[..3].copy_from_slice(e_r.as_slice());
+        }
+        let e_r = Vector3::new(self.diag[0], self.diag[1], self.diag[2]);
+        let alpha_ref = -Vector3::from(c.k_att).component_mul(&e_r)
+            - Vector3::from(c.k_rate).component_mul(&(omega - self.omega_d));
         // Inner loop: the torque by increments (S 16).
         let j = Vector3::new(p.ixx, p.iyy, p.izz);
         let torque = tau_f + j.component_mul(&(alpha_ref - alpha_f));
         let cmd = command_from_wrench(thrust, torque, p.arm_m);
         let applied = self.applied(&cmd);
         self.last = Some(Last { omega, velocity, b3, applied, model, measured });
-        let ext = outside + Vector3::new(0.0, 0.0, g);
-        self.diag = [e_r.x, e_r.y, e_r.z, ext.x, ext.y, ext.z];
         cmd
     }
 }

@@ -14,6 +14,7 @@ pub mod fbsc;
 pub mod geometry;
 pub mod indi;
 pub mod jet;
+pub mod loop_rates;
 pub mod lqr;
 pub mod nmpc;
 pub mod optimizer;

@@ -69,32 +69,8 @@ pub struct PidConfig {
     pub loop_rates_hz: Option<LoopRates>,
 }
 
-/// The rates of the cascade's outer loops, as a firmware runs them (PX4: rate loop at the gyro
-/// rate, attitude 250 Hz (`MC_ATT` on the vehicle_attitude rate), position 50 Hz (`MPC` on the
-/// estimator's local position); the Crazyflie: attitude 500 Hz, position 100 Hz). The rate loop
-/// runs at the control rate. Each loop runs every round(1 / (rate T)) samples, holds its output
-/// between its runs, and differentiates and integrates over its own period.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LoopRates {
-    /// Position and velocity loops, Hz.
-    pub position: f64,
-    /// Attitude loop, Hz.
-    pub attitude: f64,
-}
-
-impl LoopRates {
-    /// PX4's multicopter defaults.
-    pub const PX4: LoopRates = LoopRates { position: 50.0, attitude: 250.0 };
-    /// The Crazyflie firmware's.
-    pub const CRAZYFLIE: LoopRates = LoopRates { position: 100.0, attitude: 500.0 };
-
-    /// The samples between runs of the position and the attitude loop at control period `dt_s`.
-    pub fn every(&self, dt_s: f64) -> (usize, usize) {
-        let n = |hz: f64| ((1.0 / (hz * dt_s)).round() as usize).max(1);
-        (n(self.position), n(self.attitude))
-    }
-}
+use super::loop_rates::LoopClock;
+pub use super::loop_rates::LoopRates;
 
 impl Default for PidConfig {
     fn default() -> Self {
@@ -151,15 +127,8 @@ impl PidConfig {
         non_negative_each("rate_d", &self.rate_d)?;
         non_negative("rate_i_limit_radps2", self.rate_i_limit_radps2)?;
         positive("d_cutoff_hz", self.d_cutoff_hz)?;
-        if let Some(r) = self.loop_rates_hz {
-            positive("loop_rates_hz.position", r.position)?;
-            positive("loop_rates_hz.attitude", r.attitude)?;
-            if r.position > r.attitude {
-                return Err(FieldError::new(
-                    "loop_rates_hz.position",
-                    format!("{} Hz is faster than the attitude loop ({} Hz): an outer loop runs no faster than its inner one", r.position, r.attitude),
-                ));
-            }
+        if let Some(r) = &self.loop_rates_hz {
+            r.validate()?;
         }
         thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
     }
@@ -178,7 +147,7 @@ impl PidConfig {
             vel_prev: Vector3::zeros(),
             tan_max_tilt: self.max_tilt_rad.tan(),
             att: AttitudeFollow::default(),
-            k: 0,
+            clock: LoopClock::default(),
             f_des: Vector3::zeros(),
             rate_sp: Vector3::zeros(),
         }
@@ -202,7 +171,7 @@ pub struct Pid {
     /// The measured attitude's sines and cosines, near the last update's.
     att: AttitudeFollow,
     /// Samples seen, and the outer loops' held outputs (`loop_rates_hz`).
-    k: usize,
+    clock: LoopClock,
     f_des: Vector3<f64>,
     rate_sp: Vector3<f64>,
 }
@@ -266,14 +235,12 @@ impl Controller for Pid {
         let v3 = Vector3::from;
         let g = Vector3::new(0.0, 0.0, p.gravity_mps2);
         // The outer loops run every `pos_every`, `att_every` samples over their own periods.
-        let (pos_every, att_every) = c.loop_rates_hz.map_or((1, 1), |l| l.every(dt_s));
-        let (run_pos, run_att) = (self.k.is_multiple_of(pos_every), self.k.is_multiple_of(att_every));
-        self.k += 1;
+        let due = self.clock.tick(c.loop_rates_hz.as_ref(), dt_s);
         let a_lp = dt_s / (dt_s + 1.0 / (std::f64::consts::TAU * c.d_cutoff_hz));
         let m = p.mass_kg;
         let w = p.weight_n();
-        if run_pos {
-            let dt_pos = dt_s * pos_every as f64;
+        if due.position {
+            let dt_pos = due.position_period_s;
             // ---- position P -> velocity setpoint (with the reference velocity fed forward) ----
             let mut vel_sp = Vector3::from(c.pos_p).component_mul(&(v3(r.pos[0]) - v3(s.position_m))) + v3(r.pos[1]);
             let h = vel_sp.xy().norm();
@@ -313,7 +280,7 @@ impl Controller for Pid {
         let (q, omega) = self.att.measure(s);
         let b3 = q * Vector3::z();
         let thrust = f_des.dot(&b3).clamp(c.min_thrust_weights * w, c.max_thrust_weights * w);
-        if run_att {
+        if due.attitude {
             // ---- attitude P on the quaternion error, yaw weighted ----
             let qd = UnitQuaternion::from_rotation_matrix(&attitude_from_thrust(f_des, r.yaw[0]));
             let e_att = attitude_error(&q, &qd, c.yaw_weight);

@@ -10,6 +10,7 @@
 use super::geometry::{
     attitude_from_thrust_sc, command_from_wrench, flatness_rates, limit_tilt_tan, thrust_and_tilt, vee,
 };
+use super::loop_rates::{LoopClock, LoopRates};
 use super::Controller;
 use crate::error::{positive_each, FieldError, Within};
 use crate::state::{AttitudeFollow, Command, VehicleState};
@@ -52,6 +53,11 @@ pub struct Se3Config {
     pub rate_feedforward: bool,
     /// The controller's own model of the vehicle; absent: the plant's `[vehicle]`.
     pub nominal: Option<VehicleParams>,
+    /// The cascade's loop rates (`[controller.loop_rates_hz]`): the desired force at the position
+    /// rate, the attitude error and the feed-forward body rates at the attitude rate, the torque
+    /// (the rate loop) at the control rate. Absent: every loop at the control rate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loop_rates_hz: Option<LoopRates>,
 }
 
 impl Default for Se3Config {
@@ -67,6 +73,7 @@ impl Default for Se3Config {
             max_thrust_weights: 4.0,
             rate_feedforward: true,
             nominal: None,
+            loop_rates_hz: None,
         }
     }
 }
@@ -86,6 +93,9 @@ impl Se3Config {
         positive_each("kd_pos", &self.kd_pos)?;
         positive_each("k_att", &self.k_att)?;
         positive_each("k_rate", &self.k_rate)?;
+        if let Some(r) = &self.loop_rates_hz {
+            r.validate()?;
+        }
         thrust_and_tilt(self.min_thrust_weights, self.max_thrust_weights, self.max_tilt_rad)
     }
 
@@ -99,6 +109,9 @@ impl Se3Config {
             e_r: [0.0; 3],
             att: AttitudeFollow::default(),
             yaw: SinCosFollow::default(),
+            clock: LoopClock::default(),
+            f_des: Vector3::zeros(),
+            omega_d_body: Vector3::zeros(),
         }
     }
 }
@@ -116,6 +129,11 @@ pub struct Se3 {
     att: AttitudeFollow,
     /// The reference heading's sine and cosine, near the last update's.
     yaw: SinCosFollow,
+    /// Which loops run (`loop_rates_hz`), and the outer loops' held outputs: the desired force
+    /// (N, world), and the attitude loop's e_R (in `e_r`) and feed-forward body rates (rad/s).
+    clock: LoopClock,
+    f_des: Vector3<f64>,
+    omega_d_body: Vector3<f64>,
 }
 
 const DIAGNOSTICS: [&str; 3] = ["e_R_x", "e_R_y", "e_R_z"];
@@ -133,40 +151,47 @@ impl Controller for Se3 {
         out[..3].copy_from_slice(&self.e_r);
     }
 
-    fn update(&mut self, _t: f64, _dt_s: f64, s: &VehicleState, r: &Reference) -> Command {
+    fn update(&mut self, _t: f64, dt_s: f64, s: &VehicleState, r: &Reference) -> Command {
         let c = &self.cfg;
         let p = &self.nominal;
         let m = p.mass_kg;
         let v3 = Vector3::from;
-        let e_p = v3(s.position_m) - v3(r.pos[0]);
-        let e_v = v3(s.velocity_mps) - v3(r.pos[1]);
-        let kp = Vector3::from(c.kp_pos);
-        let kd = Vector3::from(c.kd_pos);
-        // Desired force, eq. (11) of Lee et al. with gains per unit mass.
-        let a_cmd = -kp.component_mul(&e_p) - kd.component_mul(&e_v) + v3(r.pos[2]);
-        let f_des = limit_tilt_tan((a_cmd + Vector3::new(0.0, 0.0, p.gravity_mps2)) * m, self.tan_max_tilt);
+        let due = self.clock.tick(c.loop_rates_hz.as_ref(), dt_s);
+        if due.position {
+            let e_p = v3(s.position_m) - v3(r.pos[0]);
+            let e_v = v3(s.velocity_mps) - v3(r.pos[1]);
+            let kp = Vector3::from(c.kp_pos);
+            let kd = Vector3::from(c.kd_pos);
+            // Desired force, eq. (11) of Lee et al. with gains per unit mass.
+            let a_cmd = -kp.component_mul(&e_p) - kd.component_mul(&e_v) + v3(r.pos[2]);
+            self.f_des = limit_tilt_tan((a_cmd + Vector3::new(0.0, 0.0, p.gravity_mps2)) * m, self.tan_max_tilt);
+        }
+        let f_des = self.f_des;
         let (q, omega) = self.att.measure(s);
         let rot = q.to_rotation_matrix();
         let b3 = rot.matrix().column(2).into_owned(); // R e3
         let w = p.weight_n();
         let thrust = f_des.dot(&b3).clamp(c.min_thrust_weights * w, c.max_thrust_weights * w);
-        let rd = attitude_from_thrust_sc(f_des, self.yaw.at(r.yaw[0]));
-        // R^T R_d is (R_d^T R)^T: one product serves e_R and the rate error.
-        let rt_rd = rot.matrix().transpose() * rd.matrix();
-        let e_r = 0.5 * vee(&(rt_rd.transpose() - rt_rd));
-        let omega_d = if c.rate_feedforward {
-            flatness_rates(&rd, v3(r.pos[3]), r.yaw[1], m, f_des.norm())
-        } else {
-            Vector3::zeros()
-        };
-        let omega_d_body = rt_rd * omega_d;
+        if due.attitude {
+            let rd = attitude_from_thrust_sc(f_des, self.yaw.at(r.yaw[0]));
+            // R^T R_d is (R_d^T R)^T: one product serves e_R and the rate error.
+            let rt_rd = rot.matrix().transpose() * rd.matrix();
+            let e_r = 0.5 * vee(&(rt_rd.transpose() - rt_rd));
+            let omega_d = if c.rate_feedforward {
+                flatness_rates(&rd, v3(r.pos[3]), r.yaw[1], m, f_des.norm())
+            } else {
+                Vector3::zeros()
+            };
+            self.omega_d_body = rt_rd * omega_d;
+            self.e_r = [e_r.x, e_r.y, e_r.z];
+        }
+        let (e_r, omega_d_body) = (Vector3::from(self.e_r), self.omega_d_body);
         let e_w = omega - omega_d_body;
         // J diagonal: J v as three products (what the matrix product gives, signed zeros aside).
         let j = Vector3::new(p.ixx, p.iyy, p.izz);
         let alpha = -Vector3::from(c.k_att).component_mul(&e_r) - Vector3::from(c.k_rate).component_mul(&e_w);
         let torque = j.component_mul(&alpha) + omega.cross(&j.component_mul(&omega))
             - j.component_mul(&omega.cross(&omega_d_body));
-        self.e_r = [e_r.x, e_r.y, e_r.z];
         command_from_wrench(thrust, torque, p.arm_m)
     }
 }
