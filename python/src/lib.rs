@@ -100,26 +100,10 @@ impl PyScenario {
     /// duration_s) is checked by `validate()` and `fly()`, so keys can be set in any order.
     fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
         let mut v = toml::Value::try_from(&self.inner).map_err(value_error)?;
-        if key == "vehicle.preset" {
-            // Setting a preset sets the airframe: its values replace the vehicle's and the rigid
-            // body's (in a TOML file the file's own keys win instead, as written there).
-            let name: String = value.extract().map_err(|_| value_error("`vehicle.preset`: give a preset name"))?;
-            let preset = rotorlab::vehicle::Preset::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| {
-                let names: Vec<&str> = rotorlab::vehicle::Preset::ALL.iter().map(|p| p.name()).collect();
-                value_error(format!("`vehicle.preset`: `{name}` is not one of {}", names.join(", ")))
-            })?;
-            let mut table = match v {
-                toml::Value::Table(t) => t,
-                _ => return Err(value_error("the scenario is not a table")),
-            };
-            preset.apply_over(&mut table).map_err(value_error)?;
-            let sc: Scenario =
-                toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| value_error(e.message()))?;
-            self.inner = sc;
-            return Ok(());
-        }
-        rotorlab_experiment::montecarlo::path::set_path(&mut v, key, to_toml(value)?)
-            .map_err(|m| value_error(format!("`{key}`: {m}")))?;
+        // A preset or a battery pack named here brings its values, as in a scenario file
+        // (`set_all`: the preset's over the airframe's, the pack's over the battery's).
+        rotorlab_experiment::montecarlo::path::set_all(&mut v, &[(key, &to_toml(value)?)])
+            .map_err(|(k, m)| value_error(format!("`{k}`: {m}")))?;
         let sc: Scenario =
             v.try_into().map_err(|e: toml::de::Error| value_error(format!("`{key}`: {}", e.message())))?;
         if let Err(e) = sc.validate() {

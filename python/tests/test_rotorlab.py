@@ -255,6 +255,14 @@ def test_presets_and_the_feasibility_check():
     assert "mass_kg = 0.027" in sc.to_toml()
     with pytest.raises(ValueError, match="vehicle.preset"):
         sc.set("vehicle.preset", "mavic")
+    # A battery pack named by key path brings its values, the scenario's own keys set after it win.
+    b = rotorlab.Scenario.default()
+    b.set("plant.model", "rigid_body")
+    b.set("plant.rigid_body.battery.pack", "crazyflie_250mah_1s")
+    b.set("plant.rigid_body.battery.initial_soc", 0.2)
+    assert "capacity_ah = 0.25" in b.to_toml() and "initial_soc = 0.2" in b.to_toml()
+    with pytest.raises(ValueError, match="plant.rigid_body.battery.pack"):
+        b.set("plant.rigid_body.battery.pack", "no_such_pack")
     # The paper's helix on the Crazyflie: feasible; the start is 1 m off and joins in time.
     c = sc.check()
     assert c["feasible"] and c["start_ok"] and c["shortfalls"] == []

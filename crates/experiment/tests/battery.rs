@@ -207,6 +207,14 @@ fn the_loop_battery_flies_what_its_conditions_name() {
     for (_, _, sc) in b.flights() {
         sc.validate().unwrap_or_else(|e| panic!("{}: {e}", sc.name));
         let rb = &sc.plant.rigid_body;
+        if let Some(p) = rb.battery.filter(|p| p.initial_soc < 0.5) {
+            // The Crazyflie's pack named by key path: its values, the condition's charge.
+            let pack = rotorlab::Scenario::from_toml_str(
+                "name = \"x\"\nduration_s = 20.0\ncontrol_period_s = 0.001\n[plant]\nmodel = \"rigid_body\"\n[plant.rigid_body.battery]\npack = \"crazyflie_250mah_1s\"\ninitial_soc = 0.2\n",
+            )
+            .unwrap();
+            assert_eq!(Some(p), pack.plant.rigid_body.battery, "{}", sc.name);
+        }
         let effects = [
             sc.estimator.is_some_and(|e| e.estimates()),
             rb.battery.is_some_and(|p| p.initial_soc < 0.5),

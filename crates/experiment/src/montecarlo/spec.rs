@@ -1,7 +1,7 @@
 //! The sweep specification (TOML): flights, seed, controllers, the base scenario with `set`
 //! applied, and the distributions of `vary`. Parsing and validation only.
 
-use super::path::set_path;
+use super::path::{set_all, set_path};
 use crate::contenders::Contender;
 use rotorlab::{FieldError, Scenario};
 use serde::Deserialize;
@@ -165,14 +165,13 @@ impl SweepSpec {
             return Err(spec_err("flights", format!("{} must lie in 1..={MAX_FLIGHTS}", raw.flights)));
         }
         let mut base = toml::Value::try_from(&base_sc).map_err(|e| spec_err("base", e.to_string()))?;
-        for (k, v) in &raw.set {
-            set_path(&mut base, k, v.clone()).map_err(|m| spec_err(format!("set.{k}"), m))?;
-        }
+        let sets: Vec<(&str, &toml::Value)> = raw.set.iter().map(|(k, v)| (k.as_str(), v)).collect();
+        set_all(&mut base, &sets).map_err(|(k, m)| spec_err(format!("set.{k}"), m))?;
         let sc: Scenario = base.clone().try_into().map_err(|e: toml::de::Error| {
             // Name the `set` key at fault: the first whose value alone breaks the base.
             let culprit = raw.set.keys().find(|k| {
                 let mut probe = toml::Value::try_from(&base_sc).unwrap_or(toml::Value::Table(Default::default()));
-                set_path(&mut probe, k, raw.set[*k].clone()).is_err()
+                set_all(&mut probe, &[(k.as_str(), &raw.set[*k])]).is_err()
                     || toml::Value::try_into::<Scenario>(probe).is_err()
             });
             match culprit {

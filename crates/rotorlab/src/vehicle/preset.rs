@@ -104,6 +104,23 @@ pub fn merge_pack_under(name: &str, pack_toml: &str, scenario: &mut toml::Table)
     Ok(())
 }
 
+/// Puts a battery pack's values (`pack_toml`, the pack named `name`) over the scenario table's
+/// `plant.rigid_body.battery` (creating it), the pack's keys winning, and names the pack there:
+/// what setting `plant.rigid_body.battery.pack` of a built scenario means (its other battery
+/// keys already hold values, so merging under them would leave the pack unused).
+pub fn apply_pack_over(name: &str, pack_toml: &str, scenario: &mut toml::Table) -> Result<(), String> {
+    let values: toml::Table =
+        toml::from_str(pack_toml).map_err(|e| format!("battery pack `{name}` is not valid TOML: {e}"))?;
+    let mut cur = scenario;
+    for k in ["plant", "rigid_body", "battery"] {
+        let next = cur.entry(k).or_insert_with(|| toml::Value::Table(Default::default()));
+        cur = next.as_table_mut().ok_or_else(|| format!("`{k}` on the way to the battery is not a table"))?;
+    }
+    merge(cur, values);
+    cur.insert("pack".into(), toml::Value::String(name.into()));
+    Ok(())
+}
+
 /// Merges `over` into `base`, `over`'s keys winning, tables key by key.
 fn merge(base: &mut toml::Table, over: toml::Table) {
     for (k, v) in over {
