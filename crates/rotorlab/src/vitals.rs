@@ -39,7 +39,9 @@ pub struct Vitals {
     pub max_tilt_rad: f64,
     /// Time spent above the tilt limit, s.
     pub tilt_over_s: f64,
-    /// Time at least one rotor spent at a speed limit, s (rigid body).
+    /// Time at least one rotor spent at a speed limit, s (rigid body): within `SATURATED` of the
+    /// range of its lower limit or of its top speed, which on a battery is the smaller of the
+    /// rotors' and what the pack gives at that sample (`BatteryReading::max_rotor_speed_radps`).
     pub rotor_saturated_s: Option<f64>,
     /// RMS of the rotors' angular acceleration after t_s, over the four rotors, rad/s^2.
     pub rms_rotor_accel_radps2: Option<f64>,
@@ -78,6 +80,8 @@ pub fn assess(log: &FlightLog, cfg: &VitalsConfig) -> Vitals {
         let (mut sq, mut n, mut speed, mut speeds) = (0.0, 0usize, 0.0, 0usize);
         for (k, x) in s.iter().enumerate() {
             let w = x.rotor_speeds_radps.unwrap_or_default();
+            // On a battery the top speed is what the pack gives now, if below the rotors' own.
+            let hi = x.battery.map_or(hi, |b| hi.min(b.max_rotor_speed_radps));
             if w.iter().any(|w| *w <= lo + margin || *w >= hi - margin) {
                 saturated += held(k);
             }
@@ -142,5 +146,32 @@ mod tests {
         let t = tilt_rad(&[0.3, -0.4, 2.0]);
         assert!((t.cos() - 0.3f64.cos() * 0.4f64.cos()).abs() < 1e-15);
         assert_eq!(tilt_rad(&[0.0, 0.0, 1.0]), 0.0);
+    }
+
+    /// On a battery a rotor is at its limit where it reaches the speed the pack gives now, below
+    /// the rotors' own top speed.
+    #[test]
+    fn on_a_battery_the_limit_is_the_packs_top_speed() {
+        let dt = 0.001;
+        let mut l = FlightLog::with_capacity("rigid_body", "test", &[], dt, 2_001);
+        for k in 0..=2_000 {
+            let t = k as f64 * dt;
+            let mut s = Sample { t, ..Default::default() };
+            // The pack's top speed falls from 950 to 850 rad/s; the rotors spin at 900.
+            let top = 950.0 - 50.0 * t;
+            s.rotor_speeds_radps = Some([900.0; 4]);
+            s.battery = Some(crate::plant::battery::BatteryReading {
+                voltage_v: 4.0,
+                current_a: 1.0,
+                soc: 0.5,
+                max_rotor_speed_radps: top,
+            });
+            l.samples.push(s);
+        }
+        let v = assess(&l, &VitalsConfig::new(0.5, Some((0.0, 1000.0))));
+        // At the limit once 900 >= top - 0.005 * 1000, i.e. top <= 905: from t = 0.9 s to 2 s.
+        assert!((v.rotor_saturated_s.unwrap() - 1.1).abs() < 1.5e-3, "{:?}", v.rotor_saturated_s);
+        l.samples.iter_mut().for_each(|s| s.battery = None);
+        assert_eq!(assess(&l, &VitalsConfig::new(0.5, Some((0.0, 1000.0)))).rotor_saturated_s, Some(0.0));
     }
 }
