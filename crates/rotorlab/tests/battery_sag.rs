@@ -45,3 +45,29 @@ fn a_100_s_crazyflie_flight_sags_its_battery() {
     assert!((ratio - 1.0).abs() < 0.03, "electric / (mechanical / eta) = {ratio}");
     assert!(worst_rmse < 0.05, "{worst_rmse} m");
 }
+
+/// Each named pack on its airframe (the pack's file says which): hovering at full charge, the
+/// top speed at full duty is the airframe's own top speed the pack's Kv was fitted to (within
+/// 0.5 %), and the hover draws a current whose flight time is that of its class (4-40 minutes).
+#[test]
+fn each_pack_gives_its_airframe_its_top_speed_at_full_charge() {
+    for (pack, preset, top_radps) in
+        [("crazyflie_250mah_1s", "crazyflie", 2268.9), ("agilicious_1800mah_4s", "agilicious", 2800.0)]
+    {
+        let sc = Scenario::from_toml_str(&format!(
+            "name = \"pack\"\nduration_s = 2.0\ncontrol_period_s = 0.001\ninitial = \"on_reference\"\n[vehicle]\npreset = \"{preset}\"\n[plant]\nmodel = \"rigid_body\"\n[plant.rigid_body.battery]\npack = \"{pack}\"\n[controller]\nkind = \"se3\"\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 1.0]\n[metrics]\nsettle_time_s = 1.0\n"
+        ))
+        .expect("parses");
+        let r = rotorlab::fly_scenario_logging(&sc, rotorlab::Logging::Scenario).expect("flies");
+        assert!(!r.flight.outcome.diverged(), "{pack}: {}", r.flight.outcome);
+        let b = r.flight.log.samples[1000].battery.expect("a battery reading");
+        let capacity_ah = sc.plant.rigid_body.battery.expect("a battery").capacity_ah;
+        let minutes = capacity_ah / b.current_a * 60.0;
+        eprintln!(
+            "{pack}: {:.3} V, {:.2} A at hover ({minutes:.1} min), top speed {:.1} rad/s",
+            b.voltage_v, b.current_a, b.max_rotor_speed_radps
+        );
+        assert!((b.max_rotor_speed_radps / top_radps - 1.0).abs() < 0.005, "{pack}: {b:?}");
+        assert!((4.0..40.0).contains(&minutes), "{pack}: {minutes} min");
+    }
+}

@@ -164,6 +164,9 @@ pub enum BatteryPack {
     /// The Crazyflie 2.x's 250 mAh 1S LiPo with its 7 x 16 mm coreless motors.
     #[serde(rename = "crazyflie_250mah_1s")]
     Crazyflie250mah1s,
+    /// The Agilicious quadrotor's Tattu R-Line 4S 1800 mAh LiPo with its 2306 motors.
+    #[serde(rename = "agilicious_1800mah_4s")]
+    Agilicious1800mah4s,
 }
 
 impl BatteryPack {
@@ -171,6 +174,7 @@ impl BatteryPack {
     pub fn name(self) -> &'static str {
         match self {
             BatteryPack::Crazyflie250mah1s => "crazyflie_250mah_1s",
+            BatteryPack::Agilicious1800mah4s => "agilicious_1800mah_4s",
         }
     }
 
@@ -178,6 +182,7 @@ impl BatteryPack {
     pub fn toml(self) -> &'static str {
         match self {
             BatteryPack::Crazyflie250mah1s => include_str!("../../presets/battery_crazyflie_250mah_1s.toml"),
+            BatteryPack::Agilicious1800mah4s => include_str!("../../presets/battery_agilicious_1800mah_4s.toml"),
         }
     }
 }
