@@ -29,6 +29,9 @@ pub struct AblateArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Overwrite an output folder that holds another job's output (README, "Output folders").
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(a: AblateArgs) -> Result<ExitCode> {
@@ -39,6 +42,14 @@ pub fn run(a: AblateArgs) -> Result<ExitCode> {
     }
     let cs = contenders::with_file(cs, a.contenders.as_deref())?;
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
+    let identity = format!(
+        "{}\n{}\n{}\n{}",
+        a.battery,
+        crate::output::file_identity(Some(std::path::Path::new(&a.battery))),
+        crate::output::file_identity(a.contenders.as_deref()),
+        a.tuned
+    );
+    crate::output::claim(&a.out, &crate::output::Job::new("ablate", "arguments", &identity), a.force, false)?;
     let t0 = std::time::Instant::now();
     let progress = crate::progress::Progress::new("ablate", ablation::flight_count(&b, &cs) as u64, a.quiet);
     let res = crate::with_threads(a.threads, || ablation::run(&b, &cs, |label| progress.inc(label)))??;

@@ -30,6 +30,9 @@ pub struct BatteryArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Overwrite an output folder that holds another job's output (README, "Output folders").
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(a: BatteryArgs) -> Result<ExitCode> {
@@ -40,6 +43,14 @@ pub fn run(a: BatteryArgs) -> Result<ExitCode> {
     }
     let cs = contenders::with_file(cs, a.contenders.as_deref())?;
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
+    let identity = format!(
+        "{}\n{}\n{}\n{}",
+        a.battery,
+        crate::output::file_identity(Some(std::path::Path::new(&a.battery))),
+        crate::output::file_identity(a.contenders.as_deref()),
+        a.no_tuned
+    );
+    crate::output::claim(&a.out, &crate::output::Job::new("battery", "arguments", &identity), a.force, false)?;
     let t0 = std::time::Instant::now();
     let progress = crate::progress::Progress::new("battery", battery::run::flight_count(&b, &cs) as u64, a.quiet);
     let rows = crate::with_threads(a.threads, || battery::fly(&b, &cs, |label| progress.inc(label)))??;

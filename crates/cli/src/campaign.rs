@@ -24,6 +24,9 @@ pub struct RobustnessArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Overwrite an output folder that holds another job's output (README, "Output folders").
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
@@ -39,6 +42,8 @@ pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
     let t0 = std::time::Instant::now();
     let contenders = contenders::with_file(contenders::paper_three(), a.contenders.as_deref())?;
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
+    let identity = format!("{}\n{}", a.duration, crate::output::file_identity(a.contenders.as_deref()));
+    crate::output::claim(&a.out, &crate::output::Job::new("robustness", "arguments", &identity), a.force, false)?;
     let total = robustness::cases().len() * contenders.len();
     let progress = crate::progress::Progress::new("robustness", total as u64, a.quiet);
     let (cases, res) = robustness::run_all(a.duration, &contenders, |r| {
@@ -76,7 +81,8 @@ pub struct SweepArgs {
     /// Continue an interrupted sweep in the same folder (refused if its rows come from another spec).
     #[arg(long)]
     pub resume: bool,
-    /// Replace a sweep the output folder already holds.
+    /// Replace a sweep the output folder already holds, or overwrite a folder that holds another
+    /// job's output (README, "Output folders").
     #[arg(long)]
     pub force: bool,
     /// More contenders the spec's `controllers` may name ([[contender]] tables).
@@ -126,6 +132,8 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
     let range = sweep::shard_range(spec.flights, shard);
     // One writer a folder: a second sweep, or a --resume of this one, is refused while it runs.
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
+    let identity = format!("{text}\n{:?}\n{}", shard, crate::output::file_identity(a.contenders.as_deref()));
+    crate::output::claim(&a.out, &crate::output::Job::new("sweep", "spec", &identity).resumable(), a.force, a.resume)?;
     let bar = crate::progress::Progress::new("sweep", range.len() as u64, a.quiet);
     let opts = sweep::SweepOptions { shard, resume: a.resume, force: a.force, ..Default::default() };
     let t0 = std::time::Instant::now();
@@ -172,11 +180,16 @@ pub struct MergeArgs {
     /// Output folder for the merged sweep.csv and its summary.
     #[arg(long, default_value = "out/sweep-merged")]
     pub out: PathBuf,
+    /// Overwrite an output folder that holds another job's output (README, "Output folders").
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn merge_cmd(a: MergeArgs) -> Result<ExitCode> {
     let (merged, meta) = sweep::merge::merged(&a.inputs)?;
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
+    let inputs: Vec<String> = a.inputs.iter().map(|p| p.display().to_string()).collect();
+    crate::output::claim(&a.out, &crate::output::Job::new("merge", "shards", &inputs.join("\n")), a.force, false)?;
     rotorlab_experiment::fs::write_text_durable(
         &a.out.join("sweep.json"),
         &serde_json::to_string_pretty(&meta).unwrap_or_default(),

@@ -18,6 +18,9 @@ pub struct CompareArgs {
     /// Output folder: figures/, compare.md, report.html.
     #[arg(long, default_value = "out/compare")]
     pub out: PathBuf,
+    /// Overwrite an output folder that holds another job's output (README, "Output folders").
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(a: CompareArgs) -> Result<ExitCode> {
@@ -30,6 +33,8 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
         runs.push((label, sc, log));
     }
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
+    let inputs: Vec<String> = a.runs.iter().map(|r| r.display().to_string()).collect();
+    crate::output::claim(&a.out, &crate::output::Job::new("compare", "runs", &inputs.join("\n")), a.force, false)?;
     let first_sc = &runs[0].1;
     let tr = first_sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", a.runs[0].display())))?;
     let duration_s = runs.iter().map(|r| r.1.duration_s).fold(0.0, f64::max);
@@ -143,7 +148,14 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
     };
     let json = explore::data_json(&[group]);
     let stems: Vec<String> = figs.iter().map(|(s, _)| s.clone()).collect();
-    let html = report::html("rotorlab compare", &md, &first_sc.to_toml_string(), &[], Some(&json), &stems)?;
+    let html = report::html(
+        "rotorlab compare",
+        &md,
+        (&format!("Scenario of the first run, {}, as flown", runs[0].0), &first_sc.to_toml_string()),
+        &[],
+        Some(&json),
+        &stems,
+    )?;
     write_text(&a.out.join("compare.md"), &md).context("writing compare.md")?;
     write_text(&a.out.join("report.html"), &html).context("writing report.html")?;
     print!("{md}");

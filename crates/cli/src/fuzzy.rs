@@ -29,6 +29,9 @@ pub enum FuzzyCommand {
         /// Output folder.
         #[arg(long, default_value = "out/fuzzy")]
         out: PathBuf,
+        /// Overwrite an output folder that holds another job's output (README, "Output folders").
+        #[arg(long)]
+        force: bool,
     },
     /// Describe a system: variables, terms, rules and settings.
     Show {
@@ -64,8 +67,11 @@ pub fn run(cmd: FuzzyCommand) -> Result<ExitCode> {
             rotorlab_experiment::fs::write_text(&output, &text)?;
             Ok(ExitCode::SUCCESS)
         }
-        FuzzyCommand::Plot { file, out } => {
+        FuzzyCommand::Plot { file, out, force } => {
             let sys = load(&file)?;
+            let _lock = rotorlab_experiment::fs::FolderLock::acquire(&out)?;
+            let job = crate::output::Job::new("fuzzy plot", "system", &crate::output::file_identity(Some(&file)));
+            crate::output::claim(&out, &job, force, false)?;
             let mut n = 0;
             if sys.inputs.len() >= 2 {
                 n += crate::figures::plot::save(&crate::figures::fuzzy::surface(&sys, 120)?, &out, "surface")?.len();

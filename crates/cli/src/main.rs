@@ -8,6 +8,7 @@ mod campaign;
 mod compare;
 mod figures;
 mod fuzzy;
+mod output;
 mod paper;
 mod progress;
 mod run;
@@ -39,18 +40,13 @@ enum Command {
     Run(run::RunArgs),
     /// Print the embedded default scenario (the paper's helix under BSC) as TOML, to start your own.
     Scenario {
-        /// A commented template: paper-helix-bsc (the default), paper-helix-fbsc, paper-circle-bsc,
-        /// rigid-wind-rotor-loss, rigid-figure-eight-se3, sweep, tune-pid-step, contenders.
-        #[arg(long, value_name = "NAME")]
+        #[arg(long, value_name = "NAME", help = examples_help())]
         example: Option<String>,
     },
     /// Validate a scenario file without flying it and say whether the vehicle can follow its
     /// reference (thrust, tilt, rotor speeds, yaw authority from the reference's flatness; the
     /// start's gap): exit 0 feasible, 1 not feasible, 2 invalid (the error with its key and line).
-    Check {
-        /// The scenario (TOML).
-        file: std::path::PathBuf,
-    },
+    Check(run::CheckArgs),
     /// Every contender on a benchmark battery (docs/battery.md): per-condition and aggregated
     /// metrics with 95 % intervals, the Pareto front and rankings under several weightings.
     Battery(battery::BatteryArgs),
@@ -119,7 +115,7 @@ fn main() -> ExitCode {
             print!("{t}");
             ExitCode::SUCCESS
         }),
-        Command::Check { file } => run::check(&file),
+        Command::Check(a) => run::check(a),
     };
     match result {
         Ok(code) => code,
@@ -146,6 +142,12 @@ const EXAMPLES: [(&str, &str); 13] = [
     ("tune-pid-step", include_str!("../../../examples/tune_pid_step.toml")),
     ("contenders", include_str!("../../../examples/contenders.toml")),
 ];
+
+/// `scenario --example`'s help: every name of `EXAMPLES`, so that it cannot drift from them.
+fn examples_help() -> String {
+    let names: Vec<&str> = EXAMPLES.iter().map(|(n, _)| *n).collect();
+    format!("A commented template: {} (the first is the default)", names.join(", "))
+}
 
 fn example_text(name: Option<&str>) -> anyhow::Result<&'static str> {
     let name = name.unwrap_or("paper-helix-bsc");

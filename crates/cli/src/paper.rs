@@ -19,10 +19,19 @@ pub struct PaperArgs {
     /// Flight duration of every run, s (the paper's default 100 s).
     #[arg(long, default_value_t = 100.0)]
     pub duration: f64,
-    /// Write every sample of each run's time series (default: one per 10 ms; metrics always use
-    /// every sample).
-    #[arg(long)]
+    /// What each run folder keeps of its log: `none` (metrics.json and scenario.toml only; `plot`
+    /// and `compare` of such a run say so), `thinned` (timeseries.csv at 10 Hz, the default:
+    /// about 0.5 MB a run), `full` (every control sample: about 44 MB a run at 1 ms). The metrics,
+    /// the figures and report.html are the same for all three (they use every sample in memory).
+    #[arg(long, value_enum, default_value_t = Logs::Thinned)]
+    pub logs: Logs,
+    /// The same as `--logs full`.
+    #[arg(long, conflicts_with = "logs")]
     pub full_rate: bool,
+    /// Overwrite an output folder that holds another job's output; a rerun of the same paper job
+    /// (the same flags) overwrites its own (README, "Output folders").
+    #[arg(long)]
+    pub force: bool,
     /// Do not draw figures or report.html.
     #[arg(long)]
     pub no_figures: bool,
@@ -39,6 +48,56 @@ pub struct PaperArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `--logs`.
+#[derive(Clone, Copy, PartialEq, Eq, Debug, clap::ValueEnum)]
+pub enum Logs {
+    None,
+    Thinned,
+    Full,
+}
+
+impl From<Logs> for paper::Logs {
+    fn from(l: Logs) -> Self {
+        match l {
+            Logs::None => Self::None,
+            Logs::Thinned => Self::Thinned,
+            Logs::Full => Self::Full,
+        }
+    }
+}
+
+/// The bytes of the files under `dir` (what `du` counts, without block rounding).
+fn folder_bytes(dir: &std::path::Path) -> u64 {
+    let mut total = 0;
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            match e.metadata() {
+                Ok(m) if m.is_dir() => stack.push(e.path()),
+                Ok(m) => total += m.len(),
+                Err(_) => {}
+            }
+        }
+    }
+    total
+}
+
+/// A size in bytes, as `du -h` would print it (three significant digits).
+fn human_bytes(b: u64) -> String {
+    let units = ["B", "kB", "MB", "GB", "TB"];
+    let mut x = b as f64;
+    let mut i = 0;
+    while x >= 1000.0 && i + 1 < units.len() {
+        x /= 1000.0;
+        i += 1;
+    }
+    if i == 0 {
+        format!("{b} B")
+    } else {
+        format!("{} {}", crate::progress::sig(x, 3), units[i])
+    }
 }
 
 /// A section of the paper job beyond the paper's own matrix.
@@ -83,9 +142,10 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         )
         .into());
     }
+    let log_level = if a.full_rate { Logs::Full } else { a.logs };
     let settings = PaperSettings {
         duration_s: a.duration,
-        full_rate: a.full_rate,
+        logs: log_level.into(),
         thin_logs: a.no_figures,
         ..PaperSettings::default()
     };
@@ -101,6 +161,18 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
     let out = a.out.clone();
     // One writer a folder (docs/reliability.md), held until the report is written.
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&out)?;
+    let identity = format!(
+        "{}\n{log_level:?}\n{:?}\n{}\n{}",
+        a.duration,
+        Section::skipped(&a.skip),
+        a.no_figures,
+        crate::output::file_identity(a.contenders.as_deref())
+    );
+    crate::output::claim(&out, &crate::output::Job::new("paper", "flags", &identity), a.force, false)?;
+    let write_one = |dir: &std::path::Path, sc: &rotorlab::Scenario, r: &rotorlab::RunResult| match log_level {
+        Logs::None => rotorlab_experiment::write_run_without_log(dir, sc, r),
+        _ => write_run(dir, sc, r),
+    };
     // Logs thinned to 10 ms for the comparison figures (the metrics use every sample).
     let logs = std::sync::Mutex::new(std::collections::HashMap::new());
     // The report's interactive data, binned from every sample while the flight is in memory.
@@ -119,7 +191,7 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
                 &contenders,
                 &settings,
                 |cr, r| {
-                    write_run(&out.join(cr.case.id()), &cr.scenario, r)?;
+                    write_one(&out.join(cr.case.id()), &cr.scenario, r)?;
                     if keep {
                         let thin = r.flight.log.decimated(paper::log_every(cr.case.control_period_s));
                         let data = crate::figures::explore::RunData::from_log(&r.flight.log, cr.scenario.duration_s);
@@ -145,8 +217,10 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
                     // A flight of the matrix too: its timeseries.csv is written already.
                     let dir = out.join("beyond").join(row.id());
                     match twin {
-                        Some(cr) => write_run_copying(&dir, sc, r, &out.join(cr.case.id()), &cr.scenario)?,
-                        None => write_run(&dir, sc, r)?,
+                        Some(cr) if log_level != Logs::None => {
+                            write_run_copying(&dir, sc, r, &out.join(cr.case.id()), &cr.scenario)?
+                        }
+                        _ => write_one(&dir, sc, r)?,
                     }
                     if keep {
                         if let Ok(mut l) = beyond_logs.lock() {
@@ -234,13 +308,34 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         // The headline tables and the verdicts, not the full table.
         let headline = report::paper_headline_md(&results, &settings);
         let claims = report::paper_claims_md(&verdicts, &sat, &results);
-        println!("{headline}{}", claims.trim_start_matches('\n'));
+        // The sections in summary.md's order, each under its own heading: (b) and (c) are
+        // tables too long for a terminal, (e) and (f) their verdict sentences.
+        println!("{headline}");
+        println!(
+            "## (b) Every run, (c) control energy and chattering
+
+In {}/summary.md.",
+            a.out.display()
+        );
+        println!("{claims}");
         if fly_beyond {
-            println!("{}", report::fbsc_rank_md(&standings));
+            println!(
+                "## (e) Beyond the paper: every contender on the rigid body
+
+{}
+",
+                report::fbsc_rank_md(&standings)
+            );
         }
         if fly_tuned {
             // Section (f)'s verdict sentence (its tables are in summary.md).
-            println!("{}", tuned_md.lines().find(|l| l.starts_with("- **After fair tuning")).unwrap_or(""));
+            let verdict = tuned_md.lines().find(|l| l.starts_with("- **After fair tuning")).unwrap_or("");
+            println!(
+                "## (f) Tuned on equal budget, judged on the test battery
+
+{verdict}
+"
+            );
         }
         let mut flown = vec![format!("{n} runs of the matrix")];
         let mut files = vec!["summary.csv"];
@@ -267,6 +362,16 @@ pub fn run(a: PaperArgs) -> Result<ExitCode> {
         if figures > 0 {
             println!("drew {figures} figure files and report.html into {} in {fig_wall:.1} s", a.out.display());
         }
+        let logs_said = match log_level {
+            Logs::None => "no logs in the run folders",
+            Logs::Thinned => "run logs at 10 Hz",
+            Logs::Full => "run logs at every sample",
+        };
+        println!(
+            "{} holds {} ({logs_said}; --logs none|thinned|full)",
+            a.out.display(),
+            human_bytes(folder_bytes(&a.out))
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -360,7 +465,7 @@ fn write_figures(
             report::html(
                 "rotorlab: Abro et al. (2022) reproduced",
                 md,
-                rotorlab::scenario::PAPER_HELIX_TOML,
+                ("Scenario (the embedded default each run starts from)", rotorlab::scenario::PAPER_HELIX_TOML),
                 &sections,
                 Some(&json),
                 &stems,

@@ -30,8 +30,13 @@ impl Progress {
             let b = ProgressBar::new(total);
             b.set_style(
                 ProgressStyle::with_template(&format!(
-                    "{label} {{bar:30}} {{pos}}/{{len}} flights, {{per_sec}}, ETA {{eta}} {{msg}}"
+                    "{label} {{bar:30}} {{pos}}/{{len}} flights, {{rate}}, ETA {{eta}} {{msg}}"
                 ))
+                .map(|s| {
+                    s.with_key("rate", |st: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{}/s", sig(st.per_sec(), 3));
+                    })
+                })
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             b
@@ -70,7 +75,8 @@ impl Progress {
         let rate = if t > 0.0 { pos as f64 / t } else { 0.0 };
         let eta = if rate > 0.0 { (self.total.saturating_sub(pos)) as f64 / rate } else { f64::NAN };
         let pct = if self.total > 0 { 100.0 * pos as f64 / self.total as f64 } else { 100.0 };
-        let mut s = format!("{}: {pos}/{} flights ({pct:.1} %), {rate:.1}/s, ETA {eta:.0} s", self.label, self.total);
+        let mut s =
+            format!("{}: {pos}/{} flights ({pct:.1} %), {}/s, ETA {eta:.0} s", self.label, self.total, sig(rate, 3));
         if !note.is_empty() {
             s.push_str("; last: ");
             s.push_str(note);
@@ -96,9 +102,34 @@ impl Progress {
     }
 }
 
+/// `x` to `digits` significant digits, never in exponent form and never with more decimals than
+/// they need: 6.4265 -> "6.43", 0.012345 -> "0.0123", 1234.5 -> "1234" (the digits before the
+/// point are all kept).
+pub fn sig(x: f64, digits: usize) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let magnitude = x.abs().log10().floor() as i64;
+    let decimals = (digits as i64 - 1 - magnitude).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rates_have_significant_digits() {
+        assert_eq!(sig(6.4265, 3), "6.43");
+        assert_eq!(sig(0.012345, 3), "0.0123");
+        assert_eq!(sig(1234.4, 3), "1234");
+        assert_eq!(sig(0.0, 3), "0");
+        let p = Progress::new("sweep", 1000, true);
+        assert!(!p.line(3, "").contains("0000/s"));
+    }
 
     #[test]
     fn the_log_line_says_rate_and_eta() {

@@ -22,13 +22,77 @@ pub struct RunArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
-    /// Overwrite an output folder that holds the run of a different scenario.
+    /// Overwrite an output folder that holds another job's output (a run of a different
+    /// scenario, another command's files): the one rule of every command (README, "Output folders").
     #[arg(long)]
     pub force: bool,
+    #[command(flatten)]
+    pub alter: Alter,
     /// The log's file: timeseries.csv, or timeseries.arrow (Arrow IPC, for pandas'
     /// `read_feather` and polars' `read_ipc`; a build with `--features arrow`).
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     pub format: Format,
+}
+
+/// What `run` and `check` change in the scenario before flying it: a contender in place of its
+/// controller, then `--set` key paths (the sweep's `set`). The run folder's scenario.toml is the
+/// scenario so changed.
+#[derive(Args, Default)]
+pub struct Alter {
+    /// A `[[contender]]` file (what `rotorlab tune` writes as best_contender.toml, or
+    /// examples/tuned/contenders.toml) whose `--contender` to fly.
+    #[arg(long, value_name = "FILE", requires = "contender")]
+    pub contenders: Option<PathBuf>,
+    /// Fly this contender in place of the scenario's controller: a label of --contenders FILE or
+    /// a built-in (bsc, bsc_sat, fbsc, pid, se3, smc, stsmc, lqr, indi, nmpc); the scenario's name
+    /// (and so its default output folder) gets `-LABEL` appended.
+    #[arg(long, value_name = "LABEL")]
+    pub contender: Option<String>,
+    /// Set one scenario key by its path, after --contender (repeatable; the sweep's key paths):
+    /// `--set vehicle.mass_kg=1.2 --set 'disturbance.wind[0].velocity_mps=[3.0, 0.0, 0.0]'`. A
+    /// value is TOML; a bare word is a string.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl Alter {
+    /// `sc` with the contender and the sets applied, validated; errors name the flag and the key.
+    pub fn apply(&self, mut sc: Scenario) -> Result<Scenario> {
+        use rotorlab_experiment::{contenders, montecarlo};
+        if let Some(label) = &self.contender {
+            let all = contenders::with_file(contenders::defaults(), self.contenders.as_deref())?;
+            let c = contenders::find_or_list(&all, label, "--contender")
+                .map_err(|e| BadInput(format!("--contender {label}: {}", e.message)))?;
+            c.apply(&mut sc);
+            sc.name = format!("{}-{label}", sc.name);
+            sc.validate().map_err(|e| BadInput(format!("--contender {label}: {e}")))?;
+        }
+        if self.set.is_empty() {
+            return Ok(sc);
+        }
+        let mut table = toml::Table::new();
+        for s in &self.set {
+            let (k, v) = montecarlo::path::parse_assignment(s).map_err(|m| BadInput(format!("--set {m}")))?;
+            table.insert(k, v);
+        }
+        let (_, sc) = montecarlo::apply_set(&sc, &table).map_err(|e| {
+            if table.contains_key(&e.key) {
+                BadInput(format!("--set {}: {}", e.key, e.message))
+            } else {
+                BadInput(format!("--set: {e}"))
+            }
+        })?;
+        Ok(sc)
+    }
+}
+
+/// `rotorlab check`.
+#[derive(Args)]
+pub struct CheckArgs {
+    /// The scenario (TOML).
+    pub file: PathBuf,
+    #[command(flatten)]
+    pub alter: Alter,
 }
 
 /// `--format`.
@@ -45,22 +109,6 @@ impl From<Format> for rotorlab_experiment::timeseries::LogFormat {
             Format::Arrow => Self::Arrow,
         }
     }
-}
-
-/// Refuses to overwrite `out` when it holds the run of another scenario (its scenario.toml
-/// parses to something else), unless forced: two scenarios copied from one template keep its
-/// name, and the second run would silently replace the first.
-fn guard_output(out: &std::path::Path, sc: &Scenario, force: bool) -> Result<()> {
-    let Ok(text) = std::fs::read_to_string(out.join("scenario.toml")) else { return Ok(()) };
-    let same = Scenario::from_toml_str(&text).map(|old| old == *sc).unwrap_or(false);
-    if same || force {
-        return Ok(());
-    }
-    Err(BadInput(format!(
-        "`{}` holds the run of a different scenario (its scenario.toml differs from this one): give this scenario its own `name`, pass --out DIR, or --force to overwrite",
-        out.display()
-    ))
-    .into())
 }
 
 /// `rotorlab plot RUN_DIR`: redraws a written run's figures.
@@ -127,8 +175,9 @@ fn say(p: &Preflight) {
 }
 
 /// `rotorlab check FILE`: validation, the trajectory's warnings, the feasibility report.
-pub fn check(file: &std::path::Path) -> Result<ExitCode> {
-    let sc = load_scenario(Some(&file.to_path_buf()))?;
+pub fn check(a: CheckArgs) -> Result<ExitCode> {
+    let file = a.file.as_path();
+    let sc = a.alter.apply(load_scenario(Some(&a.file))?)?;
     let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", file.display())))?;
     let samples = (sc.duration_s / sc.control_period_s).round() as u64;
     println!(
@@ -158,7 +207,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         )
         .into());
     }
-    let sc = load_scenario(a.scenario.as_ref())?;
+    let sc = a.alter.apply(load_scenario(a.scenario.as_ref())?)?;
     let out = a
         .out
         .clone()
@@ -166,12 +215,22 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         .unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
     // Build the trajectory once (a CSV is read and fitted, waypoints solved).
     let tr = sc.build_trajectory().map_err(|e| BadInput(format!("{}: {e}", sc.name)))?;
-    guard_output(&out, &sc, a.force)?;
     // The log's CSV rows are formatted on another core while the vehicle flies, as the log
     // keeps them, and written into the run folder's temporary (most of what a run's files cost:
     // 100,001 rows of 30 numbers by default).
     let folder_was_there = out.exists();
     let lock = rotorlab_experiment::fs::FolderLock::acquire(&out)?;
+    // Two scenarios copied from one template keep its name: the second run would silently
+    // replace the first.
+    let claimed =
+        crate::output::claim(&out, &crate::output::Job::new("run", "scenario", &sc.to_toml_string()), a.force, false);
+    if let Err(e) = claimed {
+        drop(lock);
+        if !folder_was_there {
+            let _ = std::fs::remove_dir(&out);
+        }
+        return Err(e);
+    }
     let csv = match format {
         rotorlab_experiment::timeseries::LogFormat::Csv => Some(
             rotorlab_experiment::stream_csv(&out, sc.output.every)
@@ -198,6 +257,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             drop(csv);
             drop(lock);
             if !folder_was_there {
+                let _ = std::fs::remove_file(out.join(crate::output::MARKER));
                 let _ = std::fs::remove_dir(&out);
             }
             return Err(BadInput(format!("{}: {e}", sc.name)).into());
@@ -291,7 +351,14 @@ fn write_report(
         report::metrics_table(&r.metrics)
     );
     let stems: Vec<String> = crate::figures::flight::STEMS.iter().map(|s| s.to_string()).collect();
-    let page = html::html(&sc.name, &md, &sc.to_toml_string(), &[], Some(&explore::data_json(&[group])), &stems)?;
+    let page = html::html(
+        &sc.name,
+        &md,
+        ("Scenario as flown (the run folder's scenario.toml)", &sc.to_toml_string()),
+        &[],
+        Some(&explore::data_json(&[group])),
+        &stems,
+    )?;
     rotorlab_experiment::fs::write_text(&out.join("report.html"), &page).context("writing report.html")?;
     Ok(())
 }

@@ -19,6 +19,9 @@ pub struct SweepArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Overwrite an output folder that holds another job's output (README, "Output folders").
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(a: SweepArgs) -> Result<ExitCode> {
@@ -27,6 +30,8 @@ pub fn run(a: SweepArgs) -> Result<ExitCode> {
     }
     crate::check_duration(a.duration, 0.001)?;
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
+    let job = crate::output::Job::new("fbsc-sweep", "arguments", &a.duration.to_string());
+    crate::output::claim(&a.out, &job, a.force, false)?;
     let grid = SweepGrid::default();
     let progress = crate::progress::Progress::new("fbsc-sweep", grid.flights() as u64, a.quiet);
     let pts = fbsc_sweep::run(a.duration, &grid, &|note| progress.inc(note))?;

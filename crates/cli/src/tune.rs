@@ -22,6 +22,10 @@ pub struct TuneArgs {
     /// Continue from the folder's checkpoint.json (exactly where it stopped).
     #[arg(long)]
     pub resume: bool,
+    /// Start anew in an output folder that holds this tuning already, or overwrite one that
+    /// holds another job's output (README, "Output folders").
+    #[arg(long)]
+    pub force: bool,
     /// Worker threads (default: all cores). The result does not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -44,6 +48,12 @@ pub fn run(a: TuneArgs) -> Result<ExitCode> {
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("tune-{}", spec.contender.label)));
     let fp = tune::run::fingerprint(&text, &spec);
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&out)?;
+    let job = crate::output::Job::new(
+        "tune",
+        "spec",
+        &format!("{fp}\n{}", crate::output::file_identity(a.contenders.as_deref())),
+    );
+    crate::output::claim(&out, &job.resumable(), a.force, a.resume)?;
     let t0 = std::time::Instant::now();
     let quiet = a.quiet;
     let progress = move |g: &tune::GenerationReport| {

@@ -34,6 +34,22 @@ impl Contender {
         c
     }
 
+    /// Puts this contender in `sc`'s controller: a paper law (`controller` None) is its switching
+    /// law on `sc`'s own backstepping gains and limits at `sc`'s control period; any other, its
+    /// configuration. What a sweep's `controllers` and `rotorlab run --contender` fly.
+    pub fn apply(&self, sc: &mut rotorlab::Scenario) {
+        match (&self.controller, self.paper) {
+            (None, Some(p)) => {
+                let switching = crate::paper::switching(p, &PaperSettings::default(), sc.control_period_s);
+                let mut b = sc.controller.as_backstepping().cloned().unwrap_or_default();
+                b.switching = switching;
+                b.name = Some(p.name().into());
+                sc.controller = ControllerConfig::Backstepping(b);
+            }
+            _ => sc.controller = self.config(sc.control_period_s),
+        }
+    }
+
     fn fixed(label: &str, c: ControllerConfig) -> Self {
         Self { label: label.into(), controller: Some(c), paper: None }
     }
@@ -166,6 +182,14 @@ pub fn with_file(mut base: Vec<Contender>, file: Option<&Path>) -> Result<Vec<Co
 /// The contender named `label` among `list`.
 pub fn find<'a>(list: &'a [Contender], label: &str) -> Option<&'a Contender> {
     list.iter().find(|c| c.label == label)
+}
+
+/// The contender named `label` among `list`, or an error keyed `key` listing the labels present.
+pub fn find_or_list<'a>(list: &'a [Contender], label: &str, key: &str) -> Result<&'a Contender, FieldError> {
+    find(list, label).ok_or_else(|| {
+        let names: Vec<&str> = list.iter().map(|c| c.label.as_str()).collect();
+        FieldError::new(key, format!("`{label}` is no contender here: expected one of {}", names.join(", ")))
+    })
 }
 
 #[cfg(test)]

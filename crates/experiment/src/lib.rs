@@ -27,5 +27,6 @@ pub mod tuned;
 
 pub use error::RunError;
 pub use run_folder::{
-    read_run, stream_csv, write_run, write_run_as, write_run_copying, write_run_streamed, StreamedCsv,
+    read_run, stream_csv, write_run, write_run_as, write_run_copying, write_run_streamed, write_run_without_log,
+    StreamedCsv,
 };

@@ -52,8 +52,8 @@ pub struct PaperSettings {
     pub layer_number: f64,
     /// FBSC rate scale as a fraction rho of min(1/k, Phi/Delta) per channel.
     pub rate_fraction: f64,
-    /// Write every sample of each run (default: one per 10 ms).
-    pub full_rate: bool,
+    /// What each run folder keeps of its log (default: one sample per `THINNED_INTERVAL_S`).
+    pub logs: Logs,
     /// Keep only the written samples in memory (`output.log_every`): for a campaign that draws
     /// no figures (the report bins every sample of each flight while it is in memory).
     pub thin_logs: bool,
@@ -68,7 +68,7 @@ impl Default for PaperSettings {
             duration_s: 100.0,
             layer_number: DEFAULT_LAYER_NUMBER,
             rate_fraction: fbsc::DEFAULT_RATE_FRACTION,
-            full_rate: false,
+            logs: Logs::Thinned,
             thin_logs: false,
         }
     }
@@ -84,6 +84,23 @@ impl PaperSettings {
 /// Interval of the samples kept in each run's timeseries.csv and in the comparison figures, s
 /// (the metrics always use every sample).
 pub const LOG_INTERVAL_S: f64 = 0.01;
+
+/// What a campaign's run folders keep of each flight's log (`rotorlab paper --logs`); the
+/// metrics, the figures and report.html never depend on it (they read the flights in memory).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Logs {
+    /// No timeseries.csv: metrics.json and scenario.toml only.
+    None,
+    /// timeseries.csv at one sample per `THINNED_INTERVAL_S` (and the last).
+    #[default]
+    Thinned,
+    /// timeseries.csv with every control sample.
+    Full,
+}
+
+/// Interval of the samples a thinned run folder keeps, s: 10 Hz, a tenth of the 100 Hz of the
+/// comparison figures (`LOG_INTERVAL_S`), enough for `rotorlab plot` and `compare` of a run.
+pub const THINNED_INTERVAL_S: f64 = 0.1;
 
 /// Keep every n-th sample at `control_period_s` for a `LOG_INTERVAL_S` log.
 pub fn log_every(control_period_s: f64) -> usize {
@@ -181,10 +198,17 @@ impl PaperCase {
         }
         sc.disturbance = if self.disturbed { Disturbance::paper() } else { Disturbance::none() };
         sc.controller = controller(self.controller, s, self.control_period_s);
-        let every = if s.full_rate { 1 } else { log_every(self.control_period_s) };
-        // Either the log keeps every sample and the file every n-th, or the log keeps only
-        // those: the same samples reach timeseries.csv.
-        (sc.output.log_every, sc.output.every) = if s.thin_logs { (every, 1) } else { (1, every) };
+        let mem = log_every(self.control_period_s);
+        let file = match s.logs {
+            Logs::Full => 1,
+            Logs::Thinned => ((THINNED_INTERVAL_S / self.control_period_s).round() as usize).max(1),
+            Logs::None => mem,
+        };
+        // Either the log keeps every sample and the file every n-th, or the log keeps the
+        // `LOG_INTERVAL_S` samples (the vitals') and the file every n-th of those: the same
+        // samples reach timeseries.csv.
+        (sc.output.log_every, sc.output.every) =
+            if !s.thin_logs || file == 1 { (1, file) } else { (mem, (file / mem).max(1)) };
         sc
     }
 

@@ -81,6 +81,12 @@ pub fn write_run_as(dir: &Path, sc: &Scenario, r: &RunResult, format: LogFormat)
     write_beside_log(dir, sc, r, format)
 }
 
+/// `write_run` without the log (`--logs none`): metrics.json (`timeseries_every` 0) and
+/// scenario.toml; a log an earlier run left in the folder is removed.
+pub fn write_run_without_log(dir: &Path, sc: &Scenario, r: &RunResult) -> Result<(), RunError> {
+    write_beside_log(dir, sc, r, None)
+}
+
 /// `write_run` of a flight whose log another run folder, `twin`, holds already: `twin` was
 /// written by `write_run` from this same result `r`, as scenario `twin_sc`. Where both keep the
 /// same samples (the same `output.every`), its timeseries.csv is copied by the kernel (a reflink
@@ -142,12 +148,18 @@ pub fn write_run_streamed(dir: &Path, sc: &Scenario, r: &RunResult, csv: Streame
 
 /// What a run folder holds beside its log (`format`): metrics.json and scenario.toml, and no
 /// log of the other format.
-fn write_beside_log(dir: &Path, sc: &Scenario, r: &RunResult, format: LogFormat) -> Result<(), RunError> {
-    let every = sc.output.every.max(1);
+fn write_beside_log(
+    dir: &Path,
+    sc: &Scenario,
+    r: &RunResult,
+    format: impl Into<Option<LogFormat>>,
+) -> Result<(), RunError> {
+    let format = format.into();
+    let every = if format.is_some() { sc.output.every.max(1) } else { 0 };
     // A log of the other format from an earlier run in this folder would no longer match.
     for other in [LogFormat::Csv, LogFormat::Arrow] {
         let stale = dir.join(other.file_name());
-        if other != format && stale.exists() {
+        if Some(other) != format && stale.exists() {
             std::fs::remove_file(&stale).map_err(|e| RunError::io(&stale, e))?;
         }
     }
@@ -191,7 +203,17 @@ pub fn read_run(dir: &Path) -> Result<(Scenario, FlightLog), RunError> {
     })?;
     let sc = Scenario::from_toml_str(&src).map_err(|e| RunError::Input(format!("{}: {e}", sc_path.display())))?;
     let ts = dir.join("timeseries.csv");
-    let meta = std::fs::metadata(&ts).map_err(|e| RunError::Input(format!("{}: {e}", ts.display())))?;
+    let meta = std::fs::metadata(&ts).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound && dir.join("metrics.json").is_file() {
+            RunError::Input(format!(
+                "{}: this run folder keeps no log (written with `--logs none`: metrics.json and scenario.toml only), so nothing of it can be drawn: fly it again with `rotorlab run {}` or rerun the campaign with `--logs thinned`",
+                ts.display(),
+                dir.join("scenario.toml").display()
+            ))
+        } else {
+            RunError::Input(format!("{}: {e}", ts.display()))
+        }
+    })?;
     if !meta.is_file() || meta.len() > MAX_TIMESERIES_BYTES {
         return Err(RunError::Input(format!(
             "{}: not a regular file of at most {MAX_TIMESERIES_BYTES} bytes (a `rotorlab run` log of the most samples a flight may have is smaller)",

@@ -253,6 +253,58 @@ fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 
+/// Where an error of `message`, located only at the array-of-tables entry `key` (`a.b[0]`), is:
+/// the entry that fails alone, and in it the first key that makes it fail when the entry keeps
+/// only its keys up to that one (and its `kind`): a field is deserialised in order, before any
+/// missing field is noticed. The full key and its line; `None` where `key` is no such entry or
+/// nothing narrower reproduces the message.
+fn refine_in_array(src: &str, key: &str, message: &str) -> Option<(String, Option<usize>)> {
+    let path = key.strip_suffix(']')?.rsplit_once('[')?.0;
+    let doc: toml_edit::DocumentMut = src.parse().ok()?;
+    let segs: Vec<&str> = path.split('.').collect();
+    let array = |d: &toml_edit::DocumentMut| -> Option<toml_edit::ArrayOfTables> {
+        let mut item = d.as_item();
+        for s in &segs {
+            item = item.get(s)?;
+        }
+        item.as_array_of_tables().cloned()
+    };
+    let with = |entries: Vec<toml_edit::Table>| -> bool {
+        let mut d = doc.clone();
+        let mut item = d.as_item_mut();
+        for s in &segs {
+            match item.get_mut(s) {
+                Some(i) => item = i,
+                None => return false,
+            }
+        }
+        let mut a = toml_edit::ArrayOfTables::new();
+        for t in entries {
+            a.push(t);
+        }
+        *item = toml_edit::Item::ArrayOfTables(a);
+        matches!(toml::from_str::<Scenario>(&d.to_string()), Err(e) if e.message() == message)
+    };
+    let entries = array(&doc)?;
+    let i = (0..entries.len()).find(|&i| entries.get(i).is_some_and(|t| with(vec![t.clone()])))?;
+    let entry = entries.get(i)?;
+    let keys: Vec<String> = entry.iter().map(|(k, _)| k.to_string()).collect();
+    let entry_key = format!("{path}[{i}]");
+    for j in 0..keys.len() {
+        let mut t = entry.clone();
+        for k in &keys[j + 1..] {
+            if k != "kind" {
+                t.remove(k);
+            }
+        }
+        if with(vec![t]) {
+            let full = format!("{entry_key}.{}", keys[j]);
+            return Some((full.clone(), locate(src, &full)));
+        }
+    }
+    Some((entry_key.clone(), locate(src, &entry_key)))
+}
+
 /// The table header in force at 1-based `line`, with the index of an array-of-tables entry
 /// (`disturbance.wind[1]` for the second `[[disturbance.wind]]`).
 fn table_at(src: &str, line: usize) -> String {
@@ -392,6 +444,12 @@ impl Scenario {
                 Some(k) => format!("{table}.{k}"),
                 None => table,
             };
+            // An array-of-tables entry read through a buffer (an internally tagged enum such as
+            // `[[disturbance.wind]]`) loses its spans: the error points at the array's first
+            // entry. Find the entry and the key inside it that fail.
+            if let Some(found) = refine_in_array(src, &key, e.message()) {
+                return ScenarioError { key: found.0, line: found.1, message: e.message().to_string() };
+            }
             ScenarioError { key, line: Some(line), message: e.message().to_string() }
         })?;
         let pack = sc.plant.rigid_body.battery.and_then(|b| b.pack);
@@ -686,6 +744,27 @@ mod tests {
         let e = Scenario::from_toml_str(&nan).unwrap_err();
         assert_eq!(e.key, "controller.gains.k_z");
         assert!(e.line.is_some());
+    }
+
+    /// A wrong type inside an array-of-tables entry read through a tagged enum (a gust's scalar
+    /// `peak_mps`): the error names that entry's key and its own line, not the first entry's.
+    #[test]
+    fn type_errors_in_array_entries_name_the_entry_key_and_its_line() {
+        let base = PAPER_HELIX_TOML.replace(
+            "# [[disturbance.sine]]",
+            "[[disturbance.wind]]\nkind = \"constant\"\nvelocity_mps = [1.0, 0.0, 0.0]\n\n[[disturbance.wind]]\nkind = \"gust\"\nstart_s = 1.0\nlength_s = 2.0\npeak_mps = 4.0\n# [[disturbance.sine]]",
+        );
+        let e = Scenario::from_toml_str(&base).unwrap_err();
+        assert_eq!(e.key, "disturbance.wind[1].peak_mps", "{e}");
+        let want = base.lines().position(|l| l.starts_with("peak_mps = 4.0")).unwrap() + 1;
+        assert_eq!(e.line, Some(want), "{e}");
+        assert!(e.message.contains("array"), "{e}");
+        // The same in the first entry, and a list of another table (`[[disturbance.payload]]`).
+        let first = base.replace("velocity_mps = [1.0, 0.0, 0.0]", "velocity_mps = \"fast\"");
+        let first = first.replace("peak_mps = 4.0", "peak_mps = [4.0, 0.0, 0.0]");
+        let e = Scenario::from_toml_str(&first).unwrap_err();
+        assert_eq!(e.key, "disturbance.wind[0].velocity_mps", "{e}");
+        assert_eq!(e.line, Some(first.lines().position(|l| l.starts_with("velocity_mps = \"fast\"")).unwrap() + 1));
     }
 
     #[test]

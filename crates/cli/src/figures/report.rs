@@ -234,11 +234,12 @@ fn explore_section(json: &str) -> String {
 /// Writes the report: `sections` are (heading, figures) after the Markdown body (one without
 /// figures is left out); `explore` is
 /// the interactive views' data (`explore::data_json`), `static_figures` the stems of the figure
-/// files in figures/ (listed, not inlined).
+/// files in figures/ (listed, not inlined); `(scenario_heading, scenario_toml)` the scenario shown
+/// last, under a heading that says which it is.
 pub fn html(
     title: &str,
     markdown: &str,
-    scenario_toml: &str,
+    (scenario_heading, scenario_toml): (&str, &str),
     sections: &[(String, Vec<(String, Figure)>)],
     explore: Option<&str>,
     static_figures: &[String],
@@ -268,10 +269,7 @@ pub fn html(
         }
         body.push_str("</ul>\n");
     }
-    body.push_str(&format!(
-        "<h2>Scenario (the embedded default each run starts from)</h2>\n<pre>{}</pre>\n",
-        esc(scenario_toml)
-    ));
+    body.push_str(&format!("<h2>{}</h2>\n<pre>{}</pre>\n", esc(scenario_heading), esc(scenario_toml)));
     let body = sectioned(&body);
     let scripts = if explore.is_some() {
         format!("<script>{UPLOT_JS}</script>\n<script>{EXPLORE_JS}</script>\n")

@@ -13,7 +13,7 @@ pub mod summary;
 
 pub use merge::merge;
 pub use run::{fly_row, fly_rows, run_sweep, shard_range, SweepOptions};
-pub use spec::{Dist, SweepSpec, Vary, BASE};
+pub use spec::{apply_set, Dist, SweepSpec, Vary, BASE};
 pub use summary::{summarize, ControllerSummary};
 
 use rotorlab::metrics::Metrics;

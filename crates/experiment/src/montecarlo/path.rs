@@ -47,6 +47,22 @@ pub fn set_path(v: &mut toml::Value, path: &str, x: toml::Value) -> Result<(), S
     Ok(())
 }
 
+/// Parses `KEY=VALUE` (a `--set`): the key path and the value as TOML (`3.5`, `[1.0, 0.0, 0.0]`,
+/// `true`, `"text"`); a bare word that is no TOML value is taken as a string (`kind=pid`).
+pub fn parse_assignment(s: &str) -> Result<(String, toml::Value), String> {
+    let (k, v) = s.split_once('=').ok_or_else(|| format!("`{s}`: write KEY=VALUE, e.g. vehicle.mass_kg=1.2"))?;
+    let (k, v) = (k.trim(), v.trim());
+    parse_key_path(k)?;
+    let value = match toml::from_str::<toml::Table>(&format!("v = {v}")) {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(v.to_string())),
+        Err(_) if !v.is_empty() && v.chars().all(|c| c.is_ascii_alphanumeric() || "-_.+/".contains(c)) => {
+            toml::Value::String(v.to_string())
+        }
+        Err(e) => return Err(format!("`{k}`: `{v}` is no TOML value ({})", e.message())),
+    };
+    Ok((k.to_string(), value))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,12 +3,9 @@
 
 use super::path::set_path;
 use super::spec::{Dist, SweepSpec};
-use crate::contenders::Contender;
-use crate::paper::PaperSettings;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, LogNormal, Normal};
-use rotorlab::control::ControllerConfig;
 use rotorlab::Scenario;
 
 impl SweepSpec {
@@ -51,17 +48,9 @@ impl SweepSpec {
         }
         let mut sc: Scenario = v.try_into().map_err(|e: toml::de::Error| e.message().to_string())?;
         sc.name = format!("flight-{k}-{controller}");
-        match crate::contenders::find(&self.contenders, controller) {
-            None => {} // "base": the base scenario's own controller
-            Some(Contender { paper: Some(c), controller: None, .. }) => {
-                // The paper's switching law on the base scenario's backstepping gains and limits.
-                let switching = crate::paper::switching(*c, &PaperSettings::default(), sc.control_period_s);
-                let mut b = sc.controller.as_backstepping().cloned().unwrap_or_default();
-                b.switching = switching;
-                b.name = Some(c.name().into());
-                sc.controller = ControllerConfig::Backstepping(b);
-            }
-            Some(other) => sc.controller = other.config(sc.control_period_s),
+        // "base" (no contender of that label): the base scenario's own controller.
+        if let Some(c) = crate::contenders::find(&self.contenders, controller) {
+            c.apply(&mut sc);
         }
         sc.validate().map_err(|e| e.to_string())?;
         Ok(sc)

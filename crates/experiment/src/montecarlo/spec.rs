@@ -40,6 +40,30 @@ struct RawSpec {
     vary: Vec<RawVary>,
 }
 
+/// `base_sc` with `set` applied: each key path (`disturbance.wind[0].w20_mps`) set to its value
+/// by `set_path`, read back and validated. Errors are keyed by the `set` key at fault (relative:
+/// the caller prefixes `set` or names its flag): a key the scenario does not have, a value of the
+/// wrong type, a value validation refuses. Returns the TOML value and the scenario.
+pub fn apply_set(base_sc: &Scenario, set: &toml::Table) -> Result<(toml::Value, Scenario), FieldError> {
+    let mut base = toml::Value::try_from(base_sc).map_err(|e| spec_err("", e.to_string()))?;
+    for (k, v) in set {
+        set_path(&mut base, k, v.clone()).map_err(|m| spec_err(k.clone(), m))?;
+    }
+    let sc: Scenario = base.clone().try_into().map_err(|e: toml::de::Error| {
+        // Name the `set` key at fault: the first whose value alone breaks the base.
+        let culprit = set.keys().find(|k| {
+            let mut probe = toml::Value::try_from(base_sc).unwrap_or(toml::Value::Table(Default::default()));
+            set_path(&mut probe, k, set[*k].clone()).is_err() || toml::Value::try_into::<Scenario>(probe).is_err()
+        });
+        match culprit {
+            Some(k) => spec_err(k.clone(), e.message().to_string()),
+            None => spec_err("", e.message().to_string()),
+        }
+    })?;
+    sc.validate()?;
+    Ok((base, sc))
+}
+
 /// A distribution over one field.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Dist {
@@ -164,23 +188,7 @@ impl SweepSpec {
         if raw.flights == 0 || raw.flights > MAX_FLIGHTS {
             return Err(spec_err("flights", format!("{} must lie in 1..={MAX_FLIGHTS}", raw.flights)));
         }
-        let mut base = toml::Value::try_from(&base_sc).map_err(|e| spec_err("base", e.to_string()))?;
-        for (k, v) in &raw.set {
-            set_path(&mut base, k, v.clone()).map_err(|m| spec_err(format!("set.{k}"), m))?;
-        }
-        let sc: Scenario = base.clone().try_into().map_err(|e: toml::de::Error| {
-            // Name the `set` key at fault: the first whose value alone breaks the base.
-            let culprit = raw.set.keys().find(|k| {
-                let mut probe = toml::Value::try_from(&base_sc).unwrap_or(toml::Value::Table(Default::default()));
-                set_path(&mut probe, k, raw.set[*k].clone()).is_err()
-                    || toml::Value::try_into::<Scenario>(probe).is_err()
-            });
-            match culprit {
-                Some(k) => spec_err(format!("set.{k}"), e.message().to_string()),
-                None => spec_err("set", e.message().to_string()),
-            }
-        })?;
-        sc.validate().map_err(|e| spec_err(format!("set.{}", e.key), e.message))?;
+        let (base, _) = apply_set(&base_sc, &raw.set).map_err(|e| e.within("set"))?;
         let mut vary = Vec::new();
         for (i, v) in raw.vary.iter().enumerate() {
             let f = |k: &str| format!("vary[{i}].{k}");
