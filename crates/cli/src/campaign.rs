@@ -106,8 +106,14 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-fn write_summary(out: &Path, csv_text: &str) -> Result<()> {
-    let summaries = sweep::summarize(csv_text)?;
+fn write_summary(out: &Path, csv_text: &str, base_label: Option<String>) -> Result<()> {
+    let mut summaries = sweep::summarize(csv_text)?;
+    // "base" is the base scenario's own controller: named by its label.
+    if let Some(label) = base_label {
+        for s in summaries.iter_mut().filter(|s| s.controller == sweep::BASE) {
+            s.controller = label.clone();
+        }
+    }
     let (md, csv) = report::sweep_summary_md_csv(&summaries);
     if summaries.iter().any(|s| s.flew + s.diverged > 0) {
         let fig = crate::figures::campaign::sweep(&summaries);
@@ -155,7 +161,7 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
     let flown = crate::with_threads(a.threads, go)??;
     bar.finish();
     let csv_text = std::fs::read_to_string(a.out.join("sweep.csv")).context("reading sweep.csv")?;
-    write_summary(&a.out, &csv_text)?;
+    write_summary(&a.out, &csv_text, spec.base_label())?;
     write_text(&a.out.join("spec.toml"), &text)?;
     if !a.quiet {
         let md = std::fs::read_to_string(a.out.join("summary.md")).unwrap_or_default();
@@ -195,7 +201,7 @@ pub fn merge_cmd(a: MergeArgs) -> Result<ExitCode> {
         &serde_json::to_string_pretty(&meta).unwrap_or_default(),
     )?;
     write_text(&a.out.join("sweep.csv"), &merged).context("writing sweep.csv")?;
-    write_summary(&a.out, &merged)?;
+    write_summary(&a.out, &merged, None)?;
     println!("merged {} files into {}/sweep.csv, summary.md, summary.csv", a.inputs.len(), a.out.display());
     Ok(ExitCode::SUCCESS)
 }

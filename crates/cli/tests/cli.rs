@@ -244,7 +244,9 @@ fn paper_matrix_is_deterministic_and_its_summary_matches_the_time_series() {
     assert_eq!(matrix_of(&fc).len(), 48 * 3);
     assert!(matrix_of(&fc) == matrix_of(&fa), "the matrix's run folders differ from the whole job's");
     let names: Vec<&str> = fc.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(names.len(), 48 * 3 + 2, "{names:?}");
+    // The run folders, summary.csv and summary.md, and the folder's job marker (README, "Output folders").
+    assert_eq!(names.len(), 48 * 3 + 3, "{names:?}");
+    assert!(names.contains(&".rotorlab-job.json"), "{names:?}");
     assert!(fc.iter().any(|(n, b)| n == "summary.csv" && fa.iter().any(|(m, a)| m == n && a == b)));
     let md_c = std::fs::read_to_string(c.join("summary.md")).unwrap();
     assert!(md_c.contains("## (d) The paper's claims") && md_c.contains("## Sections left out"), "{md_c}");
@@ -253,7 +255,12 @@ fn paper_matrix_is_deterministic_and_its_summary_matches_the_time_series() {
 
     // One section skipped: the other's files are written, the skipped one's are not.
     let e = d.join("e");
-    run_expect(&["paper", "--duration", "3", "--skip", "tuned", "--no-figures", "-q", "--out", e.to_str().unwrap()], 0);
+    let (so, _) =
+        run_expect(&["paper", "--duration", "3", "--skip", "tuned", "--no-figures", "--out", e.to_str().unwrap()], 0);
+    // Its stdout follows summary.md's sections in order, the ranking under (e), not in (d)'s list.
+    let at = |h: &str| so.find(h).unwrap_or_else(|| panic!("stdout lacks {h}: {so}"));
+    assert!(at("## (a)") < at("## (b)") && at("## (b)") < at("## (d)") && at("## (d)") < at("## (e)"), "{so}");
+    assert!(at("### Divergences") < at("## (e)") && at("## (e)") < at("- **Where does FBSC rank**"), "{so}");
     assert!(e.join("summary_beyond.csv").is_file() && e.join("beyond").is_dir());
     assert!(!e.join("summary_tuned.csv").exists());
     // --contenders feeds the section --skip beyond leaves out: refused before anything flies.

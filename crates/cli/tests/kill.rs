@@ -100,7 +100,9 @@ fn a_killed_run_leaves_no_half_written_file_and_the_next_run_clears_its_temporar
     std::fs::write(out.join("figures").join(".positions.png.tmp4999999"), "half a png").unwrap();
     assert!(rotorlab(&["run", "-q", "--out", o]).status().unwrap().success());
     assert_whole(&out);
-    let hidden = |p: &PathBuf| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.'));
+    // Hidden files but the folder's job marker (README, "Output folders").
+    let hidden =
+        |p: &PathBuf| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.') && n != ".rotorlab-job.json");
     let left: Vec<_> = walk(&out).into_iter().filter(hidden).collect();
     assert!(left.is_empty(), "temporaries left: {left:?}");
     assert!(out.join("timeseries.csv").exists() && out.join("report.html").exists());

@@ -517,6 +517,10 @@ pub fn sweep_summary_md_csv(summaries: &[ControllerSummary]) -> (String, String)
     md.push('\n');
     md.push_str(&format!("|{}\n", "---|".repeat(5 + names.len())));
     let mut rows = vec![h];
+    // Four significant digits (a Crazyflie's energies are 1e-5: fixed decimals printed 0.0000);
+    // a statistic without a sample is "-", explained below the table.
+    let sig = |v: f64| if v.is_finite() { Sig4(v).to_string() } else { "-".to_string() };
+    let mut blank = false;
     for s in summaries {
         md.push_str(&format!(
             "| {} | {} | {} | {} | {:.3} [{:.3}, {:.3}] |",
@@ -530,14 +534,36 @@ pub fn sweep_summary_md_csv(summaries: &[ControllerSummary]) -> (String, String)
             csv_num(s.failure_rate),
         ];
         for (_, st) in &s.metrics {
-            md.push_str(&format!(" {:.4} / {:.4} / {:.4} |", st.mean, st.median, st.p95));
+            blank |= !(st.mean.is_finite() && st.median.is_finite() && st.p95.is_finite());
+            md.push_str(&format!(" {} / {} / {} |", sig(st.mean), sig(st.median), sig(st.p95)));
             row.extend([st.mean, st.median, st.p95].map(csv_num));
         }
         row.extend([s.failure_ci95.0, s.failure_ci95.1].map(csv_num));
         md.push('\n');
         rows.push(row);
     }
+    if blank {
+        md.push_str("\n`-`: no value: none of that controller's flights that flew gives this metric (every flight diverged or was invalid, or the flights end before the settling time t_s that the after-t_s metrics need).\n");
+    }
     (md, csv_text(rows))
+}
+
+/// A number to four significant digits, in exponent form outside [1e-3, 1e5).
+struct Sig4(f64);
+
+impl std::fmt::Display for Sig4 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v == 0.0 {
+            return f.write_str("0");
+        }
+        let m = v.abs().log10().floor() as i32;
+        if !(-3..5).contains(&m) {
+            return write!(f, "{v:.3e}");
+        }
+        let decimals = (3 - m).max(0) as usize;
+        write!(f, "{v:.decimals$}")
+    }
 }
 
 // ---- FBSC design sweep ----

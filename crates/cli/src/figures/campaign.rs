@@ -94,7 +94,7 @@ pub fn sweep(summaries: &[ControllerSummary]) -> Figure {
         .collect();
     panels.push(Panel::lines(
         "failure rate, Wilson 95 % interval",
-        "controller (in the legend's order)",
+        format!("controller: {}", summaries.iter().map(|s| s.controller.as_str()).collect::<Vec<_>>().join(", ")),
         "failure rate",
         series,
     ));

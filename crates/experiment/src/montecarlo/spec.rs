@@ -118,6 +118,14 @@ pub struct SweepSpec {
 }
 
 impl SweepSpec {
+    /// The label of the base scenario's own controller (what `controllers = ["base"]` flies), for
+    /// tables and figures; `None` where another controller of the sweep has that label.
+    pub fn base_label(&self) -> Option<String> {
+        let sc: Scenario = self.base.clone().try_into().ok()?;
+        let label = sc.controller.label();
+        (!self.controllers.iter().any(|c| *c == label)).then_some(label)
+    }
+
     /// A fingerprint of everything that decides the flights' rows: the base scenario after `set`,
     /// the distributions, flights, seed, controllers and the contenders they name, and the program
     /// version (FNV-1a over their debug form). Resume and merge refuse rows of another fingerprint.
