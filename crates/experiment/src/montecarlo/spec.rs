@@ -123,7 +123,7 @@ impl SweepSpec {
     pub fn base_label(&self) -> Option<String> {
         let sc: Scenario = self.base.clone().try_into().ok()?;
         let label = sc.controller.label();
-        (!self.controllers.iter().any(|c| *c == label)).then_some(label)
+        (!self.controllers.contains(&label)).then_some(label)
     }
 
     /// A fingerprint of everything that decides the flights' rows: the base scenario after `set`,
