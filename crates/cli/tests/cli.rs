@@ -77,10 +77,10 @@ fn a_diverging_scenario_exits_1_and_still_writes() {
     assert!(json["reason"].is_string());
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     assert!(csv.lines().count() > 10);
-    // No temporary files left behind.
+    // No temporary files left behind (the folder's job marker is no temporary: README, "Output folders").
     for e in std::fs::read_dir(&out).unwrap() {
         let n = e.unwrap().file_name().into_string().unwrap();
-        assert!(!n.starts_with('.'), "left {n}");
+        assert!(!n.starts_with('.') || n == ".rotorlab-job.json", "left {n}");
     }
 }
 
