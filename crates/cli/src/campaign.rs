@@ -24,6 +24,9 @@ pub struct RobustnessArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Overwrite an output folder that holds another job's output (README, "Output folders").
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
@@ -39,6 +42,8 @@ pub fn robustness(a: RobustnessArgs) -> Result<ExitCode> {
     let t0 = std::time::Instant::now();
     let contenders = contenders::with_file(contenders::paper_three(), a.contenders.as_deref())?;
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
+    let identity = format!("{}\n{}", a.duration, crate::output::file_identity(a.contenders.as_deref()));
+    crate::output::claim(&a.out, &crate::output::Job::new("robustness", "arguments", &identity), a.force, false)?;
     let total = robustness::cases().len() * contenders.len();
     let progress = crate::progress::Progress::new("robustness", total as u64, a.quiet);
     let (cases, res) = robustness::run_all(a.duration, &contenders, |r| {
@@ -76,7 +81,8 @@ pub struct SweepArgs {
     /// Continue an interrupted sweep in the same folder (refused if its rows come from another spec).
     #[arg(long)]
     pub resume: bool,
-    /// Replace a sweep the output folder already holds.
+    /// Replace a sweep the output folder already holds, or overwrite a folder that holds another
+    /// job's output (README, "Output folders").
     #[arg(long)]
     pub force: bool,
     /// More contenders the spec's `controllers` may name ([[contender]] tables).
@@ -100,8 +106,14 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-fn write_summary(out: &Path, csv_text: &str) -> Result<()> {
-    let summaries = sweep::summarize(csv_text)?;
+fn write_summary(out: &Path, csv_text: &str, base_label: Option<String>) -> Result<()> {
+    let mut summaries = sweep::summarize(csv_text)?;
+    // "base" is the base scenario's own controller: named by its label.
+    if let Some(label) = base_label {
+        for s in summaries.iter_mut().filter(|s| s.controller == sweep::BASE) {
+            s.controller = label.clone();
+        }
+    }
     let (md, csv) = report::sweep_summary_md_csv(&summaries);
     if summaries.iter().any(|s| s.flew + s.diverged > 0) {
         let fig = crate::figures::campaign::sweep(&summaries);
@@ -126,6 +138,8 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
     let range = sweep::shard_range(spec.flights, shard);
     // One writer a folder: a second sweep, or a --resume of this one, is refused while it runs.
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
+    let identity = format!("{text}\n{:?}\n{}", shard, crate::output::file_identity(a.contenders.as_deref()));
+    crate::output::claim(&a.out, &crate::output::Job::new("sweep", "spec", &identity).resumable(), a.force, a.resume)?;
     let bar = crate::progress::Progress::new("sweep", range.len() as u64, a.quiet);
     let opts = sweep::SweepOptions { shard, resume: a.resume, force: a.force, ..Default::default() };
     let t0 = std::time::Instant::now();
@@ -147,7 +161,7 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<ExitCode> {
     let flown = crate::with_threads(a.threads, go)??;
     bar.finish();
     let csv_text = std::fs::read_to_string(a.out.join("sweep.csv")).context("reading sweep.csv")?;
-    write_summary(&a.out, &csv_text)?;
+    write_summary(&a.out, &csv_text, spec.base_label())?;
     write_text(&a.out.join("spec.toml"), &text)?;
     if !a.quiet {
         let md = std::fs::read_to_string(a.out.join("summary.md")).unwrap_or_default();
@@ -172,17 +186,22 @@ pub struct MergeArgs {
     /// Output folder for the merged sweep.csv and its summary.
     #[arg(long, default_value = "out/sweep-merged")]
     pub out: PathBuf,
+    /// Overwrite an output folder that holds another job's output (README, "Output folders").
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn merge_cmd(a: MergeArgs) -> Result<ExitCode> {
     let (merged, meta) = sweep::merge::merged(&a.inputs)?;
     let _lock = rotorlab_experiment::fs::FolderLock::acquire(&a.out)?;
+    let inputs: Vec<String> = a.inputs.iter().map(|p| p.display().to_string()).collect();
+    crate::output::claim(&a.out, &crate::output::Job::new("merge", "shards", &inputs.join("\n")), a.force, false)?;
     rotorlab_experiment::fs::write_text_durable(
         &a.out.join("sweep.json"),
         &serde_json::to_string_pretty(&meta).unwrap_or_default(),
     )?;
     write_text(&a.out.join("sweep.csv"), &merged).context("writing sweep.csv")?;
-    write_summary(&a.out, &merged)?;
+    write_summary(&a.out, &merged, None)?;
     println!("merged {} files into {}/sweep.csv, summary.md, summary.csv", a.inputs.len(), a.out.display());
     Ok(ExitCode::SUCCESS)
 }

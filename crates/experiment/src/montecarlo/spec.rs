@@ -40,6 +40,29 @@ struct RawSpec {
     vary: Vec<RawVary>,
 }
 
+/// `base_sc` with `set` applied: each key path (`disturbance.wind[0].w20_mps`) set to its value
+/// by `set_all` (a preset or pack named brings its values), read back and validated. Errors are keyed by the `set` key at fault (relative:
+/// the caller prefixes `set` or names its flag): a key the scenario does not have, a value of the
+/// wrong type, a value validation refuses. Returns the TOML value and the scenario.
+pub fn apply_set(base_sc: &Scenario, set: &toml::Table) -> Result<(toml::Value, Scenario), FieldError> {
+    let mut base = toml::Value::try_from(base_sc).map_err(|e| spec_err("", e.to_string()))?;
+    let sets: Vec<(&str, &toml::Value)> = set.iter().map(|(k, v)| (k.as_str(), v)).collect();
+    set_all(&mut base, &sets).map_err(|(k, m)| spec_err(k, m))?;
+    let sc: Scenario = base.clone().try_into().map_err(|e: toml::de::Error| {
+        // Name the `set` key at fault: the first whose value alone breaks the base.
+        let culprit = set.keys().find(|k| {
+            let mut probe = toml::Value::try_from(base_sc).unwrap_or(toml::Value::Table(Default::default()));
+            set_all(&mut probe, &[(k.as_str(), &set[*k])]).is_err() || toml::Value::try_into::<Scenario>(probe).is_err()
+        });
+        match culprit {
+            Some(k) => spec_err(k.clone(), e.message().to_string()),
+            None => spec_err("", e.message().to_string()),
+        }
+    })?;
+    sc.validate()?;
+    Ok((base, sc))
+}
+
 /// A distribution over one field.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Dist {
@@ -94,6 +117,14 @@ pub struct SweepSpec {
 }
 
 impl SweepSpec {
+    /// The label of the base scenario's own controller (what `controllers = ["base"]` flies), for
+    /// tables and figures; `None` where another controller of the sweep has that label.
+    pub fn base_label(&self) -> Option<String> {
+        let sc: Scenario = self.base.clone().try_into().ok()?;
+        let label = sc.controller.label();
+        (!self.controllers.contains(&label)).then_some(label)
+    }
+
     /// A fingerprint of everything that decides the flights' rows: the base scenario after `set`,
     /// the distributions, flights, seed, controllers and the contenders they name, and the program
     /// version (FNV-1a over their debug form). Resume and merge refuse rows of another fingerprint.
@@ -164,22 +195,7 @@ impl SweepSpec {
         if raw.flights == 0 || raw.flights > MAX_FLIGHTS {
             return Err(spec_err("flights", format!("{} must lie in 1..={MAX_FLIGHTS}", raw.flights)));
         }
-        let mut base = toml::Value::try_from(&base_sc).map_err(|e| spec_err("base", e.to_string()))?;
-        let sets: Vec<(&str, &toml::Value)> = raw.set.iter().map(|(k, v)| (k.as_str(), v)).collect();
-        set_all(&mut base, &sets).map_err(|(k, m)| spec_err(format!("set.{k}"), m))?;
-        let sc: Scenario = base.clone().try_into().map_err(|e: toml::de::Error| {
-            // Name the `set` key at fault: the first whose value alone breaks the base.
-            let culprit = raw.set.keys().find(|k| {
-                let mut probe = toml::Value::try_from(&base_sc).unwrap_or(toml::Value::Table(Default::default()));
-                set_all(&mut probe, &[(k.as_str(), &raw.set[*k])]).is_err()
-                    || toml::Value::try_into::<Scenario>(probe).is_err()
-            });
-            match culprit {
-                Some(k) => spec_err(format!("set.{k}"), e.message().to_string()),
-                None => spec_err("set", e.message().to_string()),
-            }
-        })?;
-        sc.validate().map_err(|e| spec_err(format!("set.{}", e.key), e.message))?;
+        let (base, _) = apply_set(&base_sc, &raw.set).map_err(|e| e.within("set"))?;
         let mut vary = Vec::new();
         for (i, v) in raw.vary.iter().enumerate() {
             let f = |k: &str| format!("vary[{i}].{k}");
