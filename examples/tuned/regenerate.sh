@@ -10,7 +10,7 @@ out=${1:-out/tuned}
 cargo build --release -q -p rotorlab-cli
 : > examples/tuned/contenders.toml.new
 for c in bsc_sat fbsc pid se3 stsmc lqr indi nmpc; do
-  /usr/bin/time -f "$c: %e s" ./target/release/rotorlab tune "examples/tuned/$c.toml" -q --no-figures --out "$out/$c"
+  /usr/bin/time -f "$c: %e s" ./target/release/rotorlab tune "examples/tuned/$c.toml" -q --no-figures --force --out "$out/$c"
   mkdir -p "examples/tuned/results/$c"
   for f in tune.md history.csv best_contender.toml; do cp "$out/$c/$f" "examples/tuned/results/$c/$f"; done
   cat "$out/$c/best_contender.toml" >> examples/tuned/contenders.toml.new

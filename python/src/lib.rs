@@ -29,8 +29,23 @@ fn json_to_py(py: Python<'_>, text: &str) -> PyResult<PyObject> {
     Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
 }
 
-/// A Python value as a TOML value (bool, int, float, str, list, dict).
+/// The deepest nesting of lists and dicts a value set from Python may have: far past any
+/// scenario's (a few levels), short of the stack a recursive conversion would overflow.
+const MAX_DEPTH: usize = 64;
+
+/// A Python value as a TOML value (bool, int, float, str, list, dict), nested at most
+/// `MAX_DEPTH` deep (deeper is a ValueError, not a stack overflow).
 fn to_toml(v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    to_toml_at(v, 0)
+}
+
+fn to_toml_at(v: &Bound<'_, PyAny>, depth: usize) -> PyResult<toml::Value> {
+    if depth > MAX_DEPTH {
+        return Err(value_error(format!(
+            "a value nested more than {MAX_DEPTH} lists or dicts deep: no scenario key takes one"
+        )));
+    }
+    let to_toml = |x: &Bound<'_, PyAny>| to_toml_at(x, depth + 1);
     if let Ok(b) = v.extract::<bool>() {
         if v.is_instance_of::<pyo3::types::PyBool>() {
             return Ok(toml::Value::Boolean(b));
@@ -114,6 +129,46 @@ impl PyScenario {
         }
         self.inner = sc;
         Ok(())
+    }
+
+    /// The value at one key path (the syntax of `set`: `controller.gains.k_z`,
+    /// `disturbance.wind[0].w20_mps`) as a Python value (float, int, bool, str, list, dict): what
+    /// `set` would write there. A key the scenario does not hold (a typo, or an optional table
+    /// that is absent, such as `plant.rigid_body.battery` without a battery) is a KeyError naming
+    /// the key and the keys present at that level.
+    fn get(&self, py: Python<'_>, key: &str) -> PyResult<PyObject> {
+        let v = toml::Value::try_from(&self.inner).map_err(value_error)?;
+        let segs = rotorlab::scenario::parse_key_path(key).map_err(value_error)?;
+        let mut cur = &v;
+        let mut walked = String::new();
+        for seg in &segs {
+            let next = match seg {
+                rotorlab::scenario::KeySegment::Key(k) => cur.get(k.as_str()),
+                rotorlab::scenario::KeySegment::Index(i) => cur.as_array().and_then(|a| a.get(*i)),
+            };
+            let here = match seg {
+                rotorlab::scenario::KeySegment::Key(k) if walked.is_empty() => k.clone(),
+                rotorlab::scenario::KeySegment::Key(k) => format!("{walked}.{k}"),
+                rotorlab::scenario::KeySegment::Index(i) => format!("{walked}[{i}]"),
+            };
+            cur = match next {
+                Some(n) => n,
+                None => {
+                    let present = match cur {
+                        toml::Value::Table(t) => {
+                            format!("keys here: {}", t.keys().cloned().collect::<Vec<_>>().join(", "))
+                        }
+                        toml::Value::Array(a) => format!("the list has {} entries", a.len()),
+                        other => format!("`{walked}` is a {}, not a table", other.type_str()),
+                    };
+                    return Err(pyo3::exceptions::PyKeyError::new_err(format!(
+                        "`{here}` is not set in this scenario (no such key, or an optional table left out); {present}"
+                    )));
+                }
+            };
+            walked = here;
+        }
+        json_to_py(py, &serde_json::to_string(cur).map_err(value_error)?)
     }
 
     /// Whether the vehicle can follow the reference, before flying (what `rotorlab check`
@@ -399,13 +454,65 @@ fn fail(e: PyErr) {
     if f.is_none() {
         *f = Some(e);
     }
+    CANCEL.store(true, std::sync::atomic::Ordering::Relaxed);
 }
 
+/// Set while a batch must stop: Ctrl-C seen by the waiting interpreter, or a Python controller
+/// raised. Python controllers then end their flights at once, and `fly_many` and `paper` fly no
+/// further flight.
+static CANCEL: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn cancelled() -> bool {
+    CANCEL.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// The most log memory one `fly_many` batch may hold, bytes (the logs are returned together).
+const MAX_BATCH_LOG_BYTES: f64 = 8e9;
+
+/// How often the interpreter, waiting for a batch, looks for a signal (Ctrl-C): Python runs
+/// signal handlers only on its main thread, which waits here.
+const SIGNAL_POLL: std::time::Duration = std::time::Duration::from_millis(50);
+
 /// Runs `f` with the GIL released (campaigns fly on the rayon pool; a Python controller takes the
-/// GIL per update), then raises the first exception a Python controller raised meanwhile.
+/// GIL per update) on a thread of its own, while this thread polls for signals: Ctrl-C (or any
+/// handler's exception) cancels the batch and is raised once it has stopped. Then raises the first
+/// exception a Python controller raised meanwhile (SystemExit and KeyboardInterrupt included: they
+/// reach the caller as the exceptions they are).
 fn flying<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
     PY_FAILURE.lock().unwrap_or_else(|p| p.into_inner()).take();
-    let out = py.allow_threads(f);
+    CANCEL.store(false, std::sync::atomic::Ordering::Relaxed);
+    let (tx, rx) = std::sync::mpsc::channel();
+    let out = std::thread::scope(|scope| {
+        scope.spawn(move || {
+            // The receiver outlives this thread (the scope joins it): a failed send cannot happen.
+            let _ = tx.send(f());
+        });
+        let mut interrupted = None;
+        let mut rx = rx;
+        loop {
+            // The receiver moved in and out (it is Send, not Sync).
+            let (got, back) = py.allow_threads(move || (rx.recv_timeout(SIGNAL_POLL), rx));
+            rx = back;
+            match got {
+                Ok(v) => break interrupted.map_or(Ok(v), Err),
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if interrupted.is_none() {
+                        if let Err(e) = py.check_signals() {
+                            CANCEL.store(true, std::sync::atomic::Ordering::Relaxed);
+                            interrupted = Some(e);
+                        }
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    break Err(interrupted.unwrap_or_else(|| {
+                        PyRuntimeError::new_err("the flights' thread ended without a result (a panic: a defect)")
+                    }))
+                }
+            }
+        }
+    });
+    CANCEL.store(false, std::sync::atomic::Ordering::Relaxed);
+    let out = out?;
     match PY_FAILURE.lock().unwrap_or_else(|p| p.into_inner()).take() {
         Some(e) => Err(e),
         None => Ok(out),
@@ -435,6 +542,10 @@ impl Controller for PyController {
         &self.label
     }
     fn update(&mut self, t: f64, _dt_s: f64, measured: &VehicleState, reference: &Reference) -> Command {
+        if cancelled() {
+            // The batch is stopping (Ctrl-C, or another flight's controller raised): end this one.
+            return Command::from_array([f64::NAN; 4]);
+        }
         let r = Python::with_gil(|py| -> PyResult<[f64; 4]> {
             let out =
                 self.obj.call_method1(py, "update", (t, state_dict(py, measured)?, reference_dict(py, reference)?))?;
@@ -472,8 +583,16 @@ impl rotorlab::control::ExternalKind for PyKind {
         params: &toml::Table,
         nominal: rotorlab::vehicle::VehicleParams,
     ) -> Result<Box<dyn Controller>, rotorlab::FieldError> {
-        let raised = |e: PyErr| rotorlab::FieldError::new("", format!("the Python factory raised {e}"));
         Python::with_gil(|py| {
+            let raised = |e: PyErr| {
+                let message = format!("the Python factory raised {e}");
+                // SystemExit and KeyboardInterrupt are no errors of the scenario: the call raises
+                // them as they are (`flying`).
+                if !e.is_instance_of::<pyo3::exceptions::PyException>(py) {
+                    fail(e);
+                }
+                rotorlab::FieldError::new("", message)
+            };
             let as_py = |v: String| json_to_py(py, &v);
             let p = as_py(serde_json::to_string(params).unwrap_or_else(|_| "{}".into())).map_err(raised)?;
             let n = as_py(serde_json::to_string(&nominal).unwrap_or_else(|_| "{}".into())).map_err(raised)?;
@@ -582,7 +701,28 @@ fn fly_many(py: Python<'_>, scenarios: Vec<PyScenario>, threads: Option<usize>) 
     use rotorlab_experiment::flights::fly_each_result;
     let p = pool(threads)?;
     let scs: Vec<Scenario> = scenarios.into_iter().map(|s| s.inner).collect();
-    let results = flying(py, || p.install(|| fly_each_result(&scs, rotorlab::Logging::Scenario, |_, r| Ok(r))))?;
+    // The batch's logs are all held at once: check their sum before flying (each log alone is
+    // bounded by the scenario's validation; a thousand of them are not).
+    let sample_bytes = std::mem::size_of::<rotorlab::sim::Sample>() as f64;
+    let bytes: f64 = scs
+        .iter()
+        .map(|s| (s.duration_s / s.control_period_s / s.output.log_every.max(1) as f64 + 2.0) * sample_bytes)
+        .sum();
+    if bytes > MAX_BATCH_LOG_BYTES {
+        return Err(pyo3::exceptions::PyMemoryError::new_err(format!(
+            "fly_many of {} scenarios would hold {:.1} GB of logs (at most {:.0} GB): fly them in smaller batches, or keep every n-th sample with `output.log_every`",
+            scs.len(),
+            bytes / 1e9,
+            MAX_BATCH_LOG_BYTES / 1e9
+        )));
+    }
+    let stop = |r| {
+        if cancelled() {
+            return Err(rotorlab_experiment::RunError::Input("the batch was stopped".into()));
+        }
+        Ok(r)
+    };
+    let results = flying(py, || p.install(|| fly_each_result(&scs, rotorlab::Logging::Scenario, |_, r| stop(r))))?;
     let results = results.map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     results.into_iter().map(|r| flight(r.map_err(value_error)?)).collect()
 }
@@ -598,7 +738,11 @@ fn paper(py: Python<'_>, duration_s: f64, threads: Option<usize>) -> PyResult<Py
     }
     let settings = paper::PaperSettings { duration_s, ..paper::PaperSettings::default() };
     let p = pool(threads)?;
-    let rs = flying(py, || p.install(|| paper::run_cases(&paper::matrix(), &settings, |_, _| Ok(()))))?
+    let stop = || match cancelled() {
+        true => Err(rotorlab_experiment::RunError::Input("the paper matrix was stopped".into())),
+        false => Ok(()),
+    };
+    let rs = flying(py, || p.install(|| paper::run_cases(&paper::matrix(), &settings, |_, _| stop())))?
         .map_err(run_error)?;
     let runs: Vec<serde_json::Value> = rs
         .iter()

@@ -255,6 +255,19 @@ def test_presets_and_the_feasibility_check():
     assert "mass_kg = 0.027" in sc.to_toml()
     with pytest.raises(ValueError, match="vehicle.preset"):
         sc.set("vehicle.preset", "mavic")
+    # get is set's inverse on the same key paths.
+    assert sc.get("vehicle.mass_kg") == 0.027 and sc.get("vehicle.preset") == "crazyflie"
+    g = rotorlab.Scenario.default()
+    g.set("controller.gains.k_z", 2.5)
+    assert g.get("controller.gains.k_z") == 2.5
+    g.set("plant.rigid_body.drag_coeffs_nspm", [0.1, 0.2, 0.3])
+    assert g.get("plant.rigid_body.drag_coeffs_nspm") == [0.1, 0.2, 0.3]
+    assert g.get("plant.rigid_body.drag_coeffs_nspm[1]") == 0.2
+    assert isinstance(g.get("trajectory"), dict)
+    with pytest.raises(KeyError, match="vehicle.mass_kgg"):
+        g.get("vehicle.mass_kgg")
+    with pytest.raises(KeyError, match="plant.rigid_body.battery"):
+        g.get("plant.rigid_body.battery.initial_soc")
     # A battery pack named by key path brings its values, the scenario's own keys set after it win.
     b = rotorlab.Scenario.default()
     b.set("plant.model", "rigid_body")
@@ -415,3 +428,86 @@ def test_a_battery_flight_gives_its_pack_as_arrays():
     assert b is not None and b["voltage"].shape == (len(f),)
     assert b["voltage"][-1] < b["voltage"][0] and b["soc"][-1] < b["soc"][0] <= 1.0
     assert rotorlab.fly(short()).battery is None
+
+
+def test_no_input_from_python_ends_the_interpreter():
+    """Issue 39, class 6: deep values, a batch too big for memory, sys.exit and Ctrl-C in a
+    controller all reach the caller as Python exceptions; none ends the process."""
+    import signal
+    import sys
+
+    sc = rotorlab.Scenario.default()
+    # A 20,000-deep dict or list: a ValueError naming the depth, not a stack overflow.
+    deep = {}
+    cur = deep
+    for _ in range(20000):
+        cur["a"] = {}
+        cur = cur["a"]
+    with pytest.raises(ValueError, match="nested more than"):
+        sc.set("controller.params", deep)
+    deep_list = []
+    for _ in range(20000):
+        deep_list = [deep_list]
+    with pytest.raises(ValueError, match="nested more than"):
+        sc.set("initial.position_m", deep_list)
+
+    # A batch whose logs cannot all be held: refused before flying, naming the way out.
+    with pytest.raises(MemoryError, match="smaller batches"):
+        rotorlab.fly_many([sc] * 1000)
+
+    short = rotorlab.Scenario.default()
+    short.set("trajectory", {"kind": "hover", "position_m": [0.0, 0.0, 1.0]})
+    short.set("initial.position_m", [0.0, 0.0, 0.8])
+    short.set("duration_s", 2.0)
+    short.set("metrics.settle_time_s", 1.0)
+
+    # sys.exit in a controller: SystemExit with its code, in fly and in fly_many.
+    class Exiting(HoverPD):
+        def update(self, t, state, reference):
+            if t > 0.1:
+                sys.exit(3)
+            return super().update(t, state, reference)
+
+    with pytest.raises(SystemExit) as e:
+        rotorlab.fly(short, controller=Exiting())
+    assert e.value.code == 3
+    rotorlab.register_controller("py_exiting", lambda params, nominal: Exiting())
+    ex = rotorlab.Scenario.default()
+    ex.set("controller", {"kind": "external", "controller": "py_exiting"})
+    ex.set("duration_s", 2.0)
+    ex.set("metrics.settle_time_s", 1.0)
+    with pytest.raises(SystemExit):
+        rotorlab.fly_many([ex] * 4, threads=2)
+    rotorlab.unregister_controller("py_exiting")
+
+    # Ctrl-C during a batch: a controller sends SIGINT to this process on its 200th call; the
+    # interpreter sees it while it waits, the batch stops, and the handler's exception is raised.
+    class Interrupted(Exception):
+        pass
+
+    calls = [0]
+
+    class Interrupting(HoverPD):
+        def update(self, t, state, reference):
+            calls[0] += 1
+            if calls[0] == 200:
+                os.kill(os.getpid(), signal.SIGINT)
+            return super().update(t, state, reference)
+
+    def on_sigint(signum, frame):
+        raise Interrupted()
+
+    rotorlab.register_controller("py_interrupting", lambda params, nominal: Interrupting())
+    batch = rotorlab.Scenario.default()
+    batch.set("controller", {"kind": "external", "controller": "py_interrupting"})
+    batch.set("duration_s", 20.0)
+    batch.set("metrics.settle_time_s", 1.0)
+    old = signal.signal(signal.SIGINT, on_sigint)
+    try:
+        with pytest.raises(Interrupted):
+            rotorlab.fly_many([batch] * 8, threads=2)
+    finally:
+        signal.signal(signal.SIGINT, old)
+        rotorlab.unregister_controller("py_interrupting")
+    # The whole batch would have been 8 x 20,000 calls.
+    assert calls[0] < 8 * 20000 // 2, f"{calls[0]} calls: the batch did not stop"

@@ -39,8 +39,12 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 }
 
 /// A file's text without its test module (`#[cfg(test)]` followed by `mod`, to the end: the
-/// convention of every file here) and without comments.
+/// convention of every file here) and without comments; nothing of a test module's own file
+/// (`tests.rs`, declared `#[cfg(test)] mod tests;` at the end of its parent).
 fn code(path: &Path) -> String {
+    if path.file_name().is_some_and(|n| n == "tests.rs") {
+        return String::new();
+    }
     let text = std::fs::read_to_string(path).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let end = (0..lines.len())
