@@ -271,3 +271,27 @@ fn flights_flown_in_lanes_give_the_rows_of_flights_flown_alone() {
     let resumed = run(&cut, 2, &SweepOptions { resume: true, ..Default::default() });
     assert!(resumed == one, "a cut and resumed sweep differs");
 }
+
+/// A sweep's base scenario names a recorded path relative to its own folder (as `rotorlab run`
+/// reads it), not to the working directory or the spec's folder: the base sits in a subfolder of
+/// the spec's, the CSV beside the base, and each flight's scenario holds the path made absolute,
+/// so it flies from anywhere (issue 39, class 7).
+#[test]
+fn a_base_scenarios_recorded_path_is_relative_to_the_base_file() {
+    let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/missions");
+    let dir = std::env::temp_dir().join(format!("rotorlab-sweep-paths-{}", std::process::id()));
+    let sub = dir.join("scenarios");
+    std::fs::create_dir_all(&sub).unwrap();
+    std::fs::copy(examples.join("recorded_loop_se3.toml"), sub.join("loop.toml")).unwrap();
+    std::fs::copy(examples.join("recorded_loop.csv"), sub.join("recorded_loop.csv")).unwrap();
+    let spec = "flights = 2\nseed = 1\nbase = \"scenarios/loop.toml\"\n[set]\nduration_s = 2.0\n\"metrics.settle_time_s\" = 1.0\n";
+    let s = SweepSpec::from_toml_str(spec, &dir).expect("the spec and its base parse");
+    for k in 0..2 {
+        let sc = s.scenario(k, "base").expect("a flight's scenario");
+        let rotorlab::trajectory::TrajectoryConfig::Csv(c) = &sc.trajectory else { panic!("a recorded path") };
+        assert!(Path::new(&c.file).is_absolute(), "{}", c.file);
+        assert!(Path::new(&c.file).starts_with(&sub), "{} under {}", c.file, sub.display());
+        sc.build_trajectory().expect("the recorded path is read from the base's folder");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -673,12 +673,17 @@ impl Scenario {
     }
 
     /// Makes the relative file paths of a scenario read from `dir` (a CSV trajectory) relative
-    /// to that folder, as a user writing the file means them.
+    /// to that folder, as a user writing the file means them, and absolute (the scenario.toml
+    /// a run folder records then flies again from any working directory). An absolute path is
+    /// left as it is.
     pub fn resolve_paths(&mut self, dir: &std::path::Path) {
         if let TrajectoryConfig::Csv(c) = &mut self.trajectory {
             let p = std::path::Path::new(&c.file);
             if p.is_relative() && !c.file.is_empty() {
-                c.file = dir.join(p).to_string_lossy().into_owned();
+                let joined = dir.join(p);
+                // `absolute` only fails without a working directory: the joined path then.
+                let full = std::path::absolute(&joined).unwrap_or(joined);
+                c.file = full.to_string_lossy().into_owned();
             }
         }
     }

@@ -175,7 +175,11 @@ impl SweepSpec {
             Some(b) => {
                 let p = dir.join(b);
                 let text = crate::fs::read_input(&p).map_err(|e| spec_err("base", e))?;
-                Scenario::from_toml_str(&text).map_err(|e| spec_err("base", format!("{}: {e}", p.display())))?
+                let mut sc =
+                    Scenario::from_toml_str(&text).map_err(|e| spec_err("base", format!("{}: {e}", p.display())))?;
+                // Its recorded path relative to its own folder, as `rotorlab run` reads it.
+                sc.resolve_paths(p.parent().unwrap_or(Path::new(".")));
+                sc
             }
         };
         Self::build(raw, base_sc, contenders)

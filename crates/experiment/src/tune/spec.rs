@@ -190,8 +190,11 @@ fn flights(raw: &RawFlights, key: &str, dir: &Path) -> Result<Vec<Scenario>, Fie
         } else {
             let p = dir.join(f);
             let text = crate::fs::read_input(&p).map_err(|e| FieldError::new(format!("{key}.scenarios[{i}]"), e))?;
-            Scenario::from_toml_str(&text)
-                .map_err(|e| FieldError::new(format!("{key}.scenarios[{i}]"), format!("{}: {e}", p.display())))?
+            let mut sc = Scenario::from_toml_str(&text)
+                .map_err(|e| FieldError::new(format!("{key}.scenarios[{i}]"), format!("{}: {e}", p.display())))?;
+            // Its recorded path relative to its own folder, as `rotorlab run` reads it.
+            sc.resolve_paths(p.parent().unwrap_or(Path::new(".")));
+            sc
         };
         out.push(sc);
     }
