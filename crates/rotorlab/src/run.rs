@@ -63,6 +63,19 @@ pub enum Logging {
 
 /// Validates and flies a scenario (the limits on its size and work are checked before anything
 /// is allocated), keeping the samples `output.log_every` asks for.
+///
+/// ```
+/// use rotorlab::{fly_scenario, Scenario};
+/// // The paper's helix under BSC on its design model, shortened to 5 s.
+/// let mut sc = Scenario::paper_default();
+/// sc.duration_s = 5.0;
+/// sc.metrics.settle_time_s = 2.0;
+/// let r = fly_scenario(&sc)?;
+/// assert!(!r.flight.outcome.diverged());
+/// assert_eq!(r.flight.log.samples.len(), 5001); // every 1 ms sample and t = 0
+/// println!("worst-axis RMSE after t_s: {:.4} m", r.metrics.worst_rmse_after_settle_m());
+/// # Ok::<(), rotorlab::FieldError>(())
+/// ```
 pub fn fly_scenario(sc: &Scenario) -> Result<RunResult, FieldError> {
     fly_scenario_logging(sc, Logging::Scenario)
 }
@@ -218,10 +231,33 @@ pub fn fly_many_off(scs: &[Scenario], trajectory: &BuiltTrajectory) -> Vec<Resul
 }
 
 /// Validates and flies scenarios: result i is `fly_scenario_logging(&scs[i], logging)`'s, bit
-/// for bit (its error too). A run of consecutive valid scenarios with one trajectory (the same
+/// for bit (its error too).
+/// A run of consecutive valid scenarios with one trajectory (the same
 /// `trajectory`, `yaw` and `duration_s`) builds it once and flies through `fly_many`: plants of
 /// one kind side by side in lanes. What a campaign calls for the flights of one path (Monte
 /// Carlo's vehicles, a tuning candidate's training flights, a cell's contenders).
+///
+/// ```
+/// use rotorlab::run::fly_all;
+/// use rotorlab::{Logging, Scenario};
+/// // Four vehicles of other masses on one path: they fly side by side in lanes.
+/// let scs: Vec<Scenario> = [0.7, 0.8, 0.9, 1.0]
+///     .iter()
+///     .map(|&m| {
+///         let mut sc = Scenario::paper_default();
+///         sc.duration_s = 3.0;
+///         sc.metrics.settle_time_s = 1.0;
+///         sc.vehicle.mass_kg = m;
+///         sc
+///     })
+///     .collect();
+/// let results = fly_all(&scs, Logging::Off);
+/// assert_eq!(results.len(), 4);
+/// for r in results {
+///     assert!(r?.flight.log.samples.is_empty()); // Logging::Off: outcome and metrics only
+/// }
+/// # Ok::<(), rotorlab::FieldError>(())
+/// ```
 pub fn fly_all(scs: &[Scenario], logging: Logging) -> Vec<Result<RunResult, FieldError>> {
     let mut out: Vec<Result<RunResult, FieldError>> = Vec::with_capacity(scs.len());
     let mut i = 0;

@@ -61,6 +61,52 @@ pub struct BuildContext<'a> {
 }
 
 /// A sampled controller: called once per control period, its command is held until the next call.
+///
+/// A controller sees the measured state, the reference and what it was built with, never the
+/// plant. A hover law of one's own, flown on the rigid body by the library's loop:
+///
+/// ```
+/// use rotorlab::control::Controller;
+/// use rotorlab::sim::{fly, LoopConfig};
+/// use rotorlab::state::{Command, VehicleState};
+/// use rotorlab::trajectory::Reference;
+/// use rotorlab::Scenario;
+///
+/// /// Altitude PD, attitude PD toward level (the paper's inputs: thrust N, tau_phi and
+/// /// tau_theta N, tau_psi N m).
+/// struct Hover { mass_kg: f64, g: f64 }
+///
+/// impl Controller for Hover {
+///     fn label(&self) -> &str { "hover-pd" }
+///     fn update(&mut self, _t: f64, _dt_s: f64, s: &VehicleState, r: &Reference) -> Command {
+///         let ez = s.position_m[2] - r.pos[0][2];
+///         let dez = s.velocity_mps[2] - r.pos[1][2];
+///         let level = |a: f64, da: f64| -0.5 * a - 0.1 * da;
+///         Command {
+///             thrust_n: self.mass_kg * (self.g - 4.0 * ez - 4.0 * dez),
+///             tau_phi_n: level(s.euler_rad[0], s.euler_rate_radps[0]),
+///             tau_theta_n: level(s.euler_rad[1], s.euler_rate_radps[1]),
+///             tau_psi_nm: 0.1 * level(s.euler_rad[2], s.euler_rate_radps[2]),
+///         }
+///     }
+/// }
+///
+/// let mut sc = Scenario::from_toml_str(
+///     "name = \"hover\"\nduration_s = 5.0\ncontrol_period_s = 0.001\n[initial]\nposition_m = [0.0, 0.0, 0.8]\n\
+///      [plant]\nmodel = \"rigid_body\"\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 1.0]\n\
+///      [metrics]\nsettle_time_s = 4.0\n",
+/// )?;
+/// sc.validate()?;
+/// let tr = sc.build_trajectory()?;
+/// let mut plant = rotorlab::run::build_plant(&sc, &tr);
+/// let mut hover = Hover { mass_kg: sc.vehicle.mass_kg, g: sc.vehicle.gravity_mps2 };
+/// let cfg = LoopConfig { duration_s: sc.duration_s, control_period_s: sc.control_period_s, limits: sc.limits };
+/// let flight = fly(plant.as_mut(), &mut hover, &tr, &sc.disturbance, &cfg);
+/// assert!(!flight.outcome.diverged());
+/// let z = flight.log.samples.last().map(|s| s.state.position_m[2]);
+/// assert!((z.unwrap_or(0.0) - 1.0).abs() < 0.02, "{z:?}");
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub trait Controller: Send {
     /// Name in tables ("bsc", "bsc_sat", "fbsc", or the scenario's `name`).
     fn label(&self) -> &str;

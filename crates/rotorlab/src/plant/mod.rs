@@ -322,6 +322,28 @@ impl<'a> StageLoads<'a> {
 }
 
 /// A simulated vehicle. `advance` integrates with the command held (zero-order hold).
+///
+/// The plant never knows who flies it: it takes commands and the outside loads (`Loads`; `()` is
+/// calm air) as data. Stepping the paper's design model at hover thrust by hand:
+///
+/// ```
+/// use rotorlab::plant::Plant;
+/// use rotorlab::state::Command;
+/// let sc = rotorlab::Scenario::paper_default();
+/// let tr = sc.build_trajectory()?;
+/// let mut plant = rotorlab::run::build_plant(&sc, &tr);
+/// let start = plant.state();
+/// let hover = Command::hover(sc.vehicle.weight_n());
+/// for k in 0..1000 {
+///     let (t0, t1) = (k as f64 * 1e-3, (k + 1) as f64 * 1e-3);
+///     plant.advance(t0, t1, &hover, &()).map_err(|e| format!("{e:?}"))?;
+/// }
+/// // Level and at rest, the weight held: after 1 s it has not moved.
+/// let end = plant.state();
+/// assert!((end.position_m[2] - start.position_m[2]).abs() < 1e-9);
+/// assert!(end.velocity_mps.iter().all(|v| v.abs() < 1e-9));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub trait Plant: Send {
     /// Short name for logs ("paper", "rigid_body").
     fn name(&self) -> &'static str;
