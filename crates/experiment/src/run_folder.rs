@@ -203,6 +203,10 @@ pub fn read_run(dir: &Path) -> Result<(Scenario, FlightLog), RunError> {
     })?;
     let sc = Scenario::from_toml_str(&src).map_err(|e| RunError::Input(format!("{}: {e}", sc_path.display())))?;
     let ts = dir.join("timeseries.csv");
+    let arrow = dir.join("timeseries.arrow");
+    if !ts.exists() && arrow.is_file() {
+        return read_arrow_log(&arrow, sc);
+    }
     let meta = std::fs::metadata(&ts).map_err(|e| {
         if e.kind() == std::io::ErrorKind::NotFound && dir.join("metrics.json").is_file() {
             RunError::Input(format!(
@@ -236,6 +240,31 @@ pub fn read_run(dir: &Path) -> Result<(Scenario, FlightLog), RunError> {
     let r = std::io::Read::chain(header.as_slice(), rd);
     let log = timeseries::read_csv(r, &ts.display().to_string(), sc.control_period_s)?;
     Ok((sc, log))
+}
+
+/// A run folder's timeseries.arrow read back (`--format arrow`): where this build reads Arrow.
+fn read_arrow_log(path: &Path, sc: Scenario) -> Result<(Scenario, FlightLog), RunError> {
+    let meta = std::fs::metadata(path).map_err(|e| RunError::io(path, e))?;
+    if meta.len() > MAX_TIMESERIES_BYTES {
+        return Err(RunError::Input(format!(
+            "{}: larger than {MAX_TIMESERIES_BYTES} bytes (a `rotorlab run` log of the most samples a flight may have is smaller)",
+            path.display()
+        )));
+    }
+    #[cfg(feature = "arrow")]
+    {
+        let f = std::fs::File::open(path).map_err(|e| RunError::io(path, e))?;
+        let log = timeseries::read_arrow(std::io::BufReader::new(f), &path.display().to_string(), sc.control_period_s)?;
+        Ok((sc, log))
+    }
+    #[cfg(not(feature = "arrow"))]
+    {
+        let _ = sc;
+        Err(RunError::Input(format!(
+            "{}: this run's log is Arrow (`--format arrow`) and this build of rotorlab reads no Arrow: rebuild with `cargo build --release -p rotorlab-cli --features arrow`, or fly it again with --format csv",
+            path.display()
+        )))
+    }
 }
 
 /// The largest timeseries.csv `read_run` reads, bytes: a log of `rotorlab::scenario::MAX_SAMPLES`

@@ -568,6 +568,45 @@ pub fn write_arrow<W: Write>(log: &FlightLog, w: W, every: usize) -> std::io::Re
 #[cfg(feature = "arrow")]
 pub const ARROW_BATCH_ROWS: usize = 8192;
 
+/// Reads a log written by `write_arrow`: its columns (float64, named as the CSV's header) become
+/// the CSV's text, values in Rust's shortest round-trip form, read by `read_csv`: the same log as
+/// the run's timeseries.csv would give, bit for bit. `path` names the file in errors.
+#[cfg(feature = "arrow")]
+pub fn read_arrow<R: Read + std::io::Seek>(r: R, path: &str, control_period_s: f64) -> Result<FlightLog, RunError> {
+    use arrow_array::{cast::AsArray, types::Float64Type, Array};
+    use std::fmt::Write as _;
+    let err = |what: String| RunError::Format { path: path.into(), line: 1, what };
+    let reader =
+        arrow_ipc::reader::FileReader::try_new(r, None).map_err(|e| err(format!("not an Arrow IPC file: {e}")))?;
+    let names: Vec<String> = reader.schema().fields().iter().map(|f| f.name().clone()).collect();
+    let mut text = names.join(",");
+    text.push('\n');
+    for batch in reader {
+        let b = batch.map_err(|e| err(format!("a record batch: {e}")))?;
+        let cols: Vec<&arrow_array::PrimitiveArray<Float64Type>> = (0..b.num_columns())
+            .map(|c| {
+                b.column(c)
+                    .as_primitive_opt::<Float64Type>()
+                    .ok_or_else(|| err(format!("column `{}` is not float64", names[c])))
+            })
+            .collect::<Result<_, _>>()?;
+        for i in 0..b.num_rows() {
+            for (c, col) in cols.iter().enumerate() {
+                if c > 0 {
+                    text.push(',');
+                }
+                if col.is_null(i) {
+                    return Err(err(format!("column `{}` has a null at row {i}", names[c])));
+                }
+                // Writing into a String cannot fail.
+                let _ = write!(text, "{:?}", col.value(i));
+            }
+            text.push('\n');
+        }
+    }
+    read_csv(text.as_bytes(), path, control_period_s)
+}
+
 /// Reads a log written by `write_csv` (the references' higher derivatives are not stored: only
 /// what the metrics and figures need comes back). `path` names the file in errors.
 pub fn read_csv<R: Read>(r: R, path: &str, control_period_s: f64) -> Result<FlightLog, RunError> {

@@ -42,3 +42,31 @@ fn the_arrow_log_reads_back_bit_for_bit() {
         }
     }
 }
+
+/// A run folder written with `--format arrow` is read back by `read_run` (what `plot` and
+/// `compare` read) as the same log as the same run written with timeseries.csv (issue 39,
+/// class 7: everything rotorlab writes, its own readers read).
+#[test]
+fn an_arrow_run_folder_reads_back_as_its_csv_twin() {
+    use rotorlab_experiment::run_folder::{read_run, write_run_as};
+    use rotorlab_experiment::timeseries::LogFormat;
+    let mut sc = Scenario::paper_default();
+    sc.duration_s = 3.0;
+    sc.metrics.settle_time_s = 1.0;
+    sc.plant.model = PlantKind::RigidBody;
+    sc.output.every = 3;
+    let r = fly_scenario(&sc).unwrap();
+    let base = std::env::temp_dir().join(format!("rotorlab-arrow-readback-{}", std::process::id()));
+    let (csv_dir, arrow_dir) = (base.join("csv"), base.join("arrow"));
+    for d in [&csv_dir, &arrow_dir] {
+        std::fs::create_dir_all(d).unwrap();
+    }
+    write_run_as(&csv_dir, &sc, &r, LogFormat::Csv).unwrap();
+    write_run_as(&arrow_dir, &sc, &r, LogFormat::Arrow).unwrap();
+    assert!(!arrow_dir.join("timeseries.csv").exists());
+    let (_, from_csv) = read_run(&csv_dir).unwrap();
+    let (_, from_arrow) = read_run(&arrow_dir).unwrap();
+    assert_eq!(from_csv, from_arrow);
+    assert!(from_arrow.samples.len() > 900);
+    std::fs::remove_dir_all(&base).ok();
+}
