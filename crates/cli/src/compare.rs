@@ -51,13 +51,17 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
     let reference = flight::reference_log(&tr, duration_s, dt);
     let pairs: Vec<(&str, &rotorlab::sim::FlightLog)> = runs.iter().map(|(l, _, g)| (l.as_str(), g)).collect();
     let p = flight::MAX_POINTS;
-    let figs = vec![
-        ("compare-path".to_string(), flight::path_figure("path", &pairs, &reference, p)),
+    let mut figs = vec![
+        ("compare-path".to_string(), flight::path_figure("path", &pairs, &reference, &flight::waypoints(first_sc), p)),
         ("compare-positions".to_string(), flight::positions("position and velocity", &pairs, &reference, p)),
         ("compare-attitude".to_string(), flight::attitude("attitude", &pairs, &reference, p)),
         ("compare-errors".to_string(), flight::errors("tracking errors", &pairs, &reference, p)),
         ("compare-inputs".to_string(), flight::inputs("control inputs", &pairs, &reference, p)),
     ];
+    if pairs.len() > flight::MANY_RUNS {
+        let title = format!("each run's |p - p_d| against {}'s", pairs[0].0);
+        figs.push(("compare-errors-each".to_string(), flight::errors_each(&title, &pairs, &reference, p)));
+    }
     let dir = a.out.join("figures");
     let mut files = 0;
     for (stem, f) in &figs {

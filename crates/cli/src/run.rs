@@ -123,6 +123,7 @@ pub fn plot(dir: &std::path::Path) -> Result<ExitCode> {
         &tr,
         sc.duration_s,
         &crate::figures::events(&sc.disturbance),
+        &crate::figures::flight::waypoints(&sc),
     )?;
     println!("wrote {} files into {}/figures", files.len(), dir.display());
     Ok(ExitCode::SUCCESS)
@@ -384,7 +385,7 @@ fn draw(
         return Ok(0);
     }
     let events = crate::figures::events(&sc.disturbance);
-    let n = crate::figures::write_flight(out, &sc.name, &r.flight.log, tr, sc.duration_s, &events)?.len();
+    let n = crate::figures::write_flight(out, &sc.name, &r.flight.log, tr, sc.duration_s, &events, &crate::figures::flight::waypoints(sc))?.len();
     write_report(out, sc, r, tr)?;
     Ok(n + 1)
 }

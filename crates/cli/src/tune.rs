@@ -109,7 +109,7 @@ pub fn run(a: TuneArgs) -> Result<ExitCode> {
                 (e.index as f64, best.max(1e-300).log10())
             })
             .collect();
-        let fig = Figure::new(
+        let mut fig = Figure::new(
             format!("tuning {}: cost of every evaluation and the best so far", spec.contender.label),
             1,
             vec![Panel::lines(
@@ -119,6 +119,7 @@ pub fn run(a: TuneArgs) -> Result<ExitCode> {
                 vec![Series::new("evaluation", PALETTE[1], costs), Series::new("best so far", PALETTE[0], best_so_far)],
             )],
         );
+        fig.width = 900;
         plot::save(&fig, &out.join("figures"), "convergence")?;
     }
     if !a.quiet {

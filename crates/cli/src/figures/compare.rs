@@ -67,9 +67,10 @@ pub fn all(
                     &format!("{what}: path, nominal (top) and disturbed (bottom)"),
                     &nom,
                     reference,
+                    &[],
                     points,
                 );
-                path.panels.extend(flight::path_figure("", &dist, reference, points).panels);
+                path.panels.extend(flight::path_figure("", &dist, reference, &[], points).panels);
                 path.height = 60 + 2 * 300;
                 figs.push((format!("cmp-{tag}-path"), path));
                 figs.push((
@@ -246,6 +247,17 @@ pub fn beyond(
             format!("beyond-{}-errors", cell.name().replace(' ', "-")),
             flight::errors(&title, &runs, &reference, points),
         ));
+        if runs.len() > flight::MANY_RUNS {
+            figs.push((
+                format!("beyond-{}-errors-each", cell.name().replace(' ', "-")),
+                flight::errors_each(
+                    &format!("beyond the paper, rigid body {}, 1 ms: each contender's |p - p_d| against {}'s", cell.name(), runs[0].0),
+                    &runs,
+                    &reference,
+                    points,
+                ),
+            ));
+        }
     }
     figs
 }

@@ -100,8 +100,9 @@ fn path(log: &FlightLog, f: impl Fn(&rotorlab::sim::Sample) -> (f64, f64), point
     log.samples.iter().step_by(step).map(f).collect()
 }
 
-/// The bounding cube (centre, half side) of the reference and the runs' positions.
-fn cube(runs: &[(&str, &FlightLog)], reference: &FlightLog) -> ([f64; 3], f64) {
+/// The bounding box (centre, half side per axis) of the reference, the runs' positions and the
+/// waypoints.
+fn bounds(runs: &[(&str, &FlightLog)], reference: &FlightLog, waypoints: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     let mut add = |p: [f64; 3]| {
         for k in 0..3 {
@@ -113,26 +114,35 @@ fn cube(runs: &[(&str, &FlightLog)], reference: &FlightLog) -> ([f64; 3], f64) {
     };
     reference.samples.iter().for_each(|s| add(s.reference.pos[0]));
     runs.iter().for_each(|(_, l)| l.samples.iter().for_each(|s| add(s.state.position_m)));
+    waypoints.iter().for_each(|w| add(*w));
     if !lo[0].is_finite() {
-        return ([0.0; 3], 1.0);
+        return ([0.0; 3], [1.0; 3]);
     }
     let c = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
-    let half = (0..3).map(|k| 0.5 * (hi[k] - lo[k])).fold(1e-3, f64::max) * 1.05;
-    (c, half)
+    let largest = (0..3).map(|k| 0.5 * (hi[k] - lo[k])).fold(1e-3, f64::max);
+    // An axis of no extent (a flat path) gets a tenth of the largest, so it is not a point.
+    let h = std::array::from_fn(|k| (0.5 * (hi[k] - lo[k])).max(0.1 * largest) * 1.05);
+    (c, h)
 }
 
-/// The 3-D path (an axonometric view inside its bounding cube, equal scale) with its top and
-/// side projections.
-pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, points: usize) -> Figure {
-    let (c, h) = cube(runs, reference);
+/// The 3-D path (an axonometric view of its bounding box, each axis scaled to fill it: a 1 m
+/// helix climbing 20 m stays a helix; the box's extents are printed) with the top view at equal
+/// scale (where shapes inform) and the side view on per-axis scales (its ticks carry them). The
+/// waypoints of a waypoint mission are drawn in every view.
+pub fn path_figure(
+    title: &str,
+    runs: &[(&str, &FlightLog)],
+    reference: &FlightLog,
+    waypoints: &[[f64; 3]],
+    points: usize,
+) -> Figure {
+    let (c, h) = bounds(runs, reference, waypoints);
+    // Each axis to [-1, 1] of a unit cube, then projected.
+    let unit = |p: [f64; 3]| project([(p[0] - c[0]) / h[0], (p[1] - c[1]) / h[1], (p[2] - c[2]) / h[2]], [0.0; 3]);
     let mut view = Vec::new();
     // The cube's 12 edges, and its x, y, z edges from the near bottom corner in colour.
     let corner = |i: usize| {
-        [
-            c[0] + if i & 1 > 0 { h } else { -h },
-            c[1] + if i & 2 > 0 { h } else { -h },
-            c[2] + if i & 4 > 0 { h } else { -h },
-        ]
+        [if i & 1 > 0 { 1.0 } else { -1.0 }, if i & 2 > 0 { 1.0 } else { -1.0 }, if i & 4 > 0 { 1.0 } else { -1.0 }]
     };
     for (a, b) in [(0, 1), (2, 3), (4, 5), (6, 7), (0, 2), (1, 3), (4, 6), (5, 7), (0, 4), (1, 5), (2, 6), (3, 7)] {
         let color = match (a, b) {
@@ -141,13 +151,13 @@ pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightL
             (0, 4) => RGBColor(60, 60, 200),
             _ => RGBColor(200, 200, 200),
         };
-        view.push(Series::new("", color, vec![project(corner(a), c), project(corner(b), c)]));
+        view.push(Series::new("", color, vec![project(corner(a), [0.0; 3]), project(corner(b), [0.0; 3])]));
     }
     let mut top = Vec::new();
     let mut side = Vec::new();
     {
         let log = &reference;
-        view.push(Series::new("reference", REFERENCE, path(log, |s| project(s.reference.pos[0], c), points)).dashed());
+        view.push(Series::new("reference", REFERENCE, path(log, |s| unit(s.reference.pos[0]), points)).dashed());
         top.push(
             Series::new("reference", REFERENCE, path(log, |s| (s.reference.pos[0][0], s.reference.pos[0][1]), points))
                 .dashed(),
@@ -160,11 +170,7 @@ pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightL
     for (k, (name, log)) in runs.iter().enumerate() {
         let col = PALETTE[k % PALETTE.len()];
         let end = ending(log, reference);
-        view.push(
-            Series::new(*name, col, path(log, |s| project(s.state.position_m, c), points))
-                .ending(end.clone())
-                .start_end(),
-        );
+        view.push(Series::new(*name, col, path(log, |s| unit(s.state.position_m), points)).ending(end.clone()).start_end());
         top.push(
             Series::new(*name, col, path(log, |s| (s.state.position_m[0], s.state.position_m[1]), points))
                 .ending(end.clone())
@@ -176,24 +182,53 @@ pub fn path_figure(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightL
                 .start_end(),
         );
     }
+    if !waypoints.is_empty() {
+        let w = |f: &dyn Fn(&[f64; 3]) -> (f64, f64)| Series::new("waypoints", REFERENCE, waypoints.iter().map(f).collect()).scatter();
+        view.push(w(&|p| unit(*p)));
+        top.push(w(&|p| (p[0], p[1])));
+        side.push(w(&|p| (p[0], p[2])));
+    }
     let box_label = format!(
-        "x {:.1}..{:.1}, y {:.1}..{:.1}, z {:.1}..{:.1} m",
-        c[0] - h,
-        c[0] + h,
-        c[1] - h,
-        c[1] + h,
-        c[2] - h,
-        c[2] + h
+        "box x {:.1}..{:.1}, y {:.1}..{:.1}, z {:.1}..{:.1} m",
+        c[0] - h[0],
+        c[0] + h[0],
+        c[1] - h[1],
+        c[1] + h[1],
+        c[2] - h[2],
+        c[2] + h[2]
     );
+    let same = h.iter().all(|v| (v / h[0] - 1.0).abs() < 0.05);
+    let view_title = if same { "3-D path (x red, y green, z blue)" } else { "3-D path, axes scaled apart (x red, y green, z blue)" };
     Figure::new(
         title,
         3,
         vec![
-            Panel::lines("3-D path (x red, y green, z blue)", box_label, "", view).equal(),
-            Panel::lines("top view", "x (m)", "y (m)", top).equal(),
-            Panel::lines("side view", "x (m)", "z (m)", side).equal(),
+            Panel::lines(view_title, box_label, "", view).equal(),
+            Panel::lines("top view (equal scale)", "x (m)", "y (m)", top).equal(),
+            Panel::lines("side view", "x (m)", "z (m)", side),
         ],
     )
+}
+
+/// The waypoints of a waypoint mission (none for other trajectories).
+pub fn waypoints(sc: &rotorlab::Scenario) -> Vec<[f64; 3]> {
+    match &sc.trajectory {
+        rotorlab::trajectory::TrajectoryConfig::Waypoints(w) => w.points_m.clone(),
+        _ => Vec::new(),
+    }
+}
+
+/// The x window of a zoomed panel where a run diverges within the first tenth of the flight:
+/// up to 1.5 times the latest such divergence (at least half a second).
+fn early_window(runs: &[(&str, &FlightLog)], reference: &FlightLog) -> Option<(f64, f64)> {
+    let end = reference.samples.last()?.t;
+    let early = runs
+        .iter()
+        .filter(|(_, l)| ending(l, reference).is_some())
+        .filter_map(|(_, l)| l.samples.last().map(|s| s.t))
+        .filter(|t| *t < 0.1 * end)
+        .fold(f64::NAN, f64::max);
+    early.is_finite().then(|| (0.0, (1.5 * early).max(0.5).min(end)))
 }
 
 /// Generic overlay of one quantity per panel: `quantities` = (panel title, unit label, getter,
@@ -227,7 +262,9 @@ pub fn overlay(
                         .ending(ending(log, reference)),
                 );
             }
-            Panel::lines(*name, "t (s)", *unit, series)
+            let mut p = Panel::lines(*name, "t (s)", *unit, series);
+            p.zoom = early_window(runs, reference);
+            p
         })
         .collect();
     Figure::new(title, cols, panels)
@@ -271,7 +308,36 @@ pub fn attitude(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog,
     )
 }
 
+/// Overlaid runs beyond which the errors are drawn as |e| on a log axis (and compared one by one
+/// against the first run in `errors_each`).
+pub const MANY_RUNS: usize = 3;
+
 pub fn errors(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, points: usize) -> Figure {
+    if runs.len() > MANY_RUNS {
+        let mut f = overlay(
+            title,
+            2,
+            runs,
+            reference,
+            &[
+                ("x error", "|x - x_d| (m)", |s| s.state.position_m[0] - s.reference.pos[0][0], None),
+                ("y error", "|y - y_d| (m)", |s| s.state.position_m[1] - s.reference.pos[0][1], None),
+                ("z error", "|z - z_d| (m)", |s| s.state.position_m[2] - s.reference.pos[0][2], None),
+                (
+                    "yaw error",
+                    "|psi - psi_d| (deg)",
+                    |s| rotorlab::state::wrap_pi(s.state.euler_rad[2] - s.reference.yaw[0]).to_degrees(),
+                    None,
+                ),
+            ],
+            points,
+        );
+        for p in &mut f.panels {
+            p.log_y = true;
+            p.title = format!("{}, log |e|", p.title);
+        }
+        return f;
+    }
     overlay(
         title,
         2,
@@ -347,6 +413,33 @@ pub fn differences(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> F
     Figure::new(title, 3, panels)
 }
 
+/// Small multiples of many runs: one panel per run after the first, its position error |p - p_d|
+/// on a log axis against the first run's (the common baseline, dashed).
+pub fn errors_each(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, points: usize) -> Figure {
+    let norm: &dyn Fn(&Sample) -> f64 = &|s| {
+        (0..3).map(|i| (s.state.position_m[i] - s.reference.pos[0][i]).powi(2)).sum::<f64>().sqrt()
+    };
+    let Some((base_name, base)) = runs.first() else { return Figure::new(title, 3, Vec::new()) };
+    let base_pts = ts(base, &[norm], points).pop().unwrap_or_default();
+    let window = early_window(runs, reference);
+    let panels = runs
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(k, (label, log))| {
+            let pts = ts(log, &[norm], points).pop().unwrap_or_default();
+            let series = vec![
+                Series::new(*base_name, REFERENCE, base_pts.clone()).dashed().ending(ending(base, reference)),
+                Series::new(*label, PALETTE[k % PALETTE.len()], pts).ending(ending(log, reference)),
+            ];
+            let mut p = Panel::lines(format!("{label} against {base_name}"), "t (s)", "|p - p_d| (m)", series).log();
+            p.zoom = window;
+            p
+        })
+        .collect();
+    Figure::new(title, 3, panels)
+}
+
 /// The four inputs of a flight as a min/max envelope over `bins` equal bins of the whole flight,
 /// taken from the full-rate log while the flight is in memory: a log thinned to every n-th sample
 /// aliases a chattering input (BSC's sgn flips every sample: every 10th sample has one sign).
@@ -390,7 +483,10 @@ pub fn inputs_enveloped(title: &str, runs: &[(&str, &InputEnvelope)], reference:
                     Series::new(*label, PALETTE[k % PALETTE.len()], e.channels[i].clone()).ending(note)
                 })
                 .collect();
-            Panel::lines(format!("{name} (min/max envelope)"), "t (s)", *unit, series)
+            let mut p = Panel::lines(format!("{name} (min/max envelope)"), "t (s)", *unit, series);
+            let early = runs.iter().map(|(_, e)| e.end_s).filter(|t| *t + 0.5 * reference.control_period_s < end && *t < 0.1 * end).fold(f64::NAN, f64::max);
+            p.zoom = early.is_finite().then(|| (0.0, (1.5 * early).max(0.5).min(end)));
+            p
         })
         .collect();
     Figure::new(title, 2, panels)
@@ -411,7 +507,11 @@ pub fn rotors(title: &str, log: &FlightLog, points: usize) -> Option<Figure> {
         .enumerate()
         .map(|(i, p)| Series::new(format!("rotor {}", i + 1), PALETTE[i], p))
         .collect();
-    Some(Figure::new(title, 1, vec![Panel::lines("rotor speeds", "t (s)", "w (rad/s)", series)]))
+    // Four traces over a whole flight: a wide panel.
+    let mut f = Figure::new(title, 1, vec![Panel::lines("rotor speeds", "t (s)", "w (rad/s)", series)]);
+    f.width = 1000;
+    f.height = 480;
+    Some(f)
 }
 
 /// The battery of a flight whose plant has one: terminal voltage, current, state of charge, and
@@ -433,7 +533,7 @@ pub fn battery(title: &str, log: &FlightLog, points: usize) -> Option<Figure> {
         .into_iter()
         .zip(["top speed the pack gives", "fastest rotor"])
         .enumerate()
-        .map(|(k, (p, name))| Series::new(name, PALETTE[k], p))
+        .map(|(k, (p, name))| Series::new(name, PALETTE[3 + k], p))
         .collect();
     Some(Figure::new(
         title,
@@ -477,11 +577,11 @@ pub fn estimation(title: &str, log: &FlightLog, points: usize) -> Option<Figure>
 pub const STEMS: [&str; 8] = ["path", "positions", "attitude", "errors", "inputs", "rotors", "battery", "estimation"];
 
 /// Every figure of one flight: (file stem, figure); `reference` from the trajectory.
-pub fn all(name: &str, log: &FlightLog, reference: &FlightLog) -> Vec<(String, Figure)> {
+pub fn all(name: &str, log: &FlightLog, reference: &FlightLog, waypoints: &[[f64; 3]]) -> Vec<(String, Figure)> {
     let runs = [(name, log)];
     let p = MAX_POINTS;
     let mut v = vec![
-        ("path".to_string(), path_figure(&format!("{name}: path"), &runs, reference, p)),
+        ("path".to_string(), path_figure(&format!("{name}: path"), &runs, reference, waypoints, p)),
         ("positions".to_string(), positions(&format!("{name}: position and velocity"), &runs, reference, p)),
         ("attitude".to_string(), attitude(&format!("{name}: attitude"), &runs, reference, p)),
         ("errors".to_string(), errors(&format!("{name}: tracking errors"), &runs, reference, p)),

@@ -22,11 +22,12 @@ pub fn write_flight(
     trajectory: &dyn rotorlab::trajectory::Trajectory,
     duration_s: f64,
     events: &[(f64, String)],
+    waypoints: &[[f64; 3]],
 ) -> Result<Vec<PathBuf>> {
     let dt = (duration_s / 10_000.0).max(log.control_period_s);
     let reference = flight::reference_log(trajectory, duration_s, dt);
     let mut files = Vec::new();
-    for (stem, mut fig) in flight::all(name, log, &reference) {
+    for (stem, mut fig) in flight::all(name, log, &reference, waypoints) {
         // The flight's events on every time axis.
         for p in fig.panels.iter_mut().filter(|p| p.xlabel == "t (s)") {
             p.events = events.to_vec();
