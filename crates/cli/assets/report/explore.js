@@ -25,7 +25,7 @@
     var g = DATA.groups[i];
     var d = {
       g: g, t: dec(g.t),
-      ref: { x: dec(g.ref.x), y: dec(g.ref.y), z: dec(g.ref.z) },
+      ref: { x: dec(g.ref.x), y: dec(g.ref.y), z: dec(g.ref.z), psi: g.ref.psi ? dec(g.ref.psi) : null },
       runs: g.runs.map(function (r) {
         var ch = {};
         for (var k in r.ch) ch[k] = dec(r.ch[k]);
@@ -76,6 +76,30 @@
     syncing = false;
   }
 
+  // A linear y range: uPlot's own, except that a constant series (tau_psi identically zero) gets
+  // +-1 around zero or +-10 % around its value, not uPlot's 0..100.
+  function yRange(u, mn, mx) {
+    if (mn == null || mx == null || !isFinite(mn) || !isFinite(mx)) return [-1, 1];
+    if (mx - mn <= 1e-12 * Math.max(1e-300, Math.abs(mx))) {
+      var h = mn === 0 ? 1 : 0.1 * Math.abs(mn);
+      return [mn - h, mx + h];
+    }
+    return uPlot.rangeNum(mn, mx, 0.1, true);
+  }
+  state.yRange = yRange;
+  // Log-axis labels at whole decades only, every k-th where many decades share the height: the
+  // labels of a log axis never overlap.
+  function logTicks(u, vals) {
+    var dec = [];
+    vals.forEach(function (v, i) { if (v != null && v > 0) { var l = Math.log10(v); if (Math.abs(l - Math.round(l)) < 1e-6) dec.push(i); } });
+    var h = u.bbox ? u.bbox.height / (window.devicePixelRatio || 1) : 150;
+    var k = Math.max(1, Math.ceil(dec.length * 16 / Math.max(40, h)));
+    var keep = {};
+    dec.forEach(function (i, j) { if (j % k === 0) keep[i] = true; });
+    if (!dec.length && vals.length) { keep[0] = true; keep[vals.length - 1] = true; }
+    return vals.map(function (v, i) { return keep[i] && v != null ? v.toExponential(0) : ""; });
+  }
+
   function chart(container, title, unit, series, data, logScale) {
     var div = document.createElement("div");
     div.className = "ex-chart";
@@ -88,8 +112,8 @@
       width: Math.max(200, Math.floor((W - (cols - 1) * 8) / cols) - 2),
       height: 190,
       cursor: { sync: { key: "rotorlab" }, drag: { x: true, y: false } },
-      scales: { x: { time: false }, y: logScale ? { distr: 3 } : {} },
-      axes: [{ label: "t (s)", size: 40 }, { label: unit, size: 64, values: logScale ? function (u, vals) { return vals.map(function (v) { return v == null ? "" : v.toExponential(0); }); } : function (u, vals) { return vals.map(fmtTick(vals)); } }],
+      scales: { x: { time: false }, y: logScale ? { distr: 3 } : { range: yRange } },
+      axes: [{ label: "t (s)", size: 40 }, { label: unit, size: 64, values: logScale ? logTicks : function (u, vals) { return vals.map(fmtTick(vals)); } }],
       series: [{ label: "t (s)", value: function (u, v) { return v == null ? "-" : v.toFixed(2); } }].concat(series),
       hooks: { draw: [markDiverged], setScale: [syncX] }
     };
@@ -128,15 +152,24 @@
       d.runs.forEach(function (r, k) { ser.push(runSeries(r, k)); data.push(r.ch[a]); });
       chart(pos, a + " and " + a + "_d (m)", a + " (m)", ser, data, false);
     });
+    // Yaw, in degrees, against its reference (wrapped to [-180, 180)).
+    (function () {
+      var deg = function (v) { return v == null ? null : v * 180 / Math.PI; };
+      var ser = [{ label: "reference", stroke: "#000", dash: [6, 4], width: 1.2, value: function (u, v) { return fmt(v); } }];
+      var data = [d.t, d.ref.psi ? d.ref.psi.map(deg) : d.t.map(function () { return null; })];
+      d.runs.forEach(function (r, k) { ser.push(runSeries(r, k)); data.push(r.ch.psi.map(deg)); });
+      chart(pos, "yaw psi and psi_d (deg)", "psi (deg)", ser, data, false);
+    })();
     var err = document.getElementById("ex-err");
-    ["ex", "ey", "ez"].forEach(function (a, i) {
-      var axis = "xyz"[i], ser = [], data = [d.t];
+    ["ex", "ey", "ez", "epsi"].forEach(function (a, i) {
+      var axis = ["x", "y", "z", "psi"][i], unit = i < 3 ? "m" : "deg", ser = [], data = [d.t];
       d.runs.forEach(function (r, k) {
         ser.push(runSeries(r, k));
-        data.push(state.log ? r.ch[a].map(function (v) { return v == null ? null : Math.max(Math.abs(v), 1e-12); }) : r.ch[a]);
+        var v = r.ch[a] || d.t.map(function () { return null; });
+        data.push(state.log ? v.map(function (v) { return v == null ? null : Math.max(Math.abs(v), 1e-12); }) : v);
       });
-      var t = state.log ? "|" + axis + " - " + axis + "_d| (m, log)" : axis + " - " + axis + "_d (m)";
-      chart(err, t, "m", ser, data, state.log);
+      var t = state.log ? "|" + axis + " - " + axis + "_d| (" + unit + ", log)" : axis + " - " + axis + "_d (" + unit + ")";
+      chart(err, t, unit, ser, data, state.log);
     });
     var inp = document.getElementById("ex-in");
     [["u", "u_s (N)"], ["tphi", "tau_phi (N)"], ["ttheta", "tau_theta (N)"], ["tpsi", "tau_psi (N m)"]].forEach(function (q) {
@@ -347,12 +380,38 @@
         document.getElementById("ex-log").click();
       },
       function () {
-        res.log_view = state.log === true && state.charts.length === 10 && state.charts[3].scales.y.distr === 3;
+        res.log_view = state.log === true && state.charts.length === 12 && state.charts[4].scales.y.distr === 3;
+        // The log axes' labels: whole decades, none closer than 12 px to the next.
+        res.log_ticks_apart = true;
+        state.charts.slice(4, 8).forEach(function (u) {
+          var ax = u.axes[1], vals = ax._values || [], sp = ax._splits || [], ys = [];
+          if (!ax._values) res.log_ticks_apart = false;
+          vals.forEach(function (v, i) { if (v !== "" && v != null) ys.push(u.valToPos(sp[i], "y")); });
+          ys.sort(function (a, b) { return a - b; });
+          for (var i = 1; i < ys.length; i++) if (ys[i] - ys[i - 1] < 12) res.log_ticks_apart = false;
+        });
         document.getElementById("ex-settled").click();
       },
       function () {
         var g = DATA.groups[state.gi];
-        res.settled_view = Math.abs(state.charts[0].scales.x.min - g.ts) < 1e-6 && Math.abs(state.charts[9].scales.x.max - g.T) < 1e-6;
+        var lastc = state.charts[state.charts.length - 1];
+        res.settled_view = Math.abs(state.charts[0].scales.x.min - g.ts) < 1e-6 && Math.abs(lastc.scales.x.max - g.T) < 1e-6;
+        // A yaw chart among the positions and among the errors.
+        res.yaw_charts = state.charts.filter(function (u) { return /psi/.test(u.root.querySelector(".u-title").textContent); }).length;
+        // A constant series gets a range about itself, not 0..100: the range function itself,
+        // and every chart whose data are constant.
+        var z = yRange(null, 0, 0), c5 = yRange(null, 5, 5);
+        res.flat_range = z[0] === -1 && z[1] === 1 && Math.abs(c5[0] - 4.5) < 1e-9 && Math.abs(c5[1] - 5.5) < 1e-9;
+        res.flat_charts = 0;
+        state.charts.forEach(function (u) {
+          if (u.scales.y.distr === 3) return;
+          var lo = Infinity, hi = -Infinity;
+          for (var s = 1; s < u.data.length; s++) u.data[s].forEach(function (v) { if (v != null) { lo = Math.min(lo, v); hi = Math.max(hi, v); } });
+          if (hi - lo <= 1e-12 * Math.max(1e-300, Math.abs(hi))) {
+            res.flat_charts++;
+            if (u.scales.y.max - u.scales.y.min > 2.000001 * Math.max(1, 0.1 * Math.abs(hi))) res.flat_range = false;
+          }
+        });
         // Every chart drew something.
         var blank = 0;
         state.charts.forEach(function (u) {

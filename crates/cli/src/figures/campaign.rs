@@ -40,6 +40,10 @@ pub fn robustness(cases: &[RobustnessCase], results: &[RobustnessResult], conten
 /// The empirical CDF of each summarised metric (log10 of the value where it spans more than two
 /// decades), and the failure rate with its interval.
 pub fn sweep(summaries: &[ControllerSummary]) -> Figure {
+    // One label per controller in every panel: the figure's one legend, below its panels.
+    let label = |s: &ControllerSummary| {
+        format!("{}: {} flew, {} of {} diverged", s.controller, s.flew, s.diverged, s.flew + s.diverged)
+    };
     let names: Vec<&str> = summaries.first().map(|s| s.metrics.iter().map(|m| m.0).collect()).unwrap_or_default();
     let mut panels = Vec::new();
     for (j, name) in names.iter().enumerate() {
@@ -62,7 +66,7 @@ pub fn sweep(summaries: &[ControllerSummary]) -> Figure {
                     let x = if log { x.log10() } else { *x };
                     [(x, i as f64 / n), (x, (i + 1) as f64 / n)]
                 });
-                Series::new(format!("{} ({} flew)", s.controller, s.flew), PALETTE[k % PALETTE.len()], pts.collect())
+                Series::new(label(s), PALETTE[k % PALETTE.len()], pts.collect())
             })
             .collect();
         let xlabel = if log { format!("log10 {name}") } else { name.to_string() };
@@ -85,11 +89,7 @@ pub fn sweep(summaries: &[ControllerSummary]) -> Figure {
             } else {
                 Vec::new()
             };
-            Series::new(
-                format!("{} {}/{}", s.controller, s.diverged, s.flew + s.diverged),
-                PALETTE[k % PALETTE.len()],
-                pts,
-            )
+            Series::new(label(s), PALETTE[k % PALETTE.len()], pts)
         })
         .collect();
     panels.push(Panel::lines(

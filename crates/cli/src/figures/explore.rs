@@ -114,10 +114,12 @@ const SAMPLED: [(&str, Get); 6] = [
     ("psi", |s| s.state.euler_rad[2]),
 ];
 
-const ENVELOPED: [(&str, Get); 7] = [
+const ENVELOPED: [(&str, Get); 8] = [
     ("ex", |s| s.state.position_m[0] - s.reference.pos[0][0]),
     ("ey", |s| s.state.position_m[1] - s.reference.pos[0][1]),
     ("ez", |s| s.state.position_m[2] - s.reference.pos[0][2]),
+    // The yaw error wrapped to [-180, 180) deg, as the figures draw it.
+    ("epsi", |s| rotorlab::state::wrap_pi(s.state.euler_rad[2] - s.reference.yaw[0]).to_degrees()),
     ("u", |s| s.command.thrust_n),
     ("tphi", |s| s.command.tau_phi_n),
     ("ttheta", |s| s.command.tau_theta_n),
@@ -162,7 +164,12 @@ pub fn data_json(groups: &[ExploreGroup]) -> String {
                 "T": g.duration_s,
                 "ts": g.settle_s,
                 "t": b64_f32(&times),
-                "ref": { "x": axis(0), "y": axis(1), "z": axis(2) },
+                "ref": {
+                    "x": axis(0),
+                    "y": axis(1),
+                    "z": axis(2),
+                    "psi": b64_f32(&refs.iter().map(|r| rotorlab::state::wrap_pi(r.yaw[0])).collect::<Vec<_>>()),
+                },
                 "runs": g.runs.iter().map(run_json).collect::<Vec<_>>(),
             })
         })

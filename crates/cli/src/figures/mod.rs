@@ -3,6 +3,8 @@
 //! interactive views (`explore`), and the campaigns' figures (`campaign`).
 
 pub mod campaign;
+#[cfg(test)]
+mod checks;
 pub mod compare;
 pub mod explore;
 pub mod flight;

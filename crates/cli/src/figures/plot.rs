@@ -355,6 +355,8 @@ pub struct PanelLayout {
     pub x_data: (f64, f64),
     pub x_step: f64,
     pub time: bool,
+    /// A zoomed panel (a window of the x axis, not the whole flight).
+    pub zoomed: bool,
 }
 
 /// The geometry a figure drew (its "layout report"): what the figure tests check, from the
@@ -367,6 +369,8 @@ pub struct Layout {
     pub legends: Vec<Rect>,
     /// Every text: its string and box (titles, tick labels, axis labels, legends, notes).
     pub texts: Vec<(String, Rect)>,
+    /// Every legend entry: label, colour, marker shape.
+    pub keys: Vec<(String, (u8, u8, u8), Option<usize>)>,
 }
 
 /// One legend entry: a sample of the line (dashed or not) with the series' marker, or a bar.
@@ -563,6 +567,7 @@ impl<'a, DB: DrawingBackend> Canvas<'a, DB> {
             let cy = bx.y0 + 3 + ROW * r as i32 + ROW / 2;
             for &(i, dx) in row {
                 let e = &entries[i];
+                self.layout.keys.push((e.label.clone(), e.color, e.marker));
                 let c = RGBColor(e.color.0, e.color.1, e.color.2);
                 let sx = bx.x0 + 8 + dx;
                 if e.bar {
@@ -704,12 +709,15 @@ fn draw_lines<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Sh
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(err)?;
     let xf = tick_format(xr.0, xr.1, 6);
+    // The tick labels are drawn below (plotters clips a label at the end of an axis to the plot's
+    // width: "100" at the end of a 100 s axis would read "10").
+    let none = |_: &f64| String::new();
     let mut mesh = chart.configure_mesh();
     mesh.label_style((FAMILY, TICKS))
         .x_labels(if projection { 0 } else { 6 })
         .y_labels(if projection { 0 } else { 6 })
-        .x_label_formatter(&xf)
-        .y_label_formatter(&yf)
+        .x_label_formatter(&none)
+        .y_label_formatter(&none)
         .max_light_lines(2)
         .light_line_style(RGBColor(238, 238, 238));
     if projection {
@@ -723,14 +731,12 @@ fn draw_lines<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Sh
     let black = RGBColor(0, 0, 0);
     if !projection {
         for v in ticks(xr, 6) {
-            let (w, h) = text_size(&xf(&v), TICKS);
             let x = chart.backend_coord(&(v, yr.0)).0;
-            cv.layout.texts.push((xf(&v), Rect::new(x - w / 2, plot.y1 + 10, x - w / 2 + w, plot.y1 + 10 + h)));
+            cv.text(&xf(&v), (x, plot.y1 + 10), TICKS, black, HPos::Center, VPos::Top)?;
         }
         for v in ticks(yr, 6) {
-            let (w, h) = text_size(&yf(&v), TICKS);
             let y = chart.backend_coord(&(xr.0, v)).1;
-            cv.layout.texts.push((yf(&v), Rect::new(plot.x0 - 10 - w, y - h / 2, plot.x0 - 10, y - h / 2 + h)));
+            cv.text(&yf(&v), (plot.x0 - 10, y), TICKS, black, HPos::Right, VPos::Center)?;
         }
     }
     cv.text(&p.xlabel, ((plot.x0 + plot.x1) / 2, r.y1 - 4), 13, black, HPos::Center, VPos::Bottom)?;
@@ -830,6 +836,7 @@ fn draw_lines<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Sh
         x_data: data_x,
         x_step,
         time,
+        zoomed: window.is_some(),
     });
     Ok(())
 }
@@ -873,7 +880,7 @@ fn draw_bars<DB: DrawingBackend>(
         .x_labels(0)
         .max_light_lines(2)
         .y_labels(6)
-        .y_label_formatter(&yf)
+        .y_label_formatter(&|_: &f64| String::new())
         .label_style((FAMILY, 11))
         .draw()
         .map_err(err)?;
@@ -881,9 +888,8 @@ fn draw_bars<DB: DrawingBackend>(
     let plot = Rect::new(pxr.start, pyr.start, pxr.end - 1, pyr.end - 1);
     let black = RGBColor(0, 0, 0);
     for v in ticks((lo, hi), 6) {
-        let (w, h) = text_size(&yf(&v), 11);
         let y = chart.backend_coord(&(0.0, v)).1;
-        cv.layout.texts.push((yf(&v), Rect::new(plot.x0 - 10 - w, y - h / 2, plot.x0 - 10, y - h / 2 + h)));
+        cv.text(&yf(&v), (plot.x0 - 10, y), 11, black, HPos::Right, VPos::Center)?;
     }
     // Group labels under their groups, in two rows where neighbours would touch.
     let slot = (plot.x1 - plot.x0) as f64 / n as f64;
@@ -931,6 +937,7 @@ fn draw_bars<DB: DrawingBackend>(
         x_data: (0.0, n as f64),
         x_step: 1.0,
         time: false,
+        zoomed: false,
     });
     Ok(())
 }

@@ -219,8 +219,8 @@ fn explore_section(json: &str) -> String {
 <button type="button" id="ex-settled">t &gt; t_s</button>
 <label><input type="checkbox" id="ex-log"> log |e|</label>
 </div>
-<h3>Position and reference</h3><div class="ex-charts" id="ex-pos"></div>
-<h3>Tracking error: difference to the reference</h3><div class="ex-charts" id="ex-err"></div>
+<h3>Position, yaw and their references</h3><div class="ex-charts" id="ex-pos"></div>
+<h3>Tracking error (position and yaw): difference to the reference</h3><div class="ex-charts" id="ex-err"></div>
 <h3>Inputs</h3><div class="ex-charts" id="ex-in"></div>
 <h3>3-D path (drag to rotate) and attitude replay</h3>
 <div class="ex-3d"><canvas id="ex-3d"></canvas></div>
