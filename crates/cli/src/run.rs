@@ -385,7 +385,16 @@ fn draw(
         return Ok(0);
     }
     let events = crate::figures::events(&sc.disturbance);
-    let n = crate::figures::write_flight(out, &sc.name, &r.flight.log, tr, sc.duration_s, &events, &crate::figures::flight::waypoints(sc))?.len();
+    let n = crate::figures::write_flight(
+        out,
+        &sc.name,
+        &r.flight.log,
+        tr,
+        sc.duration_s,
+        &events,
+        &crate::figures::flight::waypoints(sc),
+    )?
+    .len();
     write_report(out, sc, r, tr)?;
     Ok(n + 1)
 }

@@ -202,11 +202,25 @@ fn paper_figures_and_report_open_in_headless_chromium() {
     // by its legend entry, move the time slider, rotate the 3-D view, the log |e| and t > t_s views.
     let (dom, requests, _) = open_in_chromium(&chrome, &d.join("person"), &out.join("report.html"), "#selftest");
     let st = selftest(&dom);
-    for key in ["zoom", "zoom_synced", "toggle", "slider", "rotate", "log_view", "log_ticks_apart", "settled_view", "flat_range"] {
+    for key in [
+        "zoom",
+        "zoom_synced",
+        "toggle",
+        "slider",
+        "rotate",
+        "log_view",
+        "log_ticks_apart",
+        "settled_view",
+        "flat_range",
+    ] {
         assert_eq!(st[key], serde_json::Value::Bool(true), "{key}: {st}");
     }
     assert_eq!(st["blank_charts"], 0, "{st}");
     assert_eq!(st["yaw_charts"], 2, "a yaw chart among the positions and the errors: {st}");
+    assert!(
+        st["flat_charts"].as_u64().unwrap_or(0) >= 1,
+        "no constant series (tau_psi of the design model) to check the range of: {st}"
+    );
     assert!(st["view3d_pixels"].as_u64().unwrap_or(0) > 200, "{st}");
     assert_eq!(st["hscroll"], false, "{st}");
     assert!(requests.is_empty(), "requests while driving the page: {requests:?}");

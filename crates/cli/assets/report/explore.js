@@ -397,7 +397,7 @@
         var lastc = state.charts[state.charts.length - 1];
         res.settled_view = Math.abs(state.charts[0].scales.x.min - g.ts) < 1e-6 && Math.abs(lastc.scales.x.max - g.T) < 1e-6;
         // A yaw chart among the positions and among the errors.
-        res.yaw_charts = state.charts.filter(function (u) { return /psi/.test(u.root.querySelector(".u-title").textContent); }).length;
+        res.yaw_charts = state.charts.filter(function (u) { return /psi_d/.test(u.root.querySelector(".u-title").textContent); }).length;
         // A constant series gets a range about itself, not 0..100: the range function itself,
         // and every chart whose data are constant.
         var z = yRange(null, 0, 0), c5 = yRange(null, 5, 5);

@@ -27,7 +27,10 @@ pub fn defects(name: &str, l: &Layout) -> Vec<String> {
     for g in &l.legends {
         for p in &l.panels {
             if g.intersects(&p.plot) {
-                out.push(format!("{name}: a legend at {g:?} lies in the plotting area of {:?} ({:?})", p.title, p.plot));
+                out.push(format!(
+                    "{name}: a legend at {g:?} lies in the plotting area of {:?} ({:?})",
+                    p.title, p.plot
+                ));
             }
             if let Some(q) = p.points.iter().find(|q| g.contains(**q)) {
                 out.push(format!("{name}: a legend at {g:?} covers a point {q:?} of {:?}", p.title));
@@ -171,7 +174,10 @@ fn representative() -> Vec<(String, Figure)> {
             invalid: 0,
             failure_rate: rate,
             metrics: vec![("iae_xyz", s), ("energy_total", s)],
-            values: vec![(0..flew).map(|i| shift + i as f64 * 0.01).collect(), (0..flew).map(|i| 1e3 * shift + i as f64).collect()],
+            values: vec![
+                (0..flew).map(|i| shift + i as f64 * 0.01).collect(),
+                (0..flew).map(|i| 1e3 * shift + i as f64).collect(),
+            ],
             failure_ci95: (rate * 0.2, rate + 0.02),
         }
     };

@@ -251,7 +251,11 @@ pub fn beyond(
             figs.push((
                 format!("beyond-{}-errors-each", cell.name().replace(' ', "-")),
                 flight::errors_each(
-                    &format!("beyond the paper, rigid body {}, 1 ms: each contender's |p - p_d| against {}'s", cell.name(), runs[0].0),
+                    &format!(
+                        "beyond the paper, rigid body {}, 1 ms: each contender's |p - p_d| against {}'s",
+                        cell.name(),
+                        runs[0].0
+                    ),
                     &runs,
                     &reference,
                     points,

@@ -170,7 +170,9 @@ pub fn path_figure(
     for (k, (name, log)) in runs.iter().enumerate() {
         let col = PALETTE[k % PALETTE.len()];
         let end = ending(log, reference);
-        view.push(Series::new(*name, col, path(log, |s| unit(s.state.position_m), points)).ending(end.clone()).start_end());
+        view.push(
+            Series::new(*name, col, path(log, |s| unit(s.state.position_m), points)).ending(end.clone()).start_end(),
+        );
         top.push(
             Series::new(*name, col, path(log, |s| (s.state.position_m[0], s.state.position_m[1]), points))
                 .ending(end.clone())
@@ -183,7 +185,9 @@ pub fn path_figure(
         );
     }
     if !waypoints.is_empty() {
-        let w = |f: &dyn Fn(&[f64; 3]) -> (f64, f64)| Series::new("waypoints", REFERENCE, waypoints.iter().map(f).collect()).scatter();
+        let w = |f: &dyn Fn(&[f64; 3]) -> (f64, f64)| {
+            Series::new("waypoints", REFERENCE, waypoints.iter().map(f).collect()).scatter()
+        };
         view.push(w(&|p| unit(*p)));
         top.push(w(&|p| (p[0], p[1])));
         side.push(w(&|p| (p[0], p[2])));
@@ -198,7 +202,8 @@ pub fn path_figure(
         c[2] + h[2]
     );
     let same = h.iter().all(|v| (v / h[0] - 1.0).abs() < 0.05);
-    let view_title = if same { "3-D path (x red, y green, z blue)" } else { "3-D path, axes scaled apart (x red, y green, z blue)" };
+    let view_title =
+        if same { "3-D path (x red, y green, z blue)" } else { "3-D path, axes scaled apart (x red, y green, z blue)" };
     Figure::new(
         title,
         3,
@@ -416,9 +421,8 @@ pub fn differences(title: &str, runs: &[(&str, &FlightLog)], points: usize) -> F
 /// Small multiples of many runs: one panel per run after the first, its position error |p - p_d|
 /// on a log axis against the first run's (the common baseline, dashed).
 pub fn errors_each(title: &str, runs: &[(&str, &FlightLog)], reference: &FlightLog, points: usize) -> Figure {
-    let norm: &dyn Fn(&Sample) -> f64 = &|s| {
-        (0..3).map(|i| (s.state.position_m[i] - s.reference.pos[0][i]).powi(2)).sum::<f64>().sqrt()
-    };
+    let norm: &dyn Fn(&Sample) -> f64 =
+        &|s| (0..3).map(|i| (s.state.position_m[i] - s.reference.pos[0][i]).powi(2)).sum::<f64>().sqrt();
     let Some((base_name, base)) = runs.first() else { return Figure::new(title, 3, Vec::new()) };
     let base_pts = ts(base, &[norm], points).pop().unwrap_or_default();
     let window = early_window(runs, reference);
@@ -484,7 +488,11 @@ pub fn inputs_enveloped(title: &str, runs: &[(&str, &InputEnvelope)], reference:
                 })
                 .collect();
             let mut p = Panel::lines(format!("{name} (min/max envelope)"), "t (s)", *unit, series);
-            let early = runs.iter().map(|(_, e)| e.end_s).filter(|t| *t + 0.5 * reference.control_period_s < end && *t < 0.1 * end).fold(f64::NAN, f64::max);
+            let early = runs
+                .iter()
+                .map(|(_, e)| e.end_s)
+                .filter(|t| *t + 0.5 * reference.control_period_s < end && *t < 0.1 * end)
+                .fold(f64::NAN, f64::max);
             p.zoom = early.is_finite().then(|| (0.0, (1.5 * early).max(0.5).min(end)));
             p
         })

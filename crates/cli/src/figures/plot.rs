@@ -316,6 +316,7 @@ fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
 }
 
 /// A box in pixels of the canvas, x0 <= x1, y0 <= y1 (y down).
+#[cfg_attr(not(test), allow(dead_code))] // read by the figure tests (figures/checks.rs)
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Rect {
     pub x0: i32,
@@ -324,6 +325,7 @@ pub struct Rect {
     pub y1: i32,
 }
 
+#[cfg_attr(not(test), allow(dead_code))]
 impl Rect {
     pub fn new(x0: i32, y0: i32, x1: i32, y1: i32) -> Self {
         Self { x0: x0.min(x1), y0: y0.min(y1), x1: x0.max(x1), y1: y0.max(y1) }
@@ -341,6 +343,7 @@ impl Rect {
 }
 
 /// What one panel drew, in canvas pixels.
+#[cfg_attr(not(test), allow(dead_code))] // read by the figure tests (figures/checks.rs)
 #[derive(Debug, Clone, Default)]
 pub struct PanelLayout {
     pub title: String,
@@ -361,6 +364,7 @@ pub struct PanelLayout {
 
 /// The geometry a figure drew (its "layout report"): what the figure tests check, from the
 /// drawing itself.
+#[cfg_attr(not(test), allow(dead_code))] // read by the figure tests (figures/checks.rs)
 #[derive(Debug, Clone, Default)]
 pub struct Layout {
     pub size: (u32, u32),
@@ -370,8 +374,14 @@ pub struct Layout {
     /// Every text: its string and box (titles, tick labels, axis labels, legends, notes).
     pub texts: Vec<(String, Rect)>,
     /// Every legend entry: label, colour, marker shape.
-    pub keys: Vec<(String, (u8, u8, u8), Option<usize>)>,
+    pub keys: Vec<Key>,
 }
+
+/// A legend entry as drawn: label, colour, marker shape.
+pub type Key = (String, (u8, u8, u8), Option<usize>);
+
+/// A segment of a contour, in data units.
+type Segment = ((f64, f64), (f64, f64));
 
 /// One legend entry: a sample of the line (dashed or not) with the series' marker, or a bar.
 #[derive(Debug, Clone, PartialEq)]
@@ -420,7 +430,12 @@ fn shape(k: usize) -> (Vec<(i32, i32)>, bool) {
 }
 
 /// Draws marker k at a pixel of the canvas.
-fn marker_at<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, k: usize, (x, y): (i32, i32), c: RGBColor) -> Result<()> {
+fn marker_at<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    k: usize,
+    (x, y): (i32, i32),
+    c: RGBColor,
+) -> Result<()> {
     let (path, filled) = shape(k);
     let pts: Vec<(i32, i32)> = path.iter().map(|(a, b)| (x + a, y + b)).collect();
     if filled {
@@ -456,7 +471,13 @@ fn entries(p: &Panel) -> Vec<Entry> {
         }
         Body::Bars { bars, .. } => bars
             .iter()
-            .map(|(name, c, _)| Entry { label: name.clone(), color: (c.0, c.1, c.2), marker: None, dashed: false, bar: true })
+            .map(|(name, c, _)| Entry {
+                label: name.clone(),
+                color: (c.0, c.1, c.2),
+                marker: None,
+                dashed: false,
+                bar: true,
+            })
             .collect(),
         Body::Heat { .. } => Vec::new(),
     }
@@ -575,7 +596,9 @@ impl<'a, DB: DrawingBackend> Canvas<'a, DB> {
                 } else if e.dashed {
                     for k in 0..3 {
                         let a = sx + k * 8;
-                        self.root.draw(&PathElement::new(vec![(a, cy), (a + 5, cy)], c.stroke_width(2))).map_err(err)?;
+                        self.root
+                            .draw(&PathElement::new(vec![(a, cy), (a + 5, cy)], c.stroke_width(2)))
+                            .map_err(err)?;
                     }
                 } else {
                     self.root.draw(&PathElement::new(vec![(sx, cy), (sx + 22, cy)], c.stroke_width(2))).map_err(err)?;
@@ -608,7 +631,11 @@ const X_AREA: i32 = 44;
 
 /// Notes in the band above a plot (events and divergences), each at its x pixel, placed in rows
 /// so that none overlaps another: (text, colour, x pixel, row).
-fn place_notes(notes: &[(f64, String, RGBColor)], px: &dyn Fn(f64) -> i32, span: (i32, i32)) -> Vec<(String, RGBColor, i32, usize)> {
+fn place_notes(
+    notes: &[(f64, String, RGBColor)],
+    px: &dyn Fn(f64) -> i32,
+    span: (i32, i32),
+) -> Vec<(String, RGBColor, i32, usize)> {
     let mut rows: Vec<Vec<(i32, i32)>> = Vec::new();
     let mut out = Vec::new();
     let mut sorted: Vec<&(f64, String, RGBColor)> = notes.iter().collect();
@@ -632,14 +659,25 @@ fn place_notes(notes: &[(f64, String, RGBColor)], px: &dyn Fn(f64) -> i32, span:
 const NOTE_ROW: i32 = 14;
 
 /// A line panel on `area`: x over `window` where given (a zoomed panel), else the data's.
-fn draw_lines<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Shift>, p: &Panel, series: &[Series], window: Option<(f64, f64)>) -> Result<()> {
+fn draw_lines<DB: DrawingBackend>(
+    cv: &mut Canvas<DB>,
+    area: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    series: &[Series],
+    window: Option<(f64, f64)>,
+) -> Result<()> {
     let ylog = |y: f64| if p.log_y { y.abs().max(1e-12).log10() } else { y };
     let pts = |s: &Series| -> Vec<(f64, f64)> { s.points.iter().map(|&(x, y)| (x, ylog(y))).collect() };
     let all: Vec<Vec<(f64, f64)>> = series.iter().map(pts).collect();
     let xs = || all.iter().flat_map(|s| s.iter().map(|q| q.0));
     let data_x = {
-        let (lo, hi) = xs().filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-        if lo.is_finite() { (lo, hi) } else { (-1.0, 1.0) }
+        let (lo, hi) =
+            xs().filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        if lo.is_finite() {
+            (lo, hi)
+        } else {
+            (-1.0, 1.0)
+        }
     };
     let mut xr = match window {
         Some(w) => w,
@@ -659,7 +697,8 @@ fn draw_lines<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Sh
     let projection = p.ylabel.is_empty() && p.equal_aspect;
     let r = rect_of(area);
     // The y tick labels' width sets the label area: nothing is clipped.
-    let yf: Box<dyn Fn(&f64) -> String> = if p.log_y { Box::new(log_format) } else { Box::new(tick_format(yr.0, yr.1, 6)) };
+    let yf: Box<dyn Fn(&f64) -> String> =
+        if p.log_y { Box::new(log_format) } else { Box::new(tick_format(yr.0, yr.1, 6)) };
     let y_area = if projection {
         16
     } else {
@@ -744,7 +783,11 @@ fn draw_lines<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Sh
         // Rotated: drawn by a style turned 270 degrees, recorded as its turned box.
         let (w, h) = text_size(&p.ylabel, 13);
         let (x, y) = (r.x0 + 8, (plot.y0 + plot.y1) / 2);
-        let style = (FAMILY, 13).into_font().color(&black).transform(FontTransform::Rotate270).pos(Pos::new(HPos::Center, VPos::Top));
+        let style = (FAMILY, 13)
+            .into_font()
+            .color(&black)
+            .transform(FontTransform::Rotate270)
+            .pos(Pos::new(HPos::Center, VPos::Top));
         cv.root.draw_text(&p.ylabel, &style, (x, y)).map_err(err)?;
         cv.layout.texts.push((p.ylabel.clone(), Rect::new(x, y - w / 2, x + h, y - w / 2 + w)));
     }
@@ -752,7 +795,8 @@ fn draw_lines<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Sh
     let mut recorded = Vec::new();
     for ((s, q), rank) in series.iter().zip(&all).zip(&ranks) {
         let c = s.color;
-        let visible: Vec<(f64, f64)> = q.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite()).map(shown).collect();
+        let visible: Vec<(f64, f64)> =
+            q.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite()).map(shown).collect();
         for v in &visible {
             let b = chart.backend_coord(v);
             if plot.contains(b) {
@@ -775,10 +819,14 @@ fn draw_lines<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Sh
             };
             let (path, filled) = shape(*k);
             if filled {
-                chart.draw_series(picks.iter().map(|p| EmptyElement::at(*p) + Polygon::new(path.clone(), c.filled()))).map_err(err)?;
+                chart
+                    .draw_series(picks.iter().map(|p| EmptyElement::at(*p) + Polygon::new(path.clone(), c.filled())))
+                    .map_err(err)?;
             } else {
                 chart
-                    .draw_series(picks.iter().map(|p| EmptyElement::at(*p) + PathElement::new(path.clone(), c.stroke_width(2))))
+                    .draw_series(
+                        picks.iter().map(|p| EmptyElement::at(*p) + PathElement::new(path.clone(), c.stroke_width(2))),
+                    )
                     .map_err(err)?;
             }
         }
@@ -801,7 +849,9 @@ fn draw_lines<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Sh
             }
             if let (None, Some(&last)) = (&s.end_note, q.iter().rev().find(fin)) {
                 chart
-                    .draw_series(std::iter::once(EmptyElement::at(last) + Rectangle::new([(-6, -6), (6, 6)], c.stroke_width(2))))
+                    .draw_series(std::iter::once(
+                        EmptyElement::at(last) + Rectangle::new([(-6, -6), (6, 6)], c.stroke_width(2)),
+                    ))
                     .map_err(err)?;
             }
         }
@@ -814,7 +864,9 @@ fn draw_lines<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Sh
     let grey = RGBColor(110, 110, 110);
     for (x, _) in &p.events {
         if *x >= xr.0 && *x <= xr.1 {
-            chart.draw_series(DashedLineSeries::new([(*x, yr.0), (*x, yr.1)], 5, 4, grey.stroke_width(1))).map_err(err)?;
+            chart
+                .draw_series(DashedLineSeries::new([(*x, yr.0), (*x, yr.1)], 5, 4, grey.stroke_width(1)))
+                .map_err(err)?;
         }
     }
     // The notes, in the band between the caption and the plot: a divergence's in its run's colour
@@ -849,18 +901,30 @@ fn draw_bars<DB: DrawingBackend>(
     bars: &[(String, RGBColor, Vec<f64>)],
 ) -> Result<()> {
     let n = groups.len().max(1);
-    let finite =
-        || bars.iter().flat_map(|b| b.2.iter().copied()).filter(|v| v.is_finite()).map(|v| v.clamp(-AXIS_LIMIT, AXIS_LIMIT));
+    let finite = || {
+        bars.iter()
+            .flat_map(|b| b.2.iter().copied())
+            .filter(|v| v.is_finite())
+            .map(|v| v.clamp(-AXIS_LIMIT, AXIS_LIMIT))
+    };
     // Bars of values >= 0 start at zero, always: a truncated axis makes a 10 % difference look 5x
     // (issue 38). Only values of either sign (the log10 panels, whose y label says so) start just
     // below the smallest, and the title says where.
     let (vmin, vmax) = finite().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     let from_zero = vmin.is_finite() && vmin >= 0.0;
-    let base = if from_zero || !vmin.is_finite() { 0.0 } else { vmin - 0.1 * (vmax - vmin).max(1e-9 * vmax.abs().max(1e-12)) };
-    let hi = if from_zero || !vmin.is_finite() { finite().fold(0.0, f64::max).max(1e-12) * 1.1 } else { vmax + 0.1 * (vmax - base) };
+    let base =
+        if from_zero || !vmin.is_finite() { 0.0 } else { vmin - 0.1 * (vmax - vmin).max(1e-9 * vmax.abs().max(1e-12)) };
+    let hi = if from_zero || !vmin.is_finite() {
+        finite().fold(0.0, f64::max).max(1e-12) * 1.1
+    } else {
+        vmax + 0.1 * (vmax - base)
+    };
     let lo = if from_zero || !vmin.is_finite() { finite().fold(0.0, f64::min) * 1.1 } else { base };
-    let caption =
-        if base == 0.0 { p.title.clone() } else { format!("{} (bars from {})", p.title, tick_format(base, hi, 6)(&base)) };
+    let caption = if base == 0.0 {
+        p.title.clone()
+    } else {
+        format!("{} (bars from {})", p.title, tick_format(base, hi, 6)(&base))
+    };
     let r = rect_of(area);
     let yf = tick_format(lo, hi, 6);
     let y_area = ticks((lo, hi), 6).iter().map(|v| text_size(&yf(v), 11).0).max().unwrap_or(20) + 12 + 22;
@@ -904,7 +968,11 @@ fn draw_bars<DB: DrawingBackend>(
     {
         let (w, h) = text_size(&p.ylabel, 13);
         let (x, y) = (r.x0 + 8, (plot.y0 + plot.y1) / 2);
-        let style = (FAMILY, 13).into_font().color(&black).transform(FontTransform::Rotate270).pos(Pos::new(HPos::Center, VPos::Top));
+        let style = (FAMILY, 13)
+            .into_font()
+            .color(&black)
+            .transform(FontTransform::Rotate270)
+            .pos(Pos::new(HPos::Center, VPos::Top));
         cv.root.draw_text(&p.ylabel, &style, (x, y)).map_err(err)?;
         cv.layout.texts.push((p.ylabel.clone(), Rect::new(x, y - w / 2, x + h, y - w / 2 + w)));
     }
@@ -916,7 +984,9 @@ fn draw_bars<DB: DrawingBackend>(
             let x0 = g as f64 + 0.1 + w * bi as f64;
             if v.is_finite() {
                 let v = v.clamp(-AXIS_LIMIT, AXIS_LIMIT);
-                chart.draw_series(std::iter::once(Rectangle::new([(x0, base), (x0 + w * 0.9, v)], color.filled()))).map_err(err)?;
+                chart
+                    .draw_series(std::iter::once(Rectangle::new([(x0, base), (x0 + w * 0.9, v)], color.filled())))
+                    .map_err(err)?;
                 let (a, b) = (chart.backend_coord(&(x0, base)), chart.backend_coord(&(x0 + w * 0.9, v)));
                 rects.push(Rect::new(a.0, a.1, b.0, b.1));
             } else {
@@ -950,7 +1020,7 @@ fn draw_heat<DB: DrawingBackend>(
     (x, y): ((f64, f64), (f64, f64)),
     (nx, ny): (usize, usize),
     values: &[f64],
-    contours: &[((f64, f64), (f64, f64))],
+    contours: &[Segment],
     value_label: &str,
 ) -> Result<()> {
     let (main, bar) = area.split_horizontally((area.dim_in_pixel().0 as f64 * 0.84) as u32);
@@ -980,13 +1050,18 @@ fn draw_heat<DB: DrawingBackend>(
                 let v = values[j * nx + i];
                 let c = colormap((v - lo) / (hi - lo));
                 Rectangle::new(
-                    [(x.0 + dx * i as f64, y.0 + dy * j as f64), (x.0 + dx * (i + 1) as f64, y.0 + dy * (j + 1) as f64)],
+                    [
+                        (x.0 + dx * i as f64, y.0 + dy * j as f64),
+                        (x.0 + dx * (i + 1) as f64, y.0 + dy * (j + 1) as f64),
+                    ],
                     c.filled(),
                 )
             })
         }))
         .map_err(err)?;
-    chart.draw_series(contours.iter().map(|(a, b)| PathElement::new(vec![*a, *b], WHITE.stroke_width(1)))).map_err(err)?;
+    chart
+        .draw_series(contours.iter().map(|(a, b)| PathElement::new(vec![*a, *b], WHITE.stroke_width(1))))
+        .map_err(err)?;
     let (pxr, pyr) = chart.plotting_area().get_pixel_range();
     // Colour bar with its value axis.
     let mut cb = ChartBuilder::on(&bar)
@@ -1023,7 +1098,12 @@ fn draw_heat<DB: DrawingBackend>(
 }
 
 /// A panel on `area`; its own legend below it where the figure has none in common.
-fn draw_panel<DB: DrawingBackend>(cv: &mut Canvas<DB>, area: &DrawingArea<DB, Shift>, p: &Panel, own_legend: bool) -> Result<()> {
+fn draw_panel<DB: DrawingBackend>(
+    cv: &mut Canvas<DB>,
+    area: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    own_legend: bool,
+) -> Result<()> {
     let mut area = area.clone();
     if own_legend {
         let e = entries(p);
