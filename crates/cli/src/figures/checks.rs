@@ -125,7 +125,7 @@ fn representative() -> Vec<(String, Figure)> {
     let path = flight::path_figure("waypoints", &[("se3", &wlog)], &wr, &points, flight::MAX_POINTS);
     figs.push(("waypoints-path".into(), path));
     // Seven contenders at 10 ms: BSC and BSC-sat diverge in about a second.
-    let sc = rigid(4.0, 0.01);
+    let sc = rigid(12.0, 0.01);
     let all = rotorlab_experiment::contenders::defaults();
     let labels = ["bsc", "bsc_sat", "fbsc", "pid", "se3", "smc", "stsmc"];
     let logs: Vec<(String, FlightLog)> = labels
@@ -145,6 +145,18 @@ fn representative() -> Vec<(String, Figure)> {
     figs.push(("seven-errors-each".into(), flight::errors_each("each", &runs, &r, flight::MAX_POINTS)));
     figs.push(("seven-positions".into(), flight::positions("positions", &runs, &r, flight::MAX_POINTS)));
     figs.push(("seven-inputs".into(), flight::inputs("inputs", &runs, &r, flight::MAX_POINTS)));
+    // The paper's comparisons: nominal beside disturbed, long captions, zoomed first seconds.
+    let three = &runs[..3];
+    let envs: Vec<flight::InputEnvelope> = three.iter().map(|(_, l)| flight::InputEnvelope::from_log(l, 400)).collect();
+    let en: Vec<(&str, &flight::InputEnvelope)> = three.iter().map(|r| r.0).zip(&envs).collect();
+    let (a, b) = (flight::inputs_enveloped("", &en, &r), flight::inputs_enveloped("", &en, &r));
+    let mut panels = Vec::new();
+    for (mut x, mut y) in a.panels.into_iter().zip(b.panels) {
+        x.title = format!("{}, nominal", x.title);
+        y.title = format!("{}, disturbed", y.title);
+        panels.extend([x, y]);
+    }
+    figs.push(("paper-inputs".into(), Figure::new("rigid body circle, 10 ms: control inputs", 2, panels)));
     figs.push(("seven-differences".into(), flight::differences("differences", &runs[..3], flight::MAX_POINTS)));
     // Bars: the paper's cells, a diverged flight, one bar far taller than the rest.
     let groups: Vec<String> = ["helix", "circle"]

@@ -568,6 +568,24 @@ impl<'a, DB: DrawingBackend> Canvas<'a, DB> {
         Ok(r)
     }
 
+    /// A panel's caption centred over `r`, in a smaller font where it is wider than the panel
+    /// (down to 10 px) and cut with an ellipsis beyond that: never over its neighbour's.
+    fn caption(&mut self, text: &str, r: Rect) -> Result<Rect> {
+        let avail = r.x1 - r.x0 - 8;
+        let mut size = CAPTION;
+        while size > 10 && text_size(text, size).0 > avail {
+            size -= 1;
+        }
+        let mut t = text.to_string();
+        if text_size(&t, size).0 > avail {
+            while t.chars().count() > 1 && text_size(&format!("{t}\u{2026}"), size).0 > avail {
+                t.pop();
+            }
+            t = format!("{}\u{2026}", t.trim_end());
+        }
+        self.text(&t, ((r.x0 + r.x1) / 2, r.y0 + 4), size, RGBColor(0, 0, 0), HPos::Center, VPos::Top)
+    }
+
     /// A legend of `entries` flowed into the box from (x, y), `width` wide.
     fn legend(&mut self, entries: &[Entry], (x, y): (i32, i32), width: i32) -> Result<()> {
         if entries.is_empty() {
@@ -737,7 +755,7 @@ fn draw_lines<DB: DrawingBackend>(
             xr = (c - half, c + half);
         }
     }
-    cv.text(&p.title, ((r.x0 + r.x1) / 2, r.y0 + 4), CAPTION, RGBColor(0, 0, 0), HPos::Center, VPos::Top)?;
+    cv.caption(&p.title, r)?;
     let mut chart = ChartBuilder::on(area)
         .margin_top(caption_h + band)
         .margin_left(8)
@@ -928,7 +946,7 @@ fn draw_bars<DB: DrawingBackend>(
     let r = rect_of(area);
     let yf = tick_format(lo, hi, 6);
     let y_area = ticks((lo, hi), 6).iter().map(|v| text_size(&yf(v), 11).0).max().unwrap_or(20) + 12 + 22;
-    cv.text(&caption, ((r.x0 + r.x1) / 2, r.y0 + 4), CAPTION, RGBColor(0, 0, 0), HPos::Center, VPos::Top)?;
+    cv.caption(&caption, r)?;
     let mut chart = ChartBuilder::on(area)
         .margin_top(26)
         .margin_left(8)
@@ -1026,7 +1044,7 @@ fn draw_heat<DB: DrawingBackend>(
     let (main, bar) = area.split_horizontally((area.dim_in_pixel().0 as f64 * 0.84) as u32);
     let (lo, hi) = range(values.iter().copied());
     let r = rect_of(area);
-    cv.text(&p.title, ((r.x0 + r.x1) / 2, r.y0 + 4), CAPTION, RGBColor(0, 0, 0), HPos::Center, VPos::Top)?;
+    cv.caption(&p.title, r)?;
     let mut chart = ChartBuilder::on(&main)
         .margin(8)
         .margin_top(30)
