@@ -194,6 +194,16 @@ fn representative() -> Vec<(String, Figure)> {
         }
     };
     figs.push(("sweep".into(), super::campaign::sweep(&[summary("bsc", 199, 1, 5.0), summary("fbsc", 200, 0, 14.0)])));
+    // Eighteen contenders (the tuned battery's standings): colours come round, pairs do not.
+    let many: Vec<super::plot::Series> = (0..18)
+        .map(|k| {
+            let c = super::plot::PALETTE[k % super::plot::PALETTE.len()];
+            super::plot::Series::new(format!("contender {k}"), c, vec![(k as f64, 0.0), (k as f64, 1.0)])
+        })
+        .collect();
+    let mut f = Figure::new("eighteen", 1, vec![Panel::lines("standings", "effort", "log10 RMSE (m)", many)]);
+    f.width = 1400;
+    figs.push(("eighteen".into(), f));
     figs.push(("fuzzy-memberships".into(), super::fuzzy::memberships(&rotorlab_fuzzy::paper::paper_system())));
     figs
 }

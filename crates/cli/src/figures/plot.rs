@@ -499,7 +499,9 @@ fn marker_ranks(series: &[Series]) -> Vec<Option<usize>> {
             if series[i].scatter {
                 Some(SHAPES - 1)
             } else if marked {
-                runs.iter().position(|&r| r == i)
+                // Beyond twelve runs the colours come round again (PALETTE[k % 12]): the marker
+                // shifts by one each round, so no two runs share both (up to 144).
+                runs.iter().position(|&r| r == i).map(|k| (k + k / SHAPES) % SHAPES)
             } else {
                 None
             }
