@@ -71,7 +71,11 @@ impl Progress {
 
     /// A line for logs: "sweep: 370/1000 flights (37.0 %), 18.5/s, ETA 34 s; last: ...".
     fn line(&self, pos: u64, note: &str) -> String {
-        let t = self.start.elapsed().as_secs_f64();
+        self.line_after(pos, note, self.start.elapsed().as_secs_f64())
+    }
+
+    /// The log line `t` seconds after the start (the tests' clock, never the wall's).
+    fn line_after(&self, pos: u64, note: &str, t: f64) -> String {
         let rate = if t > 0.0 { pos as f64 / t } else { 0.0 };
         let eta = if rate > 0.0 { (self.total.saturating_sub(pos)) as f64 / rate } else { f64::NAN };
         let pct = if self.total > 0 { 100.0 * pos as f64 / self.total as f64 } else { 100.0 };
@@ -128,15 +132,18 @@ mod tests {
         assert_eq!(sig(1234.4, 3), "1234");
         assert_eq!(sig(0.0, 3), "0");
         let p = Progress::new("sweep", 1000, true);
-        assert!(!p.line(3, "").contains("0000/s"));
+        // 3 flights in 0.7 s: 4.29/s, not 4.285714/s (and no wall clock: 3 flights in the
+        // microsecond since `new` would be millions a second).
+        let l = p.line_after(3, "", 0.7);
+        assert!(l.contains(", 4.29/s,"), "{l}");
     }
 
     #[test]
     fn the_log_line_says_rate_and_eta() {
         let p = Progress::new("sweep", 1000, true);
-        let l = p.line(370, "k=369 flew");
+        let l = p.line_after(370, "k=369 flew", 20.0);
         assert!(
-            l.starts_with("sweep: 370/1000 flights (37.0 %)") && l.contains("ETA") && l.ends_with("last: k=369 flew"),
+            l.starts_with("sweep: 370/1000 flights (37.0 %), 18.5/s, ETA 34 s") && l.ends_with("last: k=369 flew"),
             "{l}"
         );
     }
