@@ -37,6 +37,20 @@ pub fn robustness(cases: &[RobustnessCase], results: &[RobustnessResult], conten
     f
 }
 
+/// The unit of a sweep.csv metric column, for the CDF's axis.
+fn metric_unit(name: &str) -> &'static str {
+    match name {
+        n if n.starts_with("iae_") => "m s",
+        "worst_rmse_after_ts_m" | "worst_max_after_ts_m" => "m",
+        "settling_time_s" | "diverged_at_s" => "s",
+        // The paper's sum over its four inputs: N^2 s for u_s, tau_phi, tau_theta; (N m)^2 s for tau_psi.
+        "energy_total" => "N^2 s and (N m)^2 s summed",
+        "tv_per_s_total" => "input units per s, summed",
+        "rotor_energy_j" => "J",
+        _ => "-",
+    }
+}
+
 /// The empirical CDF of each summarised metric (log10 of the value where it spans more than two
 /// decades), and the failure rate with its interval.
 pub fn sweep(summaries: &[ControllerSummary]) -> Figure {
@@ -69,7 +83,8 @@ pub fn sweep(summaries: &[ControllerSummary]) -> Figure {
                 Series::new(label(s), PALETTE[k % PALETTE.len()], pts.collect())
             })
             .collect();
-        let xlabel = if log { format!("log10 {name}") } else { name.to_string() };
+        let unit = metric_unit(name);
+        let xlabel = if log { format!("log10 {name} ({unit})") } else { format!("{name} ({unit})") };
         panels.push(Panel::lines(
             format!("{name}: CDF over the flights that flew"),
             xlabel,
@@ -171,4 +186,16 @@ pub fn tuned_convergence(curves: &[(String, Vec<f64>)]) -> Figure {
     );
     f.width = 1000;
     f
+}
+
+#[cfg(test)]
+mod unit_tests {
+    /// Every metric a sweep summarises names its unit on the CDF's axis.
+    #[test]
+    fn every_summarised_metric_has_a_unit() {
+        use rotorlab_experiment::montecarlo::{METRIC_COLUMNS, SUMMARISED};
+        for i in SUMMARISED {
+            assert_ne!(super::metric_unit(METRIC_COLUMNS[i]), "-", "{}", METRIC_COLUMNS[i]);
+        }
+    }
 }
