@@ -421,7 +421,10 @@ impl Scenario {
             // A missing field has no span: name the field, not line 1.
             let missing = e.message().split("missing field `").nth(1).and_then(|r| r.split('`').next());
             if let Some(m) = missing {
-                let table = if e.span().is_some() { table_at(src, line) } else { String::new() };
+                // The root table's span is empty at byte 0 (whatever the first line holds): a
+                // top-level field, not one of the table written first.
+                let root = e.span().is_none_or(|s| s.start == 0 && (s.end == 0 || s.end >= src.trim_end().len()));
+                let table = if root { String::new() } else { table_at(src, line) };
                 let key = if table.is_empty() { m.to_string() } else { format!("{table}.{m}") };
                 let line = (!table.is_empty()).then_some(line);
                 return ScenarioError { key, line, message: format!("{}: add it", e.message()) };
@@ -698,6 +701,20 @@ impl Scenario {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A missing top-level key is named as itself, not under the table the file starts with.
+    #[test]
+    fn a_missing_top_level_key_is_not_put_under_the_first_table() {
+        let e = Scenario::from_toml_str("[plant]\nmodel = \"rigid_body\"\n").unwrap_err();
+        assert!(!e.key.contains('.'), "{e:?}");
+        assert!(e.message.contains(&format!("missing field `{}`", e.key)), "{e:?}");
+        // A missing key of a table is still named under it.
+        let e = Scenario::from_toml_str(
+            "name = \"x\"\nduration_s = 5.0\ncontrol_period_s = 0.001\n[trajectory]\nkind = \"hover\"\n",
+        )
+        .unwrap_err();
+        assert_eq!(e.key, "trajectory.position_m", "{e:?}");
+    }
 
     #[test]
     fn embedded_default_is_the_paper_helix() {
